@@ -1,0 +1,115 @@
+//! Builds the C++ shim over the system Bullet and generates its Rust bindings.
+//!
+//! Bullet must be Debian's double-precision build (`libbullet-dev`, pkg-config
+//! module `bullet-float64`). Nothing falls back silently: when Bullet, a C++
+//! compiler or libclang is missing, the build stops and names the package.
+
+use std::env;
+use std::path::PathBuf;
+
+const SHIM_DIR: &str = "src/bullet/shim";
+
+fn fail(msg: &str) -> ! {
+    eprintln!("\nerror: {msg}\n");
+    panic!("{msg}");
+}
+
+fn main() {
+    println!("cargo:rerun-if-changed={SHIM_DIR}/drystack_shim.h");
+    println!("cargo:rerun-if-changed={SHIM_DIR}/drystack_shim.cpp");
+    println!("cargo:rerun-if-env-changed=PKG_CONFIG_PATH");
+
+    let bullet = match pkg_config::Config::new()
+        .atleast_version("3.0")
+        .cargo_metadata(true)
+        .probe("bullet-float64")
+    {
+        Ok(lib) => lib,
+        Err(e) => fail(&format!(
+            "could not find Bullet (double precision) through pkg-config module `bullet-float64`.\n\
+             Install it with:  apt-get install libbullet-dev pkg-config\n\
+             (or run `make test`, which installs the missing packages)\n\
+             pkg-config said: {e}"
+        )),
+    };
+
+    let mut defines: Vec<(String, Option<String>)> = bullet
+        .defines
+        .iter()
+        .map(|(k, v)| (k.clone(), v.clone()))
+        .collect();
+    defines.sort();
+    if !defines.iter().any(|(k, _)| k == "BT_USE_DOUBLE_PRECISION") {
+        fail(
+            "pkg-config module `bullet-float64` does not define BT_USE_DOUBLE_PRECISION; \
+             drystack needs the double-precision Bullet of Debian's libbullet-dev",
+        );
+    }
+
+    // The shim: always optimised, never contracted into FMA, so that Bullet's
+    // inline header code computes exactly what the PyBullet build computes.
+    let mut build = cc::Build::new();
+    build
+        .cpp(true)
+        .file(format!("{SHIM_DIR}/drystack_shim.cpp"))
+        .include(SHIM_DIR)
+        .std("c++17")
+        .opt_level(2)
+        .flag("-ffp-contract=off")
+        .flag("-fno-fast-math")
+        .flag_if_supported("-Wno-unused-parameter")
+        .flag_if_supported("-Wno-unused-variable")
+        .flag_if_supported("-Wno-reorder")
+        .flag_if_supported("-Wno-overloaded-virtual")
+        .warnings(false);
+    for path in &bullet.include_paths {
+        build.include(path);
+    }
+    for (k, v) in &defines {
+        build.define(k, v.as_deref());
+    }
+    if let Err(e) = build.try_compile("drystack_bullet_shim") {
+        fail(&format!(
+            "could not compile the Bullet shim ({SHIM_DIR}/drystack_shim.cpp).\n\
+             Install a C++ compiler and Bullet with:  apt-get install g++ libbullet-dev\n\
+             compiler said: {e}"
+        ));
+    }
+    // The shim is C++; it needs the C++ runtime after Bullet's libraries.
+    println!("cargo:rustc-link-lib=stdc++");
+
+    let mut bindings = bindgen::Builder::default()
+        .header(format!("{SHIM_DIR}/drystack_shim.h"))
+        .allowlist_function("dsb_.*")
+        .allowlist_type("dsb_.*")
+        .rustified_enum("dsb_status")
+        .derive_default(true)
+        .derive_debug(true)
+        .layout_tests(true)
+        .parse_callbacks(Box::new(bindgen::CargoCallbacks::new()));
+    for path in &bullet.include_paths {
+        bindings = bindings.clang_arg(format!("-I{}", path.display()));
+    }
+    for (k, v) in &defines {
+        bindings = bindings.clang_arg(match v {
+            Some(v) => format!("-D{k}={v}"),
+            None => format!("-D{k}"),
+        });
+    }
+    let bindings =
+        match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| bindings.generate())) {
+            Ok(Ok(b)) => b,
+            Ok(Err(e)) => fail(&format!(
+                "bindgen could not generate bindings for the Bullet shim: {e}\n\
+             Install libclang with:  apt-get install libclang-dev"
+            )),
+            Err(_) => fail(
+                "bindgen could not load libclang.\n\
+             Install it with:  apt-get install libclang-dev  (or set LIBCLANG_PATH)",
+            ),
+        };
+    let out = PathBuf::from(env::var("OUT_DIR").expect("cargo sets OUT_DIR"));
+    if let Err(e) = bindings.write_to_file(out.join("shim_bindings.rs")) {
+        fail(&format!("could not write the shim bindings: {e}"));
+    }
+}

@@ -1,0 +1,212 @@
+//! The `drystack` command line.
+
+use clap::{Args, Parser, Subcommand};
+use drystack::bullet::{PhysicsSettings, PlaceSettings, Pose};
+use drystack::rock::{read_obj, read_urdf};
+use drystack::single_drop::{drop_on_ground, RockSpec};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+mod bench;
+
+#[derive(Parser)]
+#[command(
+    name = "drystack",
+    version,
+    about = "Learn and plan dry-stone walls from irregular rocks"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Place one rock on empty ground with the placing procedure and print where it rests.
+    Drop(DropArgs),
+    /// Drop a few shapes made in code and print their final poses and step counts.
+    Demo,
+    /// Benchmarks that print a table.
+    Bench {
+        #[command(subcommand)]
+        what: bench::BenchCommand,
+    },
+}
+
+#[derive(Args)]
+struct DropArgs {
+    /// The rock's mesh (OBJ); needs --mass and --com.
+    #[arg(long, conflicts_with = "urdf", required_unless_present = "urdf")]
+    obj: Option<PathBuf>,
+    /// A rock in the reference's URDF format (mass, centre of mass, friction and mesh from the file).
+    #[arg(long)]
+    urdf: Option<PathBuf>,
+    /// Mass, kg (with --obj).
+    #[arg(long, requires = "obj")]
+    mass: Option<f64>,
+    /// Centre of mass in the mesh frame, m, as X,Y,Z (with --obj).
+    #[arg(long, requires = "obj", value_parser = parse_vec3, allow_hyphen_values = true)]
+    com: Option<[f64; 3]>,
+    /// x of the centre of mass at the pose reset, m.
+    #[arg(long, allow_hyphen_values = true)]
+    x: f64,
+    /// y of the centre of mass at the pose reset, m.
+    #[arg(long, allow_hyphen_values = true)]
+    y: f64,
+    /// z of the centre of mass, m. Default: the height at which the rock's lowest point touches the ground.
+    #[arg(long, allow_hyphen_values = true)]
+    z: Option<f64>,
+    /// Lateral friction (default 0.6, or the URDF's value).
+    #[arg(long)]
+    friction: Option<f64>,
+    /// Solver iterations (50 = PyBullet's exact mode).
+    #[arg(long, default_value_t = 50)]
+    solver_iterations: i32,
+    /// Print one JSON object instead of text.
+    #[arg(long)]
+    json: bool,
+}
+
+fn parse_vec3(s: &str) -> Result<[f64; 3], String> {
+    let parts: Vec<&str> = s.split(',').map(str::trim).collect();
+    if parts.len() != 3 {
+        return Err(format!("expected X,Y,Z, got {s:?}"));
+    }
+    let mut v = [0.0f64; 3];
+    for (k, p) in parts.iter().enumerate() {
+        v[k] = p.parse().map_err(|_| format!("{p:?} is not a number"))?;
+        if !v[k].is_finite() {
+            return Err(format!("{p:?} is not finite"));
+        }
+    }
+    Ok(v)
+}
+
+fn pose_json(p: &Pose) -> serde_json::Value {
+    serde_json::json!({ "position": p.position, "orientation_xyzw": p.orientation_xyzw })
+}
+
+fn run_drop(a: DropArgs) -> Result<(), String> {
+    let rock = if let Some(urdf) = &a.urdf {
+        let r = read_urdf(urdf).map_err(|e| e.to_string())?;
+        RockSpec {
+            mesh: r.mesh,
+            mass: r.mass,
+            com: r.com,
+            friction: a.friction.unwrap_or(r.friction),
+        }
+    } else {
+        let obj = a.obj.as_ref().ok_or("give --obj FILE or --urdf FILE")?;
+        let mesh = read_obj(obj).map_err(|e| e.to_string())?;
+        RockSpec {
+            mesh,
+            mass: a.mass.ok_or("--obj needs --mass KG")?,
+            com: a.com.ok_or("--obj needs --com X,Y,Z")?,
+            friction: a.friction.unwrap_or(0.6),
+        }
+    };
+    for (name, v) in [("--x", a.x), ("--y", a.y), ("--z", a.z.unwrap_or(0.0))] {
+        if !v.is_finite() {
+            return Err(format!("{name} must be a finite number, got {v}"));
+        }
+    }
+    let physics = PhysicsSettings::with_solver_iterations(a.solver_iterations);
+    let r = drop_on_ground(&rock, a.x, a.y, a.z, &physics, &PlaceSettings::default())
+        .map_err(|e| e.to_string())?;
+    if a.json {
+        let v = serde_json::json!({
+            "placing_pose": pose_json(&r.placement.requested),
+            "pose_after_controlled": pose_json(&r.placement.placed),
+            "final_pose": pose_json(&r.final_pose),
+            "steps_controlled": r.placement.steps_controlled,
+            "steps_free": r.placement.steps_free,
+            "final_contacts": r.final_contacts,
+        });
+        println!("{v}");
+    } else {
+        let p = r.final_pose;
+        println!(
+            "placed at  ({:.6}, {:.6}, {:.6}) m",
+            r.placement.requested.position[0],
+            r.placement.requested.position[1],
+            r.placement.requested.position[2]
+        );
+        println!(
+            "rests at   ({:.6}, {:.6}, {:.6}) m, orientation xyzw ({:.6}, {:.6}, {:.6}, {:.6})",
+            p.position[0],
+            p.position[1],
+            p.position[2],
+            p.orientation_xyzw[0],
+            p.orientation_xyzw[1],
+            p.orientation_xyzw[2],
+            p.orientation_xyzw[3]
+        );
+        println!(
+            "steps      {} controlled + {} free ({:.2} s simulated), {} contact points",
+            r.placement.steps_controlled,
+            r.placement.steps_free,
+            (r.placement.steps_controlled + r.placement.steps_free) as f64 * physics.time_step,
+            r.final_contacts
+        );
+    }
+    Ok(())
+}
+
+fn print_rows(title: &str, rows: &[drystack::demo::DemoRow]) {
+    println!("{title}");
+    println!(
+        "  {:<12} {:>9} {:>9} {:>9}   {:>8} {:>8} {:>8} {:>8}   {:>10} {:>5}",
+        "shape", "x m", "y m", "z m", "qx", "qy", "qz", "qw", "controlled", "free"
+    );
+    for r in rows {
+        let p = &r.final_pose;
+        println!(
+            "  {:<12} {:>9.5} {:>9.5} {:>9.5}   {:>8.4} {:>8.4} {:>8.4} {:>8.4}   {:>10} {:>5}",
+            r.name,
+            p.position[0],
+            p.position[1],
+            p.position[2],
+            p.orientation_xyzw[0],
+            p.orientation_xyzw[1],
+            p.orientation_xyzw[2],
+            p.orientation_xyzw[3],
+            r.steps_controlled,
+            r.steps_free
+        );
+    }
+}
+
+fn run_demo() -> Result<(), String> {
+    println!(
+        "drystack {} demo: Bullet in PyBullet's exact mode, time step 0.01 s\n",
+        drystack::VERSION
+    );
+    let singles = drystack::demo::single_drops().map_err(|e| e.to_string())?;
+    print_rows(
+        "Each shape dropped alone at (0.25, 0.25) m, starting on the ground:",
+        &singles,
+    );
+    println!();
+    let pile = drystack::demo::small_pile().map_err(|e| e.to_string())?;
+    print_rows(
+        "The same shapes placed one after another at the same spot (final poses):",
+        &pile,
+    );
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Drop(a) => run_drop(a),
+        Command::Demo => run_demo(),
+        Command::Bench { what } => bench::run(what),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -1,0 +1,496 @@
+// drystack's C layer over Bullet. It rebuilds, call for call, what PyBullet's
+// physics server does for stackrl: the world in createEmptyDynamicsWorld, the
+// ground of createCollisionShape + createMultiBody, the rocks of loadURDF, and
+// the pose and velocity resets of processInitPoseCommand. Bit-for-bit parity
+// with PyBullet depends on that order, so each block says which server code it
+// mirrors.
+
+#include "drystack_shim.h"
+
+#include <btBulletDynamicsCommon.h>
+#include <BulletCollision/BroadphaseCollision/btDbvtBroadphase.h>
+#include <BulletDynamics/Featherstone/btMultiBody.h>
+#include <BulletDynamics/Featherstone/btMultiBodyConstraintSolver.h>
+#include <BulletDynamics/Featherstone/btMultiBodyDynamicsWorld.h>
+#include <BulletDynamics/Featherstone/btMultiBodyLinkCollider.h>
+#include <BulletSoftBody/btSoftBodyRigidBodyCollisionConfiguration.h>
+#include <BulletSoftBody/btSoftMultiBodyDynamicsWorld.h>
+
+#include <cmath>
+#include <mutex>
+#include <new>
+#include <type_traits>
+#include <vector>
+
+static_assert(std::is_same<btScalar, double>::value,
+              "drystack needs Bullet in double precision (BT_USE_DOUBLE_PRECISION, pkg-config bullet-float64)");
+static_assert(sizeof(dsb_pose) == 7 * sizeof(double), "dsb_pose layout");
+static_assert(sizeof(dsb_state) == 13 * sizeof(double), "dsb_state layout");
+static_assert(sizeof(dsb_settings) == 20 * sizeof(double) + 4 * sizeof(int32_t), "dsb_settings layout");
+static_assert(sizeof(dsb_contact) == 2 * sizeof(int32_t) + 11 * sizeof(double), "dsb_contact layout");
+static_assert(sizeof(dsb_hull_desc) == sizeof(void*) + sizeof(size_t) + 13 * sizeof(double), "dsb_hull_desc layout");
+
+namespace {
+
+struct Body {
+    btMultiBody* mb = nullptr;
+    btMultiBodyLinkCollider* col = nullptr;
+    // Shapes owned by this body; the ground uses only `outer` and `box`.
+    btCompoundShape* outer = nullptr;
+    btCompoundShape* inner = nullptr;
+    btConvexHullShape* hull = nullptr;
+    btBoxShape* box = nullptr;
+    bool dynamic = false;
+};
+
+std::once_flag g_dbvt_margin_once;
+
+bool finite3(const double* v) {
+    return std::isfinite(v[0]) && std::isfinite(v[1]) && std::isfinite(v[2]);
+}
+
+bool finite_pose(const dsb_pose& p) {
+    return finite3(p.position) && std::isfinite(p.orientation[0]) && std::isfinite(p.orientation[1]) &&
+           std::isfinite(p.orientation[2]) && std::isfinite(p.orientation[3]);
+}
+
+// The speed stackrl compares with its threshold: numpy's norm of the 3-vector.
+double norm3(const btVector3& v) {
+    return std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+}
+
+void free_body(btMultiBodyDynamicsWorld* world, Body& b) {
+    if (b.mb) {
+        world->removeMultiBody(b.mb);
+    }
+    if (b.col) {
+        world->removeCollisionObject(b.col);
+    }
+    delete b.col;
+    delete b.mb;
+    delete b.outer;
+    delete b.inner;
+    delete b.hull;
+    delete b.box;
+    b = Body();
+}
+
+}  // namespace
+
+struct dsb_world {
+    dsb_settings settings{};
+    btSoftBodyRigidBodyCollisionConfiguration* config = nullptr;
+    btCollisionDispatcher* dispatcher = nullptr;
+    btHashedOverlappingPairCache* pair_cache = nullptr;
+    btDbvtBroadphase* broadphase = nullptr;
+    btMultiBodyConstraintSolver* solver = nullptr;
+    btSoftMultiBodyDynamicsWorld* world = nullptr;
+    std::vector<Body> bodies;
+
+    ~dsb_world() {
+        if (world) {
+            for (size_t i = bodies.size(); i-- > 0;) {
+                free_body(world, bodies[i]);
+            }
+        }
+        delete world;
+        delete solver;
+        delete broadphase;
+        delete pair_cache;
+        delete dispatcher;
+        delete config;
+    }
+
+    Body* body(int32_t id) {
+        if (id < 0 || static_cast<size_t>(id) >= bodies.size()) return nullptr;
+        Body* b = &bodies[static_cast<size_t>(id)];
+        return b->mb ? b : nullptr;
+    }
+    const Body* body(int32_t id) const { return const_cast<dsb_world*>(this)->body(id); }
+};
+
+namespace {
+
+// Mirrors PhysicsServerCommandProcessor::processInitPoseCommand after the
+// flags are applied: forward kinematics, collider transforms, broadphase AABB.
+void sync_after_reset(dsb_world* w, btMultiBody* mb) {
+    btAlignedObjectArray<btQuaternion> scratch_q;
+    btAlignedObjectArray<btVector3> scratch_m;
+    mb->forwardKinematics(scratch_q, scratch_m);
+    int n_links = mb->getNumLinks();
+    scratch_q.resize(n_links + 1);
+    scratch_m.resize(n_links + 1);
+    mb->updateCollisionObjectWorldTransforms(scratch_q, scratch_m);
+    w->world->updateSingleAabb(mb->getBaseCollider());
+}
+
+// Mirrors the tail of ConvertURDF2Bullet: finalise, set the base frame, sync
+// the collider and add the multibody to the world.
+void finish_multibody(dsb_world* w, btMultiBody* mb, const btTransform& base) {
+    mb->setHasSelfCollision(false);
+    mb->finalizeMultiDof();
+    mb->setBaseWorldTransform(base);
+    btAlignedObjectArray<btQuaternion> scratch_q;
+    btAlignedObjectArray<btVector3> scratch_m;
+    mb->forwardKinematics(scratch_q, scratch_m);
+    mb->updateCollisionObjectWorldTransforms(scratch_q, scratch_m);
+    w->world->addMultiBody(mb);
+}
+
+void configure(dsb_world* w) {
+    const dsb_settings& s = w->settings;
+    btContactSolverInfo& info = w->world->getSolverInfo();
+    info.m_numIterations = s.num_solver_iterations;
+    info.m_solverMode = s.solver_mode;
+    info.m_erp = s.erp;
+    info.m_erp2 = s.erp2;
+    info.m_frictionERP = s.friction_erp;
+    info.m_globalCfm = s.global_cfm;
+    info.m_linearSlop = s.linear_slop;
+    info.m_warmstartingFactor = s.warmstarting_factor;
+    info.m_articulatedWarmstartingFactor = s.articulated_warmstarting_factor;
+    info.m_leastSquaresResidualThreshold = s.least_squares_residual_threshold;
+    info.m_restitutionVelocityThreshold = s.restitution_velocity_threshold;
+    info.m_splitImpulse = s.split_impulse;
+    info.m_splitImpulsePenetrationThreshold = s.split_impulse_penetration_threshold;
+    info.m_splitImpulseTurnErp = s.split_impulse_turn_erp;
+    info.m_maxGyroscopicForce = s.max_gyroscopic_force;
+    info.m_minimumSolverBatchSize = 0;
+}
+
+// The ground of stackrl's Simulator.reset: createCollisionShape(GEOM_BOX,
+// halfExtents=[10,10,1], collisionFramePosition=[0,0,-1]) then
+// createMultiBody(baseMass=0, ...). One compound (margin 0) holds the box.
+void add_ground(dsb_world* w) {
+    Body b;
+    b.box = new btBoxShape(btVector3(10, 10, 1));
+    b.box->setMargin(w->settings.ground_margin);
+    b.outer = new btCompoundShape();
+    btTransform child;
+    child.setIdentity();
+    child.setOrigin(btVector3(0, 0, -1));
+    child.setRotation(btQuaternion(0, 0, 0, 1));
+    btTransform inertial;
+    inertial.setIdentity();
+    b.outer->addChildShape(inertial.inverse() * child, b.box);
+
+    b.mb = new btMultiBody(0, 0, btVector3(0, 0, 0), true, false);
+    b.col = new btMultiBodyLinkCollider(b.mb, -1);
+    b.col->setCollisionShape(b.outer);
+    btTransform root;
+    root.setIdentity();
+    root.setOrigin(btVector3(0, 0, 0));
+    root.setRotation(btQuaternion(0, 0, 0, 1));
+    b.col->setWorldTransform(root);
+    int group = int(btBroadphaseProxy::StaticFilter);
+    int mask = int(btBroadphaseProxy::AllFilter ^ btBroadphaseProxy::StaticFilter);
+    w->world->addCollisionObject(b.col, group, mask);
+    b.col->setFriction(w->settings.ground_friction);
+    b.col->setCollisionFlags(b.col->getCollisionFlags() | btCollisionObject::CF_STATIC_OBJECT);
+    b.mb->setBaseCollider(b.col);
+    finish_multibody(w, b.mb, root * inertial);
+    b.dynamic = false;
+    w->bodies.push_back(b);
+}
+
+}  // namespace
+
+#define DSB_GUARD_BEGIN try {
+#define DSB_GUARD_END                   \
+    }                                   \
+    catch (const std::bad_alloc&) {     \
+        return DSB_ERR_EXCEPTION;       \
+    }                                   \
+    catch (...) {                       \
+        return DSB_ERR_EXCEPTION;       \
+    }
+
+extern "C" {
+
+size_t dsb_sizeof_settings(void) { return sizeof(dsb_settings); }
+size_t dsb_sizeof_pose(void) { return sizeof(dsb_pose); }
+size_t dsb_sizeof_state(void) { return sizeof(dsb_state); }
+size_t dsb_sizeof_hull_desc(void) { return sizeof(dsb_hull_desc); }
+size_t dsb_sizeof_contact(void) { return sizeof(dsb_contact); }
+int32_t dsb_scalar_is_double(void) { return sizeof(btScalar) == sizeof(double) ? 1 : 0; }
+
+dsb_status dsb_world_new(const dsb_settings* settings, dsb_world** out) {
+    if (!settings || !out) return DSB_ERR_NULL;
+    *out = nullptr;
+    DSB_GUARD_BEGIN
+    // PyBullet sets this global in createEmptyDynamicsWorld; it is the same
+    // value for every world, so setting it once per process is enough.
+    std::call_once(g_dbvt_margin_once, [] { gDbvtMargin = btScalar(0); });
+
+    dsb_world* w = new dsb_world();
+    w->settings = *settings;
+    w->config = new btSoftBodyRigidBodyCollisionConfiguration();
+    w->dispatcher = new btCollisionDispatcher(w->config);
+    w->pair_cache = new btHashedOverlappingPairCache();
+    w->broadphase = new btDbvtBroadphase(w->pair_cache);
+    w->broadphase->setVelocityPrediction(0);
+    w->solver = new btMultiBodyConstraintSolver();
+    w->world = new btSoftMultiBodyDynamicsWorld(w->dispatcher, w->broadphase, w->solver, w->config);
+    w->world->setForceUpdateAllAabbs(settings->force_update_all_aabbs != 0);
+    w->world->setGravity(btVector3(0, 0, 0));
+    configure(w);
+    w->world->setGravity(btVector3(settings->gravity[0], settings->gravity[1], settings->gravity[2]));
+    add_ground(w);
+    *out = w;
+    return DSB_OK;
+    DSB_GUARD_END
+}
+
+void dsb_world_free(dsb_world* world) {
+    try {
+        delete world;
+    } catch (...) {
+        // Destructors of Bullet objects do not throw; nothing can be done here.
+    }
+}
+
+// Mirrors loadURDF of a stackrl rock: link compound (margin) -> child at -com
+// -> mesh compound (margin) -> btConvexHullShape of the face corners.
+dsb_status dsb_world_add_hull(dsb_world* w, const dsb_hull_desc* d, int32_t* out_id) {
+    if (!w || !d || !out_id || (!d->points && d->n_points > 0)) return DSB_ERR_NULL;
+    if (d->n_points < 4 || !(d->mass > 0) || !std::isfinite(d->mass) || !finite3(d->com) ||
+        !std::isfinite(d->friction) || !std::isfinite(d->margin) || !finite_pose(d->spawn))
+        return DSB_ERR_BAD_ARGUMENT;
+    for (size_t i = 0; i < 3 * d->n_points; ++i)
+        if (!std::isfinite(d->points[i])) return DSB_ERR_BAD_ARGUMENT;
+    DSB_GUARD_BEGIN
+    Body b;
+    b.dynamic = true;
+    b.hull = new btConvexHullShape();
+    b.hull->setMargin(d->margin);
+    for (size_t i = 0; i < d->n_points; ++i) {
+        btVector3 pt(d->points[3 * i], d->points[3 * i + 1], d->points[3 * i + 2]);
+        b.hull->addPoint(pt * btVector3(1, 1, 1), false);
+    }
+    b.hull->recalcLocalAabb();
+    b.hull->optimizeConvexHull();
+
+    btTransform identity;
+    identity.setIdentity();
+    b.inner = new btCompoundShape();
+    b.inner->setMargin(d->margin);
+    b.inner->addChildShape(identity, b.hull);
+
+    btTransform inertial;
+    inertial.setIdentity();
+    inertial.setOrigin(btVector3(d->com[0], d->com[1], d->com[2]));
+    b.outer = new btCompoundShape();
+    b.outer->setMargin(d->margin);
+    b.outer->addChildShape(inertial.inverse() * identity, b.inner);
+
+    btVector3 inertia(0, 0, 0);
+    b.outer->calculateLocalInertia(d->mass, inertia);
+
+    btTransform root;
+    root.setIdentity();
+    root.setOrigin(btVector3(d->spawn.position[0], d->spawn.position[1], d->spawn.position[2]));
+    root.setRotation(btQuaternion(d->spawn.orientation[0], d->spawn.orientation[1], d->spawn.orientation[2],
+                                  d->spawn.orientation[3]));
+
+    b.mb = new btMultiBody(0, d->mass, inertia, false, false);
+    b.mb->setLinearDamping(w->settings.linear_damping);
+    b.mb->setAngularDamping(w->settings.angular_damping);
+    b.col = new btMultiBodyLinkCollider(b.mb, -1);
+    b.col->setCollisionShape(b.outer);
+    b.col->setWorldTransform(root);
+    w->world->addCollisionObject(b.col, int(btBroadphaseProxy::DefaultFilter), int(btBroadphaseProxy::AllFilter));
+    b.col->setFriction(d->friction);
+    b.mb->setBaseCollider(b.col);
+    finish_multibody(w, b.mb, root * inertial);
+
+    // Reuse a freed slot only at the end, so ids stay stable and creation order
+    // (which decides Bullet's internal ordering) is what the caller did.
+    w->bodies.push_back(b);
+    *out_id = static_cast<int32_t>(w->bodies.size() - 1);
+    return DSB_OK;
+    DSB_GUARD_END
+}
+
+dsb_status dsb_world_remove_body(dsb_world* w, int32_t id) {
+    if (!w) return DSB_ERR_NULL;
+    Body* b = w->body(id);
+    if (!b || !b->dynamic) return DSB_ERR_BAD_BODY;
+    DSB_GUARD_BEGIN
+    free_body(w->world, *b);
+    return DSB_OK;
+    DSB_GUARD_END
+}
+
+dsb_status dsb_world_step(dsb_world* w, double max_linear_speed, double max_angular_speed, int32_t* bad_body) {
+    if (!w) return DSB_ERR_NULL;
+    if (bad_body) *bad_body = -1;
+    DSB_GUARD_BEGIN
+    // PyBullet's processForwardDynamicsCommand: stepSimulation(dt, 0), one
+    // internal step of exactly dt.
+    w->world->stepSimulation(w->settings.time_step, 0);
+    for (size_t i = 0; i < w->bodies.size(); ++i) {
+        const Body& b = w->bodies[i];
+        if (!b.mb || !b.dynamic) continue;
+        const btVector3& p = b.mb->getBasePos();
+        const btQuaternion& q = b.mb->getWorldToBaseRot();
+        btVector3 v = b.mb->getBaseVel();
+        btVector3 om = b.mb->getBaseOmega();
+        bool ok = std::isfinite(p[0]) && std::isfinite(p[1]) && std::isfinite(p[2]) && std::isfinite(q[0]) &&
+                  std::isfinite(q[1]) && std::isfinite(q[2]) && std::isfinite(q[3]) && std::isfinite(v[0]) &&
+                  std::isfinite(v[1]) && std::isfinite(v[2]) && std::isfinite(om[0]) && std::isfinite(om[1]) &&
+                  std::isfinite(om[2]) && norm3(v) <= max_linear_speed && norm3(om) <= max_angular_speed;
+        if (!ok) {
+            if (bad_body) *bad_body = static_cast<int32_t>(i);
+            return DSB_ERR_BLOW_UP;
+        }
+    }
+    return DSB_OK;
+    DSB_GUARD_END
+}
+
+dsb_status dsb_world_reset_pose(dsb_world* w, int32_t id, const dsb_pose* pose) {
+    if (!w || !pose) return DSB_ERR_NULL;
+    Body* b = w->body(id);
+    if (!b || !b->dynamic) return DSB_ERR_BAD_BODY;
+    if (!finite_pose(*pose)) return DSB_ERR_BAD_ARGUMENT;
+    DSB_GUARD_BEGIN
+    btMultiBody* mb = b->mb;
+    btVector3 zero(0, 0, 0);
+    btQuaternion orn(0, 0, 0, 1);
+    orn.setValue(pose->orientation[0], pose->orientation[1], pose->orientation[2], pose->orientation[3]);
+    mb->setBaseVel(zero);
+    mb->setBasePos(btVector3(pose->position[0], pose->position[1], pose->position[2]));
+    mb->setBaseOmega(zero);
+    btQuaternion inv(orn);
+    mb->setWorldToBaseRot(inv.inverse());
+    sync_after_reset(w, mb);
+    return DSB_OK;
+    DSB_GUARD_END
+}
+
+dsb_status dsb_world_set_velocity(dsb_world* w, int32_t id, const double linear[3], const double angular[3]) {
+    if (!w || !linear || !angular) return DSB_ERR_NULL;
+    Body* b = w->body(id);
+    if (!b || !b->dynamic) return DSB_ERR_BAD_BODY;
+    if (!finite3(linear) || !finite3(angular)) return DSB_ERR_BAD_ARGUMENT;
+    DSB_GUARD_BEGIN
+    b->mb->setBaseVel(btVector3(linear[0], linear[1], linear[2]));
+    b->mb->setBaseOmega(btVector3(angular[0], angular[1], angular[2]));
+    sync_after_reset(w, b->mb);
+    return DSB_OK;
+    DSB_GUARD_END
+}
+
+dsb_status dsb_world_get_state(const dsb_world* w, int32_t id, dsb_state* out) {
+    if (!w || !out) return DSB_ERR_NULL;
+    const Body* b = w->body(id);
+    if (!b) return DSB_ERR_BAD_BODY;
+    DSB_GUARD_BEGIN
+    const btMultiBody* mb = b->mb;
+    // processRequestActualStateCommand: the orientation goes through a
+    // quaternion -> matrix -> quaternion round trip.
+    btTransform tr;
+    tr.setOrigin(mb->getBasePos());
+    tr.setRotation(mb->getWorldToBaseRot().inverse());
+    btQuaternion q = tr.getRotation();
+    for (int k = 0; k < 3; ++k) out->pose.position[k] = tr.getOrigin()[k];
+    for (int k = 0; k < 4; ++k) out->pose.orientation[k] = q[k];
+    for (int k = 0; k < 3; ++k) out->linear_velocity[k] = mb->getBaseVel()[k];
+    for (int k = 0; k < 3; ++k) out->angular_velocity[k] = mb->getBaseOmega()[k];
+    return DSB_OK;
+    DSB_GUARD_END
+}
+
+dsb_status dsb_world_contact_count(const dsb_world* w, int32_t id, int32_t* out) {
+    if (!w || !out) return DSB_ERR_NULL;
+    const Body* b = w->body(id);
+    if (!b) return DSB_ERR_BAD_BODY;
+    DSB_GUARD_BEGIN
+    btDispatcher* dispatcher = w->world->getDispatcher();
+    int n = dispatcher->getNumManifolds();
+    int32_t count = 0;
+    for (int i = 0; i < n; ++i) {
+        const btPersistentManifold* m = dispatcher->getManifoldByIndexInternal(i);
+        if (m->getBody0() == b->col || m->getBody1() == b->col) count += m->getNumContacts();
+    }
+    *out = count;
+    return DSB_OK;
+    DSB_GUARD_END
+}
+
+dsb_status dsb_world_contacts(const dsb_world* w, int32_t id, dsb_contact* buf, size_t cap, size_t* n_total) {
+    if (!w || !n_total || (!buf && cap > 0)) return DSB_ERR_NULL;
+    const Body* b = w->body(id);
+    if (!b) return DSB_ERR_BAD_BODY;
+    DSB_GUARD_BEGIN
+    auto index_of = [w](const btCollisionObject* o) -> int32_t {
+        for (size_t i = 0; i < w->bodies.size(); ++i)
+            if (w->bodies[i].col == o) return static_cast<int32_t>(i);
+        return -1;
+    };
+    btDispatcher* dispatcher = w->world->getDispatcher();
+    int n = dispatcher->getNumManifolds();
+    size_t total = 0;
+    for (int i = 0; i < n; ++i) {
+        const btPersistentManifold* m = dispatcher->getManifoldByIndexInternal(i);
+        bool swap;
+        if (m->getBody0() == b->col)
+            swap = false;
+        else if (m->getBody1() == b->col)
+            swap = true;
+        else
+            continue;
+        const btCollisionObject* other = swap ? m->getBody0() : m->getBody1();
+        for (int p = 0; p < m->getNumContacts(); ++p, ++total) {
+            if (total >= cap) continue;
+            const btManifoldPoint& pt = m->getContactPoint(p);
+            dsb_contact& c = buf[total];
+            c.body_a = id;
+            c.body_b = index_of(other);
+            for (int k = 0; k < 3; ++k) {
+                c.normal_on_b[k] = swap ? -pt.m_normalWorldOnB[k] : pt.m_normalWorldOnB[k];
+                c.position_on_a[k] = swap ? pt.getPositionWorldOnB()[k] : pt.getPositionWorldOnA()[k];
+                c.position_on_b[k] = swap ? pt.getPositionWorldOnA()[k] : pt.getPositionWorldOnB()[k];
+            }
+            c.distance = pt.getDistance();
+            c.normal_impulse = pt.getAppliedImpulse();
+        }
+    }
+    *n_total = total;
+    return DSB_OK;
+    DSB_GUARD_END
+}
+
+dsb_status dsb_world_max_linear_speed(const dsb_world* w, double* out) {
+    if (!w || !out) return DSB_ERR_NULL;
+    DSB_GUARD_BEGIN
+    double best = 0;
+    for (const Body& b : w->bodies) {
+        if (!b.mb || !b.dynamic) continue;
+        double s = norm3(b.mb->getBaseVel());
+        if (!(s <= best)) best = s;  // NaN propagates
+    }
+    *out = best;
+    return DSB_OK;
+    DSB_GUARD_END
+}
+
+dsb_status dsb_world_mass_properties(const dsb_world* w, int32_t id, double* mass, double inertia[3]) {
+    if (!w || !mass || !inertia) return DSB_ERR_NULL;
+    const Body* b = w->body(id);
+    if (!b) return DSB_ERR_BAD_BODY;
+    DSB_GUARD_BEGIN
+    *mass = b->mb->getBaseMass();
+    const btVector3& i3 = b->mb->getBaseInertia();
+    for (int k = 0; k < 3; ++k) inertia[k] = i3[k];
+    return DSB_OK;
+    DSB_GUARD_END
+}
+
+dsb_status dsb_world_slot_count(const dsb_world* w, int32_t* out) {
+    if (!w || !out) return DSB_ERR_NULL;
+    *out = static_cast<int32_t>(w->bodies.size());
+    return DSB_OK;
+}
+
+}  // extern "C"

@@ -1,0 +1,230 @@
+//! Status codes, the thread-local last error and the panic guard that every
+//! exported function goes through.
+
+use std::cell::RefCell;
+use std::ffi::{c_char, CString};
+use std::panic::{catch_unwind, AssertUnwindSafe};
+
+/// Major version of the library.
+pub const DRYSTACK_VERSION_MAJOR: u32 = 0;
+/// Minor version of the library.
+pub const DRYSTACK_VERSION_MINOR: u32 = 1;
+/// Patch version of the library.
+pub const DRYSTACK_VERSION_PATCH: u32 = 0;
+/// Version of the C ABI. It changes whenever a signature or struct layout in
+/// this header changes incompatibly; compare it with `drystack_abi_version()`.
+pub const DRYSTACK_ABI_VERSION: u32 = 1;
+
+/// Status of every drystack call. 0 is success; errors are negative. In C the
+/// type is `int32_t`, so unknown values from newer libraries stay representable.
+#[repr(i32)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum drystack_status {
+    /// Success.
+    DRYSTACK_OK = 0,
+    /// A required pointer argument was NULL.
+    DRYSTACK_ERR_NULL_POINTER = -1,
+    /// An argument has an invalid value (NaN, negative mass, degenerate mesh, ...).
+    DRYSTACK_ERR_INVALID_ARGUMENT = -2,
+    /// A caller buffer is shorter than needed.
+    DRYSTACK_ERR_BUFFER_TOO_SMALL = -3,
+    /// An index or action is out of range.
+    DRYSTACK_ERR_OUT_OF_RANGE = -4,
+    /// A file could not be read or written.
+    DRYSTACK_ERR_IO = -5,
+    /// A file's contents could not be understood.
+    DRYSTACK_ERR_PARSE = -6,
+    /// The simulation blew up (NaN state or runaway speed).
+    DRYSTACK_ERR_PHYSICS = -7,
+    /// A placement ran past its simulated-time limit.
+    DRYSTACK_ERR_TIME_LIMIT = -8,
+    /// The call is not valid in the object's current state (e.g. a step after the episode ended).
+    DRYSTACK_ERR_STATE = -9,
+    /// A panic inside the library was caught; the message says where.
+    DRYSTACK_ERR_INTERNAL = -100,
+}
+
+impl drystack_status {
+    /// Every status, for name lookups.
+    pub const ALL: [drystack_status; 11] = [
+        drystack_status::DRYSTACK_OK,
+        drystack_status::DRYSTACK_ERR_NULL_POINTER,
+        drystack_status::DRYSTACK_ERR_INVALID_ARGUMENT,
+        drystack_status::DRYSTACK_ERR_BUFFER_TOO_SMALL,
+        drystack_status::DRYSTACK_ERR_OUT_OF_RANGE,
+        drystack_status::DRYSTACK_ERR_IO,
+        drystack_status::DRYSTACK_ERR_PARSE,
+        drystack_status::DRYSTACK_ERR_PHYSICS,
+        drystack_status::DRYSTACK_ERR_TIME_LIMIT,
+        drystack_status::DRYSTACK_ERR_STATE,
+        drystack_status::DRYSTACK_ERR_INTERNAL,
+    ];
+
+    fn name(self) -> &'static str {
+        match self {
+            drystack_status::DRYSTACK_OK => "DRYSTACK_OK: success\0",
+            drystack_status::DRYSTACK_ERR_NULL_POINTER => {
+                "DRYSTACK_ERR_NULL_POINTER: a required pointer was NULL\0"
+            }
+            drystack_status::DRYSTACK_ERR_INVALID_ARGUMENT => {
+                "DRYSTACK_ERR_INVALID_ARGUMENT: an argument has an invalid value\0"
+            }
+            drystack_status::DRYSTACK_ERR_BUFFER_TOO_SMALL => {
+                "DRYSTACK_ERR_BUFFER_TOO_SMALL: a caller buffer is too short\0"
+            }
+            drystack_status::DRYSTACK_ERR_OUT_OF_RANGE => {
+                "DRYSTACK_ERR_OUT_OF_RANGE: an index or action is out of range\0"
+            }
+            drystack_status::DRYSTACK_ERR_IO => {
+                "DRYSTACK_ERR_IO: a file could not be read or written\0"
+            }
+            drystack_status::DRYSTACK_ERR_PARSE => {
+                "DRYSTACK_ERR_PARSE: a file could not be understood\0"
+            }
+            drystack_status::DRYSTACK_ERR_PHYSICS => {
+                "DRYSTACK_ERR_PHYSICS: the simulation blew up\0"
+            }
+            drystack_status::DRYSTACK_ERR_TIME_LIMIT => {
+                "DRYSTACK_ERR_TIME_LIMIT: a placement exceeded its time limit\0"
+            }
+            drystack_status::DRYSTACK_ERR_STATE => {
+                "DRYSTACK_ERR_STATE: the call is not valid in the current state\0"
+            }
+            drystack_status::DRYSTACK_ERR_INTERNAL => {
+                "DRYSTACK_ERR_INTERNAL: internal error (caught panic)\0"
+            }
+        }
+    }
+}
+
+/// A failed call: its status and message.
+#[derive(Debug)]
+pub(crate) struct Failure {
+    pub status: drystack_status,
+    pub message: String,
+}
+
+impl Failure {
+    pub(crate) fn new(status: drystack_status, message: impl Into<String>) -> Self {
+        Failure {
+            status,
+            message: message.into(),
+        }
+    }
+
+    pub(crate) fn null(what: &str) -> Self {
+        Failure::new(
+            drystack_status::DRYSTACK_ERR_NULL_POINTER,
+            format!("{what} is NULL"),
+        )
+    }
+}
+
+impl From<crate::bullet::PhysicsError> for Failure {
+    fn from(e: crate::bullet::PhysicsError) -> Self {
+        use crate::bullet::PhysicsError as P;
+        let status = match e {
+            P::BlowUp { .. } | P::Engine(_) => drystack_status::DRYSTACK_ERR_PHYSICS,
+            P::TimeLimit { .. } => drystack_status::DRYSTACK_ERR_TIME_LIMIT,
+            _ => drystack_status::DRYSTACK_ERR_INVALID_ARGUMENT,
+        };
+        Failure::new(status, e.to_string())
+    }
+}
+
+thread_local! {
+    static LAST_ERROR: RefCell<CString> = RefCell::new(CString::default());
+}
+
+fn set_last_error(message: &str) {
+    let c = CString::new(message.replace('\0', " ")).unwrap_or_default();
+    LAST_ERROR.with(|e| *e.borrow_mut() = c);
+}
+
+/// Runs an exported function's body: converts its error into a status and a
+/// last-error message, and a panic into `DRYSTACK_ERR_INTERNAL`.
+pub(crate) fn guard(f: impl FnOnce() -> Result<(), Failure>) -> drystack_status {
+    match catch_unwind(AssertUnwindSafe(f)) {
+        Ok(Ok(())) => drystack_status::DRYSTACK_OK,
+        Ok(Err(fail)) => {
+            set_last_error(&fail.message);
+            fail.status
+        }
+        Err(payload) => {
+            let what = payload
+                .downcast_ref::<&str>()
+                .map(|s| s.to_string())
+                .or_else(|| payload.downcast_ref::<String>().cloned())
+                .unwrap_or_else(|| "unknown panic".into());
+            set_last_error(&format!("internal error: {what}"));
+            drystack_status::DRYSTACK_ERR_INTERNAL
+        }
+    }
+}
+
+/// The message of the most recent failed call on this thread, or "" if none
+/// failed yet. The pointer stays valid until the next failing call on this
+/// thread; copy the text to keep it. Never NULL.
+#[no_mangle]
+pub extern "C" fn drystack_last_error() -> *const c_char {
+    LAST_ERROR.with(|e| e.borrow().as_ptr())
+}
+
+/// A static, NUL-terminated description of a status code ("unknown status"
+/// for values this library does not define). Never NULL.
+#[no_mangle]
+pub extern "C" fn drystack_status_str(status: i32) -> *const c_char {
+    let s = drystack_status::ALL
+        .iter()
+        .find(|s| **s as i32 == status)
+        .map_or("unknown status\0", |s| s.name());
+    s.as_ptr().cast()
+}
+
+/// The library version, "MAJOR.MINOR.PATCH", static and NUL-terminated.
+#[no_mangle]
+pub extern "C" fn drystack_version() -> *const c_char {
+    concat!(env!("CARGO_PKG_VERSION"), "\0").as_ptr().cast()
+}
+
+/// The C ABI version the library was built with (`DRYSTACK_ABI_VERSION`).
+#[no_mangle]
+pub extern "C" fn drystack_abi_version() -> u32 {
+    DRYSTACK_ABI_VERSION
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::ffi::CStr;
+
+    #[test]
+    fn version_constants_match_cargo() {
+        let v =
+            format!("{DRYSTACK_VERSION_MAJOR}.{DRYSTACK_VERSION_MINOR}.{DRYSTACK_VERSION_PATCH}");
+        assert_eq!(v, env!("CARGO_PKG_VERSION"));
+        // SAFETY: drystack_version returns a static NUL-terminated string.
+        let c = unsafe { CStr::from_ptr(drystack_version()) };
+        assert_eq!(c.to_str().unwrap(), v);
+    }
+
+    #[test]
+    fn panics_become_internal_errors() {
+        let st = guard(|| panic!("boom"));
+        assert_eq!(st, drystack_status::DRYSTACK_ERR_INTERNAL);
+        // SAFETY: last_error returns a valid NUL-terminated thread-local string.
+        let msg = unsafe { CStr::from_ptr(drystack_last_error()) };
+        assert!(msg.to_str().unwrap().contains("boom"));
+    }
+
+    #[test]
+    fn every_status_has_a_distinct_name() {
+        let mut names = std::collections::HashSet::new();
+        for s in drystack_status::ALL {
+            assert!(names.insert(s.name()));
+        }
+        // SAFETY: status_str returns a static NUL-terminated string.
+        let unknown = unsafe { CStr::from_ptr(drystack_status_str(12345)) };
+        assert_eq!(unknown.to_str().unwrap(), "unknown status");
+    }
+}

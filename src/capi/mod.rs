@@ -1,0 +1,23 @@
+//! The C ABI. Every exported function starts with `drystack_`, returns a
+//! [`drystack_status`] (0 = OK, negative = error) and writes results through
+//! out-parameters. Each body runs inside one `catch_unwind` guard, so no
+//! panic crosses the boundary; after a failure, [`drystack_last_error`] gives
+//! a message for the calling thread.
+//!
+//! Buffers are owned by the caller and passed as a pointer plus a length.
+//! A handle is used from one thread at a time.
+//!
+//! The header `include/drystack.h` is generated from this module by cbindgen
+//! (`make header`); a test fails when the two drift apart.
+#![allow(unsafe_code)]
+#![allow(non_camel_case_types)]
+
+mod guard;
+mod physics;
+
+pub use guard::{
+    drystack_abi_version, drystack_last_error, drystack_status, drystack_status_str,
+    drystack_version, DRYSTACK_ABI_VERSION, DRYSTACK_VERSION_MAJOR, DRYSTACK_VERSION_MINOR,
+    DRYSTACK_VERSION_PATCH,
+};
+pub use physics::{drystack_drop, drystack_drop_result, drystack_pose};

@@ -1,0 +1,3 @@
+//! The stacking environment: maps of the scene and where a rock goes.
+
+pub mod observe;

@@ -1,0 +1,161 @@
+//! Elevation maps made by rasterising rock meshes directly (a z-buffer over
+//! triangles; no camera, no GPU).
+//!
+//! # Pixel rule
+//! Pixel (i, j) of a map is sampled at one point, x = x0 + (i + s_x)·p,
+//! y = y0 + (j + s_y)·p, with rows i along x and columns j along y, and
+//! (s_x, s_y) a fixed sample offset in pixels. A triangle covers a pixel when
+//! the sample point lies inside its xy projection or on its boundary; the map
+//! keeps the highest (overhead) or lowest (bottom view) surface point over
+//! each covered sample point.
+//!
+//! The original renders with PyBullet's TinyRenderer, which samples each
+//! pixel at an integer screen coordinate, i.e. at a pixel corner, not its
+//! centre. After PyBullet's row flip (and the object map's column flip) the
+//! object map samples at (i + 1, j + 1)·p from its corner. Using the same
+//! points ([`OBJECT_SAMPLE_OFFSET`]) matches the recorded object maps to a
+//! mean of about 3e-5 m; sampling at pixel centres instead shifts the map by
+//! half a pixel and misses them by about 1.4e-3 m on sloped surfaces.
+
+use crate::rock::TriMesh;
+
+/// Pixel size of the thesis's maps, m (0.125 m / 32 px).
+pub const PIXEL_SIZE: f64 = 0.125 / 32.0;
+/// Side of the object map, px.
+pub const OBJECT_PIXELS: usize = 32;
+/// Half the side of the object map, m: the object map's centre is the rock's centre of mass.
+pub const OBJECT_HALF_SIZE: f64 = OBJECT_PIXELS as f64 * PIXEL_SIZE / 2.0;
+/// Sample offset of the object map, px: where the original's renderer samples.
+pub const OBJECT_SAMPLE_OFFSET: [f64; 2] = [1.0, 1.0];
+/// Sample offset of a pixel centre, px.
+pub const CENTRE_SAMPLE_OFFSET: [f64; 2] = [0.5, 0.5];
+/// Object-map values at or below this (m) count as "not covered" in the placing formula.
+pub const COVER_THRESHOLD: f64 = 1e-4;
+
+/// Which surface a rasterisation keeps.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Surface {
+    /// The highest point over each pixel (the view from above).
+    Top,
+    /// The lowest point under each pixel (the view from below).
+    Bottom,
+}
+
+/// A regular grid of sample points: `rows × cols` square pixels of side
+/// `pixel` (m), corner at `origin` (m), sampled at `origin + (i + offset)·pixel`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Grid {
+    /// World (x, y) of the corner of pixel (0, 0), m.
+    pub origin: [f64; 2],
+    /// Pixel side, m.
+    pub pixel: f64,
+    /// Rows (along x).
+    pub rows: usize,
+    /// Columns (along y).
+    pub cols: usize,
+    /// Sample point inside each pixel, in pixels from its low corner.
+    pub offset: [f64; 2],
+}
+
+/// Rasterises triangles (world coordinates, m) onto `grid`. Uncovered
+/// pixels are `None`; row-major, rows along x.
+pub fn rasterize(
+    vertices: &[[f64; 3]],
+    triangles: &[[u32; 3]],
+    grid: &Grid,
+    surface: Surface,
+) -> Vec<Option<f64>> {
+    let Grid {
+        rows, cols, pixel, ..
+    } = *grid;
+    let origin = [
+        grid.origin[0] + grid.offset[0] * pixel,
+        grid.origin[1] + grid.offset[1] * pixel,
+    ];
+    let mut out: Vec<Option<f64>> = vec![None; rows * cols];
+    for t in triangles {
+        let [a, b, c] = t.map(|i| vertices[i as usize]);
+        // Signed double area in xy; zero-area (vertical) triangles hold no surface point
+        // that the neighbouring faces do not also give.
+        let area = (b[0] - a[0]) * (c[1] - a[1]) - (c[0] - a[0]) * (b[1] - a[1]);
+        if area == 0.0 {
+            continue;
+        }
+        let xmin = a[0].min(b[0]).min(c[0]);
+        let xmax = a[0].max(b[0]).max(c[0]);
+        let ymin = a[1].min(b[1]).min(c[1]);
+        let ymax = a[1].max(b[1]).max(c[1]);
+        // Sample points i·p + origin within [xmin, xmax] (origin includes the offset).
+        let i0 = ((xmin - origin[0]) / pixel).ceil().max(0.0) as usize;
+        let i1 = ((xmax - origin[0]) / pixel).floor();
+        let j0 = ((ymin - origin[1]) / pixel).ceil().max(0.0) as usize;
+        let j1 = ((ymax - origin[1]) / pixel).floor();
+        if i1 < 0.0 || j1 < 0.0 {
+            continue;
+        }
+        let i1 = (i1 as usize).min(rows.saturating_sub(1));
+        let j1 = (j1 as usize).min(cols.saturating_sub(1));
+        for i in i0..=i1 {
+            let x = origin[0] + i as f64 * pixel;
+            for j in j0..=j1 {
+                let y = origin[1] + j as f64 * pixel;
+                let w0 = (b[0] - x) * (c[1] - y) - (c[0] - x) * (b[1] - y);
+                let w1 = (c[0] - x) * (a[1] - y) - (a[0] - x) * (c[1] - y);
+                let w2 = (a[0] - x) * (b[1] - y) - (b[0] - x) * (a[1] - y);
+                let inside = if area > 0.0 {
+                    w0 >= 0.0 && w1 >= 0.0 && w2 >= 0.0
+                } else {
+                    w0 <= 0.0 && w1 <= 0.0 && w2 <= 0.0
+                };
+                if !inside {
+                    continue;
+                }
+                let z = (w0 * a[2] + w1 * b[2] + w2 * c[2]) / area;
+                let cell = &mut out[i * cols + j];
+                *cell = Some(match (*cell, surface) {
+                    (None, _) => z,
+                    (Some(o), Surface::Top) => o.max(z),
+                    (Some(o), Surface::Bottom) => o.min(z),
+                });
+            }
+        }
+    }
+    out
+}
+
+/// The object map: the rock seen from below at its spawn pose (identity
+/// orientation), 32 × 32 px, row-major with rows along x, sampled at the
+/// original's points ([`OBJECT_SAMPLE_OFFSET`]).
+///
+/// As in the original, the map is centred on the mesh frame's origin (the
+/// URDF link frame that `loadURDF` spawns), not on the centre of mass, and
+/// pixel (k, l) holds `0.0625 − z_bottom` m, the depth of the pixel's bottom
+/// point below the plane 0.0625 m above that origin; 0 where the rock does
+/// not cover the pixel. The placing formula then gives the pose of the centre
+/// of mass, so a rock whose centre of mass is off the mesh origin is placed
+/// off by that offset: this is the reference's behaviour, kept for parity.
+pub fn object_map(mesh: &TriMesh) -> Vec<f64> {
+    let grid = Grid {
+        origin: [-OBJECT_HALF_SIZE, -OBJECT_HALF_SIZE],
+        pixel: PIXEL_SIZE,
+        rows: OBJECT_PIXELS,
+        cols: OBJECT_PIXELS,
+        offset: OBJECT_SAMPLE_OFFSET,
+    };
+    rasterize(&mesh.vertices, &mesh.triangles, &grid, Surface::Bottom)
+        .into_iter()
+        .map(|z| z.map_or(0.0, |z| (OBJECT_HALF_SIZE - z).max(0.0)))
+        .collect()
+}
+
+/// The centre-of-mass height at which the original places a rock with
+/// object map `object` on empty ground: the placing formula `max(o + n) − 0.0625` over covered
+/// pixels, with o = 0 (m). `None` when no pixel is covered.
+pub fn placing_height_on_ground(object: &[f64]) -> Option<f64> {
+    object
+        .iter()
+        .copied()
+        .filter(|&n| n > COVER_THRESHOLD)
+        .reduce(f64::max)
+        .map(|n| n - OBJECT_HALF_SIZE)
+}
