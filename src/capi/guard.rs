@@ -46,7 +46,7 @@ pub enum drystack_status {
 
 impl drystack_status {
     /// Every status, for name lookups.
-    pub const ALL: [drystack_status; 11] = [
+    pub(crate) const ALL: [drystack_status; 11] = [
         drystack_status::DRYSTACK_OK,
         drystack_status::DRYSTACK_ERR_NULL_POINTER,
         drystack_status::DRYSTACK_ERR_INVALID_ARGUMENT,

@@ -1,0 +1,116 @@
+/* Version, status strings, the last-error message and the drop call's
+ * error paths, through the C ABI. */
+#include "drystack.h"
+#include "check.h"
+
+#include <math.h>
+
+/* A 8 x 5 x 3 cm box centred at the origin, 12 triangles, outward. */
+static const double BOX_V[8 * 3] = {
+    -0.04, -0.025, -0.015, 0.04, -0.025, -0.015, -0.04, 0.025, -0.015, 0.04, 0.025, -0.015,
+    -0.04, -0.025, 0.015,  0.04, -0.025, 0.015,  -0.04, 0.025, 0.015,  0.04, 0.025, 0.015,
+};
+static const uint32_t BOX_T[12 * 3] = {
+    0, 2, 3, 0, 3, 1, 4, 5, 7, 4, 7, 6, 0, 1, 5, 0, 5, 4,
+    2, 6, 7, 2, 7, 3, 0, 4, 6, 0, 6, 2, 1, 3, 7, 1, 7, 5,
+};
+
+static void test_version(void) {
+    char expected[32];
+    snprintf(expected, sizeof expected, "%d.%d.%d", DRYSTACK_VERSION_MAJOR, DRYSTACK_VERSION_MINOR,
+             DRYSTACK_VERSION_PATCH);
+    CHECK(strcmp(drystack_version(), expected) == 0);
+    CHECK(drystack_abi_version() == DRYSTACK_ABI_VERSION);
+}
+
+static void test_status_strings(void) {
+    const int32_t codes[] = {DRYSTACK_OK, DRYSTACK_ERR_NULL_POINTER, DRYSTACK_ERR_INVALID_ARGUMENT,
+                             DRYSTACK_ERR_BUFFER_TOO_SMALL, DRYSTACK_ERR_OUT_OF_RANGE, DRYSTACK_ERR_IO,
+                             DRYSTACK_ERR_PARSE, DRYSTACK_ERR_PHYSICS, DRYSTACK_ERR_TIME_LIMIT,
+                             DRYSTACK_ERR_STATE, DRYSTACK_ERR_INTERNAL};
+    size_t n = sizeof codes / sizeof codes[0];
+    for (size_t i = 0; i < n; ++i) {
+        const char* s = drystack_status_str(codes[i]);
+        CHECK(s != NULL);
+        CHECK(strncmp(s, "DRYSTACK_", 9) == 0);
+        for (size_t k = 0; k < i; ++k) CHECK(strcmp(s, drystack_status_str(codes[k])) != 0);
+    }
+    CHECK(strcmp(drystack_status_str(DRYSTACK_OK), "DRYSTACK_OK: success") == 0);
+    CHECK(strcmp(drystack_status_str(12345), "unknown status") == 0);
+    CHECK(strcmp(drystack_status_str(-12345), "unknown status") == 0);
+}
+
+static void test_drop_errors(void) {
+    drystack_drop_result r;
+    memset(&r, 0x5a, sizeof r);
+    const drystack_drop_result untouched = r;
+    const double com[3] = {0, 0, 0};
+
+    CHECK_STATUS(drystack_drop(BOX_V, 8, BOX_T, 12, 0.3, com, 0.6, 0.25, 0.25, NULL, NULL),
+                 DRYSTACK_ERR_NULL_POINTER);
+    CHECK(strstr(drystack_last_error(), "out") != NULL);
+    CHECK_STATUS(drystack_drop(NULL, 8, BOX_T, 12, 0.3, com, 0.6, 0.25, 0.25, NULL, &r),
+                 DRYSTACK_ERR_NULL_POINTER);
+    CHECK(strstr(drystack_last_error(), "vertices") != NULL);
+    CHECK_STATUS(drystack_drop(BOX_V, 8, BOX_T, 12, 0.3, NULL, 0.6, 0.25, 0.25, NULL, &r),
+                 DRYSTACK_ERR_NULL_POINTER);
+    /* NaN and non-positive mass */
+    CHECK_STATUS(drystack_drop(BOX_V, 8, BOX_T, 12, NAN, com, 0.6, 0.25, 0.25, NULL, &r),
+                 DRYSTACK_ERR_INVALID_ARGUMENT);
+    CHECK_STATUS(drystack_drop(BOX_V, 8, BOX_T, 12, -1.0, com, 0.6, 0.25, 0.25, NULL, &r),
+                 DRYSTACK_ERR_INVALID_ARGUMENT);
+    CHECK(strstr(drystack_last_error(), "mass") != NULL);
+    /* a NaN vertex */
+    double bad_v[8 * 3];
+    memcpy(bad_v, BOX_V, sizeof bad_v);
+    bad_v[4] = NAN;
+    CHECK_STATUS(drystack_drop(bad_v, 8, BOX_T, 12, 0.3, com, 0.6, 0.25, 0.25, NULL, &r),
+                 DRYSTACK_ERR_INVALID_ARGUMENT);
+    /* a triangle index past the vertices */
+    uint32_t bad_t[12 * 3];
+    memcpy(bad_t, BOX_T, sizeof bad_t);
+    bad_t[5] = 8;
+    CHECK_STATUS(drystack_drop(BOX_V, 8, bad_t, 12, 0.3, com, 0.6, 0.25, 0.25, NULL, &r),
+                 DRYSTACK_ERR_INVALID_ARGUMENT);
+    CHECK(strstr(drystack_last_error(), "out of range") != NULL);
+    /* a flat (degenerate) mesh: every z = 0 */
+    double flat[8 * 3];
+    memcpy(flat, BOX_V, sizeof flat);
+    for (int i = 0; i < 8; ++i) flat[3 * i + 2] = 0.0;
+    CHECK_STATUS(drystack_drop(flat, 8, BOX_T, 12, 0.3, com, 0.6, 0.25, 0.25, NULL, &r),
+                 DRYSTACK_ERR_INVALID_ARGUMENT);
+    CHECK(strstr(drystack_last_error(), "degenerate") != NULL);
+    /* an infinite z */
+    double z = INFINITY;
+    CHECK_STATUS(drystack_drop(BOX_V, 8, BOX_T, 12, 0.3, com, 0.6, 0.25, 0.25, &z, &r),
+                 DRYSTACK_ERR_INVALID_ARGUMENT);
+    /* nothing was written on failure */
+    CHECK(memcmp(&r, &untouched, sizeof r) == 0);
+}
+
+static void test_drop_box(void) {
+    const double com[3] = {0, 0, 0};
+    const double mass = 2400.0 * 0.08 * 0.05 * 0.03;
+    drystack_drop_result r;
+    CHECK_STATUS(drystack_drop(BOX_V, 8, BOX_T, 12, mass, com, 0.6, 0.25, 0.25, NULL, &r), DRYSTACK_OK);
+    /* It starts touching the ground: z = half height, and rests flat there. */
+    CHECK(fabs(r.placing_pose.position[2] - 0.015) < 1e-12);
+    CHECK(fabs(r.final_pose.position[0] - 0.25) < 1e-3);
+    CHECK(fabs(r.final_pose.position[1] - 0.25) < 1e-3);
+    CHECK(fabs(r.final_pose.position[2] - 0.015) < 1e-3);
+    CHECK(fabs(r.final_pose.orientation_xyzw[3]) > 0.999);
+    CHECK(r.steps_controlled >= 1);
+    CHECK(r.final_contacts >= 1);
+    /* The same drop twice gives the same result, bit for bit. */
+    drystack_drop_result again;
+    CHECK_STATUS(drystack_drop(BOX_V, 8, BOX_T, 12, mass, com, 0.6, 0.25, 0.25, NULL, &again), DRYSTACK_OK);
+    CHECK(memcmp(&r, &again, sizeof r) == 0);
+}
+
+int main(void) {
+    test_version();
+    test_status_strings();
+    test_drop_errors();
+    test_drop_box();
+    return finish("test_basic");
+}

@@ -1,0 +1,223 @@
+//! The `drystack` command line: `drop` against the PyBullet fixtures, and its
+//! errors.
+
+mod common;
+
+use common::*;
+use std::process::Command;
+
+fn drystack(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_drystack"))
+        .args(args)
+        .output()
+        .expect("run drystack")
+}
+
+#[test]
+fn drop_of_a_reference_urdf_ends_where_pybullet_ends() {
+    let Some(drops) = load_json("single_drop.json") else {
+        return;
+    };
+    let dir = fixtures_dir().unwrap();
+    for e in drops["rocks"].as_array().unwrap().iter().step_by(4) {
+        let name = e["name"].as_str().unwrap();
+        let urdf = dir.join("rocks").join(format!("{name}.urdf"));
+        let out = drystack(&[
+            "drop",
+            "--urdf",
+            urdf.to_str().unwrap(),
+            "--x",
+            "0.25",
+            "--y",
+            "0.25",
+            "--json",
+        ]);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("one JSON object");
+        // Without --z the height comes from the object map, within the original's quantisation.
+        let z = v["placing_pose"]["position"][2].as_f64().unwrap();
+        let z_ref = e["placing_pose"]["position"][2].as_f64().unwrap();
+        assert!((z - z_ref).abs() <= 1e-4, "{name}: z {z} vs {z_ref}");
+        // From the fixture's exact z, the end is PyBullet's, bit for bit.
+        let zs = format!("{z_ref:?}");
+        let out = drystack(&[
+            "drop",
+            "--urdf",
+            urdf.to_str().unwrap(),
+            "--x",
+            "0.25",
+            "--y",
+            "0.25",
+            "--z",
+            &zs,
+            "--json",
+        ]);
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("one JSON object");
+        assert_eq!(
+            v["final_pose"]["position"], e["final_pose"]["position"],
+            "{name}"
+        );
+        assert_eq!(
+            v["final_pose"]["orientation_xyzw"], e["final_pose"]["orientation_xyzw"],
+            "{name}"
+        );
+        assert_eq!(v["steps_controlled"], e["steps_controlled"], "{name}");
+        assert_eq!(v["steps_free"], e["steps_free"], "{name}");
+        assert_eq!(
+            v["pose_after_controlled"], e["pose_after_controlled"],
+            "{name}"
+        );
+    }
+}
+
+#[test]
+fn drop_of_an_obj_with_mass_and_com_matches_the_urdf_drop() {
+    let Some(drops) = load_json("single_drop.json") else {
+        return;
+    };
+    let dir = fixtures_dir().unwrap();
+    let e = &drops["rocks"][3];
+    let name = e["name"].as_str().unwrap();
+    let obj = dir.join("rocks").join(format!("{name}.obj"));
+    let urdf = dir.join("rocks").join(format!("{name}.urdf"));
+    let c = vec3(&e["urdf"]["com_xyz"]);
+    let com = format!("{:?},{:?},{:?}", c[0], c[1], c[2]);
+    let mass = format!("{:?}", e["urdf"]["mass"].as_f64().unwrap());
+    let a = drystack(&[
+        "drop",
+        "--obj",
+        obj.to_str().unwrap(),
+        "--mass",
+        &mass,
+        "--com",
+        &com,
+        "--x",
+        "0.25",
+        "--y",
+        "0.25",
+        "--json",
+    ]);
+    let b = drystack(&[
+        "drop",
+        "--urdf",
+        urdf.to_str().unwrap(),
+        "--x",
+        "0.25",
+        "--y",
+        "0.25",
+        "--json",
+    ]);
+    assert!(a.status.success(), "{}", String::from_utf8_lossy(&a.stderr));
+    assert_eq!(a.stdout, b.stdout);
+}
+
+#[test]
+fn drop_errors_name_the_problem_and_exit_non_zero() {
+    let out = drystack(&[
+        "drop",
+        "--urdf",
+        "/nonexistent/rock.urdf",
+        "--x",
+        "0.25",
+        "--y",
+        "0.25",
+    ]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("/nonexistent/rock.urdf"), "{err}");
+
+    let dir = std::env::temp_dir().join(format!("drystack-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let bad = dir.join("bad.obj");
+    std::fs::write(&bad, "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 7\n").unwrap();
+    let out = drystack(&[
+        "drop",
+        "--obj",
+        bad.to_str().unwrap(),
+        "--mass",
+        "1",
+        "--com",
+        "0,0,0",
+        "--x",
+        "0",
+        "--y",
+        "0",
+    ]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("bad.obj:4:"), "{err}");
+
+    let flat = dir.join("flat.obj");
+    std::fs::write(
+        &flat,
+        "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nf 1 2 3\nf 2 4 3\n",
+    )
+    .unwrap();
+    let out = drystack(&[
+        "drop",
+        "--obj",
+        flat.to_str().unwrap(),
+        "--mass",
+        "1",
+        "--com",
+        "0,0,0",
+        "--x",
+        "0",
+        "--y",
+        "0",
+        "--z",
+        "0.1",
+    ]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("degenerate"));
+
+    let out = drystack(&[
+        "drop",
+        "--obj",
+        flat.to_str().unwrap(),
+        "--mass",
+        "1",
+        "--com",
+        "0,0",
+        "--x",
+        "0",
+        "--y",
+        "0",
+    ]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("X,Y,Z"));
+
+    let out = drystack(&[
+        "drop",
+        "--obj",
+        flat.to_str().unwrap(),
+        "--x",
+        "0",
+        "--y",
+        "0",
+    ]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--mass"));
+}
+
+#[test]
+fn demo_prints_both_tables() {
+    let out = drystack(&["demo"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let s = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        s.contains("dropped alone") && s.contains("one after another"),
+        "{s}"
+    );
+    for shape in ["box", "octahedron", "wedge", "tilted box"] {
+        assert!(s.matches(shape).count() >= 2, "{shape} missing:\n{s}");
+    }
+}

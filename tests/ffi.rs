@@ -1,0 +1,86 @@
+//! Builds the C and C++ programs in `ffi-tests/` against `include/drystack.h`
+//! and the cdylib cargo built for this test run, and runs them.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn lib_dir() -> PathBuf {
+    // Integration tests run from target/<profile>/deps, where cargo also puts
+    // the crate's cdylib (libdrystack.so) for this build.
+    let exe = std::env::current_exe().expect("test executable path");
+    let deps = exe.parent().expect("deps dir").to_path_buf();
+    assert!(
+        deps.join("libdrystack.so").is_file(),
+        "libdrystack.so not found in {}; cargo builds the cdylib alongside the tests",
+        deps.display()
+    );
+    deps
+}
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn out_dir() -> PathBuf {
+    let d = std::env::temp_dir().join(format!("drystack-ffi-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// Compiles `source` with `compiler` and `flags`, links the library, runs it,
+/// and returns its standard output.
+fn build_and_run(compiler: &str, flags: &[&str], source: &str, link: bool) -> String {
+    let lib = lib_dir();
+    let exe = out_dir().join(Path::new(source).file_stem().unwrap());
+    let mut cmd = Command::new(compiler);
+    cmd.args(flags)
+        .arg("-I")
+        .arg(root().join("include"))
+        .arg("-I")
+        .arg(root().join("ffi-tests"))
+        .arg(root().join("ffi-tests").join(source))
+        .arg("-o")
+        .arg(&exe);
+    if link {
+        cmd.arg(format!("-L{}", lib.display()))
+            .arg(format!("-Wl,-rpath,{}", lib.display()))
+            .arg("-ldrystack")
+            .arg("-lm");
+    }
+    let out = cmd
+        .output()
+        .unwrap_or_else(|e| panic!("cannot run {compiler}: {e} (install gcc/g++)"));
+    assert!(
+        out.status.success(),
+        "{compiler} failed on {source}:\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let run = Command::new(&exe).output().expect("run the ffi test");
+    let stdout = String::from_utf8_lossy(&run.stdout).to_string();
+    assert!(
+        run.status.success(),
+        "{source} failed:\n{stdout}\n{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    stdout
+}
+
+const C_FLAGS: &[&str] = &["-std=c11", "-Wall", "-Wextra", "-Werror", "-pedantic"];
+const CXX_FLAGS: &[&str] = &["-std=c++17", "-Wall", "-Wextra", "-Werror", "-pedantic"];
+
+#[test]
+fn header_compiles_as_c11() {
+    build_and_run("cc", C_FLAGS, "header_c.c", true);
+}
+
+#[test]
+fn header_compiles_as_cxx17_with_matching_layout() {
+    let out = build_and_run("c++", CXX_FLAGS, "header_cpp.cpp", true);
+    assert!(out.contains("0 failed"), "{out}");
+}
+
+#[test]
+fn c_basic_version_status_and_errors() {
+    let out = build_and_run("cc", C_FLAGS, "test_basic.c", true);
+    assert!(out.contains(", 0 failed"), "{out}");
+}
