@@ -2,7 +2,9 @@
 
 use clap::Subcommand;
 use drystack::bullet::{HullBody, PhysicsSettings, PlaceSettings, Pose, World};
+use drystack::rock::read_urdf;
 use drystack::single_drop::SPAWN_POSITION;
+use std::path::Path;
 use std::time::Instant;
 
 /// PyBullet 3.2.7's mean `stepSimulation` time on a 2-core machine like this
@@ -15,11 +17,14 @@ pub enum BenchCommand {
     /// Mean time of one physics step with 1, 10 and 30 resting rocks, beside PyBullet's.
     Physics {
         /// Steps timed per scene.
-        #[arg(long, default_value_t = 300)]
+        #[arg(long, default_value_t = 100)]
         steps: usize,
         /// Solver iterations (50 = exact mode).
         #[arg(long, default_value_t = 50)]
         solver_iterations: i32,
+        /// Rocks to pile: a folder of URDF + OBJ rocks (e.g. the original's). Default: rock-like shapes made in code.
+        #[arg(long)]
+        rocks: Option<std::path::PathBuf>,
         /// Print one JSON object on the last line as well.
         #[arg(long)]
         json: bool,
@@ -31,8 +36,9 @@ pub fn run(cmd: BenchCommand) -> Result<(), String> {
         BenchCommand::Physics {
             steps,
             solver_iterations,
+            rocks,
             json,
-        } => physics(steps, solver_iterations, json),
+        } => physics(steps, solver_iterations, rocks.as_deref(), json),
     }
 }
 
@@ -78,73 +84,173 @@ fn bench_rock(rng: &mut Rng) -> HullBody {
     }
 }
 
-/// Builds a resting pile of `n` rocks by dropping each above the pile at a
-/// pseudo-random spot of the 0.5 m square, then lets it settle.
-fn resting_pile(n: usize, settings: &PhysicsSettings) -> Result<World, String> {
-    let mut world = World::new(settings.clone()).map_err(|e| e.to_string())?;
-    let mut rng = Rng(0x9E37_79B9_7F4A_7C15 ^ n as u64);
-    let place = PlaceSettings::default();
-    let mut top: f64 = 0.0;
-    for _ in 0..n {
-        let rock = bench_rock(&mut rng);
-        let body = world
-            .add_hull(&rock, Pose::at(SPAWN_POSITION))
-            .map_err(|e| e.to_string())?;
-        let x = 0.15 + 0.2 * rng.next();
-        let y = 0.15 + 0.2 * rng.next();
-        let z = top + 0.07;
-        world
-            .place(body, Pose::at([x, y, z]), &place)
-            .map_err(|e| e.to_string())?;
-        top = world
-            .bodies()
-            .iter()
-            .map(|&b| world.pose(b).map(|p| p.position[2]).unwrap_or(0.0))
-            .fold(0.0, f64::max);
+/// Loads every URDF rock of `dir`, sorted by name.
+fn load_rocks(dir: &Path) -> Result<Vec<HullBody>, String> {
+    let mut paths: Vec<_> = std::fs::read_dir(dir)
+        .map_err(|e| format!("{}: {e}", dir.display()))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "urdf"))
+        .collect();
+    paths.sort();
+    if paths.is_empty() {
+        return Err(format!("{}: no .urdf rocks found", dir.display()));
     }
-    Ok(world)
+    paths
+        .iter()
+        .map(|p| {
+            let r = read_urdf(p).map_err(|e| e.to_string())?;
+            HullBody::from_mesh(
+                &r.mesh.vertices,
+                &r.mesh.triangles,
+                r.mass,
+                r.com,
+                r.friction,
+            )
+            .map_err(|e| format!("{}: {e}", p.display()))
+        })
+        .collect()
 }
 
-fn physics(steps: usize, solver_iterations: i32, json: bool) -> Result<(), String> {
+/// Step times of one scene build: `placing[n]` holds the time of every step
+/// taken while the n-th rock was placed (n rocks in the scene), `resting[n]`
+/// the mean of `resting_steps` steps of the resting n-rock scene, s.
+struct SceneTimes {
+    placing: Vec<Vec<f64>>,
+    resting: Vec<Option<f64>>,
+}
+
+/// Builds a scene of up to `n_max` rocks the way a random policy spreads
+/// them: each is released above whatever lies within 10 cm of a pseudo-random
+/// spot of the 0.375 m square of placements. After the rock counts in
+/// `resting_at`, the resting scene is stepped `resting_steps` more times.
+fn build_scene(
+    seed: u64,
+    n_max: usize,
+    resting_at: &[usize],
+    resting_steps: usize,
+    settings: &PhysicsSettings,
+    pool: Option<&[HullBody]>,
+) -> Result<SceneTimes, String> {
+    let err = |e: drystack::bullet::PhysicsError| e.to_string();
+    let mut world = World::new(settings.clone()).map_err(err)?;
+    let mut rng = Rng(0x9E37_79B9_7F4A_7C15 ^ seed.wrapping_mul(0x1000_0000_01B3));
+    let place = PlaceSettings::default();
+    let mut times = SceneTimes {
+        placing: vec![Vec::new(); n_max + 1],
+        resting: vec![None; n_max + 1],
+    };
+    for n in 1..=n_max {
+        let rock = match pool {
+            Some(p) => p[(rng.next() * p.len() as f64) as usize % p.len()].clone(),
+            None => bench_rock(&mut rng),
+        };
+        let body = world
+            .add_hull(&rock, Pose::at(SPAWN_POSITION))
+            .map_err(err)?;
+        let x = 0.0625 + 0.375 * rng.next();
+        let y = 0.0625 + 0.375 * rng.next();
+        let mut top: f64 = 0.0;
+        for &b in world.bodies() {
+            if b == body {
+                continue;
+            }
+            let p = world.pose(b).map_err(err)?.position;
+            if (p[0] - x).hypot(p[1] - y) < 0.1 {
+                top = top.max(p[2] + 0.03);
+            }
+        }
+        // The observer runs after each step, so consecutive calls bracket one
+        // step plus the procedure's own contact and speed checks.
+        let mut last = Instant::now();
+        let samples = &mut times.placing[n];
+        world
+            .place_observed(body, Pose::at([x, y, top + 0.05]), &place, |_, _| {
+                let now = Instant::now();
+                samples.push((now - last).as_secs_f64());
+                last = now;
+            })
+            .map_err(err)?;
+        if resting_at.contains(&n) {
+            for _ in 0..10 {
+                world.step().map_err(err)?;
+            }
+            let t0 = Instant::now();
+            for _ in 0..resting_steps {
+                world.step().map_err(err)?;
+            }
+            times.resting[n] = Some(t0.elapsed().as_secs_f64() / resting_steps as f64);
+        }
+    }
+    Ok(times)
+}
+
+fn physics(
+    steps: usize,
+    solver_iterations: i32,
+    rocks: Option<&Path>,
+    json: bool,
+) -> Result<(), String> {
     if steps == 0 {
         return Err("--steps must be at least 1".into());
     }
     let settings = PhysicsSettings::with_solver_iterations(solver_iterations);
+    let pool = rocks.map(load_rocks).transpose()?;
+    const SCENES: u64 = 4;
     println!(
-        "drystack bench physics: mean time of one step of a resting pile ({} solver iterations, {} steps each)",
-        solver_iterations, steps
+        "drystack bench physics: {} scenes of up to 30 rocks ({} solver iterations; rocks: {})",
+        SCENES,
+        solver_iterations,
+        rocks.map_or("made in code".to_string(), |p| p.display().to_string())
     );
+    let counts: Vec<usize> = PYBULLET_STEP_S.iter().map(|(n, _)| *n).collect();
+    let mut placing = vec![Vec::new(); 31];
+    let mut resting = vec![Vec::new(); 31];
+    for seed in 0..SCENES {
+        let t = build_scene(seed, 30, &counts, steps, &settings, pool.as_deref())?;
+        for n in 1..=30 {
+            placing[n].extend_from_slice(&t.placing[n]);
+            if let Some(r) = t.resting[n] {
+                resting[n].push(r);
+            }
+        }
+    }
     println!(
-        "{:>6} {:>14} {:>16} {:>10}",
-        "rocks", "drystack", "PyBullet (rec.)", "ratio"
+        "{:>6} {:>16} {:>18} {:>18} {:>8}",
+        "rocks", "resting step", "step in placement", "PyBullet in-ep.", "ratio"
     );
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
     let mut rows = Vec::new();
     for (n, reference) in PYBULLET_STEP_S {
-        let mut world = resting_pile(n, &settings)?;
-        // Warm-up: a few steps so contact caches are in their steady state.
-        for _ in 0..20 {
-            world.step().map_err(|e| e.to_string())?;
-        }
-        let t0 = Instant::now();
-        for _ in 0..steps {
-            world.step().map_err(|e| e.to_string())?;
-        }
-        let mean = t0.elapsed().as_secs_f64() / steps as f64;
-        let ratio = mean / reference;
+        let rest = mean(&resting[n]);
+        let during = mean(&placing[n]);
+        let ratio = during / reference;
         println!(
-            "{:>6} {:>11.1} µs {:>13.1} µs {:>9.2}×",
+            "{:>6} {:>13.1} µs {:>15.1} µs {:>15.1} µs {:>7.2}×",
             n,
-            mean * 1e6,
+            rest * 1e6,
+            during * 1e6,
             reference * 1e6,
             ratio
         );
-        rows.push(serde_json::json!({"rocks": n, "step_s": mean, "pybullet_step_s": reference, "ratio": ratio}));
+        rows.push(serde_json::json!({
+            "rocks": n,
+            "resting_step_s": rest,
+            "placing_step_s": during,
+            "placing_steps_timed": placing[n].len(),
+            "pybullet_step_s": reference,
+            "ratio": ratio,
+        }));
     }
-    println!("ratio = drystack / PyBullet; below 1 is faster. PyBullet's figures are in-episode means from fixtures/timing.json.");
+    println!(
+        "resting: mean of {steps} steps of the settled scene, averaged over scenes; in placement: every step while the\n\
+         n-th rock is placed. ratio = in placement / PyBullet (below 1 is faster). PyBullet: mean stepSimulation time\n\
+         in StackEnv episodes with n rocks in the scene, random policy (fixtures/timing.json). Scenes differ, so\n\
+         the ratio is indicative; `--rocks DIR` with the original's rocks brings the shapes closer."
+    );
     if json {
         println!(
             "{}",
-            serde_json::json!({ "bench": "physics", "solver_iterations": solver_iterations, "rows": rows })
+            serde_json::json!({ "bench": "physics", "solver_iterations": solver_iterations, "scenes": SCENES, "resting_steps": steps, "rows": rows })
         );
     }
     Ok(())
