@@ -27,9 +27,10 @@ fn out_dir() -> PathBuf {
     d
 }
 
-/// Compiles `source` with `compiler` and `flags`, links the library, runs it,
+/// Compiles `source` (relative to the crate root) with `compiler` and `flags`,
+/// links the library, runs the program,
 /// and returns its standard output.
-fn build_and_run(compiler: &str, flags: &[&str], source: &str, link: bool) -> String {
+fn build_and_run(compiler: &str, flags: &[&str], source: &str) -> String {
     let lib = lib_dir();
     let exe = out_dir().join(Path::new(source).file_stem().unwrap());
     let mut cmd = Command::new(compiler);
@@ -38,15 +39,13 @@ fn build_and_run(compiler: &str, flags: &[&str], source: &str, link: bool) -> St
         .arg(root().join("include"))
         .arg("-I")
         .arg(root().join("ffi-tests"))
-        .arg(root().join("ffi-tests").join(source))
+        .arg(root().join(source))
         .arg("-o")
         .arg(&exe);
-    if link {
-        cmd.arg(format!("-L{}", lib.display()))
-            .arg(format!("-Wl,-rpath,{}", lib.display()))
-            .arg("-ldrystack")
-            .arg("-lm");
-    }
+    cmd.arg(format!("-L{}", lib.display()))
+        .arg(format!("-Wl,-rpath,{}", lib.display()))
+        .arg("-ldrystack")
+        .arg("-lm");
     let out = cmd
         .output()
         .unwrap_or_else(|e| panic!("cannot run {compiler}: {e} (install gcc/g++)"));
@@ -70,17 +69,26 @@ const CXX_FLAGS: &[&str] = &["-std=c++17", "-Wall", "-Wextra", "-Werror", "-peda
 
 #[test]
 fn header_compiles_as_c11() {
-    build_and_run("cc", C_FLAGS, "header_c.c", true);
+    build_and_run("cc", C_FLAGS, "ffi-tests/header_c.c");
 }
 
 #[test]
 fn header_compiles_as_cxx17_with_matching_layout() {
-    let out = build_and_run("c++", CXX_FLAGS, "header_cpp.cpp", true);
+    let out = build_and_run("c++", CXX_FLAGS, "ffi-tests/header_cpp.cpp");
     assert!(out.contains("0 failed"), "{out}");
 }
 
 #[test]
 fn c_basic_version_status_and_errors() {
-    let out = build_and_run("cc", C_FLAGS, "test_basic.c", true);
+    let out = build_and_run("cc", C_FLAGS, "ffi-tests/test_basic.c");
     assert!(out.contains(", 0 failed"), "{out}");
+}
+
+#[test]
+fn c_example_controller_runs() {
+    let out = build_and_run("cc", C_FLAGS, "examples/c/drop_rock.c");
+    assert!(
+        out.contains("rests at") && out.contains("DRYSTACK_ERR_INVALID_ARGUMENT"),
+        "{out}"
+    );
 }
