@@ -115,93 +115,61 @@ fn drop_of_an_obj_with_mass_and_com_matches_the_urdf_drop() {
     assert_eq!(a.stdout, b.stdout);
 }
 
+/// Runs `drystack` with whitespace-separated arguments; returns success and stderr.
+fn run_line(line: &str) -> (bool, String) {
+    let args: Vec<&str> = line.split_whitespace().collect();
+    let out = drystack(&args);
+    (
+        out.status.success(),
+        String::from_utf8_lossy(&out.stderr).to_string(),
+    )
+}
+
 #[test]
 fn drop_errors_name_the_problem_and_exit_non_zero() {
-    let out = drystack(&[
-        "drop",
-        "--urdf",
-        "/nonexistent/rock.urdf",
-        "--x",
-        "0.25",
-        "--y",
-        "0.25",
-    ]);
-    assert!(!out.status.success());
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("/nonexistent/rock.urdf"), "{err}");
-
     let dir = std::env::temp_dir().join(format!("drystack-cli-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let bad = dir.join("bad.obj");
     std::fs::write(&bad, "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 7\n").unwrap();
-    let out = drystack(&[
-        "drop",
-        "--obj",
-        bad.to_str().unwrap(),
-        "--mass",
-        "1",
-        "--com",
-        "0,0,0",
-        "--x",
-        "0",
-        "--y",
-        "0",
-    ]);
-    assert!(!out.status.success());
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("bad.obj:4:"), "{err}");
-
     let flat = dir.join("flat.obj");
     std::fs::write(
         &flat,
         "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nf 1 2 3\nf 2 4 3\n",
     )
     .unwrap();
-    let out = drystack(&[
-        "drop",
-        "--obj",
-        flat.to_str().unwrap(),
-        "--mass",
-        "1",
-        "--com",
-        "0,0,0",
-        "--x",
-        "0",
-        "--y",
-        "0",
-        "--z",
-        "0.1",
-    ]);
-    assert!(!out.status.success());
-    assert!(String::from_utf8_lossy(&out.stderr).contains("degenerate"));
-
-    let out = drystack(&[
-        "drop",
-        "--obj",
-        flat.to_str().unwrap(),
-        "--mass",
-        "1",
-        "--com",
-        "0,0",
-        "--x",
-        "0",
-        "--y",
-        "0",
-    ]);
-    assert!(!out.status.success());
-    assert!(String::from_utf8_lossy(&out.stderr).contains("X,Y,Z"));
-
-    let out = drystack(&[
-        "drop",
-        "--obj",
-        flat.to_str().unwrap(),
-        "--x",
-        "0",
-        "--y",
-        "0",
-    ]);
-    assert!(!out.status.success());
-    assert!(String::from_utf8_lossy(&out.stderr).contains("--mass"));
+    let (bad, flat) = (bad.display(), flat.display());
+    let cases = [
+        (
+            "drop --urdf /nonexistent/rock.urdf --x 0.25 --y 0.25".to_string(),
+            "/nonexistent/rock.urdf",
+        ),
+        (
+            format!("drop --obj {bad} --mass 1 --com 0,0,0 --x 0 --y 0"),
+            "bad.obj:4:",
+        ),
+        (
+            format!("drop --obj {flat} --mass 1 --com 0,0,0 --x 0 --y 0 --z 0.1"),
+            "degenerate",
+        ),
+        (
+            format!("drop --obj {flat} --mass 1 --com 0,0 --x 0 --y 0"),
+            "X,Y,Z",
+        ),
+        (format!("drop --obj {flat} --x 0 --y 0"), "--mass"),
+        (
+            format!("drop --obj {flat} --mass -2 --com 0,0,0 --x 0 --y 0 --z 0.1"),
+            "mass",
+        ),
+        (
+            format!("drop --obj {flat} --mass 1 --com 0,0,0 --x nan --y 0"),
+            "finite",
+        ),
+    ];
+    for (line, expected) in cases {
+        let (ok, err) = run_line(&line);
+        assert!(!ok, "{line} should fail");
+        assert!(err.contains(expected), "{line}: {err}");
+    }
 }
 
 #[test]

@@ -42,7 +42,7 @@ struct DropArgs {
     #[arg(long)]
     urdf: Option<PathBuf>,
     /// Mass, kg (with --obj).
-    #[arg(long, requires = "obj")]
+    #[arg(long, requires = "obj", allow_hyphen_values = true)]
     mass: Option<f64>,
     /// Centre of mass in the mesh frame, m, as X,Y,Z (with --obj).
     #[arg(long, requires = "obj", value_parser = parse_vec3, allow_hyphen_values = true)]
@@ -57,7 +57,7 @@ struct DropArgs {
     #[arg(long, allow_hyphen_values = true)]
     z: Option<f64>,
     /// Lateral friction (default 0.6, or the URDF's value).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     friction: Option<f64>,
     /// Solver iterations (50 = PyBullet's exact mode).
     #[arg(long, default_value_t = 50)]
