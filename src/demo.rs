@@ -7,31 +7,7 @@ use crate::single_drop::{drop_on_ground, RockSpec, SPAWN_POSITION};
 
 /// A box with half extents `h` (m), centred at the origin.
 pub fn box_mesh(h: [f64; 3]) -> TriMesh {
-    let mut vertices = Vec::new();
-    for i in 0..8 {
-        vertices.push([
-            if i & 1 == 0 { -h[0] } else { h[0] },
-            if i & 2 == 0 { -h[1] } else { h[1] },
-            if i & 4 == 0 { -h[2] } else { h[2] },
-        ]);
-    }
-    let quads = [
-        [0, 2, 3, 1],
-        [4, 5, 7, 6],
-        [0, 1, 5, 4],
-        [2, 6, 7, 3],
-        [0, 4, 6, 2],
-        [1, 3, 7, 5],
-    ];
-    let mut triangles = Vec::new();
-    for q in quads {
-        triangles.push([q[0], q[1], q[2]]);
-        triangles.push([q[0], q[2], q[3]]);
-    }
-    TriMesh {
-        vertices,
-        triangles,
-    }
+    TriMesh::cuboid(h)
 }
 
 /// A regular octahedron with vertices at distance `r` (m) on the axes,

@@ -11,6 +11,36 @@ pub struct TriMesh {
 }
 
 impl TriMesh {
+    /// A box with half extents `h` (m), centred at the origin: 8 vertices,
+    /// 12 outward triangles.
+    pub fn cuboid(h: [f64; 3]) -> TriMesh {
+        let vertices = (0..8)
+            .map(|i| {
+                [
+                    if i & 1 == 0 { -h[0] } else { h[0] },
+                    if i & 2 == 0 { -h[1] } else { h[1] },
+                    if i & 4 == 0 { -h[2] } else { h[2] },
+                ]
+            })
+            .collect();
+        let quads = [
+            [0, 2, 3, 1],
+            [4, 5, 7, 6],
+            [0, 1, 5, 4],
+            [2, 6, 7, 3],
+            [0, 4, 6, 2],
+            [1, 3, 7, 5],
+        ];
+        let triangles = quads
+            .iter()
+            .flat_map(|q| [[q[0], q[1], q[2]], [q[0], q[2], q[3]]])
+            .collect();
+        TriMesh {
+            vertices,
+            triangles,
+        }
+    }
+
     /// Smallest and largest coordinate along each axis, m.
     pub fn bounds(&self) -> ([f64; 3], [f64; 3]) {
         let mut lo = [f64::INFINITY; 3];
@@ -31,6 +61,77 @@ impl TriMesh {
                 .vertices
                 .iter()
                 .map(|v| [v[0] + offset[0], v[1] + offset[1], v[2] + offset[2]])
+                .collect(),
+            triangles: self.triangles.clone(),
+        }
+    }
+}
+
+impl TriMesh {
+    /// True when every edge is shared by exactly two triangles with opposite
+    /// directions (a closed, consistently oriented surface).
+    pub fn is_closed(&self) -> bool {
+        use std::collections::HashMap;
+        let mut count: HashMap<(u32, u32), i32> = HashMap::new();
+        for t in &self.triangles {
+            for (a, b) in [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])] {
+                *count.entry((a, b)).or_insert(0) += 1;
+            }
+        }
+        !count.is_empty()
+            && count
+                .iter()
+                .all(|(&(a, b), &n)| n == 1 && count.get(&(b, a)) == Some(&1))
+    }
+
+    /// Signed volume, m³ (positive for outward triangles).
+    pub fn signed_volume(&self) -> f64 {
+        self.triangles
+            .iter()
+            .map(|t| {
+                let [a, b, c] = t.map(|i| nalgebra::Vector3::from(self.vertices[i as usize]));
+                a.dot(&b.cross(&c)) / 6.0
+            })
+            .sum()
+    }
+
+    /// Unit outward normal of each triangle (zero for a degenerate one).
+    pub fn face_normals(&self) -> Vec<[f64; 3]> {
+        self.triangles
+            .iter()
+            .map(|t| {
+                let [a, b, c] = t.map(|i| nalgebra::Vector3::from(self.vertices[i as usize]));
+                let n = (b - a).cross(&(c - a));
+                let len = n.norm();
+                if len > 0.0 {
+                    (n / len).into()
+                } else {
+                    [0.0; 3]
+                }
+            })
+            .collect()
+    }
+
+    /// True when no vertex lies more than `tol` (m) outside any face's plane.
+    pub fn is_convex(&self, tol: f64) -> bool {
+        let normals = self.face_normals();
+        self.triangles.iter().zip(&normals).all(|(t, n)| {
+            let n = nalgebra::Vector3::from(*n);
+            let d = n.dot(&nalgebra::Vector3::from(self.vertices[t[0] as usize]));
+            self.vertices
+                .iter()
+                .all(|v| n.dot(&nalgebra::Vector3::from(*v)) - d <= tol)
+        })
+    }
+
+    /// Applies `x ↦ R·x + t` to every vertex (R a rotation, t in m).
+    pub fn transformed(&self, r: &nalgebra::Matrix3<f64>, t: [f64; 3]) -> TriMesh {
+        let t = nalgebra::Vector3::from(t);
+        TriMesh {
+            vertices: self
+                .vertices
+                .iter()
+                .map(|v| (r * nalgebra::Vector3::from(*v) + t).into())
                 .collect(),
             triangles: self.triangles.clone(),
         }

@@ -1,0 +1,247 @@
+//! The thesis's rock generator (stackrl's `box` method): a box with extents
+//! (1, ½, ⅓) inscribed in a sphere of radius r_max, its vertices displaced by
+//! truncated normal noise, subdivided n times with only the new vertices
+//! displaced (σ halving each time), then the convex hull, centred on its
+//! centre of mass, scaled to fit 2·r_max, and aligned with its bounding box
+//! (largest extent along x, smallest along z).
+//!
+//! Known gap (work in progress): the reference scaled its hulls with trimesh's
+//! `bounding_box_oriented`, which on the unscaled hulls is much looser than
+//! the minimum-volume box used here, so its rocks come out smaller (shipped
+//! rocks of group 50: 180 cm³, largest extent 0.106 m) than these
+//! (about 310 cm³, 0.125 m). Rectangularity, aspect ratio and vertex counts
+//! already agree with the shipped rocks when both are measured the same way.
+
+use super::hull::{convex_hull, HullError};
+use super::mass::mass_properties;
+use super::mesh::TriMesh;
+use super::obb::oriented_bounding_box;
+use nalgebra::Vector3;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rand_distr::StandardNormal;
+use std::collections::HashMap;
+
+/// Parameters of one generated rock.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct RockParams {
+    /// Irregularity ς in (0, 1]: the noise σ is ς·r_max.
+    pub irregularity: f64,
+    /// Subdivisions of the box mesh (the thesis: 3).
+    pub subdivisions: u32,
+    /// Radius of the bounding sphere of the initial box, m (the thesis: 0.0625).
+    pub radius: f64,
+    /// Seed of the rock's random stream.
+    pub seed: u64,
+}
+
+impl RockParams {
+    /// The thesis's parameters with irregularity `irregularity` and `seed`.
+    pub fn thesis(irregularity: f64, seed: u64) -> Self {
+        RockParams {
+            irregularity,
+            subdivisions: 3,
+            radius: 0.0625,
+            seed,
+        }
+    }
+
+    /// Checks the ranges: ς in (0, 1], r_max > 0 and finite, subdivisions ≤ 6.
+    pub fn validate(&self) -> Result<(), GenerateError> {
+        if !(self.irregularity > 0.0 && self.irregularity <= 1.0) {
+            return Err(GenerateError::Irregularity(self.irregularity));
+        }
+        if !(self.radius.is_finite() && self.radius > 0.0) {
+            return Err(GenerateError::Radius(self.radius));
+        }
+        if self.subdivisions > 6 {
+            return Err(GenerateError::Subdivisions(self.subdivisions));
+        }
+        Ok(())
+    }
+}
+
+/// Density range of generated rocks, kg/m³ (uniform).
+pub const DENSITY_RANGE: (f64, f64) = (2200.0, 2600.0);
+/// Lateral friction of generated rocks.
+pub const ROCK_FRICTION: f64 = 0.6;
+
+/// Errors of the generator.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum GenerateError {
+    /// ς must lie in (0, 1].
+    #[error("irregularity must be in (0, 1], got {0}")]
+    Irregularity(f64),
+    /// r_max must be a positive length.
+    #[error("radius must be a positive number of metres, got {0}")]
+    Radius(f64),
+    /// Too many subdivisions (the mesh grows 4× per subdivision).
+    #[error("subdivisions must be at most 6, got {0}")]
+    Subdivisions(u32),
+    /// The hull failed (cannot happen for valid parameters).
+    #[error("convex hull failed: {0}")]
+    Hull(#[from] HullError),
+}
+
+/// A generated rock's geometry and density, before naming.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Generated {
+    /// The aligned hull, vertices rounded to single precision (as OBJ readers see them), m.
+    pub mesh: TriMesh,
+    /// Density, kg/m³.
+    pub density: f64,
+}
+
+/// A truncated normal sample with standard deviation `sigma`, truncated to
+/// ±`bound`, by rejection (exact).
+fn truncated_normal(rng: &mut ChaCha8Rng, sigma: f64, bound: f64) -> f64 {
+    loop {
+        let z: f64 = rng.sample(StandardNormal);
+        let x = sigma * z;
+        if x.abs() <= bound {
+            return x;
+        }
+    }
+}
+
+fn displace(rng: &mut ChaCha8Rng, vertices: &mut [[f64; 3]], sigma: f64, bound: f64) {
+    for v in vertices {
+        for c in v.iter_mut() {
+            *c += truncated_normal(rng, sigma, bound);
+        }
+    }
+}
+
+/// Splits every triangle into four at its edge midpoints (one new vertex per
+/// edge, appended after the existing ones).
+pub fn subdivide(mesh: &TriMesh) -> TriMesh {
+    let mut vertices = mesh.vertices.clone();
+    let mut mid: HashMap<(u32, u32), u32> = HashMap::new();
+    let mut midpoint = |a: u32, b: u32, vertices: &mut Vec<[f64; 3]>| -> u32 {
+        *mid.entry((a.min(b), a.max(b))).or_insert_with(|| {
+            let (p, q) = (vertices[a as usize], vertices[b as usize]);
+            vertices.push([
+                (p[0] + q[0]) / 2.0,
+                (p[1] + q[1]) / 2.0,
+                (p[2] + q[2]) / 2.0,
+            ]);
+            (vertices.len() - 1) as u32
+        })
+    };
+    let mut triangles = Vec::with_capacity(mesh.triangles.len() * 4);
+    for &[a, b, c] in &mesh.triangles {
+        let ab = midpoint(a, b, &mut vertices);
+        let bc = midpoint(b, c, &mut vertices);
+        let ca = midpoint(c, a, &mut vertices);
+        triangles.extend_from_slice(&[[a, ab, ca], [ab, b, bc], [ca, bc, c], [ab, bc, ca]]);
+    }
+    TriMesh {
+        vertices,
+        triangles,
+    }
+}
+
+/// Generates one rock. The same parameters give the same rock, bit for bit.
+pub fn generate(params: &RockParams) -> Result<Generated, GenerateError> {
+    params.validate()?;
+    let r = params.radius;
+    let s = params.irregularity;
+    let mut rng = ChaCha8Rng::seed_from_u64(params.seed);
+
+    // The box (1, 1/2, 1/3) scaled so that its diagonal is 2·r.
+    let e: Vector3<f64> = Vector3::new(1.0, 0.5, 1.0 / 3.0);
+    let e = e * (2.0 * r / e.norm());
+    let mut mesh = TriMesh::cuboid([e.x / 2.0, e.y / 2.0, e.z / 2.0]);
+    displace(&mut rng, &mut mesh.vertices, s * r, r);
+    for i in 1..=params.subdivisions {
+        let old = mesh.vertices.len();
+        mesh = subdivide(&mesh);
+        let k = 0.5f64.powi(i as i32);
+        displace(&mut rng, &mut mesh.vertices[old..], s * r * k, r * k);
+    }
+
+    let hull = convex_hull(&mesh.vertices)?;
+    let com = mass_properties(&hull, 1.0).com;
+    let hull = hull.translated([-com[0], -com[1], -com[2]]);
+    let obb = oriented_bounding_box(&hull);
+    let hull = if obb.extents[0] > 2.0 * r {
+        let f = 2.0 * r / obb.extents[0];
+        TriMesh {
+            vertices: hull
+                .vertices
+                .iter()
+                .map(|v| [v[0] * f, v[1] * f, v[2] * f])
+                .collect(),
+            triangles: hull.triangles,
+        }
+    } else {
+        hull
+    };
+    // Align the box: x' = R (x − c), largest extent along x, smallest along z.
+    let obb = oriented_bounding_box(&hull);
+    let rot = obb.rotation();
+    let c = Vector3::from(obb.centre);
+    let mut aligned = TriMesh {
+        vertices: hull
+            .vertices
+            .iter()
+            .map(|v| {
+                let p = rot * (Vector3::from(*v) - c);
+                // Single precision, as the OBJ file and Bullet will hold it.
+                [p.x as f32 as f64, p.y as f32 as f64, p.z as f32 as f64]
+            })
+            .collect(),
+        triangles: hull.triangles,
+    };
+    // A proper rotation keeps the triangles outward; make sure rounding did not flip any volume sign.
+    if aligned.signed_volume() < 0.0 {
+        for t in &mut aligned.triangles {
+            t.swap(1, 2);
+        }
+    }
+    let density = rng.random_range(DENSITY_RANGE.0..DENSITY_RANGE.1);
+    Ok(Generated {
+        mesh: aligned,
+        density,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn subdivision_counts() {
+        let b = TriMesh::cuboid([1.0, 1.0, 1.0]);
+        let s1 = subdivide(&b);
+        assert_eq!((s1.vertices.len(), s1.triangles.len()), (26, 48));
+        let s3 = subdivide(&subdivide(&s1));
+        assert_eq!((s3.vertices.len(), s3.triangles.len()), (386, 768));
+        assert!(s3.is_closed());
+    }
+
+    #[test]
+    fn generation_is_deterministic_and_valid() {
+        let p = RockParams::thesis(0.75, 42);
+        let a = generate(&p).unwrap();
+        let b = generate(&p).unwrap();
+        assert_eq!(a, b);
+        assert!(a.mesh.is_closed());
+        assert!(a.mesh.is_convex(1e-9));
+        assert!(a.mesh.signed_volume() > 0.0);
+        assert_ne!(a, generate(&RockParams::thesis(0.75, 43)).unwrap());
+    }
+
+    #[test]
+    fn bad_parameters_are_errors() {
+        for s in [0.0, -0.1, 1.01, f64::NAN] {
+            assert!(matches!(
+                generate(&RockParams::thesis(s, 1)),
+                Err(GenerateError::Irregularity(_))
+            ));
+        }
+        let mut p = RockParams::thesis(0.5, 1);
+        p.radius = 0.0;
+        assert!(matches!(generate(&p), Err(GenerateError::Radius(_))));
+    }
+}

@@ -1,0 +1,325 @@
+//! The `Rock` type: a convex mesh with mass properties, and its files.
+
+use super::error::FileError;
+use super::generate::{generate, GenerateError, RockParams, ROCK_FRICTION};
+use super::mass::mass_properties;
+use super::mesh::TriMesh;
+use super::obb::{oriented_bounding_box, Obb};
+use super::urdf::read_urdf;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+/// A rock: a closed convex triangle mesh (m) in its own frame, with mass,
+/// centre of mass, inertia and friction.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Rock {
+    /// Name, e.g. `75_012` (irregularity group and index).
+    pub name: String,
+    /// The mesh, m; vertices hold single-precision values.
+    pub mesh: TriMesh,
+    /// Mass, kg.
+    pub mass: f64,
+    /// Centre of mass in the mesh frame, m.
+    pub com: [f64; 3],
+    /// Inertia tensor about the centre of mass, mesh axes, kg·m².
+    pub inertia: [[f64; 3]; 3],
+    /// Lateral friction coefficient.
+    pub friction: f64,
+    /// How it was generated, for generated rocks.
+    pub params: Option<RockParams>,
+}
+
+/// Shape statistics of a rock, as the thesis reports them.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct ShapeStats {
+    /// Hull vertices.
+    pub vertices: usize,
+    /// Volume, m³.
+    pub volume: f64,
+    /// Volume over the minimum-volume bounding box's volume.
+    pub rectangularity: f64,
+    /// Largest over smallest bounding-box extent.
+    pub aspect: f64,
+    /// Largest bounding-box extent, m.
+    pub largest_extent: f64,
+    /// Mass, kg.
+    pub mass: f64,
+}
+
+/// Errors of reading, generating and writing rocks.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum RockError {
+    /// A file could not be read, parsed or written.
+    #[error("{0}")]
+    File(#[from] FileError),
+    /// Generation failed.
+    #[error("{0}")]
+    Generate(#[from] GenerateError),
+    /// A mesh is not usable as a rock.
+    #[error("{path}: {message}")]
+    Mesh {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong.
+        message: String,
+    },
+}
+
+impl Rock {
+    /// Generates a rock named `name` from `params`.
+    pub fn generate(name: impl Into<String>, params: &RockParams) -> Result<Rock, RockError> {
+        let g = generate(params)?;
+        let mp = mass_properties(&g.mesh, g.density);
+        Ok(Rock {
+            name: name.into(),
+            mesh: g.mesh,
+            mass: mp.mass,
+            com: mp.com,
+            inertia: mp.inertia,
+            friction: ROCK_FRICTION,
+            params: Some(*params),
+        })
+    }
+
+    /// Reads a rock from a URDF file and the OBJ mesh it names. The mass,
+    /// centre of mass, inertia and friction are the ones written in the URDF.
+    /// The mesh must be closed; `require_convex` also demands convexity.
+    pub fn from_urdf(path: impl AsRef<Path>, require_convex: bool) -> Result<Rock, RockError> {
+        let path = path.as_ref();
+        let u = read_urdf(path)?;
+        let bad = |message: String| RockError::Mesh {
+            path: u.mesh_path.clone(),
+            message,
+        };
+        if !u.mesh.is_closed() {
+            return Err(bad(
+                "mesh is not closed (every edge must join exactly two faces)".into(),
+            ));
+        }
+        let size = {
+            let (lo, hi) = u.mesh.bounds();
+            (0..3).map(|k| hi[k] - lo[k]).fold(0.0, f64::max)
+        };
+        if require_convex && !u.mesh.is_convex(1e-6 * size.max(1e-3)) {
+            return Err(bad("mesh is not convex".into()));
+        }
+        let i = u.inertia;
+        Ok(Rock {
+            name: u.name.clone(),
+            mesh: u.mesh,
+            mass: u.mass,
+            com: u.com,
+            inertia: [[i[0], i[1], i[2]], [i[1], i[3], i[4]], [i[2], i[4], i[5]]],
+            friction: u.friction,
+            params: None,
+        })
+    }
+
+    /// The minimum-volume oriented bounding box of the mesh (every face normal tried).
+    pub fn obb(&self) -> Obb {
+        oriented_bounding_box(&self.mesh)
+    }
+
+    /// Shape statistics (rectangularity, aspect ratio, ...) with the
+    /// minimum-volume bounding box ([`Rock::obb`]).
+    pub fn stats(&self) -> ShapeStats {
+        let obb = self.obb();
+        let volume = self.mesh.signed_volume();
+        ShapeStats {
+            vertices: self.mesh.vertices.len(),
+            volume,
+            rectangularity: volume / obb.volume(),
+            aspect: obb.extents[0] / obb.extents[2],
+            largest_extent: obb.extents[0],
+            mass: self.mass,
+        }
+    }
+
+    /// The physics body of this rock.
+    pub fn hull_body(&self) -> Result<crate::bullet::HullBody, crate::bullet::PhysicsError> {
+        crate::bullet::HullBody::from_mesh(
+            &self.mesh.vertices,
+            &self.mesh.triangles,
+            self.mass,
+            self.com,
+            self.friction,
+        )
+    }
+
+    /// The OBJ text: vertices, one normal per face, faces `v//n`.
+    pub fn obj_text(&self) -> String {
+        let mut s = String::from("# drystack rock\n");
+        for v in &self.mesh.vertices {
+            // Vertices hold single-precision values; their shortest f32 form reads back exactly.
+            s += &format!("v {} {} {}\n", v[0] as f32, v[1] as f32, v[2] as f32);
+        }
+        for n in self.mesh.face_normals() {
+            s += &format!("vn {} {} {}\n", n[0] as f32, n[1] as f32, n[2] as f32);
+        }
+        for (k, t) in self.mesh.triangles.iter().enumerate() {
+            s += &format!(
+                "f {}//{} {}//{} {}//{}\n",
+                t[0] + 1,
+                k + 1,
+                t[1] + 1,
+                k + 1,
+                t[2] + 1,
+                k + 1
+            );
+        }
+        s
+    }
+
+    /// The URDF text in the reference's layout, naming `mesh_file` (relative).
+    pub fn urdf_text(&self, mesh_file: &str) -> String {
+        let i = &self.inertia;
+        let density = self.mass / self.mesh.signed_volume().max(f64::MIN_POSITIVE);
+        // Grey by density, as the reference colours its rocks.
+        let g = (0.6 - 0.2 * (density - 2200.0) / 400.0).clamp(0.2, 0.8);
+        format!(
+            r#"<?xml version="1.0"?>
+<robot name="{name}">
+  <link name="link">
+    <contact>
+      <lateral_friction value="{friction}"/>
+    </contact>
+    <inertial>
+      <origin xyz="{x} {y} {z}" rpy="0 0 0"/>
+      <mass value = "{mass}"/>
+      <inertia ixx="{ixx}" ixy="{ixy}" ixz="{ixz}" iyy="{iyy}" iyz="{iyz}" izz="{izz}" />
+    </inertial>
+    <visual name="visual">
+      <geometry>
+        <mesh filename="{mesh}"/>
+      </geometry>
+      <material name="material">
+        <color rgba="{g} {g} {g} 1.0"/>
+      </material>
+    </visual>
+    <collision name="collision">
+      <geometry>
+        <mesh filename="{mesh}"/>
+      </geometry>
+    </collision>
+  </link>
+</robot>
+"#,
+            name = self.name,
+            friction = self.friction,
+            x = self.com[0],
+            y = self.com[1],
+            z = self.com[2],
+            mass = self.mass,
+            ixx = i[0][0],
+            ixy = i[0][1],
+            ixz = i[0][2],
+            iyy = i[1][1],
+            iyz = i[1][2],
+            izz = i[2][2],
+            mesh = mesh_file,
+            g = g,
+        )
+    }
+
+    /// Writes `DIR/NAME.obj` and `DIR/NAME.urdf`, each through a temporary
+    /// file and a rename, so no half-written file is ever left behind.
+    pub fn write_files(&self, dir: impl AsRef<Path>) -> Result<(PathBuf, PathBuf), RockError> {
+        let dir = dir.as_ref();
+        let obj = dir.join(format!("{}.obj", self.name));
+        let urdf = dir.join(format!("{}.urdf", self.name));
+        write_atomic(&obj, self.obj_text().as_bytes())?;
+        write_atomic(
+            &urdf,
+            self.urdf_text(&format!("{}.obj", self.name)).as_bytes(),
+        )?;
+        Ok((obj, urdf))
+    }
+}
+
+/// Writes `bytes` to `path` through `path.tmp-PID` and a rename.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), FileError> {
+    let tmp = path.with_extension(format!(
+        "{}.tmp-{}",
+        path.extension().and_then(|e| e.to_str()).unwrap_or(""),
+        std::process::id()
+    ));
+    let result = (|| {
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()?;
+        std::fs::rename(&tmp, path)
+    })();
+    result.map_err(|e| {
+        let _ = std::fs::remove_file(&tmp);
+        FileError::new(path, None, format!("cannot write: {e}"))
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn obj_and_urdf_round_trip_exactly() {
+        let dir = std::env::temp_dir().join(format!("drystack-rock-rt-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        for (k, s) in [0.5, 0.75, 1.0].iter().enumerate() {
+            let rock = Rock::generate(
+                format!("{}_{k:03}", (s * 100.0) as u32),
+                &RockParams::thesis(*s, k as u64),
+            )
+            .unwrap();
+            let (_, urdf) = rock.write_files(&dir).unwrap();
+            let back = Rock::from_urdf(&urdf, true).unwrap();
+            assert_eq!(back.name, rock.name);
+            assert_eq!(back.mesh, rock.mesh);
+            assert_eq!(back.mass, rock.mass);
+            assert_eq!(back.com, rock.com);
+            assert_eq!(back.inertia, rock.inertia);
+            assert_eq!(back.friction, rock.friction);
+        }
+        // No temporary files are left behind.
+        let leftovers: Vec<_> = std::fs::read_dir(&dir)
+            .unwrap()
+            .filter_map(|e| e.ok())
+            .filter(|e| e.file_name().to_string_lossy().contains(".tmp-"))
+            .collect();
+        assert!(leftovers.is_empty());
+    }
+
+    #[test]
+    fn generated_rocks_are_closed_convex_and_aligned() {
+        for seed in 0..20 {
+            let s = 0.5 + 0.025 * seed as f64;
+            let rock = Rock::generate("r", &RockParams::thesis(s, seed)).unwrap();
+            assert!(rock.mesh.is_closed(), "seed {seed}");
+            assert!(rock.mesh.is_convex(1e-7), "seed {seed}");
+            assert!(rock.mesh.signed_volume() > 0.0);
+            let obb = rock.obb();
+            assert!(
+                obb.extents[0] <= 2.0 * 0.0625 * (1.0 + 1e-6),
+                "{:?}",
+                obb.extents
+            );
+            // Centred at the origin, largest extent along x, smallest along z.
+            let (lo, hi) = rock.mesh.bounds();
+            for k in 0..3 {
+                assert!((lo[k] + hi[k]).abs() < 1e-6, "seed {seed}: {lo:?} {hi:?}");
+            }
+            let e = [hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]];
+            assert!(
+                e[0] >= e[1] - 1e-6 && e[1] >= e[2] - 1e-6,
+                "seed {seed}: {e:?}"
+            );
+            let density = rock.mass / rock.mesh.signed_volume();
+            assert!((2200.0..=2600.0).contains(&density));
+        }
+    }
+
+    #[test]
+    fn unwritable_directories_are_clear_errors() {
+        let rock = Rock::generate("x", &RockParams::thesis(0.5, 1)).unwrap();
+        let err = rock.write_files("/nonexistent/dir").unwrap_err();
+        assert!(err.to_string().contains("/nonexistent/dir/x.obj"), "{err}");
+    }
+}
