@@ -68,6 +68,10 @@ typedef int32_t drystack_status;
 #endif // __STDC_VERSION__ >= 202311L
 #endif // __cplusplus
 
+// An opaque rock. Made by `drystack_rock_generate` or `drystack_rock_standard`;
+// free it with `drystack_rock_free`.
+typedef struct drystack_rock drystack_rock;
+
 // A pose of a body's centre of mass: position (m) and unit quaternion (x, y, z, w).
 typedef struct drystack_pose {
   // Position, m.
@@ -141,6 +145,81 @@ drystack_status drystack_drop(const double *vertices,
                               double y,
                               const double *z,
                               struct drystack_drop_result *out);
+
+// Generates one rock with the thesis's method: irregularity in (0, 1],
+// `subdivisions` (the thesis: 3, at most 6), bounding radius `radius` (m, the
+// thesis: 0.0625) and `seed`. The same arguments give the same rock.
+// On success `*out` owns a new rock; free it with `drystack_rock_free`.
+//
+// # Safety
+// `out` must point at writable storage for one pointer.
+drystack_status drystack_rock_generate(double irregularity,
+                                       uint32_t subdivisions,
+                                       double radius,
+                                       uint64_t seed,
+                                       struct drystack_rock **out);
+
+// Rock `index` (0 ≤ index < 5500) of the standard set: 500 rocks for each
+// irregularity 0.50, 0.55, …, 1.00, in that order. The last 50 of each
+// group are the held-out evaluation rocks. Free it with `drystack_rock_free`.
+//
+// # Safety
+// `out` must point at writable storage for one pointer.
+drystack_status drystack_rock_standard(size_t index, struct drystack_rock **out);
+
+// Frees a rock. NULL is accepted and ignored.
+//
+// # Safety
+// `rock` must be NULL or a pointer from a drystack rock constructor, freed once.
+void drystack_rock_free(struct drystack_rock *rock);
+
+// The number of vertices and triangles of a rock's mesh.
+//
+// # Safety
+// `rock` must be a live rock; `n_vertices` and `n_triangles` writable.
+drystack_status drystack_rock_counts(const struct drystack_rock *rock,
+                                     size_t *n_vertices,
+                                     size_t *n_triangles);
+
+// Copies the mesh into caller buffers: `vertices` receives x y z per vertex
+// (m, rock frame; `vertices_len` ≥ 3·n_vertices doubles) and `triangles`
+// three vertex indices per triangle, counter-clockwise from outside
+// (`triangles_len` ≥ 3·n_triangles). A short buffer is
+// `DRYSTACK_ERR_BUFFER_TOO_SMALL` and nothing is written.
+//
+// # Safety
+// `rock` must be a live rock; each buffer must hold its stated length.
+drystack_status drystack_rock_mesh(const struct drystack_rock *rock,
+                                   double *vertices,
+                                   size_t vertices_len,
+                                   uint32_t *triangles,
+                                   size_t triangles_len);
+
+// Mass (kg), centre of mass (3 doubles, m, rock frame) and inertia tensor
+// about the centre of mass (9 doubles, row-major, kg·m²).
+//
+// # Safety
+// `rock` must be a live rock; `mass` writable, `com` 3 and `inertia` 9 writable doubles.
+drystack_status drystack_rock_mass_properties(const struct drystack_rock *rock,
+                                              double *mass,
+                                              double *com,
+                                              double *inertia);
+
+// Writes the rock's OBJ (with normals) to `path`, through a temporary file
+// and a rename. An unwritable path is `DRYSTACK_ERR_IO`.
+//
+// # Safety
+// `rock` must be a live rock; `path` a NUL-terminated UTF-8 string.
+drystack_status drystack_rock_write_obj(const struct drystack_rock *rock, const char *path);
+
+// Writes the rock's URDF (the reference's layout) to `path`, naming
+// `mesh_filename` (relative to the URDF's folder) as its mesh.
+//
+// # Safety
+// `rock` must be a live rock; `path` and `mesh_filename` NUL-terminated UTF-8 strings.
+drystack_status drystack_rock_write_urdf(const struct drystack_rock *rock,
+                                         const char *path,
+                                         const char *mesh_filename);
 
 #ifdef __cplusplus
 }  // extern "C"

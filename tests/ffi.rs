@@ -92,3 +92,9 @@ fn c_example_controller_runs() {
         "{out}"
     );
 }
+
+#[test]
+fn c_rocks_generate_read_write_and_errors() {
+    let out = build_and_run("cc", C_FLAGS, "ffi-tests/test_rock.c");
+    assert!(out.contains(", 0 failed"), "{out}");
+}

@@ -57,3 +57,36 @@ fn a_generated_rock_rests_on_the_ground() {
     assert!(p[2] > 0.0 && p[2] < 0.07, "{p:?}");
     assert!(w.at_rest(0.01).unwrap());
 }
+
+#[test]
+fn open_or_non_convex_meshes_are_rejected_with_the_file_named() {
+    let dir = std::env::temp_dir().join(format!("drystack-rocks-bad-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let urdf = |mesh: &str| {
+        format!(
+            r#"<robot name="bad"><link name="link"><inertial><mass value="1"/></inertial>
+<collision><geometry><mesh filename="{mesh}"/></geometry></collision></link></robot>"#
+        )
+    };
+    // A tetrahedron with one face missing.
+    std::fs::write(
+        dir.join("open.obj"),
+        "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 3 2\nf 1 2 4\nf 1 4 3\n",
+    )
+    .unwrap();
+    std::fs::write(dir.join("open.urdf"), urdf("open.obj")).unwrap();
+    let e = Rock::from_urdf(dir.join("open.urdf"), false)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("open.obj") && e.contains("not closed"), "{e}");
+    // A closed but dented mesh: an octahedron with one vertex pushed in.
+    let oct = "v 1 0 0\nv -1 0 0\nv 0 1 0\nv 0 -1 0\nv 0 0 0.1\nv 0 0 -1\n\
+               f 1 3 5\nf 3 2 5\nf 2 4 5\nf 4 1 5\nf 3 1 6\nf 2 3 6\nf 4 2 6\nf 1 4 6\n";
+    std::fs::write(dir.join("dent.obj"), oct.replace("v 0 0 0.1", "v 0 0 -0.5")).unwrap();
+    std::fs::write(dir.join("dent.urdf"), urdf("dent.obj")).unwrap();
+    assert!(Rock::from_urdf(dir.join("dent.urdf"), false).is_ok());
+    let e = Rock::from_urdf(dir.join("dent.urdf"), true)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("dent.obj") && e.contains("not convex"), "{e}");
+}

@@ -14,6 +14,7 @@
 
 mod guard;
 mod physics;
+mod rock;
 
 pub use guard::{
     drystack_abi_version, drystack_last_error, drystack_status, drystack_status_str,
@@ -21,3 +22,8 @@ pub use guard::{
     DRYSTACK_VERSION_PATCH,
 };
 pub use physics::{drystack_drop, drystack_drop_result, drystack_pose};
+pub use rock::{
+    drystack_rock, drystack_rock_counts, drystack_rock_free, drystack_rock_generate,
+    drystack_rock_mass_properties, drystack_rock_mesh, drystack_rock_standard,
+    drystack_rock_write_obj, drystack_rock_write_urdf,
+};

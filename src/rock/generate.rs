@@ -5,17 +5,18 @@
 //! centre of mass, scaled to fit 2·r_max, and aligned with its bounding box
 //! (largest extent along x, smallest along z).
 //!
-//! Known gap (work in progress): the reference scaled its hulls with trimesh's
-//! `bounding_box_oriented`, which on the unscaled hulls is much looser than
-//! the minimum-volume box used here, so its rocks come out smaller (shipped
-//! rocks of group 50: 180 cm³, largest extent 0.106 m) than these
-//! (about 310 cm³, 0.125 m). Rectangularity, aspect ratio and vertex counts
-//! already agree with the shipped rocks when both are measured the same way.
+//! The scale step, like the reference's, compares 2·r_max with trimesh's
+//! `bounding_box_oriented.extents` ([`trimesh_obb`]), the axis-aligned
+//! extents of that box's corners, which exceed the box's own extents on an
+//! unaligned hull; so most rocks end up smaller than 2·r_max (the original's
+//! rocks of group 50: largest minimum-box extent 0.106 m on average, these
+//! 0.105 m). The rock is then aligned with its minimum-volume box, as the
+//! original's rocks are.
 
 use super::hull::{convex_hull, HullError};
 use super::mass::mass_properties;
 use super::mesh::TriMesh;
-use super::obb::oriented_bounding_box;
+use super::obb::{oriented_bounding_box, trimesh_obb};
 use nalgebra::Vector3;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -78,6 +79,9 @@ pub enum GenerateError {
     /// Too many subdivisions (the mesh grows 4× per subdivision).
     #[error("subdivisions must be at most 6, got {0}")]
     Subdivisions(u32),
+    /// A rock count of 0.
+    #[error("the rock count must be at least 1")]
+    Count,
     /// The hull failed (cannot happen for valid parameters).
     #[error("convex hull failed: {0}")]
     Hull(#[from] HullError),
@@ -163,9 +167,14 @@ pub fn generate(params: &RockParams) -> Result<Generated, GenerateError> {
     let hull = convex_hull(&mesh.vertices)?;
     let com = mass_properties(&hull, 1.0).com;
     let hull = hull.translated([-com[0], -com[1], -com[2]]);
-    let obb = oriented_bounding_box(&hull);
-    let hull = if obb.extents[0] > 2.0 * r {
-        let f = 2.0 * r / obb.extents[0];
+    // The reference scales by trimesh's `bounding_box_oriented.extents`, the
+    // axis-aligned extents of its box's corners in the current frame.
+    let big = trimesh_obb(&hull)
+        .corner_aabb_extents()
+        .into_iter()
+        .fold(0.0, f64::max);
+    let hull = if big > 2.0 * r {
+        let f = 2.0 * r / big;
         TriMesh {
             vertices: hull
                 .vertices
@@ -177,16 +186,24 @@ pub fn generate(params: &RockParams) -> Result<Generated, GenerateError> {
     } else {
         hull
     };
-    // Align the box: x' = R (x − c), largest extent along x, smallest along z.
+    // Align the minimum-volume box, largest extent along x, smallest along z:
+    // x' = R (x − c). The original's rocks sit so (their axis-aligned boxes
+    // are their minimum-volume boxes), whatever trimesh 5 measures on them.
     let obb = oriented_bounding_box(&hull);
     let rot = obb.rotation();
     let c = Vector3::from(obb.centre);
+    // The minimum-volume box can be longer than trimesh's; keep it within 2·r_max too.
+    let fit = if obb.extents[0] > 2.0 * r {
+        2.0 * r / obb.extents[0]
+    } else {
+        1.0
+    };
     let mut aligned = TriMesh {
         vertices: hull
             .vertices
             .iter()
             .map(|v| {
-                let p = rot * (Vector3::from(*v) - c);
+                let p = rot * (Vector3::from(*v) - c) * fit;
                 // Single precision, as the OBJ file and Bullet will hold it.
                 [p.x as f32 as f64, p.y as f32 as f64, p.z as f32 as f64]
             })

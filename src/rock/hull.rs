@@ -40,7 +40,7 @@ fn face(p: &[Vector3<f64>], a: usize, b: usize, c: usize) -> Face {
 }
 
 /// The convex hull as a closed triangle mesh with outward (counter-clockwise
-/// from outside) triangles. Only hull vertices are kept, in first-use order.
+/// from outside) triangles. Only hull vertices are kept, in input order.
 pub fn convex_hull(points: &[[f64; 3]]) -> Result<TriMesh, HullError> {
     if let Some(i) = points.iter().position(|p| p.iter().any(|c| !c.is_finite())) {
         return Err(HullError::NonFinite(i));
@@ -135,20 +135,24 @@ pub fn convex_hull(points: &[[f64; 3]]) -> Result<TriMesh, HullError> {
         }
     }
 
-    // Compact: keep hull vertices in first-use order.
-    let mut map = vec![usize::MAX; p.len()];
-    let mut mesh = TriMesh::default();
+    // Compact: keep hull vertices in input order (as qhull-based tools do).
+    let mut used = vec![false; p.len()];
     for f in faces.iter().filter(|f| f.alive) {
-        let mut t = [0u32; 3];
-        for (slot, &v) in t.iter_mut().zip(&f.v) {
-            if map[v] == usize::MAX {
-                map[v] = mesh.vertices.len();
-                mesh.vertices.push(points[v]);
-            }
-            *slot = map[v] as u32;
+        for &v in &f.v {
+            used[v] = true;
         }
-        mesh.triangles.push(t);
     }
+    let mut map = vec![u32::MAX; p.len()];
+    let mut mesh = TriMesh::default();
+    for (i, _) in used.iter().enumerate().filter(|(_, u)| **u) {
+        map[i] = mesh.vertices.len() as u32;
+        mesh.vertices.push(points[i]);
+    }
+    mesh.triangles = faces
+        .iter()
+        .filter(|f| f.alive)
+        .map(|f| f.v.map(|v| map[v]))
+        .collect();
     Ok(mesh)
 }
 

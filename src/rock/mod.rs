@@ -11,6 +11,7 @@ mod mesh;
 mod model;
 mod obb;
 mod obj;
+mod set;
 mod urdf;
 
 pub use error::FileError;
@@ -21,6 +22,10 @@ pub use hull::{convex_hull, HullError, HULL_TOLERANCE};
 pub use mass::{mass_properties, MassProperties};
 pub use mesh::TriMesh;
 pub use model::{write_atomic, Rock, RockError, ShapeStats};
-pub use obb::{oriented_bounding_box, Obb};
+pub use obb::{oriented_bounding_box, trimesh_obb, Obb};
 pub use obj::{parse_obj, read_obj};
+pub use set::{
+    group_of, index_digits, rock_seed, standard_irregularities, RockSet, HELD_OUT_PER_500,
+    STANDARD_GROUP_SIZE, STANDARD_SEED,
+};
 pub use urdf::{parse_urdf, read_urdf, UrdfRock};

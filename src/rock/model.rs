@@ -4,7 +4,7 @@ use super::error::FileError;
 use super::generate::{generate, GenerateError, RockParams, ROCK_FRICTION};
 use super::mass::mass_properties;
 use super::mesh::TriMesh;
-use super::obb::{oriented_bounding_box, Obb};
+use super::obb::{oriented_bounding_box, trimesh_obb, Obb};
 use super::urdf::read_urdf;
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -55,6 +55,14 @@ pub enum RockError {
     /// Generation failed.
     #[error("{0}")]
     Generate(#[from] GenerateError),
+    /// An index past the end of a rock set.
+    #[error("rock index {index} is out of range (the set has {len} rocks)")]
+    Index {
+        /// The index asked for.
+        index: usize,
+        /// The set's size.
+        len: usize,
+    },
     /// A mesh is not usable as a rock.
     #[error("{path}: {message}")]
     Mesh {
@@ -135,6 +143,31 @@ impl Rock {
         }
     }
 
+    /// Shape statistics measured as the reference measured them, with
+    /// trimesh's `bounding_box_oriented` ([`trimesh_obb`]): rectangularity
+    /// from its volume, aspect ratio and largest extent from its `extents`,
+    /// which are those of the axis-aligned box around its corners. These are
+    /// the figures of the thesis's shape table.
+    pub fn reference_stats(&self) -> ShapeStats {
+        let hull =
+            super::hull::convex_hull(&self.mesh.vertices).unwrap_or_else(|_| self.mesh.clone());
+        let obb = trimesh_obb(&hull);
+        let e = obb.corner_aabb_extents();
+        let (lo, hi) = (
+            e.iter().copied().fold(f64::INFINITY, f64::min),
+            e.iter().copied().fold(0.0, f64::max),
+        );
+        let volume = self.mesh.signed_volume();
+        ShapeStats {
+            vertices: self.mesh.vertices.len(),
+            volume,
+            rectangularity: volume / obb.volume(),
+            aspect: hi / lo,
+            largest_extent: hi,
+            mass: self.mass,
+        }
+    }
+
     /// The physics body of this rock.
     pub fn hull_body(&self) -> Result<crate::bullet::HullBody, crate::bullet::PhysicsError> {
         crate::bullet::HullBody::from_mesh(
@@ -146,26 +179,29 @@ impl Rock {
         )
     }
 
-    /// The OBJ text: vertices, one normal per face, faces `v//n`.
+    /// The OBJ text: vertices, one unit normal per vertex (the area-weighted
+    /// mean of its faces' normals), faces `v//n` with the same index.
     pub fn obj_text(&self) -> String {
-        let mut s = String::from("# drystack rock\n");
+        let mut normals = vec![nalgebra::Vector3::<f64>::zeros(); self.mesh.vertices.len()];
+        for t in &self.mesh.triangles {
+            let [a, b, c] = t.map(|i| nalgebra::Vector3::from(self.mesh.vertices[i as usize]));
+            let n = (b - a).cross(&(c - a));
+            for &i in t {
+                normals[i as usize] += n;
+            }
+        }
+        let mut s = format!("# drystack {} rock {}\n", crate::VERSION, self.name);
         for v in &self.mesh.vertices {
             // Vertices hold single-precision values; their shortest f32 form reads back exactly.
             s += &format!("v {} {} {}\n", v[0] as f32, v[1] as f32, v[2] as f32);
         }
-        for n in self.mesh.face_normals() {
-            s += &format!("vn {} {} {}\n", n[0] as f32, n[1] as f32, n[2] as f32);
+        for n in &normals {
+            let n = n.try_normalize(0.0).unwrap_or_else(nalgebra::Vector3::z);
+            s += &format!("vn {} {} {}\n", n.x as f32, n.y as f32, n.z as f32);
         }
-        for (k, t) in self.mesh.triangles.iter().enumerate() {
-            s += &format!(
-                "f {}//{} {}//{} {}//{}\n",
-                t[0] + 1,
-                k + 1,
-                t[1] + 1,
-                k + 1,
-                t[2] + 1,
-                k + 1
-            );
+        for t in &self.mesh.triangles {
+            let [a, b, c] = t.map(|i| i + 1);
+            s += &format!("f {a}//{a} {b}//{b} {c}//{c}\n");
         }
         s
     }
@@ -295,14 +331,13 @@ mod tests {
             assert!(rock.mesh.is_closed(), "seed {seed}");
             assert!(rock.mesh.is_convex(1e-7), "seed {seed}");
             assert!(rock.mesh.signed_volume() > 0.0);
-            let obb = rock.obb();
-            assert!(
-                obb.extents[0] <= 2.0 * 0.0625 * (1.0 + 1e-6),
-                "{:?}",
-                obb.extents
-            );
-            // Centred at the origin, largest extent along x, smallest along z.
+            // Aligned with the generator's bounding box: its axis-aligned box is that
+            // box, centred at the origin, within 2·r_max, largest along x, smallest along z.
             let (lo, hi) = rock.mesh.bounds();
+            assert!(
+                (0..3).all(|k| hi[k] - lo[k] <= 2.0 * 0.0625 * (1.0 + 1e-6)),
+                "{lo:?} {hi:?}"
+            );
             for k in 0..3 {
                 assert!((lo[k] + hi[k]).abs() < 1e-6, "seed {seed}: {lo:?} {hi:?}");
             }

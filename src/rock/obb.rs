@@ -168,6 +168,147 @@ fn box_over_normals(hull: &TriMesh, normals: &[Vector3<f64>]) -> Obb {
     }
 }
 
+/// The box trimesh 5's `bounding_box_oriented` returns for a convex mesh,
+/// which the reference used to scale, align and describe its rocks.
+///
+/// Its search differs from [`oriented_bounding_box`] in two ways: it tries
+/// one face normal per 0.1 rad bin of spherical coordinates (the first face
+/// of each bin), and it rates each normal by the rectangle spanned by the
+/// first (lower-index) vertex of each silhouette edge only, which can pick a
+/// box a little larger than the best for the tried normals. The chosen box
+/// itself is exact for its normal. Face order decides the bin representatives
+/// and differs from qhull's, so single rocks can differ from trimesh; the
+/// statistics over many rocks agree.
+pub fn trimesh_obb(hull: &TriMesh) -> Obb {
+    const TOL_ZERO: f64 = 1e-12;
+    const TOL_MERGE: f64 = 1e-8;
+    let pts: Vec<Vector3<f64>> = hull.vertices.iter().map(|v| Vector3::from(*v)).collect();
+    let normals: Vec<Vector3<f64>> = hull.face_normals().into_iter().map(Vector3::from).collect();
+    // Face adjacency over undirected edges (lower index first).
+    let mut edge_faces: std::collections::BTreeMap<(u32, u32), Vec<usize>> =
+        std::collections::BTreeMap::new();
+    for (f, t) in hull.triangles.iter().enumerate() {
+        for (a, b) in [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])] {
+            edge_faces.entry((a.min(b), a.max(b))).or_default().push(f);
+        }
+    }
+    let adjacency: Vec<((u32, u32), usize, usize)> = edge_faces
+        .into_iter()
+        .filter(|(_, fs)| fs.len() == 2)
+        .map(|(e, fs)| (e, fs[0], fs[1]))
+        .collect();
+
+    // One representative normal per spherical bin, trimesh's vector_hemisphere first.
+    let mut bins: std::collections::BTreeMap<(i64, i64), Vector3<f64>> =
+        std::collections::BTreeMap::new();
+    for n in &normals {
+        if n.norm() == 0.0 {
+            continue;
+        }
+        let neg = |c: f64| c < -TOL_ZERO;
+        let zero = |c: f64| (-TOL_ZERO..=TOL_ZERO).contains(&c);
+        let mut h = *n;
+        if neg(h.z) || (zero(h.z) && neg(h.y)) || (zero(h.z) && zero(h.y) && neg(h.x)) {
+            h = -h;
+        }
+        let mut u = h.normalize();
+        for c in u.iter_mut() {
+            if c.abs() < TOL_MERGE {
+                *c = 0.0;
+            }
+        }
+        let theta = u.y.atan2(u.x);
+        let phi = u.z.clamp(-1.0, 1.0).acos();
+        let key = (
+            (theta * 10.0 - 1e-6).round() as i64,
+            (phi * 10.0 - 1e-6).round() as i64,
+        );
+        bins.entry(key).or_insert(Vector3::new(
+            phi.sin() * theta.cos(),
+            phi.sin() * theta.sin(),
+            phi.cos(),
+        ));
+    }
+
+    let basis = |n: Vector3<f64>| {
+        let helper = if n.x.abs() < 0.9 {
+            Vector3::x()
+        } else {
+            Vector3::y()
+        };
+        let u = n.cross(&helper).normalize();
+        (u, n.cross(&u))
+    };
+    let mut best: Option<(f64, Vector3<f64>)> = None;
+    for n in bins.into_values() {
+        let side: Vec<bool> = normals.iter().map(|f| f.dot(&n) > -1e-10).collect();
+        let (u, v) = basis(n);
+        let silhouette: Vec<(u32, u32)> = adjacency
+            .iter()
+            .filter(|(_, f1, f2)| side[*f1] != side[*f2])
+            .map(|(e, _, _)| *e)
+            .collect();
+        if silhouette.is_empty() {
+            continue;
+        }
+        let flat = |i: u32| Vector2::new(pts[i as usize].dot(&u), pts[i as usize].dot(&v));
+        let starts: Vec<Vector2<f64>> = silhouette.iter().map(|e| flat(e.0)).collect();
+        let mut area = f64::INFINITY;
+        for e in &silhouette {
+            let d = flat(e.1) - flat(e.0);
+            let len = d.norm();
+            if len <= 1e-10 {
+                continue;
+            }
+            let d = d / len;
+            let q = Vector2::new(-d.y, d.x);
+            let (mut a0, mut a1, mut b0, mut b1) = (
+                f64::INFINITY,
+                f64::NEG_INFINITY,
+                f64::INFINITY,
+                f64::NEG_INFINITY,
+            );
+            for p in &starts {
+                let (s, t) = (p.dot(&d), p.dot(&q));
+                a0 = a0.min(s);
+                a1 = a1.max(s);
+                b0 = b0.min(t);
+                b1 = b1.max(t);
+            }
+            area = area.min((a1 - a0) * (b1 - b0));
+        }
+        let (h0, h1) = pts
+            .iter()
+            .map(|p| p.dot(&n))
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), h| {
+                (a.min(h), b.max(h))
+            });
+        let volume = area * (h1 - h0);
+        if best.as_ref().is_none_or(|b| volume < b.0) {
+            best = Some((volume, n));
+        }
+    }
+    match best {
+        // The final box for the chosen normal is the exact minimum-area rectangle.
+        Some((_, n)) => box_over_normals(hull, &[n]),
+        None => oriented_bounding_box(hull),
+    }
+}
+
+impl Obb {
+    /// Extents of the axis-aligned box around this box's 8 corners, m: what
+    /// trimesh's `Box.extents` reports for an oriented box.
+    pub fn corner_aabb_extents(&self) -> [f64; 3] {
+        let mut out = [0.0; 3];
+        for (k, o) in out.iter_mut().enumerate() {
+            *o = (0..3)
+                .map(|a| self.axes[a][k].abs() * self.extents[a])
+                .sum();
+        }
+        out
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -14,6 +14,12 @@ const PYBULLET_STEP_S: [(usize, f64); 3] = [(1, 19.36e-6), (10, 0.3204e-3), (30,
 
 #[derive(Subcommand)]
 pub enum BenchCommand {
+    /// Time to generate the standard 5500-rock set, on one thread and on all cores.
+    Rocks {
+        /// Print one JSON object on the last line as well.
+        #[arg(long)]
+        json: bool,
+    },
     /// Mean time of one physics step with 1, 10 and 30 resting rocks, beside PyBullet's.
     Physics {
         /// Steps timed per scene.
@@ -33,6 +39,7 @@ pub enum BenchCommand {
 
 pub fn run(cmd: BenchCommand) -> Result<(), String> {
     match cmd {
+        BenchCommand::Rocks { json } => rocks(json),
         BenchCommand::Physics {
             steps,
             solver_iterations,
@@ -251,6 +258,38 @@ fn physics(
         println!(
             "{}",
             serde_json::json!({ "bench": "physics", "solver_iterations": solver_iterations, "scenes": SCENES, "resting_steps": steps, "rows": rows })
+        );
+    }
+    Ok(())
+}
+
+fn rocks(json: bool) -> Result<(), String> {
+    use drystack::rock::RockSet;
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    println!("drystack bench rocks: generating the standard set (5500 rocks, 3 subdivisions)");
+    println!("{:>8} {:>10} {:>12}", "threads", "time s", "rocks/s");
+    let mut rows = Vec::new();
+    for threads in [1, cores] {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .map_err(|e| e.to_string())?;
+        let set = RockSet::standard();
+        let t0 = Instant::now();
+        pool.install(|| set.materialize())
+            .map_err(|e| e.to_string())?;
+        let secs = t0.elapsed().as_secs_f64();
+        let rate = set.len() as f64 / secs;
+        println!("{threads:>8} {secs:>10.2} {rate:>12.0}");
+        rows.push(serde_json::json!({"threads": threads, "seconds": secs, "rocks_per_s": rate}));
+        if threads == cores {
+            break;
+        }
+    }
+    if json {
+        println!(
+            "{}",
+            serde_json::json!({"bench": "rocks", "rocks": 5500, "rows": rows})
         );
     }
     Ok(())

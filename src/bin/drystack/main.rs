@@ -8,6 +8,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 mod bench;
+mod generate;
 
 #[derive(Parser)]
 #[command(
@@ -26,6 +27,8 @@ enum Command {
     Drop(DropArgs),
     /// Drop a few shapes made in code and print their final poses and step counts.
     Demo,
+    /// Generate irregular rocks as OBJ + URDF files, with rocks.csv of their shapes.
+    Generate(generate::GenerateArgs),
     /// Benchmarks that print a table.
     Bench {
         #[command(subcommand)]
@@ -200,6 +203,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Drop(a) => run_drop(a),
         Command::Demo => run_demo(),
+        Command::Generate(a) => generate::run(a),
         Command::Bench { what } => bench::run(what),
     };
     match result {

@@ -1,0 +1,122 @@
+/* The rock part of the C ABI: generate, standard set, mesh copy, mass
+ * properties, files, free; with NULL pointers, short buffers and unwritable
+ * paths. */
+#include "drystack.h"
+#include "check.h"
+
+#include <math.h>
+#include <unistd.h>
+
+static void test_generate_and_read(void) {
+    drystack_rock* rock = NULL;
+    CHECK_STATUS(drystack_rock_generate(0.75, 3, 0.0625, 42, &rock), DRYSTACK_OK);
+    CHECK(rock != NULL);
+
+    size_t nv = 0, nt = 0;
+    CHECK_STATUS(drystack_rock_counts(rock, &nv, &nt), DRYSTACK_OK);
+    CHECK(nv >= 4 && nt == 2 * nv - 4); /* a closed convex triangulation */
+
+    double* v = malloc(3 * nv * sizeof(double));
+    uint32_t* t = malloc(3 * nt * sizeof(uint32_t));
+    CHECK_STATUS(drystack_rock_mesh(rock, v, 3 * nv, t, 3 * nt), DRYSTACK_OK);
+    double max_extent = 0;
+    for (int k = 0; k < 3; ++k) {
+        double lo = 1e9, hi = -1e9;
+        for (size_t i = 0; i < nv; ++i) {
+            lo = fmin(lo, v[3 * i + k]);
+            hi = fmax(hi, v[3 * i + k]);
+        }
+        max_extent = fmax(max_extent, hi - lo);
+        CHECK(fabs(lo + hi) < 1e-6); /* centred at the origin */
+    }
+    CHECK(max_extent <= 0.125 + 1e-9);
+    for (size_t i = 0; i < 3 * nt; ++i) CHECK(t[i] < nv);
+
+    /* short buffers: an error, and nothing written */
+    v[0] = 12345.0;
+    CHECK_STATUS(drystack_rock_mesh(rock, v, 3 * nv - 1, t, 3 * nt), DRYSTACK_ERR_BUFFER_TOO_SMALL);
+    CHECK(v[0] == 12345.0);
+    CHECK_STATUS(drystack_rock_mesh(rock, v, 3 * nv, t, 3 * nt - 1), DRYSTACK_ERR_BUFFER_TOO_SMALL);
+    CHECK(strstr(drystack_last_error(), "need") != NULL);
+    CHECK_STATUS(drystack_rock_mesh(rock, NULL, 3 * nv, t, 3 * nt), DRYSTACK_ERR_NULL_POINTER);
+
+    double mass = 0, com[3], inertia[9];
+    CHECK_STATUS(drystack_rock_mass_properties(rock, &mass, com, inertia), DRYSTACK_OK);
+    CHECK(mass > 0.1 && mass < 2.0);
+    CHECK(inertia[1] == inertia[3] && inertia[2] == inertia[6] && inertia[5] == inertia[7]);
+    CHECK(inertia[0] > 0 && inertia[4] > 0 && inertia[8] > 0);
+    CHECK_STATUS(drystack_rock_mass_properties(rock, NULL, com, inertia), DRYSTACK_ERR_NULL_POINTER);
+
+    /* deterministic: the same arguments give the same mesh */
+    drystack_rock* again = NULL;
+    CHECK_STATUS(drystack_rock_generate(0.75, 3, 0.0625, 42, &again), DRYSTACK_OK);
+    double* v2 = malloc(3 * nv * sizeof(double));
+    uint32_t* t2 = malloc(3 * nt * sizeof(uint32_t));
+    CHECK_STATUS(drystack_rock_mesh(again, v2, 3 * nv, t2, 3 * nt), DRYSTACK_OK);
+    CHECK_STATUS(drystack_rock_mesh(rock, v, 3 * nv, t, 3 * nt), DRYSTACK_OK);
+    CHECK(memcmp(v, v2, 3 * nv * sizeof(double)) == 0);
+    CHECK(memcmp(t, t2, 3 * nt * sizeof(uint32_t)) == 0);
+    drystack_rock_free(again);
+    free(v2);
+    free(t2);
+
+    /* files, and an unwritable path */
+    char obj[256], urdf[256];
+    snprintf(obj, sizeof obj, "/tmp/drystack-ffi-rock-%d.obj", (int)getpid());
+    snprintf(urdf, sizeof urdf, "/tmp/drystack-ffi-rock-%d.urdf", (int)getpid());
+    CHECK_STATUS(drystack_rock_write_obj(rock, obj), DRYSTACK_OK);
+    CHECK_STATUS(drystack_rock_write_urdf(rock, urdf, obj + 5), DRYSTACK_OK);
+    FILE* f = fopen(urdf, "r");
+    CHECK(f != NULL);
+    if (f) {
+        char buf[4096] = {0};
+        size_t n = fread(buf, 1, sizeof buf - 1, f);
+        fclose(f);
+        CHECK(n > 0 && strstr(buf, "<lateral_friction value=\"0.6\"/>") != NULL);
+    }
+    remove(obj);
+    remove(urdf);
+    CHECK_STATUS(drystack_rock_write_obj(rock, "/nonexistent/dir/rock.obj"), DRYSTACK_ERR_IO);
+    CHECK(strstr(drystack_last_error(), "/nonexistent/dir/rock.obj") != NULL);
+    CHECK_STATUS(drystack_rock_write_urdf(rock, "/nonexistent/dir/rock.urdf", "rock.obj"), DRYSTACK_ERR_IO);
+    CHECK_STATUS(drystack_rock_write_obj(rock, NULL), DRYSTACK_ERR_NULL_POINTER);
+    CHECK_STATUS(drystack_rock_write_urdf(rock, urdf, NULL), DRYSTACK_ERR_NULL_POINTER);
+
+    free(v);
+    free(t);
+    drystack_rock_free(rock);
+}
+
+static void test_errors_and_standard(void) {
+    drystack_rock* rock = (drystack_rock*)0x1;
+    CHECK_STATUS(drystack_rock_generate(0.0, 3, 0.0625, 1, &rock), DRYSTACK_ERR_INVALID_ARGUMENT);
+    CHECK(strstr(drystack_last_error(), "irregularity") != NULL);
+    CHECK(rock == (drystack_rock*)0x1); /* untouched on failure */
+    CHECK_STATUS(drystack_rock_generate(1.5, 3, 0.0625, 1, &rock), DRYSTACK_ERR_INVALID_ARGUMENT);
+    CHECK_STATUS(drystack_rock_generate(NAN, 3, 0.0625, 1, &rock), DRYSTACK_ERR_INVALID_ARGUMENT);
+    CHECK_STATUS(drystack_rock_generate(0.5, 3, -1.0, 1, &rock), DRYSTACK_ERR_INVALID_ARGUMENT);
+    CHECK_STATUS(drystack_rock_generate(0.5, 3, 0.0625, 1, NULL), DRYSTACK_ERR_NULL_POINTER);
+
+    size_t nv, nt;
+    CHECK_STATUS(drystack_rock_counts(NULL, &nv, &nt), DRYSTACK_ERR_NULL_POINTER);
+    CHECK_STATUS(drystack_rock_standard(5500, &rock), DRYSTACK_ERR_OUT_OF_RANGE);
+    CHECK_STATUS(drystack_rock_standard(0, NULL), DRYSTACK_ERR_NULL_POINTER);
+
+    drystack_rock* a = NULL;
+    drystack_rock* b = NULL;
+    CHECK_STATUS(drystack_rock_standard(5499, &a), DRYSTACK_OK);
+    CHECK_STATUS(drystack_rock_standard(5499, &b), DRYSTACK_OK);
+    double ma = 0, mb = 0, c[3], in[9];
+    CHECK_STATUS(drystack_rock_mass_properties(a, &ma, c, in), DRYSTACK_OK);
+    CHECK_STATUS(drystack_rock_mass_properties(b, &mb, c, in), DRYSTACK_OK);
+    CHECK(ma == mb && ma > 0);
+    drystack_rock_free(a);
+    drystack_rock_free(b);
+    drystack_rock_free(NULL); /* accepted */
+}
+
+int main(void) {
+    test_generate_and_read();
+    test_errors_and_standard();
+    return finish("test_rock");
+}

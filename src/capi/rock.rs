@@ -1,0 +1,278 @@
+//! C ABI for rocks: generate one or take one of the standard set, read its
+//! mesh and mass properties, write its files, free it.
+
+use super::drystack_status;
+use super::guard::{guard, Failure};
+use crate::rock::{write_atomic, Rock, RockParams, RockSet};
+use std::ffi::{c_char, CStr};
+use std::sync::OnceLock;
+
+/// An opaque rock. Made by `drystack_rock_generate` or `drystack_rock_standard`;
+/// free it with `drystack_rock_free`.
+pub struct drystack_rock {
+    rock: Rock,
+}
+
+fn standard() -> &'static RockSet {
+    static SET: OnceLock<RockSet> = OnceLock::new();
+    SET.get_or_init(RockSet::standard)
+}
+
+fn invalid(msg: impl Into<String>) -> Failure {
+    Failure::new(drystack_status::DRYSTACK_ERR_INVALID_ARGUMENT, msg)
+}
+
+/// # Safety
+/// `rock` must be NULL or a pointer returned by a drystack rock constructor and not yet freed.
+unsafe fn rock_ref<'a>(rock: *const drystack_rock) -> Result<&'a Rock, Failure> {
+    // SAFETY: the caller guarantees the pointer is NULL or a live rock.
+    unsafe { rock.as_ref() }
+        .map(|r| &r.rock)
+        .ok_or_else(|| Failure::null("rock"))
+}
+
+/// # Safety
+/// `out` must be NULL or point at writable storage for one pointer.
+unsafe fn hand_out(out: *mut *mut drystack_rock, rock: Rock) -> Result<(), Failure> {
+    let boxed = Box::into_raw(Box::new(drystack_rock { rock }));
+    // SAFETY: `out` was checked non-NULL by the callers and is writable by contract.
+    unsafe { out.write(boxed) };
+    Ok(())
+}
+
+/// # Safety
+/// `path` must be NULL or a NUL-terminated string.
+unsafe fn path_arg(path: *const c_char, what: &str) -> Result<std::path::PathBuf, Failure> {
+    if path.is_null() {
+        return Err(Failure::null(what));
+    }
+    // SAFETY: non-NULL and NUL-terminated by contract.
+    let s = unsafe { CStr::from_ptr(path) };
+    let s = s
+        .to_str()
+        .map_err(|_| invalid(format!("{what} is not UTF-8")))?;
+    Ok(std::path::PathBuf::from(s))
+}
+
+/// Generates one rock with the thesis's method: irregularity in (0, 1],
+/// `subdivisions` (the thesis: 3, at most 6), bounding radius `radius` (m, the
+/// thesis: 0.0625) and `seed`. The same arguments give the same rock.
+/// On success `*out` owns a new rock; free it with `drystack_rock_free`.
+///
+/// # Safety
+/// `out` must point at writable storage for one pointer.
+#[no_mangle]
+pub unsafe extern "C" fn drystack_rock_generate(
+    irregularity: f64,
+    subdivisions: u32,
+    radius: f64,
+    seed: u64,
+    out: *mut *mut drystack_rock,
+) -> drystack_status {
+    guard(|| {
+        if out.is_null() {
+            return Err(Failure::null("out"));
+        }
+        let params = RockParams {
+            irregularity,
+            subdivisions,
+            radius,
+            seed,
+        };
+        let name = format!("{}_{seed}", crate::rock::group_of(irregularity));
+        let rock = Rock::generate(name, &params).map_err(|e| invalid(e.to_string()))?;
+        // SAFETY: `out` is non-NULL and writable by contract.
+        unsafe { hand_out(out, rock) }
+    })
+}
+
+/// Rock `index` (0 ≤ index < 5500) of the standard set: 500 rocks for each
+/// irregularity 0.50, 0.55, …, 1.00, in that order. The last 50 of each
+/// group are the held-out evaluation rocks. Free it with `drystack_rock_free`.
+///
+/// # Safety
+/// `out` must point at writable storage for one pointer.
+#[no_mangle]
+pub unsafe extern "C" fn drystack_rock_standard(
+    index: usize,
+    out: *mut *mut drystack_rock,
+) -> drystack_status {
+    guard(|| {
+        if out.is_null() {
+            return Err(Failure::null("out"));
+        }
+        let set = standard();
+        if index >= set.len() {
+            return Err(Failure::new(
+                drystack_status::DRYSTACK_ERR_OUT_OF_RANGE,
+                format!(
+                    "standard rock index {index} is out of range (0..{})",
+                    set.len()
+                ),
+            ));
+        }
+        let rock = set.get(index).map_err(|e| invalid(e.to_string()))?.clone();
+        // SAFETY: `out` is non-NULL and writable by contract.
+        unsafe { hand_out(out, rock) }
+    })
+}
+
+/// Frees a rock. NULL is accepted and ignored.
+///
+/// # Safety
+/// `rock` must be NULL or a pointer from a drystack rock constructor, freed once.
+#[no_mangle]
+pub unsafe extern "C" fn drystack_rock_free(rock: *mut drystack_rock) {
+    if !rock.is_null() {
+        // SAFETY: the pointer came from Box::into_raw in hand_out and is freed once by contract.
+        drop(unsafe { Box::from_raw(rock) });
+    }
+}
+
+/// The number of vertices and triangles of a rock's mesh.
+///
+/// # Safety
+/// `rock` must be a live rock; `n_vertices` and `n_triangles` writable.
+#[no_mangle]
+pub unsafe extern "C" fn drystack_rock_counts(
+    rock: *const drystack_rock,
+    n_vertices: *mut usize,
+    n_triangles: *mut usize,
+) -> drystack_status {
+    guard(|| {
+        // SAFETY: NULL or a live rock by contract.
+        let r = unsafe { rock_ref(rock)? };
+        if n_vertices.is_null() || n_triangles.is_null() {
+            return Err(Failure::null("n_vertices/n_triangles"));
+        }
+        // SAFETY: both checked non-NULL; writable by contract.
+        unsafe {
+            n_vertices.write(r.mesh.vertices.len());
+            n_triangles.write(r.mesh.triangles.len());
+        }
+        Ok(())
+    })
+}
+
+/// Copies the mesh into caller buffers: `vertices` receives x y z per vertex
+/// (m, rock frame; `vertices_len` ≥ 3·n_vertices doubles) and `triangles`
+/// three vertex indices per triangle, counter-clockwise from outside
+/// (`triangles_len` ≥ 3·n_triangles). A short buffer is
+/// `DRYSTACK_ERR_BUFFER_TOO_SMALL` and nothing is written.
+///
+/// # Safety
+/// `rock` must be a live rock; each buffer must hold its stated length.
+#[no_mangle]
+pub unsafe extern "C" fn drystack_rock_mesh(
+    rock: *const drystack_rock,
+    vertices: *mut f64,
+    vertices_len: usize,
+    triangles: *mut u32,
+    triangles_len: usize,
+) -> drystack_status {
+    guard(|| {
+        // SAFETY: NULL or a live rock by contract.
+        let r = unsafe { rock_ref(rock)? };
+        if vertices.is_null() || triangles.is_null() {
+            return Err(Failure::null("vertices/triangles"));
+        }
+        let (nv, nt) = (3 * r.mesh.vertices.len(), 3 * r.mesh.triangles.len());
+        if vertices_len < nv || triangles_len < nt {
+            return Err(Failure::new(
+                drystack_status::DRYSTACK_ERR_BUFFER_TOO_SMALL,
+                format!(
+                    "need {nv} doubles and {nt} indices, got {vertices_len} and {triangles_len}"
+                ),
+            ));
+        }
+        // SAFETY: both buffers are non-NULL and hold at least nv / nt elements (checked above).
+        let (v, t) = unsafe {
+            (
+                std::slice::from_raw_parts_mut(vertices, nv),
+                std::slice::from_raw_parts_mut(triangles, nt),
+            )
+        };
+        for (dst, src) in v.chunks_exact_mut(3).zip(&r.mesh.vertices) {
+            dst.copy_from_slice(src);
+        }
+        for (dst, src) in t.chunks_exact_mut(3).zip(&r.mesh.triangles) {
+            dst.copy_from_slice(src);
+        }
+        Ok(())
+    })
+}
+
+/// Mass (kg), centre of mass (3 doubles, m, rock frame) and inertia tensor
+/// about the centre of mass (9 doubles, row-major, kg·m²).
+///
+/// # Safety
+/// `rock` must be a live rock; `mass` writable, `com` 3 and `inertia` 9 writable doubles.
+#[no_mangle]
+pub unsafe extern "C" fn drystack_rock_mass_properties(
+    rock: *const drystack_rock,
+    mass: *mut f64,
+    com: *mut f64,
+    inertia: *mut f64,
+) -> drystack_status {
+    guard(|| {
+        // SAFETY: NULL or a live rock by contract.
+        let r = unsafe { rock_ref(rock)? };
+        if mass.is_null() || com.is_null() || inertia.is_null() {
+            return Err(Failure::null("mass/com/inertia"));
+        }
+        // SAFETY: all non-NULL; sizes 1, 3 and 9 by contract.
+        unsafe {
+            mass.write(r.mass);
+            std::slice::from_raw_parts_mut(com, 3).copy_from_slice(&r.com);
+            let dst = std::slice::from_raw_parts_mut(inertia, 9);
+            for (row, src) in dst.chunks_exact_mut(3).zip(&r.inertia) {
+                row.copy_from_slice(src);
+            }
+        }
+        Ok(())
+    })
+}
+
+/// Writes the rock's OBJ (with normals) to `path`, through a temporary file
+/// and a rename. An unwritable path is `DRYSTACK_ERR_IO`.
+///
+/// # Safety
+/// `rock` must be a live rock; `path` a NUL-terminated UTF-8 string.
+#[no_mangle]
+pub unsafe extern "C" fn drystack_rock_write_obj(
+    rock: *const drystack_rock,
+    path: *const c_char,
+) -> drystack_status {
+    guard(|| {
+        // SAFETY: NULL or a live rock / C string by contract.
+        let (r, p) = unsafe { (rock_ref(rock)?, path_arg(path, "path")?) };
+        write_atomic(&p, r.obj_text().as_bytes())
+            .map_err(|e| Failure::new(drystack_status::DRYSTACK_ERR_IO, e.to_string()))
+    })
+}
+
+/// Writes the rock's URDF (the reference's layout) to `path`, naming
+/// `mesh_filename` (relative to the URDF's folder) as its mesh.
+///
+/// # Safety
+/// `rock` must be a live rock; `path` and `mesh_filename` NUL-terminated UTF-8 strings.
+#[no_mangle]
+pub unsafe extern "C" fn drystack_rock_write_urdf(
+    rock: *const drystack_rock,
+    path: *const c_char,
+    mesh_filename: *const c_char,
+) -> drystack_status {
+    guard(|| {
+        // SAFETY: NULL or a live rock / C strings by contract.
+        let (r, p, m) = unsafe {
+            (
+                rock_ref(rock)?,
+                path_arg(path, "path")?,
+                path_arg(mesh_filename, "mesh_filename")?,
+            )
+        };
+        let mesh = m.to_str().unwrap_or_default().to_string();
+        write_atomic(&p, r.urdf_text(&mesh).as_bytes())
+            .map_err(|e| Failure::new(drystack_status::DRYSTACK_ERR_IO, e.to_string()))
+    })
+}
