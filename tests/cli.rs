@@ -4,14 +4,6 @@
 mod common;
 
 use common::*;
-use std::process::Command;
-
-fn drystack(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_drystack"))
-        .args(args)
-        .output()
-        .expect("run drystack")
-}
 
 #[test]
 fn drop_of_a_reference_urdf_ends_where_pybullet_ends() {

@@ -1,13 +1,8 @@
 //! `drystack generate`: files, CSV, and clear errors.
 
-use std::process::Command;
+mod common;
 
-fn drystack(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_drystack"))
-        .args(args)
-        .output()
-        .expect("run drystack")
-}
+use common::drystack;
 
 #[test]
 fn generate_writes_obj_urdf_and_csv() {

@@ -40,6 +40,22 @@ impl Obb {
     }
 }
 
+/// The smallest and largest projections of `points` on `d` and on `q`.
+fn span(points: &[Vector2<f64>], d: Vector2<f64>, q: Vector2<f64>) -> [f64; 4] {
+    points.iter().fold(
+        [
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+        ],
+        |[a0, a1, b0, b1], p| {
+            let (s, t) = (p.dot(&d), p.dot(&q));
+            [a0.min(s), a1.max(s), b0.min(t), b1.max(t)]
+        },
+    )
+}
+
 /// 2-D convex hull (Andrew's monotone chain), counter-clockwise.
 fn hull_2d(mut pts: Vec<Vector2<f64>>) -> Vec<Vector2<f64>> {
     pts.sort_by(|a, b| a.x.total_cmp(&b.x).then(a.y.total_cmp(&b.y)));
@@ -116,20 +132,7 @@ fn box_over_normals(hull: &TriMesh, normals: &[Vector3<f64>]) -> Obb {
             }
             let d = e / len;
             let q = Vector2::new(-d.y, d.x);
-            let (mut a0, mut a1, mut b0, mut b1) = (
-                f64::INFINITY,
-                f64::NEG_INFINITY,
-                f64::INFINITY,
-                f64::NEG_INFINITY,
-            );
-            for p in &flat {
-                let s = p.dot(&d);
-                let t = p.dot(&q);
-                a0 = a0.min(s);
-                a1 = a1.max(s);
-                b0 = b0.min(t);
-                b1 = b1.max(t);
-            }
+            let [a0, a1, b0, b1] = span(&flat, d, q);
             let vol = (a1 - a0) * (b1 - b0) * (hmax - hmin);
             if best.as_ref().is_none_or(|b| vol < b.volume) {
                 let ax = u * d.x + v * d.y;
@@ -180,8 +183,6 @@ fn box_over_normals(hull: &TriMesh, normals: &[Vector3<f64>]) -> Obb {
 /// and differs from qhull's, so single rocks can differ from trimesh; the
 /// statistics over many rocks agree.
 pub fn trimesh_obb(hull: &TriMesh) -> Obb {
-    const TOL_ZERO: f64 = 1e-12;
-    const TOL_MERGE: f64 = 1e-8;
     let pts: Vec<Vector3<f64>> = hull.vertices.iter().map(|v| Vector3::from(*v)).collect();
     let normals: Vec<Vector3<f64>> = hull.face_normals().into_iter().map(Vector3::from).collect();
     // Face adjacency over undirected edges (lower index first).
@@ -198,10 +199,70 @@ pub fn trimesh_obb(hull: &TriMesh) -> Obb {
         .map(|(e, fs)| (e, fs[0], fs[1]))
         .collect();
 
-    // One representative normal per spherical bin, trimesh's vector_hemisphere first.
+    let bins = binned_normals(&normals);
+
+    let basis = |n: Vector3<f64>| {
+        let helper = if n.x.abs() < 0.9 {
+            Vector3::x()
+        } else {
+            Vector3::y()
+        };
+        let u = n.cross(&helper).normalize();
+        (u, n.cross(&u))
+    };
+    let mut best: Option<(f64, Vector3<f64>)> = None;
+    for n in bins {
+        let side: Vec<bool> = normals.iter().map(|f| f.dot(&n) > -1e-10).collect();
+        let (u, v) = basis(n);
+        let silhouette: Vec<(u32, u32)> = adjacency
+            .iter()
+            .filter(|(_, f1, f2)| side[*f1] != side[*f2])
+            .map(|(e, _, _)| *e)
+            .collect();
+        if silhouette.is_empty() {
+            continue;
+        }
+        let flat = |i: u32| Vector2::new(pts[i as usize].dot(&u), pts[i as usize].dot(&v));
+        let starts: Vec<Vector2<f64>> = silhouette.iter().map(|e| flat(e.0)).collect();
+        let mut area = f64::INFINITY;
+        for e in &silhouette {
+            let d = flat(e.1) - flat(e.0);
+            let len = d.norm();
+            if len <= 1e-10 {
+                continue;
+            }
+            let d = d / len;
+            let q = Vector2::new(-d.y, d.x);
+            let [a0, a1, b0, b1] = span(&starts, d, q);
+            area = area.min((a1 - a0) * (b1 - b0));
+        }
+        let (h0, h1) = pts
+            .iter()
+            .map(|p| p.dot(&n))
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), h| {
+                (a.min(h), b.max(h))
+            });
+        let volume = area * (h1 - h0);
+        if best.as_ref().is_none_or(|b| volume < b.0) {
+            best = Some((volume, n));
+        }
+    }
+    match best {
+        // The final box for the chosen normal is the exact minimum-area rectangle.
+        Some((_, n)) => box_over_normals(hull, &[n]),
+        None => oriented_bounding_box(hull),
+    }
+}
+
+/// trimesh's candidate directions: face normals moved to the upper
+/// hemisphere, binned by spherical coordinates at 0.1 rad, the first face of
+/// each bin, in bin order.
+fn binned_normals(normals: &[Vector3<f64>]) -> Vec<Vector3<f64>> {
+    const TOL_ZERO: f64 = 1e-12;
+    const TOL_MERGE: f64 = 1e-8;
     let mut bins: std::collections::BTreeMap<(i64, i64), Vector3<f64>> =
         std::collections::BTreeMap::new();
-    for n in &normals {
+    for n in normals {
         if n.norm() == 0.0 {
             continue;
         }
@@ -230,69 +291,7 @@ pub fn trimesh_obb(hull: &TriMesh) -> Obb {
         ));
     }
 
-    let basis = |n: Vector3<f64>| {
-        let helper = if n.x.abs() < 0.9 {
-            Vector3::x()
-        } else {
-            Vector3::y()
-        };
-        let u = n.cross(&helper).normalize();
-        (u, n.cross(&u))
-    };
-    let mut best: Option<(f64, Vector3<f64>)> = None;
-    for n in bins.into_values() {
-        let side: Vec<bool> = normals.iter().map(|f| f.dot(&n) > -1e-10).collect();
-        let (u, v) = basis(n);
-        let silhouette: Vec<(u32, u32)> = adjacency
-            .iter()
-            .filter(|(_, f1, f2)| side[*f1] != side[*f2])
-            .map(|(e, _, _)| *e)
-            .collect();
-        if silhouette.is_empty() {
-            continue;
-        }
-        let flat = |i: u32| Vector2::new(pts[i as usize].dot(&u), pts[i as usize].dot(&v));
-        let starts: Vec<Vector2<f64>> = silhouette.iter().map(|e| flat(e.0)).collect();
-        let mut area = f64::INFINITY;
-        for e in &silhouette {
-            let d = flat(e.1) - flat(e.0);
-            let len = d.norm();
-            if len <= 1e-10 {
-                continue;
-            }
-            let d = d / len;
-            let q = Vector2::new(-d.y, d.x);
-            let (mut a0, mut a1, mut b0, mut b1) = (
-                f64::INFINITY,
-                f64::NEG_INFINITY,
-                f64::INFINITY,
-                f64::NEG_INFINITY,
-            );
-            for p in &starts {
-                let (s, t) = (p.dot(&d), p.dot(&q));
-                a0 = a0.min(s);
-                a1 = a1.max(s);
-                b0 = b0.min(t);
-                b1 = b1.max(t);
-            }
-            area = area.min((a1 - a0) * (b1 - b0));
-        }
-        let (h0, h1) = pts
-            .iter()
-            .map(|p| p.dot(&n))
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), h| {
-                (a.min(h), b.max(h))
-            });
-        let volume = area * (h1 - h0);
-        if best.as_ref().is_none_or(|b| volume < b.0) {
-            best = Some((volume, n));
-        }
-    }
-    match best {
-        // The final box for the chosen normal is the exact minimum-area rectangle.
-        Some((_, n)) => box_over_normals(hull, &[n]),
-        None => oriented_bounding_box(hull),
-    }
+    bins.into_values().collect()
 }
 
 impl Obb {

@@ -46,3 +46,11 @@ pub fn vec4(v: &serde_json::Value) -> [f64; 4] {
     let a = f64s(v);
     [a[0], a[1], a[2], a[3]]
 }
+
+/// Runs the `drystack` binary with `args`.
+pub fn drystack(args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_drystack"))
+        .args(args)
+        .output()
+        .expect("run drystack")
+}
