@@ -159,3 +159,69 @@ pub fn placing_height_on_ground(object: &[f64]) -> Option<f64> {
         .reduce(f64::max)
         .map(|n| n - OBJECT_HALF_SIZE)
 }
+
+/// Side of the overhead map, px.
+pub const OVERHEAD_PIXELS: usize = 128;
+/// Highest observable height, m (heights are clipped to it).
+pub const MAX_Z: f64 = 0.375;
+/// Sample offset of the overhead map, px: where the original's renderer
+/// samples (its camera's up vector −x and PyBullet's row flip put row i at
+/// x = (i + 1)·p and column j at y = j·p).
+pub const OVERHEAD_SAMPLE_OFFSET: [f64; 2] = [1.0, 0.0];
+
+/// A placed rock as the observer sees it: its mesh (mesh frame, m), centre
+/// of mass in the mesh frame (m) and the pose of its centre of mass.
+pub struct PlacedMesh<'a> {
+    /// The mesh in its own frame, m.
+    pub mesh: &'a TriMesh,
+    /// Centre of mass in the mesh frame, m.
+    pub com: [f64; 3],
+    /// Centre-of-mass pose in the world.
+    pub pose: crate::bullet::Pose,
+}
+
+impl PlacedMesh<'_> {
+    /// The mesh's vertices in world coordinates, m: p + R(q)·(v − com).
+    pub fn world_vertices(&self) -> Vec<[f64; 3]> {
+        let iso = self.pose.to_isometry();
+        self.mesh
+            .vertices
+            .iter()
+            .map(|v| {
+                let local = nalgebra::Point3::new(
+                    v[0] - self.com[0],
+                    v[1] - self.com[1],
+                    v[2] - self.com[2],
+                );
+                (iso * local).coords.into()
+            })
+            .collect()
+    }
+}
+
+/// The overhead elevation map: the highest surface over each pixel of the
+/// 0.5 m × 0.5 m square with its corner at the world origin, 128 × 128 px,
+/// row-major with rows along x; empty ground is 0, heights are clipped to
+/// [0, [`MAX_Z`]].
+pub fn overhead_map(rocks: &[PlacedMesh]) -> Vec<f64> {
+    let grid = Grid {
+        origin: [0.0, 0.0],
+        pixel: PIXEL_SIZE,
+        rows: OVERHEAD_PIXELS,
+        cols: OVERHEAD_PIXELS,
+        offset: OVERHEAD_SAMPLE_OFFSET,
+    };
+    let mut map = vec![0.0f64; OVERHEAD_PIXELS * OVERHEAD_PIXELS];
+    for r in rocks {
+        let v = r.world_vertices();
+        for (cell, z) in map
+            .iter_mut()
+            .zip(rasterize(&v, &r.mesh.triangles, &grid, Surface::Top))
+        {
+            if let Some(z) = z {
+                *cell = cell.max(z.clamp(0.0, MAX_Z));
+            }
+        }
+    }
+    map
+}
