@@ -1,3 +1,6 @@
-//! The stacking environment: maps of the scene and where a rock goes.
+//! The stacking environment: maps of the scene, the goal, the placing
+//! formula and the rewards.
 
+pub mod goal;
+pub mod metrics;
 pub mod observe;
