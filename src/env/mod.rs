@@ -4,3 +4,6 @@
 pub mod goal;
 pub mod metrics;
 pub mod observe;
+pub mod stack;
+
+pub use stack::{Action, EnvConfig, EnvError, Info, Observation, RewardMetric, StackEnv, Step};

@@ -1,0 +1,437 @@
+//! `StackEnv`: the thesis's stacking environment with a Gymnasium-style API.
+
+use super::goal::Goal;
+use super::metrics::{
+    average_discount, discounted_iou, discounted_occupancy, iou, occupancy_ratio,
+};
+use super::observe::{
+    object_map, overhead_map, placing_position_quantized, PlacedMesh, ACTION_SIDE, MAX_Z,
+    OBJECT_PIXELS, OVERHEAD_PIXELS, PIXEL_SIZE, REFERENCE_HEIGHT_QUANTUM,
+};
+use crate::bullet::{PhysicsError, PhysicsSettings, PlaceSettings, Placement, Pose, World};
+use crate::rock::{Rock, RockError, RockSet};
+use crate::single_drop::SPAWN_POSITION;
+use ndarray::Array2;
+use rand::seq::SliceRandom;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+/// Which metric the reward is the increment of.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub enum RewardMetric {
+    /// Intersection over union with the goal.
+    Iou,
+    /// Occupancy ratio of the goal.
+    Or,
+    /// Discounted IoU.
+    Diou,
+    /// Discounted occupancy ratio.
+    Dor,
+}
+
+/// Every parameter of the environment. `EnvConfig::default()` is the
+/// thesis's evaluation setting.
+#[derive(Clone, Debug)]
+pub struct EnvConfig {
+    /// Rocks per episode, T.
+    pub episode_length: usize,
+    /// Area of the goal over the map's area.
+    pub goal_ratio: f64,
+    /// The reward's metric.
+    pub reward_metric: RewardMetric,
+    /// Reward scale: 1 for evaluation, T for training.
+    pub reward_scale: f64,
+    /// The rocks episodes draw from (the thesis evaluates on the held-out standard rocks).
+    pub rocks: RockSet,
+    /// Engine settings (time step 0.01 s by default).
+    pub physics: PhysicsSettings,
+    /// Placing procedure settings.
+    pub place: PlaceSettings,
+    /// Round map heights to the original's 2⁻¹⁴ m grid in the placing formula.
+    pub reference_heights: bool,
+}
+
+impl Default for EnvConfig {
+    fn default() -> Self {
+        EnvConfig {
+            episode_length: 30,
+            goal_ratio: 0.25,
+            reward_metric: RewardMetric::Iou,
+            reward_scale: 1.0,
+            rocks: RockSet::standard().test(),
+            physics: PhysicsSettings::default(),
+            place: PlaceSettings::default(),
+            reference_heights: true,
+        }
+    }
+}
+
+/// What the agent sees: the overhead map o, the goal map g (128 × 128) and
+/// the next rock's bottom view n (32 × 32), in metres, rows along x.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Observation {
+    /// Overhead elevation map, m.
+    pub overhead: Array2<f32>,
+    /// Goal map, m.
+    pub goal: Array2<f32>,
+    /// Object (bottom-view) map of the rock to place next, m; zeros after the last rock.
+    pub object: Array2<f32>,
+}
+
+impl Observation {
+    /// The maps as bytes: value · 255 / max(max_z, 0.125), clipped to [0, 255].
+    pub fn to_u8(&self) -> [Array2<u8>; 3] {
+        let s = 255.0 / MAX_Z.max(0.125) as f32;
+        let f = |a: &Array2<f32>| a.mapv(|v| (v * s).round().clamp(0.0, 255.0) as u8);
+        [f(&self.overhead), f(&self.goal), f(&self.object)]
+    }
+}
+
+/// An action: a flat index `i·97 + j` or its (i, j).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Action {
+    /// Flat index < 9409.
+    Flat(usize),
+    /// Row i and column j, each < 97.
+    Pixel(usize, usize),
+}
+
+impl Action {
+    /// (i, j) when in range.
+    pub fn pixel(self) -> Option<(usize, usize)> {
+        match self {
+            Action::Flat(a) if a < ACTION_SIDE * ACTION_SIDE => {
+                Some((a / ACTION_SIDE, a % ACTION_SIDE))
+            }
+            Action::Pixel(i, j) if i < ACTION_SIDE && j < ACTION_SIDE => Some((i, j)),
+            _ => None,
+        }
+    }
+}
+
+/// Metrics and bookkeeping after a step.
+#[derive(Clone, Debug, PartialEq, Default)]
+pub struct Info {
+    /// Steps taken in the episode, t.
+    pub t: usize,
+    /// IoU_t.
+    pub iou: f64,
+    /// AD_t.
+    pub ad: f64,
+    /// DIoU_t.
+    pub diou: f64,
+    /// The pose given to the pose reset (placing formula).
+    pub placing_pose: Option<Pose>,
+    /// The pose after the controlled descent.
+    pub placed_pose: Option<Pose>,
+    /// Controlled-phase steps of the last placement.
+    pub steps_controlled: u64,
+    /// Free-phase steps of the last placement.
+    pub steps_free: u64,
+    /// Rocks whose centre of mass is outside the 0.5 m map.
+    pub rocks_outside: usize,
+    /// Rocks whose centre of mass lies over the goal.
+    pub rocks_in_goal: usize,
+    /// Why the episode was truncated, when it was.
+    pub truncation: Option<String>,
+}
+
+/// The result of [`StackEnv::step`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct Step {
+    /// The next observation.
+    pub observation: Observation,
+    /// Increment of the reward metric, times the scale.
+    pub reward: f64,
+    /// The episode placed its T rocks.
+    pub terminated: bool,
+    /// The episode ended early (physics blow-up or time limit); see `info.truncation`.
+    pub truncated: bool,
+    /// Metrics.
+    pub info: Info,
+}
+
+/// Errors of the environment API.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum EnvError {
+    /// The action is not a placement on the map.
+    #[error("action out of range: {0:?} (flat < 9409, or i, j < 97)")]
+    Action(Action),
+    /// `step` before `reset` or after the episode ended.
+    #[error("the episode is over (or was never started); call reset")]
+    EpisodeOver,
+    /// The rock set has no rock.
+    #[error("the rock set is empty")]
+    NoRocks,
+    /// A rock could not be made or read.
+    #[error("{0}")]
+    Rock(#[from] RockError),
+    /// The physics could not be set up.
+    #[error("{0}")]
+    Physics(#[from] PhysicsError),
+}
+
+/// The stacking environment. `Send`; one per thread.
+pub struct StackEnv {
+    config: EnvConfig,
+    world: World,
+    rng: ChaCha8Rng,
+    goal: Goal,
+    episode: Vec<usize>,
+    placed_rocks: Vec<Rock>,
+    bodies: Vec<crate::bullet::Body>,
+    placed_poses: Vec<Pose>,
+    metric: f64,
+    t: usize,
+    over: bool,
+}
+
+impl StackEnv {
+    /// Creates an environment; call [`StackEnv::reset`] before stepping.
+    pub fn new(config: EnvConfig) -> Result<StackEnv, EnvError> {
+        if config.rocks.is_empty() {
+            return Err(EnvError::NoRocks);
+        }
+        let world = World::new(config.physics.clone())?;
+        Ok(StackEnv {
+            config,
+            world,
+            rng: ChaCha8Rng::seed_from_u64(0),
+            goal: Goal {
+                u0: 0,
+                v0: 0,
+                u1: 0,
+                v1: 0,
+                rows: OVERHEAD_PIXELS,
+                cols: OVERHEAD_PIXELS,
+            },
+            episode: Vec::new(),
+            placed_rocks: Vec::new(),
+            bodies: Vec::new(),
+            placed_poses: Vec::new(),
+            metric: 0.0,
+            t: 0,
+            over: true,
+        })
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &EnvConfig {
+        &self.config
+    }
+
+    /// The current goal.
+    pub fn goal(&self) -> Goal {
+        self.goal
+    }
+
+    /// Starts an episode: an empty scene, T rocks drawn from the set (without
+    /// replacement when it has at least T), a new goal. A seed makes the
+    /// episode reproducible bit for bit; `None` continues the current stream.
+    pub fn reset(&mut self, seed: Option<u64>) -> Result<(Observation, Info), EnvError> {
+        if let Some(s) = seed {
+            self.rng = ChaCha8Rng::seed_from_u64(s);
+        }
+        let n = self.config.rocks.len();
+        let t = self.config.episode_length;
+        let episode: Vec<usize> = if n >= t {
+            let mut all: Vec<usize> = (0..n).collect();
+            all.partial_shuffle(&mut self.rng, t);
+            all[..t].to_vec()
+        } else {
+            (0..t).map(|_| self.rng.random_range(0..n)).collect()
+        };
+        let goal = Goal::sample(
+            &mut self.rng,
+            OVERHEAD_PIXELS,
+            OBJECT_PIXELS,
+            self.config.goal_ratio,
+        );
+        self.start(episode, goal)
+    }
+
+    /// Starts an episode with a given rock list (indices into the rock set)
+    /// and goal, e.g. to replay a recorded one.
+    pub fn reset_with(
+        &mut self,
+        rocks: Vec<usize>,
+        goal: Goal,
+    ) -> Result<(Observation, Info), EnvError> {
+        if let Some(&bad) = rocks.iter().find(|&&k| k >= self.config.rocks.len()) {
+            return Err(EnvError::Rock(RockError::Index {
+                index: bad,
+                len: self.config.rocks.len(),
+            }));
+        }
+        self.start(rocks, goal)
+    }
+
+    fn start(&mut self, episode: Vec<usize>, goal: Goal) -> Result<(Observation, Info), EnvError> {
+        self.world.reset()?;
+        self.goal = goal;
+        self.episode = episode;
+        self.placed_rocks.clear();
+        self.bodies.clear();
+        self.placed_poses.clear();
+        self.metric = 0.0;
+        self.t = 0;
+        self.over = self.episode.is_empty();
+        Ok((self.observe()?, Info::default()))
+    }
+
+    fn current_poses(&self) -> Result<Vec<Pose>, EnvError> {
+        Ok(self
+            .bodies
+            .iter()
+            .map(|&b| self.world.pose(b))
+            .collect::<Result<_, _>>()?)
+    }
+
+    fn overhead(&self, poses: &[Pose]) -> Vec<f64> {
+        let scene: Vec<PlacedMesh> = self
+            .placed_rocks
+            .iter()
+            .zip(poses)
+            .map(|(r, p)| PlacedMesh {
+                mesh: &r.mesh,
+                com: r.com,
+                pose: *p,
+            })
+            .collect();
+        overhead_map(&scene)
+    }
+
+    fn next_rock(&self) -> Result<Option<&Rock>, EnvError> {
+        match self.episode.get(self.t) {
+            Some(&k) => Ok(Some(self.config.rocks.get(k)?)),
+            None => Ok(None),
+        }
+    }
+
+    fn observe(&self) -> Result<Observation, EnvError> {
+        let poses = self.current_poses()?;
+        let to2 = |v: Vec<f64>, n: usize| {
+            Array2::from_shape_vec((n, n), v.into_iter().map(|x| x as f32).collect())
+                .unwrap_or_else(|_| unreachable!("map sizes are fixed"))
+        };
+        let object = match self.next_rock()? {
+            Some(r) => object_map(&r.mesh),
+            None => vec![0.0; OBJECT_PIXELS * OBJECT_PIXELS],
+        };
+        Ok(Observation {
+            overhead: to2(self.overhead(&poses), OVERHEAD_PIXELS),
+            goal: to2(self.goal.map(), OVERHEAD_PIXELS),
+            object: to2(object, OBJECT_PIXELS),
+        })
+    }
+
+    /// Places the next rock at `action` and simulates until everything rests.
+    pub fn step(&mut self, action: Action) -> Result<Step, EnvError> {
+        self.step_with_pose(action, None)
+    }
+
+    /// [`StackEnv::step`], optionally forcing the placing pose (e.g. a
+    /// recorded one) instead of the placing formula's.
+    pub fn step_with_pose(
+        &mut self,
+        action: Action,
+        forced: Option<Pose>,
+    ) -> Result<Step, EnvError> {
+        if self.over {
+            return Err(EnvError::EpisodeOver);
+        }
+        let (i, j) = action.pixel().ok_or(EnvError::Action(action))?;
+        let rock = self.next_rock()?.ok_or(EnvError::EpisodeOver)?.clone();
+        let poses = self.current_poses()?;
+        let pose = match forced {
+            Some(p) => p,
+            None => {
+                let o = self.overhead(&poses);
+                let n = object_map(&rock.mesh);
+                let q = self
+                    .config
+                    .reference_heights
+                    .then_some(REFERENCE_HEIGHT_QUANTUM);
+                let p =
+                    placing_position_quantized(&o, &n, i, j, q).ok_or(EnvError::Action(action))?;
+                Pose::at(p)
+            }
+        };
+        let hull = rock.hull_body()?;
+        let body = self.world.add_hull(&hull, Pose::at(SPAWN_POSITION))?;
+        let result: Result<Placement, PhysicsError> =
+            self.world.place(body, pose, &self.config.place);
+        self.placed_rocks.push(rock);
+        self.bodies.push(body);
+        self.t += 1;
+        let mut info = Info {
+            t: self.t,
+            placing_pose: Some(pose),
+            ..Info::default()
+        };
+        let placement = match result {
+            Ok(p) => p,
+            Err(e) => {
+                // The scene is unusable; end the episode and say why.
+                self.over = true;
+                self.placed_poses.push(pose);
+                info.truncation = Some(e.to_string());
+                let observation = self.observe().unwrap_or_else(|_| Observation {
+                    overhead: Array2::zeros((OVERHEAD_PIXELS, OVERHEAD_PIXELS)),
+                    goal: Array2::zeros((OVERHEAD_PIXELS, OVERHEAD_PIXELS)),
+                    object: Array2::zeros((OBJECT_PIXELS, OBJECT_PIXELS)),
+                });
+                return Ok(Step {
+                    observation,
+                    reward: 0.0,
+                    terminated: false,
+                    truncated: true,
+                    info,
+                });
+            }
+        };
+        self.placed_poses.push(placement.placed);
+        info.placed_pose = Some(placement.placed);
+        info.steps_controlled = placement.steps_controlled;
+        info.steps_free = placement.steps_free;
+
+        let current = self.current_poses()?;
+        let overhead = self.overhead(&current);
+        let t_len = self.config.episode_length;
+        info.iou = iou(&overhead, &self.goal);
+        info.ad = average_discount(&self.placed_poses, &current);
+        info.diou = discounted_iou(&self.placed_poses, &current, &self.goal, t_len);
+        for p in &current {
+            let [x, y, _] = p.position;
+            let size = OVERHEAD_PIXELS as f64 * PIXEL_SIZE;
+            if !(0.0..size).contains(&x) || !(0.0..size).contains(&y) {
+                info.rocks_outside += 1;
+            } else if self.goal.contains(
+                (x / PIXEL_SIZE).floor() as i64,
+                (y / PIXEL_SIZE).floor() as i64,
+            ) {
+                info.rocks_in_goal += 1;
+            }
+        }
+        let metric = match self.config.reward_metric {
+            RewardMetric::Iou => info.iou,
+            RewardMetric::Or => occupancy_ratio(&overhead, &self.goal),
+            RewardMetric::Diou => info.diou,
+            RewardMetric::Dor => {
+                discounted_occupancy(&self.placed_poses, &current, &self.goal, t_len)
+            }
+        };
+        let reward = (metric - self.metric) * self.config.reward_scale;
+        self.metric = metric;
+        let terminated = self.t >= self.episode.len();
+        self.over = terminated;
+        let observation = self.observe()?;
+        Ok(Step {
+            observation,
+            reward,
+            terminated,
+            truncated: false,
+            info,
+        })
+    }
+}

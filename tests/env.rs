@@ -1,0 +1,190 @@
+//! `StackEnv`: determinism, errors, and replays of the recorded sequences.
+
+mod common;
+
+use common::*;
+use drystack::bullet::Pose;
+use drystack::env::goal::Goal;
+use drystack::env::{Action, EnvConfig, EnvError, StackEnv};
+use drystack::rock::{Rock, RockSet};
+use rand::{Rng, SeedableRng};
+
+fn small_config(rocks: RockSet, t: usize) -> EnvConfig {
+    EnvConfig {
+        episode_length: t,
+        rocks,
+        ..EnvConfig::default()
+    }
+}
+
+fn pose_of(v: &serde_json::Value) -> Pose {
+    Pose {
+        position: vec3(&v["position"]),
+        orientation_xyzw: vec4(&v["orientation_xyzw"]),
+    }
+}
+
+#[test]
+fn the_same_seed_gives_the_same_episode_bit_for_bit() {
+    let run = || {
+        let mut env = StackEnv::new(small_config(RockSet::standard().test(), 4)).unwrap();
+        let (mut obs, _) = env.reset(Some(11)).unwrap();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let mut out = vec![(obs.overhead.clone(), 0.0, env.goal())];
+        loop {
+            let step = env.step(Action::Flat(rng.random_range(0..9409))).unwrap();
+            obs = step.observation;
+            out.push((obs.overhead.clone(), step.reward, env.goal()));
+            if step.terminated || step.truncated {
+                assert!(step.terminated, "{:?}", step.info.truncation);
+                assert_eq!(step.info.t, 4);
+                break;
+            }
+        }
+        out
+    };
+    let a = run();
+    let b = run();
+    assert_eq!(a.len(), 5);
+    for (x, y) in a.iter().zip(&b) {
+        assert!(x
+            .0
+            .iter()
+            .zip(y.0.iter())
+            .all(|(p, q)| p.to_bits() == q.to_bits()));
+        assert_eq!(x.1.to_bits(), y.1.to_bits());
+        assert_eq!(x.2, y.2);
+    }
+    // Something was stacked and rewarded.
+    assert!(a.last().unwrap().0.iter().any(|&h| h > 0.01));
+}
+
+#[test]
+fn bad_actions_and_steps_after_the_end_are_typed_errors() {
+    let mut env = StackEnv::new(small_config(RockSet::standard().test(), 1)).unwrap();
+    assert_eq!(
+        env.step(Action::Flat(0)).unwrap_err(),
+        EnvError::EpisodeOver
+    );
+    env.reset(Some(1)).unwrap();
+    assert_eq!(
+        env.step(Action::Flat(9409)).unwrap_err(),
+        EnvError::Action(Action::Flat(9409))
+    );
+    assert_eq!(
+        env.step(Action::Pixel(97, 0)).unwrap_err(),
+        EnvError::Action(Action::Pixel(97, 0))
+    );
+    let s = env.step(Action::Pixel(48, 48)).unwrap();
+    assert!(s.terminated && !s.truncated);
+    assert!(
+        s.observation.object.iter().all(|&v| v == 0.0),
+        "no rock waits after the last"
+    );
+    assert_eq!(
+        env.step(Action::Flat(0)).unwrap_err(),
+        EnvError::EpisodeOver
+    );
+    // Usable again after reset.
+    env.reset(Some(2)).unwrap();
+    assert!(env.step(Action::Flat(4704)).is_ok());
+    assert!(matches!(
+        StackEnv::new(small_config(RockSet::from_rocks(vec![]), 3)),
+        Err(EnvError::NoRocks)
+    ));
+}
+
+#[test]
+fn observations_have_the_thesis_shapes_and_a_byte_view() {
+    let mut env = StackEnv::new(EnvConfig::default()).unwrap();
+    let (obs, info) = env.reset(Some(3)).unwrap();
+    assert_eq!(obs.overhead.dim(), (128, 128));
+    assert_eq!(obs.goal.dim(), (128, 128));
+    assert_eq!(obs.object.dim(), (32, 32));
+    assert_eq!(
+        obs.goal.iter().filter(|&&g| g > 0.0).count(),
+        env.goal().area()
+    );
+    assert!(obs.object.iter().any(|&n| n > 0.0));
+    assert_eq!(info.t, 0);
+    let [_, g, _] = obs.to_u8();
+    assert_eq!(
+        g.iter().copied().max(),
+        Some((0.25f32 * 255.0 / 0.375).round() as u8)
+    );
+}
+
+/// Replays the 5 recorded sequences: forcing the recorded placing poses the
+/// environment reproduces every pose and step count and the AD increments;
+/// without forcing, it reports how long it stays with the recording.
+#[test]
+fn recorded_sequences_replay_through_the_environment() {
+    let Some(seqs) = load_json("stack_sequence.json") else {
+        return;
+    };
+    let dir = fixtures_dir().unwrap().join("rocks");
+    for (si, seq) in seqs["sequences"].as_array().unwrap().iter().enumerate() {
+        let rocks: Vec<Rock> = seq["rocks"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|n| {
+                Rock::from_urdf(dir.join(format!("{}.urdf", n.as_str().unwrap())), true).unwrap()
+            })
+            .collect();
+        let lims = &seq["goal_lims"];
+        let goal = Goal {
+            u0: lims[0][0].as_u64().unwrap() as usize,
+            v0: lims[0][1].as_u64().unwrap() as usize,
+            u1: lims[1][0].as_u64().unwrap() as usize,
+            v1: lims[1][1].as_u64().unwrap() as usize,
+            rows: 128,
+            cols: 128,
+        };
+        let steps = seq["steps"].as_array().unwrap();
+        for forced in [true, false] {
+            let mut env =
+                StackEnv::new(small_config(RockSet::from_rocks(rocks.clone()), 10)).unwrap();
+            env.reset_with((0..10).collect(), goal).unwrap();
+            let mut prev_ad = 0.0;
+            let mut agree = 0;
+            for st in steps {
+                let a = f64s(&st["action"]);
+                let action = Action::Pixel(a[0] as usize, a[1] as usize);
+                let pose = forced.then(|| pose_of(&st["placing_pose"]));
+                let s = env.step_with_pose(action, pose).unwrap();
+                let same_counts = s.info.steps_controlled
+                    == st["steps_controlled"].as_u64().unwrap()
+                    && s.info.steps_free == st["steps_free"].as_u64().unwrap();
+                let placed_ok = s.info.placed_pose == Some(pose_of(&st["pose_after_controlled"]));
+                if forced {
+                    assert!(
+                        same_counts && placed_ok,
+                        "sequence {si} step {}",
+                        st["step"]
+                    );
+                    let dad = s.info.ad - prev_ad;
+                    assert!(
+                        (dad - st["info"]["AD"].as_f64().unwrap()).abs() <= 1e-9,
+                        "AD increment"
+                    );
+                    assert!(
+                        (s.reward - st["info"]["IoU"].as_f64().unwrap()).abs() <= 2e-3,
+                        "IoU increment"
+                    );
+                } else if agree == st["step"].as_u64().unwrap() as usize - 1 {
+                    let dz = (s.info.placing_pose.unwrap().position[2]
+                        - vec3(&st["placing_pose"]["position"])[2])
+                        .abs();
+                    if dz <= 1.25e-4 && same_counts {
+                        agree += 1;
+                    }
+                }
+                prev_ad = s.info.ad;
+            }
+            if !forced {
+                eprintln!("sequence {si}: without forcing, placing heights and step counts agree for the first {agree} of 10 steps");
+            }
+        }
+    }
+}
