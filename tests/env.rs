@@ -188,3 +188,45 @@ fn recorded_sequences_replay_through_the_environment() {
         }
     }
 }
+
+#[test]
+fn vectorised_environments_are_deterministic_whatever_the_thread_count() {
+    use drystack::env::VecStackEnv;
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let mut v = VecStackEnv::new(small_config(RockSet::standard().test(), 3), 3).unwrap();
+            v.reset(100).unwrap();
+            let mut rewards = Vec::new();
+            for t in 0..3 {
+                let actions: Vec<Action> = (0..3)
+                    .map(|k| Action::Flat((1234 * (k + 1) + 777 * t) % 9409))
+                    .collect();
+                rewards.extend(
+                    v.step(&actions)
+                        .unwrap()
+                        .into_iter()
+                        .map(|s| s.reward.to_bits()),
+                );
+            }
+            rewards
+        })
+    };
+    assert_eq!(run(1), run(2));
+    let mut v = VecStackEnv::new(small_config(RockSet::standard().test(), 3), 2).unwrap();
+    v.reset(0).unwrap();
+    assert!(matches!(
+        v.step(&[Action::Flat(0)]),
+        Err(EnvError::ActionCount {
+            expected: 2,
+            got: 1
+        })
+    ));
+    // Environment k with seed s + k equals a lone environment with that seed.
+    let mut lone = StackEnv::new(small_config(RockSet::standard().test(), 3)).unwrap();
+    lone.reset(Some(1)).unwrap();
+    assert_eq!(lone.goal(), v.envs()[1].goal());
+}

@@ -283,6 +283,7 @@ pub struct World {
     settings: PhysicsSettings,
     dynamic: Vec<Body>,
     steps: u64,
+    stepping: std::time::Duration,
 }
 
 // SAFETY: the C++ world is owned exclusively by this value and reached only
@@ -328,7 +329,14 @@ impl World {
             settings,
             dynamic: Vec::new(),
             steps: 0,
+            stepping: std::time::Duration::ZERO,
         })
+    }
+
+    /// Wall time spent inside Bullet's stepping since the world was created
+    /// (not reset by [`World::reset`]); for profiling.
+    pub fn stepping_time(&self) -> std::time::Duration {
+        self.stepping
     }
 
     fn create_raw(s: &PhysicsSettings) -> Result<NonNull<ffi::dsb_world>, PhysicsError> {
@@ -455,6 +463,7 @@ impl World {
     /// beyond the settings' bounds afterwards is [`PhysicsError::BlowUp`].
     pub fn step(&mut self) -> Result<(), PhysicsError> {
         let mut bad = -1;
+        let t0 = std::time::Instant::now();
         // SAFETY: the world pointer is valid and `bad` is a valid out-pointer.
         let st = unsafe {
             ffi::dsb_world_step(
@@ -464,6 +473,7 @@ impl World {
                 &mut bad,
             )
         };
+        self.stepping += t0.elapsed();
         self.steps += 1;
         if st == ffi::dsb_status::DSB_ERR_BLOW_UP {
             return Err(PhysicsError::BlowUp {

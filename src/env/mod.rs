@@ -5,5 +5,7 @@ pub mod goal;
 pub mod metrics;
 pub mod observe;
 pub mod stack;
+pub mod vec;
 
 pub use stack::{Action, EnvConfig, EnvError, Info, Observation, RewardMetric, StackEnv, Step};
+pub use vec::VecStackEnv;

@@ -160,6 +160,14 @@ pub enum EnvError {
     /// `step` before `reset` or after the episode ended.
     #[error("the episode is over (or was never started); call reset")]
     EpisodeOver,
+    /// A vectorised step got a different number of actions than environments.
+    #[error("{got} actions for {expected} environments")]
+    ActionCount {
+        /// Environments.
+        expected: usize,
+        /// Actions given.
+        got: usize,
+    },
     /// The rock set has no rock.
     #[error("the rock set is empty")]
     NoRocks,
@@ -218,6 +226,22 @@ impl StackEnv {
     /// The configuration.
     pub fn config(&self) -> &EnvConfig {
         &self.config
+    }
+
+    /// The physics world (for tools and benchmarks).
+    pub fn world(&self) -> &World {
+        &self.world
+    }
+
+    /// The physics world, mutably (for tools and benchmarks; stepping it
+    /// outside [`StackEnv::step`] changes the scene).
+    pub fn world_mut(&mut self) -> &mut World {
+        &mut self.world
+    }
+
+    /// Recomputes the current observation (maps of the scene as it is now).
+    pub fn observation(&self) -> Result<Observation, EnvError> {
+        self.observe()
     }
 
     /// The current goal.

@@ -14,6 +14,12 @@ const PYBULLET_STEP_S: [(usize, f64); 3] = [(1, 19.36e-6), (10, 0.3204e-3), (30,
 
 #[derive(Subcommand)]
 pub enum BenchCommand {
+    /// The environment: observer, environment step, physics share, VecStackEnv throughput.
+    Env {
+        /// Print one JSON object on the last line as well.
+        #[arg(long)]
+        json: bool,
+    },
     /// Time to generate the standard 5500-rock set, on one thread and on all cores.
     Rocks {
         /// Print one JSON object on the last line as well.
@@ -40,6 +46,7 @@ pub enum BenchCommand {
 pub fn run(cmd: BenchCommand) -> Result<(), String> {
     match cmd {
         BenchCommand::Rocks { json } => rocks(json),
+        BenchCommand::Env { json } => env(json),
         BenchCommand::Physics {
             steps,
             solver_iterations,
@@ -290,6 +297,169 @@ fn rocks(json: bool) -> Result<(), String> {
         println!(
             "{}",
             serde_json::json!({"bench": "rocks", "rocks": 5500, "rows": rows})
+        );
+    }
+    Ok(())
+}
+
+/// PyBullet's recorded figures (fixtures/timing.json): overhead and object
+/// depth images, one physics step with 10 rocks, the mean environment step, s.
+const PYBULLET_OBSERVER_S: f64 = 4.4e-3 + 0.58e-3;
+const PYBULLET_STEP10_S: f64 = 0.3204e-3;
+const PYBULLET_ENV_STEP_S: f64 = 47.9e-3;
+const PYBULLET_PHYSICS_SHARE: f64 = 0.83;
+
+fn env(json: bool) -> Result<(), String> {
+    use drystack::env::{Action, EnvConfig, StackEnv, VecStackEnv};
+    use rand::{Rng, SeedableRng};
+    let e = |x: drystack::env::EnvError| x.to_string();
+    let cfg = EnvConfig::default();
+    println!("drystack bench env: thesis evaluation settings (T = 30, held-out standard rocks, exact physics)");
+
+    // Observer and one physics step on a 10-rock resting scene.
+    let mut env = StackEnv::new(cfg.clone()).map_err(e)?;
+    env.reset(Some(7)).map_err(e)?;
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+    for _ in 0..10 {
+        env.step(Action::Flat(rng.random_range(0..9409)))
+            .map_err(e)?;
+    }
+    let reps = 200;
+    let t0 = Instant::now();
+    for _ in 0..reps {
+        std::hint::black_box(env.observation().map_err(e)?);
+    }
+    let observer = t0.elapsed().as_secs_f64() / reps as f64;
+    let t0 = Instant::now();
+    for _ in 0..reps {
+        env.world_mut().step().map_err(|x| x.to_string())?;
+    }
+    let step10 = t0.elapsed().as_secs_f64() / reps as f64;
+
+    // Environment steps with random actions: 3 seeded episodes of 30 steps.
+    let mut times = Vec::new();
+    let (mut wall, mut physics) = (0.0, 0.0);
+    for ep in 0..3u64 {
+        let mut env = StackEnv::new(cfg.clone()).map_err(e)?;
+        env.reset(Some(100 + ep)).map_err(e)?;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(100 + ep);
+        loop {
+            let before = env.world().stepping_time();
+            let t0 = Instant::now();
+            let s = env
+                .step(Action::Flat(rng.random_range(0..9409)))
+                .map_err(e)?;
+            let dt = t0.elapsed().as_secs_f64();
+            times.push(dt);
+            wall += dt;
+            physics += (env.world().stepping_time() - before).as_secs_f64();
+            if s.terminated || s.truncated {
+                break;
+            }
+        }
+    }
+    let mean = times.iter().sum::<f64>() / times.len() as f64;
+    let mut sorted = times.clone();
+    sorted.sort_by(f64::total_cmp);
+    let median = sorted[sorted.len() / 2];
+    let share = physics / wall;
+
+    // VecStackEnv throughput on 1 and 2 threads, 1 and 2 environments per thread.
+    let throughput = |threads: usize, per: usize| -> Result<f64, String> {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .map_err(|x| x.to_string())?;
+        pool.install(|| {
+            let n = threads * per;
+            let mut v = VecStackEnv::new(
+                EnvConfig {
+                    episode_length: 10,
+                    ..cfg.clone()
+                },
+                n,
+            )
+            .map_err(e)?;
+            v.reset(500).map_err(e)?;
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(500);
+            let t0 = Instant::now();
+            for _ in 0..10 {
+                let actions: Vec<Action> = (0..n)
+                    .map(|_| Action::Flat(rng.random_range(0..9409)))
+                    .collect();
+                v.step(&actions).map_err(e)?;
+            }
+            Ok((n * 10) as f64 / t0.elapsed().as_secs_f64())
+        })
+    };
+    let t11 = throughput(1, 1)?;
+    let t12 = throughput(1, 2)?;
+    let t21 = throughput(2, 1)?;
+    let t22 = throughput(2, 2)?;
+    let speedup = t21.max(t22) / t11.max(t12);
+
+    println!(
+        "{:<38} {:>12} {:>12} {:>8}",
+        "", "drystack", "PyBullet", "ratio"
+    );
+    println!(
+        "{:<38} {:>9.3} ms {:>9.3} ms {:>7.1}×",
+        "observer (overhead + object map)",
+        observer * 1e3,
+        PYBULLET_OBSERVER_S * 1e3,
+        PYBULLET_OBSERVER_S / observer
+    );
+    println!(
+        "{:<38} {:>9.3} ms {:>9.3} ms {:>7.2}",
+        "physics step, 10 resting rocks",
+        step10 * 1e3,
+        PYBULLET_STEP10_S * 1e3,
+        step10 / PYBULLET_STEP10_S
+    );
+    println!(
+        "{:<38} {:>9.2} ms {:>9.2} ms {:>7.2}",
+        "environment step, mean (90 steps)",
+        mean * 1e3,
+        PYBULLET_ENV_STEP_S * 1e3,
+        mean / PYBULLET_ENV_STEP_S
+    );
+    println!(
+        "{:<38} {:>9.2} ms",
+        "environment step, median",
+        median * 1e3
+    );
+    println!(
+        "{:<38} {:>11.1}% {:>11.1}%",
+        "share of step time in Bullet stepping",
+        share * 100.0,
+        PYBULLET_PHYSICS_SHARE * 100.0
+    );
+    println!(
+        "{:<38} {:>8.1} /s (1 env), {:.1} /s (2 envs)",
+        "VecStackEnv, 1 thread", t11, t12
+    );
+    println!(
+        "{:<38} {:>8.1} /s (2 envs), {:.1} /s (4 envs)",
+        "VecStackEnv, 2 threads", t21, t22
+    );
+    println!(
+        "{:<38} {:>9.2}×",
+        "VecStackEnv speed-up, 2 cores over 1", speedup
+    );
+    println!("ratios: observer = PyBullet / drystack (higher is faster); others = drystack / PyBullet. PyBullet: fixtures/timing.json.");
+    if json {
+        println!(
+            "{}",
+            serde_json::json!({
+                "observer_ms": observer * 1e3,
+                "physics_step_ms_10": step10 * 1e3,
+                "env_step_ms": mean * 1e3,
+                "env_step_median_ms": median * 1e3,
+                "physics_share": share,
+                "vec_throughput_1core": [t11, t12],
+                "vec_throughput_2core": [t21, t22],
+                "vec_speedup": speedup,
+            })
         );
     }
     Ok(())
