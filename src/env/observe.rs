@@ -65,6 +65,45 @@ pub fn rasterize(
     grid: &Grid,
     surface: Surface,
 ) -> Vec<Option<f64>> {
+    let mut out: Vec<Option<f64>> = vec![None; grid.rows * grid.cols];
+    raster_core(vertices, triangles, grid, None, |k, z| {
+        let cell = &mut out[k];
+        *cell = Some(match (*cell, surface) {
+            (None, _) => z,
+            (Some(o), Surface::Top) => o.max(z),
+            (Some(o), Surface::Bottom) => o.min(z),
+        });
+    });
+    out
+}
+
+/// Raises `map` (row-major over `grid`, m) to the top surface of a closed
+/// mesh with outward triangles, clipped to `max_z`. Only upward-facing
+/// triangles are drawn: on a closed outward mesh they hold every top point.
+pub fn raise_to_top(
+    map: &mut [f64],
+    vertices: &[[f64; 3]],
+    triangles: &[[u32; 3]],
+    grid: &Grid,
+    max_z: f64,
+) {
+    raster_core(vertices, triangles, grid, Some(true), |k, z| {
+        let cell = &mut map[k];
+        *cell = cell.max(z.min(max_z));
+    });
+}
+
+/// The shared scan: calls `put(index, z)` for every sample point inside a
+/// triangle's xy projection (boundary included), with z interpolated there.
+/// `upward`: Some(true) draws only counter-clockwise (seen from above)
+/// triangles, Some(false) only clockwise ones, None all.
+fn raster_core(
+    vertices: &[[f64; 3]],
+    triangles: &[[u32; 3]],
+    grid: &Grid,
+    upward: Option<bool>,
+    mut put: impl FnMut(usize, f64),
+) {
     let Grid {
         rows, cols, pixel, ..
     } = *grid;
@@ -72,13 +111,12 @@ pub fn rasterize(
         grid.origin[0] + grid.offset[0] * pixel,
         grid.origin[1] + grid.offset[1] * pixel,
     ];
-    let mut out: Vec<Option<f64>> = vec![None; rows * cols];
     for t in triangles {
         let [a, b, c] = t.map(|i| vertices[i as usize]);
         // Signed double area in xy; zero-area (vertical) triangles hold no surface point
         // that the neighbouring faces do not also give.
         let area = (b[0] - a[0]) * (c[1] - a[1]) - (c[0] - a[0]) * (b[1] - a[1]);
-        if area == 0.0 {
+        if area == 0.0 || upward.is_some_and(|up| (area > 0.0) != up) {
             continue;
         }
         let xmin = a[0].min(b[0]).min(c[0]);
@@ -107,20 +145,12 @@ pub fn rasterize(
                 } else {
                     w0 <= 0.0 && w1 <= 0.0 && w2 <= 0.0
                 };
-                if !inside {
-                    continue;
+                if inside {
+                    put(i * cols + j, (w0 * a[2] + w1 * b[2] + w2 * c[2]) / area);
                 }
-                let z = (w0 * a[2] + w1 * b[2] + w2 * c[2]) / area;
-                let cell = &mut out[i * cols + j];
-                *cell = Some(match (*cell, surface) {
-                    (None, _) => z,
-                    (Some(o), Surface::Top) => o.max(z),
-                    (Some(o), Surface::Bottom) => o.min(z),
-                });
             }
         }
     }
-    out
 }
 
 /// The object map: the rock seen from below at its spawn pose (identity
