@@ -68,9 +68,34 @@ typedef int32_t drystack_status;
 #endif // __STDC_VERSION__ >= 202311L
 #endif // __cplusplus
 
+// An opaque environment. Made by `drystack_env_new`, freed by
+// `drystack_env_free`. Use each from one thread at a time.
+typedef struct drystack_env drystack_env;
+
 // An opaque rock. Made by `drystack_rock_generate` or `drystack_rock_standard`;
 // free it with `drystack_rock_free`.
 typedef struct drystack_rock drystack_rock;
+
+// Environment settings; `drystack_env_config_default` fills in the
+// thesis's evaluation setting.
+typedef struct drystack_env_config {
+  // Rocks per episode (T), ≥ 1.
+  uint32_t episode_length;
+  // Physics time step, s (> 0).
+  double time_step;
+  // Goal area over the map area, in (0, 1].
+  double goal_ratio;
+  // A `drystack_metric` value.
+  int32_t reward_metric;
+  // Reward scale (1 for evaluation, T for training).
+  double reward_scale;
+  // A `drystack_rocks` value.
+  int32_t rocks;
+  // Solver iterations (50 = PyBullet's exact mode).
+  int32_t solver_iterations;
+  // Nonzero: placing heights on the original's 2⁻¹⁴ m grid.
+  int32_t reference_heights;
+} drystack_env_config;
 
 // A pose of a body's centre of mass: position (m) and unit quaternion (x, y, z, w).
 typedef struct drystack_pose {
@@ -79,6 +104,36 @@ typedef struct drystack_pose {
   // Orientation, unit quaternion x, y, z, w.
   double orientation_xyzw[4];
 } drystack_pose;
+
+// What one step did (see `drystack_env_step`).
+typedef struct drystack_step_result {
+  // Increment of the reward metric, times the scale.
+  double reward;
+  // 1 when the episode placed its T rocks.
+  int32_t terminated;
+  // 1 when it ended early (physics blow-up or the 300 s limit); the episode is then over.
+  int32_t truncated;
+  // IoU_t.
+  double iou;
+  // AD_t.
+  double ad;
+  // DIoU_t.
+  double diou;
+  // The pose given to the pose reset.
+  struct drystack_pose placing_pose;
+  // The pose after the controlled descent.
+  struct drystack_pose placed_pose;
+  // Controlled-phase steps.
+  uint64_t steps_controlled;
+  // Free-phase steps.
+  uint64_t steps_free;
+  // Rocks whose centre of mass is off the map.
+  uint32_t rocks_outside;
+  // Rocks whose centre of mass is over the goal.
+  uint32_t rocks_in_goal;
+  // Rocks placed so far.
+  uint32_t t;
+} drystack_step_result;
 
 // Result of `drystack_drop`.
 typedef struct drystack_drop_result {
@@ -99,6 +154,83 @@ typedef struct drystack_drop_result {
 #ifdef __cplusplus
 extern "C" {
 #endif // __cplusplus
+
+// Writes the thesis's evaluation setting into `*out`.
+//
+// # Safety
+// `out` must be NULL or point at a writable `drystack_env_config`.
+drystack_status drystack_env_config_default(struct drystack_env_config *out);
+
+// Creates an environment from `config` (NULL: the thesis's evaluation
+// setting). Call `drystack_env_reset` before stepping; free with
+// `drystack_env_free`.
+//
+// # Safety
+// `config` must be NULL or a readable config; `out` writable storage for one pointer.
+drystack_status drystack_env_new(const struct drystack_env_config *config,
+                                 struct drystack_env **out);
+
+// Frees an environment. NULL is accepted and ignored.
+//
+// # Safety
+// `env` must be NULL or from `drystack_env_new`, freed once.
+void drystack_env_free(struct drystack_env *env);
+
+// Starts an episode; the same seed gives the same episode bit for bit.
+//
+// # Safety
+// `env` must be a live environment.
+drystack_status drystack_env_reset(struct drystack_env *env, uint64_t seed);
+
+// Places the next rock at flat action `action` (i·97 + j, < 9409) and
+// simulates until everything rests. An out-of-range action is
+// `DRYSTACK_ERR_OUT_OF_RANGE`; a step before `drystack_env_reset` or after
+// the episode ended is `DRYSTACK_ERR_STATE`. A physics failure is not an
+// error: the result has `truncated = 1` and the episode is over.
+//
+// # Safety
+// `env` must be a live environment; `out` a writable result.
+drystack_status drystack_env_step(struct drystack_env *env,
+                                  uint32_t action,
+                                  struct drystack_step_result *out);
+
+// Steps `n` distinct environments with `actions[k]` each, in parallel, into
+// `results[k]`. On an error no environment has been stepped when the
+// arguments are wrong (NULL, repeated environment); otherwise each
+// environment's own error stops the call with that status and
+// `drystack_last_error` names the index.
+//
+// # Safety
+// `envs` must hold `n` live, distinct environments not used elsewhere during
+// the call; `actions` `n` readable values; `results` `n` writable results.
+drystack_status drystack_env_step_many(struct drystack_env *const *envs,
+                                       size_t n,
+                                       const uint32_t *actions,
+                                       struct drystack_step_result *results);
+
+// Map sides and the action count: 128, 32 and 9409 for the thesis.
+//
+// # Safety
+// `env` must be a live environment; the three outputs writable.
+drystack_status drystack_env_dims(const struct drystack_env *env,
+                                  size_t *overhead_side,
+                                  size_t *object_side,
+                                  size_t *n_actions);
+
+// Copies the latest observation's maps (m, row-major, rows = x) into caller
+// buffers: overhead and goal 128·128 floats each, object 32·32. Any of the
+// three may be NULL to skip it; a short buffer is
+// `DRYSTACK_ERR_BUFFER_TOO_SMALL`; before the first reset `DRYSTACK_ERR_STATE`.
+//
+// # Safety
+// `env` must be a live environment; each non-NULL buffer must hold its stated length.
+drystack_status drystack_env_maps(const struct drystack_env *env,
+                                  float *overhead,
+                                  size_t overhead_len,
+                                  float *goal,
+                                  size_t goal_len,
+                                  float *object,
+                                  size_t object_len);
 
 // The message of the most recent failed call on this thread, or "" if none
 // failed yet. The pointer stays valid until the next failing call on this

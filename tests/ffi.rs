@@ -45,7 +45,8 @@ fn build_and_run(compiler: &str, flags: &[&str], source: &str) -> String {
     cmd.arg(format!("-L{}", lib.display()))
         .arg(format!("-Wl,-rpath,{}", lib.display()))
         .arg("-ldrystack")
-        .arg("-lm");
+        .arg("-lm")
+        .arg("-lpthread");
     let out = cmd
         .output()
         .unwrap_or_else(|e| panic!("cannot run {compiler}: {e} (install gcc/g++)"));
@@ -96,5 +97,11 @@ fn c_example_controller_runs() {
 #[test]
 fn c_rocks_generate_read_write_and_errors() {
     let out = build_and_run("cc", C_FLAGS, "ffi-tests/test_rock.c");
+    assert!(out.contains(", 0 failed"), "{out}");
+}
+
+#[test]
+fn c_environment_episode_errors_vectorised_and_threads() {
+    let out = build_and_run("cc", C_FLAGS, "ffi-tests/test_env.c");
     assert!(out.contains(", 0 failed"), "{out}");
 }

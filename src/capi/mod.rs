@@ -12,10 +12,16 @@
 #![allow(unsafe_code)]
 #![allow(non_camel_case_types)]
 
+mod env;
 mod guard;
 mod physics;
 mod rock;
 
+pub use env::{
+    drystack_env, drystack_env_config, drystack_env_config_default, drystack_env_dims,
+    drystack_env_free, drystack_env_maps, drystack_env_new, drystack_env_reset, drystack_env_step,
+    drystack_env_step_many, drystack_metric, drystack_rocks, drystack_step_result,
+};
 pub use guard::{
     drystack_abi_version, drystack_last_error, drystack_status, drystack_status_str,
     drystack_version, DRYSTACK_ABI_VERSION, DRYSTACK_VERSION_MAJOR, DRYSTACK_VERSION_MINOR,

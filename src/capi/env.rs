@@ -1,0 +1,448 @@
+//! C ABI for the environment: create, reset, step (one or many at once),
+//! read the maps.
+
+use super::drystack_status;
+use super::guard::{guard, Failure};
+use super::physics::drystack_pose;
+use crate::bullet::PhysicsSettings;
+use crate::env::observe::{ACTION_SIDE, OBJECT_PIXELS, OVERHEAD_PIXELS};
+use crate::env::{Action, EnvConfig, EnvError, Observation, RewardMetric, StackEnv, Step};
+use crate::rock::RockSet;
+use rayon::prelude::*;
+
+/// Rocks an environment draws from.
+#[repr(i32)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum drystack_rocks {
+    /// The held-out evaluation rocks of the standard set (550).
+    DRYSTACK_ROCKS_STANDARD_TEST = 0,
+    /// The training rocks of the standard set (4950).
+    DRYSTACK_ROCKS_STANDARD_TRAIN = 1,
+    /// All 5500 standard rocks.
+    DRYSTACK_ROCKS_STANDARD_ALL = 2,
+}
+
+/// Reward metrics (`reward_metric` of the config).
+#[repr(i32)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum drystack_metric {
+    /// Intersection over union.
+    DRYSTACK_METRIC_IOU = 0,
+    /// Occupancy ratio.
+    DRYSTACK_METRIC_OR = 1,
+    /// Discounted IoU.
+    DRYSTACK_METRIC_DIOU = 2,
+    /// Discounted occupancy ratio.
+    DRYSTACK_METRIC_DOR = 3,
+}
+
+/// Environment settings; `drystack_env_config_default` fills in the
+/// thesis's evaluation setting.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct drystack_env_config {
+    /// Rocks per episode (T), ≥ 1.
+    pub episode_length: u32,
+    /// Physics time step, s (> 0).
+    pub time_step: f64,
+    /// Goal area over the map area, in (0, 1].
+    pub goal_ratio: f64,
+    /// A `drystack_metric` value.
+    pub reward_metric: i32,
+    /// Reward scale (1 for evaluation, T for training).
+    pub reward_scale: f64,
+    /// A `drystack_rocks` value.
+    pub rocks: i32,
+    /// Solver iterations (50 = PyBullet's exact mode).
+    pub solver_iterations: i32,
+    /// Nonzero: placing heights on the original's 2⁻¹⁴ m grid.
+    pub reference_heights: i32,
+}
+
+/// What one step did (see `drystack_env_step`).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct drystack_step_result {
+    /// Increment of the reward metric, times the scale.
+    pub reward: f64,
+    /// 1 when the episode placed its T rocks.
+    pub terminated: i32,
+    /// 1 when it ended early (physics blow-up or the 300 s limit); the episode is then over.
+    pub truncated: i32,
+    /// IoU_t.
+    pub iou: f64,
+    /// AD_t.
+    pub ad: f64,
+    /// DIoU_t.
+    pub diou: f64,
+    /// The pose given to the pose reset.
+    pub placing_pose: drystack_pose,
+    /// The pose after the controlled descent.
+    pub placed_pose: drystack_pose,
+    /// Controlled-phase steps.
+    pub steps_controlled: u64,
+    /// Free-phase steps.
+    pub steps_free: u64,
+    /// Rocks whose centre of mass is off the map.
+    pub rocks_outside: u32,
+    /// Rocks whose centre of mass is over the goal.
+    pub rocks_in_goal: u32,
+    /// Rocks placed so far.
+    pub t: u32,
+}
+
+/// An opaque environment. Made by `drystack_env_new`, freed by
+/// `drystack_env_free`. Use each from one thread at a time.
+pub struct drystack_env {
+    env: StackEnv,
+    last: Option<Observation>,
+}
+
+fn fail(e: EnvError) -> Failure {
+    let status = match e {
+        EnvError::Action(_) => drystack_status::DRYSTACK_ERR_OUT_OF_RANGE,
+        EnvError::EpisodeOver => drystack_status::DRYSTACK_ERR_STATE,
+        EnvError::ActionCount { .. } | EnvError::NoRocks => {
+            drystack_status::DRYSTACK_ERR_INVALID_ARGUMENT
+        }
+        EnvError::Rock(_) | EnvError::Physics(_) => drystack_status::DRYSTACK_ERR_PHYSICS,
+    };
+    Failure::new(status, e.to_string())
+}
+
+fn invalid(msg: impl Into<String>) -> Failure {
+    Failure::new(drystack_status::DRYSTACK_ERR_INVALID_ARGUMENT, msg)
+}
+
+fn default_config() -> drystack_env_config {
+    let d = EnvConfig::default();
+    drystack_env_config {
+        episode_length: d.episode_length as u32,
+        time_step: d.physics.time_step,
+        goal_ratio: d.goal_ratio,
+        reward_metric: drystack_metric::DRYSTACK_METRIC_IOU as i32,
+        reward_scale: d.reward_scale,
+        rocks: drystack_rocks::DRYSTACK_ROCKS_STANDARD_TEST as i32,
+        solver_iterations: d.physics.num_solver_iterations,
+        reference_heights: i32::from(d.reference_heights),
+    }
+}
+
+fn to_config(c: &drystack_env_config) -> Result<EnvConfig, Failure> {
+    if c.episode_length == 0 {
+        return Err(invalid("episode_length must be at least 1"));
+    }
+    if !(c.goal_ratio > 0.0 && c.goal_ratio <= 1.0) {
+        return Err(invalid(format!(
+            "goal_ratio must be in (0, 1], got {}",
+            c.goal_ratio
+        )));
+    }
+    if !c.reward_scale.is_finite() {
+        return Err(invalid("reward_scale must be finite"));
+    }
+    let reward_metric = match c.reward_metric {
+        0 => RewardMetric::Iou,
+        1 => RewardMetric::Or,
+        2 => RewardMetric::Diou,
+        3 => RewardMetric::Dor,
+        m => return Err(invalid(format!("unknown reward_metric {m}"))),
+    };
+    let rocks = match c.rocks {
+        0 => RockSet::standard().test(),
+        1 => RockSet::standard().train(),
+        2 => RockSet::standard(),
+        r => return Err(invalid(format!("unknown rocks {r}"))),
+    };
+    let physics = PhysicsSettings {
+        time_step: c.time_step,
+        num_solver_iterations: c.solver_iterations,
+        ..PhysicsSettings::default()
+    };
+    physics.validate().map_err(invalid)?;
+    Ok(EnvConfig {
+        episode_length: c.episode_length as usize,
+        goal_ratio: c.goal_ratio,
+        reward_metric,
+        reward_scale: c.reward_scale,
+        rocks,
+        physics,
+        reference_heights: c.reference_heights != 0,
+        ..EnvConfig::default()
+    })
+}
+
+/// Writes the thesis's evaluation setting into `*out`.
+///
+/// # Safety
+/// `out` must be NULL or point at a writable `drystack_env_config`.
+#[no_mangle]
+pub unsafe extern "C" fn drystack_env_config_default(
+    out: *mut drystack_env_config,
+) -> drystack_status {
+    guard(|| {
+        if out.is_null() {
+            return Err(Failure::null("out"));
+        }
+        // SAFETY: non-NULL and writable by contract.
+        unsafe { out.write(default_config()) };
+        Ok(())
+    })
+}
+
+/// Creates an environment from `config` (NULL: the thesis's evaluation
+/// setting). Call `drystack_env_reset` before stepping; free with
+/// `drystack_env_free`.
+///
+/// # Safety
+/// `config` must be NULL or a readable config; `out` writable storage for one pointer.
+#[no_mangle]
+pub unsafe extern "C" fn drystack_env_new(
+    config: *const drystack_env_config,
+    out: *mut *mut drystack_env,
+) -> drystack_status {
+    guard(|| {
+        if out.is_null() {
+            return Err(Failure::null("out"));
+        }
+        // SAFETY: NULL or readable by contract.
+        let c = unsafe { config.as_ref() }
+            .copied()
+            .unwrap_or_else(default_config);
+        let env = StackEnv::new(to_config(&c)?).map_err(fail)?;
+        let boxed = Box::into_raw(Box::new(drystack_env { env, last: None }));
+        // SAFETY: non-NULL and writable by contract.
+        unsafe { out.write(boxed) };
+        Ok(())
+    })
+}
+
+/// Frees an environment. NULL is accepted and ignored.
+///
+/// # Safety
+/// `env` must be NULL or from `drystack_env_new`, freed once.
+#[no_mangle]
+pub unsafe extern "C" fn drystack_env_free(env: *mut drystack_env) {
+    if !env.is_null() {
+        // SAFETY: from Box::into_raw in drystack_env_new, freed once by contract.
+        drop(unsafe { Box::from_raw(env) });
+    }
+}
+
+/// # Safety
+/// `env` must be NULL or a live environment not used elsewhere during the call.
+unsafe fn env_mut<'a>(env: *mut drystack_env) -> Result<&'a mut drystack_env, Failure> {
+    // SAFETY: NULL or live and exclusively ours for the call, by contract.
+    unsafe { env.as_mut() }.ok_or_else(|| Failure::null("env"))
+}
+
+/// Starts an episode; the same seed gives the same episode bit for bit.
+///
+/// # Safety
+/// `env` must be a live environment.
+#[no_mangle]
+pub unsafe extern "C" fn drystack_env_reset(env: *mut drystack_env, seed: u64) -> drystack_status {
+    guard(|| {
+        // SAFETY: by contract.
+        let e = unsafe { env_mut(env)? };
+        let (obs, _) = e.env.reset(Some(seed)).map_err(fail)?;
+        e.last = Some(obs);
+        Ok(())
+    })
+}
+
+fn result_of(s: &Step) -> drystack_step_result {
+    let i = &s.info;
+    drystack_step_result {
+        reward: s.reward,
+        terminated: i32::from(s.terminated),
+        truncated: i32::from(s.truncated),
+        iou: i.iou,
+        ad: i.ad,
+        diou: i.diou,
+        placing_pose: i.placing_pose.map(Into::into).unwrap_or_default(),
+        placed_pose: i.placed_pose.map(Into::into).unwrap_or_default(),
+        steps_controlled: i.steps_controlled,
+        steps_free: i.steps_free,
+        rocks_outside: i.rocks_outside as u32,
+        rocks_in_goal: i.rocks_in_goal as u32,
+        t: i.t as u32,
+    }
+}
+
+fn step_one(e: &mut drystack_env, action: u32) -> Result<drystack_step_result, Failure> {
+    let s = e.env.step(Action::Flat(action as usize)).map_err(fail)?;
+    let r = result_of(&s);
+    e.last = Some(s.observation);
+    Ok(r)
+}
+
+/// Places the next rock at flat action `action` (i·97 + j, < 9409) and
+/// simulates until everything rests. An out-of-range action is
+/// `DRYSTACK_ERR_OUT_OF_RANGE`; a step before `drystack_env_reset` or after
+/// the episode ended is `DRYSTACK_ERR_STATE`. A physics failure is not an
+/// error: the result has `truncated = 1` and the episode is over.
+///
+/// # Safety
+/// `env` must be a live environment; `out` a writable result.
+#[no_mangle]
+pub unsafe extern "C" fn drystack_env_step(
+    env: *mut drystack_env,
+    action: u32,
+    out: *mut drystack_step_result,
+) -> drystack_status {
+    guard(|| {
+        // SAFETY: by contract.
+        let e = unsafe { env_mut(env)? };
+        if out.is_null() {
+            return Err(Failure::null("out"));
+        }
+        let r = step_one(e, action)?;
+        // SAFETY: non-NULL and writable by contract.
+        unsafe { out.write(r) };
+        Ok(())
+    })
+}
+
+/// Steps `n` distinct environments with `actions[k]` each, in parallel, into
+/// `results[k]`. On an error no environment has been stepped when the
+/// arguments are wrong (NULL, repeated environment); otherwise each
+/// environment's own error stops the call with that status and
+/// `drystack_last_error` names the index.
+///
+/// # Safety
+/// `envs` must hold `n` live, distinct environments not used elsewhere during
+/// the call; `actions` `n` readable values; `results` `n` writable results.
+#[no_mangle]
+pub unsafe extern "C" fn drystack_env_step_many(
+    envs: *const *mut drystack_env,
+    n: usize,
+    actions: *const u32,
+    results: *mut drystack_step_result,
+) -> drystack_status {
+    guard(|| {
+        if n == 0 {
+            return Ok(());
+        }
+        if envs.is_null() || actions.is_null() || results.is_null() {
+            return Err(Failure::null("envs/actions/results"));
+        }
+        // SAFETY: each array holds n elements by contract.
+        let (ptrs, acts) = unsafe {
+            (
+                std::slice::from_raw_parts(envs, n),
+                std::slice::from_raw_parts(actions, n),
+            )
+        };
+        let mut seen = std::collections::HashSet::new();
+        for &p in ptrs {
+            if p.is_null() {
+                return Err(Failure::null("an environment"));
+            }
+            if !seen.insert(p as usize) {
+                return Err(invalid("the same environment appears twice"));
+            }
+        }
+        // SAFETY: the pointers are live, distinct (checked) and exclusively ours by contract.
+        let mut refs: Vec<&mut drystack_env> = ptrs.iter().map(|&p| unsafe { &mut *p }).collect();
+        let out: Vec<Result<drystack_step_result, Failure>> = refs
+            .par_iter_mut()
+            .zip(acts)
+            .map(|(e, &a)| step_one(e, a))
+            .collect();
+        // SAFETY: `results` holds n writable results by contract.
+        let dst = unsafe { std::slice::from_raw_parts_mut(results, n) };
+        for (k, (slot, r)) in dst.iter_mut().zip(out).enumerate() {
+            match r {
+                Ok(r) => *slot = r,
+                Err(f) => {
+                    return Err(Failure::new(
+                        f.status,
+                        format!("environment {k}: {}", f.message),
+                    ))
+                }
+            }
+        }
+        Ok(())
+    })
+}
+
+/// Map sides and the action count: 128, 32 and 9409 for the thesis.
+///
+/// # Safety
+/// `env` must be a live environment; the three outputs writable.
+#[no_mangle]
+pub unsafe extern "C" fn drystack_env_dims(
+    env: *const drystack_env,
+    overhead_side: *mut usize,
+    object_side: *mut usize,
+    n_actions: *mut usize,
+) -> drystack_status {
+    guard(|| {
+        if env.is_null() {
+            return Err(Failure::null("env"));
+        }
+        if overhead_side.is_null() || object_side.is_null() || n_actions.is_null() {
+            return Err(Failure::null("outputs"));
+        }
+        // SAFETY: all non-NULL and writable by contract.
+        unsafe {
+            overhead_side.write(OVERHEAD_PIXELS);
+            object_side.write(OBJECT_PIXELS);
+            n_actions.write(ACTION_SIDE * ACTION_SIDE);
+        }
+        Ok(())
+    })
+}
+
+/// Copies the latest observation's maps (m, row-major, rows = x) into caller
+/// buffers: overhead and goal 128·128 floats each, object 32·32. Any of the
+/// three may be NULL to skip it; a short buffer is
+/// `DRYSTACK_ERR_BUFFER_TOO_SMALL`; before the first reset `DRYSTACK_ERR_STATE`.
+///
+/// # Safety
+/// `env` must be a live environment; each non-NULL buffer must hold its stated length.
+#[no_mangle]
+pub unsafe extern "C" fn drystack_env_maps(
+    env: *const drystack_env,
+    overhead: *mut f32,
+    overhead_len: usize,
+    goal: *mut f32,
+    goal_len: usize,
+    object: *mut f32,
+    object_len: usize,
+) -> drystack_status {
+    guard(|| {
+        // SAFETY: NULL or a live environment by contract.
+        let e = unsafe { env.as_ref() }.ok_or_else(|| Failure::null("env"))?;
+        let obs = e.last.as_ref().ok_or_else(|| {
+            Failure::new(
+                drystack_status::DRYSTACK_ERR_STATE,
+                "no observation yet; call drystack_env_reset",
+            )
+        })?;
+        let parts = [
+            (overhead, overhead_len, &obs.overhead),
+            (goal, goal_len, &obs.goal),
+            (object, object_len, &obs.object),
+        ];
+        for (ptr, len, map) in &parts {
+            if !ptr.is_null() && *len < map.len() {
+                return Err(Failure::new(
+                    drystack_status::DRYSTACK_ERR_BUFFER_TOO_SMALL,
+                    format!("a map needs {} floats, the buffer holds {len}", map.len()),
+                ));
+            }
+        }
+        for (ptr, _, map) in parts {
+            if !ptr.is_null() {
+                // SAFETY: non-NULL and holding at least map.len() floats (checked above).
+                let dst = unsafe { std::slice::from_raw_parts_mut(ptr, map.len()) };
+                for (d, s) in dst.iter_mut().zip(map.iter()) {
+                    *d = *s;
+                }
+            }
+        }
+        Ok(())
+    })
+}
