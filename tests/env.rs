@@ -4,7 +4,6 @@ mod common;
 
 use common::*;
 use drystack::bullet::Pose;
-use drystack::env::goal::Goal;
 use drystack::env::{Action, EnvConfig, EnvError, StackEnv};
 use drystack::rock::{Rock, RockSet};
 use rand::{Rng, SeedableRng};
@@ -132,15 +131,7 @@ fn recorded_sequences_replay_through_the_environment() {
                 Rock::from_urdf(dir.join(format!("{}.urdf", n.as_str().unwrap())), true).unwrap()
             })
             .collect();
-        let lims = &seq["goal_lims"];
-        let goal = Goal {
-            u0: lims[0][0].as_u64().unwrap() as usize,
-            v0: lims[0][1].as_u64().unwrap() as usize,
-            u1: lims[1][0].as_u64().unwrap() as usize,
-            v1: lims[1][1].as_u64().unwrap() as usize,
-            rows: 128,
-            cols: 128,
-        };
+        let goal = goal_of(seq);
         let steps = seq["steps"].as_array().unwrap();
         for forced in [true, false] {
             let mut env =

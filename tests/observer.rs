@@ -41,13 +41,7 @@ fn maps_agree_with_the_recorded_scenes() {
             .iter()
             .flat_map(f64s)
             .collect();
-        let diffs: Vec<f64> = mine
-            .iter()
-            .zip(&theirs)
-            .map(|(a, b)| (a - b).abs())
-            .collect();
-        let mean = diffs.iter().sum::<f64>() / diffs.len() as f64;
-        let within = diffs.iter().filter(|d| **d <= 1e-3).count() as f64 / diffs.len() as f64;
+        let (mean, within) = map_agreement(&mine, &theirs);
         eprintln!(
             "scene after step {}: overhead mean |diff| {mean:.2e} m, {:.2} % within 1 mm",
             scene["after_step"],
@@ -70,13 +64,7 @@ fn maps_agree_with_the_recorded_scenes() {
             .iter()
             .flat_map(f64s)
             .collect();
-        let diffs: Vec<f64> = mine
-            .iter()
-            .zip(&theirs)
-            .map(|(a, b)| (a - b).abs())
-            .collect();
-        let mean = diffs.iter().sum::<f64>() / diffs.len() as f64;
-        let within = diffs.iter().filter(|d| **d <= 1e-3).count() as f64 / diffs.len() as f64;
+        let (mean, within) = map_agreement(&mine, &theirs);
         eprintln!(
             "  object map mean |diff| {mean:.2e} m, {:.2} % within 1 mm",
             100.0 * within

@@ -89,7 +89,6 @@ fn stack_sequences_with_forced_placing_poses_are_bit_identical() {
 /// steps, computed from the recorded poses.
 #[test]
 fn placing_poses_and_reward_increments_match_the_recording() {
-    use drystack::env::goal::Goal;
     use drystack::env::metrics::{average_discount, iou, pose_distance};
     use drystack::env::observe::{
         object_map, overhead_map, placing_position_quantized, PlacedMesh, REFERENCE_HEIGHT_QUANTUM,
@@ -103,15 +102,7 @@ fn placing_poses_and_reward_increments_match_the_recording() {
     let (mut worst_z, mut worst_ad, mut worst_iou, mut worst_dist) =
         (0.0f64, 0.0f64, 0.0f64, 0.0f64);
     for seq in seqs["sequences"].as_array().unwrap() {
-        let lims = &seq["goal_lims"];
-        let goal = Goal {
-            u0: lims[0][0].as_u64().unwrap() as usize,
-            v0: lims[0][1].as_u64().unwrap() as usize,
-            u1: lims[1][0].as_u64().unwrap() as usize,
-            v1: lims[1][1].as_u64().unwrap() as usize,
-            rows: 128,
-            cols: 128,
-        };
+        let goal = goal_of(seq);
         let mut rocks: Vec<Rock> = Vec::new();
         let mut current: Vec<Pose> = Vec::new();
         let mut placed: Vec<Pose> = Vec::new();

@@ -54,3 +54,43 @@ pub fn drystack(args: &[&str]) -> std::process::Output {
         .output()
         .expect("run drystack")
 }
+
+/// A pose from a fixture's `{"position", "orientation_xyzw"}` object.
+pub fn pose(v: &serde_json::Value) -> drystack::bullet::Pose {
+    drystack::bullet::Pose {
+        position: vec3(&v["position"]),
+        orientation_xyzw: vec4(&v["orientation_xyzw"]),
+    }
+}
+
+/// A sequence's goal from its `goal_lims` ((u0, v0), (u1, v1)), on the 128 × 128 map.
+pub fn goal_of(seq: &serde_json::Value) -> drystack::env::goal::Goal {
+    let l = |a: usize, b: usize| seq["goal_lims"][a][b].as_u64().expect("goal limit") as usize;
+    drystack::env::goal::Goal {
+        u0: l(0, 0),
+        v0: l(0, 1),
+        u1: l(1, 0),
+        v1: l(1, 1),
+        rows: 128,
+        cols: 128,
+    }
+}
+
+/// A fixture rock by name, read from `fixtures/rocks`.
+pub fn fixture_rock(name: &str) -> drystack::rock::Rock {
+    let dir = fixtures_dir().expect("fixtures").join("rocks");
+    drystack::rock::Rock::from_urdf(dir.join(format!("{name}.urdf")), true)
+        .expect("read fixture rock")
+}
+
+/// Mean |a − b| (m) and the share of entries within 1 mm.
+pub fn map_agreement(mine: &[f64], theirs: &[f64]) -> (f64, f64) {
+    let diffs: Vec<f64> = mine
+        .iter()
+        .zip(theirs)
+        .map(|(a, b)| (a - b).abs())
+        .collect();
+    let mean = diffs.iter().sum::<f64>() / diffs.len() as f64;
+    let within = diffs.iter().filter(|d| **d <= 1e-3).count() as f64 / diffs.len() as f64;
+    (mean, within)
+}
