@@ -192,6 +192,9 @@ pub struct StackEnv {
     metric: f64,
     t: usize,
     over: bool,
+    /// Overhead map of the scene as the last reset or step left it; `None`
+    /// after anything else may have moved the rocks.
+    overhead_cache: Option<Vec<f64>>,
 }
 
 impl StackEnv {
@@ -219,6 +222,7 @@ impl StackEnv {
             placed_poses: Vec::new(),
             metric: 0.0,
             t: 0,
+            overhead_cache: None,
             over: true,
         })
     }
@@ -236,12 +240,14 @@ impl StackEnv {
     /// The physics world, mutably (for tools and benchmarks; stepping it
     /// outside [`StackEnv::step`] changes the scene).
     pub fn world_mut(&mut self) -> &mut World {
+        self.overhead_cache = None;
         &mut self.world
     }
 
     /// Recomputes the current observation (maps of the scene as it is now).
     pub fn observation(&self) -> Result<Observation, EnvError> {
-        self.observe()
+        let overhead = self.overhead(&self.current_poses()?);
+        self.observation_with(&overhead)
     }
 
     /// The current goal.
@@ -300,7 +306,10 @@ impl StackEnv {
         self.metric = 0.0;
         self.t = 0;
         self.over = self.episode.is_empty();
-        Ok((self.observe()?, Info::default()))
+        let overhead = self.overhead(&[]);
+        let observation = self.observation_with(&overhead)?;
+        self.overhead_cache = Some(overhead);
+        Ok((observation, Info::default()))
     }
 
     fn current_poses(&self) -> Result<Vec<Pose>, EnvError> {
@@ -332,8 +341,8 @@ impl StackEnv {
         }
     }
 
-    fn observe(&self) -> Result<Observation, EnvError> {
-        let poses = self.current_poses()?;
+    /// The observation of a scene whose overhead map is `overhead`.
+    fn observation_with(&self, overhead: &[f64]) -> Result<Observation, EnvError> {
         let to2 = |v: Vec<f64>, n: usize| {
             Array2::from_shape_vec((n, n), v.into_iter().map(|x| x as f32).collect())
                 .unwrap_or_else(|_| unreachable!("map sizes are fixed"))
@@ -343,7 +352,7 @@ impl StackEnv {
             None => vec![0.0; OBJECT_PIXELS * OBJECT_PIXELS],
         };
         Ok(Observation {
-            overhead: to2(self.overhead(&poses), OVERHEAD_PIXELS),
+            overhead: to2(overhead.to_vec(), OVERHEAD_PIXELS),
             goal: to2(self.goal.map(), OVERHEAD_PIXELS),
             object: to2(object, OBJECT_PIXELS),
         })
@@ -366,11 +375,14 @@ impl StackEnv {
         }
         let (i, j) = action.pixel().ok_or(EnvError::Action(action))?;
         let rock = self.next_rock()?.ok_or(EnvError::EpisodeOver)?.clone();
-        let poses = self.current_poses()?;
         let pose = match forced {
             Some(p) => p,
             None => {
-                let o = self.overhead(&poses);
+                // The scene has not moved since the last step rasterised it.
+                let o = match self.overhead_cache.take() {
+                    Some(o) => o,
+                    None => self.overhead(&self.current_poses()?),
+                };
                 let n = object_map(&rock.mesh);
                 let q = self
                     .config
@@ -400,7 +412,7 @@ impl StackEnv {
                 self.over = true;
                 self.placed_poses.push(pose);
                 info.truncation = Some(e.to_string());
-                let observation = self.observe().unwrap_or_else(|_| Observation {
+                let observation = self.observation().unwrap_or_else(|_| Observation {
                     overhead: Array2::zeros((OVERHEAD_PIXELS, OVERHEAD_PIXELS)),
                     goal: Array2::zeros((OVERHEAD_PIXELS, OVERHEAD_PIXELS)),
                     object: Array2::zeros((OBJECT_PIXELS, OBJECT_PIXELS)),
@@ -449,7 +461,8 @@ impl StackEnv {
         self.metric = metric;
         let terminated = self.t >= self.episode.len();
         self.over = terminated;
-        let observation = self.observe()?;
+        let observation = self.observation_with(&overhead)?;
+        self.overhead_cache = Some(overhead);
         Ok(Step {
             observation,
             reward,
