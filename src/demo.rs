@@ -5,11 +5,6 @@ use crate::bullet::{HullBody, PhysicsError, PhysicsSettings, PlaceSettings, Pose
 use crate::rock::TriMesh;
 use crate::single_drop::{drop_on_ground, RockSpec, SPAWN_POSITION};
 
-/// A box with half extents `h` (m), centred at the origin.
-pub fn box_mesh(h: [f64; 3]) -> TriMesh {
-    TriMesh::cuboid(h)
-}
-
 /// A regular octahedron with vertices at distance `r` (m) on the axes,
 /// squashed along z by `squash`.
 pub fn octahedron_mesh(r: f64, squash: f64) -> TriMesh {
@@ -86,7 +81,7 @@ pub fn demo_shapes() -> Vec<(&'static str, RockSpec)> {
         (
             "box",
             RockSpec {
-                mesh: box_mesh(b),
+                mesh: TriMesh::cuboid(b),
                 mass: box_mass,
                 com: [0.0; 3],
                 friction: 0.6,
@@ -114,7 +109,7 @@ pub fn demo_shapes() -> Vec<(&'static str, RockSpec)> {
         (
             "tilted box",
             RockSpec {
-                mesh: box_mesh(b),
+                mesh: TriMesh::cuboid(b),
                 mass: box_mass,
                 com: [0.02, 0.0, 0.01],
                 friction: 0.6,

@@ -69,7 +69,6 @@ pub fn drop_on_ground(
     place: &PlaceSettings,
 ) -> Result<DropOutcome, PhysicsError> {
     let hull = rock.hull()?;
-    hull.validate()?;
     let z = match z {
         Some(z) => z,
         None => rock.resting_height().ok_or_else(|| {

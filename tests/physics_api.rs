@@ -2,11 +2,11 @@
 //! giving a typed error rather than a crash or a hang.
 
 use drystack::bullet::{HullBody, PhysicsError, PhysicsSettings, PlaceSettings, Pose, World};
-use drystack::demo::box_mesh;
+use drystack::rock::TriMesh;
 use drystack::single_drop::SPAWN_POSITION;
 
 fn box_body(mass: f64) -> HullBody {
-    let m = box_mesh([0.04, 0.025, 0.015]);
+    let m = TriMesh::cuboid([0.04, 0.025, 0.015]);
     HullBody::from_mesh(&m.vertices, &m.triangles, mass, [0.0; 3], 0.6).unwrap()
 }
 
@@ -116,7 +116,7 @@ fn degenerate_and_non_finite_hulls_are_rejected() {
     h.friction = -0.1;
     assert_eq!(w.add_hull(&h, spawn), Err(PhysicsError::BadFriction(-0.1)));
     // A mesh whose triangles point past the vertex list.
-    let m = box_mesh([0.01; 3]);
+    let m = TriMesh::cuboid([0.01; 3]);
     let mut tris = m.triangles.clone();
     tris[0][2] = 99;
     assert!(matches!(

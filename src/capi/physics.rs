@@ -128,17 +128,7 @@ pub unsafe extern "C" fn drystack_drop(
             vertices: v.chunks_exact(3).map(|p| [p[0], p[1], p[2]]).collect(),
             triangles: t.chunks_exact(3).map(|p| [p[0], p[1], p[2]]).collect(),
         };
-        if let Some(bad) = mesh
-            .triangles
-            .iter()
-            .flatten()
-            .find(|&&i| i as usize >= n_vertices)
-        {
-            return Err(Failure::new(
-                drystack_status::DRYSTACK_ERR_INVALID_ARGUMENT,
-                format!("triangle index {bad} is out of range ({n_vertices} vertices)"),
-            ));
-        }
+        // Triangle indices are checked by HullBody::from_mesh in drop_on_ground.
         if !x.is_finite() || !y.is_finite() {
             return Err(Failure::new(
                 drystack_status::DRYSTACK_ERR_INVALID_ARGUMENT,

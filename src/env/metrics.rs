@@ -97,15 +97,25 @@ pub fn average_discount(placed: &[Pose], current: &[Pose]) -> f64 {
     if placed.is_empty() {
         return 0.0;
     }
-    let s: f64 = placed
+    placed
         .iter()
         .zip(current)
         .map(|(p, c)| {
             let (dx, dt) = pose_distance(p, c);
             discount(dx, dt)
         })
-        .sum();
-    s / placed.len() as f64
+        .sum::<f64>()
+        / placed.len() as f64
+}
+
+/// Σ b·μ over the rocks over the goal, and the number of rocks off it.
+fn goal_terms(placed: &[Pose], current: &[Pose], goal: &Goal) -> (f64, usize) {
+    rock_terms(placed, current, goal)
+        .into_iter()
+        .fold(
+            (0.0, 0),
+            |(s, n), (inside, mu)| if inside { (s + mu, n) } else { (s, n + 1) },
+        )
 }
 
 /// DIoU_t = Σ b·μ / (T + Σ (1 − b)), with T the episode length.
@@ -115,9 +125,7 @@ pub fn discounted_iou(
     goal: &Goal,
     episode_length: usize,
 ) -> f64 {
-    let terms = rock_terms(placed, current, goal);
-    let inside: f64 = terms.iter().filter(|t| t.0).map(|t| t.1).sum();
-    let outside = terms.iter().filter(|t| !t.0).count();
+    let (inside, outside) = goal_terms(placed, current, goal);
     inside / (episode_length + outside) as f64
 }
 
@@ -128,8 +136,7 @@ pub fn discounted_occupancy(
     goal: &Goal,
     episode_length: usize,
 ) -> f64 {
-    let terms = rock_terms(placed, current, goal);
-    terms.iter().filter(|t| t.0).map(|t| t.1).sum::<f64>() / episode_length as f64
+    goal_terms(placed, current, goal).0 / episode_length as f64
 }
 
 #[cfg(test)]

@@ -56,7 +56,6 @@ pub fn mass_properties(mesh: &TriMesh, density: f64) -> MassProperties {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::demo::box_mesh;
 
     fn rel(a: f64, b: f64) -> f64 {
         (a - b).abs() / b.abs().max(1e-300)
@@ -66,7 +65,7 @@ mod tests {
     fn box_matches_the_analytic_values() {
         let h = [0.04, 0.025, 0.015];
         let off = [0.3, -0.2, 0.1];
-        let m = box_mesh(h).translated(off);
+        let m = TriMesh::cuboid(h).translated(off);
         let p = mass_properties(&m, 2500.0);
         let (x, y, z) = (2.0 * h[0], 2.0 * h[1], 2.0 * h[2]);
         let vol = x * y * z;

@@ -311,12 +311,11 @@ impl Obb {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::demo::box_mesh;
 
     #[test]
     fn a_rotated_box_is_its_own_bounding_box() {
         let r = nalgebra::Rotation3::from_euler_angles(0.3, -0.7, 1.1).into_inner();
-        let m = box_mesh([0.04, 0.015, 0.025]).transformed(&r, [0.1, 0.2, 0.3]);
+        let m = TriMesh::cuboid([0.04, 0.015, 0.025]).transformed(&r, [0.1, 0.2, 0.3]);
         let obb = oriented_bounding_box(&m);
         assert!((obb.extents[0] - 0.08).abs() < 1e-12);
         assert!((obb.extents[1] - 0.05).abs() < 1e-12);

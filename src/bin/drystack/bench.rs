@@ -2,7 +2,7 @@
 
 use clap::Subcommand;
 use drystack::bullet::{HullBody, PhysicsSettings, PlaceSettings, Pose, World};
-use drystack::rock::read_urdf;
+use drystack::rock::RockSet;
 use drystack::single_drop::SPAWN_POSITION;
 use std::path::Path;
 use std::time::Instant;
@@ -98,29 +98,13 @@ fn bench_rock(rng: &mut Rng) -> HullBody {
     }
 }
 
-/// Loads every URDF rock of `dir`, sorted by name.
+/// Every URDF rock of `dir`, sorted by name, as physics bodies.
 fn load_rocks(dir: &Path) -> Result<Vec<HullBody>, String> {
-    let mut paths: Vec<_> = std::fs::read_dir(dir)
-        .map_err(|e| format!("{}: {e}", dir.display()))?
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.extension().is_some_and(|x| x == "urdf"))
-        .collect();
-    paths.sort();
-    if paths.is_empty() {
-        return Err(format!("{}: no .urdf rocks found", dir.display()));
-    }
-    paths
-        .iter()
-        .map(|p| {
-            let r = read_urdf(p).map_err(|e| e.to_string())?;
-            HullBody::from_mesh(
-                &r.mesh.vertices,
-                &r.mesh.triangles,
-                r.mass,
-                r.com,
-                r.friction,
-            )
-            .map_err(|e| format!("{}: {e}", p.display()))
+    let set = RockSet::from_dir(dir).map_err(|e| e.to_string())?;
+    (0..set.len())
+        .map(|k| {
+            let rock = set.get(k).map_err(|e| e.to_string())?;
+            rock.hull_body().map_err(|e| format!("{}: {e}", rock.name))
         })
         .collect()
 }
@@ -271,7 +255,6 @@ fn physics(
 }
 
 fn rocks(json: bool) -> Result<(), String> {
-    use drystack::rock::RockSet;
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     println!("drystack bench rocks: generating the standard set (5500 rocks, 3 subdivisions)");
     println!("{:>8} {:>10} {:>12}", "threads", "time s", "rocks/s");
