@@ -128,6 +128,7 @@ fn placing_height_matches_the_original_within_quantisation() {
         return;
     };
     let mut worst: f64 = 0.0;
+    let mut worst_map: f64 = 0.0;
     for r in fixture_rocks(&drops) {
         let mine = object_map(&r.rock.mesh);
         let z = placing_height_on_ground(&mine).unwrap();
@@ -153,6 +154,7 @@ fn placing_height_matches_the_original_within_quantisation() {
             .map(|(a, b)| (a - b).abs())
             .collect();
         let mean = both.iter().sum::<f64>() / both.len() as f64;
+        worst_map = worst_map.max(mean);
         assert!(
             mean < 1e-4,
             "{}: mean object-map difference {mean:e} m on covered pixels",
@@ -169,7 +171,7 @@ fn placing_height_matches_the_original_within_quantisation() {
             r.name
         );
     }
-    eprintln!("largest placing-z difference over 24 rocks: {worst:e} m");
+    eprintln!("largest placing-z difference over 24 rocks: {worst:e} m; largest mean object-map difference on covered pixels: {worst_map:e} m");
 }
 
 #[test]
