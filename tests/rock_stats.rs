@@ -70,17 +70,41 @@ fn generated_rocks_match_the_original_rocks_measured_the_same_way() {
             (a - b).abs() < 0.1 * b,
             "group {group}: mean volume {a} vs {b} m³"
         );
-        // Measured like the SPEC table, rectangularity and vertices also agree with it.
+    }
+}
+
+#[test]
+fn generated_rocks_measured_like_the_spec_table_are_within_its_bounds() {
+    for (group, spec) in SPEC {
         let r = means(
-            &mine_rocks
+            &generated(f64::from(group) / 100.0)
                 .iter()
                 .map(Rock::reference_stats)
                 .collect::<Vec<_>>(),
         );
-        let spec = SPEC.iter().find(|(g, _)| *g == group).unwrap().1;
-        assert!(
-            (r[0] - spec[0]).abs() <= BOUNDS[0] && (r[1] - spec[1]).abs() <= BOUNDS[1],
-            "{r:?} vs {spec:?}"
-        );
+        eprintln!("group {group}: generated {r:?}, SPEC {spec:?}");
+        assert!(within(r, spec), "group {group}: {r:?} vs SPEC {spec:?}");
     }
+}
+
+/// The raw bytes of round(v·10⁸) as little-endian int64, x then y then z:
+/// the key `np.unique` sorted the original's vertices by.
+fn numpy_unique_key(v: &[f64; 3]) -> Vec<u8> {
+    v.iter()
+        .flat_map(|x| ((x * 1e8).round() as i64).to_le_bytes())
+        .collect()
+}
+
+#[test]
+fn original_files_and_generated_rocks_list_vertices_in_the_same_order() {
+    let sorted = |r: &Rock| {
+        r.mesh
+            .vertices
+            .windows(2)
+            .all(|w| numpy_unique_key(&w[0]) < numpy_unique_key(&w[1]))
+    };
+    if let Some(rocks) = shipped(75) {
+        assert!(rocks.iter().all(sorted), "original's files");
+    }
+    assert!(generated(0.75).iter().take(50).all(sorted), "generated");
 }

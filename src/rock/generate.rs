@@ -216,11 +216,47 @@ pub fn generate(params: &RockParams) -> Result<Generated, GenerateError> {
             t.swap(1, 2);
         }
     }
+    let aligned = in_reference_vertex_order(aligned);
     let density = rng.random_range(DENSITY_RANGE.0..DENSITY_RANGE.1);
     Ok(Generated {
         mesh: aligned,
         density,
     })
+}
+
+/// The vertex order of the original's files: trimesh's `merge_vertices`
+/// (run by `process()` before export) keeps the rows that `np.unique` returns,
+/// sorted by the raw bytes of `round(v·10⁸)` as little-endian int64 (x, y, z).
+///
+/// The order is not cosmetic. trimesh's `bounding_box_oriented`, which the
+/// SPEC's shape table is measured with, picks one hull face normal per
+/// 0.1 rad bin by first occurrence, so its box (and the table's aspect and
+/// largest extent) depends on the vertex order: on the original's group-50
+/// rocks, sorting the vertices by x instead moves the mean aspect from 1.84
+/// to 2.01. Writing rocks in the original's order makes them measure like
+/// the original's.
+fn in_reference_vertex_order(mesh: TriMesh) -> TriMesh {
+    let key = |v: &[f64; 3]| {
+        let mut k = [0u8; 24];
+        for (c, x) in v.iter().enumerate() {
+            k[8 * c..8 * c + 8].copy_from_slice(&((x * 1e8).round() as i64).to_le_bytes());
+        }
+        k
+    };
+    let mut order: Vec<usize> = (0..mesh.vertices.len()).collect();
+    order.sort_by_key(|&i| key(&mesh.vertices[i]));
+    let mut new_index = vec![0; order.len()];
+    for (new, &old) in order.iter().enumerate() {
+        new_index[old] = new;
+    }
+    TriMesh {
+        vertices: order.iter().map(|&i| mesh.vertices[i]).collect(),
+        triangles: mesh
+            .triangles
+            .iter()
+            .map(|t| t.map(|i| new_index[i as usize] as u32))
+            .collect(),
+    }
 }
 
 #[cfg(test)]
@@ -247,6 +283,30 @@ mod tests {
         assert!(a.mesh.is_convex(1e-9));
         assert!(a.mesh.signed_volume() > 0.0);
         assert_ne!(a, generate(&RockParams::thesis(0.75, 43)).unwrap());
+    }
+
+    #[test]
+    fn vertices_come_in_the_reference_order_and_triangles_follow_them() {
+        let g = generate(&RockParams::thesis(0.6, 5)).unwrap();
+        let again = in_reference_vertex_order(g.mesh.clone());
+        assert_eq!(again, g.mesh, "the order is a fixed point");
+        // Reversed input: same geometry, same order out.
+        let mut reversed = g.mesh.clone();
+        let n = reversed.vertices.len() as u32;
+        reversed.vertices.reverse();
+        for t in &mut reversed.triangles {
+            *t = t.map(|i| n - 1 - i);
+        }
+        assert_eq!(in_reference_vertex_order(reversed), g.mesh);
+        // 0.01 m and 0.02 m differ first in their low byte (0x40 < 0x80 in
+        // 1e6 = 0x0f4240 vs 2e6 = 0x1e8480), so x = 0.01 comes first.
+        let m = in_reference_vertex_order(TriMesh {
+            vertices: vec![[0.02, 0.0, 0.0], [0.01, 0.0, 0.0], [0.0, 0.0, 0.0]],
+            triangles: vec![[0, 1, 2]],
+        });
+        assert_eq!(m.vertices[0], [0.0, 0.0, 0.0]);
+        assert_eq!(m.vertices[1], [0.01, 0.0, 0.0]);
+        assert_eq!(m.triangles, vec![[2, 1, 0]]);
     }
 
     #[test]
