@@ -164,20 +164,94 @@ fn drop_errors_name_the_problem_and_exit_non_zero() {
     }
 }
 
+fn png_size(path: &std::path::Path) -> (u32, u32) {
+    let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(path).unwrap()));
+    let reader = decoder.read_info().unwrap();
+    let info = reader.info();
+    (info.width, info.height)
+}
+
 #[test]
-fn demo_prints_both_tables() {
-    let out = drystack(&["demo"]);
+fn demo_runs_an_episode_prints_its_table_and_writes_its_pictures() {
+    let dir = std::env::temp_dir().join(format!("drystack-demo-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_drystack"))
+        .arg("demo")
+        .current_dir(&dir)
+        .output()
+        .unwrap();
     assert!(
         out.status.success(),
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
     let s = String::from_utf8_lossy(&out.stdout);
+    // Ten table rows, each with an IoU and AD column, then the pictures.
+    let rows: Vec<&str> = s
+        .lines()
+        .filter(|l| {
+            l.split_whitespace()
+                .next()
+                .is_some_and(|t| t.parse::<usize>().is_ok())
+        })
+        .collect();
+    assert_eq!(rows.len(), 10, "{s}");
+    assert!(s.contains("IoU_t") && s.contains("AD_t"), "{s}");
+    assert!(s.contains("wrote 30 pictures"), "{s}");
+    for t in 1..=10 {
+        assert_eq!(
+            png_size(&dir.join(format!("demo-out/{t:02}_overhead.png"))),
+            (512, 512)
+        );
+        assert_eq!(
+            png_size(&dir.join(format!("demo-out/{t:02}_top.png"))),
+            (512, 512)
+        );
+        assert_eq!(
+            png_size(&dir.join(format!("demo-out/{t:02}_object.png"))),
+            (256, 256)
+        );
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn render_checks_its_arguments_and_the_output_folder() {
+    let dir = std::env::temp_dir().join(format!("drystack-render-{}", std::process::id()));
+    let d = dir.to_str().unwrap();
+    let out = drystack(&[
+        "render", "--steps", "2", "--seed", "3", "--scale", "2", "--out", d,
+    ]);
     assert!(
-        s.contains("dropped alone") && s.contains("one after another"),
-        "{s}"
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
     );
-    for shape in ["box", "octahedron", "wedge", "tilted box"] {
-        assert!(s.matches(shape).count() >= 2, "{shape} missing:\n{s}");
+    assert_eq!(png_size(&dir.join("02_overhead.png")), (256, 256));
+    assert_eq!(png_size(&dir.join("02_top.png")), (256, 256));
+    // The same seed draws the same pictures, byte for byte.
+    let first = std::fs::read(dir.join("02_top.png")).unwrap();
+    let out = drystack(&[
+        "render", "--steps", "2", "--seed", "3", "--scale", "2", "--out", d,
+    ]);
+    assert!(out.status.success());
+    assert_eq!(std::fs::read(dir.join("02_top.png")).unwrap(), first);
+    std::fs::remove_dir_all(&dir).ok();
+    for (args, expected) in [
+        (vec!["render", "--steps", "0"], "--steps"),
+        (vec!["render", "--scale", "0"], "--scale"),
+        (
+            vec!["render", "--rocks", "/nonexistent/rocks"],
+            "/nonexistent/rocks",
+        ),
+        (
+            vec!["render", "--out", "/proc/drystack-cannot-write"],
+            "cannot create",
+        ),
+    ] {
+        let out = drystack(&args);
+        assert!(!out.status.success(), "{args:?} should fail");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(expected), "{args:?}: {err}");
     }
 }

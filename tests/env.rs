@@ -206,7 +206,30 @@ fn vectorised_environments_are_deterministic_whatever_the_thread_count() {
             rewards
         })
     };
-    assert_eq!(run(1), run(2));
+    let lockstep = run(1);
+    assert_eq!(lockstep, run(2));
+    // Free-running episodes with the same actions give the same rewards, on any thread count.
+    let free = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let mut v = VecStackEnv::new(small_config(RockSet::standard().test(), 3), 3).unwrap();
+            let runs = v
+                .run_episodes(100, |k, t, _| {
+                    Action::Flat((1234 * (k + 1) + 777 * t) % 9409)
+                })
+                .unwrap();
+            assert!(runs.iter().all(|r| r.len() == 3 && r[2].terminated));
+            // Reorder env-major records into the lock-step order (step-major).
+            (0..3)
+                .flat_map(|t| runs.iter().map(move |r| r[t].reward.to_bits()))
+                .collect::<Vec<_>>()
+        })
+    };
+    assert_eq!(free(1), lockstep);
+    assert_eq!(free(2), lockstep);
     let mut v = VecStackEnv::new(small_config(RockSet::standard().test(), 3), 2).unwrap();
     v.reset(0).unwrap();
     assert!(matches!(
@@ -220,4 +243,45 @@ fn vectorised_environments_are_deterministic_whatever_the_thread_count() {
     let mut lone = StackEnv::new(small_config(RockSet::standard().test(), 3)).unwrap();
     lone.reset(Some(1)).unwrap();
     assert_eq!(lone.goal(), v.envs()[1].goal());
+}
+
+#[test]
+fn episodes_draw_rocks_uniformly_without_replacement() {
+    let rocks = RockSet::standard().test();
+    let n = rocks.len();
+    let mut env = StackEnv::new(small_config(rocks, 30)).unwrap();
+    let mut seen = vec![0usize; n];
+    let mut groups = std::collections::BTreeSet::new();
+    for seed in 0..40 {
+        env.reset(Some(seed)).unwrap();
+        let drawn = env.episode_rocks().to_vec();
+        assert_eq!(drawn.len(), 30);
+        let mut sorted = drawn.clone();
+        sorted.sort_unstable();
+        sorted.dedup();
+        assert_eq!(sorted.len(), 30, "seed {seed}: a rock drawn twice");
+        for &k in &drawn {
+            seen[k] += 1;
+            groups.insert(k / 50);
+        }
+    }
+    // 1200 draws from 550 rocks: every one of the 11 groups of 50, and
+    // about 1200/11 ≈ 109 draws per group, not a run of neighbours.
+    assert_eq!(groups.len(), 11);
+    for g in 0..11 {
+        let c: usize = seen[g * 50..(g + 1) * 50].iter().sum();
+        assert!((60..170).contains(&c), "group {g}: {c} draws of 1200");
+    }
+    // With fewer rocks than T, rocks repeat.
+    let few = RockSet::from_rocks(
+        (0..3)
+            .map(|k| {
+                Rock::generate(format!("{k}"), &drystack::rock::RockParams::thesis(0.5, k)).unwrap()
+            })
+            .collect(),
+    );
+    let mut env = StackEnv::new(small_config(few, 5)).unwrap();
+    env.reset(Some(1)).unwrap();
+    assert_eq!(env.episode_rocks().len(), 5);
+    assert!(env.episode_rocks().iter().all(|&k| k < 3));
 }

@@ -75,3 +75,103 @@ fn maps_agree_with_the_recorded_scenes() {
         );
     }
 }
+
+/// A scene of generated rocks at random poses, some partly off the map.
+fn random_scene(seed: u64, n: usize) -> (Vec<Rock>, Vec<Pose>) {
+    use rand::SeedableRng;
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let rocks: Vec<Rock> = (0..n)
+        .map(|k| {
+            Rock::generate(
+                format!("{k}"),
+                &drystack::rock::RockParams::thesis(0.75, seed * 100 + k as u64),
+            )
+            .unwrap()
+        })
+        .collect();
+    let poses = (0..n).map(|_| random_pose(&mut rng)).collect::<Vec<_>>();
+    (rocks, poses)
+}
+
+fn random_pose(rng: &mut impl rand::Rng) -> Pose {
+    let q = nalgebra::UnitQuaternion::from_euler_angles(
+        rng.random_range(-3.0..3.0),
+        rng.random_range(-3.0..3.0),
+        rng.random_range(-3.0..3.0),
+    );
+    Pose {
+        position: [
+            rng.random_range(-0.05..0.55),
+            rng.random_range(-0.05..0.55),
+            rng.random_range(0.0..0.4),
+        ],
+        orientation_xyzw: [q.i, q.j, q.k, q.w],
+    }
+}
+
+fn placed<'a>(rocks: &'a [Rock], poses: &[Pose]) -> Vec<PlacedMesh<'a>> {
+    rocks
+        .iter()
+        .zip(poses)
+        .map(|(r, p)| PlacedMesh {
+            mesh: &r.mesh,
+            com: r.com,
+            pose: *p,
+        })
+        .collect()
+}
+
+#[test]
+fn incremental_overhead_map_equals_a_full_redraw_and_the_brute_force_raster() {
+    use drystack::env::observe::{rasterize, OverheadRaster, Surface, MAX_Z, OVERHEAD_GRID};
+    use rand::SeedableRng;
+    let (rocks, mut poses) = random_scene(3, 12);
+    let mut raster = OverheadRaster::default();
+    let first = raster.map(&placed(&rocks, &poses));
+    assert_eq!(raster.redrawn(), 12);
+    assert_eq!(first, overhead_map(&placed(&rocks, &poses)));
+
+    // Brute force: every triangle, every pixel, no scanline, no patches.
+    let mut brute = vec![0.0f64; 128 * 128];
+    for p in placed(&rocks, &poses) {
+        let v = p.world_vertices();
+        for (cell, z) in brute.iter_mut().zip(rasterize(
+            &v,
+            &p.mesh.triangles,
+            &OVERHEAD_GRID,
+            Surface::Top,
+        )) {
+            if let Some(z) = z {
+                *cell = cell.max(z.clamp(0.0, MAX_Z));
+            }
+        }
+    }
+    let worst = first
+        .iter()
+        .zip(&brute)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    assert!(worst < 1e-12, "incremental vs brute force: {worst} m");
+    assert!(first.iter().filter(|&&z| z > 0.0).count() > 1000);
+
+    // Move three rocks; only they are redrawn, and the map is a full redraw's.
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
+    for k in [0, 5, 11] {
+        poses[k] = random_pose(&mut rng);
+    }
+    let second = raster.map(&placed(&rocks, &poses));
+    assert_eq!(raster.redrawn(), 3);
+    assert_eq!(second, overhead_map(&placed(&rocks, &poses)));
+    assert_ne!(second, first);
+
+    // Fewer rocks than last time, then a new scene after clear().
+    let third = raster.map(&placed(&rocks[..4], &poses[..4]));
+    assert_eq!(raster.redrawn(), 0);
+    assert_eq!(third, overhead_map(&placed(&rocks[..4], &poses[..4])));
+    raster.clear();
+    let (other, other_poses) = random_scene(4, 2);
+    assert_eq!(
+        raster.map(&placed(&other, &other_poses)),
+        overhead_map(&placed(&other, &other_poses))
+    );
+}

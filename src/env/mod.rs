@@ -8,4 +8,4 @@ pub mod stack;
 pub mod vec;
 
 pub use stack::{Action, EnvConfig, EnvError, Info, Observation, RewardMetric, StackEnv, Step};
-pub use vec::VecStackEnv;
+pub use vec::{StepRecord, VecStackEnv};

@@ -133,9 +133,29 @@ fn raster_core(
         }
         let i1 = (i1 as usize).min(rows.saturating_sub(1));
         let j1 = (j1 as usize).min(cols.saturating_sub(1));
+        let sign = area.signum();
+        let edges = [(b, c), (c, a), (a, b)];
         for i in i0..=i1 {
             let x = origin[0] + i as f64 * pixel;
-            for j in j0..=j1 {
+            // Scanline: on this row each edge function is linear in y,
+            // w(y) = (p[0] − x)(q[1] − y) − (q[0] − x)(p[1] − y), so the inside
+            // is an interval. It only narrows the columns tried (widened by
+            // one pixel against rounding); the exact test below decides.
+            let (mut lo, mut hi) = (j0 as f64, j1 as f64);
+            for (p, q) in edges {
+                let alpha = (p[0] - x) * q[1] - (q[0] - x) * p[1];
+                let beta = (q[0] - x) - (p[0] - x);
+                let (alpha, beta) = (alpha * sign, beta * sign);
+                if beta > 0.0 {
+                    lo = lo.max(((-alpha / beta - origin[1]) / pixel).floor() - 1.0);
+                } else if beta < 0.0 {
+                    hi = hi.min(((-alpha / beta - origin[1]) / pixel).ceil() + 1.0);
+                }
+            }
+            if lo > hi {
+                continue;
+            }
+            for j in lo as usize..=hi as usize {
                 let y = origin[1] + j as f64 * pixel;
                 let w0 = (b[0] - x) * (c[1] - y) - (c[0] - x) * (b[1] - y);
                 let w1 = (c[0] - x) * (a[1] - y) - (a[0] - x) * (c[1] - y);
@@ -229,31 +249,130 @@ impl PlacedMesh<'_> {
     }
 }
 
+/// The overhead map's grid: 128 × 128 px of [`PIXEL_SIZE`], corner at the
+/// world origin, sampled at [`OVERHEAD_SAMPLE_OFFSET`].
+pub const OVERHEAD_GRID: Grid = Grid {
+    origin: [0.0, 0.0],
+    pixel: PIXEL_SIZE,
+    rows: OVERHEAD_PIXELS,
+    cols: OVERHEAD_PIXELS,
+    offset: OVERHEAD_SAMPLE_OFFSET,
+};
+
 /// The overhead elevation map: the highest surface over each pixel of the
 /// 0.5 m × 0.5 m square with its corner at the world origin, 128 × 128 px,
 /// row-major with rows along x; empty ground is 0, heights are clipped to
 /// [0, [`MAX_Z`]].
 pub fn overhead_map(rocks: &[PlacedMesh]) -> Vec<f64> {
-    let grid = Grid {
-        origin: [0.0, 0.0],
-        pixel: PIXEL_SIZE,
-        rows: OVERHEAD_PIXELS,
-        cols: OVERHEAD_PIXELS,
-        offset: OVERHEAD_SAMPLE_OFFSET,
-    };
-    let mut map = vec![0.0f64; OVERHEAD_PIXELS * OVERHEAD_PIXELS];
-    for r in rocks {
-        let v = r.world_vertices();
-        for (cell, z) in map
-            .iter_mut()
-            .zip(rasterize(&v, &r.mesh.triangles, &grid, Surface::Top))
-        {
-            if let Some(z) = z {
-                *cell = cell.max(z.clamp(0.0, MAX_Z));
+    OverheadRaster::default().map(rocks)
+}
+
+/// One rock's top surface over the pixels of its xy bounding box.
+#[derive(Clone, Debug)]
+struct Patch {
+    pose: crate::bullet::Pose,
+    rows: std::ops::Range<usize>,
+    cols: std::ops::Range<usize>,
+    /// Heights (m, 0 where uncovered), row-major over `rows × cols`.
+    heights: Vec<f64>,
+}
+
+impl Patch {
+    fn new(rock: &PlacedMesh) -> Patch {
+        let g = &OVERHEAD_GRID;
+        let v = rock.world_vertices();
+        let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+        for p in &v {
+            for k in 0..2 {
+                lo[k] = lo[k].min(p[k]);
+                hi[k] = hi[k].max(p[k]);
             }
         }
+        // Sample points inside [lo, hi], one pixel of slack each side
+        // (raster_core does the exact test).
+        let range = |k: usize, n: usize| {
+            let to_px = |w: f64| (w - g.origin[k]) / g.pixel - g.offset[k];
+            let a = (to_px(lo[k]).floor() - 1.0).clamp(0.0, n as f64) as usize;
+            let b = (to_px(hi[k]).ceil() + 2.0).clamp(0.0, n as f64) as usize;
+            a..b.max(a)
+        };
+        let (rows, cols) = (range(0, g.rows), range(1, g.cols));
+        let width = cols.len();
+        let mut heights = vec![0.0f64; rows.len() * width];
+        if !heights.is_empty() {
+            raster_core(&v, &rock.mesh.triangles, g, Some(true), |k, z| {
+                let (i, j) = (k / g.cols, k % g.cols);
+                if rows.contains(&i) && cols.contains(&j) {
+                    let cell = &mut heights[(i - rows.start) * width + j - cols.start];
+                    *cell = cell.max(z.min(MAX_Z));
+                }
+            });
+        }
+        Patch {
+            pose: rock.pose,
+            rows,
+            cols,
+            heights,
+        }
     }
-    map
+}
+
+/// The overhead map made incrementally: each rock's top surface is kept as a
+/// patch over its bounding pixels, and only rocks whose pose changed (bit
+/// for bit) since the last call are rasterised again. At rest, Bullet puts
+/// bodies to sleep and their poses stop changing, so a step usually
+/// re-rasterises the new rock and the few it disturbed. The map equals
+/// [`overhead_map`] of the same scene exactly.
+#[derive(Clone, Debug, Default)]
+pub struct OverheadRaster {
+    patches: Vec<Patch>,
+    redrawn: usize,
+}
+
+impl OverheadRaster {
+    /// Forgets every patch (a new scene).
+    pub fn clear(&mut self) {
+        self.patches.clear();
+    }
+
+    /// How many rocks the last [`OverheadRaster::map`] call rasterised.
+    pub fn redrawn(&self) -> usize {
+        self.redrawn
+    }
+
+    /// The overhead map of `rocks` (see [`overhead_map`]). Rock k is taken to
+    /// be the same mesh as rock k of the previous call; [`OverheadRaster::clear`]
+    /// between scenes.
+    pub fn map(&mut self, rocks: &[PlacedMesh]) -> Vec<f64> {
+        self.patches.truncate(rocks.len());
+        self.redrawn = 0;
+        for (k, rock) in rocks.iter().enumerate() {
+            match self.patches.get(k) {
+                Some(p) if p.pose == rock.pose => {}
+                _ => {
+                    let patch = Patch::new(rock);
+                    self.redrawn += 1;
+                    if k < self.patches.len() {
+                        self.patches[k] = patch;
+                    } else {
+                        self.patches.push(patch);
+                    }
+                }
+            }
+        }
+        let n = OVERHEAD_GRID.cols;
+        let mut map = vec![0.0f64; OVERHEAD_GRID.rows * n];
+        for p in &self.patches {
+            let w = p.cols.len();
+            for (r, i) in p.rows.clone().enumerate() {
+                let row = &mut map[i * n + p.cols.start..i * n + p.cols.end];
+                for (cell, &z) in row.iter_mut().zip(&p.heights[r * w..(r + 1) * w]) {
+                    *cell = cell.max(z);
+                }
+            }
+        }
+        map
+    }
 }
 
 /// Actions per side: placements (i, j) with 0 ≤ i, j < 97.

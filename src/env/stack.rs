@@ -5,7 +5,7 @@ use super::metrics::{
     average_discount, discounted_iou, discounted_occupancy, iou, occupancy_ratio,
 };
 use super::observe::{
-    object_map, overhead_map, placing_position_quantized, PlacedMesh, ACTION_SIDE, MAX_Z,
+    object_map, placing_position_quantized, OverheadRaster, PlacedMesh, ACTION_SIDE, MAX_Z,
     OBJECT_PIXELS, OVERHEAD_PIXELS, PIXEL_SIZE, REFERENCE_HEIGHT_QUANTUM,
 };
 use crate::bullet::{PhysicsError, PhysicsSettings, PlaceSettings, Placement, Pose, World};
@@ -195,6 +195,8 @@ pub struct StackEnv {
     /// Overhead map of the scene as the last reset or step left it; `None`
     /// after anything else may have moved the rocks.
     overhead_cache: Option<Vec<f64>>,
+    /// Per-rock patches of the overhead map, redrawn only for rocks that moved.
+    raster: std::cell::RefCell<OverheadRaster>,
 }
 
 impl StackEnv {
@@ -223,6 +225,7 @@ impl StackEnv {
             metric: 0.0,
             t: 0,
             overhead_cache: None,
+            raster: Default::default(),
             over: true,
         })
     }
@@ -266,8 +269,10 @@ impl StackEnv {
         let t = self.config.episode_length;
         let episode: Vec<usize> = if n >= t {
             let mut all: Vec<usize> = (0..n).collect();
-            all.partial_shuffle(&mut self.rng, t);
-            all[..t].to_vec()
+            // rand's partial_shuffle permutes the *end* of the slice and
+            // returns it first; the rest is left nearly in order.
+            let (drawn, _) = all.partial_shuffle(&mut self.rng, t);
+            drawn.to_vec()
         } else {
             (0..t).map(|_| self.rng.random_range(0..n)).collect()
         };
@@ -303,6 +308,7 @@ impl StackEnv {
         self.placed_rocks.clear();
         self.bodies.clear();
         self.placed_poses.clear();
+        self.raster.get_mut().clear();
         self.metric = 0.0;
         self.t = 0;
         self.over = self.episode.is_empty();
@@ -320,9 +326,8 @@ impl StackEnv {
             .collect::<Result<_, _>>()?)
     }
 
-    fn overhead(&self, poses: &[Pose]) -> Vec<f64> {
-        let scene: Vec<PlacedMesh> = self
-            .placed_rocks
+    fn placed_meshes(&self, poses: &[Pose]) -> Vec<PlacedMesh<'_>> {
+        self.placed_rocks
             .iter()
             .zip(poses)
             .map(|(r, p)| PlacedMesh {
@@ -330,11 +335,30 @@ impl StackEnv {
                 com: r.com,
                 pose: *p,
             })
-            .collect();
-        overhead_map(&scene)
+            .collect()
     }
 
-    fn next_rock(&self) -> Result<Option<&Rock>, EnvError> {
+    /// The rocks placed so far, at their current poses (for drawing the scene).
+    pub fn scene(&self) -> Result<Vec<PlacedMesh<'_>>, EnvError> {
+        Ok(self.placed_meshes(&self.current_poses()?))
+    }
+
+    /// How many rocks the last overhead map rasterised again (the others had not moved).
+    pub fn overhead_redrawn(&self) -> usize {
+        self.raster.borrow().redrawn()
+    }
+
+    fn overhead(&self, poses: &[Pose]) -> Vec<f64> {
+        self.raster.borrow_mut().map(&self.placed_meshes(poses))
+    }
+
+    /// The episode's rocks: indices into the configuration's rock set, in placing order.
+    pub fn episode_rocks(&self) -> &[usize] {
+        &self.episode
+    }
+
+    /// The rock the next step places; `None` once the episode has placed all its rocks.
+    pub fn next_rock(&self) -> Result<Option<&Rock>, EnvError> {
         match self.episode.get(self.t) {
             Some(&k) => Ok(Some(self.config.rocks.get(k)?)),
             None => Ok(None),

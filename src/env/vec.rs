@@ -1,6 +1,22 @@
 //! `VecStackEnv`: N environments stepped in parallel on rayon's pool.
 
 use super::stack::{Action, EnvConfig, EnvError, Info, Observation, StackEnv, Step};
+
+/// One step of an episode run by [`VecStackEnv::run_episodes`]: the step
+/// without its observation.
+#[derive(Clone, Debug, PartialEq)]
+pub struct StepRecord {
+    /// The action taken.
+    pub action: Action,
+    /// Reward of the step.
+    pub reward: f64,
+    /// The episode placed all its rocks.
+    pub terminated: bool,
+    /// The episode was cut short (see `info.truncation`).
+    pub truncated: bool,
+    /// The step's information.
+    pub info: Info,
+}
 use rayon::prelude::*;
 
 /// N independent [`StackEnv`]s, each with its own physics world, stepped in
@@ -55,6 +71,47 @@ impl VecStackEnv {
             .par_iter_mut()
             .zip(actions)
             .map(|(e, &a)| e.step(a))
+            .collect()
+    }
+
+    /// Runs one whole episode in every environment (environment k seeded
+    /// `seed + k`) in parallel with no barrier between steps: each
+    /// environment asks `policy(k, t, observation)` for its action at step t (0-based) as soon
+    /// as its last step ends, so a slow step holds up only its own
+    /// environment. This is the fast way to evaluate a policy that acts on
+    /// one observation at a time; [`VecStackEnv::step`] is the lock-step
+    /// way, for policies that act on a batch. The records, like the
+    /// episodes, do not depend on the thread count.
+    pub fn run_episodes<F>(
+        &mut self,
+        seed: u64,
+        policy: F,
+    ) -> Result<Vec<Vec<StepRecord>>, EnvError>
+    where
+        F: Fn(usize, usize, &Observation) -> Action + Sync,
+    {
+        self.envs
+            .par_iter_mut()
+            .enumerate()
+            .map(|(k, env)| {
+                let (mut obs, _) = env.reset(Some(seed.wrapping_add(k as u64)))?;
+                let mut records = Vec::new();
+                loop {
+                    let action = policy(k, records.len(), &obs);
+                    let step = env.step(action)?;
+                    records.push(StepRecord {
+                        action,
+                        reward: step.reward,
+                        terminated: step.terminated,
+                        truncated: step.truncated,
+                        info: step.info,
+                    });
+                    if step.terminated || step.truncated {
+                        return Ok(records);
+                    }
+                    obs = step.observation;
+                }
+            })
             .collect()
     }
 }

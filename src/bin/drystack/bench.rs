@@ -293,6 +293,7 @@ const PYBULLET_ENV_STEP_S: f64 = 47.9e-3;
 const PYBULLET_PHYSICS_SHARE: f64 = 0.83;
 
 fn env(json: bool) -> Result<(), String> {
+    use drystack::env::observe::{object_map, overhead_map};
     use drystack::env::{Action, EnvConfig, StackEnv, VecStackEnv};
     use rand::{Rng, SeedableRng};
     let e = |x: drystack::env::EnvError| x.to_string();
@@ -307,12 +308,25 @@ fn env(json: bool) -> Result<(), String> {
         env.step(Action::Flat(rng.random_range(0..9409)))
             .map_err(e)?;
     }
-    let reps = 200;
+    let reps = 500;
+    // Every rock rasterised afresh, as a renderer would: the figure compared
+    // with PyBullet's depth rendering.
+    let scene = env.scene().map_err(e)?;
+    let next = env.next_rock().map_err(e)?.ok_or("episode over")?.clone();
+    let t0 = Instant::now();
+    for _ in 0..reps {
+        std::hint::black_box(overhead_map(std::hint::black_box(&scene)));
+        std::hint::black_box(object_map(&next.mesh));
+    }
+    let observer = t0.elapsed().as_secs_f64() / reps as f64;
+    drop(scene);
+    // The environment's whole observation (maps, goal map, f32 arrays) with
+    // its incremental raster, on a scene that has not moved.
     let t0 = Instant::now();
     for _ in 0..reps {
         std::hint::black_box(env.observation().map_err(e)?);
     }
-    let observer = t0.elapsed().as_secs_f64() / reps as f64;
+    let observation = t0.elapsed().as_secs_f64() / reps as f64;
     let t0 = Instant::now();
     for _ in 0..reps {
         env.world_mut().step().map_err(|x| x.to_string())?;
@@ -347,39 +361,65 @@ fn env(json: bool) -> Result<(), String> {
     let median = sorted[sorted.len() / 2];
     let share = physics / wall;
 
-    // VecStackEnv throughput on 1 and 2 threads, 1 and 2 environments per thread.
-    let throughput = |threads: usize, per: usize| -> Result<f64, String> {
+    // VecStackEnv throughput on 1 and 2 threads, 1 and 2 environments per
+    // thread, each environment a whole seeded episode (T = 30). Steps differ
+    // in cost, and a vectorised step waits for its slowest environment.
+    let t_len = cfg.episode_length;
+    let table = |n: usize| -> Vec<Vec<Action>> {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(500);
+        (0..t_len)
+            .map(|_| {
+                (0..n)
+                    .map(|_| Action::Flat(rng.random_range(0..9409)))
+                    .collect()
+            })
+            .collect()
+    };
+    let throughput = |threads: usize, n: usize| -> Result<f64, String> {
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
             .build()
             .map_err(|x| x.to_string())?;
+        let actions = table(n);
         pool.install(|| {
-            let n = threads * per;
-            let mut v = VecStackEnv::new(
-                EnvConfig {
-                    episode_length: 10,
-                    ..cfg.clone()
-                },
-                n,
-            )
-            .map_err(e)?;
+            let mut v = VecStackEnv::new(cfg.clone(), n).map_err(e)?;
             v.reset(500).map_err(e)?;
-            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(500);
             let t0 = Instant::now();
-            for _ in 0..10 {
-                let actions: Vec<Action> = (0..n)
-                    .map(|_| Action::Flat(rng.random_range(0..9409)))
-                    .collect();
-                v.step(&actions).map_err(e)?;
+            let mut steps = 0;
+            for a in &actions {
+                let out = v.step(a).map_err(e)?;
+                steps += out.len();
+                if out.iter().any(|s| s.terminated || s.truncated) {
+                    break;
+                }
             }
-            Ok((n * 10) as f64 / t0.elapsed().as_secs_f64())
+            Ok(steps as f64 / t0.elapsed().as_secs_f64())
+        })
+    };
+    // The same episodes with no step barrier (VecStackEnv::run_episodes).
+    let independent = |threads: usize, n: usize| -> Result<f64, String> {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .map_err(|x| x.to_string())?;
+        let actions = table(n);
+        pool.install(|| {
+            let mut v = VecStackEnv::new(cfg.clone(), n).map_err(e)?;
+            let t0 = Instant::now();
+            let runs = v.run_episodes(500, |k, t, _| actions[t][k]).map_err(e)?;
+            let steps: usize = runs.iter().map(Vec::len).sum();
+            Ok(steps as f64 / t0.elapsed().as_secs_f64())
         })
     };
     let t11 = throughput(1, 1)?;
     let t12 = throughput(1, 2)?;
-    let t21 = throughput(2, 1)?;
-    let t22 = throughput(2, 2)?;
-    let speedup = t21.max(t22) / t11.max(t12);
+    let t21 = throughput(2, 2)?;
+    let t22 = throughput(2, 4)?;
+    // The same four episodes on one thread: the speed-up on identical work.
+    let t14 = throughput(1, 4)?;
+    let speedup = t22 / t14;
+    let free1 = independent(1, 8)?;
+    let free2 = independent(2, 8)?;
 
     println!(
         "{:<38} {:>12} {:>12} {:>8}",
@@ -391,6 +431,11 @@ fn env(json: bool) -> Result<(), String> {
         observer * 1e3,
         PYBULLET_OBSERVER_S * 1e3,
         PYBULLET_OBSERVER_S / observer
+    );
+    println!(
+        "{:<38} {:>9.3} ms",
+        "  StackEnv::observation, incremental",
+        observation * 1e3
     );
     println!(
         "{:<38} {:>9.3} ms {:>9.3} ms {:>7.2}",
@@ -418,16 +463,27 @@ fn env(json: bool) -> Result<(), String> {
         PYBULLET_PHYSICS_SHARE * 100.0
     );
     println!(
-        "{:<38} {:>8.1} /s (1 env), {:.1} /s (2 envs)",
-        "VecStackEnv, 1 thread", t11, t12
+        "{:<38} {:>8.1} /s (1 env), {:.1} /s (2 envs), {:.1} /s (4 envs)",
+        "VecStackEnv steps, 1 thread", t11, t12, t14
     );
     println!(
         "{:<38} {:>8.1} /s (2 envs), {:.1} /s (4 envs)",
-        "VecStackEnv, 2 threads", t21, t22
+        "VecStackEnv steps, 2 threads", t21, t22
     );
     println!(
         "{:<38} {:>9.2}×",
         "VecStackEnv speed-up, 2 cores over 1", speedup
+    );
+    println!(
+        "  (the same 4 episodes on 2 threads and on 1; {} cores here)",
+        std::thread::available_parallelism().map_or(0, |n| n.get())
+    );
+    println!(
+        "{:<38} {:>8.1} /s (1 thread), {:.1} /s (2 threads): {:.2}×",
+        "VecStackEnv::run_episodes, 8 episodes",
+        free1,
+        free2,
+        free2 / free1
     );
     println!("ratios: observer = PyBullet / drystack (higher is faster); others = drystack / PyBullet. PyBullet: fixtures/timing.json.");
     if json {
@@ -435,13 +491,15 @@ fn env(json: bool) -> Result<(), String> {
             "{}",
             serde_json::json!({
                 "observer_ms": observer * 1e3,
+                "observation_incremental_ms": observation * 1e3,
                 "physics_step_ms_10": step10 * 1e3,
                 "env_step_ms": mean * 1e3,
                 "env_step_median_ms": median * 1e3,
                 "physics_share": share,
-                "vec_throughput_1core": [t11, t12],
+                "vec_throughput_1core": [t11, t12, t14],
                 "vec_throughput_2core": [t21, t22],
                 "vec_speedup": speedup,
+                "vec_run_episodes_speedup": free2 / free1,
             })
         );
     }

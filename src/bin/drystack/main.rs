@@ -9,6 +9,7 @@ use std::process::ExitCode;
 
 mod bench;
 mod generate;
+mod render;
 
 #[derive(Parser)]
 #[command(
@@ -25,8 +26,10 @@ struct Cli {
 enum Command {
     /// Place one rock on empty ground with the placing procedure and print where it rests.
     Drop(DropArgs),
-    /// Drop a few shapes made in code and print their final poses and step counts.
+    /// A short episode on the built-in rocks: its table, and its pictures in ./demo-out.
     Demo,
+    /// Run one episode, print a table of its steps and write PNG pictures of each step.
+    Render(render::RenderArgs),
     /// Generate irregular rocks as OBJ + URDF files, with rocks.csv of their shapes.
     Generate(generate::GenerateArgs),
     /// Benchmarks that print a table.
@@ -155,47 +158,19 @@ fn run_drop(a: DropArgs) -> Result<(), String> {
     Ok(())
 }
 
-fn print_rows(title: &str, rows: &[drystack::demo::DemoRow]) {
-    println!("{title}");
-    println!(
-        "  {:<12} {:>9} {:>9} {:>9}   {:>8} {:>8} {:>8} {:>8}   {:>10} {:>5}",
-        "shape", "x m", "y m", "z m", "qx", "qy", "qz", "qw", "controlled", "free"
-    );
-    for r in rows {
-        let p = &r.final_pose;
-        println!(
-            "  {:<12} {:>9.5} {:>9.5} {:>9.5}   {:>8.4} {:>8.4} {:>8.4} {:>8.4}   {:>10} {:>5}",
-            r.name,
-            p.position[0],
-            p.position[1],
-            p.position[2],
-            p.orientation_xyzw[0],
-            p.orientation_xyzw[1],
-            p.orientation_xyzw[2],
-            p.orientation_xyzw[3],
-            r.steps_controlled,
-            r.steps_free
-        );
-    }
-}
-
 fn run_demo() -> Result<(), String> {
     println!(
-        "drystack {} demo: Bullet in PyBullet's exact mode, time step 0.01 s\n",
+        "drystack {} demo: one episode of the thesis's environment (held-out standard rocks, \
+         exact PyBullet-mode physics)\n",
         drystack::VERSION
     );
-    let singles = drystack::demo::single_drops().map_err(|e| e.to_string())?;
-    print_rows(
-        "Each shape dropped alone at (0.25, 0.25) m, starting on the ground:",
-        &singles,
-    );
-    println!();
-    let pile = drystack::demo::small_pile().map_err(|e| e.to_string())?;
-    print_rows(
-        "The same shapes placed one after another at the same spot (final poses):",
-        &pile,
-    );
-    Ok(())
+    render::run(&render::RenderArgs {
+        seed: 1,
+        steps: 10,
+        rocks: "test".into(),
+        out: PathBuf::from("demo-out"),
+        scale: 4,
+    })
 }
 
 fn main() -> ExitCode {
@@ -203,6 +178,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Drop(a) => run_drop(a),
         Command::Demo => run_demo(),
+        Command::Render(a) => render::run(&a),
         Command::Generate(a) => generate::run(a),
         Command::Bench { what } => bench::run(what),
     };

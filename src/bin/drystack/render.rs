@@ -1,0 +1,157 @@
+//! `drystack render` (and `drystack demo`): one episode, a table of its
+//! steps and PNG pictures of each step.
+
+use clap::Args;
+use drystack::env::observe::{OBJECT_PIXELS, OVERHEAD_PIXELS};
+use drystack::env::{Action, EnvConfig, StackEnv};
+use drystack::render::{map_image, overhead_picture, top_view};
+use drystack::rock::RockSet;
+use rand::{Rng, SeedableRng};
+use std::path::{Path, PathBuf};
+
+/// Arguments of `drystack render`.
+#[derive(Args, Debug, Clone)]
+pub struct RenderArgs {
+    /// Episode seed (goal, rocks, actions).
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Steps to take (at most the episode length, 30).
+    #[arg(long, default_value_t = 10)]
+    pub steps: usize,
+    /// Rock set: `standard`, `train`, `test` (the held-out standard rocks) or a folder of OBJ + URDF rocks.
+    #[arg(long, default_value = "test")]
+    pub rocks: String,
+    /// Folder for the pictures (created if missing).
+    #[arg(long, default_value = "drystack-render")]
+    pub out: PathBuf,
+    /// Screen pixels per map pixel in the map pictures.
+    #[arg(long, default_value_t = 4)]
+    pub scale: usize,
+}
+
+/// The rock set named on the command line.
+pub fn rock_set(name: &str) -> Result<RockSet, String> {
+    Ok(match name {
+        "standard" => RockSet::standard(),
+        "train" => RockSet::standard().train(),
+        "test" => RockSet::standard().test(),
+        dir => RockSet::from_dir(Path::new(dir)).map_err(|e| e.to_string())?,
+    })
+}
+
+/// Runs the episode, prints its table and writes its pictures.
+pub fn run(args: &RenderArgs) -> Result<(), String> {
+    if args.steps == 0 {
+        return Err("--steps must be at least 1".into());
+    }
+    if args.scale == 0 || args.scale > 16 {
+        return Err("--scale must be between 1 and 16".into());
+    }
+    let config = EnvConfig {
+        rocks: rock_set(&args.rocks)?,
+        ..EnvConfig::default()
+    };
+    let steps = args.steps.min(config.episode_length);
+    std::fs::create_dir_all(&args.out)
+        .map_err(|e| format!("cannot create {}: {e}", args.out.display()))?;
+    let mut env = StackEnv::new(config).map_err(|e| e.to_string())?;
+    let (mut obs, _) = env.reset(Some(args.seed)).map_err(|e| e.to_string())?;
+    let goal = env.goal();
+    println!(
+        "episode: seed {}, rocks {}, goal rows {}..{} × columns {}..{}, uniform random actions",
+        args.seed, args.rocks, goal.u0, goal.u1, goal.v0, goal.v1
+    );
+    println!(
+        "{:>3} {:>9} {:>16} {:>26} {:>7} {:>7} {:>8} {:>11} {:>8}",
+        "t",
+        "action",
+        "rock",
+        "rests at x, y, z (m)",
+        "IoU_t",
+        "AD_t",
+        "reward",
+        "steps c+f",
+        "in goal"
+    );
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(args.seed);
+    let mut written = Vec::new();
+    let write = |img: drystack::render::Image, name: String, written: &mut Vec<PathBuf>| {
+        let path = args.out.join(name);
+        img.write_png(&path).map_err(|e| e.to_string())?;
+        written.push(path);
+        Ok::<(), String>(())
+    };
+    for t in 1..=steps {
+        let rock = env
+            .next_rock()
+            .map_err(|e| e.to_string())?
+            .map(|r| r.name.clone())
+            .unwrap_or_default();
+        let object: Vec<f64> = obs.object.iter().map(|&x| f64::from(x)).collect();
+        write(
+            map_image(
+                &object,
+                OBJECT_PIXELS,
+                OBJECT_PIXELS,
+                drystack::render::PICTURE_MAX_Z,
+                args.scale * 2,
+            ),
+            format!("{t:02}_object.png"),
+            &mut written,
+        )?;
+        let action = Action::Flat(rng.random_range(0..drystack::env::observe::ACTION_SIDE.pow(2)));
+        let (i, j) = action.pixel().unwrap_or((0, 0));
+        let step = env.step(action).map_err(|e| e.to_string())?;
+        let info = &step.info;
+        let rest = info
+            .placed_pose
+            .or(info.placing_pose)
+            .map_or([f64::NAN; 3], |p| p.position);
+        println!(
+            "{:>3} {:>9} {:>16} {:>8.4} {:>8.4} {:>8.4} {:>7.4} {:>7.4} {:>8.4} {:>11} {:>8}",
+            t,
+            format!("({i},{j})"),
+            rock,
+            rest[0],
+            rest[1],
+            rest[2],
+            info.iou,
+            info.ad,
+            step.reward,
+            format!("{}+{}", info.steps_controlled, info.steps_free),
+            info.rocks_in_goal
+        );
+        if let Some(why) = &info.truncation {
+            println!("    episode truncated: {why}");
+        }
+        let overhead: Vec<f64> = step
+            .observation
+            .overhead
+            .iter()
+            .map(|&x| f64::from(x))
+            .collect();
+        write(
+            overhead_picture(&overhead, &goal, args.scale),
+            format!("{t:02}_overhead.png"),
+            &mut written,
+        )?;
+        let scene = env.scene().map_err(|e| e.to_string())?;
+        write(
+            top_view(&scene, &goal, OVERHEAD_PIXELS * args.scale),
+            format!("{t:02}_top.png"),
+            &mut written,
+        )?;
+        obs = step.observation;
+        if step.terminated || step.truncated {
+            break;
+        }
+    }
+    println!(
+        "wrote {} pictures to {}: NN_object.png (the rock to place, seen from below), \
+         NN_overhead.png (elevation after step NN, 0 to 0.125 m, goal outlined), \
+         NN_top.png (shaded top view)",
+        written.len(),
+        args.out.display()
+    );
+    Ok(())
+}

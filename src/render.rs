@@ -1,0 +1,265 @@
+//! Pictures for people: elevation maps as colour images, the goal's
+//! outline, and a shaded top view of the structure, written as PNG.
+//!
+//! Images are row-major RGB with row 0 at the top. A map's row i runs along
+//! x and column j along y (the observation layout), so a map picture shows
+//! x downwards and y to the right, the way the arrays print.
+
+use crate::env::goal::Goal;
+use crate::env::observe::{raise_to_top, Grid, PlacedMesh, MAX_Z, OVERHEAD_PIXELS, PIXEL_SIZE};
+use crate::rock::FileError;
+use std::path::Path;
+
+/// An 8-bit RGB image, row-major, row 0 at the top.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Image {
+    /// Width, px.
+    pub width: usize,
+    /// Height, px.
+    pub height: usize,
+    /// `width · height` RGB triples.
+    pub rgb: Vec<[u8; 3]>,
+}
+
+impl Image {
+    /// A `width × height` image of one colour.
+    pub fn filled(width: usize, height: usize, colour: [u8; 3]) -> Image {
+        Image {
+            width,
+            height,
+            rgb: vec![colour; width * height],
+        }
+    }
+
+    /// The pixel at (row, col).
+    pub fn get(&self, row: usize, col: usize) -> [u8; 3] {
+        self.rgb[row * self.width + col]
+    }
+
+    fn set(&mut self, row: usize, col: usize, c: [u8; 3]) {
+        self.rgb[row * self.width + col] = c;
+    }
+
+    /// Writes a PNG to `path` through a temporary file and a rename, so a
+    /// failed write leaves no half-written picture.
+    pub fn write_png(&self, path: &Path) -> Result<(), FileError> {
+        let encode = || -> Result<Vec<u8>, png::EncodingError> {
+            let mut bytes = Vec::new();
+            let mut enc = png::Encoder::new(&mut bytes, self.width as u32, self.height as u32);
+            enc.set_color(png::ColorType::Rgb);
+            enc.set_depth(png::BitDepth::Eight);
+            let mut w = enc.write_header()?;
+            let flat: Vec<u8> = self.rgb.iter().flatten().copied().collect();
+            w.write_image_data(&flat)?;
+            w.finish()?;
+            Ok(bytes)
+        };
+        let bytes = encode().map_err(|e| FileError {
+            path: path.to_path_buf(),
+            line: None,
+            message: format!("cannot encode PNG: {e}"),
+        })?;
+        crate::rock::write_atomic(path, &bytes)
+    }
+}
+
+/// A perceptually ordered colour for `t` ∈ [0, 1] (dark blue → green →
+/// yellow, close to matplotlib's viridis), so heights read at a glance.
+pub fn colormap(t: f64) -> [u8; 3] {
+    const STOPS: [[f64; 3]; 5] = [
+        [68.0, 1.0, 84.0],
+        [59.0, 82.0, 139.0],
+        [33.0, 145.0, 140.0],
+        [94.0, 201.0, 98.0],
+        [253.0, 231.0, 37.0],
+    ];
+    let t = if t.is_finite() {
+        t.clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    let x = t * (STOPS.len() - 1) as f64;
+    let k = (x.floor() as usize).min(STOPS.len() - 2);
+    let f = x - k as f64;
+    let mix = |c: usize| (STOPS[k][c] * (1.0 - f) + STOPS[k + 1][c] * f).round() as u8;
+    [mix(0), mix(1), mix(2)]
+}
+
+/// A map (row-major, `rows × cols`, m) coloured by height from 0 to `max`
+/// (m), each map pixel drawn as a `scale × scale` block.
+pub fn map_image(map: &[f64], rows: usize, cols: usize, max: f64, scale: usize) -> Image {
+    assert_eq!(map.len(), rows * cols, "map size");
+    let mut img = Image::filled(cols * scale, rows * scale, [0, 0, 0]);
+    for i in 0..rows * scale {
+        for j in 0..cols * scale {
+            let z = map[(i / scale) * cols + j / scale];
+            img.set(i, j, colormap(z / max));
+        }
+    }
+    img
+}
+
+/// Colour of the goal's outline.
+pub const GOAL_COLOUR: [u8; 3] = [230, 40, 40];
+
+/// Draws the outline of `goal` (one map pixel wide, on the goal's own border
+/// pixels) on an image made from a map of the goal's size at `scale`.
+pub fn draw_goal_outline(img: &mut Image, goal: &Goal, scale: usize) {
+    let (u0, u1, v0, v1) = (goal.u0, goal.u1, goal.v0, goal.v1);
+    if u1 <= u0 || v1 <= v0 {
+        return;
+    }
+    for i in u0 * scale..u1 * scale {
+        for j in v0 * scale..v1 * scale {
+            let border = i < u0 * scale + scale.max(2) / 2
+                || i >= u1 * scale - scale.max(2) / 2
+                || j < v0 * scale + scale.max(2) / 2
+                || j >= v1 * scale - scale.max(2) / 2;
+            if border && i < img.height && j < img.width {
+                img.set(i, j, GOAL_COLOUR);
+            }
+        }
+    }
+}
+
+/// Height (m) drawn brightest in the map pictures: two rock radii, so a
+/// single layer of rocks reads mid-scale and higher layers saturate.
+pub const PICTURE_MAX_Z: f64 = 0.125;
+
+/// The overhead map coloured by height (0 to [`PICTURE_MAX_Z`]) with the
+/// goal's outline, each map pixel `scale × scale`.
+pub fn overhead_picture(overhead: &[f64], goal: &Goal, scale: usize) -> Image {
+    let mut img = map_image(
+        overhead,
+        OVERHEAD_PIXELS,
+        OVERHEAD_PIXELS,
+        PICTURE_MAX_Z,
+        scale,
+    );
+    draw_goal_outline(&mut img, goal, scale);
+    img
+}
+
+/// Palette of rock tints for the top view: warm and cool greys, so
+/// neighbouring rocks can be told apart.
+const ROCK_TINTS: [[f64; 3]; 6] = [
+    [0.78, 0.74, 0.68],
+    [0.66, 0.68, 0.72],
+    [0.74, 0.70, 0.60],
+    [0.62, 0.62, 0.60],
+    [0.80, 0.77, 0.74],
+    [0.58, 0.61, 0.64],
+];
+
+/// A shaded top view of the structure over the overhead map's square
+/// (0.5 m × 0.5 m), `px` pixels a side: each rock tinted, lit by a lamp to
+/// the north-west (Lambert shading of the surface's slope), the ground a
+/// flat green-grey, and the goal outlined. Row 0 is x = 0, as in the maps.
+pub fn top_view(scene: &[PlacedMesh], goal: &Goal, px: usize) -> Image {
+    let side = OVERHEAD_PIXELS as f64 * PIXEL_SIZE;
+    let pixel = side / px as f64;
+    let grid = Grid {
+        origin: [0.0, 0.0],
+        pixel,
+        rows: px,
+        cols: px,
+        offset: [0.5, 0.5],
+    };
+    // The height of the highest surface and which rock it belongs to.
+    let mut height = vec![0.0f64; px * px];
+    let mut owner = vec![usize::MAX; px * px];
+    let mut layer = vec![0.0f64; px * px];
+    for (k, rock) in scene.iter().enumerate() {
+        layer.iter_mut().for_each(|z| *z = 0.0);
+        raise_to_top(
+            &mut layer,
+            &rock.world_vertices(),
+            &rock.mesh.triangles,
+            &grid,
+            f64::INFINITY,
+        );
+        for ((h, o), &z) in height.iter_mut().zip(&mut owner).zip(&layer) {
+            if z > *h {
+                *h = z;
+                *o = k;
+            }
+        }
+    }
+    let light = nalgebra::Vector3::new(-0.5, -0.4, 0.77).normalize();
+    let mut img = Image::filled(px, px, [0, 0, 0]);
+    let at = |i: usize, j: usize| height[i.min(px - 1) * px + j.min(px - 1)];
+    for i in 0..px {
+        for j in 0..px {
+            let k = owner[i * px + j];
+            let colour = if k == usize::MAX {
+                [0.55, 0.60, 0.52]
+            } else {
+                let dzdx = (at(i + 1, j) - at(i.saturating_sub(1), j)) / (2.0 * pixel);
+                let dzdy = (at(i, j + 1) - at(i, j.saturating_sub(1))) / (2.0 * pixel);
+                let n = nalgebra::Vector3::new(-dzdx, -dzdy, 1.0).normalize();
+                let lit = 0.35 + 0.65 * n.dot(&light).max(0.0);
+                // Higher rocks slightly brighter, so layers separate.
+                let lift = 0.85 + 0.15 * (height[i * px + j] / MAX_Z).min(1.0);
+                ROCK_TINTS[k % ROCK_TINTS.len()].map(|c| c * lit * lift)
+            };
+            img.set(
+                i,
+                j,
+                colour.map(|c| (c * 255.0).round().clamp(0.0, 255.0) as u8),
+            );
+        }
+    }
+    // The goal outline, scaled from map pixels.
+    let s = px as f64 / OVERHEAD_PIXELS as f64;
+    let to = |u: usize| ((u as f64 * s).round() as usize).min(px);
+    let (r0, r1, c0, c1) = (to(goal.u0), to(goal.u1), to(goal.v0), to(goal.v1));
+    if r1 > r0 + 1 && c1 > c0 + 1 {
+        for i in r0..r1 {
+            for j in c0..c1 {
+                if i < r0 + 2 || i + 2 >= r1 || j < c0 + 2 || j + 2 >= c1 {
+                    img.set(i, j, GOAL_COLOUR);
+                }
+            }
+        }
+    }
+    img
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn colormap_runs_from_dark_to_bright_and_clamps() {
+        let lum = |c: [u8; 3]| c.iter().map(|&x| f64::from(x)).sum::<f64>();
+        assert_eq!(colormap(0.0), [68, 1, 84]);
+        assert_eq!(colormap(1.0), [253, 231, 37]);
+        assert_eq!(colormap(-1.0), colormap(0.0));
+        assert_eq!(colormap(f64::NAN), colormap(0.0));
+        assert!(lum(colormap(0.25)) < lum(colormap(0.75)));
+    }
+
+    #[test]
+    fn map_image_scales_pixels_and_goal_outline_marks_the_border() {
+        let mut map = vec![0.0; 4 * 4];
+        map[5] = 1.0; // row 1, col 1
+        let img = map_image(&map, 4, 4, 1.0, 3);
+        assert_eq!((img.width, img.height), (12, 12));
+        assert_eq!(img.get(4, 4), colormap(1.0));
+        assert_eq!(img.get(0, 0), colormap(0.0));
+        let goal = Goal {
+            u0: 1,
+            v0: 1,
+            u1: 3,
+            v1: 3,
+            rows: 4,
+            cols: 4,
+        };
+        let mut img = map_image(&map, 4, 4, 1.0, 3);
+        draw_goal_outline(&mut img, &goal, 3);
+        assert_eq!(img.get(3, 3), GOAL_COLOUR);
+        assert_eq!(img.get(8, 5), GOAL_COLOUR);
+        assert_eq!(img.get(6, 6), colormap(0.0), "inside stays");
+        assert_eq!(img.get(0, 0), colormap(0.0), "outside stays");
+    }
+}
