@@ -255,3 +255,80 @@ fn render_checks_its_arguments_and_the_output_folder() {
         assert!(err.contains(expected), "{args:?}: {err}");
     }
 }
+
+#[test]
+fn evaluate_prints_a_table_json_and_a_per_step_csv() {
+    let dir = std::env::temp_dir().join(format!("drystack-eval-{}", std::process::id()));
+    let d = dir.to_str().unwrap();
+    let args = [
+        "evaluate",
+        "--policy",
+        "random,cross-correlation",
+        "--episodes",
+        "2",
+        "--seed",
+        "5",
+        "--jobs",
+        "2",
+        "--json",
+        "--out",
+        d,
+    ];
+    let out = drystack(&args);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let s = String::from_utf8_lossy(&out.stdout);
+    let objects: Vec<serde_json::Value> = s
+        .lines()
+        .filter(|l| l.starts_with('{'))
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(objects.len(), 2, "{s}");
+    for (o, name) in objects.iter().zip(["random", "cross-correlation"]) {
+        assert_eq!(o["policy"], name);
+        assert_eq!(o["episodes"], 2);
+        assert_eq!(o["seed"], 5);
+        assert_eq!(o["rocks"], "test");
+        let iou = o["iou"]["mean"].as_f64().unwrap();
+        let ad = o["ad"]["mean"].as_f64().unwrap();
+        assert!((0.0..=1.0).contains(&iou) && iou > 0.0, "{o}");
+        assert!((0.0..=1.0).contains(&ad) && ad > 0.0, "{o}");
+        assert!(o["iou"]["std"].as_f64().unwrap() >= 0.0);
+        assert!(o["ms_per_step"].as_f64().unwrap() > 0.0);
+    }
+    let csv = std::fs::read_to_string(dir.join("steps.csv")).unwrap();
+    assert_eq!(csv.lines().next(), Some("policy,episode,t,iou,ad"));
+    assert_eq!(csv.lines().count(), 1 + 2 * 2 * 30);
+    // The table's IoU_30 is the mean of the episodes' last rows.
+    let last: Vec<f64> = csv
+        .lines()
+        .filter(|l| l.starts_with("random,") && l.split(',').nth(2) == Some("30"))
+        .map(|l| l.split(',').nth(3).unwrap().parse().unwrap())
+        .collect();
+    assert_eq!(last.len(), 2);
+    let mean = (last[0] + last[1]) / 2.0;
+    assert!((mean - objects[0]["iou"]["mean"].as_f64().unwrap()).abs() < 1e-12);
+    // The same seed gives the same numbers whatever the thread count.
+    let mut one = args.to_vec();
+    one[8] = "1";
+    let again = drystack(&one);
+    let s2 = String::from_utf8_lossy(&again.stdout);
+    let o2: serde_json::Value =
+        serde_json::from_str(s2.lines().rfind(|l| l.starts_with('{')).unwrap()).unwrap();
+    assert_eq!(o2["iou"], objects[1]["iou"]);
+    assert_eq!(o2["ad"], objects[1]["ad"]);
+    std::fs::remove_dir_all(&dir).ok();
+    for (args, expected) in [
+        (vec!["evaluate", "--policy", "greedy"], "unknown policy"),
+        (vec!["evaluate", "--episodes", "0"], "--episodes"),
+        (vec!["evaluate", "--jobs", "0"], "--jobs"),
+    ] {
+        let out = drystack(&args);
+        assert!(!out.status.success(), "{args:?} should fail");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(expected), "{args:?}: {err}");
+    }
+}

@@ -8,6 +8,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 mod bench;
+mod evaluate;
 mod generate;
 mod render;
 
@@ -30,6 +31,8 @@ enum Command {
     Demo,
     /// Run one episode, print a table of its steps and write PNG pictures of each step.
     Render(render::RenderArgs),
+    /// Run episodes of baseline policies and print IoU_30 and AD_30 (the thesis's Table 1).
+    Evaluate(evaluate::EvaluateArgs),
     /// Generate irregular rocks as OBJ + URDF files, with rocks.csv of their shapes.
     Generate(generate::GenerateArgs),
     /// Benchmarks that print a table.
@@ -179,6 +182,7 @@ fn main() -> ExitCode {
         Command::Drop(a) => run_drop(a),
         Command::Demo => run_demo(),
         Command::Render(a) => render::run(&a),
+        Command::Evaluate(a) => evaluate::run(&a),
         Command::Generate(a) => generate::run(a),
         Command::Bench { what } => bench::run(what),
     };

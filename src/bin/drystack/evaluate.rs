@@ -1,0 +1,209 @@
+//! `drystack evaluate`: run episodes of one or more policies and report
+//! IoU_30 and AD_30, as in the thesis's Table 1.
+
+use clap::Args;
+use drystack::env::{EnvConfig, StackEnv};
+use drystack::policy::{Baseline, BaselineKind, Policy};
+use indicatif::{ProgressBar, ProgressStyle};
+use rayon::prelude::*;
+use std::path::PathBuf;
+use std::time::Instant;
+
+/// Arguments of `drystack evaluate`.
+#[derive(Args, Debug, Clone)]
+pub struct EvaluateArgs {
+    /// Policies, comma-separated: random, random-goal, cross-correlation, height, difference.
+    #[arg(long, default_value = "random,random-goal,cross-correlation")]
+    pub policy: String,
+    /// Episodes per policy.
+    #[arg(long, default_value_t = 100)]
+    pub episodes: usize,
+    /// Seed of episode 0; episode e uses seed + e for the environment and the policy.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Rock set: `standard`, `train`, `test` (held-out standard rocks) or a folder of OBJ + URDF rocks.
+    #[arg(long, default_value = "test")]
+    pub rocks: String,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    pub jobs: Option<usize>,
+    /// Also print one JSON object per policy, on the last lines.
+    #[arg(long)]
+    pub json: bool,
+    /// Write steps.csv (per-step IoU_t and AD_t of every episode) into this folder.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
+/// One episode's per-step metrics and timings.
+struct EpisodeResult {
+    iou: Vec<f64>,
+    ad: Vec<f64>,
+    step_s: f64,
+    decide_s: f64,
+    truncated: Option<String>,
+}
+
+fn run_episode(
+    env: &mut StackEnv,
+    policy: &mut dyn Policy,
+    seed: u64,
+) -> Result<EpisodeResult, String> {
+    let (mut obs, _) = env.reset(Some(seed)).map_err(|e| e.to_string())?;
+    let mut r = EpisodeResult {
+        iou: Vec::new(),
+        ad: Vec::new(),
+        step_s: 0.0,
+        decide_s: 0.0,
+        truncated: None,
+    };
+    loop {
+        let t0 = Instant::now();
+        let action = policy.act(&obs).map_err(|e| e.to_string())?;
+        let t1 = Instant::now();
+        let step = env.step(action).map_err(|e| e.to_string())?;
+        r.decide_s += (t1 - t0).as_secs_f64();
+        r.step_s += t1.elapsed().as_secs_f64();
+        r.iou.push(step.info.iou);
+        r.ad.push(step.info.ad);
+        if step.truncated {
+            r.truncated = step.info.truncation.clone();
+            return Ok(r);
+        }
+        if step.terminated {
+            return Ok(r);
+        }
+        obs = step.observation;
+    }
+}
+
+fn mean_std(v: &[f64]) -> (f64, f64) {
+    let n = v.len().max(1) as f64;
+    let m = v.iter().sum::<f64>() / n;
+    // Population standard deviation, as numpy's default.
+    let s = (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / n).sqrt();
+    (m, s)
+}
+
+/// Runs the evaluation and prints its table.
+pub fn run(args: &EvaluateArgs) -> Result<(), String> {
+    if args.episodes == 0 {
+        return Err("--episodes must be at least 1".into());
+    }
+    let kinds = args
+        .policy
+        .split(',')
+        .map(|p| BaselineKind::from_name(p.trim()).map_err(|e| e.to_string()))
+        .collect::<Result<Vec<_>, _>>()?;
+    let config = EnvConfig {
+        rocks: super::render::rock_set(&args.rocks)?,
+        ..EnvConfig::default()
+    };
+    if let Some(dir) = &args.out {
+        std::fs::create_dir_all(dir)
+            .map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+    }
+    let jobs = args
+        .jobs
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    if jobs == 0 {
+        return Err("--jobs must be at least 1".into());
+    }
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(jobs)
+        .build()
+        .map_err(|e| e.to_string())?;
+    println!(
+        "drystack evaluate: {} episodes per policy, seed {}, rocks {} ({} rocks), T = {}, {} threads",
+        args.episodes,
+        args.seed,
+        args.rocks,
+        config.rocks.len(),
+        config.episode_length,
+        jobs
+    );
+    let mut csv = String::from("policy,episode,t,iou,ad\n");
+    let mut summaries = Vec::new();
+    for kind in kinds {
+        let bar = ProgressBar::new(args.episodes as u64).with_style(
+            ProgressStyle::with_template("{msg:>18} [{bar:30}] {pos}/{len} episodes, {eta} left")
+                .map_err(|e| e.to_string())?
+                .progress_chars("=> "),
+        );
+        bar.set_message(kind.name());
+        let wall = Instant::now();
+        let results: Vec<EpisodeResult> = pool.install(|| {
+            (0..args.episodes)
+                .into_par_iter()
+                .map_init(
+                    || StackEnv::new(config.clone()).map_err(|e| e.to_string()),
+                    |env, e| {
+                        let env = env.as_mut().map_err(|e| e.clone())?;
+                        let seed = args.seed.wrapping_add(e as u64);
+                        let mut policy = Baseline::new(kind, seed);
+                        let r = run_episode(env, &mut policy, seed);
+                        bar.inc(1);
+                        r
+                    },
+                )
+                .collect::<Result<Vec<_>, String>>()
+        })?;
+        bar.finish_and_clear();
+        let wall = wall.elapsed().as_secs_f64();
+        let last = |v: &Vec<f64>| v.last().copied().unwrap_or(0.0);
+        let (iou, iou_sd) = mean_std(&results.iter().map(|r| last(&r.iou)).collect::<Vec<_>>());
+        let (ad, ad_sd) = mean_std(&results.iter().map(|r| last(&r.ad)).collect::<Vec<_>>());
+        let steps: usize = results.iter().map(|r| r.iou.len()).sum();
+        let step_s: f64 = results.iter().map(|r| r.step_s).sum();
+        let decide_s: f64 = results.iter().map(|r| r.decide_s).sum();
+        let truncated = results.iter().filter(|r| r.truncated.is_some()).count();
+        for (e, r) in results.iter().enumerate() {
+            for (t, (i, a)) in r.iou.iter().zip(&r.ad).enumerate() {
+                csv.push_str(&format!("{},{},{},{},{}\n", kind.name(), e, t + 1, i, a));
+            }
+        }
+        summaries.push(serde_json::json!({
+            "policy": kind.name(),
+            "episodes": args.episodes,
+            "seed": args.seed,
+            "rocks": args.rocks,
+            "iou": {"mean": iou, "std": iou_sd},
+            "ad": {"mean": ad, "std": ad_sd},
+            "ms_per_step": (step_s + decide_s) / steps as f64 * 1e3,
+            "ms_env_step": step_s / steps as f64 * 1e3,
+            "ms_per_decision": decide_s / steps as f64 * 1e3,
+            "decisions_per_s": steps as f64 / decide_s.max(1e-12),
+            "truncated_episodes": truncated,
+            "wall_s": wall,
+        }));
+    }
+    println!(
+        "{:<18} {:>17} {:>17} {:>12} {:>13} {:>10}",
+        "policy", "IoU_30", "AD_30", "ms/step", "decisions/s", "truncated"
+    );
+    for s in &summaries {
+        println!(
+            "{:<18} {:>8.3} ± {:<6.3} {:>8.3} ± {:<6.3} {:>12.1} {:>13.0} {:>10}",
+            s["policy"].as_str().unwrap_or(""),
+            s["iou"]["mean"].as_f64().unwrap_or(f64::NAN),
+            s["iou"]["std"].as_f64().unwrap_or(f64::NAN),
+            s["ad"]["mean"].as_f64().unwrap_or(f64::NAN),
+            s["ad"]["std"].as_f64().unwrap_or(f64::NAN),
+            s["ms_per_step"].as_f64().unwrap_or(f64::NAN),
+            s["decisions_per_s"].as_f64().unwrap_or(f64::NAN),
+            s["truncated_episodes"]
+        );
+    }
+    println!("mean ± standard deviation over episodes; ms/step is the environment step plus the decision, per thread");
+    if let Some(dir) = &args.out {
+        let path = dir.join("steps.csv");
+        drystack::rock::write_atomic(&path, csv.as_bytes()).map_err(|e| e.to_string())?;
+        println!("wrote {}", path.display());
+    }
+    if args.json {
+        for s in &summaries {
+            println!("{s}");
+        }
+    }
+    Ok(())
+}
