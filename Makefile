@@ -3,7 +3,7 @@ SHELL := /bin/bash
 export PATH := $(HOME)/.cargo/bin:$(PATH)
 CARGO ?= cargo
 
-.PHONY: all deps demo test build fmt clippy header bench clean
+.PHONY: all deps demo test build fmt clippy header bench eval clean
 
 all: build
 
@@ -30,6 +30,21 @@ header:
 ## Benchmarks (tables, not assertions).
 bench: deps
 	$(CARGO) run --release --quiet -- bench physics
+	$(CARGO) run --release --quiet -- bench rocks
+	$(CARGO) run --release --quiet -- bench env
+	$(CARGO) run --release --quiet -- bench policy
+
+## make eval: the thesis's Table 1 for the three baselines, 100 episodes each, seed 1, on
+## the held-out standard rocks, on rocks exported by `drystack generate`, and on the
+## original's own rocks when ../shared/fixtures is there. Tables, CSVs and plots in eval-out/.
+EVAL = $(CARGO) run --release --quiet -- evaluate --episodes 100 --seed 1 --json
+eval: deps
+	$(EVAL) --rocks test --out eval-out/standard
+	$(CARGO) run --release --quiet -- generate --irregularity 0.5:1.0:0.05 --count 50 --seed 7 --out eval-out/exported-rocks
+	$(EVAL) --rocks eval-out/exported-rocks --out eval-out/exported
+	@if [ -d ../shared/fixtures/rocks ]; then \
+		$(EVAL) --rocks ../shared/fixtures/rocks --out eval-out/original; \
+	else echo "../shared/fixtures/rocks not found: skipping the original's rocks"; fi
 
 clean:
 	$(CARGO) clean

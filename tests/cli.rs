@@ -302,6 +302,19 @@ fn evaluate_prints_a_table_json_and_a_per_step_csv() {
     let csv = std::fs::read_to_string(dir.join("steps.csv")).unwrap();
     assert_eq!(csv.lines().next(), Some("policy,episode,t,iou,ad"));
     assert_eq!(csv.lines().count(), 1 + 2 * 2 * 30);
+    assert_eq!(png_size(&dir.join("iou.png")), (800, 500));
+    assert_eq!(png_size(&dir.join("ad.png")), (800, 500));
+    assert_eq!(png_size(&dir.join("final_random.png")), (512, 512));
+    assert_eq!(
+        png_size(&dir.join("final_cross-correlation.png")),
+        (512, 512)
+    );
+    // No temporary file is left behind.
+    assert!(std::fs::read_dir(&dir).unwrap().all(|e| !e
+        .unwrap()
+        .file_name()
+        .to_string_lossy()
+        .contains(".tmp-")));
     // The table's IoU_30 is the mean of the episodes' last rows.
     let last: Vec<f64> = csv
         .lines()

@@ -20,6 +20,12 @@ pub enum BenchCommand {
         #[arg(long)]
         json: bool,
     },
+    /// Decision time of each baseline policy on one core (observations of a 10-rock scene).
+    Policy {
+        /// Print one JSON object on the last line as well.
+        #[arg(long)]
+        json: bool,
+    },
     /// Time to generate the standard 5500-rock set, on one thread and on all cores.
     Rocks {
         /// Print one JSON object on the last line as well.
@@ -47,6 +53,7 @@ pub fn run(cmd: BenchCommand) -> Result<(), String> {
     match cmd {
         BenchCommand::Rocks { json } => rocks(json),
         BenchCommand::Env { json } => env(json),
+        BenchCommand::Policy { json } => policy(json),
         BenchCommand::Physics {
             steps,
             solver_iterations,
@@ -502,6 +509,69 @@ fn env(json: bool) -> Result<(), String> {
                 "vec_run_episodes_speedup": free2 / free1,
             })
         );
+    }
+    Ok(())
+}
+
+fn policy(json: bool) -> Result<(), String> {
+    use drystack::env::{Action, EnvConfig, StackEnv};
+    use drystack::policy::{Baseline, BaselineKind, Policy};
+    use rand::{Rng, SeedableRng};
+    let e = |x: drystack::env::EnvError| x.to_string();
+    println!(
+        "drystack bench policy: one decision on a 10-rock scene, one thread, median of 5 rounds"
+    );
+    // Ten observations, each after a further random placement.
+    let mut env = StackEnv::new(EnvConfig::default()).map_err(e)?;
+    let (mut obs, _) = env.reset(Some(7)).map_err(e)?;
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+    let mut observations = vec![obs.clone()];
+    for _ in 0..9 {
+        obs = env
+            .step(Action::Flat(rng.random_range(0..9409)))
+            .map_err(e)?
+            .observation;
+        observations.push(obs.clone());
+    }
+    println!(
+        "{:<20} {:>14} {:>14}",
+        "policy", "ms/decision", "decisions/s"
+    );
+    let mut out = serde_json::Map::new();
+    for kind in BaselineKind::ALL {
+        let mut p = Baseline::new(kind, 1);
+        let reps = if matches!(kind, BaselineKind::Height | BaselineKind::Difference) {
+            2
+        } else {
+            10
+        };
+        let mut rounds = Vec::new();
+        for _ in 0..6 {
+            let t0 = Instant::now();
+            for _ in 0..reps {
+                for o in &observations {
+                    std::hint::black_box(p.decide(o).map_err(|x| x.to_string())?);
+                }
+            }
+            rounds.push(t0.elapsed().as_secs_f64() / (reps * observations.len()) as f64);
+        }
+        // The first round warms caches up.
+        let mut timed = rounds[1..].to_vec();
+        timed.sort_by(f64::total_cmp);
+        let median = timed[timed.len() / 2];
+        println!(
+            "{:<20} {:>14.3} {:>14.0}",
+            kind.name(),
+            median * 1e3,
+            1.0 / median
+        );
+        out.insert(
+            format!("{}_ms", kind.name()),
+            serde_json::json!(median * 1e3),
+        );
+    }
+    if json {
+        println!("{}", serde_json::Value::Object(out));
     }
     Ok(())
 }

@@ -30,7 +30,9 @@ pub struct EvaluateArgs {
     /// Also print one JSON object per policy, on the last lines.
     #[arg(long)]
     pub json: bool,
-    /// Write steps.csv (per-step IoU_t and AD_t of every episode) into this folder.
+    /// Write steps.csv (per-step IoU_t and AD_t of every episode), iou.png and ad.png (mean IoU_t
+    /// and AD_t over the episode, one curve per policy) and final_POLICY.png (episode 0's final
+    /// structure) into this folder.
     #[arg(long)]
     pub out: Option<PathBuf>,
 }
@@ -42,12 +44,15 @@ struct EpisodeResult {
     step_s: f64,
     decide_s: f64,
     truncated: Option<String>,
+    /// Top view of the final structure, when asked for.
+    picture: Option<drystack::render::Image>,
 }
 
 fn run_episode(
     env: &mut StackEnv,
     policy: &mut dyn Policy,
     seed: u64,
+    picture: bool,
 ) -> Result<EpisodeResult, String> {
     let (mut obs, _) = env.reset(Some(seed)).map_err(|e| e.to_string())?;
     let mut r = EpisodeResult {
@@ -56,6 +61,7 @@ fn run_episode(
         step_s: 0.0,
         decide_s: 0.0,
         truncated: None,
+        picture: None,
     };
     loop {
         let t0 = Instant::now();
@@ -66,15 +72,44 @@ fn run_episode(
         r.step_s += t1.elapsed().as_secs_f64();
         r.iou.push(step.info.iou);
         r.ad.push(step.info.ad);
-        if step.truncated {
+        if step.truncated || step.terminated {
             r.truncated = step.info.truncation.clone();
-            return Ok(r);
-        }
-        if step.terminated {
+            if picture {
+                let scene = env.scene().map_err(|e| e.to_string())?;
+                r.picture = Some(drystack::render::top_view(&scene, &env.goal(), 512));
+            }
             return Ok(r);
         }
         obs = step.observation;
     }
+}
+
+/// A policy's mean IoU_t and AD_t, t = 1..=T.
+struct PolicyCurves {
+    name: String,
+    iou: Vec<f64>,
+    ad: Vec<f64>,
+}
+
+/// The mean over episodes of a per-step series at t = 1..=t_len; an episode
+/// cut short keeps its last value for the steps it did not reach.
+fn mean_curve(
+    results: &[EpisodeResult],
+    series: impl Fn(&EpisodeResult) -> &Vec<f64>,
+    t_len: usize,
+) -> Vec<f64> {
+    (0..t_len)
+        .map(|t| {
+            let sum: f64 = results
+                .iter()
+                .map(|r| {
+                    let s = series(r);
+                    s.get(t).or(s.last()).copied().unwrap_or(0.0)
+                })
+                .sum();
+            sum / results.len().max(1) as f64
+        })
+        .collect()
 }
 
 fn mean_std(v: &[f64]) -> (f64, f64) {
@@ -124,6 +159,7 @@ pub fn run(args: &EvaluateArgs) -> Result<(), String> {
     );
     let mut csv = String::from("policy,episode,t,iou,ad\n");
     let mut summaries = Vec::new();
+    let mut curves: Vec<PolicyCurves> = Vec::new();
     for kind in kinds {
         let bar = ProgressBar::new(args.episodes as u64).with_style(
             ProgressStyle::with_template("{msg:>18} [{bar:30}] {pos}/{len} episodes, {eta} left")
@@ -141,7 +177,7 @@ pub fn run(args: &EvaluateArgs) -> Result<(), String> {
                         let env = env.as_mut().map_err(|e| e.clone())?;
                         let seed = args.seed.wrapping_add(e as u64);
                         let mut policy = Baseline::new(kind, seed);
-                        let r = run_episode(env, &mut policy, seed);
+                        let r = run_episode(env, &mut policy, seed, e == 0 && args.out.is_some());
                         bar.inc(1);
                         r
                     },
@@ -162,6 +198,17 @@ pub fn run(args: &EvaluateArgs) -> Result<(), String> {
                 csv.push_str(&format!("{},{},{},{},{}\n", kind.name(), e, t + 1, i, a));
             }
         }
+        if let Some(dir) = &args.out {
+            if let Some(img) = results.first().and_then(|r| r.picture.as_ref()) {
+                img.write_png(&dir.join(format!("final_{}.png", kind.name())))
+                    .map_err(|e| e.to_string())?;
+            }
+        }
+        curves.push(PolicyCurves {
+            name: kind.name().to_string(),
+            iou: mean_curve(&results, |r| &r.iou, config.episode_length),
+            ad: mean_curve(&results, |r| &r.ad, config.episode_length),
+        });
         summaries.push(serde_json::json!({
             "policy": kind.name(),
             "episodes": args.episodes,
@@ -198,7 +245,34 @@ pub fn run(args: &EvaluateArgs) -> Result<(), String> {
     if let Some(dir) = &args.out {
         let path = dir.join("steps.csv");
         drystack::rock::write_atomic(&path, csv.as_bytes()).map_err(|e| e.to_string())?;
-        println!("wrote {}", path.display());
+        let plot = |file: &str, title: &str, y: &str, pick: &dyn Fn(&PolicyCurves) -> &[f64]| {
+            let cs: Vec<super::plots::Curve> = curves
+                .iter()
+                .map(|c| super::plots::Curve {
+                    label: &c.name,
+                    values: pick(c),
+                })
+                .collect();
+            super::plots::line_plot(&dir.join(file), title, y, 1.0, &cs)
+        };
+        let n = args.episodes;
+        plot(
+            "iou.png",
+            &format!("mean IoU_t over {n} episodes"),
+            "IoU_t",
+            &|c| &c.iou,
+        )?;
+        plot(
+            "ad.png",
+            &format!("mean AD_t over {n} episodes"),
+            "AD_t",
+            &|c| &c.ad,
+        )?;
+        println!(
+            "wrote {}, iou.png, ad.png and final_POLICY.png in {}",
+            path.display(),
+            dir.display()
+        );
     }
     if args.json {
         for s in &summaries {

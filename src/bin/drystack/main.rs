@@ -10,6 +10,7 @@ use std::process::ExitCode;
 mod bench;
 mod evaluate;
 mod generate;
+mod plots;
 mod render;
 
 #[derive(Parser)]

@@ -1,0 +1,109 @@
+//! Line plots of per-step metrics (the thesis's Figures 8 and 9) with
+//! plotters, text set in the embedded DejaVu Sans.
+
+use plotters::prelude::*;
+use plotters::style::FontStyle;
+use std::path::Path;
+use std::sync::Once;
+
+/// Colours of the curves, one per policy in order.
+const COLOURS: [RGBColor; 6] = [
+    RGBColor(31, 119, 180),
+    RGBColor(255, 127, 14),
+    RGBColor(44, 160, 44),
+    RGBColor(214, 39, 40),
+    RGBColor(148, 103, 189),
+    RGBColor(140, 86, 75),
+];
+
+fn register_fonts() -> Result<(), String> {
+    static ONCE: Once = Once::new();
+    let mut result = Ok(());
+    ONCE.call_once(|| {
+        result = plotters::style::register_font(
+            "sans-serif",
+            FontStyle::Normal,
+            dejavu::sans::regular(),
+        )
+        .map_err(|_| "the embedded DejaVu Sans font is unreadable".to_string());
+    });
+    result
+}
+
+/// One curve: a label and its values at t = 1, 2, ….
+pub struct Curve<'a> {
+    /// Legend label.
+    pub label: &'a str,
+    /// Mean value at each step, t = 1 first.
+    pub values: &'a [f64],
+}
+
+/// Draws `curves` against the step t into a PNG at `path` (800 × 500 px),
+/// y from 0 to `y_max`, and writes it through a temporary file and a rename.
+pub fn line_plot(
+    path: &Path,
+    title: &str,
+    y_label: &str,
+    y_max: f64,
+    curves: &[Curve],
+) -> Result<(), String> {
+    register_fonts()?;
+    let t_max = curves
+        .iter()
+        .map(|c| c.values.len())
+        .max()
+        .unwrap_or(1)
+        .max(1);
+    // The bitmap encoder picks the format from the extension, so the
+    // temporary name keeps ".png".
+    let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("plot");
+    let tmp = path.with_file_name(format!(".{name}.tmp-{}.png", std::process::id()));
+    let draw = || -> Result<(), Box<dyn std::error::Error>> {
+        let root = BitMapBackend::new(&tmp, (800, 500)).into_drawing_area();
+        root.fill(&WHITE)?;
+        let mut chart = ChartBuilder::on(&root)
+            .caption(title, ("sans-serif", 24))
+            .margin(16)
+            .x_label_area_size(44)
+            .y_label_area_size(60)
+            .build_cartesian_2d(1f64..t_max as f64, 0f64..y_max)?;
+        chart
+            .configure_mesh()
+            .x_desc("step t")
+            .y_desc(y_label)
+            .label_style(("sans-serif", 15))
+            .draw()?;
+        for (k, c) in curves.iter().enumerate() {
+            let colour = COLOURS[k % COLOURS.len()];
+            chart
+                .draw_series(LineSeries::new(
+                    c.values
+                        .iter()
+                        .enumerate()
+                        .map(|(t, &v)| ((t + 1) as f64, v)),
+                    colour.stroke_width(2),
+                ))?
+                .label(c.label)
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2))
+                });
+        }
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 15))
+            .position(SeriesLabelPosition::UpperLeft)
+            .draw()?;
+        root.present()?;
+        Ok(())
+    };
+    let result = draw()
+        .map_err(|e| e.to_string())
+        .and_then(|()| std::fs::rename(&tmp, path).map_err(|e| e.to_string()));
+    if let Err(e) = result {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(format!("cannot write {}: {e}", path.display()));
+    }
+    Ok(())
+}
