@@ -72,6 +72,10 @@ typedef int32_t drystack_status;
 // `drystack_env_free`. Use each from one thread at a time.
 typedef struct drystack_env drystack_env;
 
+// An opaque policy. Made by `drystack_policy_new`, freed by
+// `drystack_policy_free`. Use each from one thread at a time.
+typedef struct drystack_policy drystack_policy;
+
 // An opaque rock. Made by `drystack_rock_generate` or `drystack_rock_standard`;
 // free it with `drystack_rock_free`.
 typedef struct drystack_rock drystack_rock;
@@ -277,6 +281,70 @@ drystack_status drystack_drop(const double *vertices,
                               double y,
                               const double *z,
                               struct drystack_drop_result *out);
+
+// Creates the baseline policy `name` ("random", "random-goal",
+// "cross-correlation", "height" or "difference"); `seed` seeds the random
+// ones. On success `*out` holds a new policy.
+//
+// # Safety
+// `name` must be NULL or a NUL-terminated string; `out` NULL or writable.
+drystack_status drystack_policy_new(const char *name, uint64_t seed, struct drystack_policy **out);
+
+// Frees a policy. NULL is accepted and ignored.
+//
+// # Safety
+// `policy` must be NULL or a live policy from `drystack_policy_new`, not used afterwards.
+void drystack_policy_free(struct drystack_policy *policy);
+
+// Picks an action on caller-supplied maps (m, row-major, rows = x): the
+// overhead and goal maps `rows × cols`, the object map `object_side ×
+// object_side`. The baselines take 128 × 128 and 32 × 32 maps; other sizes,
+// NaN or infinite values, and an all-zero goal (for the goal policies) are
+// `DRYSTACK_ERR_INVALID_ARGUMENT`. `*action` gets the flat action i·97 + j.
+// If `values` is not NULL it gets the value map (97·97 floats, higher
+// preferred; a short buffer is `DRYSTACK_ERR_BUFFER_TOO_SMALL`), and
+// `*has_values` (if not NULL) is 1, or 0 for a policy without one (then
+// `values` is left alone).
+//
+// # Safety
+// `policy` must be a live policy; each map pointer must hold its stated
+// size; `action` writable; `values` NULL or holding `values_len` floats;
+// `has_values` NULL or writable.
+drystack_status drystack_policy_act(struct drystack_policy *policy,
+                                    const float *overhead,
+                                    size_t rows,
+                                    size_t cols,
+                                    const float *goal,
+                                    const float *object,
+                                    size_t object_side,
+                                    uint32_t *action,
+                                    float *values,
+                                    size_t values_len,
+                                    int32_t *has_values);
+
+// Plans a placement for a controller with its own depth camera: the policy
+// picks the action (i, j) on the maps (as `drystack_policy_act`), and
+// `*pose` gets the placing pose of the rock's centre of mass by the
+// thesis's placing formula with pixel side `pixel_size` (m):
+// x = i·p + k·p/2, y = j·p + k·p/2, z = max over object pixels n > 1e-4 m
+// of (o + n) − k·p/2, orientation identity, where k = `object_side`. The
+// object map is the rock seen from below, n = depth below the plane k·p/2
+// above the rock's origin (0 where the rock is absent). `*action` (if not
+// NULL) gets the flat action. An object map covering no pixel is
+// `DRYSTACK_ERR_INVALID_ARGUMENT`.
+//
+// # Safety
+// As `drystack_policy_act`; `pose` writable; `action` NULL or writable.
+drystack_status drystack_plan(struct drystack_policy *policy,
+                              const float *overhead,
+                              size_t rows,
+                              size_t cols,
+                              const float *goal,
+                              const float *object,
+                              size_t object_side,
+                              double pixel_size,
+                              struct drystack_pose *pose,
+                              uint32_t *action);
 
 // Generates one rock with the thesis's method: irregularity in (0, 1],
 // `subdivisions` (the thesis: 3, at most 6), bounding radius `radius` (m, the

@@ -105,3 +105,9 @@ fn c_environment_episode_errors_vectorised_and_threads() {
     let out = build_and_run("cc", C_FLAGS, "ffi-tests/test_env.c");
     assert!(out.contains(", 0 failed"), "{out}");
 }
+
+#[test]
+fn c_policies_act_plan_and_errors() {
+    let out = build_and_run("cc", C_FLAGS, "ffi-tests/test_policy.c");
+    assert!(out.contains(", 0 failed"), "{out}");
+}

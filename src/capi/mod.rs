@@ -15,6 +15,7 @@
 mod env;
 mod guard;
 mod physics;
+mod policy;
 mod rock;
 
 pub use env::{
@@ -28,6 +29,9 @@ pub use guard::{
     DRYSTACK_VERSION_PATCH,
 };
 pub use physics::{drystack_drop, drystack_drop_result, drystack_pose};
+pub use policy::{
+    drystack_plan, drystack_policy, drystack_policy_act, drystack_policy_free, drystack_policy_new,
+};
 pub use rock::{
     drystack_rock, drystack_rock_counts, drystack_rock_free, drystack_rock_generate,
     drystack_rock_mass_properties, drystack_rock_mesh, drystack_rock_standard,

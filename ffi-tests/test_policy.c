@@ -1,0 +1,159 @@
+/* Policies and planning through the C ABI: create by name, act on maps from
+ * an environment, plan a placing pose that matches the environment's own,
+ * and every error status (NULLs, wrong sizes, NaN, empty goal, short buffers). */
+#include "drystack.h"
+#include "check.h"
+
+#include <math.h>
+
+static float overhead[128 * 128], goal[128 * 128], object[32 * 32], values[97 * 97];
+
+static void load_maps(drystack_env* env) {
+    CHECK_STATUS(drystack_env_maps(env, overhead, 128 * 128, goal, 128 * 128, object, 32 * 32),
+                 DRYSTACK_OK);
+}
+
+static void test_act_and_plan(void) {
+    drystack_env_config cfg;
+    CHECK_STATUS(drystack_env_config_default(&cfg), DRYSTACK_OK);
+    cfg.episode_length = 4;
+    cfg.reference_heights = 0; /* the planner uses the heights as they are */
+    drystack_env* env = NULL;
+    CHECK_STATUS(drystack_env_new(&cfg, &env), DRYSTACK_OK);
+    CHECK_STATUS(drystack_env_reset(env, 5), DRYSTACK_OK);
+
+    drystack_policy* cc = NULL;
+    CHECK_STATUS(drystack_policy_new("cross-correlation", 0, &cc), DRYSTACK_OK);
+    for (int t = 0; t < 4; ++t) {
+        load_maps(env);
+        uint32_t action = 99999, planned_action = 99999;
+        int32_t has = -1;
+        CHECK_STATUS(drystack_policy_act(cc, overhead, 128, 128, goal, object, 32, &action, values,
+                                         97 * 97, &has),
+                     DRYSTACK_OK);
+        CHECK(action < 9409 && has == 1);
+        /* The chosen action has the best value in the map. */
+        float best = -INFINITY;
+        for (int k = 0; k < 97 * 97; ++k) best = values[k] > best ? values[k] : best;
+        CHECK(values[action] <= best);
+        drystack_pose pose;
+        CHECK_STATUS(drystack_plan(cc, overhead, 128, 128, goal, object, 32, 1.0 / 256.0, &pose,
+                                   &planned_action),
+                     DRYSTACK_OK);
+        CHECK(planned_action == action);
+        drystack_step_result r;
+        CHECK_STATUS(drystack_env_step(env, action, &r), DRYSTACK_OK);
+        /* The planner's pose is the environment's placing pose (maps copied as float). */
+        for (int k = 0; k < 3; ++k) CHECK(fabs(pose.position[k] - r.placing_pose.position[k]) < 1e-6);
+        CHECK(pose.orientation_xyzw[3] == 1.0 && pose.orientation_xyzw[0] == 0.0);
+    }
+    drystack_policy_free(cc);
+
+    /* A different pixel size scales x and y (and the half-window in z). */
+    CHECK_STATUS(drystack_env_reset(env, 6), DRYSTACK_OK);
+    load_maps(env);
+    drystack_policy* rg = NULL;
+    CHECK_STATUS(drystack_policy_new("random-goal", 3, &rg), DRYSTACK_OK);
+    drystack_pose a, b;
+    uint32_t act_a = 0, act_b = 0;
+    CHECK_STATUS(drystack_plan(rg, overhead, 128, 128, goal, object, 32, 1.0 / 256.0, &a, &act_a), DRYSTACK_OK);
+    drystack_policy_free(rg);
+    rg = NULL;
+    CHECK_STATUS(drystack_policy_new("random-goal", 3, &rg), DRYSTACK_OK);
+    CHECK_STATUS(drystack_plan(rg, overhead, 128, 128, goal, object, 32, 2.0 / 256.0, &b, &act_b), DRYSTACK_OK);
+    CHECK(act_a == act_b); /* same seed, same maps, same choice */
+    CHECK(fabs(b.position[0] - 2.0 * a.position[0]) < 1e-12);
+    CHECK(fabs(b.position[1] - 2.0 * a.position[1]) < 1e-12);
+    drystack_policy_free(rg);
+
+    /* The random policy has no value map. */
+    drystack_policy* rnd = NULL;
+    CHECK_STATUS(drystack_policy_new("random", 1, &rnd), DRYSTACK_OK);
+    uint32_t action = 0;
+    int32_t has = -1;
+    values[0] = 123.0f;
+    CHECK_STATUS(drystack_policy_act(rnd, overhead, 128, 128, goal, object, 32, &action, values, 97 * 97, &has),
+                 DRYSTACK_OK);
+    CHECK(has == 0 && values[0] == 123.0f && action < 9409);
+    CHECK_STATUS(drystack_policy_act(rnd, overhead, 128, 128, goal, object, 32, &action, NULL, 0, NULL),
+                 DRYSTACK_OK);
+    drystack_policy_free(rnd);
+    drystack_env_free(env);
+}
+
+static void test_errors(void) {
+    drystack_policy* p = NULL;
+    CHECK_STATUS(drystack_policy_new("greedy", 0, &p), DRYSTACK_ERR_INVALID_ARGUMENT);
+    CHECK(strstr(drystack_last_error(), "unknown policy") != NULL);
+    CHECK(p == NULL);
+    CHECK_STATUS(drystack_policy_new(NULL, 0, &p), DRYSTACK_ERR_NULL_POINTER);
+    CHECK_STATUS(drystack_policy_new("random", 0, NULL), DRYSTACK_ERR_NULL_POINTER);
+    CHECK_STATUS(drystack_policy_new("cross-correlation", 0, &p), DRYSTACK_OK);
+
+    /* A simple scene: a goal rectangle, a square rock. */
+    memset(overhead, 0, sizeof overhead);
+    memset(goal, 0, sizeof goal);
+    memset(object, 0, sizeof object);
+    for (int u = 40; u < 100; ++u)
+        for (int v = 30; v < 100; ++v) goal[u * 128 + v] = 0.25f;
+    for (int a = 8; a < 24; ++a)
+        for (int b = 8; b < 24; ++b) object[a * 32 + b] = 0.03f;
+    uint32_t action = 0;
+    drystack_pose pose;
+    CHECK_STATUS(drystack_policy_act(p, overhead, 128, 128, goal, object, 32, &action, NULL, 0, NULL), DRYSTACK_OK);
+
+    CHECK_STATUS(drystack_policy_act(NULL, overhead, 128, 128, goal, object, 32, &action, NULL, 0, NULL),
+                 DRYSTACK_ERR_NULL_POINTER);
+    CHECK_STATUS(drystack_policy_act(p, NULL, 128, 128, goal, object, 32, &action, NULL, 0, NULL),
+                 DRYSTACK_ERR_NULL_POINTER);
+    CHECK_STATUS(drystack_policy_act(p, overhead, 128, 128, goal, object, 32, NULL, NULL, 0, NULL),
+                 DRYSTACK_ERR_NULL_POINTER);
+    /* Sizes the policy cannot take. */
+    CHECK_STATUS(drystack_policy_act(p, overhead, 64, 256, goal, object, 32, &action, NULL, 0, NULL),
+                 DRYSTACK_ERR_INVALID_ARGUMENT);
+    CHECK(strstr(drystack_last_error(), "64 × 256") != NULL);
+    CHECK_STATUS(drystack_policy_act(p, overhead, 128, 128, goal, object, 16, &action, NULL, 0, NULL),
+                 DRYSTACK_ERR_INVALID_ARGUMENT);
+    CHECK_STATUS(drystack_policy_act(p, overhead, 128, 128, goal, object, 32, &action, values, 100, NULL),
+                 DRYSTACK_ERR_BUFFER_TOO_SMALL);
+    /* NaN maps. */
+    overhead[5 * 128 + 7] = NAN;
+    CHECK_STATUS(drystack_policy_act(p, overhead, 128, 128, goal, object, 32, &action, NULL, 0, NULL),
+                 DRYSTACK_ERR_INVALID_ARGUMENT);
+    CHECK(strstr(drystack_last_error(), "(5, 7)") != NULL);
+    CHECK_STATUS(drystack_plan(p, overhead, 128, 128, goal, object, 32, 1.0 / 256.0, &pose, NULL),
+                 DRYSTACK_ERR_INVALID_ARGUMENT);
+    overhead[5 * 128 + 7] = 0.0f;
+    object[3] = INFINITY;
+    CHECK_STATUS(drystack_policy_act(p, overhead, 128, 128, goal, object, 32, &action, NULL, 0, NULL),
+                 DRYSTACK_ERR_INVALID_ARGUMENT);
+    object[3] = 0.0f;
+    /* No goal. */
+    static float empty[128 * 128];
+    CHECK_STATUS(drystack_policy_act(p, overhead, 128, 128, empty, object, 32, &action, NULL, 0, NULL),
+                 DRYSTACK_ERR_INVALID_ARGUMENT);
+    CHECK(strstr(drystack_last_error(), "goal") != NULL);
+    /* Planning: bad pixel sizes, NULL pose, a rock that covers nothing. */
+    CHECK_STATUS(drystack_plan(p, overhead, 128, 128, goal, object, 32, 0.0, &pose, NULL),
+                 DRYSTACK_ERR_INVALID_ARGUMENT);
+    CHECK_STATUS(drystack_plan(p, overhead, 128, 128, goal, object, 32, NAN, &pose, NULL),
+                 DRYSTACK_ERR_INVALID_ARGUMENT);
+    CHECK_STATUS(drystack_plan(p, overhead, 128, 128, goal, object, 32, 1.0 / 256.0, NULL, NULL),
+                 DRYSTACK_ERR_NULL_POINTER);
+    static float nothing[32 * 32];
+    CHECK_STATUS(drystack_plan(p, overhead, 128, 128, goal, nothing, 32, 1.0 / 256.0, &pose, NULL),
+                 DRYSTACK_ERR_INVALID_ARGUMENT);
+    /* On flat ground a rock 0.03 m deep below the plane 0.0625 m above its origin rests with its origin at z = 0.03 − 0.0625. */
+    CHECK_STATUS(drystack_plan(p, overhead, 128, 128, goal, object, 32, 1.0 / 256.0, &pose, &action), DRYSTACK_OK);
+    CHECK(fabs(pose.position[2] - (0.03f - 0.0625)) < 1e-7);
+    CHECK(pose.position[0] == (action / 97) / 256.0 + 0.0625);
+    CHECK(pose.position[1] == (action % 97) / 256.0 + 0.0625);
+    drystack_policy_free(p);
+    drystack_policy_free(NULL);
+}
+
+int main(void) {
+    test_act_and_plan();
+    test_errors();
+    return finish("test_policy");
+}
