@@ -218,7 +218,7 @@ fn vectorised_environments_are_deterministic_whatever_the_thread_count() {
             let mut v = VecStackEnv::new(small_config(RockSet::standard().test(), 3), 3).unwrap();
             let runs = v
                 .run_episodes(100, |k, t, _| {
-                    Action::Flat((1234 * (k + 1) + 777 * t) % 9409)
+                    Ok(Action::Flat((1234 * (k + 1) + 777 * t) % 9409))
                 })
                 .unwrap();
             assert!(runs.iter().all(|r| r.len() == 3 && r[2].terminated));
@@ -230,6 +230,18 @@ fn vectorised_environments_are_deterministic_whatever_the_thread_count() {
     };
     assert_eq!(free(1), lockstep);
     assert_eq!(free(2), lockstep);
+    // A failing policy ends the run with its error.
+    let mut v = VecStackEnv::new(small_config(RockSet::standard().test(), 3), 2).unwrap();
+    let err = v
+        .run_episodes(0, |k, t, _| {
+            if k == 1 && t == 1 {
+                Err(EnvError::Policy("no idea".into()))
+            } else {
+                Ok(Action::Flat(4800))
+            }
+        })
+        .unwrap_err();
+    assert_eq!(err, EnvError::Policy("no idea".into()));
     let mut v = VecStackEnv::new(small_config(RockSet::standard().test(), 3), 2).unwrap();
     v.reset(0).unwrap();
     assert!(matches!(

@@ -102,7 +102,7 @@ fn fail(e: EnvError) -> Failure {
     let status = match e {
         EnvError::Action(_) => drystack_status::DRYSTACK_ERR_OUT_OF_RANGE,
         EnvError::EpisodeOver => drystack_status::DRYSTACK_ERR_STATE,
-        EnvError::ActionCount { .. } | EnvError::NoRocks => {
+        EnvError::ActionCount { .. } | EnvError::NoRocks | EnvError::Policy(_) => {
             drystack_status::DRYSTACK_ERR_INVALID_ARGUMENT
         }
         EnvError::Rock(_) | EnvError::Physics(_) => drystack_status::DRYSTACK_ERR_PHYSICS,

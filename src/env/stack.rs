@@ -177,6 +177,15 @@ pub enum EnvError {
     /// The physics could not be set up.
     #[error("{0}")]
     Physics(#[from] PhysicsError),
+    /// The policy driving [`crate::env::VecStackEnv::run_episodes`] failed.
+    #[error("policy: {0}")]
+    Policy(String),
+}
+
+impl From<crate::policy::PolicyError> for EnvError {
+    fn from(e: crate::policy::PolicyError) -> Self {
+        EnvError::Policy(e.to_string())
+    }
 }
 
 /// The stacking environment. `Send`; one per thread.

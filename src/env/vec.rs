@@ -8,6 +8,9 @@ use super::stack::{Action, EnvConfig, EnvError, Info, Observation, StackEnv, Ste
 pub struct StepRecord {
     /// The action taken.
     pub action: Action,
+    /// Wall time of the environment step (placing and settling), s; the
+    /// one field that differs between runs.
+    pub step_seconds: f64,
     /// Reward of the step.
     pub reward: f64,
     /// The episode placed all its rocks.
@@ -88,7 +91,7 @@ impl VecStackEnv {
         policy: F,
     ) -> Result<Vec<Vec<StepRecord>>, EnvError>
     where
-        F: Fn(usize, usize, &Observation) -> Action + Sync,
+        F: Fn(usize, usize, &Observation) -> Result<Action, EnvError> + Sync,
     {
         self.envs
             .par_iter_mut()
@@ -97,10 +100,12 @@ impl VecStackEnv {
                 let (mut obs, _) = env.reset(Some(seed.wrapping_add(k as u64)))?;
                 let mut records = Vec::new();
                 loop {
-                    let action = policy(k, records.len(), &obs);
+                    let action = policy(k, records.len(), &obs)?;
+                    let t0 = std::time::Instant::now();
                     let step = env.step(action)?;
                     records.push(StepRecord {
                         action,
+                        step_seconds: t0.elapsed().as_secs_f64(),
                         reward: step.reward,
                         terminated: step.terminated,
                         truncated: step.truncated,

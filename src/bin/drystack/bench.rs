@@ -413,7 +413,9 @@ fn env(json: bool) -> Result<(), String> {
         pool.install(|| {
             let mut v = VecStackEnv::new(cfg.clone(), n).map_err(e)?;
             let t0 = Instant::now();
-            let runs = v.run_episodes(500, |k, t, _| actions[t][k]).map_err(e)?;
+            let runs = v
+                .run_episodes(500, |k, t, _| Ok(actions[t][k]))
+                .map_err(e)?;
             let steps: usize = runs.iter().map(Vec::len).sum();
             Ok(steps as f64 / t0.elapsed().as_secs_f64())
         })

@@ -2,11 +2,11 @@
 //! IoU_30 and AD_30, as in the thesis's Table 1.
 
 use clap::Args;
-use drystack::env::{EnvConfig, StackEnv};
+use drystack::env::{EnvConfig, VecStackEnv};
 use drystack::policy::{Baseline, BaselineKind, Policy};
 use indicatif::{ProgressBar, ProgressStyle};
-use rayon::prelude::*;
 use std::path::PathBuf;
+use std::sync::Mutex;
 use std::time::Instant;
 
 /// Arguments of `drystack evaluate`.
@@ -44,44 +44,6 @@ struct EpisodeResult {
     step_s: f64,
     decide_s: f64,
     truncated: Option<String>,
-    /// Top view of the final structure, when asked for.
-    picture: Option<drystack::render::Image>,
-}
-
-fn run_episode(
-    env: &mut StackEnv,
-    policy: &mut dyn Policy,
-    seed: u64,
-    picture: bool,
-) -> Result<EpisodeResult, String> {
-    let (mut obs, _) = env.reset(Some(seed)).map_err(|e| e.to_string())?;
-    let mut r = EpisodeResult {
-        iou: Vec::new(),
-        ad: Vec::new(),
-        step_s: 0.0,
-        decide_s: 0.0,
-        truncated: None,
-        picture: None,
-    };
-    loop {
-        let t0 = Instant::now();
-        let action = policy.act(&obs).map_err(|e| e.to_string())?;
-        let t1 = Instant::now();
-        let step = env.step(action).map_err(|e| e.to_string())?;
-        r.decide_s += (t1 - t0).as_secs_f64();
-        r.step_s += t1.elapsed().as_secs_f64();
-        r.iou.push(step.info.iou);
-        r.ad.push(step.info.ad);
-        if step.truncated || step.terminated {
-            r.truncated = step.info.truncation.clone();
-            if picture {
-                let scene = env.scene().map_err(|e| e.to_string())?;
-                r.picture = Some(drystack::render::top_view(&scene, &env.goal(), 512));
-            }
-            return Ok(r);
-        }
-        obs = step.observation;
-    }
 }
 
 /// A policy's mean IoU_t and AD_t, t = 1..=T.
@@ -161,29 +123,51 @@ pub fn run(args: &EvaluateArgs) -> Result<(), String> {
     let mut summaries = Vec::new();
     let mut curves: Vec<PolicyCurves> = Vec::new();
     for kind in kinds {
-        let bar = ProgressBar::new(args.episodes as u64).with_style(
-            ProgressStyle::with_template("{msg:>18} [{bar:30}] {pos}/{len} episodes, {eta} left")
+        let bar = ProgressBar::new((args.episodes * config.episode_length) as u64).with_style(
+            ProgressStyle::with_template("{msg:>18} [{bar:30}] {pos}/{len} steps, {eta} left")
                 .map_err(|e| e.to_string())?
                 .progress_chars("=> "),
         );
         bar.set_message(kind.name());
         let wall = Instant::now();
-        let results: Vec<EpisodeResult> = pool.install(|| {
-            (0..args.episodes)
-                .into_par_iter()
-                .map_init(
-                    || StackEnv::new(config.clone()).map_err(|e| e.to_string()),
-                    |env, e| {
-                        let env = env.as_mut().map_err(|e| e.clone())?;
-                        let seed = args.seed.wrapping_add(e as u64);
-                        let mut policy = Baseline::new(kind, seed);
-                        let r = run_episode(env, &mut policy, seed, e == 0 && args.out.is_some());
-                        bar.inc(1);
-                        r
-                    },
-                )
-                .collect::<Result<Vec<_>, String>>()
-        })?;
+        // One environment and one policy per episode: episode e seeds both
+        // with seed + e, so the results do not depend on the thread count.
+        let policies: Vec<Mutex<(Baseline, f64)>> = (0..args.episodes)
+            .map(|e| Mutex::new((Baseline::new(kind, args.seed.wrapping_add(e as u64)), 0.0)))
+            .collect();
+        let mut envs =
+            VecStackEnv::new(config.clone(), args.episodes).map_err(|e| e.to_string())?;
+        let records = pool
+            .install(|| {
+                envs.run_episodes(args.seed, |k, _, obs| {
+                    let mut slot = policies[k].lock().unwrap_or_else(|p| p.into_inner());
+                    let t0 = Instant::now();
+                    let action = slot.0.act(obs)?;
+                    slot.1 += t0.elapsed().as_secs_f64();
+                    bar.inc(1);
+                    Ok(action)
+                })
+            })
+            .map_err(|e| e.to_string())?;
+        let results: Vec<EpisodeResult> = records
+            .iter()
+            .zip(&policies)
+            .map(|(steps, p)| EpisodeResult {
+                iou: steps.iter().map(|s| s.info.iou).collect(),
+                ad: steps.iter().map(|s| s.info.ad).collect(),
+                step_s: steps.iter().map(|s| s.step_seconds).sum(),
+                decide_s: p.lock().map_or(0.0, |p| p.1),
+                truncated: steps.last().and_then(|s| s.info.truncation.clone()),
+            })
+            .collect();
+        if let Some(dir) = &args.out {
+            // Episode 0's environment still holds its final structure.
+            let env = &envs.envs()[0];
+            let scene = env.scene().map_err(|e| e.to_string())?;
+            drystack::render::top_view(&scene, &env.goal(), 512)
+                .write_png(&dir.join(format!("final_{}.png", kind.name())))
+                .map_err(|e| e.to_string())?;
+        }
         bar.finish_and_clear();
         let wall = wall.elapsed().as_secs_f64();
         let last = |v: &Vec<f64>| v.last().copied().unwrap_or(0.0);
@@ -196,12 +180,6 @@ pub fn run(args: &EvaluateArgs) -> Result<(), String> {
         for (e, r) in results.iter().enumerate() {
             for (t, (i, a)) in r.iou.iter().zip(&r.ad).enumerate() {
                 csv.push_str(&format!("{},{},{},{},{}\n", kind.name(), e, t + 1, i, a));
-            }
-        }
-        if let Some(dir) = &args.out {
-            if let Some(img) = results.first().and_then(|r| r.picture.as_ref()) {
-                img.write_png(&dir.join(format!("final_{}.png", kind.name())))
-                    .map_err(|e| e.to_string())?;
             }
         }
         curves.push(PolicyCurves {
