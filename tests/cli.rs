@@ -345,3 +345,37 @@ fn evaluate_prints_a_table_json_and_a_per_step_csv() {
         assert!(err.contains(expected), "{args:?}: {err}");
     }
 }
+
+#[test]
+fn evaluate_runs_the_greedy_policy_of_a_checkpoint() {
+    use drystack::policy::qnet::{QModel, QNetConfig};
+    let dir = std::env::temp_dir().join(format!("drystack-eval-q-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("net.safetensors");
+    QModel::new(&QNetConfig::default(), 3, &candle_core::Device::Cpu)
+        .unwrap()
+        .save(&path)
+        .unwrap();
+    let p = path.to_str().unwrap();
+    let out = drystack(&["evaluate", "--checkpoint", p, "--episodes", "1", "--json"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let s = String::from_utf8_lossy(&out.stdout);
+    let o: serde_json::Value =
+        serde_json::from_str(s.lines().rfind(|l| l.starts_with('{')).unwrap()).unwrap();
+    assert_eq!(o["policy"], "q-network");
+    assert_eq!(o["episodes"], 1);
+    assert!(o["iou"]["mean"].as_f64().unwrap() >= 0.0);
+    // A corrupt checkpoint is refused before any episode runs, naming the file.
+    std::fs::write(&path, b"not a network").unwrap();
+    let out = drystack(&["evaluate", "--checkpoint", p, "--episodes", "1"]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("net.safetensors"));
+    // --checkpoint and --policy exclude each other.
+    let out = drystack(&["evaluate", "--checkpoint", p, "--policy", "random"]);
+    assert!(!out.status.success());
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -2,6 +2,7 @@
 //! [`Action`]. The thesis's baselines live in [`baselines`].
 
 pub mod baselines;
+pub mod qnet;
 
 use crate::env::{Action, Observation};
 use ndarray::Array2;
@@ -34,6 +35,9 @@ pub enum PolicyError {
     /// The goal map is empty (all zero): there is nothing to aim at.
     #[error("the goal map is all zero")]
     NoGoal,
+    /// The network failed to run.
+    #[error("Q-network: {0}")]
+    Network(String),
     /// No such policy.
     #[error(
         "unknown policy {0:?} (known: random, random-goal, cross-correlation, height, difference)"

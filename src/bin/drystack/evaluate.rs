@@ -3,6 +3,7 @@
 
 use clap::Args;
 use drystack::env::{EnvConfig, VecStackEnv};
+use drystack::policy::qnet::QPolicy;
 use drystack::policy::{Baseline, BaselineKind, Policy};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::PathBuf;
@@ -13,8 +14,15 @@ use std::time::Instant;
 #[derive(Args, Debug, Clone)]
 pub struct EvaluateArgs {
     /// Policies, comma-separated: random, random-goal, cross-correlation, height, difference.
-    #[arg(long, default_value = "random,random-goal,cross-correlation")]
+    #[arg(
+        long,
+        default_value = "random,random-goal,cross-correlation",
+        conflicts_with = "checkpoint"
+    )]
     pub policy: String,
+    /// Evaluate the greedy policy of a Q-network saved as safetensors instead.
+    #[arg(long)]
+    pub checkpoint: Option<PathBuf>,
     /// Episodes per policy.
     #[arg(long, default_value_t = 100)]
     pub episodes: usize,
@@ -35,6 +43,30 @@ pub struct EvaluateArgs {
     /// structure) into this folder.
     #[arg(long)]
     pub out: Option<PathBuf>,
+}
+
+/// A policy to evaluate: a baseline, or a network's greedy policy.
+enum Candidate {
+    Baseline(BaselineKind),
+    Network(Box<QPolicy>),
+}
+
+impl Candidate {
+    fn name(&self) -> &'static str {
+        match self {
+            Candidate::Baseline(k) => k.name(),
+            Candidate::Network(_) => "q-network",
+        }
+    }
+
+    /// The policy for one episode, seeded with that episode's seed (a
+    /// network shares its weights between episodes).
+    fn make(&self, seed: u64) -> Box<dyn Policy> {
+        match self {
+            Candidate::Baseline(k) => Box::new(Baseline::new(*k, seed)),
+            Candidate::Network(q) => Box::new((**q).clone()),
+        }
+    }
 }
 
 /// One episode's per-step metrics and timings.
@@ -87,11 +119,21 @@ pub fn run(args: &EvaluateArgs) -> Result<(), String> {
     if args.episodes == 0 {
         return Err("--episodes must be at least 1".into());
     }
-    let kinds = args
-        .policy
-        .split(',')
-        .map(|p| BaselineKind::from_name(p.trim()).map_err(|e| e.to_string()))
-        .collect::<Result<Vec<_>, _>>()?;
+    let kinds: Vec<Candidate> = match &args.checkpoint {
+        Some(path) => {
+            let q = QPolicy::load(path).map_err(|e| e.to_string())?;
+            vec![Candidate::Network(Box::new(q))]
+        }
+        None => args
+            .policy
+            .split(',')
+            .map(|p| {
+                BaselineKind::from_name(p.trim())
+                    .map(Candidate::Baseline)
+                    .map_err(|e| e.to_string())
+            })
+            .collect::<Result<_, _>>()?,
+    };
     let config = EnvConfig {
         rocks: super::render::rock_set(&args.rocks)?,
         ..EnvConfig::default()
@@ -122,7 +164,7 @@ pub fn run(args: &EvaluateArgs) -> Result<(), String> {
     let mut csv = String::from("policy,episode,t,iou,ad\n");
     let mut summaries = Vec::new();
     let mut curves: Vec<PolicyCurves> = Vec::new();
-    for kind in kinds {
+    for kind in &kinds {
         let bar = ProgressBar::new((args.episodes * config.episode_length) as u64).with_style(
             ProgressStyle::with_template("{msg:>18} [{bar:30}] {pos}/{len} steps, {eta} left")
                 .map_err(|e| e.to_string())?
@@ -132,8 +174,8 @@ pub fn run(args: &EvaluateArgs) -> Result<(), String> {
         let wall = Instant::now();
         // One environment and one policy per episode: episode e seeds both
         // with seed + e, so the results do not depend on the thread count.
-        let policies: Vec<Mutex<(Baseline, f64)>> = (0..args.episodes)
-            .map(|e| Mutex::new((Baseline::new(kind, args.seed.wrapping_add(e as u64)), 0.0)))
+        let policies: Vec<Mutex<(Box<dyn Policy>, f64)>> = (0..args.episodes)
+            .map(|e| Mutex::new((kind.make(args.seed.wrapping_add(e as u64)), 0.0)))
             .collect();
         let mut envs =
             VecStackEnv::new(config.clone(), args.episodes).map_err(|e| e.to_string())?;
