@@ -2,6 +2,7 @@
 //! [`Action`]. The thesis's baselines live in [`baselines`].
 
 pub mod baselines;
+pub mod dqn;
 pub mod qnet;
 
 use crate::env::{Action, Observation};

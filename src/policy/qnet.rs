@@ -73,6 +73,52 @@ impl QNetConfig {
         self.overhead + 1 - self.object
     }
 
+    /// Floating-point operations of one forward pass at batch `b` (a
+    /// multiply-add counts 2), from the layer sizes.
+    pub fn forward_flops(&self, b: usize) -> f64 {
+        let conv = |cin: usize, cout: usize, k: usize, side: usize| {
+            2.0 * (cin * cout * k * k) as f64 * (side * side) as f64
+        };
+        let unet = |cin: usize, levels: usize, side: usize| {
+            let f = self.filters;
+            let mut total = 0.0;
+            let mut ch = cin;
+            for l in 0..levels - 1 {
+                let s = side >> l;
+                total += conv(ch, f << l, 3, s) + conv(f << l, f << l, 3, s);
+                ch = f << l;
+            }
+            let s = side >> (levels - 1);
+            total += conv(ch, f << (levels - 1), 3, s)
+                + conv(f << (levels - 1), f << (levels - 1), 3, s);
+            for l in 0..levels - 1 {
+                let s = side >> l;
+                // The transposed conv: 2×2 outputs per input pixel.
+                total += 2.0 * ((f << (l + 1)) * (f << l) * 4) as f64 * ((s / 2) * (s / 2)) as f64;
+                total += conv(2 * (f << l), f << l, 3, s) + conv(f << l, f << l, 3, s);
+            }
+            total + conv(f, self.correlation_channels, 1, side)
+        };
+        let a = self.action_side();
+        let xcorr =
+            2.0 * (self.correlation_channels * self.object * self.object) as f64 * (a * a) as f64;
+        let mut post = 0.0;
+        let mut ch = 1;
+        for _ in 0..self.post_convs {
+            post += conv(ch, self.post_filters, 3, a);
+            ch = self.post_filters;
+        }
+        post += conv(ch, 1, 1, a);
+        let bottom = self.filters << (self.left_levels - 1);
+        let fc = 2.0 * (bottom * self.dueling_units + self.dueling_units) as f64;
+        b as f64
+            * (unet(2, self.left_levels, self.overhead)
+                + unet(1, self.right_levels, self.object)
+                + xcorr
+                + post
+                + fc)
+    }
+
     /// Checks that the sizes make a network.
     pub fn validate(&self) -> Result<(), QNetError> {
         let bad = |m: String| Err(QNetError::Config(m));

@@ -26,6 +26,25 @@ pub enum BenchCommand {
         #[arg(long)]
         json: bool,
     },
+    /// The Q-network: forward at B = 1 and B = 32 and one double-DQN update at B = 32
+    /// (medians after a warm-up), beside the machine's sgemm ceiling.
+    Qnet {
+        /// Overhead map side, px.
+        #[arg(long, default_value_t = 128)]
+        hw: usize,
+        /// Object map side, px.
+        #[arg(long, default_value_t = 32)]
+        ow: usize,
+        /// Filters of the first U-Net level.
+        #[arg(long, default_value_t = 16)]
+        f: usize,
+        /// Timed repetitions (the forward at B = 1 runs 4× as many).
+        #[arg(long, default_value_t = 5)]
+        reps: usize,
+        /// Print one JSON object on the last line as well.
+        #[arg(long)]
+        json: bool,
+    },
     /// Time to generate the standard 5500-rock set, on one thread and on all cores.
     Rocks {
         /// Print one JSON object on the last line as well.
@@ -54,6 +73,13 @@ pub fn run(cmd: BenchCommand) -> Result<(), String> {
         BenchCommand::Rocks { json } => rocks(json),
         BenchCommand::Env { json } => env(json),
         BenchCommand::Policy { json } => policy(json),
+        BenchCommand::Qnet {
+            hw,
+            ow,
+            f,
+            reps,
+            json,
+        } => qnet(hw, ow, f, reps, json),
         BenchCommand::Physics {
             steps,
             solver_iterations,
@@ -574,6 +600,139 @@ fn policy(json: bool) -> Result<(), String> {
     }
     if json {
         println!("{}", serde_json::Value::Object(out));
+    }
+    Ok(())
+}
+
+/// Median seconds of `reps` runs of `f` after `warm` untimed ones.
+fn median_time(
+    warm: usize,
+    reps: usize,
+    mut f: impl FnMut() -> Result<(), String>,
+) -> Result<f64, String> {
+    for _ in 0..warm {
+        f()?;
+    }
+    let mut v = Vec::with_capacity(reps);
+    for _ in 0..reps.max(1) {
+        let t0 = Instant::now();
+        f()?;
+        v.push(t0.elapsed().as_secs_f64());
+    }
+    v.sort_by(f64::total_cmp);
+    Ok(v[v.len() / 2])
+}
+
+fn qnet(hw: usize, ow: usize, f: usize, reps: usize, json: bool) -> Result<(), String> {
+    use candle_core::{DType, Device, Tensor};
+    use drystack::policy::dqn::{Batch, DqnConfig, DqnLearner};
+    use drystack::policy::qnet::{QModel, QNetConfig};
+    let e = |x: candle_core::Error| x.to_string();
+    let dev = Device::Cpu;
+    let cfg = QNetConfig {
+        overhead: hw,
+        object: ow,
+        filters: f,
+        ..QNetConfig::default()
+    };
+    cfg.validate().map_err(|x| x.to_string())?;
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+    println!("drystack bench qnet: hw {hw}, ow {ow}, f {f}, candle 0.11 on CPU, {threads} threads, medians of {reps}");
+    let model = QModel::new(&cfg, 0, &dev).map_err(|x| x.to_string())?;
+    let inputs = |b: usize| -> Result<(Tensor, Tensor), String> {
+        Ok((
+            Tensor::rand(0f32, 0.25, (b, 2, hw, hw), &dev).map_err(e)?,
+            Tensor::rand(0f32, 0.125, (b, 1, ow, ow), &dev).map_err(e)?,
+        ))
+    };
+    let (m1, n1) = inputs(1)?;
+    let fwd1 = median_time(2, reps * 4, || {
+        let q = model.net.forward(&m1, &n1).map_err(e)?;
+        std::hint::black_box(q.argmax(1).map_err(e)?.to_vec1::<u32>().map_err(e)?);
+        Ok(())
+    })?;
+    let (m32, n32) = inputs(32)?;
+    let fwd32 = median_time(1, reps, || {
+        std::hint::black_box(
+            model
+                .net
+                .forward(&m32, &n32)
+                .map_err(e)?
+                .sum_all()
+                .map_err(e)?
+                .to_scalar::<f32>()
+                .map_err(e)?,
+        );
+        Ok(())
+    })?;
+    let (m_next, n_next) = inputs(32)?;
+    let actions: Vec<u32> = (0..32u32)
+        .map(|k| (k * 2654435761u32) % (cfg.action_side() * cfg.action_side()) as u32)
+        .collect();
+    let batch = Batch {
+        m: m32.clone(),
+        n: n32.clone(),
+        actions: Tensor::from_vec(actions, 32, &dev).map_err(e)?,
+        rewards: Tensor::rand(0f32, 0.05, 32, &dev).map_err(e)?,
+        dones: Tensor::zeros(32, DType::F32, &dev).map_err(e)?,
+        m_next,
+        n_next,
+    };
+    let mut learner =
+        DqnLearner::new(model, DqnConfig::default(), &dev).map_err(|x| x.to_string())?;
+    let update = median_time(1, reps, || {
+        learner.update(&batch, None).map_err(|x| x.to_string())?;
+        Ok(())
+    })?;
+    // The machine's ceiling: a large single-precision matrix product on all cores.
+    let k = 2048;
+    let a = Tensor::rand(0f32, 1.0, (k, k), &dev).map_err(e)?;
+    let b = Tensor::rand(0f32, 1.0, (k, k), &dev).map_err(e)?;
+    let sgemm = median_time(1, 5, || {
+        std::hint::black_box(a.matmul(&b).map_err(e)?);
+        Ok(())
+    })?;
+    let ceiling = 2.0 * (k as f64).powi(3) / sgemm / 1e9;
+    // Online forward + backward (about 3 forwards) on s, two forwards on s′.
+    let update_gflop = 5.0 * cfg.forward_flops(32) / 1e9;
+    let rate = |gflop: f64, s: f64| gflop / s;
+    println!(
+        "{:<26} {:>12} {:>12} {:>14}",
+        "", "time", "GFLOP/s", "of ceiling"
+    );
+    for (label, s, gflop) in [
+        ("forward, B = 1", fwd1, cfg.forward_flops(1) / 1e9),
+        ("forward, B = 32", fwd32, cfg.forward_flops(32) / 1e9),
+        ("double-DQN update, B = 32", update, update_gflop),
+    ] {
+        println!(
+            "{:<26} {:>9.1} ms {:>12.1} {:>13.1}%",
+            label,
+            s * 1e3,
+            rate(gflop, s),
+            100.0 * rate(gflop, s) / ceiling
+        );
+    }
+    println!(
+        "{:<26} {:>9.1} ms {:>12.1}",
+        "sgemm 2048², all cores",
+        sgemm * 1e3,
+        ceiling
+    );
+    println!("update ≈ {update_gflop:.0} GFLOP (5 forward passes' worth, from the layer sizes)");
+    if json {
+        println!(
+            "{}",
+            serde_json::json!({
+                "hw": hw, "ow": ow, "f": f,
+                "fwd1_ms": fwd1 * 1e3,
+                "fwd32_ms": fwd32 * 1e3,
+                "update_ms": update * 1e3,
+                "update_gflop": update_gflop,
+                "sgemm_gflops": ceiling,
+                "threads": threads,
+            })
+        );
     }
     Ok(())
 }
