@@ -457,3 +457,19 @@ fn the_greedy_policy_acts_on_environment_observations() {
     bad.object = ndarray::Array2::zeros((16, 16));
     assert!(policy.decide(&bad).is_err());
 }
+
+#[test]
+fn devices_are_named_and_cuda_needs_the_feature() {
+    use drystack::policy::qnet::device;
+    assert!(device("cpu").unwrap().is_cpu());
+    assert!(device("tpu")
+        .unwrap_err()
+        .to_string()
+        .contains("unknown device"));
+    if !cfg!(feature = "cuda") {
+        assert!(device("cuda")
+            .unwrap_err()
+            .to_string()
+            .contains("--features cuda"));
+    }
+}

@@ -165,6 +165,9 @@ pub enum QNetError {
     /// The configuration does not make a network.
     #[error("bad Q-network configuration: {0}")]
     Config(String),
+    /// The device is not available in this build.
+    #[error("device: {0}")]
+    Device(String),
     /// candle failed.
     #[error("candle: {0}")]
     Candle(#[from] candle_core::Error),
@@ -430,6 +433,22 @@ impl QNet {
     /// Q values (B, A) for `m` and `n` (see [`QNet::forward_parts`]).
     pub fn forward(&self, m: &Tensor, n: &Tensor) -> candle_core::Result<Tensor> {
         Ok(self.forward_parts(m, n)?.q)
+    }
+}
+
+/// The device named `name`: "cpu", or "cuda" (GPU 0) in a build with the
+/// `cuda` feature.
+pub fn device(name: &str) -> Result<Device, QNetError> {
+    match name {
+        "cpu" => Ok(Device::Cpu),
+        "cuda" if cfg!(feature = "cuda") => Ok(Device::new_cuda(0)?),
+        "cuda" => Err(QNetError::Device(
+            "this build has no CUDA support; rebuild with `cargo build --release --features cuda`"
+                .into(),
+        )),
+        other => Err(QNetError::Device(format!(
+            "unknown device {other:?} (cpu or cuda)"
+        ))),
     }
 }
 

@@ -41,6 +41,9 @@ pub enum BenchCommand {
         /// Timed repetitions (the forward at B = 1 runs 4× as many).
         #[arg(long, default_value_t = 5)]
         reps: usize,
+        /// Device: cpu, or cuda in a build with the `cuda` feature.
+        #[arg(long, default_value = "cpu")]
+        device: String,
         /// Print one JSON object on the last line as well.
         #[arg(long)]
         json: bool,
@@ -78,8 +81,9 @@ pub fn run(cmd: BenchCommand) -> Result<(), String> {
             ow,
             f,
             reps,
+            device,
             json,
-        } => qnet(hw, ow, f, reps, json),
+        } => qnet(hw, ow, f, reps, &device, json),
         BenchCommand::Physics {
             steps,
             solver_iterations,
@@ -623,12 +627,19 @@ fn median_time(
     Ok(v[v.len() / 2])
 }
 
-fn qnet(hw: usize, ow: usize, f: usize, reps: usize, json: bool) -> Result<(), String> {
-    use candle_core::{DType, Device, Tensor};
+fn qnet(
+    hw: usize,
+    ow: usize,
+    f: usize,
+    reps: usize,
+    device: &str,
+    json: bool,
+) -> Result<(), String> {
+    use candle_core::{DType, Tensor};
     use drystack::policy::dqn::{Batch, DqnConfig, DqnLearner};
     use drystack::policy::qnet::{QModel, QNetConfig};
     let e = |x: candle_core::Error| x.to_string();
-    let dev = Device::Cpu;
+    let dev = drystack::policy::qnet::device(device).map_err(|x| x.to_string())?;
     let cfg = QNetConfig {
         overhead: hw,
         object: ow,
@@ -637,7 +648,7 @@ fn qnet(hw: usize, ow: usize, f: usize, reps: usize, json: bool) -> Result<(), S
     };
     cfg.validate().map_err(|x| x.to_string())?;
     let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
-    println!("drystack bench qnet: hw {hw}, ow {ow}, f {f}, candle 0.11 on CPU, {threads} threads, medians of {reps}");
+    println!("drystack bench qnet: hw {hw}, ow {ow}, f {f}, candle 0.11 on {device}, {threads} CPU threads, medians of {reps}");
     let model = QModel::new(&cfg, 0, &dev).map_err(|x| x.to_string())?;
     let inputs = |b: usize| -> Result<(Tensor, Tensor), String> {
         Ok((
@@ -684,7 +695,8 @@ fn qnet(hw: usize, ow: usize, f: usize, reps: usize, json: bool) -> Result<(), S
         learner.update(&batch, None).map_err(|x| x.to_string())?;
         Ok(())
     })?;
-    // The machine's ceiling: a large single-precision matrix product on all cores.
+    // A ceiling: a large single-precision matrix product on all cores with the
+    // gemm crate candle uses. (BLAS libraries with AVX-512 kernels reach more.)
     let k = 2048;
     let a = Tensor::rand(0f32, 1.0, (k, k), &dev).map_err(e)?;
     let b = Tensor::rand(0f32, 1.0, (k, k), &dev).map_err(e)?;
@@ -731,6 +743,7 @@ fn qnet(hw: usize, ow: usize, f: usize, reps: usize, json: bool) -> Result<(), S
                 "update_gflop": update_gflop,
                 "sgemm_gflops": ceiling,
                 "threads": threads,
+                "device": device,
             })
         );
     }
