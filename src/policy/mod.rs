@@ -3,6 +3,7 @@
 
 pub mod baselines;
 pub mod dqn;
+pub mod kernels;
 pub mod qnet;
 
 use crate::env::{Action, Observation};

@@ -181,12 +181,23 @@ pub enum QNetError {
     },
 }
 
+/// Which implementation of the layers a [`QNet`] runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Kernels {
+    /// drystack's CPU kernels ([`super::kernels`]); candle's ops on other devices.
+    #[default]
+    Fast,
+    /// candle's own conv2d and conv_transpose2d: the reference.
+    Candle,
+}
+
 /// A 2-D convolution with bias, stride 1.
 #[derive(Clone, Debug)]
 struct Conv {
     weight: Tensor,
     bias: Tensor,
     padding: usize,
+    kernels: Kernels,
 }
 
 impl Conv {
@@ -195,14 +206,20 @@ impl Conv {
             weight: vb.get((cout, cin, k, k), "weight")?,
             bias: vb.get(cout, "bias")?,
             padding: k / 2,
+            kernels: Kernels::Fast,
         })
     }
 }
 
 impl Module for Conv {
     fn forward(&self, x: &Tensor) -> candle_core::Result<Tensor> {
-        let y = x.conv2d(&self.weight, self.padding, 1, 1, 1)?;
-        y.broadcast_add(&self.bias.reshape((1, (), 1, 1))?)
+        match self.kernels {
+            Kernels::Fast => super::kernels::conv2d_same(x, &self.weight, &self.bias),
+            Kernels::Candle => {
+                let y = x.conv2d(&self.weight, self.padding, 1, 1, 1)?;
+                y.broadcast_add(&self.bias.reshape((1, (), 1, 1))?)
+            }
+        }
     }
 }
 
@@ -247,10 +264,13 @@ impl Up {
     }
 
     fn forward(&self, x: &Tensor, skip: &Tensor) -> candle_core::Result<Tensor> {
-        let u = x
-            .conv_transpose2d(&self.t_weight, 0, 0, 2, 1)?
-            .broadcast_add(&self.t_bias.reshape((1, (), 1, 1))?)?
-            .relu()?;
+        let u = match self.block.c1.kernels {
+            Kernels::Fast => super::kernels::conv_transpose2x2(x, &self.t_weight, &self.t_bias)?,
+            Kernels::Candle => x
+                .conv_transpose2d(&self.t_weight, 0, 0, 2, 1)?
+                .broadcast_add(&self.t_bias.reshape((1, (), 1, 1))?)?,
+        }
+        .relu()?;
         self.block.forward(&Tensor::cat(&[skip, &u], 1)?)
     }
 }
@@ -408,12 +428,41 @@ impl QNet {
         &self.config
     }
 
+    /// The same network (sharing its weights) running `kernels`.
+    pub fn with_kernels(mut self, kernels: Kernels) -> QNet {
+        let mut convs: Vec<&mut Conv> = Vec::new();
+        for u in [&mut self.left, &mut self.right] {
+            for b in u.downs.iter_mut().chain(std::iter::once(&mut u.bottom)) {
+                convs.push(&mut b.c1);
+                convs.push(&mut b.c2);
+            }
+            for up in &mut u.ups {
+                convs.push(&mut up.block.c1);
+                convs.push(&mut up.block.c2);
+            }
+            convs.push(&mut u.out);
+        }
+        convs.extend(self.post.iter_mut());
+        convs.push(&mut self.post_out);
+        for c in convs {
+            c.kernels = kernels;
+        }
+        self
+    }
+
     /// Q, the advantage map and the value for `m` (B, 2, H, H: overhead and
     /// goal, m) and `n` (B, 1, h, h: object map, m).
     pub fn forward_parts(&self, m: &Tensor, n: &Tensor) -> candle_core::Result<QOutput> {
         let (fm, bottom) = self.left.forward(m)?;
         let (fk, _) = self.right.forward(n)?;
-        let mut x = cross_correlate(&fm, &fk)?;
+        let fast = match self.post_out.kernels {
+            Kernels::Fast => super::kernels::cross_correlate_cpu(&fm, &fk)?,
+            Kernels::Candle => None,
+        };
+        let mut x = match fast {
+            Some(x) => x,
+            None => cross_correlate(&fm, &fk)?,
+        };
         for c in &self.post {
             x = c.forward(&x)?.relu()?;
         }

@@ -1,0 +1,220 @@
+//! drystack's CPU kernels against candle's reference ops: forward values and
+//! every gradient, to 1e-4 relative, on the shapes the network uses; then
+//! the whole network with either set of kernels.
+
+use candle_core::{Device, Tensor, Var};
+use drystack::policy::kernels::{conv2d_same, conv_transpose2x2};
+use drystack::policy::qnet::{Kernels, QModel, QNetConfig};
+
+fn rel(a: &Tensor, b: &Tensor) -> f32 {
+    let d = (a - b)
+        .unwrap()
+        .sqr()
+        .unwrap()
+        .sum_all()
+        .unwrap()
+        .to_scalar::<f32>()
+        .unwrap()
+        .sqrt();
+    let n = b
+        .sqr()
+        .unwrap()
+        .sum_all()
+        .unwrap()
+        .to_scalar::<f32>()
+        .unwrap()
+        .sqrt();
+    d / n.max(1e-12)
+}
+
+fn vars(shapes: &[&[usize]], seed: u64) -> Vec<Var> {
+    let dev = Device::Cpu;
+    let mut s = seed;
+    shapes
+        .iter()
+        .map(|shape| {
+            let n: usize = shape.iter().product();
+            let v: Vec<f32> = (0..n)
+                .map(|_| {
+                    s = s
+                        .wrapping_mul(6364136223846793005)
+                        .wrapping_add(1442695040888963407);
+                    (s >> 40) as f32 / (1u64 << 24) as f32 - 0.5
+                })
+                .collect();
+            Var::from_tensor(&Tensor::from_vec(v, shape.to_vec(), &dev).unwrap()).unwrap()
+        })
+        .collect()
+}
+
+#[test]
+fn conv2d_same_equals_candles_conv2d_with_gradients() {
+    // (B, Cin, Cout, H, W, k): the network's 3×3 and 1×1 shapes, small and odd.
+    for (b, cin, cout, h, w, k) in [
+        (2, 3, 5, 9, 7, 3),
+        (1, 2, 16, 32, 32, 3),
+        (3, 16, 16, 16, 16, 3),
+        (2, 16, 3, 8, 8, 1),
+        (4, 1, 4, 13, 13, 3),
+    ] {
+        let v = vars(
+            &[
+                &[b, cin, h, w],
+                &[cout, cin, k, k],
+                &[cout],
+                &[b, cout, h, w],
+            ],
+            7 + k as u64,
+        );
+        let (x, wt, bias, r) = (&v[0], &v[1], &v[2], v[3].as_tensor());
+        let fast = conv2d_same(x.as_tensor(), wt.as_tensor(), bias.as_tensor()).unwrap();
+        let reference = x
+            .as_tensor()
+            .conv2d(wt.as_tensor(), k / 2, 1, 1, 1)
+            .unwrap()
+            .broadcast_add(&bias.as_tensor().reshape((1, cout, 1, 1)).unwrap())
+            .unwrap();
+        assert_eq!(fast.dims(), reference.dims());
+        assert!(
+            rel(&fast, &reference) < 1e-5,
+            "forward {:?}",
+            (b, cin, cout, h, w, k)
+        );
+        let gf = (fast * r).unwrap().sum_all().unwrap().backward().unwrap();
+        let gr = (reference * r)
+            .unwrap()
+            .sum_all()
+            .unwrap()
+            .backward()
+            .unwrap();
+        for (name, var) in [("x", x), ("w", wt), ("bias", bias)] {
+            let e = rel(gf.get(var).unwrap(), gr.get(var).unwrap());
+            assert!(
+                e < 1e-4,
+                "d{name} {:?}: relative error {e}",
+                (b, cin, cout, h, w, k)
+            );
+        }
+    }
+}
+
+#[test]
+fn transposed_convolution_equals_candles_with_gradients() {
+    for (b, cin, cout, h, w) in [(2, 4, 3, 5, 6), (1, 32, 16, 8, 8), (3, 256, 128, 4, 4)] {
+        let v = vars(
+            &[
+                &[b, cin, h, w],
+                &[cin, cout, 2, 2],
+                &[cout],
+                &[b, cout, 2 * h, 2 * w],
+            ],
+            3,
+        );
+        let (x, wt, bias, r) = (&v[0], &v[1], &v[2], v[3].as_tensor());
+        let fast = conv_transpose2x2(x.as_tensor(), wt.as_tensor(), bias.as_tensor()).unwrap();
+        let reference = x
+            .as_tensor()
+            .conv_transpose2d(wt.as_tensor(), 0, 0, 2, 1)
+            .unwrap()
+            .broadcast_add(&bias.as_tensor().reshape((1, cout, 1, 1)).unwrap())
+            .unwrap();
+        assert_eq!(fast.dims(), reference.dims());
+        assert!(rel(&fast, &reference) < 1e-5);
+        let gf = (fast * r).unwrap().sum_all().unwrap().backward().unwrap();
+        let gr = (reference * r)
+            .unwrap()
+            .sum_all()
+            .unwrap()
+            .backward()
+            .unwrap();
+        for (name, var) in [("x", x), ("w", wt), ("bias", bias)] {
+            let e = rel(gf.get(var).unwrap(), gr.get(var).unwrap());
+            assert!(e < 1e-4, "d{name}: relative error {e}");
+        }
+    }
+}
+
+#[test]
+fn the_network_with_fast_kernels_equals_the_pure_candle_network() {
+    let cfg = QNetConfig {
+        overhead: 32,
+        object: 8,
+        filters: 4,
+        left_levels: 3,
+        right_levels: 2,
+        correlation_channels: 3,
+        post_filters: 4,
+        post_convs: 2,
+        dueling_units: 8,
+    };
+    let model = QModel::new(&cfg, 4, &Device::Cpu).unwrap();
+    let fast = model.net.clone().with_kernels(Kernels::Fast);
+    let reference = model.net.clone().with_kernels(Kernels::Candle);
+    let v = vars(&[&[2, 2, 32, 32], &[2, 1, 8, 8]], 11);
+    let (m, n) = (
+        v[0].as_tensor().affine(0.25, 0.125).unwrap(),
+        v[1].as_tensor().affine(0.1, 0.05).unwrap(),
+    );
+    let qf = fast.forward(&m, &n).unwrap();
+    let qr = reference.forward(&m, &n).unwrap();
+    assert!(rel(&qf, &qr) < 1e-5);
+    let gf = qf.sum_all().unwrap().backward().unwrap();
+    let gr = qr.sum_all().unwrap().backward().unwrap();
+    let data = model.varmap.data().lock().unwrap();
+    let mut checked = 0;
+    for (name, var) in data.iter() {
+        if name == "post.out.bias" {
+            continue; // its true gradient is 0 (A − mean(A))
+        }
+        let e = rel(gf.get(var).unwrap(), gr.get(var).unwrap());
+        assert!(e < 1e-4, "{name}: relative error {e}");
+        checked += 1;
+    }
+    assert!(checked > 40, "{checked}");
+}
+
+#[test]
+fn cross_correlation_kernel_equals_the_unfold_version_with_gradients() {
+    use drystack::policy::kernels::cross_correlate_cpu;
+    use drystack::policy::qnet::cross_correlate;
+    for (b, c, hh, ww, h, w) in [
+        (2, 3, 12, 10, 4, 3),
+        (1, 16, 32, 32, 8, 8),
+        (3, 2, 16, 16, 16, 16),
+    ] {
+        let v = vars(
+            &[
+                &[b, c, hh, ww],
+                &[b, c, h, w],
+                &[b, 1, hh - h + 1, ww - w + 1],
+            ],
+            5,
+        );
+        let (fm, fk, r) = (&v[0], &v[1], v[2].as_tensor());
+        let fast = cross_correlate_cpu(fm.as_tensor(), fk.as_tensor())
+            .unwrap()
+            .unwrap();
+        let reference = cross_correlate(fm.as_tensor(), fk.as_tensor()).unwrap();
+        assert_eq!(fast.dims(), reference.dims());
+        assert!(rel(&fast, &reference) < 1e-5);
+        let gf = (fast * r).unwrap().sum_all().unwrap().backward().unwrap();
+        let gr = (reference * r)
+            .unwrap()
+            .sum_all()
+            .unwrap()
+            .backward()
+            .unwrap();
+        for (name, var) in [("fm", fm), ("fk", fk)] {
+            let e = rel(gf.get(var).unwrap(), gr.get(var).unwrap());
+            assert!(
+                e < 1e-4,
+                "d{name} {:?}: relative error {e}",
+                (b, c, hh, ww, h, w)
+            );
+        }
+    }
+    // Other dtypes are left to the candle-op version.
+    let f64m = Tensor::zeros((1, 1, 4, 4), candle_core::DType::F64, &Device::Cpu).unwrap();
+    let f64k = Tensor::zeros((1, 1, 2, 2), candle_core::DType::F64, &Device::Cpu).unwrap();
+    assert!(cross_correlate_cpu(&f64m, &f64k).unwrap().is_none());
+}
