@@ -67,33 +67,31 @@ fn conv2d_same_equals_candles_conv2d_with_gradients() {
             7 + k as u64,
         );
         let (x, wt, bias, r) = (&v[0], &v[1], &v[2], v[3].as_tensor());
-        let fast = conv2d_same(x.as_tensor(), wt.as_tensor(), bias.as_tensor()).unwrap();
-        let reference = x
-            .as_tensor()
-            .conv2d(wt.as_tensor(), k / 2, 1, 1, 1)
-            .unwrap()
-            .broadcast_add(&bias.as_tensor().reshape((1, cout, 1, 1)).unwrap())
-            .unwrap();
-        assert_eq!(fast.dims(), reference.dims());
-        assert!(
-            rel(&fast, &reference) < 1e-5,
-            "forward {:?}",
-            (b, cin, cout, h, w, k)
-        );
-        let gf = (fast * r).unwrap().sum_all().unwrap().backward().unwrap();
-        let gr = (reference * r)
-            .unwrap()
-            .sum_all()
-            .unwrap()
-            .backward()
-            .unwrap();
-        for (name, var) in [("x", x), ("w", wt), ("bias", bias)] {
-            let e = rel(gf.get(var).unwrap(), gr.get(var).unwrap());
-            assert!(
-                e < 1e-4,
-                "d{name} {:?}: relative error {e}",
-                (b, cin, cout, h, w, k)
-            );
+        for relu in [false, true] {
+            let case = (b, cin, cout, h, w, k, relu);
+            let fast = conv2d_same(x.as_tensor(), wt.as_tensor(), bias.as_tensor(), relu).unwrap();
+            let mut reference = x
+                .as_tensor()
+                .conv2d(wt.as_tensor(), k / 2, 1, 1, 1)
+                .unwrap()
+                .broadcast_add(&bias.as_tensor().reshape((1, cout, 1, 1)).unwrap())
+                .unwrap();
+            if relu {
+                reference = reference.relu().unwrap();
+            }
+            assert_eq!(fast.dims(), reference.dims());
+            assert!(rel(&fast, &reference) < 1e-5, "forward {case:?}");
+            let gf = (fast * r).unwrap().sum_all().unwrap().backward().unwrap();
+            let gr = (reference * r)
+                .unwrap()
+                .sum_all()
+                .unwrap()
+                .backward()
+                .unwrap();
+            for (name, var) in [("x", x), ("w", wt), ("bias", bias)] {
+                let e = rel(gf.get(var).unwrap(), gr.get(var).unwrap());
+                assert!(e < 1e-4, "d{name} {case:?}: relative error {e}");
+            }
         }
     }
 }

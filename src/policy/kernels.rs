@@ -15,7 +15,7 @@
 //! rayon across tasks); the loops are plain safe Rust over slices, with no
 //! large temporary allocations.
 
-use candle_core::{CpuStorage, CustomOp2, Layout, Result, Shape, Tensor};
+use candle_core::{CpuStorage, CustomOp2, CustomOp3, Layout, Result, Shape, Tensor};
 use ndarray::linalg::general_mat_mul;
 use ndarray::{Array2, ArrayView2, ArrayViewMut2, ShapeBuilder};
 use rayon::prelude::*;
@@ -122,12 +122,14 @@ fn mat<'a>(
         .map_err(|e| candle_core::Error::Msg(format!("kernel view: {e}")))
 }
 
-/// The convolution as a custom op over (x, w), so that its backward is ours.
+/// The convolution as a custom op over (x, w, bias), so that its backward
+/// is ours; the bias and, with `relu`, the ReLU are applied in the same pass.
 struct ConvSame {
     k: usize,
+    relu: bool,
 }
 
-impl CustomOp2 for ConvSame {
+impl CustomOp3 for ConvSame {
     fn name(&self) -> &'static str {
         "drystack-conv2d-same"
     }
@@ -138,10 +140,12 @@ impl CustomOp2 for ConvSame {
         l1: &Layout,
         s2: &CpuStorage,
         l2: &Layout,
+        s3: &CpuStorage,
+        l3: &Layout,
     ) -> Result<(CpuStorage, Shape)> {
         let (b, c, h, w) = l1.shape().dims4()?;
         let cout = l2.shape().dims4()?.0;
-        let (x, wt) = (f32_data(s1, l1)?, f32_data(s2, l2)?);
+        let (x, wt, bias) = (f32_data(s1, l1)?, f32_data(s2, l2)?, f32_data(s3, l3)?);
         let (k, p, hw) = (self.k, self.k / 2, h * w);
         let kk = c * k * k;
         // Tasks: (sample, block of output rows), each with its own cols buffer.
@@ -176,7 +180,17 @@ impl CustomOp2 for ConvSame {
             let n = data.len() / cout;
             for o in 0..cout {
                 let at = (i * cout + o) * hw + y0 * w;
-                y[at..at + n].copy_from_slice(&data[o * n..(o + 1) * n]);
+                let bo = bias[o];
+                let dst = &mut y[at..at + n];
+                if self.relu {
+                    for (d, s) in dst.iter_mut().zip(&data[o * n..(o + 1) * n]) {
+                        *d = (s + bo).max(0.0);
+                    }
+                } else {
+                    for (d, s) in dst.iter_mut().zip(&data[o * n..(o + 1) * n]) {
+                        *d = s + bo;
+                    }
+                }
             }
         }
         Ok((CpuStorage::F32(y), Shape::from((b, cout, h, w))))
@@ -186,18 +200,32 @@ impl CustomOp2 for ConvSame {
         &self,
         x: &Tensor,
         w: &Tensor,
-        _res: &Tensor,
+        _bias: &Tensor,
+        res: &Tensor,
         dy: &Tensor,
-    ) -> Result<(Option<Tensor>, Option<Tensor>)> {
+    ) -> Result<(Option<Tensor>, Option<Tensor>, Option<Tensor>)> {
         let (b, c, h, wd) = x.dims4()?;
         let cout = w.dim(0)?;
         let (k, p, hw) = (self.k, self.k / 2, h * wd);
         let kk = c * k * k;
         let xv: Vec<f32> = x.flatten_all()?.to_vec1()?;
         let wv: Vec<f32> = w.flatten_all()?.to_vec1()?;
-        let dyv: Vec<f32> = dy.flatten_all()?.to_vec1()?;
-        let wtm = mat(&wv, cout, kk, kk)?.reversed_axes(); // Wᵀ (kk × cout)
-                                                           // Per sample: dW_i = dY_i · cols_iᵀ, dX_i = col2im(Wᵀ · dY_i).
+        let mut dyv: Vec<f32> = dy.flatten_all()?.to_vec1()?;
+        if self.relu {
+            // ReLU's gradient: zero where the output was clipped.
+            let out: Vec<f32> = res.flatten_all()?.to_vec1()?;
+            for (g, o) in dyv.iter_mut().zip(&out) {
+                if *o <= 0.0 {
+                    *g = 0.0;
+                }
+            }
+        }
+        let mut db = vec![0.0f32; cout];
+        for (t, chunk) in dyv.chunks_exact(hw).enumerate() {
+            db[t % cout] += chunk.iter().sum::<f32>();
+        }
+        // Wᵀ (kk × cout). Per sample: dW_i = dY_i · cols_iᵀ, dX_i = col2im(Wᵀ · dY_i).
+        let wtm = mat(&wv, cout, kk, kk)?.reversed_axes();
         let parts: Vec<Result<(Array2<f32>, Vec<f32>)>> = (0..b)
             .into_par_iter()
             .map_init(
@@ -248,29 +276,30 @@ impl CustomOp2 for ConvSame {
                 (cout, c, k, k),
                 dev,
             )?),
+            Some(Tensor::from_vec(db, cout, dev)?),
         ))
     }
 }
 
 /// A stride-1 convolution of `x` (B, C, H, W) with `w` (Cout, C, k, k), k
-/// odd, zero padding k/2 (output H × W), plus `bias` (Cout). Equal to
-/// `x.conv2d(w, k/2, 1, 1, 1) + bias`, with faster forward and backward for
-/// f32 on the CPU (other dtypes and devices use candle's op).
-pub fn conv2d_same(x: &Tensor, w: &Tensor, bias: &Tensor) -> Result<Tensor> {
+/// odd, zero padding k/2 (output H × W), plus `bias` (Cout), then ReLU if
+/// `relu`. Equal to `x.conv2d(w, k/2, 1, 1, 1) + bias` (and `.relu()`),
+/// with faster forward and backward for f32 on the CPU (other dtypes and
+/// devices use candle's ops).
+pub fn conv2d_same(x: &Tensor, w: &Tensor, bias: &Tensor, relu: bool) -> Result<Tensor> {
     let (_, _, k, k2) = w.dims4()?;
     if k != k2 || k % 2 == 0 {
         candle_core::bail!("conv2d_same takes square odd kernels, got {k}×{k2}");
     }
     if !x.device().is_cpu() || x.dtype() != candle_core::DType::F32 {
         // The kernels are f32 CPU code; elsewhere candle's op does the work.
-        return x
+        let y = x
             .conv2d(w, k / 2, 1, 1, 1)?
-            .broadcast_add(&bias.reshape((1, (), 1, 1))?);
+            .broadcast_add(&bias.reshape((1, (), 1, 1))?)?;
+        return if relu { y.relu() } else { Ok(y) };
     }
-    let y = x
-        .contiguous()?
-        .apply_op2(&w.contiguous()?, ConvSame { k })?;
-    y.broadcast_add(&bias.reshape((1, (), 1, 1))?)
+    x.contiguous()?
+        .apply_op3(&w.contiguous()?, &bias.contiguous()?, ConvSame { k, relu })
 }
 
 /// The 2×2 stride-2 transposed convolution of `x` (B, Cin, H, W) with `w`

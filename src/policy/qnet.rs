@@ -211,15 +211,28 @@ impl Conv {
     }
 }
 
-impl Module for Conv {
-    fn forward(&self, x: &Tensor) -> candle_core::Result<Tensor> {
+impl Conv {
+    /// The convolution, then ReLU if `relu` (fused in the fast kernels).
+    fn forward_act(&self, x: &Tensor, relu: bool) -> candle_core::Result<Tensor> {
         match self.kernels {
-            Kernels::Fast => super::kernels::conv2d_same(x, &self.weight, &self.bias),
+            Kernels::Fast => super::kernels::conv2d_same(x, &self.weight, &self.bias, relu),
             Kernels::Candle => {
-                let y = x.conv2d(&self.weight, self.padding, 1, 1, 1)?;
-                y.broadcast_add(&self.bias.reshape((1, (), 1, 1))?)
+                let y = x
+                    .conv2d(&self.weight, self.padding, 1, 1, 1)?
+                    .broadcast_add(&self.bias.reshape((1, (), 1, 1))?)?;
+                if relu {
+                    y.relu()
+                } else {
+                    Ok(y)
+                }
             }
         }
+    }
+}
+
+impl Module for Conv {
+    fn forward(&self, x: &Tensor) -> candle_core::Result<Tensor> {
+        self.forward_act(x, false)
     }
 }
 
@@ -241,7 +254,7 @@ impl Block {
 
 impl Module for Block {
     fn forward(&self, x: &Tensor) -> candle_core::Result<Tensor> {
-        self.c2.forward(&self.c1.forward(x)?.relu()?)?.relu()
+        self.c2.forward_act(&self.c1.forward_act(x, true)?, true)
     }
 }
 
@@ -464,7 +477,7 @@ impl QNet {
             None => cross_correlate(&fm, &fk)?,
         };
         for c in &self.post {
-            x = c.forward(&x)?.relu()?;
+            x = c.forward_act(&x, true)?;
         }
         let a = self.post_out.forward(&x)?; // (B, 1, S, S)
         let (b, _, s, _) = a.dims4()?;
