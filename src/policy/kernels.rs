@@ -29,6 +29,16 @@ fn f32_data<'a>(s: &'a CpuStorage, l: &Layout) -> Result<&'a [f32]> {
     }
 }
 
+/// Runs `f` on the contiguous f32 data of a CPU tensor, in place.
+fn with_f32<R>(t: &Tensor, f: impl FnOnce(&[f32]) -> Result<R>) -> Result<R> {
+    let t = t.contiguous()?;
+    let (storage, layout) = t.storage_and_layout();
+    match &*storage {
+        candle_core::Storage::Cpu(cpu) => f(f32_data(cpu, layout)?),
+        _ => candle_core::bail!("drystack kernels run on CPU tensors"),
+    }
+}
+
 /// im2col of output rows `rows` of one sample: `x` (C, H, W) to cols
 /// (C·k·k, rows.len()·W), zero padding `p`, stride 1 ("same" output size for
 /// p = k/2).
@@ -208,65 +218,77 @@ impl CustomOp3 for ConvSame {
         let cout = w.dim(0)?;
         let (k, p, hw) = (self.k, self.k / 2, h * wd);
         let kk = c * k * k;
-        let xv: Vec<f32> = x.flatten_all()?.to_vec1()?;
-        let wv: Vec<f32> = w.flatten_all()?.to_vec1()?;
-        let mut dyv: Vec<f32> = dy.flatten_all()?.to_vec1()?;
-        if self.relu {
-            // ReLU's gradient: zero where the output was clipped.
-            let out: Vec<f32> = res.flatten_all()?.to_vec1()?;
-            for (g, o) in dyv.iter_mut().zip(&out) {
-                if *o <= 0.0 {
-                    *g = 0.0;
-                }
-            }
-        }
-        let mut db = vec![0.0f32; cout];
-        for (t, chunk) in dyv.chunks_exact(hw).enumerate() {
-            db[t % cout] += chunk.iter().sum::<f32>();
-        }
-        // Wᵀ (kk × cout). Per sample: dW_i = dY_i · cols_iᵀ, dX_i = col2im(Wᵀ · dY_i).
-        let wtm = mat(&wv, cout, kk, kk)?.reversed_axes();
-        let parts: Vec<Result<(Array2<f32>, Vec<f32>)>> = (0..b)
-            .into_par_iter()
-            .map_init(
-                || (Vec::new(), Vec::new()),
-                |(cols, dcols): &mut (Vec<f32>, Vec<f32>), i| {
-                    cols.resize(kk * hw, 0.0);
-                    dcols.resize(kk * hw, 0.0);
-                    im2col(
-                        &xv[i * c * hw..(i + 1) * c * hw],
-                        c,
-                        h,
-                        wd,
-                        k,
-                        p,
-                        0..h,
-                        cols,
-                    );
-                    let dyi = mat(&dyv[i * cout * hw..(i + 1) * cout * hw], cout, hw, hw)?;
-                    let mut dw = Array2::<f32>::zeros((cout, kk));
-                    general_mat_mul(
-                        1.0,
-                        &dyi,
-                        &mat(cols, kk, hw, hw)?.reversed_axes(),
-                        0.0,
-                        &mut dw,
-                    );
-                    let mut dc = ArrayViewMut2::from_shape((kk, hw), &mut dcols[..])
-                        .map_err(|e| candle_core::Error::Msg(e.to_string()))?;
-                    general_mat_mul(1.0, &wtm, &dyi, 0.0, &mut dc);
-                    let mut dx = vec![0.0f32; c * hw];
-                    col2im(dcols, c, h, wd, k, p, &mut dx);
-                    Ok((dw, dx))
-                },
-            )
-            .collect();
+        let relu = self.relu;
+        let mut dx = vec![0.0f32; b * c * hw];
+        // Read the tensors in place (no copies): x, w, dY and, for the ReLU
+        // mask, the output.
+        let parts = with_f32(x, |xv| {
+            with_f32(w, |wv| {
+                with_f32(dy, |dyv| {
+                    with_f32(res, |outv| {
+                        // Wᵀ (kk × cout). Per sample: dW_i = dY_i · cols_iᵀ,
+                        // dX_i = col2im(Wᵀ · dY_i), db_i = Σ dY_i.
+                        let wtm = mat(wv, cout, kk, kk)?.reversed_axes();
+                        dx.par_chunks_mut(c * hw)
+                            .enumerate()
+                            .map_init(
+                                || (Vec::new(), Vec::new(), Vec::new()),
+                                |(cols, dcols, g): &mut (Vec<f32>, Vec<f32>, Vec<f32>),
+                                 (i, dxi)| {
+                                    let span = i * cout * hw..(i + 1) * cout * hw;
+                                    g.clear();
+                                    g.extend_from_slice(&dyv[span.clone()]);
+                                    if relu {
+                                        // ReLU's gradient: zero where the output was clipped.
+                                        for (gv, o) in g.iter_mut().zip(&outv[span]) {
+                                            if *o <= 0.0 {
+                                                *gv = 0.0;
+                                            }
+                                        }
+                                    }
+                                    let db: Vec<f32> =
+                                        g.chunks_exact(hw).map(|r| r.iter().sum()).collect();
+                                    cols.resize(kk * hw, 0.0);
+                                    dcols.resize(kk * hw, 0.0);
+                                    im2col(
+                                        &xv[i * c * hw..(i + 1) * c * hw],
+                                        c,
+                                        h,
+                                        wd,
+                                        k,
+                                        p,
+                                        0..h,
+                                        cols,
+                                    );
+                                    let gi = mat(g, cout, hw, hw)?;
+                                    let mut dw = Array2::<f32>::zeros((cout, kk));
+                                    general_mat_mul(
+                                        1.0,
+                                        &gi,
+                                        &mat(cols, kk, hw, hw)?.reversed_axes(),
+                                        0.0,
+                                        &mut dw,
+                                    );
+                                    let mut dc =
+                                        ArrayViewMut2::from_shape((kk, hw), &mut dcols[..])
+                                            .map_err(|e| candle_core::Error::Msg(e.to_string()))?;
+                                    general_mat_mul(1.0, &wtm, &gi, 0.0, &mut dc);
+                                    col2im(dcols, c, h, wd, k, p, dxi);
+                                    Ok((dw, db))
+                                },
+                            )
+                            .collect::<Result<Vec<_>>>()
+                    })
+                })
+            })
+        })?;
         let mut dw = Array2::<f32>::zeros((cout, kk));
-        let mut dx = Vec::with_capacity(b * c * hw);
-        for part in parts {
-            let (dwi, dxi) = part?;
+        let mut db = vec![0.0f32; cout];
+        for (dwi, dbi) in parts {
             dw += &dwi;
-            dx.extend_from_slice(&dxi);
+            for (a, v) in db.iter_mut().zip(dbi) {
+                *a += v;
+            }
         }
         let dev = x.device();
         Ok((
