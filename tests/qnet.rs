@@ -205,8 +205,16 @@ fn pooling_gradient_routes_to_the_maximum() {
     // The network pools by reshape + max (candle's own max_pool2d gradient
     // is 4x too small). Its gradient, against central finite differences.
     let dev = Device::Cpu;
-    let x = Var::from_tensor(&Tensor::randn(0f32, 1.0, (2, 3, 8, 6), &dev).unwrap()).unwrap();
-    let r = Tensor::randn(0f32, 1.0, (2, 3, 4, 3), &dev).unwrap();
+    // Deterministic inputs whose values in any 2×2 window differ by ≥ 0.01,
+    // far more than the step, so no difference quotient straddles a kink.
+    let xs: Vec<f32> = (0..2 * 3 * 8 * 6)
+        .map(|k| ((k * 7919) % 97) as f32 * 0.01)
+        .collect();
+    let x = Var::from_tensor(&Tensor::from_vec(xs, (2, 3, 8, 6), &dev).unwrap()).unwrap();
+    let rs: Vec<f32> = (0..2 * 3 * 4 * 3)
+        .map(|k| ((k * 31) % 17) as f32 * 0.1 - 0.75)
+        .collect();
+    let r = Tensor::from_vec(rs, (2, 3, 4, 3), &dev).unwrap();
     let f = |t: &Tensor| (max_pool2(t).unwrap() * &r).unwrap().sum_all().unwrap();
     let g: Vec<f32> = f(x.as_tensor())
         .backward()

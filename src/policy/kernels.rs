@@ -344,9 +344,15 @@ pub fn conv_transpose2x2(x: &Tensor, w: &Tensor, bias: &Tensor) -> Result<Tensor
 
 /// Per-sample cross-correlation summed over channels, as a custom op:
 /// out[b, 0, y, x] = Σ_c Σ_{i,j} fm[b, c, y + i, x + j]·fk[b, c, i, j].
-/// Forward and both gradients are row-wise multiply-adds over contiguous
-/// memory, one task per (sample, channel), with no unfolded copy of `fm`
-/// (which at B = 32 would take 0.8 GB).
+///
+/// Per sample it is one matrix product: with the width unfold
+/// U[(r, x), (c, j)] = fm[c, r, x + j] (H·ow × C·w) and
+/// K[(c, j), i] = fk[c, i, j] (C·w × h), S = U·K holds every row
+/// correlation, and out[y, x] = Σ_i S[(y + i, x), i]. The backward uses the
+/// same U: dU = dS·Kᵀ folded back into fm's gradient, dK = Uᵀ·dS, with
+/// dS[(r, x), i] = dout[r − i, x]. One task per sample, each with its own
+/// buffers (U is 25 MB at thesis size), so no batch-sized unfold is ever
+/// allocated.
 struct XCorr;
 
 /// The dimensions of a (fm, fk) pair: B, C, H, W, h, w.
@@ -357,6 +363,33 @@ fn xcorr_dims(fm: &Shape, fk: &Shape) -> Result<(usize, usize, usize, usize, usi
         candle_core::bail!("cross-correlation of {fm:?} with {fk:?}");
     }
     Ok((b, c, hh, ww, h, w))
+}
+
+/// U[(r, x), (c, j)] = fm[c, r, x + j] for one sample.
+fn width_unfold(fm: &[f32], c: usize, hh: usize, ww: usize, w: usize, u: &mut [f32]) {
+    let ow = ww - w + 1;
+    let cw = c * w;
+    for r in 0..hh {
+        for ci in 0..c {
+            let src = &fm[(ci * hh + r) * ww..][..ww];
+            for x in 0..ow {
+                u[(r * ow + x) * cw + ci * w..][..w].copy_from_slice(&src[x..x + w]);
+            }
+        }
+    }
+}
+
+/// K[(c, j), i] = fk[c, i, j] for one sample.
+fn kernel_matrix(fk: &[f32], c: usize, h: usize, w: usize) -> Vec<f32> {
+    let mut k = vec![0.0f32; c * w * h];
+    for ci in 0..c {
+        for i in 0..h {
+            for j in 0..w {
+                k[(ci * w + j) * h + i] = fk[(ci * h + i) * w + j];
+            }
+        }
+    }
+    k
 }
 
 impl CustomOp2 for XCorr {
@@ -374,36 +407,34 @@ impl CustomOp2 for XCorr {
         let (b, c, hh, ww, h, w) = xcorr_dims(l1.shape(), l2.shape())?;
         let (fm, fk) = (f32_data(s1, l1)?, f32_data(s2, l2)?);
         let (oh, ow) = (hh - h + 1, ww - w + 1);
-        let partial: Vec<Vec<f32>> = (0..b * c)
-            .into_par_iter()
-            .map(|t| {
-                let m = &fm[t * hh * ww..(t + 1) * hh * ww];
-                let k = &fk[t * h * w..(t + 1) * h * w];
-                let mut out = vec![0.0f32; oh * ow];
-                for i in 0..h {
-                    for j in 0..w {
-                        let v = k[i * w + j];
-                        if v == 0.0 {
-                            continue;
-                        }
-                        for y in 0..oh {
-                            let src = &m[(y + i) * ww + j..][..ow];
-                            for (d, s) in out[y * ow..(y + 1) * ow].iter_mut().zip(src) {
-                                *d += v * s;
-                            }
+        let (rows, cw) = (hh * ow, c * w);
+        let mut out = vec![0.0f32; b * oh * ow];
+        out.par_chunks_mut(oh * ow)
+            .enumerate()
+            .map_init(Vec::new, |u: &mut Vec<f32>, (t, o)| {
+                u.resize(rows * cw, 0.0);
+                width_unfold(&fm[t * c * hh * ww..(t + 1) * c * hh * ww], c, hh, ww, w, u);
+                let k = kernel_matrix(&fk[t * c * h * w..(t + 1) * c * h * w], c, h, w);
+                let mut sm = Array2::<f32>::zeros((rows, h));
+                general_mat_mul(
+                    1.0,
+                    &mat(u, rows, cw, cw)?,
+                    &mat(&k, cw, h, h)?,
+                    0.0,
+                    &mut sm,
+                );
+                let sv = sm.as_slice().unwrap_or(&[]);
+                for y in 0..oh {
+                    let dst = &mut o[y * ow..(y + 1) * ow];
+                    for i in 0..h {
+                        for (x, d) in dst.iter_mut().enumerate() {
+                            *d += sv[((y + i) * ow + x) * h + i];
                         }
                     }
                 }
-                out
+                Ok(())
             })
-            .collect();
-        let mut out = vec![0.0f32; b * oh * ow];
-        for (t, p) in partial.iter().enumerate() {
-            let dst = &mut out[(t / c) * oh * ow..(t / c + 1) * oh * ow];
-            for (d, s) in dst.iter_mut().zip(p) {
-                *d += s;
-            }
-        }
+            .collect::<Result<()>>()?;
         Ok((CpuStorage::F32(out), Shape::from((b, 1, oh, ow))))
     }
 
@@ -416,44 +447,85 @@ impl CustomOp2 for XCorr {
     ) -> Result<(Option<Tensor>, Option<Tensor>)> {
         let (b, c, hh, ww, h, w) = xcorr_dims(fm.shape(), fk.shape())?;
         let (oh, ow) = (hh - h + 1, ww - w + 1);
-        let m: Vec<f32> = fm.flatten_all()?.to_vec1()?;
-        let k: Vec<f32> = fk.flatten_all()?.to_vec1()?;
-        let g: Vec<f32> = dout.flatten_all()?.to_vec1()?;
-        let grads: Vec<(Vec<f32>, Vec<f32>)> = (0..b * c)
-            .into_par_iter()
-            .map(|t| {
-                let mt = &m[t * hh * ww..(t + 1) * hh * ww];
-                let kt = &k[t * h * w..(t + 1) * h * w];
-                let gt = &g[(t / c) * oh * ow..(t / c + 1) * oh * ow];
-                let mut dm = vec![0.0f32; hh * ww];
-                let mut dk = vec![0.0f32; h * w];
-                for i in 0..h {
-                    for j in 0..w {
-                        let v = kt[i * w + j];
-                        let mut acc = 0.0f32;
-                        for y in 0..oh {
-                            let row = &gt[y * ow..(y + 1) * ow];
-                            let src = &mt[(y + i) * ww + j..][..ow];
-                            acc += row.iter().zip(src).map(|(a, b)| a * b).sum::<f32>();
-                            for (d, r) in dm[(y + i) * ww + j..][..ow].iter_mut().zip(row) {
-                                *d += v * r;
-                            }
-                        }
-                        dk[i * w + j] = acc;
-                    }
-                }
-                (dm, dk)
+        let (rows, cw) = (hh * ow, c * w);
+        let mut dfm = vec![0.0f32; b * c * hh * ww];
+        let dks = with_f32(fm, |m| {
+            with_f32(fk, |kv| {
+                with_f32(dout, |g| {
+                    dfm.par_chunks_mut(c * hh * ww)
+                        .enumerate()
+                        .map_init(
+                            || (Vec::new(), Vec::new()),
+                            |(u, ds): &mut (Vec<f32>, Vec<f32>), (t, dm)| {
+                                u.resize(rows * cw, 0.0);
+                                width_unfold(
+                                    &m[t * c * hh * ww..(t + 1) * c * hh * ww],
+                                    c,
+                                    hh,
+                                    ww,
+                                    w,
+                                    u,
+                                );
+                                let k =
+                                    kernel_matrix(&kv[t * c * h * w..(t + 1) * c * h * w], c, h, w);
+                                // dS[(r, x), i] = dout[r − i, x]
+                                ds.clear();
+                                ds.resize(rows * h, 0.0);
+                                let gt = &g[t * oh * ow..(t + 1) * oh * ow];
+                                for y in 0..oh {
+                                    for i in 0..h {
+                                        let r = y + i;
+                                        for x in 0..ow {
+                                            ds[(r * ow + x) * h + i] = gt[y * ow + x];
+                                        }
+                                    }
+                                }
+                                let dsm = mat(ds, rows, h, h)?;
+                                let um = mat(u, rows, cw, cw)?;
+                                // dK = Uᵀ · dS, then dfk[c, i, j] = dK[(c, j), i].
+                                let mut dkm = Array2::<f32>::zeros((cw, h));
+                                general_mat_mul(1.0, &um.reversed_axes(), &dsm, 0.0, &mut dkm);
+                                let dkv = dkm.as_slice().unwrap_or(&[]);
+                                let mut dk = vec![0.0f32; c * h * w];
+                                for ci in 0..c {
+                                    for i in 0..h {
+                                        for j in 0..w {
+                                            dk[(ci * h + i) * w + j] = dkv[(ci * w + j) * h + i];
+                                        }
+                                    }
+                                }
+                                // dU = dS · Kᵀ, folded back: dfm[c, r, x + j] += dU[(r, x), (c, j)].
+                                let mut du = Array2::<f32>::zeros((rows, cw));
+                                general_mat_mul(
+                                    1.0,
+                                    &dsm,
+                                    &mat(&k, cw, h, h)?.reversed_axes(),
+                                    0.0,
+                                    &mut du,
+                                );
+                                let duv = du.as_slice().unwrap_or(&[]);
+                                for r in 0..hh {
+                                    for ci in 0..c {
+                                        let dst = &mut dm[(ci * hh + r) * ww..][..ww];
+                                        for x in 0..ow {
+                                            let src = &duv[(r * ow + x) * cw + ci * w..][..w];
+                                            for (d, s) in dst[x..x + w].iter_mut().zip(src) {
+                                                *d += s;
+                                            }
+                                        }
+                                    }
+                                }
+                                Ok(dk)
+                            },
+                        )
+                        .collect::<Result<Vec<Vec<f32>>>>()
+                })
             })
-            .collect();
-        let mut dm = Vec::with_capacity(m.len());
-        let mut dk = Vec::with_capacity(k.len());
-        for (a, b2) in grads {
-            dm.extend_from_slice(&a);
-            dk.extend_from_slice(&b2);
-        }
+        })?;
+        let dk: Vec<f32> = dks.into_iter().flatten().collect();
         let dev = fm.device();
         Ok((
-            Some(Tensor::from_vec(dm, (b, c, hh, ww), dev)?),
+            Some(Tensor::from_vec(dfm, (b, c, hh, ww), dev)?),
             Some(Tensor::from_vec(dk, (b, c, h, w), dev)?),
         ))
     }
