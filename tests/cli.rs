@@ -240,6 +240,7 @@ fn render_checks_its_arguments_and_the_output_folder() {
     for (args, expected) in [
         (vec!["render", "--steps", "0"], "--steps"),
         (vec!["render", "--scale", "0"], "--scale"),
+        (vec!["render", "--policy", "greedy"], "unknown policy"),
         (
             vec!["render", "--rocks", "/nonexistent/rocks"],
             "/nonexistent/rocks",

@@ -174,6 +174,7 @@ fn run_demo() -> Result<(), String> {
         rocks: "test".into(),
         out: PathBuf::from("demo-out"),
         scale: 4,
+        policy: "cross-correlation".into(),
     })
 }
 

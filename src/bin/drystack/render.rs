@@ -3,10 +3,10 @@
 
 use clap::Args;
 use drystack::env::observe::{OBJECT_PIXELS, OVERHEAD_PIXELS};
-use drystack::env::{Action, EnvConfig, StackEnv};
+use drystack::env::{EnvConfig, StackEnv};
+use drystack::policy::{Baseline, BaselineKind, Policy};
 use drystack::render::{map_image, overhead_picture, top_view};
 use drystack::rock::RockSet;
-use rand::{Rng, SeedableRng};
 use std::path::{Path, PathBuf};
 
 /// Arguments of `drystack render`.
@@ -27,6 +27,9 @@ pub struct RenderArgs {
     /// Screen pixels per map pixel in the map pictures.
     #[arg(long, default_value_t = 4)]
     pub scale: usize,
+    /// The policy that picks the actions: random, random-goal, cross-correlation, height, difference.
+    #[arg(long, default_value = "random")]
+    pub policy: String,
 }
 
 /// The rock set named on the command line.
@@ -47,6 +50,7 @@ pub fn run(args: &RenderArgs) -> Result<(), String> {
     if args.scale == 0 || args.scale > 16 {
         return Err("--scale must be between 1 and 16".into());
     }
+    let kind = BaselineKind::from_name(&args.policy).map_err(|e| e.to_string())?;
     let config = EnvConfig {
         rocks: rock_set(&args.rocks)?,
         ..EnvConfig::default()
@@ -58,8 +62,8 @@ pub fn run(args: &RenderArgs) -> Result<(), String> {
     let (mut obs, _) = env.reset(Some(args.seed)).map_err(|e| e.to_string())?;
     let goal = env.goal();
     println!(
-        "episode: seed {}, rocks {}, goal rows {}..{} × columns {}..{}, uniform random actions",
-        args.seed, args.rocks, goal.u0, goal.u1, goal.v0, goal.v1
+        "episode: seed {}, rocks {}, goal rows {}..{} × columns {}..{}, policy {}",
+        args.seed, args.rocks, goal.u0, goal.u1, goal.v0, goal.v1, args.policy
     );
     println!(
         "{:>3} {:>9} {:>16} {:>26} {:>7} {:>7} {:>8} {:>11} {:>8}",
@@ -73,7 +77,7 @@ pub fn run(args: &RenderArgs) -> Result<(), String> {
         "steps c+f",
         "in goal"
     );
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(args.seed);
+    let mut policy = Baseline::new(kind, args.seed);
     let mut written = Vec::new();
     let write = |img: drystack::render::Image, name: String, written: &mut Vec<PathBuf>| {
         let path = args.out.join(name);
@@ -99,7 +103,7 @@ pub fn run(args: &RenderArgs) -> Result<(), String> {
             format!("{t:02}_object.png"),
             &mut written,
         )?;
-        let action = Action::Flat(rng.random_range(0..drystack::env::observe::ACTION_SIDE.pow(2)));
+        let action = policy.act(&obs).map_err(|e| e.to_string())?;
         let (i, j) = action.pixel().unwrap_or((0, 0));
         let step = env.step(action).map_err(|e| e.to_string())?;
         let info = &step.info;
