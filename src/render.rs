@@ -102,20 +102,24 @@ pub fn map_image(map: &[f64], rows: usize, cols: usize, max: f64, scale: usize) 
 /// Colour of the goal's outline.
 pub const GOAL_COLOUR: [u8; 3] = [230, 40, 40];
 
-/// Draws the outline of `goal` (one map pixel wide, on the goal's own border
-/// pixels) on an image made from a map of the goal's size at `scale`.
+/// Draws the outline of `goal` on an image made from a map of the goal's
+/// size at `scale` (half a map pixel wide, at least one image pixel).
 pub fn draw_goal_outline(img: &mut Image, goal: &Goal, scale: usize) {
-    let (u0, u1, v0, v1) = (goal.u0, goal.u1, goal.v0, goal.v1);
-    if u1 <= u0 || v1 <= v0 {
+    outline(img, goal, scale as f64, scale.max(2) / 2);
+}
+
+/// Draws `goal`'s border, `width` image pixels wide inside the rectangle,
+/// with map pixel u at image row round(u·scale).
+fn outline(img: &mut Image, goal: &Goal, scale: f64, width: usize) {
+    let to = |u: usize, n: usize| ((u as f64 * scale).round() as usize).min(n);
+    let (r0, r1) = (to(goal.u0, img.height), to(goal.u1, img.height));
+    let (c0, c1) = (to(goal.v0, img.width), to(goal.v1, img.width));
+    if r1 <= r0 + width || c1 <= c0 + width {
         return;
     }
-    for i in u0 * scale..u1 * scale {
-        for j in v0 * scale..v1 * scale {
-            let border = i < u0 * scale + scale.max(2) / 2
-                || i >= u1 * scale - scale.max(2) / 2
-                || j < v0 * scale + scale.max(2) / 2
-                || j >= v1 * scale - scale.max(2) / 2;
-            if border && i < img.height && j < img.width {
+    for i in r0..r1 {
+        for j in c0..c1 {
+            if i < r0 + width || i + width >= r1 || j < c0 + width || j + width >= c1 {
                 img.set(i, j, GOAL_COLOUR);
             }
         }
@@ -210,18 +214,7 @@ pub fn top_view(scene: &[PlacedMesh], goal: &Goal, px: usize) -> Image {
         }
     }
     // The goal outline, scaled from map pixels.
-    let s = px as f64 / OVERHEAD_PIXELS as f64;
-    let to = |u: usize| ((u as f64 * s).round() as usize).min(px);
-    let (r0, r1, c0, c1) = (to(goal.u0), to(goal.u1), to(goal.v0), to(goal.v1));
-    if r1 > r0 + 1 && c1 > c0 + 1 {
-        for i in r0..r1 {
-            for j in c0..c1 {
-                if i < r0 + 2 || i + 2 >= r1 || j < c0 + 2 || j + 2 >= c1 {
-                    img.set(i, j, GOAL_COLOUR);
-                }
-            }
-        }
-    }
+    outline(&mut img, goal, px as f64 / OVERHEAD_PIXELS as f64, 2);
     img
 }
 

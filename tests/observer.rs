@@ -22,19 +22,13 @@ fn maps_agree_with_the_recorded_scenes() {
                 Rock::from_urdf(dir.join(format!("{}.urdf", n.as_str().unwrap())), true).unwrap()
             })
             .collect();
-        let placed: Vec<PlacedMesh> = rocks
+        let poses: Vec<Pose> = scene["placed_poses"]
+            .as_array()
+            .unwrap()
             .iter()
-            .zip(scene["placed_poses"].as_array().unwrap())
-            .map(|(r, p)| PlacedMesh {
-                mesh: &r.mesh,
-                com: r.com,
-                pose: Pose {
-                    position: vec3(&p["position"]),
-                    orientation_xyzw: vec4(&p["orientation_xyzw"]),
-                },
-            })
+            .map(pose)
             .collect();
-        let mine = overhead_map(&placed);
+        let mine = overhead_map(&PlacedMesh::scene(&rocks, &poses));
         let theirs: Vec<f64> = scene["overhead_map_128x128"]
             .as_array()
             .unwrap()
@@ -109,31 +103,19 @@ fn random_pose(rng: &mut impl rand::Rng) -> Pose {
     }
 }
 
-fn placed<'a>(rocks: &'a [Rock], poses: &[Pose]) -> Vec<PlacedMesh<'a>> {
-    rocks
-        .iter()
-        .zip(poses)
-        .map(|(r, p)| PlacedMesh {
-            mesh: &r.mesh,
-            com: r.com,
-            pose: *p,
-        })
-        .collect()
-}
-
 #[test]
 fn incremental_overhead_map_equals_a_full_redraw_and_the_brute_force_raster() {
     use drystack::env::observe::{rasterize, OverheadRaster, Surface, MAX_Z, OVERHEAD_GRID};
     use rand::SeedableRng;
     let (rocks, mut poses) = random_scene(3, 12);
     let mut raster = OverheadRaster::default();
-    let first = raster.map(&placed(&rocks, &poses));
+    let first = raster.map(&PlacedMesh::scene(&rocks, &poses));
     assert_eq!(raster.redrawn(), 12);
-    assert_eq!(first, overhead_map(&placed(&rocks, &poses)));
+    assert_eq!(first, overhead_map(&PlacedMesh::scene(&rocks, &poses)));
 
     // Brute force: every triangle, every pixel, no scanline, no patches.
     let mut brute = vec![0.0f64; 128 * 128];
-    for p in placed(&rocks, &poses) {
+    for p in PlacedMesh::scene(&rocks, &poses) {
         let v = p.world_vertices();
         for (cell, z) in brute.iter_mut().zip(rasterize(
             &v,
@@ -159,19 +141,22 @@ fn incremental_overhead_map_equals_a_full_redraw_and_the_brute_force_raster() {
     for k in [0, 5, 11] {
         poses[k] = random_pose(&mut rng);
     }
-    let second = raster.map(&placed(&rocks, &poses));
+    let second = raster.map(&PlacedMesh::scene(&rocks, &poses));
     assert_eq!(raster.redrawn(), 3);
-    assert_eq!(second, overhead_map(&placed(&rocks, &poses)));
+    assert_eq!(second, overhead_map(&PlacedMesh::scene(&rocks, &poses)));
     assert_ne!(second, first);
 
     // Fewer rocks than last time, then a new scene after clear().
-    let third = raster.map(&placed(&rocks[..4], &poses[..4]));
+    let third = raster.map(&PlacedMesh::scene(&rocks[..4], &poses[..4]));
     assert_eq!(raster.redrawn(), 0);
-    assert_eq!(third, overhead_map(&placed(&rocks[..4], &poses[..4])));
+    assert_eq!(
+        third,
+        overhead_map(&PlacedMesh::scene(&rocks[..4], &poses[..4]))
+    );
     raster.clear();
     let (other, other_poses) = random_scene(4, 2);
     assert_eq!(
-        raster.map(&placed(&other, &other_poses)),
-        overhead_map(&placed(&other, &other_poses))
+        raster.map(&PlacedMesh::scene(&other, &other_poses)),
+        overhead_map(&PlacedMesh::scene(&other, &other_poses))
     );
 }

@@ -114,16 +114,7 @@ fn placing_poses_and_reward_increments_match_the_recording() {
             )
             .unwrap();
             // The placing pose from the maps of the scene before the step.
-            let scene: Vec<PlacedMesh> = rocks
-                .iter()
-                .zip(&current)
-                .map(|(r, p)| PlacedMesh {
-                    mesh: &r.mesh,
-                    com: r.com,
-                    pose: *p,
-                })
-                .collect();
-            let o = overhead_map(&scene);
+            let o = overhead_map(&PlacedMesh::scene(&rocks, &current));
             let n = object_map(&rock.mesh);
             let a = f64s(&step["action"]);
             let pos = placing_position_quantized(
@@ -159,16 +150,7 @@ fn placing_poses_and_reward_increments_match_the_recording() {
             let ad = average_discount(&placed, &current);
             worst_ad = worst_ad.max((ad - prev_ad - step["info"]["AD"].as_f64().unwrap()).abs());
             prev_ad = ad;
-            let scene: Vec<PlacedMesh> = rocks
-                .iter()
-                .zip(&current)
-                .map(|(r, p)| PlacedMesh {
-                    mesh: &r.mesh,
-                    com: r.com,
-                    pose: *p,
-                })
-                .collect();
-            let i = iou(&overhead_map(&scene), &goal);
+            let i = iou(&overhead_map(&PlacedMesh::scene(&rocks, &current)), &goal);
             worst_iou = worst_iou.max((i - prev_iou - step["info"]["IoU"].as_f64().unwrap()).abs());
             prev_iou = i;
         }

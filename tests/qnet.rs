@@ -2,23 +2,12 @@
 //! the cross-correlation against a grouped convolution, pooling gradients by
 //! finite differences, He initialisation, and safetensors checkpoints.
 
+mod common;
+
 use candle_core::{Device, Tensor, Var};
+use common::small_qnet as small;
 use drystack::policy::qnet::{cross_correlate, max_pool2, QModel, QNetConfig, QNetError, QPolicy};
 use drystack::policy::Policy;
-
-fn small() -> QNetConfig {
-    QNetConfig {
-        overhead: 32,
-        object: 8,
-        filters: 4,
-        left_levels: 3,
-        right_levels: 2,
-        correlation_channels: 3,
-        post_filters: 4,
-        post_convs: 2,
-        dueling_units: 8,
-    }
-}
 
 fn inputs(cfg: &QNetConfig, b: usize, seed: u64) -> (Tensor, Tensor) {
     let dev = Device::Cpu;

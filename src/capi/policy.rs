@@ -101,7 +101,7 @@ impl MapArg {
     }
 }
 
-/// Reads the three maps and decides.
+/// Reads the three maps and decides: the decision and its (i, j).
 ///
 /// # Safety
 /// As `drystack_policy_act`.
@@ -114,7 +114,7 @@ unsafe fn decide(
     goal: *const f32,
     object: *const f32,
     object_side: usize,
-) -> Result<Decision, Failure> {
+) -> Result<(Decision, usize, usize), Failure> {
     // SAFETY: NULL or a live policy used from this thread only, by contract.
     let p = unsafe { policy.as_mut() }.ok_or_else(|| Failure::null("policy"))?;
     let big = (OVERHEAD_PIXELS, OVERHEAD_PIXELS);
@@ -133,7 +133,12 @@ unsafe fn decide(
             object: map("object", object, object_side, object_side).read(small)?,
         }
     };
-    Ok(p.policy.decide(&obs)?)
+    let d = p.policy.decide(&obs)?;
+    let (i, j) = d
+        .action
+        .pixel()
+        .ok_or_else(|| Failure::new(drystack_status::DRYSTACK_ERR_INTERNAL, "bad action"))?;
+    Ok((d, i, j))
 }
 
 /// Picks an action on caller-supplied maps (m, row-major, rows = x): the
@@ -177,11 +182,7 @@ pub unsafe extern "C" fn drystack_policy_act(
             ));
         }
         // SAFETY: forwarded contract.
-        let d = unsafe { decide(policy, overhead, rows, cols, goal, object, object_side) }?;
-        let (i, j) = d
-            .action
-            .pixel()
-            .ok_or_else(|| Failure::new(drystack_status::DRYSTACK_ERR_INTERNAL, "bad action"))?;
+        let (d, i, j) = unsafe { decide(policy, overhead, rows, cols, goal, object, object_side) }?;
         // SAFETY: non-NULL and writable (checked above / by contract).
         unsafe { action.write((i * ACTION_SIDE + j) as u32) };
         let have = d.values.is_some();
@@ -237,11 +238,7 @@ pub unsafe extern "C" fn drystack_plan(
             )));
         }
         // SAFETY: forwarded contract.
-        let d = unsafe { decide(policy, overhead, rows, cols, goal, object, object_side) }?;
-        let (i, j) = d
-            .action
-            .pixel()
-            .ok_or_else(|| Failure::new(drystack_status::DRYSTACK_ERR_INTERNAL, "bad action"))?;
+        let (_, i, j) = unsafe { decide(policy, overhead, rows, cols, goal, object, object_side) }?;
         // The maps passed the checks in decide(); read them again as slices.
         // SAFETY: non-NULL (checked in decide) and of the stated sizes by contract.
         let (o, n) = unsafe {

@@ -230,7 +230,23 @@ pub struct PlacedMesh<'a> {
     pub pose: crate::bullet::Pose,
 }
 
-impl PlacedMesh<'_> {
+impl<'a> PlacedMesh<'a> {
+    /// Rock k of `rocks` at `poses[k]` (pairs beyond the shorter list are dropped).
+    pub fn scene(
+        rocks: &'a [crate::rock::Rock],
+        poses: &[crate::bullet::Pose],
+    ) -> Vec<PlacedMesh<'a>> {
+        rocks
+            .iter()
+            .zip(poses)
+            .map(|(r, p)| PlacedMesh {
+                mesh: &r.mesh,
+                com: r.com,
+                pose: *p,
+            })
+            .collect()
+    }
+
     /// The mesh's vertices in world coordinates, m: p + R(q)·(v − com).
     pub fn world_vertices(&self) -> Vec<[f64; 3]> {
         let iso = self.pose.to_isometry();

@@ -336,15 +336,7 @@ impl StackEnv {
     }
 
     fn placed_meshes(&self, poses: &[Pose]) -> Vec<PlacedMesh<'_>> {
-        self.placed_rocks
-            .iter()
-            .zip(poses)
-            .map(|(r, p)| PlacedMesh {
-                mesh: &r.mesh,
-                com: r.com,
-                pose: *p,
-            })
-            .collect()
+        PlacedMesh::scene(&self.placed_rocks, poses)
     }
 
     /// The rocks placed so far, at their current poses (for drawing the scene).

@@ -94,3 +94,19 @@ pub fn map_agreement(mine: &[f64], theirs: &[f64]) -> (f64, f64) {
     let within = diffs.iter().filter(|d| **d <= 1e-3).count() as f64 / diffs.len() as f64;
     (mean, within)
 }
+
+/// A Q-network small enough for gradient checks: 32/8 maps, 4 filters,
+/// 3 and 2 levels (every kind of layer the thesis's network has).
+pub fn small_qnet() -> drystack::policy::qnet::QNetConfig {
+    drystack::policy::qnet::QNetConfig {
+        overhead: 32,
+        object: 8,
+        filters: 4,
+        left_levels: 3,
+        right_levels: 2,
+        correlation_channels: 3,
+        post_filters: 4,
+        post_convs: 2,
+        dueling_units: 8,
+    }
+}
