@@ -200,7 +200,7 @@ fn vectorised_environments_are_deterministic_whatever_the_thread_count() {
                     v.step(&actions)
                         .unwrap()
                         .into_iter()
-                        .map(|s| s.reward.to_bits()),
+                        .map(|s| (s.reward.to_bits(), s.info)),
                 );
             }
             rewards
@@ -224,7 +224,10 @@ fn vectorised_environments_are_deterministic_whatever_the_thread_count() {
             assert!(runs.iter().all(|r| r.len() == 3 && r[2].terminated));
             // Reorder env-major records into the lock-step order (step-major).
             (0..3)
-                .flat_map(|t| runs.iter().map(move |r| r[t].reward.to_bits()))
+                .flat_map(|t| {
+                    runs.iter()
+                        .map(move |r| (r[t].reward.to_bits(), r[t].info.clone()))
+                })
                 .collect::<Vec<_>>()
         })
     };
@@ -251,6 +254,22 @@ fn vectorised_environments_are_deterministic_whatever_the_thread_count() {
             got: 1
         })
     ));
+    // A bad action in one environment moves none of them.
+    assert_eq!(
+        v.step(&[Action::Flat(100), Action::Flat(9409)]),
+        Err(EnvError::InEnv(
+            1,
+            Box::new(EnvError::Action(Action::Flat(9409)))
+        ))
+    );
+    assert!(v.envs().iter().all(|e| e.scene().unwrap().is_empty()));
+    let after_refusal = v.step(&[Action::Flat(100), Action::Flat(200)]).unwrap();
+    let mut fresh = VecStackEnv::new(small_config(RockSet::standard().test(), 3), 2).unwrap();
+    fresh.reset(0).unwrap();
+    assert_eq!(
+        after_refusal,
+        fresh.step(&[Action::Flat(100), Action::Flat(200)]).unwrap()
+    );
     // Environment k with seed s + k equals a lone environment with that seed.
     let mut lone = StackEnv::new(small_config(RockSet::standard().test(), 3)).unwrap();
     lone.reset(Some(1)).unwrap();

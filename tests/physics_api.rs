@@ -302,3 +302,93 @@ fn worlds_move_between_threads_and_run_in_parallel() {
         );
     }
 }
+
+#[test]
+fn a_placement_run_in_slices_equals_one_run_bit_for_bit() {
+    // Two boxes, the second dropped off-centre onto the first so that it tips.
+    let scene = |w: &mut World| {
+        let a = w
+            .add_hull(&box_body(0.3), Pose::at(SPAWN_POSITION))
+            .unwrap();
+        w.place(a, Pose::at([0.25, 0.25, 0.02]), &PlaceSettings::default())
+            .unwrap();
+        w.add_hull(&box_body(0.2), Pose::at(SPAWN_POSITION))
+            .unwrap()
+    };
+    let target = Pose::at([0.27, 0.26, 0.09]);
+    // Bodies name their world; compare what happened, not which world it was.
+    let strip = |p: &drystack::bullet::Placement| {
+        let poses = |v: &[(drystack::bullet::Body, Pose)]| {
+            v.iter().map(|(b, p)| (b.index(), *p)).collect::<Vec<_>>()
+        };
+        (
+            p.requested,
+            p.placed,
+            poses(&p.initial_poses),
+            poses(&p.final_poses),
+            p.steps_controlled,
+            p.steps_free,
+        )
+    };
+    for settings in [
+        PlaceSettings::default(),
+        PlaceSettings {
+            smooth: false,
+            ..PlaceSettings::default()
+        },
+    ] {
+        let mut w = world();
+        let b = scene(&mut w);
+        let whole = w.place(b, target, &settings).unwrap();
+        assert!(whole.steps_controlled + whole.steps_free > 10);
+        for slice in [1, 3, 8] {
+            let mut w = world();
+            let b = scene(&mut w);
+            let mut task = w.begin_place(b, target, &settings).unwrap();
+            let mut calls = 0;
+            let sliced = loop {
+                calls += 1;
+                if let Some(p) = task.advance(&mut w, slice).unwrap() {
+                    break p;
+                }
+                assert!(task.steps() <= calls * slice);
+            };
+            assert_eq!(strip(&sliced), strip(&whole), "slices of {slice} steps");
+            assert!(calls as u64 >= (whole.steps_controlled + whole.steps_free) / slice);
+            // A finished task refuses to run again.
+            assert!(matches!(
+                task.advance(&mut w, 1),
+                Err(PhysicsError::BadSettings(_))
+            ));
+        }
+        if !settings.smooth {
+            assert!(whole.steps_free > 10, "the free drop bounces");
+        }
+    }
+    // The time limit is the same error in slices.
+    let mut w = world();
+    let b = w
+        .add_hull(&box_body(0.3), Pose::at(SPAWN_POSITION))
+        .unwrap();
+    let settings = PlaceSettings {
+        max_time: 0.05,
+        ..PlaceSettings::default()
+    };
+    let mut task = w
+        .begin_place(b, Pose::at([0.25, 0.25, 0.3]), &settings)
+        .unwrap();
+    let err = loop {
+        match task.advance(&mut w, 2) {
+            Ok(None) => continue,
+            Ok(Some(p)) => panic!("settled in {} steps", p.steps_free),
+            Err(e) => break e,
+        }
+    };
+    assert_eq!(
+        err,
+        PhysicsError::TimeLimit {
+            limit_steps: 5,
+            limit_s: 0.05
+        }
+    );
+}

@@ -23,6 +23,6 @@ mod placing;
 mod settings;
 mod world;
 
-pub use placing::{Phase, PlaceSettings, Placement};
+pub use placing::{Phase, PlaceSettings, Placement, PlacementTask};
 pub use settings::PhysicsSettings;
 pub use world::{Body, BodyState, Contact, HullBody, PhysicsError, Pose, World};

@@ -99,6 +99,25 @@ impl World {
         settings: &PlaceSettings,
         mut observer: impl FnMut(&World, Phase),
     ) -> Result<Placement, PhysicsError> {
+        let mut task = self.begin_place(body, pose, settings)?;
+        loop {
+            if let Some(p) = task.advance_observed(self, u64::MAX, &mut observer)? {
+                return Ok(p);
+            }
+        }
+    }
+
+    /// Starts [`World::place`] without stepping: the returned task runs the
+    /// placement a few physics steps at a time ([`PlacementTask::advance`]),
+    /// so that a scheduler can interleave placements in several worlds.
+    /// Run in one go or in slices, a placement gives the same result bit
+    /// for bit: it pauses only between physics steps.
+    pub fn begin_place(
+        &mut self,
+        body: Body,
+        pose: Pose,
+        settings: &PlaceSettings,
+    ) -> Result<PlacementTask, PhysicsError> {
         if settings.velocity_threshold.is_nan()
             || settings.velocity_threshold < 0.0
             || settings.max_time.is_nan()
@@ -108,51 +127,16 @@ impl World {
                 "place settings need velocity_threshold >= 0 and max_time > 0".into(),
             ));
         }
-        // stackrl: int(MAX_STEP_TIME / time_step), truncated like Python's int().
-        let limit_steps = (settings.max_time / self.settings().time_step) as u64;
-        let max_time = settings.max_time;
-        let over_limit = |steps: u64| {
-            if steps > limit_steps {
-                Err(PhysicsError::TimeLimit {
-                    limit_steps,
-                    limit_s: max_time,
-                })
-            } else {
-                Ok(())
-            }
-        };
-
-        self.reset_pose(body, pose)?;
-        self.step()?;
-        observer(self, Phase::Controlled);
-        let mut steps = 1u64;
-        if settings.smooth {
-            while !(self.contact_count(body)? >= settings.min_contacts
-                || self.at_rest(settings.velocity_threshold)?)
-            {
-                self.set_velocity(body, [0.0; 3], [0.0; 3])?;
-                self.step()?;
-                observer(self, Phase::Controlled);
-                steps += 1;
-                over_limit(steps)?;
-            }
-        }
-        let placed = self.pose(body)?;
-        let steps_controlled = steps;
-        let initial_poses = self.all_poses()?;
-        while !self.at_rest(settings.velocity_threshold)? {
-            self.step()?;
-            observer(self, Phase::Free);
-            steps += 1;
-            over_limit(steps)?;
-        }
-        Ok(Placement {
+        // A body of another world fails here rather than midway.
+        self.pose(body)?;
+        Ok(PlacementTask {
+            body,
             requested: pose,
-            placed,
-            initial_poses,
-            final_poses: self.all_poses()?,
-            steps_controlled,
-            steps_free: steps - steps_controlled,
+            settings: settings.clone(),
+            // stackrl: int(MAX_STEP_TIME / time_step), truncated like Python's int().
+            limit_steps: (settings.max_time / self.settings().time_step) as u64,
+            steps: 0,
+            stage: Stage::Start,
         })
     }
 
@@ -173,5 +157,142 @@ impl World {
             .iter()
             .map(|&b| Ok((b, self.pose(b)?)))
             .collect()
+    }
+}
+
+/// A placement in progress, made by [`World::begin_place`]. It belongs to
+/// the world that made it; advance it only with that world.
+#[derive(Clone, Debug)]
+pub struct PlacementTask {
+    body: Body,
+    requested: Pose,
+    settings: PlaceSettings,
+    limit_steps: u64,
+    steps: u64,
+    stage: Stage,
+}
+
+#[derive(Clone, Debug)]
+enum Stage {
+    /// Before the pose reset.
+    Start,
+    /// The controlled descent.
+    Controlled,
+    /// The free phase, after the placing pose was recorded.
+    Free {
+        placed: Pose,
+        steps_controlled: u64,
+        initial_poses: Vec<(Body, Pose)>,
+    },
+    /// Finished or failed.
+    Done,
+}
+
+impl PlacementTask {
+    /// Physics steps taken so far.
+    pub fn steps(&self) -> u64 {
+        self.steps
+    }
+
+    /// Runs at most `max_steps` more physics steps: `Some` once the
+    /// placement has finished, `None` when it needs more steps. An error
+    /// ends the task (see [`World::place`]); advancing a finished task is
+    /// [`PhysicsError::BadSettings`].
+    pub fn advance(
+        &mut self,
+        world: &mut World,
+        max_steps: u64,
+    ) -> Result<Option<Placement>, PhysicsError> {
+        self.advance_observed(world, max_steps, &mut |_, _| {})
+    }
+
+    /// [`PlacementTask::advance`], calling `observer(world, phase)` after every step.
+    pub fn advance_observed(
+        &mut self,
+        world: &mut World,
+        max_steps: u64,
+        observer: &mut dyn FnMut(&World, Phase),
+    ) -> Result<Option<Placement>, PhysicsError> {
+        let result = self.run(world, max_steps, observer);
+        if !matches!(result, Ok(None)) {
+            self.stage = Stage::Done;
+        }
+        result
+    }
+
+    fn run(
+        &mut self,
+        world: &mut World,
+        max_steps: u64,
+        observer: &mut dyn FnMut(&World, Phase),
+    ) -> Result<Option<Placement>, PhysicsError> {
+        let body = self.body;
+        let mut budget = max_steps;
+        loop {
+            // Every check below is a query; pausing before a step changes nothing.
+            let phase = match &self.stage {
+                Stage::Start => {
+                    if budget == 0 {
+                        return Ok(None);
+                    }
+                    world.reset_pose(body, self.requested)?;
+                    Phase::Controlled
+                }
+                Stage::Controlled => {
+                    let descending = self.settings.smooth
+                        && !(world.contact_count(body)? >= self.settings.min_contacts
+                            || world.at_rest(self.settings.velocity_threshold)?);
+                    if !descending {
+                        self.stage = Stage::Free {
+                            placed: world.pose(body)?,
+                            steps_controlled: self.steps,
+                            initial_poses: world.all_poses()?,
+                        };
+                        continue;
+                    }
+                    Phase::Controlled
+                }
+                Stage::Free {
+                    placed,
+                    steps_controlled,
+                    initial_poses,
+                } => {
+                    if world.at_rest(self.settings.velocity_threshold)? {
+                        return Ok(Some(Placement {
+                            requested: self.requested,
+                            placed: *placed,
+                            initial_poses: initial_poses.clone(),
+                            final_poses: world.all_poses()?,
+                            steps_controlled: *steps_controlled,
+                            steps_free: self.steps - steps_controlled,
+                        }));
+                    }
+                    Phase::Free
+                }
+                Stage::Done => {
+                    return Err(PhysicsError::BadSettings(
+                        "this placement has already ended".into(),
+                    ))
+                }
+            };
+            if budget == 0 {
+                return Ok(None);
+            }
+            if matches!(self.stage, Stage::Controlled) {
+                world.set_velocity(body, [0.0; 3], [0.0; 3])?;
+            }
+            world.step()?;
+            observer(world, phase);
+            self.steps += 1;
+            budget -= 1;
+            if matches!(self.stage, Stage::Start) {
+                self.stage = Stage::Controlled;
+            } else if self.steps > self.limit_steps {
+                return Err(PhysicsError::TimeLimit {
+                    limit_steps: self.limit_steps,
+                    limit_s: self.settings.max_time,
+                });
+            }
+        }
     }
 }

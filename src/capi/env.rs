@@ -99,15 +99,19 @@ pub struct drystack_env {
 }
 
 fn fail(e: EnvError) -> Failure {
-    let status = match e {
+    Failure::new(status_of(&e), e.to_string())
+}
+
+fn status_of(e: &EnvError) -> drystack_status {
+    match e {
         EnvError::Action(_) => drystack_status::DRYSTACK_ERR_OUT_OF_RANGE,
         EnvError::EpisodeOver => drystack_status::DRYSTACK_ERR_STATE,
         EnvError::ActionCount { .. } | EnvError::NoRocks | EnvError::Policy(_) => {
             drystack_status::DRYSTACK_ERR_INVALID_ARGUMENT
         }
         EnvError::Rock(_) | EnvError::Physics(_) => drystack_status::DRYSTACK_ERR_PHYSICS,
-    };
-    Failure::new(status, e.to_string())
+        EnvError::InEnv(_, inner) => status_of(inner),
+    }
 }
 
 fn invalid(msg: impl Into<String>) -> Failure {

@@ -8,7 +8,9 @@ use super::observe::{
     object_map, placing_position_quantized, OverheadRaster, PlacedMesh, ACTION_SIDE, MAX_Z,
     OBJECT_PIXELS, OVERHEAD_PIXELS, PIXEL_SIZE, REFERENCE_HEIGHT_QUANTUM,
 };
-use crate::bullet::{PhysicsError, PhysicsSettings, PlaceSettings, Placement, Pose, World};
+use crate::bullet::{
+    PhysicsError, PhysicsSettings, PlaceSettings, Placement, PlacementTask, Pose, World,
+};
 use crate::rock::{Rock, RockError, RockSet};
 use crate::single_drop::SPAWN_POSITION;
 use ndarray::Array2;
@@ -180,6 +182,9 @@ pub enum EnvError {
     /// The policy driving [`crate::env::VecStackEnv::run_episodes`] failed.
     #[error("policy: {0}")]
     Policy(String),
+    /// Environment `0` of a vectorised step refused its action (nothing moved).
+    #[error("environment {0}: {1}")]
+    InEnv(usize, Box<EnvError>),
 }
 
 impl From<crate::policy::PolicyError> for EnvError {
@@ -206,6 +211,8 @@ pub struct StackEnv {
     overhead_cache: Option<Vec<f64>>,
     /// Per-rock patches of the overhead map, redrawn only for rocks that moved.
     raster: std::cell::RefCell<OverheadRaster>,
+    /// The placement begun by [`StackEnv::begin_step`] and its placing pose.
+    pending: Option<(Pose, Result<PlacementTask, PhysicsError>)>,
 }
 
 impl StackEnv {
@@ -235,6 +242,7 @@ impl StackEnv {
             t: 0,
             overhead_cache: None,
             raster: Default::default(),
+            pending: None,
             over: true,
         })
     }
@@ -318,6 +326,7 @@ impl StackEnv {
         self.bodies.clear();
         self.placed_poses.clear();
         self.raster.get_mut().clear();
+        self.pending = None;
         self.metric = 0.0;
         self.t = 0;
         self.over = self.episode.is_empty();
@@ -395,18 +404,39 @@ impl StackEnv {
         action: Action,
         forced: Option<Pose>,
     ) -> Result<Step, EnvError> {
+        let prepared = self.prepare_step(action, forced)?;
+        self.begin_step(prepared)?;
+        loop {
+            if let Some(step) = self.advance_step(u64::MAX)? {
+                return Ok(step);
+            }
+        }
+    }
+
+    /// Checks `action` and computes its placing pose without changing
+    /// anything, so that a vectorised step can refuse a bad action in one
+    /// environment before any other moves.
+    pub(crate) fn prepare_step(
+        &self,
+        action: Action,
+        forced: Option<Pose>,
+    ) -> Result<PreparedStep, EnvError> {
         if self.over {
             return Err(EnvError::EpisodeOver);
         }
         let (i, j) = action.pixel().ok_or(EnvError::Action(action))?;
-        let rock = self.next_rock()?.ok_or(EnvError::EpisodeOver)?.clone();
+        let rock = self.next_rock()?.ok_or(EnvError::EpisodeOver)?;
         let pose = match forced {
             Some(p) => p,
             None => {
+                let computed;
                 // The scene has not moved since the last step rasterised it.
-                let o = match self.overhead_cache.take() {
+                let o = match &self.overhead_cache {
                     Some(o) => o,
-                    None => self.overhead(&self.current_poses()?),
+                    None => {
+                        computed = self.overhead(&self.current_poses()?);
+                        &computed
+                    }
                 };
                 let n = object_map(&rock.mesh);
                 let q = self
@@ -414,23 +444,52 @@ impl StackEnv {
                     .reference_heights
                     .then_some(REFERENCE_HEIGHT_QUANTUM);
                 let p =
-                    placing_position_quantized(&o, &n, i, j, q).ok_or(EnvError::Action(action))?;
+                    placing_position_quantized(o, &n, i, j, q).ok_or(EnvError::Action(action))?;
                 Pose::at(p)
             }
         };
+        Ok(PreparedStep { pose })
+    }
+
+    /// Adds the next rock and starts its placement; [`StackEnv::advance_step`] runs it.
+    pub(crate) fn begin_step(&mut self, prepared: PreparedStep) -> Result<(), EnvError> {
+        let rock = self.next_rock()?.ok_or(EnvError::EpisodeOver)?.clone();
+        let pose = prepared.pose;
         let hull = rock.hull_body()?;
         let body = self.world.add_hull(&hull, Pose::at(SPAWN_POSITION))?;
-        let result: Result<Placement, PhysicsError> =
-            self.world.place(body, pose, &self.config.place);
+        let task = self.world.begin_place(body, pose, &self.config.place);
         self.placed_rocks.push(rock);
         self.bodies.push(body);
         self.t += 1;
+        self.overhead_cache = None;
+        self.pending = Some((pose, task));
+        Ok(())
+    }
+
+    /// Runs the placement begun by [`StackEnv::begin_step`] for at most
+    /// `max_physics_steps` more physics steps; `Some` with the step once it
+    /// has finished.
+    pub(crate) fn advance_step(
+        &mut self,
+        max_physics_steps: u64,
+    ) -> Result<Option<Step>, EnvError> {
+        let (pose, task) = self.pending.as_mut().ok_or(EnvError::EpisodeOver)?;
+        let pose = *pose;
+        let result = match task {
+            Ok(task) => match task.advance(&mut self.world, max_physics_steps) {
+                Ok(None) => return Ok(None),
+                Ok(Some(p)) => Ok(p),
+                Err(e) => Err(e),
+            },
+            Err(e) => Err(e.clone()),
+        };
+        self.pending = None;
         let mut info = Info {
             t: self.t,
             placing_pose: Some(pose),
             ..Info::default()
         };
-        let placement = match result {
+        let placement: Placement = match result {
             Ok(p) => p,
             Err(e) => {
                 // The scene is unusable; end the episode and say why.
@@ -442,13 +501,13 @@ impl StackEnv {
                     goal: Array2::zeros((OVERHEAD_PIXELS, OVERHEAD_PIXELS)),
                     object: Array2::zeros((OBJECT_PIXELS, OBJECT_PIXELS)),
                 });
-                return Ok(Step {
+                return Ok(Some(Step {
                     observation,
                     reward: 0.0,
                     terminated: false,
                     truncated: true,
                     info,
-                });
+                }));
             }
         };
         self.placed_poses.push(placement.placed);
@@ -488,12 +547,17 @@ impl StackEnv {
         self.over = terminated;
         let observation = self.observation_with(&overhead)?;
         self.overhead_cache = Some(overhead);
-        Ok(Step {
+        Ok(Some(Step {
             observation,
             reward,
             terminated,
             truncated: false,
             info,
-        })
+        }))
     }
+}
+
+/// A checked action and its placing pose ([`StackEnv::prepare_step`]).
+pub(crate) struct PreparedStep {
+    pose: Pose,
 }

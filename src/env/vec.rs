@@ -20,7 +20,82 @@ pub struct StepRecord {
     /// The step's information.
     pub info: Info,
 }
+use super::stack::PreparedStep;
 use rayon::prelude::*;
+use std::collections::VecDeque;
+use std::sync::{Condvar, Mutex};
+
+/// Physics steps one thread runs in one environment before it moves on to
+/// the next waiting one, in [`VecStackEnv::step`]: about 1 to 4 ms of work,
+/// long beside the cost of a switch and short beside a placement.
+pub const PHYSICS_SLICE: u64 = 8;
+
+/// One environment of a vectorised step and, once it has ended, its step.
+struct Slot<'a> {
+    env: &'a mut StackEnv,
+    result: Option<Result<Step, EnvError>>,
+}
+
+/// Which environments wait for a thread, and how many have not finished.
+struct Board {
+    queue: VecDeque<usize>,
+    remaining: usize,
+}
+
+/// A lock that survives a panicked holder: the board stays consistent
+/// (each update is one statement).
+fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(|p| p.into_inner())
+}
+
+/// One thread's share of a vectorised step: take the environment that has
+/// waited longest, run one slice, put it back at the end of the queue (or
+/// keep it when nobody waits), until every environment has finished.
+fn share_slices(slots: &[Mutex<Slot<'_>>], board: &Mutex<Board>, wake: &Condvar) {
+    let mut held: Option<usize> = None;
+    loop {
+        let k = match held.take() {
+            Some(k) => k,
+            None => {
+                let mut b = lock(board);
+                loop {
+                    if let Some(k) = b.queue.pop_front() {
+                        break k;
+                    }
+                    if b.remaining == 0 {
+                        return;
+                    }
+                    b = wake.wait(b).unwrap_or_else(|p| p.into_inner());
+                }
+            }
+        };
+        let mut slot = lock(&slots[k]);
+        let out = slot.env.advance_step(PHYSICS_SLICE);
+        let finished = match out {
+            Ok(None) => false,
+            Ok(Some(step)) => {
+                slot.result = Some(Ok(step));
+                true
+            }
+            Err(e) => {
+                slot.result = Some(Err(e));
+                true
+            }
+        };
+        drop(slot);
+        let mut b = lock(board);
+        if finished {
+            b.remaining -= 1;
+            if b.remaining == 0 {
+                wake.notify_all();
+            }
+        } else if b.queue.is_empty() {
+            held = Some(k);
+        } else {
+            b.queue.push_back(k);
+        }
+    }
+}
 
 /// N independent [`StackEnv`]s, each with its own physics world, stepped in
 /// parallel. Environment k's episodes depend only on its own seed, so the
@@ -62,7 +137,17 @@ impl VecStackEnv {
             .collect()
     }
 
-    /// Steps environment k with `actions[k]`, all in parallel.
+    /// Steps environment k with `actions[k]`, all in parallel. Every
+    /// action is checked first: if any environment refuses its action (out
+    /// of range, episode over), no environment moves and the error says
+    /// which.
+    ///
+    /// Placements differ in cost (3 to 200+ physics steps) and the call
+    /// returns when the slowest ends, so the threads share the environments
+    /// [`PHYSICS_SLICE`] physics steps at a time, round robin, rather than
+    /// taking one environment each to the end: a long placement then never
+    /// waits behind a short one. Slicing changes no result: a placement
+    /// pauses only between physics steps.
     pub fn step(&mut self, actions: &[Action]) -> Result<Vec<Step>, EnvError> {
         if actions.len() != self.envs.len() {
             return Err(EnvError::ActionCount {
@@ -70,10 +155,60 @@ impl VecStackEnv {
                 got: actions.len(),
             });
         }
-        self.envs
+        let prepared: Vec<PreparedStep> = self
+            .envs
             .par_iter_mut()
             .zip(actions)
-            .map(|(e, &a)| e.step(a))
+            .enumerate()
+            .map(|(k, (e, &a))| {
+                e.prepare_step(a, None)
+                    .map_err(|err| EnvError::InEnv(k, Box::new(err)))
+            })
+            .collect::<Result<_, _>>()?;
+        let begun: Vec<Result<(), EnvError>> = self
+            .envs
+            .par_iter_mut()
+            .zip(prepared)
+            .map(|(e, p)| e.begin_step(p))
+            .collect();
+        let slots: Vec<Mutex<Slot<'_>>> = self
+            .envs
+            .iter_mut()
+            .zip(begun)
+            .map(|(env, b)| {
+                Mutex::new(Slot {
+                    env,
+                    result: b.err().map(Err),
+                })
+            })
+            .collect();
+        let queue: VecDeque<usize> = slots
+            .iter()
+            .enumerate()
+            .filter(|(_, s)| lock(s).result.is_none())
+            .map(|(k, _)| k)
+            .collect();
+        let board = Mutex::new(Board {
+            remaining: queue.len(),
+            queue,
+        });
+        let wake = Condvar::new();
+        // Plain threads, not rayon tasks: a share blocks while the others
+        // finish, which must not hold up a rayon thread. The count follows
+        // the current rayon pool, so `ThreadPool::install` still sets it.
+        let workers = rayon::current_num_threads().min(slots.len()).max(1);
+        std::thread::scope(|s| {
+            for _ in 1..workers {
+                s.spawn(|| share_slices(&slots, &board, &wake));
+            }
+            share_slices(&slots, &board, &wake);
+        });
+        slots
+            .into_iter()
+            .map(|m| {
+                let slot = m.into_inner().unwrap_or_else(|p| p.into_inner());
+                slot.result.unwrap_or(Err(EnvError::EpisodeOver))
+            })
             .collect()
     }
 
