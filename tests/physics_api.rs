@@ -354,7 +354,7 @@ fn a_placement_run_in_slices_equals_one_run_bit_for_bit() {
                 assert!(task.steps() <= calls * slice);
             };
             assert_eq!(strip(&sliced), strip(&whole), "slices of {slice} steps");
-            assert!(calls as u64 >= (whole.steps_controlled + whole.steps_free) / slice);
+            assert!(calls >= (whole.steps_controlled + whole.steps_free) / slice);
             // A finished task refuses to run again.
             assert!(matches!(
                 task.advance(&mut w, 1),
