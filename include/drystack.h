@@ -97,7 +97,8 @@ typedef struct drystack_env_config {
   int32_t rocks;
   // Solver iterations (50 = PyBullet's exact mode).
   int32_t solver_iterations;
-  // Nonzero: placing heights on the original's 2⁻¹⁴ m grid.
+  // Nonzero: the placing formula uses the original's heights, bit for bit
+  // (TinyRenderer emulation); zero: the exact rasterised heights.
   int32_t reference_heights;
 } drystack_env_config;
 

@@ -164,17 +164,32 @@ fn recorded_sequences_replay_through_the_environment() {
                         "IoU increment"
                     );
                 } else if agree == st["step"].as_u64().unwrap() as usize - 1 {
-                    let dz = (s.info.placing_pose.unwrap().position[2]
-                        - vec3(&st["placing_pose"]["position"])[2])
-                        .abs();
-                    if dz <= 1.25e-4 && same_counts {
+                    // Unforced, the placing pose comes from the environment's own
+                    // maps; with the original's arithmetic it is the recorded one,
+                    // and so is everything after it.
+                    let finals: Vec<Pose> = st["final_poses"]
+                        .as_array()
+                        .unwrap()
+                        .iter()
+                        .map(pose_of)
+                        .collect();
+                    let current: Vec<Pose> = env.scene().unwrap().iter().map(|m| m.pose).collect();
+                    if s.info.placing_pose == Some(pose_of(&st["placing_pose"]))
+                        && placed_ok
+                        && same_counts
+                        && current == finals
+                    {
                         agree += 1;
                     }
                 }
                 prev_ad = s.info.ad;
             }
             if !forced {
-                eprintln!("sequence {si}: without forcing, placing heights and step counts agree for the first {agree} of 10 steps");
+                eprintln!(
+                    "sequence {si}: without forcing, every pose and step count is the recorded one \
+                     for the first {agree} of 10 steps"
+                );
+                assert_eq!(agree, 10, "sequence {si} departs after step {agree}");
             }
         }
     }

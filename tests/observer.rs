@@ -160,3 +160,94 @@ fn incremental_overhead_map_equals_a_full_redraw_and_the_brute_force_raster() {
         overhead_map(&PlacedMesh::scene(&other, &other_poses))
     );
 }
+
+/// The TinyRenderer emulation reproduces the original's depth images and
+/// maps bit for bit, and its cameras are the recorded ones.
+#[test]
+fn tinyrender_depth_images_equal_the_recorded_ones_on_every_pixel() {
+    use drystack::env::tinyrender::{
+        reference_object_depth, reference_object_map, reference_overhead_depth,
+        reference_overhead_map, ReferenceCamera,
+    };
+    let Some(maps) = load_json("elevation_maps.json") else {
+        return;
+    };
+    let f32s = |v: &serde_json::Value| -> Vec<f32> {
+        v.as_array()
+            .unwrap()
+            .iter()
+            .flat_map(f64s)
+            .map(|x| x as f32)
+            .collect()
+    };
+    let cams = &maps["cameras"];
+    let mat =
+        |v: &serde_json::Value| -> Vec<f32> { f64s(v).into_iter().map(|x| x as f32).collect() };
+    let (top, below) = (ReferenceCamera::overhead(), ReferenceCamera::object());
+    assert_eq!(top.view.to_vec(), mat(&cams["overhead_view_matrix"]));
+    assert_eq!(
+        top.projection.to_vec(),
+        mat(&cams["overhead_projection_matrix"])
+    );
+    assert_eq!(below.view.to_vec(), mat(&cams["object_view_matrix"]));
+    assert_eq!(
+        below.projection.to_vec(),
+        mat(&cams["object_projection_matrix"])
+    );
+    let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    let mut waiting_checked = 0;
+    for scene in maps["scenes"].as_array().unwrap() {
+        let rocks: Vec<Rock> = scene["placed_rocks"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|n| fixture_rock(n.as_str().unwrap()))
+            .collect();
+        let poses: Vec<Pose> = scene["placed_poses"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(pose)
+            .collect();
+        let placed = PlacedMesh::scene(&rocks, &poses);
+        let depth = reference_overhead_depth(&placed);
+        let theirs = f32s(&scene["overhead_depth_128x128_float32"]);
+        let covered = theirs.iter().filter(|&&d| d < 1.0).count();
+        assert!(covered > 300, "the scene shows its rocks ({covered} px)");
+        assert_eq!(
+            bits(&depth),
+            bits(&theirs),
+            "after step {}",
+            scene["after_step"]
+        );
+        // The maps are the recorded ones (rounded to 5 decimals there).
+        let heights = reference_overhead_map(&placed);
+        for (h, r) in heights
+            .iter()
+            .zip(f64s_flat(&scene["overhead_map_128x128"]))
+        {
+            assert!((*h as f64 - r).abs() <= 5.1e-6, "{h} vs {r}");
+        }
+        let Some(name) = scene["waiting_rock"].as_str() else {
+            continue;
+        };
+        let w = fixture_rock(name);
+        assert_eq!(
+            bits(&reference_object_depth(&w.mesh, w.com)),
+            bits(&f32s(&scene["object_depth_32x32_float32"])),
+            "object {name}"
+        );
+        for (h, r) in reference_object_map(&w.mesh, w.com)
+            .iter()
+            .zip(f64s_flat(&scene["object_map_32x32"]))
+        {
+            assert!((*h as f64 - r).abs() <= 5.1e-6, "{h} vs {r}");
+        }
+        waiting_checked += 1;
+    }
+    assert_eq!(waiting_checked, 2);
+}
+
+fn f64s_flat(v: &serde_json::Value) -> Vec<f64> {
+    v.as_array().unwrap().iter().flat_map(f64s).collect()
+}

@@ -90,9 +90,8 @@ fn stack_sequences_with_forced_placing_poses_are_bit_identical() {
 #[test]
 fn placing_poses_and_reward_increments_match_the_recording() {
     use drystack::env::metrics::{average_discount, iou, pose_distance};
-    use drystack::env::observe::{
-        object_map, overhead_map, placing_position_quantized, PlacedMesh, REFERENCE_HEIGHT_QUANTUM,
-    };
+    use drystack::env::observe::{object_map, overhead_map, placing_position, PlacedMesh};
+    use drystack::env::tinyrender::{reference_object_map, reference_placing_position};
     use drystack::rock::Rock;
 
     let Some(seqs) = load_json("stack_sequence.json") else {
@@ -101,6 +100,7 @@ fn placing_poses_and_reward_increments_match_the_recording() {
     let dir = fixtures_dir().unwrap().join("rocks");
     let (mut worst_z, mut worst_ad, mut worst_iou, mut worst_dist) =
         (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+    let (mut exact_z, mut steps) = (0, 0);
     for seq in seqs["sequences"].as_array().unwrap() {
         let goal = goal_of(seq);
         let mut rocks: Vec<Rock> = Vec::new();
@@ -113,21 +113,27 @@ fn placing_poses_and_reward_increments_match_the_recording() {
                 true,
             )
             .unwrap();
-            // The placing pose from the maps of the scene before the step.
-            let o = overhead_map(&PlacedMesh::scene(&rocks, &current));
-            let n = object_map(&rock.mesh);
+            // The placing pose from the maps of the scene before the step:
+            // the original's arithmetic gives it bit for bit ...
+            let scene = PlacedMesh::scene(&rocks, &current);
             let a = f64s(&step["action"]);
-            let pos = placing_position_quantized(
-                &o,
-                &n,
-                a[0] as usize,
-                a[1] as usize,
-                Some(REFERENCE_HEIGHT_QUANTUM),
+            let (i, j) = (a[0] as usize, a[1] as usize);
+            let pos = reference_placing_position(
+                &scene,
+                &reference_object_map(&rock.mesh, rock.com),
+                i,
+                j,
             )
             .unwrap();
             let rec = vec3(&step["placing_pose"]["position"]);
-            assert_eq!((pos[0], pos[1]), (rec[0], rec[1]), "step {}", step["step"]);
-            worst_z = worst_z.max((pos[2] - rec[2]).abs());
+            assert_eq!(pos, rec, "step {}", step["step"]);
+            // ... and the exact rasteriser's maps come within about 1e-4 m.
+            let exact =
+                placing_position(&overhead_map(&scene), &object_map(&rock.mesh), i, j).unwrap();
+            assert_eq!((exact[0], exact[1]), (rec[0], rec[1]));
+            worst_z = worst_z.max((exact[2] - rec[2]).abs());
+            exact_z += usize::from(exact[2] == rec[2]);
+            steps += 1;
 
             rocks.push(rock);
             placed.push(pose_of(&step["pose_after_controlled"]));
@@ -156,12 +162,13 @@ fn placing_poses_and_reward_increments_match_the_recording() {
         }
     }
     eprintln!(
-        "worst |dz| {worst_z:.2e} m, |dAD| {worst_ad:.2e}, |dIoU| {worst_iou:.2e}, distances {worst_dist:.2e}"
+        "{steps} placing poses bit for bit (TinyRenderer emulation); exact rasteriser: \
+         {exact_z} equal, worst |dz| {worst_z:.2e} m; |dAD| {worst_ad:.2e}, |dIoU| {worst_iou:.2e}, \
+         distances {worst_dist:.2e}"
     );
-    // Issue 4 asks for 1e-4 m; with both maps on the original's 2^-14 m grid the
-    // worst of the 50 steps is 2 grid steps (1.22e-4 m), so this guards the
-    // current state until the renderer's edge behaviour is matched.
-    assert!(worst_z <= 1.25e-4, "placing z off by {worst_z}");
+    assert_eq!(steps, 50);
+    // The exact maps are not the original's (see env::tinyrender) but stay close.
+    assert!(worst_z <= 2e-4, "exact placing z off by {worst_z}");
     assert!(
         worst_dist <= 1e-9,
         "distances from place off by {worst_dist}"

@@ -55,7 +55,8 @@ pub struct drystack_env_config {
     pub rocks: i32,
     /// Solver iterations (50 = PyBullet's exact mode).
     pub solver_iterations: i32,
-    /// Nonzero: placing heights on the original's 2⁻¹⁴ m grid.
+    /// Nonzero: the placing formula uses the original's heights, bit for bit
+    /// (TinyRenderer emulation); zero: the exact rasterised heights.
     pub reference_heights: i32,
 }
 

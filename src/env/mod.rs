@@ -5,6 +5,7 @@ pub mod goal;
 pub mod metrics;
 pub mod observe;
 pub mod stack;
+pub mod tinyrender;
 pub mod vec;
 
 pub use stack::{Action, EnvConfig, EnvError, Info, Observation, RewardMetric, StackEnv, Step};

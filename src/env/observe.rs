@@ -399,33 +399,15 @@ pub const ACTION_SIDE: usize = OVERHEAD_PIXELS - OBJECT_PIXELS + 1;
 /// z = max over {n > 1e-4} of (o + n) − 0.0625 (m). `None` when (i, j) is out
 /// of range or the object map covers no pixel.
 pub fn placing_position(overhead: &[f64], object: &[f64], i: usize, j: usize) -> Option<[f64; 3]> {
-    placing_position_quantized(overhead, object, i, j, None)
-}
-
-/// Height step of the original's maps, m: its float32 depth conversion
-/// (camera 1000 m away) rounds every height to a multiple of 2⁻¹⁴ m.
-pub const REFERENCE_HEIGHT_QUANTUM: f64 = 1.0 / 16384.0;
-
-/// [`placing_position`] with both maps' heights first rounded to the nearest
-/// multiple of `quantum` (m), as the original's are
-/// ([`REFERENCE_HEIGHT_QUANTUM`]); `None` uses the heights as they are.
-pub fn placing_position_quantized(
-    overhead: &[f64],
-    object: &[f64],
-    i: usize,
-    j: usize,
-    quantum: Option<f64>,
-) -> Option<[f64; 3]> {
     if i >= ACTION_SIDE || j >= ACTION_SIDE {
         return None;
     }
-    let q = |h: f64| quantum.map_or(h, |s| (h / s).round() * s);
     let mut z: Option<f64> = None;
     for k in 0..OBJECT_PIXELS {
         for l in 0..OBJECT_PIXELS {
-            let n = q(object[k * OBJECT_PIXELS + l]);
+            let n = object[k * OBJECT_PIXELS + l];
             if n > COVER_THRESHOLD {
-                let h = q(overhead[(i + k) * OVERHEAD_PIXELS + j + l]) + n;
+                let h = overhead[(i + k) * OVERHEAD_PIXELS + j + l] + n;
                 z = Some(z.map_or(h, |z| z.max(h)));
             }
         }

@@ -5,9 +5,10 @@ use super::metrics::{
     average_discount, discounted_iou, discounted_occupancy, iou, occupancy_ratio,
 };
 use super::observe::{
-    object_map, placing_position_quantized, OverheadRaster, PlacedMesh, ACTION_SIDE, MAX_Z,
-    OBJECT_PIXELS, OVERHEAD_PIXELS, PIXEL_SIZE, REFERENCE_HEIGHT_QUANTUM,
+    object_map, placing_position, OverheadRaster, PlacedMesh, ACTION_SIDE, MAX_Z, OBJECT_PIXELS,
+    OVERHEAD_PIXELS, PIXEL_SIZE,
 };
+use super::tinyrender::{reference_object_map, reference_placing_position};
 use crate::bullet::{
     PhysicsError, PhysicsSettings, PlaceSettings, Placement, PlacementTask, Pose, World,
 };
@@ -49,7 +50,11 @@ pub struct EnvConfig {
     pub physics: PhysicsSettings,
     /// Placing procedure settings.
     pub place: PlaceSettings,
-    /// Round map heights to the original's 2⁻¹⁴ m grid in the placing formula.
+    /// Compute the placing formula's heights as the original does, bit for
+    /// bit ([`super::tinyrender`]: PyBullet's TinyRenderer and stackrl's
+    /// float32 conversion, over the 32 × 32 window the action covers). Off:
+    /// the exact rasterised heights, which differ from the original's by up
+    /// to about 1e-4 m. Observations use the exact maps either way.
     pub reference_heights: bool,
 }
 
@@ -428,6 +433,13 @@ impl StackEnv {
         let rock = self.next_rock()?.ok_or(EnvError::EpisodeOver)?;
         let pose = match forced {
             Some(p) => p,
+            None if self.config.reference_heights => {
+                let scene = self.placed_meshes(&self.current_poses()?);
+                let n = reference_object_map(&rock.mesh, rock.com);
+                let p =
+                    reference_placing_position(&scene, &n, i, j).ok_or(EnvError::Action(action))?;
+                Pose::at(p)
+            }
             None => {
                 let computed;
                 // The scene has not moved since the last step rasterised it.
@@ -439,12 +451,7 @@ impl StackEnv {
                     }
                 };
                 let n = object_map(&rock.mesh);
-                let q = self
-                    .config
-                    .reference_heights
-                    .then_some(REFERENCE_HEIGHT_QUANTUM);
-                let p =
-                    placing_position_quantized(o, &n, i, j, q).ok_or(EnvError::Action(action))?;
+                let p = placing_position(o, &n, i, j).ok_or(EnvError::Action(action))?;
                 Pose::at(p)
             }
         };
