@@ -171,6 +171,10 @@ fn cross_correlation_kernel_equals_the_unfold_version_with_gradients() {
         (2, 3, 12, 10, 4, 3),
         (1, 16, 32, 32, 8, 8),
         (3, 2, 16, 16, 16, 16),
+        // The network's shapes: 64/16 at B = 2, thesis size at B = 1 (split by rows).
+        (2, 16, 64, 64, 16, 16),
+        (1, 16, 128, 128, 32, 32),
+        (1, 3, 13, 9, 4, 5),
     ] {
         let v = vars(
             &[

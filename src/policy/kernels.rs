@@ -2,18 +2,23 @@
 //! candle op it replaces (`tests/kernels.rs`).
 //!
 //! - [`conv2d_same`]: a stride-1 convolution with "same" zero padding, as a
-//!   candle custom op. Forward: tasks of (sample, 16 output rows), each an
-//!   im2col into its own cache-sized buffer and one matrix product. Backward,
-//!   per sample: the kernel gradient as dY · colsᵀ and the input gradient as
-//!   col2im(Wᵀ · dY). candle's own conv2d forward reaches about 5 GFLOP/s on
-//!   these shapes, and its input gradient goes through a naive transposed
-//!   convolution.
+//!   candle custom op. Forward: tasks of (sample, 16 output rows, block of
+//!   output channels), each an im2col into a cache-sized scratch buffer and
+//!   one matrix product written straight into the output with the bias and
+//!   ReLU; small images are split by channels so that a single observation
+//!   (B = 1) keeps every core busy. Backward, per sample: the kernel gradient
+//!   as dY · colsᵀ and the input gradient as col2im(Wᵀ · dY). candle's own
+//!   conv2d forward reaches about 5 GFLOP/s on these shapes, and its input
+//!   gradient goes through a naive transposed convolution.
 //! - [`conv_transpose2x2`]: the 2×2 stride-2 transposed convolution as one
 //!   matrix product and a pixel shuffle, all in candle ops (and autograd).
+//! - [`cross_correlate_cpu`]: the per-sample correlation as one small matrix
+//!   product per input row over a strided (never copied) width unfold.
 //!
 //! The matrix products are ndarray's (matrixmultiply, one thread per task,
-//! rayon across tasks); the loops are plain safe Rust over slices, with no
-//! large temporary allocations.
+//! rayon across tasks); the loops are plain safe Rust over slices. Scratch
+//! buffers live per thread between calls: fresh large buffers cost page
+//! faults and zeroing, about a fifth of an update's time when measured.
 
 use candle_core::{CpuStorage, CustomOp2, CustomOp3, Layout, Result, Shape, Tensor};
 use ndarray::linalg::general_mat_mul;
@@ -118,6 +123,33 @@ fn col2im(cols: &[f32], c: usize, h: usize, w: usize, k: usize, p: usize, x: &mu
     }
 }
 
+thread_local! {
+    /// Two scratch buffers per thread, kept between calls: the kernels run
+    /// many times per update, and fresh large buffers cost page faults and
+    /// zeroing (about a fifth of an update's time, measured).
+    static SCRATCH: std::cell::RefCell<[Vec<f32>; 3]> = const {
+        std::cell::RefCell::new([Vec::new(), Vec::new(), Vec::new()])
+    };
+}
+
+/// Runs `f` with this thread's three scratch buffers.
+fn with_scratch<R>(f: impl FnOnce(&mut Vec<f32>, &mut Vec<f32>, &mut Vec<f32>) -> R) -> R {
+    SCRATCH.with(|s| {
+        let mut s = s.borrow_mut();
+        let [a, b, c] = &mut *s;
+        f(a, b, c)
+    })
+}
+
+/// The first `n` values of `buf`, growing it if needed; the contents are
+/// whatever was there (callers overwrite them).
+fn grown(buf: &mut Vec<f32>, n: usize) -> &mut [f32] {
+    if buf.len() < n {
+        buf.resize(n, 0.0);
+    }
+    &mut buf[..n]
+}
+
 /// Rows of output pixels per task: enough columns for an efficient matrix
 /// product, few enough that the cols buffer stays in cache.
 const ROWS_PER_TASK: usize = 16;
@@ -158,51 +190,74 @@ impl CustomOp3 for ConvSame {
         let (x, wt, bias) = (f32_data(s1, l1)?, f32_data(s2, l2)?, f32_data(s3, l3)?);
         let (k, p, hw) = (self.k, self.k / 2, h * w);
         let kk = c * k * k;
-        // Tasks: (sample, block of output rows), each with its own cols buffer.
-        let tasks: Vec<(usize, usize)> = (0..b)
-            .flat_map(|i| (0..h).step_by(ROWS_PER_TASK).map(move |y0| (i, y0)))
-            .collect();
-        let wm = mat(wt, cout, kk, kk)?;
-        let blocks: Vec<Result<(usize, usize, Vec<f32>)>> = tasks
-            .par_iter()
-            .map_init(Vec::new, |cols: &mut Vec<f32>, &(i, y0)| {
-                let y1 = (y0 + ROWS_PER_TASK).min(h);
-                let n = (y1 - y0) * w;
-                cols.resize(kk * n, 0.0);
-                im2col(
-                    &x[i * c * hw..(i + 1) * c * hw],
-                    c,
-                    h,
-                    w,
-                    k,
-                    p,
-                    y0..y1,
-                    cols,
-                );
-                let mut out = Array2::<f32>::zeros((cout, n));
-                general_mat_mul(1.0, &wm, &mat(cols, kk, n, n)?, 0.0, &mut out);
-                Ok((i, y0, out.into_raw_vec_and_offset().0))
-            })
-            .collect();
+        let relu = self.relu;
+        // Tasks: (sample, block of output rows, block of output channels).
+        // Each owns its block of its output planes, so results go straight
+        // into y. Small images (the U-Net's deep levels, where the channels
+        // are) are split by channels too, so that B = 1 uses every core.
         let mut y = vec![0.0f32; b * cout * hw];
-        for block in blocks {
-            let (i, y0, data) = block?;
-            let n = data.len() / cout;
-            for o in 0..cout {
-                let at = (i * cout + o) * hw + y0 * w;
-                let bo = bias[o];
-                let dst = &mut y[at..at + n];
-                if self.relu {
-                    for (d, s) in dst.iter_mut().zip(&data[o * n..(o + 1) * n]) {
-                        *d = (s + bo).max(0.0);
-                    }
-                } else {
-                    for (d, s) in dst.iter_mut().zip(&data[o * n..(o + 1) * n]) {
-                        *d = s + bo;
-                    }
+        let blocks = h.div_ceil(ROWS_PER_TASK);
+        let want = 2 * rayon::current_num_threads();
+        let mut groups = 1;
+        while b * blocks * groups < want && cout % (groups * 2) == 0 && cout / (groups * 2) >= 8 {
+            groups *= 2;
+        }
+        let per_group = cout / groups;
+        let mut tasks: Vec<(usize, usize, usize, Vec<&mut [f32]>)> = Vec::new();
+        for (i, sample) in y.chunks_mut(cout * hw).enumerate() {
+            let mut per_block: Vec<Vec<&mut [f32]>> =
+                (0..blocks).map(|_| Vec::with_capacity(cout)).collect();
+            for plane in sample.chunks_mut(hw) {
+                for (kb, blk) in plane.chunks_mut(ROWS_PER_TASK * w).enumerate() {
+                    per_block[kb].push(blk);
+                }
+            }
+            for (kb, outs) in per_block.into_iter().enumerate() {
+                let mut outs = outs.into_iter();
+                for g in 0..groups {
+                    let part: Vec<&mut [f32]> = outs.by_ref().take(per_group).collect();
+                    tasks.push((i, kb * ROWS_PER_TASK, g * per_group, part));
                 }
             }
         }
+        tasks
+            .into_par_iter()
+            .try_for_each(|(i, y0, o0, mut outs)| -> Result<()> {
+                let y1 = (y0 + ROWS_PER_TASK).min(h);
+                let n = (y1 - y0) * w;
+                let wm = mat(&wt[o0 * kk..(o0 + per_group) * kk], per_group, kk, kk)?;
+                with_scratch(|cols, prod, _| {
+                    let cols = grown(cols, kk * n);
+                    im2col(
+                        &x[i * c * hw..(i + 1) * c * hw],
+                        c,
+                        h,
+                        w,
+                        k,
+                        p,
+                        y0..y1,
+                        cols,
+                    );
+                    let prod = grown(prod, per_group * n);
+                    let mut pm = ArrayViewMut2::from_shape((per_group, n), &mut prod[..])
+                        .map_err(|e| candle_core::Error::Msg(e.to_string()))?;
+                    general_mat_mul(1.0, &wm, &mat(cols, kk, n, n)?, 0.0, &mut pm);
+                    for (o, dst) in outs.iter_mut().enumerate() {
+                        let bo = bias[o0 + o];
+                        let src = &prod[o * n..(o + 1) * n];
+                        if relu {
+                            for (d, s) in dst.iter_mut().zip(src) {
+                                *d = (s + bo).max(0.0);
+                            }
+                        } else {
+                            for (d, s) in dst.iter_mut().zip(src) {
+                                *d = s + bo;
+                            }
+                        }
+                    }
+                    Ok(())
+                })
+            })?;
         Ok((CpuStorage::F32(y), Shape::from((b, cout, h, w))))
     }
 
@@ -231,13 +286,11 @@ impl CustomOp3 for ConvSame {
                         let wtm = mat(wv, cout, kk, kk)?.reversed_axes();
                         dx.par_chunks_mut(c * hw)
                             .enumerate()
-                            .map_init(
-                                || (Vec::new(), Vec::new(), Vec::new()),
-                                |(cols, dcols, g): &mut (Vec<f32>, Vec<f32>, Vec<f32>),
-                                 (i, dxi)| {
+                            .map(|(i, dxi)| {
+                                with_scratch(|cols, dcols, g| {
                                     let span = i * cout * hw..(i + 1) * cout * hw;
-                                    g.clear();
-                                    g.extend_from_slice(&dyv[span.clone()]);
+                                    let g = grown(g, cout * hw);
+                                    g.copy_from_slice(&dyv[span.clone()]);
                                     if relu {
                                         // ReLU's gradient: zero where the output was clipped.
                                         for (gv, o) in g.iter_mut().zip(&outv[span]) {
@@ -248,8 +301,8 @@ impl CustomOp3 for ConvSame {
                                     }
                                     let db: Vec<f32> =
                                         g.chunks_exact(hw).map(|r| r.iter().sum()).collect();
-                                    cols.resize(kk * hw, 0.0);
-                                    dcols.resize(kk * hw, 0.0);
+                                    let cols = grown(cols, kk * hw);
+                                    let dcols = grown(dcols, kk * hw);
                                     im2col(
                                         &xv[i * c * hw..(i + 1) * c * hw],
                                         c,
@@ -275,8 +328,8 @@ impl CustomOp3 for ConvSame {
                                     general_mat_mul(1.0, &wtm, &gi, 0.0, &mut dc);
                                     col2im(dcols, c, h, wd, k, p, dxi);
                                     Ok((dw, db))
-                                },
-                            )
+                                })
+                            })
                             .collect::<Result<Vec<_>>>()
                     })
                 })
@@ -345,14 +398,15 @@ pub fn conv_transpose2x2(x: &Tensor, w: &Tensor, bias: &Tensor) -> Result<Tensor
 /// Per-sample cross-correlation summed over channels, as a custom op:
 /// out[b, 0, y, x] = Σ_c Σ_{i,j} fm[b, c, y + i, x + j]·fk[b, c, i, j].
 ///
-/// Per sample it is one matrix product: with the width unfold
-/// U[(r, x), (c, j)] = fm[c, r, x + j] (H·ow × C·w) and
-/// K[(c, j), i] = fk[c, i, j] (C·w × h), S = U·K holds every row
-/// correlation, and out[y, x] = Σ_i S[(y + i, x), i]. The backward uses the
-/// same U: dU = dS·Kᵀ folded back into fm's gradient, dK = Uᵀ·dS, with
-/// dS[(r, x), i] = dout[r − i, x]. One task per sample, each with its own
-/// buffers (U is 25 MB at thesis size), so no batch-sized unfold is ever
-/// allocated.
+/// With the sample's features transposed to T[r, x, c] = fm[c, r, x], the
+/// width unfold of input row r, U_r[x, (j, c)] = T[r, x + j, c] (ow × C·w),
+/// is a strided view of T (row stride C, rows overlapping), so it is never
+/// copied. With K[i, (j, c)] = fk[c, i, j] (h × C·w), S_r = K·U_rᵀ (h × ow)
+/// holds row r's correlation with every kernel row, and
+/// out[y, ·] = Σ_i S_{y+i}[i, ·]. Backward, with dS_r[i, x] = dout[r − i, x]:
+/// dK = Σ_r dS_r·U_r and dU_r = dS_rᵀ·K, folded back into row r of T's
+/// gradient. Tasks are (sample, block of input rows); a batch smaller than
+/// the thread count is split by rows, so acting (B = 1) uses every core.
 struct XCorr;
 
 /// The dimensions of a (fm, fk) pair: B, C, H, W, h, w.
@@ -365,31 +419,83 @@ fn xcorr_dims(fm: &Shape, fk: &Shape) -> Result<(usize, usize, usize, usize, usi
     Ok((b, c, hh, ww, h, w))
 }
 
-/// U[(r, x), (c, j)] = fm[c, r, x + j] for one sample.
-fn width_unfold(fm: &[f32], c: usize, hh: usize, ww: usize, w: usize, u: &mut [f32]) {
-    let ow = ww - w + 1;
-    let cw = c * w;
-    for r in 0..hh {
-        for ci in 0..c {
-            let src = &fm[(ci * hh + r) * ww..][..ww];
-            for x in 0..ow {
-                u[(r * ow + x) * cw + ci * w..][..w].copy_from_slice(&src[x..x + w]);
-            }
-        }
-    }
+/// The cross-correlation's sizes, and how its rows are split into tasks.
+#[derive(Clone, Copy)]
+struct XDims {
+    c: usize,
+    hh: usize,
+    ww: usize,
+    h: usize,
+    w: usize,
+    oh: usize,
+    ow: usize,
+    /// Input rows per task (divides hh).
+    block: usize,
 }
 
-/// K[(c, j), i] = fk[c, i, j] for one sample.
-fn kernel_matrix(fk: &[f32], c: usize, h: usize, w: usize) -> Vec<f32> {
-    let mut k = vec![0.0f32; c * w * h];
-    for ci in 0..c {
-        for i in 0..h {
-            for j in 0..w {
-                k[(ci * w + j) * h + i] = fk[(ci * h + i) * w + j];
+impl XDims {
+    fn new(b: usize, c: usize, hh: usize, ww: usize, h: usize, w: usize) -> XDims {
+        // Enough tasks for every thread, in blocks that divide the rows.
+        let want = (2 * rayon::current_num_threads()).div_ceil(b.max(1));
+        let mut splits = 1;
+        while splits * 2 <= want && hh % (splits * 2) == 0 {
+            splits *= 2;
+        }
+        XDims {
+            c,
+            hh,
+            ww,
+            h,
+            w,
+            oh: hh - h + 1,
+            ow: ww - w + 1,
+            block: hh / splits,
+        }
+    }
+
+    fn cw(&self) -> usize {
+        self.c * self.w
+    }
+
+    /// T[r − r0, x, c] = fm[c, r, x] for rows `rows` of one sample.
+    fn transpose_rows(&self, fm: &[f32], rows: std::ops::Range<usize>, t: &mut Vec<f32>) {
+        let (c, hh, ww) = (self.c, self.hh, self.ww);
+        t.resize(rows.len() * ww * c, 0.0);
+        for (k, r) in rows.enumerate() {
+            let dst = &mut t[k * ww * c..(k + 1) * ww * c];
+            for ci in 0..c {
+                let src = &fm[(ci * hh + r) * ww..][..ww];
+                for (x, v) in src.iter().enumerate() {
+                    dst[x * c + ci] = *v;
+                }
             }
         }
     }
-    k
+
+    /// K[i, (j, c)] = fk[c, i, j] for one sample.
+    fn kernel_matrix(&self, fk: &[f32]) -> Vec<f32> {
+        let (c, h, w) = (self.c, self.h, self.w);
+        let mut k = vec![0.0f32; h * c * w];
+        for ci in 0..c {
+            for i in 0..h {
+                for j in 0..w {
+                    k[i * c * w + j * c + ci] = fk[(ci * h + i) * w + j];
+                }
+            }
+        }
+        k
+    }
+
+    /// The kernel rows i whose output row r − i exists, for input row r.
+    fn kernel_rows(&self, r: usize) -> (usize, usize) {
+        ((r + 1).saturating_sub(self.oh), self.h.min(r + 1))
+    }
+
+    /// U_r (ow × C·w) of the transposed row `t_row` (W·C values).
+    fn unfold<'a>(&self, t_row: &'a [f32]) -> Result<ArrayView2<'a, f32>> {
+        ArrayView2::from_shape((self.ow, self.cw()).strides((self.c, 1)), t_row)
+            .map_err(|e| candle_core::Error::Msg(format!("kernel view: {e}")))
+    }
 }
 
 impl CustomOp2 for XCorr {
@@ -406,35 +512,51 @@ impl CustomOp2 for XCorr {
     ) -> Result<(CpuStorage, Shape)> {
         let (b, c, hh, ww, h, w) = xcorr_dims(l1.shape(), l2.shape())?;
         let (fm, fk) = (f32_data(s1, l1)?, f32_data(s2, l2)?);
-        let (oh, ow) = (hh - h + 1, ww - w + 1);
-        let (rows, cw) = (hh * ow, c * w);
-        let mut out = vec![0.0f32; b * oh * ow];
-        out.par_chunks_mut(oh * ow)
-            .enumerate()
-            .map_init(Vec::new, |u: &mut Vec<f32>, (t, o)| {
-                u.resize(rows * cw, 0.0);
-                width_unfold(&fm[t * c * hh * ww..(t + 1) * c * hh * ww], c, hh, ww, w, u);
-                let k = kernel_matrix(&fk[t * c * h * w..(t + 1) * c * h * w], c, h, w);
-                let mut sm = Array2::<f32>::zeros((rows, h));
-                general_mat_mul(
-                    1.0,
-                    &mat(u, rows, cw, cw)?,
-                    &mat(&k, cw, h, h)?,
-                    0.0,
-                    &mut sm,
-                );
-                let sv = sm.as_slice().unwrap_or(&[]);
-                for y in 0..oh {
-                    let dst = &mut o[y * ow..(y + 1) * ow];
-                    for i in 0..h {
-                        for (x, d) in dst.iter_mut().enumerate() {
-                            *d += sv[((y + i) * ow + x) * h + i];
+        let d = XDims::new(b, c, hh, ww, h, w);
+        let (oh, ow, cw) = (d.oh, d.ow, d.cw());
+        let tasks: Vec<(usize, usize)> = (0..b)
+            .flat_map(|t| (0..hh).step_by(d.block).map(move |r0| (t, r0)))
+            .collect();
+        // Each task adds its rows' contributions into its own partial map.
+        let partials: Vec<Result<(usize, Vec<f32>)>> = tasks
+            .par_iter()
+            .map_init(
+                || (Vec::new(), Array2::<f32>::zeros((h, ow))),
+                |(tb, st), &(t, r0)| {
+                    let rows = r0..r0 + d.block;
+                    d.transpose_rows(
+                        &fm[t * c * hh * ww..(t + 1) * c * hh * ww],
+                        rows.clone(),
+                        tb,
+                    );
+                    let k = d.kernel_matrix(&fk[t * c * h * w..(t + 1) * c * h * w]);
+                    let mut part = vec![0.0f32; oh * ow];
+                    for r in rows {
+                        // Only kernel rows i with 0 ≤ r − i < oh reach the output.
+                        let (i0, i1) = d.kernel_rows(r);
+                        let km = mat(&k[i0 * cw..i1 * cw], i1 - i0, cw, cw)?;
+                        let u = d.unfold(&tb[(r - r0) * ww * c..(r - r0 + 1) * ww * c])?;
+                        let mut sm = st.slice_mut(ndarray::s![..i1 - i0, ..]);
+                        general_mat_mul(1.0, &km, &u.reversed_axes(), 0.0, &mut sm);
+                        for (k, i) in (i0..i1).enumerate() {
+                            let y = r - i;
+                            let dst = &mut part[y * ow..(y + 1) * ow];
+                            for (o, v) in dst.iter_mut().zip(sm.row(k)) {
+                                *o += v;
+                            }
                         }
                     }
-                }
-                Ok(())
-            })
-            .collect::<Result<()>>()?;
+                    Ok((t, part))
+                },
+            )
+            .collect();
+        let mut out = vec![0.0f32; b * oh * ow];
+        for p in partials {
+            let (t, part) = p?;
+            for (o, v) in out[t * oh * ow..(t + 1) * oh * ow].iter_mut().zip(&part) {
+                *o += v;
+            }
+        }
         Ok((CpuStorage::F32(out), Shape::from((b, 1, oh, ow))))
     }
 
@@ -446,83 +568,95 @@ impl CustomOp2 for XCorr {
         dout: &Tensor,
     ) -> Result<(Option<Tensor>, Option<Tensor>)> {
         let (b, c, hh, ww, h, w) = xcorr_dims(fm.shape(), fk.shape())?;
-        let (oh, ow) = (hh - h + 1, ww - w + 1);
-        let (rows, cw) = (hh * ow, c * w);
-        let mut dfm = vec![0.0f32; b * c * hh * ww];
+        let d = XDims::new(b, c, hh, ww, h, w);
+        let (oh, ow, cw) = (d.oh, d.ow, d.cw());
+        // The gradient of T (B, H, W, C); tasks own disjoint blocks of its rows.
+        let mut dt = vec![0.0f32; b * hh * ww * c];
         let dks = with_f32(fm, |m| {
             with_f32(fk, |kv| {
                 with_f32(dout, |g| {
-                    dfm.par_chunks_mut(c * hh * ww)
+                    dt.par_chunks_mut(d.block * ww * c)
                         .enumerate()
                         .map_init(
-                            || (Vec::new(), Vec::new()),
-                            |(u, ds): &mut (Vec<f32>, Vec<f32>), (t, dm)| {
-                                u.resize(rows * cw, 0.0);
-                                width_unfold(
+                            || {
+                                (
+                                    Vec::new(),
+                                    Array2::<f32>::zeros((h, ow)),
+                                    Array2::<f32>::zeros((ow, cw)),
+                                )
+                            },
+                            |(tb, ds, du), (task, dtb)| {
+                                let t = task * d.block / hh;
+                                let r0 = task * d.block % hh;
+                                let rows = r0..r0 + d.block;
+                                d.transpose_rows(
                                     &m[t * c * hh * ww..(t + 1) * c * hh * ww],
-                                    c,
-                                    hh,
-                                    ww,
-                                    w,
-                                    u,
+                                    rows.clone(),
+                                    tb,
                                 );
-                                let k =
-                                    kernel_matrix(&kv[t * c * h * w..(t + 1) * c * h * w], c, h, w);
-                                // dS[(r, x), i] = dout[r − i, x]
-                                ds.clear();
-                                ds.resize(rows * h, 0.0);
+                                let k = d.kernel_matrix(&kv[t * c * h * w..(t + 1) * c * h * w]);
                                 let gt = &g[t * oh * ow..(t + 1) * oh * ow];
-                                for y in 0..oh {
-                                    for i in 0..h {
-                                        let r = y + i;
-                                        for x in 0..ow {
-                                            ds[(r * ow + x) * h + i] = gt[y * ow + x];
+                                let mut dk = Array2::<f32>::zeros((h, cw));
+                                for r in rows {
+                                    // dS_r[i, x] = dout[r − i, x], for the kernel
+                                    // rows that reach the output.
+                                    let (i0, i1) = d.kernel_rows(r);
+                                    for i in i0..i1 {
+                                        let y = r - i;
+                                        ds.row_mut(i - i0)
+                                            .as_slice_mut()
+                                            .unwrap_or(&mut [])
+                                            .copy_from_slice(&gt[y * ow..(y + 1) * ow]);
+                                    }
+                                    let dsm = ds.slice(ndarray::s![..i1 - i0, ..]);
+                                    let span = (r - r0) * ww * c..(r - r0 + 1) * ww * c;
+                                    let u = d.unfold(&tb[span.clone()])?;
+                                    let mut dkr = dk.slice_mut(ndarray::s![i0..i1, ..]);
+                                    general_mat_mul(1.0, &dsm, &u, 1.0, &mut dkr);
+                                    let km = mat(&k[i0 * cw..i1 * cw], i1 - i0, cw, cw)?;
+                                    general_mat_mul(1.0, &dsm.t(), &km, 0.0, du);
+                                    // dT[r, x + j, c] += dU_r[x, (j, c)]
+                                    let dtr = &mut dtb[span];
+                                    let duv = du.as_slice().unwrap_or(&[]);
+                                    for x in 0..ow {
+                                        let dst = &mut dtr[x * c..x * c + cw];
+                                        for (o, v) in dst.iter_mut().zip(&duv[x * cw..(x + 1) * cw])
+                                        {
+                                            *o += v;
                                         }
                                     }
                                 }
-                                let dsm = mat(ds, rows, h, h)?;
-                                let um = mat(u, rows, cw, cw)?;
-                                // dK = Uᵀ · dS, then dfk[c, i, j] = dK[(c, j), i].
-                                let mut dkm = Array2::<f32>::zeros((cw, h));
-                                general_mat_mul(1.0, &um.reversed_axes(), &dsm, 0.0, &mut dkm);
-                                let dkv = dkm.as_slice().unwrap_or(&[]);
-                                let mut dk = vec![0.0f32; c * h * w];
-                                for ci in 0..c {
-                                    for i in 0..h {
-                                        for j in 0..w {
-                                            dk[(ci * h + i) * w + j] = dkv[(ci * w + j) * h + i];
-                                        }
-                                    }
-                                }
-                                // dU = dS · Kᵀ, folded back: dfm[c, r, x + j] += dU[(r, x), (c, j)].
-                                let mut du = Array2::<f32>::zeros((rows, cw));
-                                general_mat_mul(
-                                    1.0,
-                                    &dsm,
-                                    &mat(&k, cw, h, h)?.reversed_axes(),
-                                    0.0,
-                                    &mut du,
-                                );
-                                let duv = du.as_slice().unwrap_or(&[]);
-                                for r in 0..hh {
-                                    for ci in 0..c {
-                                        let dst = &mut dm[(ci * hh + r) * ww..][..ww];
-                                        for x in 0..ow {
-                                            let src = &duv[(r * ow + x) * cw + ci * w..][..w];
-                                            for (d, s) in dst[x..x + w].iter_mut().zip(src) {
-                                                *d += s;
-                                            }
-                                        }
-                                    }
-                                }
-                                Ok(dk)
+                                Ok((t, dk))
                             },
                         )
-                        .collect::<Result<Vec<Vec<f32>>>>()
+                        .collect::<Result<Vec<(usize, Array2<f32>)>>>()
                 })
             })
         })?;
-        let dk: Vec<f32> = dks.into_iter().flatten().collect();
+        // dfk[c, i, j] = Σ over the sample's tasks of dK[i, (j, c)].
+        let mut dk = vec![0.0f32; b * c * h * w];
+        for (t, part) in dks {
+            let pv = part.as_slice().unwrap_or(&[]);
+            let dst = &mut dk[t * c * h * w..(t + 1) * c * h * w];
+            for ci in 0..c {
+                for i in 0..h {
+                    for j in 0..w {
+                        dst[(ci * h + i) * w + j] += pv[i * cw + j * c + ci];
+                    }
+                }
+            }
+        }
+        // dfm[c, r, x] = dT[r, x, c], one task per (sample, channel).
+        let mut dfm = vec![0.0f32; b * c * hh * ww];
+        dfm.par_chunks_mut(hh * ww)
+            .enumerate()
+            .for_each(|(tc, plane)| {
+                let (t, ci) = (tc / c, tc % c);
+                let src = &dt[t * hh * ww * c..(t + 1) * hh * ww * c];
+                for (p, v) in plane.iter_mut().enumerate() {
+                    *v = src[p * c + ci];
+                }
+            });
         let dev = fm.device();
         Ok((
             Some(Tensor::from_vec(dfm, (b, c, hh, ww), dev)?),
