@@ -100,7 +100,14 @@ fn conv2d_same_equals_candles_conv2d_with_gradients() {
 
 #[test]
 fn transposed_convolution_equals_candles_with_gradients() {
-    for (b, cin, cout, h, w) in [(2, 4, 3, 5, 6), (1, 32, 16, 8, 8), (3, 256, 128, 4, 4)] {
+    for (b, cin, cout, h, w) in [
+        (2, 4, 3, 5, 6),
+        (1, 32, 16, 8, 8),
+        (3, 256, 128, 4, 4),
+        // The thesis U-Net's top level at B = 1 (split by channels) and B = 2.
+        (1, 32, 16, 64, 64),
+        (2, 32, 16, 64, 64),
+    ] {
         let v = vars(
             &[
                 &[b, cin, h, w],
@@ -111,25 +118,31 @@ fn transposed_convolution_equals_candles_with_gradients() {
             3,
         );
         let (x, wt, bias, r) = (&v[0], &v[1], &v[2], v[3].as_tensor());
-        let fast = conv_transpose2x2(x.as_tensor(), wt.as_tensor(), bias.as_tensor()).unwrap();
-        let reference = x
-            .as_tensor()
-            .conv_transpose2d(wt.as_tensor(), 0, 0, 2, 1)
-            .unwrap()
-            .broadcast_add(&bias.as_tensor().reshape((1, cout, 1, 1)).unwrap())
-            .unwrap();
-        assert_eq!(fast.dims(), reference.dims());
-        assert!(rel(&fast, &reference) < 1e-5);
-        let gf = (fast * r).unwrap().sum_all().unwrap().backward().unwrap();
-        let gr = (reference * r)
-            .unwrap()
-            .sum_all()
-            .unwrap()
-            .backward()
-            .unwrap();
-        for (name, var) in [("x", x), ("w", wt), ("bias", bias)] {
-            let e = rel(gf.get(var).unwrap(), gr.get(var).unwrap());
-            assert!(e < 1e-4, "d{name}: relative error {e}");
+        for relu in [false, true] {
+            let fast =
+                conv_transpose2x2(x.as_tensor(), wt.as_tensor(), bias.as_tensor(), relu).unwrap();
+            let mut reference = x
+                .as_tensor()
+                .conv_transpose2d(wt.as_tensor(), 0, 0, 2, 1)
+                .unwrap()
+                .broadcast_add(&bias.as_tensor().reshape((1, cout, 1, 1)).unwrap())
+                .unwrap();
+            if relu {
+                reference = reference.relu().unwrap();
+            }
+            assert_eq!(fast.dims(), reference.dims());
+            assert!(rel(&fast, &reference) < 1e-5);
+            let gf = (fast * r).unwrap().sum_all().unwrap().backward().unwrap();
+            let gr = (reference * r)
+                .unwrap()
+                .sum_all()
+                .unwrap()
+                .backward()
+                .unwrap();
+            for (name, var) in [("x", x), ("w", wt), ("bias", bias)] {
+                let e = rel(gf.get(var).unwrap(), gr.get(var).unwrap());
+                assert!(e < 1e-4, "d{name} (relu {relu}): relative error {e}");
+            }
         }
     }
 }

@@ -278,12 +278,14 @@ impl Up {
 
     fn forward(&self, x: &Tensor, skip: &Tensor) -> candle_core::Result<Tensor> {
         let u = match self.block.c1.kernels {
-            Kernels::Fast => super::kernels::conv_transpose2x2(x, &self.t_weight, &self.t_bias)?,
+            Kernels::Fast => {
+                super::kernels::conv_transpose2x2(x, &self.t_weight, &self.t_bias, true)?
+            }
             Kernels::Candle => x
                 .conv_transpose2d(&self.t_weight, 0, 0, 2, 1)?
-                .broadcast_add(&self.t_bias.reshape((1, (), 1, 1))?)?,
-        }
-        .relu()?;
+                .broadcast_add(&self.t_bias.reshape((1, (), 1, 1))?)?
+                .relu()?,
+        };
         self.block.forward(&Tensor::cat(&[skip, &u], 1)?)
     }
 }
