@@ -6,8 +6,9 @@
 //!   output channels), each an im2col into a cache-sized scratch buffer and
 //!   one matrix product written straight into the output with the bias and
 //!   ReLU; small images are split by channels so that a single observation
-//!   (B = 1) keeps every core busy. Backward, per sample: the kernel gradient
-//!   as dY · colsᵀ and the input gradient as col2im(Wᵀ · dY). candle's own
+//!   (B = 1) keeps every core busy. Backward, per sample and 16-row block:
+//!   the kernel gradient as dY · colsᵀ and the input gradient as
+//!   col2im(Wᵀ · dY), with the block's buffers in cache. candle's own
 //!   conv2d forward reaches about 5 GFLOP/s on these shapes, and its input
 //!   gradient goes through a naive transposed convolution.
 //! - [`conv_transpose2x2`]: the 2×2 stride-2 transposed convolution as one
@@ -91,20 +92,32 @@ fn im2col(
     }
 }
 
-/// col2im of one sample: adds cols (C·k·k, H·W) back into `x` (C, H, W).
-fn col2im(cols: &[f32], c: usize, h: usize, w: usize, k: usize, p: usize, x: &mut [f32]) {
+/// col2im of output rows `rows` of one sample: adds cols
+/// (C·k·k, rows.len()·W) back into `x` (C, H, W) (the inverse of [`im2col`]).
+#[allow(clippy::too_many_arguments)]
+fn col2im(
+    cols: &[f32],
+    c: usize,
+    h: usize,
+    w: usize,
+    k: usize,
+    p: usize,
+    rows: std::ops::Range<usize>,
+    x: &mut [f32],
+) {
     let hw = h * w;
+    let n = rows.len() * w;
     for ci in 0..c {
         let plane = &mut x[ci * hw..(ci + 1) * hw];
         for ky in 0..k {
             for kx in 0..k {
-                let row = &cols[((ci * k + ky) * k + kx) * hw..][..hw];
-                for y in 0..h {
+                let row = &cols[((ci * k + ky) * k + kx) * n..][..n];
+                for (r, y) in rows.clone().enumerate() {
                     let sy = y as isize + ky as isize - p as isize;
                     if sy < 0 || sy >= h as isize {
                         continue;
                     }
-                    let src = &row[y * w..(y + 1) * w];
+                    let src = &row[r * w..(r + 1) * w];
                     let dst = &mut plane[sy as usize * w..(sy as usize + 1) * w];
                     let shift = kx as isize - p as isize;
                     let (lo, hi) = (
@@ -301,32 +314,32 @@ impl CustomOp3 for ConvSame {
                                     }
                                     let db: Vec<f32> =
                                         g.chunks_exact(hw).map(|r| r.iter().sum()).collect();
-                                    let cols = grown(cols, kk * hw);
-                                    let dcols = grown(dcols, kk * hw);
-                                    im2col(
-                                        &xv[i * c * hw..(i + 1) * c * hw],
-                                        c,
-                                        h,
-                                        wd,
-                                        k,
-                                        p,
-                                        0..h,
-                                        cols,
-                                    );
-                                    let gi = mat(g, cout, hw, hw)?;
+                                    // Blocks of output rows, so that the unfolded
+                                    // input and its gradient stay in cache.
+                                    let xi = &xv[i * c * hw..(i + 1) * c * hw];
                                     let mut dw = Array2::<f32>::zeros((cout, kk));
-                                    general_mat_mul(
-                                        1.0,
-                                        &gi,
-                                        &mat(cols, kk, hw, hw)?.reversed_axes(),
-                                        0.0,
-                                        &mut dw,
-                                    );
-                                    let mut dc =
-                                        ArrayViewMut2::from_shape((kk, hw), &mut dcols[..])
-                                            .map_err(|e| candle_core::Error::Msg(e.to_string()))?;
-                                    general_mat_mul(1.0, &wtm, &gi, 0.0, &mut dc);
-                                    col2im(dcols, c, h, wd, k, p, dxi);
+                                    for y0 in (0..h).step_by(ROWS_PER_TASK) {
+                                        let y1 = (y0 + ROWS_PER_TASK).min(h);
+                                        let n = (y1 - y0) * wd;
+                                        let cols = grown(cols, kk * n);
+                                        im2col(xi, c, h, wd, k, p, y0..y1, cols);
+                                        let gb = mat(&g[y0 * wd..], cout, n, hw)?;
+                                        general_mat_mul(
+                                            1.0,
+                                            &gb,
+                                            &mat(cols, kk, n, n)?.reversed_axes(),
+                                            1.0,
+                                            &mut dw,
+                                        );
+                                        let dcols = grown(dcols, kk * n);
+                                        let mut dc =
+                                            ArrayViewMut2::from_shape((kk, n), &mut dcols[..])
+                                                .map_err(|e| {
+                                                    candle_core::Error::Msg(e.to_string())
+                                                })?;
+                                        general_mat_mul(1.0, &wtm, &gb, 0.0, &mut dc);
+                                        col2im(dcols, c, h, wd, k, p, y0..y1, dxi);
+                                    }
                                     Ok((dw, db))
                                 })
                             })
