@@ -160,6 +160,12 @@ typedef struct drystack_drop_result {
 extern "C" {
 #endif // __cplusplus
 
+// Makes the allocator keep freed memory for reuse (glibc: `mmap` threshold
+// 32 MiB, no trimming). Process-wide; call once at the start of a program
+// that trains or evaluates the Q-network. Returns 1 when the settings were
+// applied, 0 where the C library has no such settings (not glibc).
+int32_t drystack_retain_freed_memory(void);
+
 // Writes the thesis's evaluation setting into `*out`.
 //
 // # Safety

@@ -12,12 +12,14 @@
 #![allow(unsafe_code)]
 #![allow(non_camel_case_types)]
 
+mod alloc;
 mod env;
 mod guard;
 mod physics;
 mod policy;
 mod rock;
 
+pub use alloc::{drystack_retain_freed_memory, retain_freed_memory};
 pub use env::{
     drystack_env, drystack_env_config, drystack_env_config_default, drystack_env_dims,
     drystack_env_free, drystack_env_maps, drystack_env_new, drystack_env_reset, drystack_env_step,

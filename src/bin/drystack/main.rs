@@ -180,6 +180,9 @@ fn run_demo() -> Result<(), String> {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    // The Q-network's large buffers are reused rather than mapped afresh
+    // (see drystack::capi::retain_freed_memory).
+    drystack::capi::retain_freed_memory();
     let result = match cli.command {
         Command::Drop(a) => run_drop(a),
         Command::Demo => run_demo(),

@@ -1,0 +1,52 @@
+//! Keeping freed memory in the process, for training.
+//!
+//! A DQN update allocates and frees tens of tensors of 10 to 40 MB. glibc
+//! returns blocks of that size to the kernel on `free` (they are `mmap`ed),
+//! so every update maps them afresh and page-faults on first touch: about a
+//! fifth of a thesis-size update's time, measured with `perf`. Raising the
+//! `mmap` threshold to its maximum and switching off trimming makes `free`
+//! keep the memory for the next allocation (thesis-size update on this
+//! project's 2-core machine: 4.6 s → 4.0 s). The cost is that the process
+//! keeps its peak heap.
+
+/// Makes the allocator keep freed memory for reuse (glibc: `mmap` threshold
+/// 32 MiB, no trimming). Process-wide; call once at the start of a program
+/// that trains or evaluates the Q-network. Returns 1 when the settings were
+/// applied, 0 where the C library has no such settings (not glibc).
+#[no_mangle]
+pub extern "C" fn drystack_retain_freed_memory() -> i32 {
+    i32::from(retain_freed_memory())
+}
+
+/// [`drystack_retain_freed_memory`] for Rust programs: true when applied.
+pub fn retain_freed_memory() -> bool {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    {
+        // glibc's largest mmap threshold (DEFAULT_MMAP_THRESHOLD_MAX on 64-bit).
+        const MAX_MMAP_THRESHOLD: libc::c_int = 32 * 1024 * 1024;
+        // SAFETY: mallopt only changes allocator parameters; both values are
+        // within the ranges glibc documents, and it may be called at any time
+        // from any thread (it takes the arena locks itself).
+        let ok = unsafe {
+            libc::mallopt(libc::M_MMAP_THRESHOLD, MAX_MMAP_THRESHOLD) == 1
+                && libc::mallopt(libc::M_TRIM_THRESHOLD, libc::c_int::MAX) == 1
+        };
+        ok
+    }
+    #[cfg(not(all(target_os = "linux", target_env = "gnu")))]
+    {
+        false
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn the_allocator_settings_apply_on_glibc() {
+        let applied = super::drystack_retain_freed_memory();
+        assert_eq!(
+            applied == 1,
+            cfg!(all(target_os = "linux", target_env = "gnu"))
+        );
+    }
+}
