@@ -27,11 +27,10 @@ pub fn retain_freed_memory() -> bool {
         // SAFETY: mallopt only changes allocator parameters; both values are
         // within the ranges glibc documents, and it may be called at any time
         // from any thread (it takes the arena locks itself).
-        let ok = unsafe {
+        unsafe {
             libc::mallopt(libc::M_MMAP_THRESHOLD, MAX_MMAP_THRESHOLD) == 1
                 && libc::mallopt(libc::M_TRIM_THRESHOLD, libc::c_int::MAX) == 1
-        };
-        ok
+        }
     }
     #[cfg(not(all(target_os = "linux", target_env = "gnu")))]
     {
