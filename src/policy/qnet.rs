@@ -468,6 +468,18 @@ impl QNet {
     /// Q, the advantage map and the value for `m` (B, 2, H, H: overhead and
     /// goal, m) and `n` (B, 1, h, h: object map, m).
     pub fn forward_parts(&self, m: &Tensor, n: &Tensor) -> candle_core::Result<QOutput> {
+        // On a rayon worker, the kernels' many small parallel loops are
+        // work-stealing hand-offs; from any other thread each would wake the
+        // pool and put the caller to sleep (a tenth of a B = 1 forward at
+        // 64/16, measured). A whole update gains nothing from this (its
+        // candle ops then compete with idle workers), so only the forward does it.
+        if rayon::current_thread_index().is_none() {
+            return rayon::scope(|_| self.forward_parts_here(m, n));
+        }
+        self.forward_parts_here(m, n)
+    }
+
+    fn forward_parts_here(&self, m: &Tensor, n: &Tensor) -> candle_core::Result<QOutput> {
         let (fm, bottom) = self.left.forward(m)?;
         let (fk, _) = self.right.forward(n)?;
         let fast = match self.post_out.kernels {
