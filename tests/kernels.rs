@@ -51,6 +51,7 @@ fn vars(shapes: &[&[usize]], seed: u64) -> Vec<Var> {
 
 #[test]
 fn conv2d_same_equals_candles_conv2d_with_gradients() {
+    let mut worst = 0.0f32;
     // (B, Cin, Cout, H, W, k): the network's 3×3 and 1×1 shapes, small and odd.
     for (b, cin, cout, h, w, k) in [
         (2, 3, 5, 9, 7, 3),
@@ -92,14 +93,17 @@ fn conv2d_same_equals_candles_conv2d_with_gradients() {
                 .unwrap();
             for (name, var) in [("x", x), ("w", wt), ("bias", bias)] {
                 let e = rel(gf.get(var).unwrap(), gr.get(var).unwrap());
+                worst = worst.max(e);
                 assert!(e < 1e-4, "d{name} {case:?}: relative error {e}");
             }
         }
     }
+    eprintln!("conv2d_same vs candle: worst gradient relative error {worst:.1e}");
 }
 
 #[test]
 fn transposed_convolution_equals_candles_with_gradients() {
+    let mut worst = 0.0f32;
     for (b, cin, cout, h, w) in [
         (2, 4, 3, 5, 6),
         (1, 32, 16, 8, 8),
@@ -141,10 +145,12 @@ fn transposed_convolution_equals_candles_with_gradients() {
                 .unwrap();
             for (name, var) in [("x", x), ("w", wt), ("bias", bias)] {
                 let e = rel(gf.get(var).unwrap(), gr.get(var).unwrap());
+                worst = worst.max(e);
                 assert!(e < 1e-4, "d{name} (relu {relu}): relative error {e}");
             }
         }
     }
+    eprintln!("conv_transpose2x2 vs candle: worst gradient relative error {worst:.1e}");
 }
 
 #[test]
@@ -165,19 +171,25 @@ fn the_network_with_fast_kernels_equals_the_pure_candle_network() {
     let gr = qr.sum_all().unwrap().backward().unwrap();
     let data = model.varmap.data().lock().unwrap();
     let mut checked = 0;
+    let mut worst = 0.0f32;
     for (name, var) in data.iter() {
         if name == "post.out.bias" {
             continue; // its true gradient is 0 (A − mean(A))
         }
         let e = rel(gf.get(var).unwrap(), gr.get(var).unwrap());
+        worst = worst.max(e);
         assert!(e < 1e-4, "{name}: relative error {e}");
         checked += 1;
     }
+    eprintln!(
+        "whole network, fast kernels vs candle ops: {checked} parameter gradients, worst relative error {worst:.1e}"
+    );
     assert!(checked > 40, "{checked}");
 }
 
 #[test]
 fn cross_correlation_kernel_equals_the_unfold_version_with_gradients() {
+    let mut worst = 0.0f32;
     use drystack::policy::kernels::cross_correlate_cpu;
     use drystack::policy::qnet::cross_correlate;
     for (b, c, hh, ww, h, w) in [
@@ -213,6 +225,7 @@ fn cross_correlation_kernel_equals_the_unfold_version_with_gradients() {
             .unwrap();
         for (name, var) in [("fm", fm), ("fk", fk)] {
             let e = rel(gf.get(var).unwrap(), gr.get(var).unwrap());
+            worst = worst.max(e);
             assert!(
                 e < 1e-4,
                 "d{name} {:?}: relative error {e}",
@@ -220,6 +233,7 @@ fn cross_correlation_kernel_equals_the_unfold_version_with_gradients() {
             );
         }
     }
+    eprintln!("cross-correlation vs the unfold version: worst gradient relative error {worst:.1e}");
     // Other dtypes are left to the candle-op version.
     let f64m = Tensor::zeros((1, 1, 4, 4), candle_core::DType::F64, &Device::Cpu).unwrap();
     let f64k = Tensor::zeros((1, 1, 2, 2), candle_core::DType::F64, &Device::Cpu).unwrap();

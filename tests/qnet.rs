@@ -324,6 +324,7 @@ fn network_gradients_match_finite_differences_in_double_precision() {
     let mut names: Vec<&String> = vars.keys().collect();
     names.sort();
     let mut checked = 0;
+    let mut worst = 0.0f64;
     for name in names {
         if name == "post.out.bias" {
             continue; // A − mean(A) cancels it: its true gradient is 0
@@ -345,8 +346,12 @@ fn network_gradients_match_finite_differences_in_double_precision() {
         let fd = (at(eps) - at(-eps)) / (2.0 * eps);
         let rel = (fd - g[idx]).abs() / fd.abs().max(g[idx].abs()).max(1e-3);
         assert!(rel < 1e-4, "{name}[{idx}]: autograd {} vs fd {fd}", g[idx]);
+        worst = worst.max(rel);
         checked += 1;
     }
+    eprintln!(
+        "{checked} parameter gradients vs central differences: worst relative error {worst:.1e}"
+    );
     assert!(checked > 30, "{checked} parameter tensors checked");
 }
 
