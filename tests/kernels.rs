@@ -239,3 +239,136 @@ fn cross_correlation_kernel_equals_the_unfold_version_with_gradients() {
     let f64k = Tensor::zeros((1, 1, 2, 2), candle_core::DType::F64, &Device::Cpu).unwrap();
     assert!(cross_correlate_cpu(&f64m, &f64k).unwrap().is_none());
 }
+
+/// Every layer shape of the thesis-size network (128/32 maps, 16 filters,
+/// 5 and 3 levels) at B = 1, where the kernels split work by rows and
+/// channels: forward and gradients equal candle's ops.
+#[test]
+fn every_layer_shape_of_the_thesis_network_matches_candle() {
+    use drystack::policy::kernels::cross_correlate_cpu;
+    use drystack::policy::qnet::{cross_correlate, QNetConfig};
+    let cfg = QNetConfig::default();
+    let f = cfg.filters;
+    // (Cin, Cout, side, k) of the stride-1 convolutions; (Cin, Cout, input side) of the
+    // transposed ones.
+    let mut convs: Vec<(usize, usize, usize, usize)> = Vec::new();
+    let mut ups: Vec<(usize, usize, usize)> = Vec::new();
+    for (cin, levels, side) in [
+        (2, cfg.left_levels, cfg.overhead),
+        (1, cfg.right_levels, cfg.object),
+    ] {
+        let mut ch = cin;
+        for l in 0..levels {
+            let (c, s) = (f << l, side >> l);
+            convs.push((ch, c, s, 3));
+            convs.push((c, c, s, 3));
+            ch = c;
+        }
+        for l in 0..levels - 1 {
+            let (c, s) = (f << l, side >> l);
+            ups.push((f << (l + 1), c, s / 2));
+            convs.push((2 * c, c, s, 3));
+            convs.push((c, c, s, 3));
+        }
+        convs.push((f, cfg.correlation_channels, side, 1));
+    }
+    let s = cfg.action_side();
+    convs.push((1, cfg.post_filters, s, 3));
+    convs.push((cfg.post_filters, cfg.post_filters, s, 3));
+    convs.push((cfg.post_filters, 1, s, 1));
+    convs.sort();
+    convs.dedup();
+    let grads = |fast: Tensor, reference: Tensor, r: &Tensor, vars: &[(&str, &Var)]| {
+        assert_eq!(fast.dims(), reference.dims());
+        let e = rel(&fast, &reference);
+        assert!(e < 1e-5, "forward: relative error {e}");
+        let gf = (fast * r).unwrap().sum_all().unwrap().backward().unwrap();
+        let gr = (reference * r)
+            .unwrap()
+            .sum_all()
+            .unwrap()
+            .backward()
+            .unwrap();
+        vars.iter()
+            .map(|(name, v)| {
+                let e = rel(gf.get(v).unwrap(), gr.get(v).unwrap());
+                assert!(e < 1e-4, "d{name}: relative error {e}");
+                e
+            })
+            .fold(0.0f32, f32::max)
+    };
+    let mut worst = 0.0f32;
+    for &(cin, cout, side, k) in &convs {
+        let v = vars(
+            &[
+                &[1, cin, side, side],
+                &[cout, cin, k, k],
+                &[cout],
+                &[1, cout, side, side],
+            ],
+            (cin * 131 + cout * 7 + side) as u64,
+        );
+        let fast = conv2d_same(v[0].as_tensor(), v[1].as_tensor(), v[2].as_tensor(), true).unwrap();
+        let reference = v[0]
+            .as_tensor()
+            .conv2d(v[1].as_tensor(), k / 2, 1, 1, 1)
+            .unwrap()
+            .broadcast_add(&v[2].as_tensor().reshape((1, cout, 1, 1)).unwrap())
+            .unwrap()
+            .relu()
+            .unwrap();
+        let e = grads(
+            fast,
+            reference,
+            v[3].as_tensor(),
+            &[("x", &v[0]), ("w", &v[1]), ("b", &v[2])],
+        );
+        worst = worst.max(e);
+    }
+    for &(cin, cout, side) in &ups {
+        let v = vars(
+            &[
+                &[1, cin, side, side],
+                &[cin, cout, 2, 2],
+                &[cout],
+                &[1, cout, 2 * side, 2 * side],
+            ],
+            (cin * 17 + side) as u64,
+        );
+        let fast =
+            conv_transpose2x2(v[0].as_tensor(), v[1].as_tensor(), v[2].as_tensor(), true).unwrap();
+        let reference = v[0]
+            .as_tensor()
+            .conv_transpose2d(v[1].as_tensor(), 0, 0, 2, 1)
+            .unwrap()
+            .broadcast_add(&v[2].as_tensor().reshape((1, cout, 1, 1)).unwrap())
+            .unwrap()
+            .relu()
+            .unwrap();
+        let e = grads(
+            fast,
+            reference,
+            v[3].as_tensor(),
+            &[("x", &v[0]), ("w", &v[1]), ("b", &v[2])],
+        );
+        worst = worst.max(e);
+    }
+    let (c, hh, h) = (cfg.correlation_channels, cfg.overhead, cfg.object);
+    let v = vars(&[&[1, c, hh, hh], &[1, c, h, h], &[1, 1, s, s]], 99);
+    let fast = cross_correlate_cpu(v[0].as_tensor(), v[1].as_tensor())
+        .unwrap()
+        .unwrap();
+    let reference = cross_correlate(v[0].as_tensor(), v[1].as_tensor()).unwrap();
+    worst = worst.max(grads(
+        fast,
+        reference,
+        v[2].as_tensor(),
+        &[("fm", &v[0]), ("fk", &v[1])],
+    ));
+    eprintln!(
+        "thesis network, B = 1: {} convolution, {} transposed and 1 correlation shapes, worst gradient relative error {worst:.1e}",
+        convs.len(),
+        ups.len()
+    );
+    assert!(convs.len() >= 20 && ups.len() == 6);
+}
