@@ -456,7 +456,17 @@ fn env(json: bool) -> Result<(), String> {
     let t22 = throughput(2, 4)?;
     // The same four episodes on one thread: the speed-up on identical work.
     let t14 = throughput(1, 4)?;
-    let speedup = t22 / t14;
+    // The second core of a shared machine comes and goes: pair each 2-thread
+    // run with a 1-thread run of the same work, three times, and take the
+    // median ratio.
+    let mut ratios = vec![t22 / t14];
+    for _ in 0..2 {
+        let one = throughput(1, 4)?;
+        ratios.push(throughput(2, 4)? / one);
+    }
+    let mut sorted_ratios = ratios.clone();
+    sorted_ratios.sort_by(f64::total_cmp);
+    let speedup = sorted_ratios[1];
     let free1 = independent(1, 8)?;
     let free2 = independent(2, 8)?;
 
@@ -514,7 +524,10 @@ fn env(json: bool) -> Result<(), String> {
         "VecStackEnv speed-up, 2 cores over 1", speedup
     );
     println!(
-        "  (the same 4 episodes on 2 threads and on 1; {} cores here)",
+        "  (the same 4 episodes on 2 threads and on 1, median of 3 pairs: {:.2} / {:.2} / {:.2}; {} cores here)",
+        ratios[0],
+        ratios[1],
+        ratios[2],
         std::thread::available_parallelism().map_or(0, |n| n.get())
     );
     println!(
@@ -538,6 +551,7 @@ fn env(json: bool) -> Result<(), String> {
                 "vec_throughput_1core": [t11, t12, t14],
                 "vec_throughput_2core": [t21, t22],
                 "vec_speedup": speedup,
+                "vec_speedup_pairs": ratios,
                 "vec_run_episodes_speedup": free2 / free1,
             })
         );
