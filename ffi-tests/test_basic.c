@@ -21,6 +21,13 @@ static void test_version(void) {
              DRYSTACK_VERSION_PATCH);
     CHECK(strcmp(drystack_version(), expected) == 0);
     CHECK(drystack_abi_version() == DRYSTACK_ABI_VERSION);
+#if defined(__GLIBC__)
+    /* glibc has the allocator settings; calling twice is harmless. */
+    CHECK(drystack_retain_freed_memory() == 1);
+    CHECK(drystack_retain_freed_memory() == 1);
+#else
+    CHECK(drystack_retain_freed_memory() == 0);
+#endif
 }
 
 static void test_status_strings(void) {
