@@ -746,6 +746,10 @@ fn qnet(
         ceiling
     );
     println!("update ≈ {update_gflop:.0} GFLOP (5 forward passes' worth, from the layer sizes)");
+    println!(
+        "\"of ceiling\" is against this sgemm (the gemm crate candle uses); BLAS libraries with \
+         AVX-512 kernels, e.g. numpy's OpenBLAS, reach more: measure one beside it for the machine's ceiling"
+    );
     if json {
         println!(
             "{}",
