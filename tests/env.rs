@@ -195,15 +195,18 @@ fn recorded_sequences_replay_through_the_environment() {
     }
 }
 
+fn pool(threads: usize) -> rayon::ThreadPool {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap()
+}
+
 #[test]
 fn vectorised_environments_are_deterministic_whatever_the_thread_count() {
     use drystack::env::VecStackEnv;
     let run = |threads: usize| {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap();
-        pool.install(|| {
+        pool(threads).install(|| {
             let mut v = VecStackEnv::new(small_config(RockSet::standard().test(), 3), 3).unwrap();
             v.reset(100).unwrap();
             let mut rewards = Vec::new();
@@ -225,11 +228,7 @@ fn vectorised_environments_are_deterministic_whatever_the_thread_count() {
     assert_eq!(lockstep, run(2));
     // Free-running episodes with the same actions give the same rewards, on any thread count.
     let free = |threads: usize| {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap();
-        pool.install(|| {
+        pool(threads).install(|| {
             let mut v = VecStackEnv::new(small_config(RockSet::standard().test(), 3), 3).unwrap();
             let runs = v
                 .run_episodes(100, |k, t, _| {

@@ -49,6 +49,59 @@ fn vars(shapes: &[&[usize]], seed: u64) -> Vec<Var> {
         .collect()
 }
 
+/// candle's convolution plus bias (and ReLU): the reference for `conv2d_same`.
+fn reference_conv(x: &Tensor, w: &Tensor, bias: &Tensor, relu: bool) -> Tensor {
+    let k = w.dim(2).unwrap();
+    let y = x
+        .conv2d(w, k / 2, 1, 1, 1)
+        .unwrap()
+        .broadcast_add(&bias.reshape((1, (), 1, 1)).unwrap())
+        .unwrap();
+    if relu {
+        y.relu().unwrap()
+    } else {
+        y
+    }
+}
+
+/// candle's transposed convolution plus bias (and ReLU): the reference for
+/// `conv_transpose2x2`.
+fn reference_convt(x: &Tensor, w: &Tensor, bias: &Tensor, relu: bool) -> Tensor {
+    let y = x
+        .conv_transpose2d(w, 0, 0, 2, 1)
+        .unwrap()
+        .broadcast_add(&bias.reshape((1, (), 1, 1)).unwrap())
+        .unwrap();
+    if relu {
+        y.relu().unwrap()
+    } else {
+        y
+    }
+}
+
+/// Asserts that `fast` equals `reference` to 1e-5 and that the gradients of
+/// Σ r·out with respect to `vars` agree to 1e-4 (relative); returns the
+/// worst gradient error.
+fn agree(fast: Tensor, reference: Tensor, r: &Tensor, vars: &[(&str, &Var)], case: &str) -> f32 {
+    assert_eq!(fast.dims(), reference.dims(), "{case}");
+    let e = rel(&fast, &reference);
+    assert!(e < 1e-5, "forward {case}: relative error {e}");
+    let gf = (fast * r).unwrap().sum_all().unwrap().backward().unwrap();
+    let gr = (reference * r)
+        .unwrap()
+        .sum_all()
+        .unwrap()
+        .backward()
+        .unwrap();
+    vars.iter()
+        .map(|(name, v)| {
+            let e = rel(gf.get(v).unwrap(), gr.get(v).unwrap());
+            assert!(e < 1e-4, "d{name} {case}: relative error {e}");
+            e
+        })
+        .fold(0.0f32, f32::max)
+}
+
 #[test]
 fn conv2d_same_equals_candles_conv2d_with_gradients() {
     let mut worst = 0.0f32;
@@ -71,31 +124,12 @@ fn conv2d_same_equals_candles_conv2d_with_gradients() {
         );
         let (x, wt, bias, r) = (&v[0], &v[1], &v[2], v[3].as_tensor());
         for relu in [false, true] {
-            let case = (b, cin, cout, h, w, k, relu);
-            let fast = conv2d_same(x.as_tensor(), wt.as_tensor(), bias.as_tensor(), relu).unwrap();
-            let mut reference = x
-                .as_tensor()
-                .conv2d(wt.as_tensor(), k / 2, 1, 1, 1)
-                .unwrap()
-                .broadcast_add(&bias.as_tensor().reshape((1, cout, 1, 1)).unwrap())
-                .unwrap();
-            if relu {
-                reference = reference.relu().unwrap();
-            }
-            assert_eq!(fast.dims(), reference.dims());
-            assert!(rel(&fast, &reference) < 1e-5, "forward {case:?}");
-            let gf = (fast * r).unwrap().sum_all().unwrap().backward().unwrap();
-            let gr = (reference * r)
-                .unwrap()
-                .sum_all()
-                .unwrap()
-                .backward()
-                .unwrap();
-            for (name, var) in [("x", x), ("w", wt), ("bias", bias)] {
-                let e = rel(gf.get(var).unwrap(), gr.get(var).unwrap());
-                worst = worst.max(e);
-                assert!(e < 1e-4, "d{name} {case:?}: relative error {e}");
-            }
+            let case = format!("{:?}", (b, cin, cout, h, w, k, relu));
+            let (xt, wtt, bt) = (x.as_tensor(), wt.as_tensor(), bias.as_tensor());
+            let fast = conv2d_same(xt, wtt, bt, relu).unwrap();
+            let reference = reference_conv(xt, wtt, bt, relu);
+            let wrt = [("x", x), ("w", wt), ("bias", bias)];
+            worst = worst.max(agree(fast, reference, r, &wrt, &case));
         }
     }
     eprintln!("conv2d_same vs candle: worst gradient relative error {worst:.1e}");
@@ -123,31 +157,12 @@ fn transposed_convolution_equals_candles_with_gradients() {
         );
         let (x, wt, bias, r) = (&v[0], &v[1], &v[2], v[3].as_tensor());
         for relu in [false, true] {
-            let fast =
-                conv_transpose2x2(x.as_tensor(), wt.as_tensor(), bias.as_tensor(), relu).unwrap();
-            let mut reference = x
-                .as_tensor()
-                .conv_transpose2d(wt.as_tensor(), 0, 0, 2, 1)
-                .unwrap()
-                .broadcast_add(&bias.as_tensor().reshape((1, cout, 1, 1)).unwrap())
-                .unwrap();
-            if relu {
-                reference = reference.relu().unwrap();
-            }
-            assert_eq!(fast.dims(), reference.dims());
-            assert!(rel(&fast, &reference) < 1e-5);
-            let gf = (fast * r).unwrap().sum_all().unwrap().backward().unwrap();
-            let gr = (reference * r)
-                .unwrap()
-                .sum_all()
-                .unwrap()
-                .backward()
-                .unwrap();
-            for (name, var) in [("x", x), ("w", wt), ("bias", bias)] {
-                let e = rel(gf.get(var).unwrap(), gr.get(var).unwrap());
-                worst = worst.max(e);
-                assert!(e < 1e-4, "d{name} (relu {relu}): relative error {e}");
-            }
+            let case = format!("{:?}", (b, cin, cout, h, w, relu));
+            let (xt, wtt, bt) = (x.as_tensor(), wt.as_tensor(), bias.as_tensor());
+            let fast = conv_transpose2x2(xt, wtt, bt, relu).unwrap();
+            let reference = reference_convt(xt, wtt, bt, relu);
+            let wrt = [("x", x), ("w", wt), ("bias", bias)];
+            worst = worst.max(agree(fast, reference, r, &wrt, &case));
         }
     }
     eprintln!("conv_transpose2x2 vs candle: worst gradient relative error {worst:.1e}");
@@ -214,24 +229,8 @@ fn cross_correlation_kernel_equals_the_unfold_version_with_gradients() {
             .unwrap()
             .unwrap();
         let reference = cross_correlate(fm.as_tensor(), fk.as_tensor()).unwrap();
-        assert_eq!(fast.dims(), reference.dims());
-        assert!(rel(&fast, &reference) < 1e-5);
-        let gf = (fast * r).unwrap().sum_all().unwrap().backward().unwrap();
-        let gr = (reference * r)
-            .unwrap()
-            .sum_all()
-            .unwrap()
-            .backward()
-            .unwrap();
-        for (name, var) in [("fm", fm), ("fk", fk)] {
-            let e = rel(gf.get(var).unwrap(), gr.get(var).unwrap());
-            worst = worst.max(e);
-            assert!(
-                e < 1e-4,
-                "d{name} {:?}: relative error {e}",
-                (b, c, hh, ww, h, w)
-            );
-        }
+        let case = format!("{:?}", (b, c, hh, ww, h, w));
+        worst = worst.max(agree(fast, reference, r, &[("fm", fm), ("fk", fk)], &case));
     }
     eprintln!("cross-correlation vs the unfold version: worst gradient relative error {worst:.1e}");
     // Other dtypes are left to the candle-op version.
@@ -278,25 +277,6 @@ fn every_layer_shape_of_the_thesis_network_matches_candle() {
     convs.push((cfg.post_filters, 1, s, 1));
     convs.sort();
     convs.dedup();
-    let grads = |fast: Tensor, reference: Tensor, r: &Tensor, vars: &[(&str, &Var)]| {
-        assert_eq!(fast.dims(), reference.dims());
-        let e = rel(&fast, &reference);
-        assert!(e < 1e-5, "forward: relative error {e}");
-        let gf = (fast * r).unwrap().sum_all().unwrap().backward().unwrap();
-        let gr = (reference * r)
-            .unwrap()
-            .sum_all()
-            .unwrap()
-            .backward()
-            .unwrap();
-        vars.iter()
-            .map(|(name, v)| {
-                let e = rel(gf.get(v).unwrap(), gr.get(v).unwrap());
-                assert!(e < 1e-4, "d{name}: relative error {e}");
-                e
-            })
-            .fold(0.0f32, f32::max)
-    };
     let mut worst = 0.0f32;
     for &(cin, cout, side, k) in &convs {
         let v = vars(
@@ -308,22 +288,12 @@ fn every_layer_shape_of_the_thesis_network_matches_candle() {
             ],
             (cin * 131 + cout * 7 + side) as u64,
         );
-        let fast = conv2d_same(v[0].as_tensor(), v[1].as_tensor(), v[2].as_tensor(), true).unwrap();
-        let reference = v[0]
-            .as_tensor()
-            .conv2d(v[1].as_tensor(), k / 2, 1, 1, 1)
-            .unwrap()
-            .broadcast_add(&v[2].as_tensor().reshape((1, cout, 1, 1)).unwrap())
-            .unwrap()
-            .relu()
-            .unwrap();
-        let e = grads(
-            fast,
-            reference,
-            v[3].as_tensor(),
-            &[("x", &v[0]), ("w", &v[1]), ("b", &v[2])],
-        );
-        worst = worst.max(e);
+        let (x, wt, bias) = (v[0].as_tensor(), v[1].as_tensor(), v[2].as_tensor());
+        let fast = conv2d_same(x, wt, bias, true).unwrap();
+        let reference = reference_conv(x, wt, bias, true);
+        let wrt = [("x", &v[0]), ("w", &v[1]), ("b", &v[2])];
+        let case = format!("conv {:?}", (cin, cout, side, k));
+        worst = worst.max(agree(fast, reference, v[3].as_tensor(), &wrt, &case));
     }
     for &(cin, cout, side) in &ups {
         let v = vars(
@@ -335,23 +305,12 @@ fn every_layer_shape_of_the_thesis_network_matches_candle() {
             ],
             (cin * 17 + side) as u64,
         );
-        let fast =
-            conv_transpose2x2(v[0].as_tensor(), v[1].as_tensor(), v[2].as_tensor(), true).unwrap();
-        let reference = v[0]
-            .as_tensor()
-            .conv_transpose2d(v[1].as_tensor(), 0, 0, 2, 1)
-            .unwrap()
-            .broadcast_add(&v[2].as_tensor().reshape((1, cout, 1, 1)).unwrap())
-            .unwrap()
-            .relu()
-            .unwrap();
-        let e = grads(
-            fast,
-            reference,
-            v[3].as_tensor(),
-            &[("x", &v[0]), ("w", &v[1]), ("b", &v[2])],
-        );
-        worst = worst.max(e);
+        let (x, wt, bias) = (v[0].as_tensor(), v[1].as_tensor(), v[2].as_tensor());
+        let fast = conv_transpose2x2(x, wt, bias, true).unwrap();
+        let reference = reference_convt(x, wt, bias, true);
+        let wrt = [("x", &v[0]), ("w", &v[1]), ("b", &v[2])];
+        let case = format!("transposed {:?}", (cin, cout, side));
+        worst = worst.max(agree(fast, reference, v[3].as_tensor(), &wrt, &case));
     }
     let (c, hh, h) = (cfg.correlation_channels, cfg.overhead, cfg.object);
     let v = vars(&[&[1, c, hh, hh], &[1, c, h, h], &[1, 1, s, s]], 99);
@@ -359,11 +318,13 @@ fn every_layer_shape_of_the_thesis_network_matches_candle() {
         .unwrap()
         .unwrap();
     let reference = cross_correlate(v[0].as_tensor(), v[1].as_tensor()).unwrap();
-    worst = worst.max(grads(
+    let wrt = [("fm", &v[0]), ("fk", &v[1])];
+    worst = worst.max(agree(
         fast,
         reference,
         v[2].as_tensor(),
-        &[("fm", &v[0]), ("fk", &v[1])],
+        &wrt,
+        "correlation",
     ));
     eprintln!(
         "thesis network, B = 1: {} convolution, {} transposed and 1 correlation shapes, worst gradient relative error {worst:.1e}",

@@ -7,27 +7,30 @@ use drystack::bullet::Pose;
 use drystack::env::observe::{object_map, overhead_map, PlacedMesh};
 use drystack::rock::Rock;
 
+/// The placed rocks of a recorded scene and their poses.
+fn recorded_scene(scene: &serde_json::Value) -> (Vec<Rock>, Vec<Pose>) {
+    let rocks = scene["placed_rocks"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|n| fixture_rock(n.as_str().unwrap()))
+        .collect();
+    let poses = scene["placed_poses"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(pose)
+        .collect();
+    (rocks, poses)
+}
+
 #[test]
 fn maps_agree_with_the_recorded_scenes() {
     let Some(maps) = load_json("elevation_maps.json") else {
         return;
     };
-    let dir = fixtures_dir().unwrap().join("rocks");
     for scene in maps["scenes"].as_array().unwrap() {
-        let rocks: Vec<Rock> = scene["placed_rocks"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .map(|n| {
-                Rock::from_urdf(dir.join(format!("{}.urdf", n.as_str().unwrap())), true).unwrap()
-            })
-            .collect();
-        let poses: Vec<Pose> = scene["placed_poses"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .map(pose)
-            .collect();
+        let (rocks, poses) = recorded_scene(scene);
         let mine = overhead_map(&PlacedMesh::scene(&rocks, &poses));
         let theirs: Vec<f64> = scene["overhead_map_128x128"]
             .as_array()
@@ -50,7 +53,7 @@ fn maps_agree_with_the_recorded_scenes() {
         let Some(name) = scene["waiting_rock"].as_str() else {
             continue;
         };
-        let waiting = Rock::from_urdf(dir.join(format!("{name}.urdf")), true).unwrap();
+        let waiting = fixture_rock(name);
         let mine = object_map(&waiting.mesh);
         let theirs: Vec<f64> = scene["object_map_32x32"]
             .as_array()
@@ -197,18 +200,7 @@ fn tinyrender_depth_images_equal_the_recorded_ones_on_every_pixel() {
     let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
     let mut waiting_checked = 0;
     for scene in maps["scenes"].as_array().unwrap() {
-        let rocks: Vec<Rock> = scene["placed_rocks"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .map(|n| fixture_rock(n.as_str().unwrap()))
-            .collect();
-        let poses: Vec<Pose> = scene["placed_poses"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .map(pose)
-            .collect();
+        let (rocks, poses) = recorded_scene(scene);
         let placed = PlacedMesh::scene(&rocks, &poses);
         let depth = reference_overhead_depth(&placed);
         let theirs = f32s(&scene["overhead_depth_128x128_float32"]);

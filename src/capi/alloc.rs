@@ -6,7 +6,7 @@
 //! fifth of a thesis-size update's time, measured with `perf`. Raising the
 //! `mmap` threshold to its maximum and switching off trimming makes `free`
 //! keep the memory for the next allocation (thesis-size update on this
-//! project's 2-core machine: 4.6 s → 4.0 s). The cost is that the process
+//! project's 2-core machine: 4.6 s → 3.7 s). The cost is that the process
 //! keeps its peak heap.
 
 /// Makes the allocator keep freed memory for reuse (glibc: `mmap` threshold

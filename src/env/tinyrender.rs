@@ -5,10 +5,10 @@
 //! # Why this exists
 //! The original looks at the scene through a perspective camera 1000 m
 //! away. Its clip-space depth is about 5332·d − 5331333 (d the distance to
-//! the camera, m), computed per vertex in single precision, where one unit
-//! in the last place is 0.5: every vertex's depth carries a rounding error of
-//! up to about 5e-5 m, and the final float32 conversion rounds heights to
-//! 2⁻¹⁴ m. The exact rasteriser of [`super::observe`] agrees with these maps
+//! the camera, m; the recorded projection matrix), computed per vertex in
+//! single precision, where the products near 5.3e6 have a unit in the last
+//! place of 0.5: each rounding is worth up to 0.25 / 5332 ≈ 4.7e-5 m, and the
+//! final float32 conversion rounds heights to 2⁻¹⁴ m. The exact rasteriser of [`super::observe`] agrees with these maps
 //! to about 1e-4 m per pixel, and the placing height, a maximum over 1024
 //! sums of two such pixels, then misses the original's by up to two 2⁻¹⁴ m
 //! steps. To replay the original's placements, [`reference_placing_position`]

@@ -171,6 +171,13 @@ impl VecStackEnv {
             .zip(prepared)
             .map(|(e, p)| e.begin_step(p))
             .collect();
+        // Environments whose placement could not start already have their error.
+        let queue: VecDeque<usize> = begun
+            .iter()
+            .enumerate()
+            .filter(|(_, b)| b.is_ok())
+            .map(|(k, _)| k)
+            .collect();
         let slots: Vec<Mutex<Slot<'_>>> = self
             .envs
             .iter_mut()
@@ -181,12 +188,6 @@ impl VecStackEnv {
                     result: b.err().map(Err),
                 })
             })
-            .collect();
-        let queue: VecDeque<usize> = slots
-            .iter()
-            .enumerate()
-            .filter(|(_, s)| lock(s).result.is_none())
-            .map(|(k, _)| k)
             .collect();
         let board = Mutex::new(Board {
             remaining: queue.len(),

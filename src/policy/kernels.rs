@@ -163,6 +163,22 @@ fn grown(buf: &mut Vec<f32>, n: usize) -> &mut [f32] {
     &mut buf[..n]
 }
 
+/// How many blocks to split `channels` output channels into, given `tasks`
+/// tasks without the split: the smallest power of two that gives every
+/// thread two tasks, keeping blocks of at least `min_per_block` channels
+/// that divide `channels` evenly.
+fn channel_groups(tasks: usize, channels: usize, min_per_block: usize) -> usize {
+    let want = 2 * rayon::current_num_threads();
+    let mut groups = 1;
+    while tasks * groups < want
+        && channels % (groups * 2) == 0
+        && channels / (groups * 2) >= min_per_block
+    {
+        groups *= 2;
+    }
+    groups
+}
+
 /// Rows of output pixels per task: enough columns for an efficient matrix
 /// product, few enough that the cols buffer stays in cache.
 const ROWS_PER_TASK: usize = 16;
@@ -210,11 +226,7 @@ impl CustomOp3 for ConvSame {
         // are) are split by channels too, so that B = 1 uses every core.
         let mut y = vec![0.0f32; b * cout * hw];
         let blocks = h.div_ceil(ROWS_PER_TASK);
-        let want = 2 * rayon::current_num_threads();
-        let mut groups = 1;
-        while b * blocks * groups < want && cout % (groups * 2) == 0 && cout / (groups * 2) >= 8 {
-            groups *= 2;
-        }
+        let groups = channel_groups(b * blocks, cout, 8);
         let per_group = cout / groups;
         let mut tasks: Vec<(usize, usize, usize, Vec<&mut [f32]>)> = Vec::new();
         for (i, sample) in y.chunks_mut(cout * hw).enumerate() {
@@ -421,11 +433,7 @@ impl CustomOp3 for ConvT2 {
         let relu = self.relu;
         // Tasks: (sample, block of output channels); a block's planes are
         // contiguous in the output.
-        let want = 2 * rayon::current_num_threads();
-        let mut groups = 1;
-        while b * groups < want && cout % (groups * 2) == 0 && cout / (groups * 2) >= 4 {
-            groups *= 2;
-        }
+        let groups = channel_groups(b, cout, 4);
         let per = cout / groups;
         let wm = mat(wt, cin, cout * 4, cout * 4)?; // W[ci, (o, a, c)]
         let mut y = vec![0.0f32; b * cout * 4 * hw];

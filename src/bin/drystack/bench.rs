@@ -297,10 +297,7 @@ fn rocks(json: bool) -> Result<(), String> {
     println!("{:>8} {:>10} {:>12}", "threads", "time s", "rocks/s");
     let mut rows = Vec::new();
     for threads in [1, cores] {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .map_err(|e| e.to_string())?;
+        let pool = pool_of(threads)?;
         let set = RockSet::standard();
         let t0 = Instant::now();
         pool.install(|| set.materialize())
@@ -413,10 +410,7 @@ fn env(json: bool) -> Result<(), String> {
             .collect()
     };
     let throughput = |threads: usize, n: usize| -> Result<f64, String> {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .map_err(|x| x.to_string())?;
+        let pool = pool_of(threads)?;
         let actions = table(n);
         pool.install(|| {
             let mut v = VecStackEnv::new(cfg.clone(), n).map_err(e)?;
@@ -435,10 +429,7 @@ fn env(json: bool) -> Result<(), String> {
     };
     // The same episodes with no step barrier (VecStackEnv::run_episodes).
     let independent = |threads: usize, n: usize| -> Result<f64, String> {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .map_err(|x| x.to_string())?;
+        let pool = pool_of(threads)?;
         let actions = table(n);
         pool.install(|| {
             let mut v = VecStackEnv::new(cfg.clone(), n).map_err(e)?;
@@ -766,4 +757,12 @@ fn qnet(
         );
     }
     Ok(())
+}
+
+/// A rayon pool of `threads` threads, for timing at a chosen thread count.
+fn pool_of(threads: usize) -> Result<rayon::ThreadPool, String> {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|x| x.to_string())
 }
