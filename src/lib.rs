@@ -17,6 +17,7 @@ pub mod bullet;
 pub mod capi;
 pub mod demo;
 pub mod env;
+pub mod learn;
 pub mod policy;
 pub mod render;
 pub mod rock;

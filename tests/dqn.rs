@@ -45,6 +45,8 @@ fn batch(cfg: &QNetConfig, dones: f32) -> Batch {
         dones: Tensor::full(dones, b, &dev).unwrap(),
         m_next: Tensor::from_vec(ramp(b * 2 * o * o, 0.25, 1), (b, 2, o, o), &dev).unwrap(),
         n_next: Tensor::from_vec(ramp(b * k * k, 0.1, 4), (b, 1, k, k), &dev).unwrap(),
+        discounts: None,
+        demo: None,
     }
 }
 

@@ -89,27 +89,11 @@ impl Baseline {
     pub fn kind(&self) -> BaselineKind {
         self.kind
     }
-}
 
-const A: usize = ACTION_SIDE;
-const O: usize = OVERHEAD_PIXELS;
-const N: usize = OBJECT_PIXELS;
-
-impl Policy for Baseline {
-    fn name(&self) -> &str {
-        self.kind.name()
-    }
-
-    fn decide(&mut self, obs: &Observation) -> Result<Decision, PolicyError> {
-        check_map(&obs.overhead, "overhead", (O, O))?;
-        check_map(&obs.goal, "goal", (O, O))?;
-        check_map(&obs.object, "object", (N, N))?;
-        if self.kind == BaselineKind::Random {
-            return Ok(Decision {
-                action: Action::Flat(self.rng.random_range(0..A * A)),
-                values: None,
-            });
-        }
+    /// The baseline's value map (97 × 97, lower is preferred) and its goal
+    /// mask, for a checked, full-resolution observation of a baseline other
+    /// than `Random`.
+    fn values_and_mask(&mut self, obs: &Observation) -> Result<(Vec<f32>, Vec<bool>), PolicyError> {
         let g_max = obs.goal.iter().copied().fold(0.0f32, f32::max);
         if g_max <= 0.0 {
             return Err(PolicyError::NoGoal);
@@ -132,6 +116,62 @@ impl Policy for Baseline {
             BaselineKind::Difference => difference_map(&o, &n),
         };
         let mask = goal_mask(&o, &g, &n);
+        Ok((values, mask))
+    }
+
+    /// The action this baseline picks among the placements a policy at
+    /// `factor` times the thesis's pixel size can express: the same rule
+    /// over the values and mask at (factor·i, factor·j). Returns (i, j) on
+    /// that coarser grid (side 96 / factor + 1). `Random` draws uniformly on it.
+    pub fn decide_on_grid(
+        &mut self,
+        obs: &Observation,
+        factor: usize,
+    ) -> Result<(usize, usize), PolicyError> {
+        check_map(&obs.overhead, "overhead", (O, O))?;
+        check_map(&obs.goal, "goal", (O, O))?;
+        check_map(&obs.object, "object", (N, N))?;
+        let side = (A - 1) / factor.max(1) + 1;
+        if self.kind == BaselineKind::Random {
+            let k = self.rng.random_range(0..side * side);
+            return Ok((k / side, k % side));
+        }
+        let (values, mask) = self.values_and_mask(obs)?;
+        let f = factor.max(1);
+        let pick = |v: &[f32], i: usize, j: usize| v[i * f * A + j * f];
+        let mut sub_values = Vec::with_capacity(side * side);
+        let mut sub_mask = Vec::with_capacity(side * side);
+        for i in 0..side {
+            for j in 0..side {
+                sub_values.push(pick(&values, i, j));
+                sub_mask.push(mask[i * f * A + j * f]);
+            }
+        }
+        let k = select_on(&sub_values, &sub_mask, side);
+        Ok((k / side, k % side))
+    }
+}
+
+const A: usize = ACTION_SIDE;
+const O: usize = OVERHEAD_PIXELS;
+const N: usize = OBJECT_PIXELS;
+
+impl Policy for Baseline {
+    fn name(&self) -> &str {
+        self.kind.name()
+    }
+
+    fn decide(&mut self, obs: &Observation) -> Result<Decision, PolicyError> {
+        check_map(&obs.overhead, "overhead", (O, O))?;
+        check_map(&obs.goal, "goal", (O, O))?;
+        check_map(&obs.object, "object", (N, N))?;
+        if self.kind == BaselineKind::Random {
+            return Ok(Decision {
+                action: Action::Flat(self.rng.random_range(0..A * A)),
+                values: None,
+            });
+        }
+        let (values, mask) = self.values_and_mask(obs)?;
         let k = select(&values, &mask);
         let in_mask_max = values
             .iter()
@@ -206,13 +246,18 @@ pub fn goal_mask(o: &[f32], g: &[f32], n: &[f32]) -> Vec<bool> {
 /// lowest value inside the mask; if the mask is empty, the lowest value.
 /// Ties go to the first index in row-major order.
 pub fn select(values: &[f32], mask: &[bool]) -> usize {
+    select_on(values, mask, A)
+}
+
+/// [`select`] on a `side × side` grid of values.
+pub fn select_on(values: &[f32], mask: &[bool], side: usize) -> usize {
     let is_min = |i: usize, j: usize| {
-        let v = values[i * A + j];
+        let v = values[i * side + j];
         for di in -1i64..=1 {
             for dj in -1i64..=1 {
                 let (a, b) = (i as i64 + di, j as i64 + dj);
-                let u = if (0..A as i64).contains(&a) && (0..A as i64).contains(&b) {
-                    values[a as usize * A + b as usize]
+                let u = if (0..side as i64).contains(&a) && (0..side as i64).contains(&b) {
+                    values[a as usize * side + b as usize]
                 } else {
                     0.0
                 };
@@ -232,7 +277,7 @@ pub fn select(values: &[f32], mask: &[bool]) -> usize {
         }
         best.map(|(k, _)| k)
     };
-    argmin(&|k| mask[k] && is_min(k / A, k % A))
+    argmin(&|k| mask[k] && is_min(k / side, k % side))
         .or_else(|| argmin(&|k| mask[k]))
         .or_else(|| argmin(&|_| true))
         .unwrap_or(0)

@@ -2,14 +2,19 @@
 //! Huber loss (δ = 1) on Q(s, a) against r + γ·(1 − done)·Q_target(s′,
 //! argmax_a Q_online(s′, a)), Adam with β1 = β2 = 0.95.
 //!
+//! Two additions for learning from few updates: per-sample discounts (for
+//! n-step returns, r = Σ γ^k r_{t+k} and the discount γ^n), and DQfD's
+//! large-margin loss on demonstration samples (Hester et al. 2018):
+//! max_a [Q(s, a) + ℓ(a_E, a)] − Q(s, a_E) with ℓ = margin for a ≠ a_E.
+//!
 //! candle has no no-grad mode, so the two forward passes on s′ run on
 //! networks built over *detached* copies of the weights: they build no
 //! graph, and the backward pass covers only the online pass on s.
 
 use super::qnet::{QModel, QNet, QNetConfig, QNetError};
-use candle_core::{DType, Device, Tensor, D};
-use candle_nn::optim::{AdamW, Optimizer, ParamsAdamW};
+use candle_core::{DType, Device, Tensor, Var, D};
 use candle_nn::VarBuilder;
+use std::collections::BTreeMap;
 
 /// Learning settings; the defaults are the thesis's.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -27,6 +32,17 @@ pub struct DqnConfig {
     pub adam_epsilon: f64,
     /// Huber loss threshold δ.
     pub huber_delta: f64,
+    /// DQfD's margin ℓ for actions other than the demonstrated one (in
+    /// reward units); only demonstration samples feel it.
+    #[serde(default = "default_margin")]
+    pub margin: f64,
+    /// Weight λ of the large-margin loss beside the TD loss.
+    #[serde(default)]
+    pub margin_weight: f64,
+}
+
+fn default_margin() -> f64 {
+    0.8
 }
 
 impl Default for DqnConfig {
@@ -38,6 +54,8 @@ impl Default for DqnConfig {
             beta2: 0.95,
             adam_epsilon: 0.01 / 32.0,
             huber_delta: 1.0,
+            margin: default_margin(),
+            margin_weight: 0.0,
         }
     }
 }
@@ -51,7 +69,7 @@ pub struct Batch {
     pub n: Tensor,
     /// Actions, (B,) u32 flat indices.
     pub actions: Tensor,
-    /// Rewards, (B,) f32.
+    /// Rewards (the n-step return for n-step samples), (B,) f32.
     pub rewards: Tensor,
     /// 1 where s′ ends the episode, else 0, (B,) f32.
     pub dones: Tensor,
@@ -59,6 +77,12 @@ pub struct Batch {
     pub m_next: Tensor,
     /// Object maps of s′.
     pub n_next: Tensor,
+    /// The bootstrap's discount per sample, (B,) f32, in place of
+    /// γ·(1 − done): γ^n·(1 − done) for n-step returns. `None`: γ·(1 − done).
+    pub discounts: Option<Tensor>,
+    /// 1 for demonstration samples (the large-margin loss applies), else
+    /// 0, (B,) f32. `None`: no demonstrations.
+    pub demo: Option<Tensor>,
 }
 
 /// What one update did.
@@ -66,8 +90,118 @@ pub struct Batch {
 pub struct UpdateReport {
     /// The (weighted) mean Huber loss before the step.
     pub loss: f32,
+    /// The mean large-margin loss over the demonstration samples (0 without any).
+    pub margin_loss: f32,
     /// |Q(s, a) − y| per sample (for prioritised replay).
     pub td_errors: Vec<f32>,
+}
+
+/// Adam (with bias correction) over named variables, its moments kept so
+/// that a checkpoint can hold them. candle's `AdamW` keeps its state private.
+pub struct Adam {
+    vars: Vec<(String, Var, Var, Var)>,
+    step: u64,
+    /// Learning rate (may be lowered by the breakdown guard).
+    pub learning_rate: f64,
+    beta1: f64,
+    beta2: f64,
+    eps: f64,
+}
+
+/// Adam's state: the step count and each variable's first and second
+/// moments, by name.
+#[derive(Clone, Debug)]
+pub struct AdamState {
+    /// Steps taken.
+    pub step: u64,
+    /// (first moment, second moment) per variable name.
+    pub moments: BTreeMap<String, (Tensor, Tensor)>,
+}
+
+impl Adam {
+    fn new(model: &QModel, config: &DqnConfig) -> Result<Adam, QNetError> {
+        let data = model
+            .varmap
+            .data()
+            .lock()
+            .unwrap_or_else(|p| p.into_inner());
+        let mut vars = Vec::new();
+        let mut names: Vec<&String> = data.keys().collect();
+        names.sort();
+        for name in names {
+            let v = &data[name];
+            let m = Var::zeros(v.shape(), v.dtype(), v.device())?;
+            let s = Var::zeros(v.shape(), v.dtype(), v.device())?;
+            vars.push((name.clone(), v.clone(), m, s));
+        }
+        Ok(Adam {
+            vars,
+            step: 0,
+            learning_rate: config.learning_rate,
+            beta1: config.beta1,
+            beta2: config.beta2,
+            eps: config.adam_epsilon,
+        })
+    }
+
+    fn backward_step(&mut self, loss: &Tensor) -> Result<(), QNetError> {
+        let grads = loss.backward()?;
+        self.step += 1;
+        let t = self.step.min(i32::MAX as u64) as i32;
+        let scale_m = 1.0 / (1.0 - self.beta1.powi(t));
+        let scale_v = 1.0 / (1.0 - self.beta2.powi(t));
+        for (_, theta, m, v) in &self.vars {
+            if let Some(g) = grads.get(theta) {
+                let next_m = ((m.as_tensor() * self.beta1)? + (g * (1.0 - self.beta1))?)?;
+                let next_v = ((v.as_tensor() * self.beta2)? + (g.sqr()? * (1.0 - self.beta2))?)?;
+                let step = ((&next_m * scale_m)? / ((&next_v * scale_v)?.sqrt()? + self.eps)?)?;
+                let next_theta = (theta.as_tensor() - (step * self.learning_rate)?)?;
+                m.set(&next_m)?;
+                v.set(&next_v)?;
+                theta.set(&next_theta)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// A copy of the state.
+    pub fn state(&self) -> Result<AdamState, QNetError> {
+        let mut moments = BTreeMap::new();
+        for (name, _, m, v) in &self.vars {
+            moments.insert(name.clone(), (m.as_tensor().copy()?, v.as_tensor().copy()?));
+        }
+        Ok(AdamState {
+            step: self.step,
+            moments,
+        })
+    }
+
+    /// Restores a state taken from an optimiser of the same network.
+    pub fn set_state(&mut self, state: &AdamState) -> Result<(), QNetError> {
+        for (name, _, m, v) in &self.vars {
+            let (sm, sv) = state.moments.get(name).ok_or_else(|| {
+                QNetError::Config(format!("optimiser state has no moments for {name}"))
+            })?;
+            if sm.dims() != m.dims() || sv.dims() != v.dims() {
+                return Err(QNetError::Config(format!(
+                    "optimiser moments of {name} have shape {:?}, the network needs {:?}",
+                    sm.dims(),
+                    m.dims()
+                )));
+            }
+            m.set(sm)?;
+            v.set(sv)?;
+        }
+        if state.moments.len() != self.vars.len() {
+            return Err(QNetError::Config(format!(
+                "optimiser state has {} moments, the network {} variables",
+                state.moments.len(),
+                self.vars.len()
+            )));
+        }
+        self.step = state.step;
+        Ok(())
+    }
 }
 
 /// The online network, its optimiser and the target network.
@@ -75,28 +209,39 @@ pub struct DqnLearner {
     config: DqnConfig,
     online: QModel,
     target: QNet,
-    optimizer: AdamW,
+    target_weights: BTreeMap<String, Tensor>,
+    optimizer: Adam,
     updates: u64,
 }
 
-/// A network over `model`'s weights with no graph and no gradient. `detach`
-/// shares the variables' storage, which the optimiser updates in place: a
-/// view for the online pass on s′, but the target network needs `snapshot`,
-/// a copy.
-fn detached(model: &QModel, device: &Device, snapshot: bool) -> Result<QNet, QNetError> {
-    let map = model
+/// The variables of `model` as tensors: views sharing the storage the
+/// optimiser updates in place, or (with `snapshot`) copies.
+fn weights(model: &QModel, snapshot: bool) -> Result<BTreeMap<String, Tensor>, QNetError> {
+    let data = model
         .varmap
         .data()
         .lock()
-        .unwrap_or_else(|p| p.into_inner())
+        .unwrap_or_else(|p| p.into_inner());
+    let mut out = BTreeMap::new();
+    for (k, v) in data.iter() {
+        let t = v.as_tensor().detach();
+        out.insert(k.clone(), if snapshot { t.copy()? } else { t });
+    }
+    Ok(out)
+}
+
+/// A network over fixed `weights`, with no graph and no gradient.
+pub fn net_over(
+    cfg: &QNetConfig,
+    weights: &BTreeMap<String, Tensor>,
+    device: &Device,
+) -> Result<QNet, QNetError> {
+    let map = weights
         .iter()
-        .map(|(k, v)| {
-            let t = v.as_tensor().detach();
-            Ok((k.clone(), if snapshot { t.copy()? } else { t }))
-        })
-        .collect::<candle_core::Result<_>>()?;
+        .map(|(k, v)| (k.clone(), v.clone()))
+        .collect();
     let vb = VarBuilder::from_tensors(map, DType::F32, device);
-    QNet::new(model.net.config(), vb)
+    QNet::new(cfg, vb)
 }
 
 impl DqnLearner {
@@ -106,19 +251,14 @@ impl DqnLearner {
         config: DqnConfig,
         device: &Device,
     ) -> Result<DqnLearner, QNetError> {
-        let target = detached(&online, device, true)?;
-        let params = ParamsAdamW {
-            lr: config.learning_rate,
-            beta1: config.beta1,
-            beta2: config.beta2,
-            eps: config.adam_epsilon,
-            weight_decay: 0.0,
-        };
-        let optimizer = AdamW::new(online.varmap.all_vars(), params)?;
+        let target_weights = weights(&online, true)?;
+        let target = net_over(online.net.config(), &target_weights, device)?;
+        let optimizer = Adam::new(&online, &config)?;
         Ok(DqnLearner {
             config,
             online,
             target,
+            target_weights,
             optimizer,
             updates: 0,
         })
@@ -127,6 +267,11 @@ impl DqnLearner {
     /// The online model.
     pub fn online(&self) -> &QModel {
         &self.online
+    }
+
+    /// The learning settings.
+    pub fn config(&self) -> &DqnConfig {
+        &self.config
     }
 
     /// The network's configuration.
@@ -139,9 +284,80 @@ impl DqnLearner {
         self.updates
     }
 
+    /// The learning rate in use.
+    pub fn learning_rate(&self) -> f64 {
+        self.optimizer.learning_rate
+    }
+
+    /// Sets the learning rate (the breakdown guard lowers it).
+    pub fn set_learning_rate(&mut self, lr: f64) {
+        self.optimizer.learning_rate = lr;
+    }
+
     /// Copies the online weights into the target network.
     pub fn sync_target(&mut self, device: &Device) -> Result<(), QNetError> {
-        self.target = detached(&self.online, device, true)?;
+        self.target_weights = weights(&self.online, true)?;
+        self.target = net_over(self.net_config(), &self.target_weights, device)?;
+        Ok(())
+    }
+
+    /// A copy of the online weights (for collectors, and checkpoints).
+    pub fn online_weights(&self) -> Result<BTreeMap<String, Tensor>, QNetError> {
+        weights(&self.online, true)
+    }
+
+    /// The target network's weights.
+    pub fn target_weights(&self) -> &BTreeMap<String, Tensor> {
+        &self.target_weights
+    }
+
+    /// A copy of the optimiser's state.
+    pub fn optimizer_state(&self) -> Result<AdamState, QNetError> {
+        self.optimizer.state()
+    }
+
+    /// Restores everything a checkpoint holds: online and target weights,
+    /// the optimiser's state and the update count.
+    pub fn restore(
+        &mut self,
+        online: &BTreeMap<String, Tensor>,
+        target: &BTreeMap<String, Tensor>,
+        optimizer: &AdamState,
+        updates: u64,
+        device: &Device,
+    ) -> Result<(), QNetError> {
+        {
+            let data = self
+                .online
+                .varmap
+                .data()
+                .lock()
+                .unwrap_or_else(|p| p.into_inner());
+            if data.len() != online.len() {
+                return Err(QNetError::Config(format!(
+                    "{} weight tensors given, the network has {}",
+                    online.len(),
+                    data.len()
+                )));
+            }
+            for (name, var) in data.iter() {
+                let t = online
+                    .get(name)
+                    .ok_or_else(|| QNetError::Config(format!("no weights for {name}")))?;
+                if t.dims() != var.dims() {
+                    return Err(QNetError::Config(format!(
+                        "weights of {name} have shape {:?}, the network needs {:?}",
+                        t.dims(),
+                        var.dims()
+                    )));
+                }
+                var.set(t)?;
+            }
+        }
+        self.target = net_over(self.net_config(), target, device)?;
+        self.target_weights = target.clone();
+        self.optimizer.set_state(optimizer)?;
+        self.updates = updates;
         Ok(())
     }
 
@@ -154,7 +370,11 @@ impl DqnLearner {
     ) -> Result<UpdateReport, QNetError> {
         let device = batch.m.device().clone();
         // s′: the online net picks, the target net values, neither records a graph.
-        let online_now = detached(&self.online, &device, false)?;
+        let online_now = net_over(
+            self.net_config(),
+            &self::weights(&self.online, false)?,
+            &device,
+        )?;
         let best = online_now
             .forward(&batch.m_next, &batch.n_next)?
             .argmax_keepdim(D::Minus1)?;
@@ -163,8 +383,11 @@ impl DqnLearner {
             .forward(&batch.m_next, &batch.n_next)?
             .gather(&best, D::Minus1)?
             .squeeze(D::Minus1)?;
-        let not_done = (1.0 - &batch.dones)?;
-        let y = (&batch.rewards + (q_next * not_done)?.affine(self.config.gamma, 0.0)?)?.detach();
+        let discount = match &batch.discounts {
+            Some(d) => d.clone(),
+            None => (1.0 - &batch.dones)?.affine(self.config.gamma, 0.0)?,
+        };
+        let y = (&batch.rewards + (q_next * discount)?)?.detach();
         // s: the graph-recording pass.
         let q = self.online.net.forward(&batch.m, &batch.n)?;
         let q_sa = q
@@ -177,12 +400,33 @@ impl DqnLearner {
         // Huber: ½q² + δ(|d| − q) with q = min(|d|, δ).
         let per_sample =
             ((&quadratic * &quadratic)?.affine(0.5, 0.0)? + ((&abs - &quadratic)? * delta)?)?;
-        let loss = match weights {
+        let td_loss = match weights {
             Some(w) => (per_sample * w)?.mean_all()?,
             None => per_sample.mean_all()?,
         };
+        let mut margin_loss_value = 0.0f32;
+        let loss = match &batch.demo {
+            Some(demo) if self.config.margin_weight > 0.0 => {
+                let (b, a) = q.dims2()?;
+                let acts: Vec<u32> = batch.actions.to_vec1()?;
+                let mut ell = vec![self.config.margin as f32; b * a];
+                for (k, &act) in acts.iter().enumerate() {
+                    ell[k * a + act as usize] = 0.0;
+                }
+                let ell = Tensor::from_vec(ell, (b, a), &device)?;
+                let hinge = ((q + ell)?.max(D::Minus1)? - &q_sa)?;
+                let n_demo: f32 = demo.sum_all()?.to_scalar()?;
+                let margin = (hinge * demo)?
+                    .sum_all()?
+                    .affine(1.0 / n_demo.max(1.0) as f64, 0.0)?;
+                margin_loss_value = margin.to_scalar()?;
+                (&td_loss + margin.affine(self.config.margin_weight, 0.0)?)?
+            }
+            _ => td_loss.clone(),
+        };
         let report = UpdateReport {
-            loss: loss.to_scalar::<f32>()?,
+            loss: td_loss.to_scalar::<f32>()?,
+            margin_loss: margin_loss_value,
             td_errors: abs.to_vec1::<f32>()?,
         };
         self.optimizer.backward_step(&loss)?;

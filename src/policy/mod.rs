@@ -5,6 +5,7 @@ pub mod baselines;
 pub mod dqn;
 pub mod kernels;
 pub mod qnet;
+pub mod resolution;
 
 use crate::env::{Action, Observation};
 use ndarray::Array2;

@@ -19,7 +19,7 @@
 //! Inputs are in metres, as the observation holds them.
 
 use super::{check_map, Decision, Policy, PolicyError};
-use crate::env::{Action, Observation};
+use crate::env::Observation;
 use candle_core::{DType, Device, Module, Tensor, D};
 use candle_nn::{VarBuilder, VarMap};
 use rand::SeedableRng;
@@ -334,17 +334,37 @@ impl UNet {
     }
 
     fn forward(&self, x: &Tensor) -> candle_core::Result<(Tensor, Tensor)> {
+        self.forward_recording(x, "", None)
+    }
+
+    /// The forward pass; with `rec`, the share of positive outputs of every
+    /// ReLU block is appended to it, named after the block.
+    fn forward_recording(
+        &self,
+        x: &Tensor,
+        prefix: &str,
+        mut rec: Option<&mut Vec<(String, f32)>>,
+    ) -> candle_core::Result<(Tensor, Tensor)> {
+        let mut note = |name: String, t: &Tensor| -> candle_core::Result<()> {
+            if let Some(r) = rec.as_deref_mut() {
+                r.push((name, active_share(t)?));
+            }
+            Ok(())
+        };
         let mut skips = Vec::new();
         let mut h = x.clone();
-        for d in &self.downs {
+        for (l, d) in self.downs.iter().enumerate() {
             h = d.forward(&h)?;
+            note(format!("{prefix}.down{l}"), &h)?;
             skips.push(h.clone());
             h = max_pool2(&h)?;
         }
         let bottom = self.bottom.forward(&h)?;
+        note(format!("{prefix}.bottom"), &bottom)?;
         let mut h = bottom.clone();
-        for (up, skip) in self.ups.iter().zip(&skips).rev() {
+        for (l, (up, skip)) in self.ups.iter().zip(&skips).enumerate().rev() {
             h = up.forward(&h, skip)?;
+            note(format!("{prefix}.up{l}"), &h)?;
         }
         Ok((self.out.forward(&h)?, bottom))
     }
@@ -373,6 +393,13 @@ pub fn cross_correlate(fm: &Tensor, fk: &Tensor) -> candle_core::Result<Tensor> 
         out = (out + s.narrow(1, i, oh)?.narrow(3, i, 1)?)?;
     }
     out.reshape((b, 1, oh, ow))
+}
+
+/// The share of a tensor's elements that are positive.
+fn active_share(t: &Tensor) -> candle_core::Result<f32> {
+    let n = t.elem_count().max(1) as f32;
+    let pos: f32 = t.gt(0f32)?.to_dtype(DType::F32)?.sum_all()?.to_scalar()?;
+    Ok(pos / n)
 }
 
 /// The Q-network (built by [`QNet::new`] from a config and a `VarBuilder`).
@@ -504,6 +531,44 @@ impl QNet {
             q,
             value: v,
         })
+    }
+
+    /// The share of positive outputs of every ReLU block over the batch
+    /// (`left.down0`, …, `post.c1`, `value.fc1`), and the mean over samples
+    /// of the advantage map's standard deviation. A share of 0 is a layer
+    /// dead for every input; a spread of 0 gives every action the same value:
+    /// the thesis's breakdown.
+    pub fn activity(
+        &self,
+        m: &Tensor,
+        n: &Tensor,
+    ) -> candle_core::Result<(Vec<(String, f32)>, f32)> {
+        let mut rec = Vec::new();
+        let (fm, bottom) = self.left.forward_recording(m, "left", Some(&mut rec))?;
+        let (fk, _) = self.right.forward_recording(n, "right", Some(&mut rec))?;
+        let mut x = match self.post_out.kernels {
+            Kernels::Fast => super::kernels::cross_correlate_cpu(&fm, &fk)?,
+            Kernels::Candle => None,
+        }
+        .map_or_else(|| cross_correlate(&fm, &fk), Ok)?;
+        for (k, c) in self.post.iter().enumerate() {
+            x = c.forward_act(&x, true)?;
+            rec.push((format!("post.c{}", k + 1), active_share(&x)?));
+        }
+        let a = self.post_out.forward(&x)?;
+        let (b, _, s, _) = a.dims4()?;
+        let a = a.reshape((b, s * s))?;
+        let centred = a.broadcast_sub(&a.mean_keepdim(1)?)?;
+        let spread = centred
+            .sqr()?
+            .mean(1)?
+            .sqrt()?
+            .mean_all()?
+            .to_scalar::<f32>()?;
+        let v = bottom.mean(D::Minus1)?.mean(D::Minus1)?;
+        let h = self.fc1.forward(&v)?.relu()?;
+        rec.push(("value.fc1".into(), active_share(&h)?));
+        Ok((rec, spread))
     }
 
     /// Q values (B, A) for `m` and `n` (see [`QNet::forward_parts`]).
@@ -732,38 +797,60 @@ impl Policy for QPolicy {
         "q-network"
     }
 
-    fn decide(&mut self, obs: &Observation) -> Result<Decision, PolicyError> {
+    fn decide(&mut self, full: &Observation) -> Result<Decision, PolicyError> {
         let cfg = self.net.config();
         let (o, k) = (cfg.overhead, cfg.object);
-        check_map(&obs.overhead, "overhead", (o, o))?;
-        check_map(&obs.goal, "goal", (o, o))?;
-        check_map(&obs.object, "object", (k, k))?;
-        let run = || -> candle_core::Result<(Vec<f32>, usize)> {
-            let mut m: Vec<f32> = obs.overhead.iter().copied().collect();
-            m.extend(obs.goal.iter().copied());
-            let m = Tensor::from_vec(m, (1, 2, o, o), &self.device)?;
-            let n = Tensor::from_vec(
-                obs.object.iter().copied().collect::<Vec<f32>>(),
-                (1, 1, k, k),
-                &self.device,
-            )?;
-            let q: Vec<f32> = self.net.forward(&m, &n)?.flatten_all()?.to_vec1()?;
-            let best = q
-                .iter()
-                .enumerate()
-                .fold(
-                    (0, f32::NEG_INFINITY),
-                    |b, (i, &v)| if v > b.1 { (i, v) } else { b },
-                )
-                .0;
-            Ok((q, best))
+        let factor = super::resolution::factor_for(o, k)?;
+        check_map(&full.overhead, "overhead", (o * factor, o * factor))?;
+        check_map(&full.goal, "goal", (o * factor, o * factor))?;
+        check_map(&full.object, "object", (k * factor, k * factor))?;
+        let coarse;
+        let obs = if factor == 1 {
+            full
+        } else {
+            coarse = super::resolution::downsample(full, factor);
+            &coarse
         };
-        let (q, best) = run().map_err(|e| PolicyError::Network(e.to_string()))?;
+        let (q, best) = self
+            .q_values(obs)
+            .map_err(|e| PolicyError::Network(e.to_string()))?;
         let s = cfg.action_side();
         let (i, j) = (best / s, best % s);
         Ok(Decision {
-            action: Action::Pixel(i, j),
-            values: ndarray::Array2::from_shape_vec((s, s), q).ok(),
+            action: super::resolution::to_env_action(i, j, factor),
+            values: Some(super::resolution::upsample_values(&q, s, factor)),
         })
     }
+}
+
+impl QPolicy {
+    /// Q values of every action of the network's own grid, for maps already
+    /// at the network's resolution, and the index of the highest (ties go to
+    /// the first).
+    pub fn q_values(&self, obs: &Observation) -> candle_core::Result<(Vec<f32>, usize)> {
+        let cfg = self.net.config();
+        let (o, k) = (cfg.overhead, cfg.object);
+        let mut m: Vec<f32> = obs.overhead.iter().copied().collect();
+        m.extend(obs.goal.iter().copied());
+        let m = Tensor::from_vec(m, (1, 2, o, o), &self.device)?;
+        let n = Tensor::from_vec(
+            obs.object.iter().copied().collect::<Vec<f32>>(),
+            (1, 1, k, k),
+            &self.device,
+        )?;
+        let q: Vec<f32> = self.net.forward(&m, &n)?.flatten_all()?.to_vec1()?;
+        let best = argmax(&q);
+        Ok((q, best))
+    }
+}
+
+/// Index of the largest value (the first among equals; 0 for an empty slice).
+pub fn argmax(q: &[f32]) -> usize {
+    q.iter()
+        .enumerate()
+        .fold(
+            (0, f32::NEG_INFINITY),
+            |b, (i, &v)| if v > b.1 { (i, v) } else { b },
+        )
+        .0
 }

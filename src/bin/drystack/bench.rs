@@ -693,6 +693,8 @@ fn qnet(
         dones: Tensor::zeros(32, DType::F32, &dev).map_err(e)?,
         m_next,
         n_next,
+        discounts: None,
+        demo: None,
     };
     let mut learner =
         DqnLearner::new(model, DqnConfig::default(), &dev).map_err(|x| x.to_string())?;

@@ -12,6 +12,7 @@ mod evaluate;
 mod generate;
 mod plots;
 mod render;
+mod train;
 
 #[derive(Parser)]
 #[command(
@@ -36,6 +37,8 @@ enum Command {
     Evaluate(evaluate::EvaluateArgs),
     /// Generate irregular rocks as OBJ + URDF files, with rocks.csv of their shapes.
     Generate(generate::GenerateArgs),
+    /// Train the DQN policy (replay, collectors, checkpoints, learning curve).
+    Train(train::TrainArgs),
     /// Benchmarks that print a table.
     Bench {
         #[command(subcommand)]
@@ -189,6 +192,7 @@ fn main() -> ExitCode {
         Command::Render(a) => render::run(&a),
         Command::Evaluate(a) => evaluate::run(&a),
         Command::Generate(a) => generate::run(a),
+        Command::Train(a) => train::run(&a),
         Command::Bench { what } => bench::run(what),
     };
     match result {

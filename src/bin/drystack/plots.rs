@@ -107,3 +107,84 @@ pub fn line_plot(
     }
     Ok(())
 }
+
+/// The thesis's Figures 6 and 7: evaluation IoU_30 (left) and AD_30 (right)
+/// against updates, with the baselines as horizontal lines, in one PNG
+/// (1200 × 500 px) written through a temporary file and a rename.
+pub fn learning_curve(
+    path: &Path,
+    points: &[(f64, f64, f64)],
+    baselines: &[(&str, f64, f64)],
+) -> Result<(), String> {
+    register_fonts()?;
+    let x_max = points.iter().map(|p| p.0).fold(1.0, f64::max);
+    let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("plot");
+    let tmp = path.with_file_name(format!(".{name}.tmp-{}.png", std::process::id()));
+    let draw = || -> Result<(), Box<dyn std::error::Error>> {
+        let root = BitMapBackend::new(&tmp, (1200, 500)).into_drawing_area();
+        root.fill(&WHITE)?;
+        let panels = root.split_evenly((1, 2));
+        for (k, panel) in panels.iter().enumerate() {
+            let (title, y_max) = if k == 0 {
+                ("evaluation IoU_30", 0.5)
+            } else {
+                ("evaluation AD_30", 1.0)
+            };
+            let pick = |p: &(f64, f64, f64)| if k == 0 { p.1 } else { p.2 };
+            let mut chart = ChartBuilder::on(panel)
+                .caption(title, ("sans-serif", 22))
+                .margin(14)
+                .x_label_area_size(44)
+                .y_label_area_size(56)
+                .build_cartesian_2d(0f64..x_max, 0f64..y_max)?;
+            chart
+                .configure_mesh()
+                .x_desc("updates")
+                .y_desc(if k == 0 { "IoU_30" } else { "AD_30" })
+                .label_style(("sans-serif", 14))
+                .draw()?;
+            let colour = COLOURS[0];
+            chart
+                .draw_series(LineSeries::new(
+                    points.iter().map(|p| (p.0, pick(p))),
+                    colour.stroke_width(2),
+                ))?
+                .label("learned (greedy)")
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2))
+                });
+            chart.draw_series(
+                points
+                    .iter()
+                    .map(|p| Circle::new((p.0, pick(p)), 3, colour.filled())),
+            )?;
+            for (b, (label, iou, ad)) in baselines.iter().enumerate() {
+                let c = COLOURS[(b + 1) % COLOURS.len()];
+                let v = if k == 0 { *iou } else { *ad };
+                chart
+                    .draw_series(LineSeries::new([(0.0, v), (x_max, v)], c.stroke_width(1)))?
+                    .label(*label)
+                    .legend(move |(x, y)| {
+                        PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(1))
+                    });
+            }
+            chart
+                .configure_series_labels()
+                .background_style(WHITE.mix(0.85))
+                .border_style(BLACK)
+                .label_font(("sans-serif", 13))
+                .position(SeriesLabelPosition::LowerRight)
+                .draw()?;
+        }
+        root.present()?;
+        Ok(())
+    };
+    let result = draw()
+        .map_err(|e| e.to_string())
+        .and_then(|()| std::fs::rename(&tmp, path).map_err(|e| e.to_string()));
+    if let Err(e) = result {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(format!("cannot write {}: {e}", path.display()));
+    }
+    Ok(())
+}

@@ -1,0 +1,119 @@
+//! `drystack train`: DQN training with a preset, checkpoints and a learning curve.
+
+use clap::Args;
+use drystack::learn::train::{train, EvalEvent, TrainOptions};
+use drystack::learn::TrainConfig;
+use std::path::PathBuf;
+
+/// Arguments of `drystack train`.
+#[derive(Args, Debug, Clone)]
+pub struct TrainArgs {
+    /// `cpu` (learns within hours on 2 cores) or `paper` (the thesis's schedule exactly).
+    #[arg(long, default_value = "cpu")]
+    pub preset: String,
+    /// The run's folder: log.csv, learning_curve.png, checkpoints/, best.safetensors.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Total updates (default: the preset's).
+    #[arg(long)]
+    pub updates: Option<u64>,
+    /// The run's seed.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Continue from the latest checkpoint in OUT/checkpoints (settings come from it).
+    #[arg(long)]
+    pub resume: bool,
+    /// Stop after this many hours of wall time (a checkpoint is kept at every evaluation).
+    #[arg(long)]
+    pub hours: Option<f64>,
+    /// Collector threads (default: the preset's).
+    #[arg(long)]
+    pub collectors: Option<usize>,
+    /// Evaluate and checkpoint every this many updates (default: the preset's).
+    #[arg(long)]
+    pub eval_period: Option<u64>,
+    /// Evaluation episodes (default: the preset's).
+    #[arg(long)]
+    pub eval_episodes: Option<usize>,
+    /// Demonstration transitions (default: the preset's; 0: none).
+    #[arg(long)]
+    pub demo_transitions: Option<usize>,
+    /// Warm-up transitions before the first update (default: the preset's).
+    #[arg(long)]
+    pub warmup: Option<usize>,
+}
+
+/// Runs the training.
+pub fn run(a: &TrainArgs) -> Result<(), String> {
+    let mut config = TrainConfig::preset(&a.preset)?;
+    if let Some(c) = a.collectors {
+        config.collectors = c;
+    }
+    if let Some(e) = a.eval_period {
+        config.eval_period = e;
+    }
+    if let Some(e) = a.eval_episodes {
+        config.eval_episodes = e;
+    }
+    if let Some(d) = a.demo_transitions {
+        config.demo_transitions = d;
+    }
+    if let Some(w) = a.warmup {
+        config.warmup_transitions = w;
+    }
+    if a.resume
+        && (a.collectors.is_some()
+            || a.eval_period.is_some()
+            || a.eval_episodes.is_some()
+            || a.demo_transitions.is_some()
+            || a.warmup.is_some())
+    {
+        return Err(
+            "--resume takes the settings from the checkpoint; drop the options that change them"
+                .into(),
+        );
+    }
+    if let Some(h) = a.hours {
+        if h.is_nan() || h <= 0.0 {
+            return Err(format!("--hours must be positive, got {h}"));
+        }
+    }
+    eprintln!(
+        "drystack train: preset {}, {} updates, seed {}, into {}",
+        config.preset,
+        a.updates.unwrap_or(config.updates),
+        a.seed,
+        a.out.display()
+    );
+    let opts = TrainOptions {
+        dir: a.out.clone(),
+        seed: a.seed,
+        resume: a.resume,
+        updates: a.updates,
+        max_wall_s: a.hours.map(|h| h * 3600.0),
+        progress: true,
+    };
+    let mut on_eval = |ev: &EvalEvent| -> Result<(), String> {
+        let points: Vec<(f64, f64, f64)> = ev
+            .rows
+            .iter()
+            .map(|r| (r.update as f64, r.eval_iou, r.eval_ad))
+            .collect();
+        let base: Vec<(&str, f64, f64)> = ev
+            .baselines
+            .iter()
+            .map(|b| (b.policy.as_str(), b.iou, b.ad))
+            .collect();
+        super::plots::learning_curve(&ev.dir.join("learning_curve.png"), &points, &base)?;
+        let t = ev.times;
+        let timing = serde_json::json!({
+            "updates_per_s": ev.rates.1,
+            "transitions_per_s": ev.rates.0,
+            "seconds": {"env": t.env_s, "act": t.act_s, "replay": t.replay_s, "update": t.update_s, "eval": t.eval_s, "wall": t.wall_s},
+            "peak_memory_mb": drystack::learn::train::peak_memory_mb(),
+        });
+        drystack::rock::write_atomic(&ev.dir.join("timing.json"), timing.to_string().as_bytes())
+            .map_err(|e| e.message)
+    };
+    train(config, &opts, &mut on_eval)
+}

@@ -1,0 +1,251 @@
+//! Everything a training run is set by, and its two presets.
+
+use super::replay::ReplayConfig;
+use crate::env::RewardMetric;
+use crate::policy::dqn::DqnConfig;
+use crate::policy::qnet::QNetConfig;
+
+/// A linear schedule from `start` to `end` over `steps` updates, then `end`.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Linear {
+    /// Value at update 0.
+    pub start: f64,
+    /// Value from update `steps` on.
+    pub end: f64,
+    /// Updates the change takes.
+    pub steps: u64,
+}
+
+impl Linear {
+    /// The value after `update` updates.
+    pub fn at(&self, update: u64) -> f64 {
+        if self.steps == 0 || update >= self.steps {
+            return self.end;
+        }
+        self.start + (self.end - self.start) * update as f64 / self.steps as f64
+    }
+}
+
+/// A training run's settings (`drystack train --preset paper|cpu`).
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct TrainConfig {
+    /// The preset's name.
+    pub preset: String,
+    /// The Q-network; its input sides set the observation's resolution
+    /// (128 / overhead times the thesis's pixel, see [`crate::policy::resolution`]).
+    pub net: QNetConfig,
+    /// The update rule.
+    pub dqn: DqnConfig,
+    /// The agent's replay memory.
+    pub replay: ReplayConfig,
+    /// States of the demonstration memory (kept for the whole run; 0: no demonstrations).
+    pub demo_transitions: usize,
+    /// Share of each minibatch drawn from the demonstrations.
+    pub demo_fraction: f64,
+    /// Updates at the start on demonstrations only (DQfD's pre-training).
+    pub pretrain_updates: u64,
+    /// Minibatch size.
+    pub batch_size: usize,
+    /// Updates in the whole run.
+    pub updates: u64,
+    /// Uniform-random transitions collected before the first update.
+    pub warmup_transitions: usize,
+    /// Transitions collected per update once learning runs.
+    pub transitions_per_update: usize,
+    /// Updates per round: collectors act with the weights of the round's
+    /// start while the learner runs this many updates.
+    pub round_updates: u64,
+    /// Copy the online weights into the target network every this many updates.
+    pub target_period: u64,
+    /// Exploration ε by update.
+    pub epsilon: Linear,
+    /// Importance-sampling exponent β by update.
+    pub beta: Linear,
+    /// Evaluate (and checkpoint) every this many updates.
+    pub eval_period: u64,
+    /// Greedy evaluation episodes on the held-out rocks.
+    pub eval_episodes: usize,
+    /// Seed of the evaluation's episode 0 (apart from `drystack evaluate`'s seeds).
+    pub eval_seed: u64,
+    /// The reward's metric during training.
+    pub reward_metric: RewardMetric,
+    /// The training reward's scale (the thesis: T).
+    pub reward_scale: f64,
+    /// Physics time step of the training environments, s.
+    pub time_step: f64,
+    /// Collector threads (each runs one environment).
+    pub collectors: usize,
+    /// Checkpoints kept.
+    pub keep_checkpoints: usize,
+}
+
+impl TrainConfig {
+    /// The preset named `name`: `paper` or `cpu`.
+    pub fn preset(name: &str) -> Result<TrainConfig, String> {
+        match name {
+            "paper" => Ok(TrainConfig::paper()),
+            "cpu" => Ok(TrainConfig::cpu()),
+            other => Err(format!("unknown preset {other:?} (paper or cpu)")),
+        }
+    }
+
+    /// The thesis's schedule exactly (SPEC "Agent"): the 128/32 network,
+    /// 400 000-state prioritised memory (α 0.6, β 0.4 → 1), ε 1 → 0.1 over
+    /// 400 000 updates, target every 10 000, 10 000 random transitions
+    /// first, 2 transitions per update from two environments, evaluation of
+    /// 100 episodes every 10 000 updates, IoU reward × T, time step 0.0125 s
+    /// (the reference trained at that step). About 3.5 s per update on a
+    /// 2-core CPU: for a GPU or a long run.
+    pub fn paper() -> TrainConfig {
+        let gamma = 1.0 - 1.0 / 30.0;
+        TrainConfig {
+            preset: "paper".into(),
+            net: QNetConfig::default(),
+            dqn: DqnConfig::default(),
+            replay: ReplayConfig {
+                capacity: 400_000,
+                alpha: 0.6,
+                priority_epsilon: 1e-3,
+                n_step: 1,
+                gamma,
+            },
+            demo_transitions: 0,
+            demo_fraction: 0.0,
+            pretrain_updates: 0,
+            batch_size: 32,
+            updates: 400_000,
+            warmup_transitions: 10_000,
+            transitions_per_update: 2,
+            round_updates: 16,
+            target_period: 10_000,
+            epsilon: Linear {
+                start: 1.0,
+                end: 0.1,
+                steps: 400_000,
+            },
+            beta: Linear {
+                start: 0.4,
+                end: 1.0,
+                steps: 400_000,
+            },
+            eval_period: 10_000,
+            eval_episodes: 100,
+            eval_seed: 1_000_000,
+            reward_metric: RewardMetric::Iou,
+            reward_scale: 30.0,
+            time_step: 0.0125,
+            collectors: 2,
+            keep_checkpoints: 3,
+        }
+    }
+
+    /// A schedule designed to learn within hours on a 2-core CPU.
+    ///
+    /// Levers, against the thesis's setting:
+    /// - half the resolution (pixel 1/128 m: 64² and 16² maps, 49² actions)
+    ///   and 8 filters: an update at B = 32 takes 0.53 s instead of about
+    ///   3.5 s (`drystack bench qnet --hw 64 --ow 16 --f 8`);
+    /// - demonstrations: 3 000 transitions of the cross-correlation baseline
+    ///   (on the coarse action grid) kept for the whole run, a quarter of
+    ///   each minibatch, DQfD's large-margin loss (ℓ = 0.8, λ = 1) and 300
+    ///   updates on them alone first;
+    /// - 3-step returns, a 50 000-state memory, target every 500 updates,
+    ///   ε 0.5 → 0.05 over 6 000 updates, learning rate 2.5e-4;
+    /// - DIoU reward (the thesis's best run), 4 transitions per update from
+    ///   two collectors.
+    ///
+    /// Not yet measured one by one at equal wall time: the run that chose
+    /// them is the first of this preset.
+    pub fn cpu() -> TrainConfig {
+        let gamma = 1.0 - 1.0 / 30.0;
+        TrainConfig {
+            preset: "cpu".into(),
+            net: QNetConfig {
+                overhead: 64,
+                object: 16,
+                filters: 8,
+                left_levels: 5,
+                right_levels: 3,
+                correlation_channels: 16,
+                post_filters: 16,
+                post_convs: 2,
+                dueling_units: 128,
+            },
+            dqn: DqnConfig {
+                learning_rate: 2.5e-4,
+                margin: 0.8,
+                margin_weight: 1.0,
+                ..DqnConfig::default()
+            },
+            replay: ReplayConfig {
+                capacity: 50_000,
+                alpha: 0.6,
+                priority_epsilon: 1e-3,
+                n_step: 3,
+                gamma,
+            },
+            demo_transitions: 3_000,
+            demo_fraction: 0.25,
+            pretrain_updates: 300,
+            batch_size: 32,
+            updates: 12_000,
+            warmup_transitions: 1_000,
+            transitions_per_update: 4,
+            round_updates: 8,
+            target_period: 500,
+            epsilon: Linear {
+                start: 0.5,
+                end: 0.05,
+                steps: 6_000,
+            },
+            beta: Linear {
+                start: 0.4,
+                end: 1.0,
+                steps: 12_000,
+            },
+            eval_period: 500,
+            eval_episodes: 20,
+            eval_seed: 1_000_000,
+            reward_metric: RewardMetric::Diou,
+            reward_scale: 30.0,
+            time_step: 0.01,
+            collectors: 2,
+            keep_checkpoints: 3,
+        }
+    }
+
+    /// The observation factor: 128 / net.overhead.
+    pub fn factor(&self) -> Result<usize, String> {
+        crate::policy::resolution::factor_for(self.net.overhead, self.net.object)
+            .map_err(|e| e.to_string())
+    }
+
+    /// Checks the settings.
+    pub fn validate(&self) -> Result<(), String> {
+        self.net.validate().map_err(|e| e.to_string())?;
+        self.factor()?;
+        let bad = |m: &str| Err(m.to_string());
+        if self.batch_size == 0 {
+            return bad("batch_size must be ≥ 1");
+        }
+        if self.collectors == 0 {
+            return bad("collectors must be ≥ 1");
+        }
+        if self.round_updates == 0 || self.eval_period == 0 || self.target_period == 0 {
+            return bad("round_updates, eval_period and target_period must be ≥ 1");
+        }
+        if !(0.0..=1.0).contains(&self.demo_fraction) {
+            return bad("demo_fraction must be in [0, 1]");
+        }
+        if self.replay.capacity < self.batch_size || self.replay.n_step == 0 {
+            return bad("the replay must hold at least a batch, with n_step ≥ 1");
+        }
+        if self.warmup_transitions >= self.replay.capacity {
+            return bad("warmup_transitions must be below the replay capacity");
+        }
+        if self.keep_checkpoints == 0 {
+            return bad("keep_checkpoints must be ≥ 1");
+        }
+        Ok(())
+    }
+}
