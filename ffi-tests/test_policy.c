@@ -5,6 +5,8 @@
 #include "check.h"
 
 #include <math.h>
+#include <stdio.h>
+#include <string.h>
 
 static float overhead[128 * 128], goal[128 * 128], object[32 * 32], values[97 * 97];
 
@@ -152,8 +154,61 @@ static void test_errors(void) {
     drystack_policy_free(NULL);
 }
 
+/* The shipped learned policy, by name and from its file, and the load errors. */
+static void test_learned(void) {
+    drystack_env* env = NULL;
+    CHECK_STATUS(drystack_env_new(NULL, &env), DRYSTACK_OK);
+    CHECK_STATUS(drystack_env_reset(env, 3), DRYSTACK_OK);
+    load_maps(env);
+    drystack_policy* learned = NULL;
+    CHECK_STATUS(drystack_policy_new("learned", 0, &learned), DRYSTACK_OK);
+    uint32_t a = 99999, b = 99999;
+    int32_t has = -1;
+    CHECK_STATUS(drystack_policy_act(learned, overhead, 128, 128, goal, object, 32, &a, values,
+                                     97 * 97, &has),
+                 DRYSTACK_OK);
+    CHECK(a < 9409 && has == 1);
+    /* It observes at half the resolution: its actions lie on the even grid. */
+    CHECK((a / 97) % 2 == 0 && (a % 97) % 2 == 0);
+    for (int k = 0; k < 97 * 97; ++k) CHECK(values[k] <= values[a]);
+    /* The same network from its file acts the same. */
+    drystack_policy* loaded = NULL;
+    CHECK_STATUS(drystack_policy_load("models/cpu-v1.safetensors", &loaded), DRYSTACK_OK);
+    CHECK_STATUS(drystack_policy_act(loaded, overhead, 128, 128, goal, object, 32, &b, NULL, 0, NULL),
+                 DRYSTACK_OK);
+    CHECK(a == b);
+    drystack_policy_free(loaded);
+    drystack_policy_free(learned);
+    drystack_env_free(env);
+
+    /* A missing file, a truncated one and a foreign one: a status, and the file named. */
+    drystack_policy* p = NULL;
+    CHECK_STATUS(drystack_policy_load("no/such/model.safetensors", &p), DRYSTACK_ERR_IO);
+    CHECK(strstr(drystack_last_error(), "no/such/model.safetensors") != NULL);
+    CHECK(p == NULL);
+    FILE* in = fopen("models/cpu-v1.safetensors", "rb");
+    CHECK(in != NULL);
+    static unsigned char buf[1 << 16];
+    size_t n = fread(buf, 1, sizeof buf, in);
+    fclose(in);
+    const char* cut = "target/drystack-ffi-truncated.safetensors";
+    FILE* outf = fopen(cut, "wb");
+    CHECK(outf != NULL);
+    fwrite(buf, 1, n / 2, outf);
+    fclose(outf);
+    CHECK_STATUS(drystack_policy_load(cut, &p), DRYSTACK_ERR_PARSE);
+    CHECK(strstr(drystack_last_error(), cut) != NULL);
+    remove(cut);
+    CHECK_STATUS(drystack_policy_load("Cargo.toml", &p), DRYSTACK_ERR_PARSE);
+    CHECK(strstr(drystack_last_error(), "Cargo.toml") != NULL);
+    CHECK(p == NULL);
+    CHECK_STATUS(drystack_policy_load(NULL, &p), DRYSTACK_ERR_NULL_POINTER);
+    CHECK_STATUS(drystack_policy_load("models/cpu-v1.safetensors", NULL), DRYSTACK_ERR_NULL_POINTER);
+}
+
 int main(void) {
     test_act_and_plan();
+    test_learned();
     test_errors();
     return finish("test_policy");
 }

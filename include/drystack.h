@@ -289,13 +289,26 @@ drystack_status drystack_drop(const double *vertices,
                               const double *z,
                               struct drystack_drop_result *out);
 
-// Creates the baseline policy `name` ("random", "random-goal",
+// Creates the policy `name`: "learned" (the shipped network's greedy
+// policy, embedded in the library) or a baseline ("random", "random-goal",
 // "cross-correlation", "height" or "difference"); `seed` seeds the random
-// ones. On success `*out` holds a new policy.
+// ones. On success `*out` holds a new policy; free it with
+// `drystack_policy_free`.
 //
 // # Safety
 // `name` must be NULL or a NUL-terminated string; `out` NULL or writable.
 drystack_status drystack_policy_new(const char *name, uint64_t seed, struct drystack_policy **out);
+
+// Loads the greedy policy of a Q-network checkpoint (safetensors, as
+// `drystack train` writes `best.safetensors`, or `models/cpu-v1.safetensors`).
+// A missing file gives `DRYSTACK_ERR_IO`, a truncated or foreign one
+// `DRYSTACK_ERR_PARSE`, and `drystack_last_error` names the
+// file. On success `*out` holds a new policy; free it with
+// `drystack_policy_free`.
+//
+// # Safety
+// `path` must be NULL or a NUL-terminated string; `out` NULL or writable.
+drystack_status drystack_policy_load(const char *path, struct drystack_policy **out);
 
 // Frees a policy. NULL is accepted and ignored.
 //

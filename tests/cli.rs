@@ -186,7 +186,8 @@ fn demo_runs_an_episode_prints_its_table_and_writes_its_pictures() {
         String::from_utf8_lossy(&out.stderr)
     );
     let s = String::from_utf8_lossy(&out.stdout);
-    // Ten table rows, each with an IoU and AD column, then the pictures.
+    // Two episodes of ten table rows (learned, then cross-correlation),
+    // each row with an IoU and AD column, their pictures, and a summary.
     let rows: Vec<&str> = s
         .lines()
         .filter(|l| {
@@ -195,22 +196,41 @@ fn demo_runs_an_episode_prints_its_table_and_writes_its_pictures() {
                 .is_some_and(|t| t.parse::<usize>().is_ok())
         })
         .collect();
-    assert_eq!(rows.len(), 10, "{s}");
+    assert_eq!(rows.len(), 20, "{s}");
     assert!(s.contains("IoU_t") && s.contains("AD_t"), "{s}");
-    assert!(s.contains("wrote 30 pictures"), "{s}");
-    for t in 1..=10 {
-        assert_eq!(
-            png_size(&dir.join(format!("demo-out/{t:02}_overhead.png"))),
-            (512, 512)
+    assert_eq!(s.matches("wrote 30 pictures").count(), 2, "{s}");
+    let summary: Vec<&str> = s
+        .lines()
+        .filter(|l| l.starts_with("learned ") || l.starts_with("cross-correlation "))
+        .collect();
+    assert_eq!(summary.len(), 2, "{s}");
+    for line in summary {
+        let f: Vec<f64> = line
+            .split_whitespace()
+            .skip(1)
+            .map(|x| x.parse().unwrap())
+            .collect();
+        assert_eq!(f[0], 10.0, "{line}");
+        assert!(
+            f[1] > 0.0 && f[1] <= 1.0 && f[2] > 0.0 && f[2] <= 1.0,
+            "{line}"
         );
-        assert_eq!(
-            png_size(&dir.join(format!("demo-out/{t:02}_top.png"))),
-            (512, 512)
-        );
-        assert_eq!(
-            png_size(&dir.join(format!("demo-out/{t:02}_object.png"))),
-            (256, 256)
-        );
+    }
+    for policy in ["learned", "cross-correlation"] {
+        for t in 1..=10 {
+            assert_eq!(
+                png_size(&dir.join(format!("demo-out/{policy}/{t:02}_overhead.png"))),
+                (512, 512)
+            );
+            assert_eq!(
+                png_size(&dir.join(format!("demo-out/{policy}/{t:02}_top.png"))),
+                (512, 512)
+            );
+            assert_eq!(
+                png_size(&dir.join(format!("demo-out/{policy}/{t:02}_object.png"))),
+                (256, 256)
+            );
+        }
     }
     std::fs::remove_dir_all(&dir).ok();
 }

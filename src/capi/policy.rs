@@ -7,7 +7,7 @@ use super::guard::{guard, Failure};
 use super::physics::drystack_pose;
 use crate::env::observe::{ACTION_SIDE, COVER_THRESHOLD, OBJECT_PIXELS, OVERHEAD_PIXELS};
 use crate::env::Observation;
-use crate::policy::{Baseline, BaselineKind, Decision, Policy, PolicyError};
+use crate::policy::{Decision, Policy, PolicyError};
 use ndarray::Array2;
 use std::ffi::{c_char, CStr};
 
@@ -27,9 +27,11 @@ impl From<PolicyError> for Failure {
     }
 }
 
-/// Creates the baseline policy `name` ("random", "random-goal",
+/// Creates the policy `name`: "learned" (the shipped network's greedy
+/// policy, embedded in the library) or a baseline ("random", "random-goal",
 /// "cross-correlation", "height" or "difference"); `seed` seeds the random
-/// ones. On success `*out` holds a new policy.
+/// ones. On success `*out` holds a new policy; free it with
+/// `drystack_policy_free`.
 ///
 /// # Safety
 /// `name` must be NULL or a NUL-terminated string; `out` NULL or writable.
@@ -50,9 +52,54 @@ pub unsafe extern "C" fn drystack_policy_new(
         let name = unsafe { CStr::from_ptr(name) }
             .to_str()
             .map_err(|_| invalid("name is not UTF-8"))?;
-        let kind = BaselineKind::from_name(name)?;
         let p = Box::new(drystack_policy {
-            policy: Box::new(Baseline::new(kind, seed)),
+            policy: crate::policy::learned::by_name(name, seed)?,
+        });
+        // SAFETY: non-NULL and writable by contract.
+        unsafe { out.write(Box::into_raw(p)) };
+        Ok(())
+    })
+}
+
+/// Loads the greedy policy of a Q-network checkpoint (safetensors, as
+/// `drystack train` writes `best.safetensors`, or `models/cpu-v1.safetensors`).
+/// A missing file gives `DRYSTACK_ERR_IO`, a truncated or foreign one
+/// `DRYSTACK_ERR_PARSE`, and `drystack_last_error` names the
+/// file. On success `*out` holds a new policy; free it with
+/// `drystack_policy_free`.
+///
+/// # Safety
+/// `path` must be NULL or a NUL-terminated string; `out` NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn drystack_policy_load(
+    path: *const c_char,
+    out: *mut *mut drystack_policy,
+) -> drystack_status {
+    guard(|| {
+        if path.is_null() {
+            return Err(Failure::null("path"));
+        }
+        if out.is_null() {
+            return Err(Failure::null("out"));
+        }
+        // SAFETY: non-NULL and NUL-terminated by contract.
+        let path = unsafe { CStr::from_ptr(path) }
+            .to_str()
+            .map_err(|_| invalid("path is not UTF-8"))?;
+        let path = std::path::Path::new(path);
+        let policy = crate::policy::qnet::QPolicy::load(path).map_err(|e| {
+            let code = match &e {
+                crate::policy::qnet::QNetError::File { message, .. }
+                    if message.starts_with("cannot read") =>
+                {
+                    drystack_status::DRYSTACK_ERR_IO
+                }
+                _ => drystack_status::DRYSTACK_ERR_PARSE,
+            };
+            Failure::new(code, e.to_string())
+        })?;
+        let p = Box::new(drystack_policy {
+            policy: Box::new(policy),
         });
         // SAFETY: non-NULL and writable by contract.
         unsafe { out.write(Box::into_raw(p)) };

@@ -84,6 +84,16 @@ pub struct TrainState {
     pub target_synced_at: u64,
 }
 
+impl TrainState {
+    /// The same state with another wall time (to compare two runs' counters).
+    pub fn clone_with_wall(&self, wall_s: f64) -> TrainState {
+        TrainState {
+            wall_s,
+            ..self.clone()
+        }
+    }
+}
+
 /// A checkpoint's whole content.
 pub struct Checkpoint {
     /// The run's settings.

@@ -77,6 +77,21 @@ pub struct TrainConfig {
     pub collectors: usize,
     /// Checkpoints kept.
     pub keep_checkpoints: usize,
+    /// Check for a breakdown (dead layers, a collapsed value map) every this
+    /// many updates, and at every evaluation.
+    #[serde(default = "fifty")]
+    pub guard_period: u64,
+    /// Rocks per episode, T, in training and evaluation (the thesis: 30).
+    #[serde(default = "thirty")]
+    pub episode_length: usize,
+}
+
+fn fifty() -> u64 {
+    50
+}
+
+fn thirty() -> usize {
+    30
 }
 
 impl TrainConfig {
@@ -136,6 +151,8 @@ impl TrainConfig {
             time_step: 0.0125,
             collectors: 2,
             keep_checkpoints: 3,
+            episode_length: 30,
+            guard_period: 50,
         }
     }
 
@@ -150,7 +167,8 @@ impl TrainConfig {
     ///   each minibatch, DQfD's large-margin loss (ℓ = 0.8, λ = 1) and 300
     ///   updates on them alone first;
     /// - 3-step returns, a 50 000-state memory, target every 500 updates,
-    ///   ε 0.5 → 0.05 over 6 000 updates, learning rate 2.5e-4;
+    ///   ε 0.5 → 0.05 over 6 000 updates, learning rate 1e-4 (at 2.5e-4 the
+    ///   object branch's top block died within 500 updates);
     /// - DIoU reward (the thesis's best run), 4 transitions per update from
     ///   two collectors.
     ///
@@ -172,7 +190,7 @@ impl TrainConfig {
                 dueling_units: 128,
             },
             dqn: DqnConfig {
-                learning_rate: 2.5e-4,
+                learning_rate: 1e-4,
                 margin: 0.8,
                 margin_weight: 1.0,
                 ..DqnConfig::default()
@@ -211,6 +229,8 @@ impl TrainConfig {
             time_step: 0.01,
             collectors: 2,
             keep_checkpoints: 3,
+            episode_length: 30,
+            guard_period: 50,
         }
     }
 
@@ -231,8 +251,12 @@ impl TrainConfig {
         if self.collectors == 0 {
             return bad("collectors must be ≥ 1");
         }
-        if self.round_updates == 0 || self.eval_period == 0 || self.target_period == 0 {
-            return bad("round_updates, eval_period and target_period must be ≥ 1");
+        if self.round_updates == 0
+            || self.eval_period == 0
+            || self.target_period == 0
+            || self.guard_period == 0
+        {
+            return bad("round_updates, eval_period, target_period and guard_period must be ≥ 1");
         }
         if !(0.0..=1.0).contains(&self.demo_fraction) {
             return bad("demo_fraction must be in [0, 1]");
@@ -242,6 +266,9 @@ impl TrainConfig {
         }
         if self.warmup_transitions >= self.replay.capacity {
             return bad("warmup_transitions must be below the replay capacity");
+        }
+        if self.episode_length == 0 {
+            return bad("episode_length must be ≥ 1");
         }
         if self.keep_checkpoints == 0 {
             return bad("keep_checkpoints must be ≥ 1");

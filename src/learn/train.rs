@@ -248,6 +248,7 @@ type LearnerSnapshot = (
     BTreeMap<String, Tensor>,
     BTreeMap<String, Tensor>,
     crate::policy::dqn::AdamState,
+    u64,
 );
 
 /// Links each collector's consecutive states in one memory.
@@ -371,10 +372,14 @@ pub fn train(
         rocks: RockSet::standard().train(),
         reward_metric: config.reward_metric,
         reward_scale: config.reward_scale,
+        episode_length: config.episode_length,
         ..EnvConfig::default()
     };
     train_env.physics.time_step = config.time_step;
-    let eval_env = EnvConfig::default();
+    let eval_env = EnvConfig {
+        episode_length: config.episode_length,
+        ..EnvConfig::default()
+    };
     let mut collectors = (0..config.collectors)
         .map(|k| {
             let episodes = state.collectors.get(k).map_or(0, |c| c.episodes);
@@ -496,6 +501,7 @@ pub fn train(
     let mut returns: Vec<f64> = Vec::new();
     let mut good: Option<LearnerSnapshot> = None;
     let mut probe: Option<(Tensor, Tensor)> = None;
+    let mut last_guard = state.updates;
     let mut last_eval = String::from("-");
     let (mut round_transitions, mut round_updates) = (0u64, 0u64);
     let this_start = Instant::now();
@@ -521,7 +527,7 @@ pub fn train(
         let acting_net: QNet =
             net_over(&config.net, &weights, &device).map_err(|e| e.to_string())?;
         let (steps_each, n_updates) = if demo_phase || warm_phase {
-            (30usize, 0u64)
+            (config.episode_length, 0u64)
         } else {
             let left_to_eval = config.eval_period - state.updates % config.eval_period;
             let n = config
@@ -703,10 +709,12 @@ pub fn train(
                 ""
             }
         ));
-        if !(at_eval || broke_loss) {
+        let guard_due = n_updates > 0 && state.updates - last_guard >= config.guard_period;
+        if !(at_eval || broke_loss || guard_due) {
             continue;
         }
-        // --- Breakdown check.
+        // --- Breakdown check, on fixed probe states.
+        last_guard = state.updates;
         let (activity, spread) = match &probe {
             Some((m, n)) => learner
                 .online()
@@ -730,16 +738,16 @@ pub fn train(
                 format!("value map collapsed (spread {spread:.2e})")
             };
             state.breakdowns += 1;
-            let lr = learner.learning_rate() * 0.5;
+            let floor = config.dqn.learning_rate / 16.0;
+            let lr = (learner.learning_rate() * 0.5).max(floor);
             let restored = match &good {
-                Some((o, t, a)) => {
-                    let u = state.updates;
+                Some((o, t, a, at)) => {
                     learner
-                        .restore(o, t, a, u, &device)
+                        .restore(o, t, a, state.updates, &device)
                         .map_err(|e| e.to_string())?;
-                    "restored the last good weights"
+                    format!("restored the weights of update {at}")
                 }
-                None => "no good weights yet: kept going",
+                None => "no healthy weights to restore yet".to_string(),
             };
             learner.set_learning_rate(lr);
             state.learning_rate = lr;
@@ -754,13 +762,20 @@ pub fn train(
                     state.updates
                 ))
             });
+            if good.is_some() || !at_eval {
+                continue;
+            }
+        } else {
+            good = Some((
+                learner.online_weights().map_err(|e| e.to_string())?,
+                learner.target_weights().clone(),
+                learner.optimizer_state().map_err(|e| e.to_string())?,
+                state.updates,
+            ));
+        }
+        if !at_eval {
             continue;
         }
-        good = Some((
-            learner.online_weights().map_err(|e| e.to_string())?,
-            learner.target_weights().clone(),
-            learner.optimizer_state().map_err(|e| e.to_string())?,
-        ));
         // --- Evaluation.
         let t0 = Instant::now();
         let policy = QPolicy::new(learner.online().net.clone(), device.clone());

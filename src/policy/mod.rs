@@ -4,6 +4,7 @@
 pub mod baselines;
 pub mod dqn;
 pub mod kernels;
+pub mod learned;
 pub mod qnet;
 pub mod resolution;
 
@@ -43,7 +44,7 @@ pub enum PolicyError {
     Network(String),
     /// No such policy.
     #[error(
-        "unknown policy {0:?} (known: random, random-goal, cross-correlation, height, difference)"
+        "unknown policy {0:?} (known: learned, random, random-goal, cross-correlation, height, difference)"
     )]
     Unknown(String),
 }

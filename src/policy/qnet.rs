@@ -686,14 +686,27 @@ impl QModel {
         expected: Option<&QNetConfig>,
         device: &Device,
     ) -> Result<QModel, QNetError> {
-        let file_err = |m: String| QNetError::File {
+        let buf = std::fs::read(path).map_err(|e| QNetError::File {
             path: path.to_path_buf(),
+            message: format!("cannot read: {e}"),
+        })?;
+        QModel::from_bytes(&buf, path, expected, device)
+    }
+
+    /// [`QModel::load`] from the file's bytes; `label` names them in errors.
+    pub fn from_bytes(
+        buf: &[u8],
+        label: &Path,
+        expected: Option<&QNetConfig>,
+        device: &Device,
+    ) -> Result<QModel, QNetError> {
+        let file_err = |m: String| QNetError::File {
+            path: label.to_path_buf(),
             message: m,
         };
-        let buf = std::fs::read(path).map_err(|e| file_err(format!("cannot read: {e}")))?;
-        let st = safetensors::SafeTensors::deserialize(&buf)
+        let st = safetensors::SafeTensors::deserialize(buf)
             .map_err(|e| file_err(format!("not a safetensors file (or truncated): {e}")))?;
-        let (_, meta) = safetensors::SafeTensors::read_metadata(&buf)
+        let (_, meta) = safetensors::SafeTensors::read_metadata(buf)
             .map_err(|e| file_err(format!("unreadable header: {e}")))?;
         let info = meta.metadata().clone().unwrap_or_default();
         match info.get(FORMAT_KEY) {
@@ -772,12 +785,38 @@ impl QModel {
 pub struct QPolicy {
     net: QNet,
     device: Device,
+    name: String,
 }
 
 impl QPolicy {
     /// A greedy policy over `net` on `device`.
     pub fn new(net: QNet, device: Device) -> QPolicy {
-        QPolicy { net, device }
+        QPolicy {
+            net,
+            device,
+            name: "q-network".into(),
+        }
+    }
+
+    /// The same policy under another name (as tables print it).
+    pub fn named(self, name: &str) -> QPolicy {
+        QPolicy {
+            name: name.into(),
+            ..self
+        }
+    }
+
+    /// The shipped learned policy (`models/cpu-v1.safetensors`, embedded
+    /// in the library): the `cpu` preset's best network. Named "learned".
+    pub fn learned() -> Result<QPolicy, QNetError> {
+        let device = Device::Cpu;
+        let model = QModel::from_bytes(
+            super::learned::CPU_V1,
+            Path::new("<embedded models/cpu-v1.safetensors>"),
+            None,
+            &device,
+        )?;
+        Ok(QPolicy::new(model.net, device).named("learned"))
     }
 
     /// Loads a checkpoint (see [`QModel::load`]) on the CPU.
@@ -794,7 +833,7 @@ impl QPolicy {
 
 impl Policy for QPolicy {
     fn name(&self) -> &str {
-        "q-network"
+        &self.name
     }
 
     fn decide(&mut self, full: &Observation) -> Result<Decision, PolicyError> {

@@ -13,7 +13,8 @@ use std::time::Instant;
 /// Arguments of `drystack evaluate`.
 #[derive(Args, Debug, Clone)]
 pub struct EvaluateArgs {
-    /// Policies, comma-separated: random, random-goal, cross-correlation, height, difference.
+    /// Policies, comma-separated: learned (the shipped network), random, random-goal,
+    /// cross-correlation, height, difference.
     #[arg(
         long,
         default_value = "random,random-goal,cross-correlation",
@@ -52,10 +53,10 @@ enum Candidate {
 }
 
 impl Candidate {
-    fn name(&self) -> &'static str {
+    fn name(&self) -> String {
         match self {
-            Candidate::Baseline(k) => k.name(),
-            Candidate::Network(_) => "q-network",
+            Candidate::Baseline(k) => k.name().to_string(),
+            Candidate::Network(q) => q.name().to_string(),
         }
     }
 
@@ -127,10 +128,13 @@ pub fn run(args: &EvaluateArgs) -> Result<(), String> {
         None => args
             .policy
             .split(',')
-            .map(|p| {
-                BaselineKind::from_name(p.trim())
+            .map(|p| match p.trim() {
+                "learned" => QPolicy::learned()
+                    .map(|q| Candidate::Network(Box::new(q)))
+                    .map_err(|e| e.to_string()),
+                name => BaselineKind::from_name(name)
                     .map(Candidate::Baseline)
-                    .map_err(|e| e.to_string())
+                    .map_err(|e| e.to_string()),
             })
             .collect::<Result<_, _>>()?,
     };

@@ -167,18 +167,34 @@ fn run_drop(a: DropArgs) -> Result<(), String> {
 
 fn run_demo() -> Result<(), String> {
     println!(
-        "drystack {} demo: one episode of the thesis's environment (held-out standard rocks, \
-         exact PyBullet-mode physics)\n",
+        "drystack {} demo: the same episode of the thesis's environment (held-out standard rocks, \
+         exact PyBullet-mode physics, seed 1, 10 rocks) built by the shipped learned policy and \
+         by the cross-correlation baseline\n",
         drystack::VERSION
     );
-    render::run(&render::RenderArgs {
-        seed: 1,
-        steps: 10,
-        rocks: "test".into(),
-        out: PathBuf::from("demo-out"),
-        scale: 4,
-        policy: "cross-correlation".into(),
-    })
+    let mut rows = Vec::new();
+    for policy in ["learned", "cross-correlation"] {
+        println!("--- {policy}");
+        let r = render::episode(&render::RenderArgs {
+            seed: 1,
+            steps: 10,
+            rocks: "test".into(),
+            out: PathBuf::from("demo-out").join(policy),
+            scale: 4,
+            policy: policy.into(),
+        })?;
+        rows.push((policy, r));
+        println!();
+    }
+    println!(
+        "{:<18} {:>6} {:>8} {:>8}",
+        "policy", "steps", "IoU_t", "AD_t"
+    );
+    for (p, (iou, ad, t)) in rows {
+        println!("{p:<18} {t:>6} {iou:>8.4} {ad:>8.4}");
+    }
+    println!("one episode, not a statistic: `drystack evaluate --policy learned,random-goal,cross-correlation` measures 100");
+    Ok(())
 }
 
 fn main() -> ExitCode {

@@ -4,7 +4,6 @@
 use clap::Args;
 use drystack::env::observe::{OBJECT_PIXELS, OVERHEAD_PIXELS};
 use drystack::env::{EnvConfig, StackEnv};
-use drystack::policy::{Baseline, BaselineKind, Policy};
 use drystack::render::{map_image, overhead_picture, top_view};
 use drystack::rock::RockSet;
 use std::path::{Path, PathBuf};
@@ -27,7 +26,7 @@ pub struct RenderArgs {
     /// Screen pixels per map pixel in the map pictures.
     #[arg(long, default_value_t = 4)]
     pub scale: usize,
-    /// The policy that picks the actions: random, random-goal, cross-correlation, height, difference.
+    /// The policy that picks the actions: learned, random, random-goal, cross-correlation, height, difference.
     #[arg(long, default_value = "random")]
     pub policy: String,
 }
@@ -44,13 +43,19 @@ pub fn rock_set(name: &str) -> Result<RockSet, String> {
 
 /// Runs the episode, prints its table and writes its pictures.
 pub fn run(args: &RenderArgs) -> Result<(), String> {
+    episode(args).map(|_| ())
+}
+
+/// [`run`], returning the last step's IoU_t and AD_t and the steps taken.
+pub fn episode(args: &RenderArgs) -> Result<(f64, f64, usize), String> {
     if args.steps == 0 {
         return Err("--steps must be at least 1".into());
     }
     if args.scale == 0 || args.scale > 16 {
         return Err("--scale must be between 1 and 16".into());
     }
-    let kind = BaselineKind::from_name(&args.policy).map_err(|e| e.to_string())?;
+    let mut policy =
+        drystack::policy::learned::by_name(&args.policy, args.seed).map_err(|e| e.to_string())?;
     let config = EnvConfig {
         rocks: rock_set(&args.rocks)?,
         ..EnvConfig::default()
@@ -77,8 +82,8 @@ pub fn run(args: &RenderArgs) -> Result<(), String> {
         "steps c+f",
         "in goal"
     );
-    let mut policy = Baseline::new(kind, args.seed);
     let mut written = Vec::new();
+    let mut last = (0.0, 0.0, 0);
     let write = |img: drystack::render::Image, name: String, written: &mut Vec<PathBuf>| {
         let path = args.out.join(name);
         img.write_png(&path).map_err(|e| e.to_string())?;
@@ -125,6 +130,7 @@ pub fn run(args: &RenderArgs) -> Result<(), String> {
             format!("{}+{}", info.steps_controlled, info.steps_free),
             info.rocks_in_goal
         );
+        last = (info.iou, info.ad, t);
         if let Some(why) = &info.truncation {
             println!("    episode truncated: {why}");
         }
@@ -157,5 +163,5 @@ pub fn run(args: &RenderArgs) -> Result<(), String> {
         written.len(),
         args.out.display()
     );
-    Ok(())
+    Ok(last)
 }
