@@ -322,6 +322,7 @@ fn run(config: TrainConfig, dir: &Path, resume: bool, updates: Option<u64>) {
         updates,
         max_wall_s: None,
         progress: false,
+        save_replay: false,
     };
     train(config, &opts, &mut |_| Ok(())).unwrap();
 }
@@ -435,6 +436,7 @@ fn training_runs_are_reproducible_move_the_target_at_its_period_and_resume_exact
         updates: None,
         max_wall_s: None,
         progress: false,
+        save_replay: false,
     };
     let err = train(tiny_run(), &opts, &mut |_| Ok(())).unwrap_err();
     assert!(err.contains("--resume"), "{err}");
@@ -462,4 +464,92 @@ fn training_runs_are_reproducible_move_the_target_at_its_period_and_resume_exact
     );
     let _ = std::fs::remove_dir_all(&a);
     let _ = std::fs::remove_dir_all(&b);
+}
+
+#[test]
+fn a_saved_replay_memory_reads_back_whole_and_a_cut_one_is_refused() {
+    let dev = Device::Cpu;
+    let mut mem = ReplayMemory::new(replay(32, 0.6, 2), 16, 4);
+    let mut prev = None;
+    for k in 0..40usize {
+        let id = mem
+            .push_state(&state(0..(k % 16), 0.01 * (k % 5) as f32))
+            .unwrap();
+        if let Some(p) = prev {
+            mem.record(p, (k % 7) as u32, k as f32 * 0.1, Some(id))
+                .unwrap();
+        }
+        prev = Some(id);
+    }
+    mem.update_priorities(&[3, 5, 9], &[2.0, 0.5, 7.0]);
+    let dir = tempdir("replay");
+    let path = dir.join("replay.bin");
+    mem.save(&path, 77).unwrap();
+    let (back, tag) = ReplayMemory::load(&path).unwrap();
+    assert_eq!(tag, 77);
+    assert_eq!(
+        (back.len(), back.states_pushed()),
+        (mem.len(), mem.states_pushed())
+    );
+    let mut r1 = ChaCha8Rng::seed_from_u64(4);
+    let mut r2 = ChaCha8Rng::seed_from_u64(4);
+    let (s1, s2) = (
+        mem.sample(16, 0.5, &mut r1).unwrap(),
+        back.sample(16, 0.5, &mut r2).unwrap(),
+    );
+    assert_eq!(s1, s2);
+    let (b1, b2) = (
+        mem.batch(&s1.slots, false, &dev).unwrap(),
+        back.batch(&s2.slots, false, &dev).unwrap(),
+    );
+    for (x, y) in [
+        (&b1.m, &b2.m),
+        (&b1.rewards, &b2.rewards),
+        (&b1.m_next, &b2.m_next),
+    ] {
+        let (x, y): (Vec<f32>, Vec<f32>) = (
+            x.flatten_all().unwrap().to_vec1().unwrap(),
+            y.flatten_all().unwrap().to_vec1().unwrap(),
+        );
+        assert_eq!(x, y);
+    }
+    let bytes = std::fs::read(&path).unwrap();
+    std::fs::write(&path, &bytes[..bytes.len() - 10]).unwrap();
+    let err = ReplayMemory::load(&path).err().unwrap();
+    assert!(
+        err.contains("replay.bin") && err.contains("truncated"),
+        "{err}"
+    );
+    std::fs::write(&path, b"not a memory at all").unwrap();
+    assert!(ReplayMemory::load(&path)
+        .err()
+        .unwrap()
+        .contains("not a drystack replay memory"));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn resume_with_save_replay_continues_the_saved_memory() {
+    let d = tempdir("keep");
+    let opts = |resume: bool, updates: u64| TrainOptions {
+        dir: d.clone(),
+        seed: 5,
+        resume,
+        updates: Some(updates),
+        max_wall_s: None,
+        progress: false,
+        save_replay: true,
+    };
+    train(tiny_run(), &opts(false, 4), &mut |_| Ok(())).unwrap();
+    let (m4, t4) = ReplayMemory::load(&d.join("replay.bin")).unwrap();
+    assert_eq!(t4, 4);
+    train(tiny_run(), &opts(true, 6), &mut |_| Ok(())).unwrap();
+    let (m6, t6) = ReplayMemory::load(&d.join("replay.bin")).unwrap();
+    let (demos, _) = ReplayMemory::load(&d.join("demos.bin")).unwrap();
+    assert_eq!(t6, 6);
+    // Read back, not refilled: the ids go on from the saved memory, and no
+    // second round of demonstrations was gathered.
+    assert!(m6.states_pushed() > m4.states_pushed() && m6.len() > m4.len());
+    assert_eq!(demos.states_pushed(), tiny_run().demo_transitions as u64);
+    let _ = std::fs::remove_dir_all(&d);
 }

@@ -17,6 +17,7 @@ use crate::policy::dqn::Batch;
 use candle_core::{Device, Tensor};
 use ndarray::Array2;
 use rand::Rng;
+use std::path::Path;
 
 /// Metres per byte of a stored map.
 pub const BYTE_STEP: f32 = (MAX_Z as f32).max(0.125) / 255.0;
@@ -529,4 +530,113 @@ fn goal_rectangle(g: &Array2<f32>) -> Result<([u16; 4], u8), ReplayError> {
     }
     let c16 = |x: usize| u16::try_from(x).map_err(|_| ReplayError::Goal);
     Ok(([c16(u0)?, c16(v0)?, c16(u1)?, c16(v1)?], to_byte(value)))
+}
+
+/// Magic bytes at the start of a saved memory.
+const MEMORY_MAGIC: &[u8; 8] = b"DSREPLY1";
+
+impl ReplayMemory {
+    /// Writes the memory to `path` (through a temporary file and a rename),
+    /// tagged with `tag` (the update count of the checkpoint it goes with).
+    pub fn save(&self, path: &Path, tag: u64) -> Result<(), String> {
+        let header = serde_json::json!({
+            "config": self.config,
+            "overhead": self.overhead,
+            "object": self.object,
+            "next_id": self.next_id,
+            "max_priority": self.max_priority,
+            "transitions": self.transitions,
+            "tag": tag,
+        })
+        .to_string();
+        let mut out = Vec::with_capacity(self.maps.len() + self.slots.len() * 48 + 64);
+        out.extend_from_slice(MEMORY_MAGIC);
+        out.extend_from_slice(&(header.len() as u64).to_le_bytes());
+        out.extend_from_slice(header.as_bytes());
+        out.extend_from_slice(&self.maps);
+        for (k, slot) in self.slots.iter().enumerate() {
+            match slot {
+                None => out.push(0),
+                Some(s) => {
+                    out.push(1);
+                    out.extend_from_slice(&s.id.to_le_bytes());
+                    out.extend_from_slice(&s.action.unwrap_or(u32::MAX).to_le_bytes());
+                    out.extend_from_slice(&s.reward.to_le_bytes());
+                    out.push(u8::from(s.terminal));
+                    out.extend_from_slice(&s.next.unwrap_or(u64::MAX).to_le_bytes());
+                    for g in s.goal {
+                        out.extend_from_slice(&g.to_le_bytes());
+                    }
+                    out.push(s.goal_byte);
+                    out.extend_from_slice(&self.tree.get(k).to_le_bytes());
+                }
+            }
+        }
+        crate::rock::write_atomic(path, &out)
+            .map_err(|e| format!("{}: {}", path.display(), e.message))
+    }
+
+    /// Reads a memory written by [`ReplayMemory::save`] and its tag. A
+    /// truncated or foreign file is an error naming it.
+    pub fn load(path: &Path) -> Result<(ReplayMemory, u64), String> {
+        let err = |m: &str| format!("{}: {m}", path.display());
+        let buf = std::fs::read(path).map_err(|e| err(&format!("cannot read: {e}")))?;
+        let mut at = 0usize;
+        let mut take = |n: usize| -> Result<&[u8], String> {
+            let s = buf
+                .get(at..at + n)
+                .ok_or_else(|| err("truncated replay memory"))?;
+            at += n;
+            Ok(s)
+        };
+        if take(8)? != MEMORY_MAGIC {
+            return Err(err("not a drystack replay memory"));
+        }
+        let hl = u64::from_le_bytes(take(8)?.try_into().map_err(|_| err("bad header"))?) as usize;
+        let header: serde_json::Value =
+            serde_json::from_slice(take(hl)?).map_err(|e| err(&format!("bad header: {e}")))?;
+        let config: ReplayConfig = serde_json::from_value(header["config"].clone())
+            .map_err(|e| err(&format!("bad settings: {e}")))?;
+        let num = |k: &str| header[k].as_u64().ok_or_else(|| err(&format!("no {k}")));
+        let (overhead, object) = (num("overhead")? as usize, num("object")? as usize);
+        let mut mem = ReplayMemory::new(config, overhead, object);
+        let maps = take(mem.maps.len())?.to_vec();
+        mem.maps = maps;
+        let u64_at = |b: &[u8]| u64::from_le_bytes(b.try_into().unwrap_or([0; 8]));
+        for k in 0..mem.slots.len() {
+            if take(1)?[0] == 0 {
+                continue;
+            }
+            let id = u64_at(take(8)?);
+            let action = u32::from_le_bytes(take(4)?.try_into().map_err(|_| err("bad slot"))?);
+            let reward = f32::from_le_bytes(take(4)?.try_into().map_err(|_| err("bad slot"))?);
+            let terminal = take(1)?[0] != 0;
+            let next = u64_at(take(8)?);
+            let mut goal = [0u16; 4];
+            for g in &mut goal {
+                *g = u16::from_le_bytes(take(2)?.try_into().map_err(|_| err("bad slot"))?);
+            }
+            let goal_byte = take(1)?[0];
+            let p = f64::from_le_bytes(take(8)?.try_into().map_err(|_| err("bad slot"))?);
+            mem.slots[k] = Some(Slot {
+                id,
+                action: (action != u32::MAX).then_some(action),
+                reward,
+                terminal,
+                next: (next != u64::MAX).then_some(next),
+                goal,
+                goal_byte,
+            });
+            mem.tree.set(k, p);
+        }
+        if at != buf.len() {
+            return Err(err("trailing bytes after the replay memory"));
+        }
+        mem.next_id = num("next_id")?;
+        mem.transitions = num("transitions")? as usize;
+        mem.max_priority = header["max_priority"]
+            .as_f64()
+            .ok_or_else(|| err("no max_priority"))?;
+        Ok((mem, num("tag")?))
+    }
 }

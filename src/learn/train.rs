@@ -218,6 +218,9 @@ pub struct TrainOptions {
     pub max_wall_s: Option<f64>,
     /// Print progress (a bar on a terminal).
     pub progress: bool,
+    /// Save the replay memories with every checkpoint (`replay.bin`,
+    /// `demos.bin`), and on resume read them back instead of refilling.
+    pub save_replay: bool,
 }
 
 fn append(path: &Path, line: &str) -> Result<(), String> {
@@ -411,6 +414,24 @@ pub fn train(
         config.net.overhead,
         config.net.object,
     );
+    if let (Some(c), true) = (&resumed, opts.save_replay) {
+        let (rp, dp) = (dir.join("replay.bin"), dir.join("demos.bin"));
+        match (ReplayMemory::load(&rp), ReplayMemory::load(&dp)) {
+            (Ok((m, t1)), Ok((d, t2))) if t1 == c.state.updates && t2 == c.state.updates => {
+                say(&format!(
+                    "replay memories read back ({} + {} transitions)",
+                    m.len(),
+                    d.len()
+                ));
+                memory = m;
+                demos = d;
+            }
+            (Ok(_), Ok(_)) => say("the saved replay memories are not the checkpoint's: refilling"),
+            (Err(e), _) | (_, Err(e)) => say(&format!("no saved replay memory ({e}): refilling")),
+        }
+    } else if resumed.is_some() {
+        say("the replay memory is refilled (pass --save-replay to keep it across runs)");
+    }
     say(&memory.describe("replay memory"));
     if config.demo_transitions > 0 {
         say(&demos.describe("demonstrations"));
@@ -852,6 +873,10 @@ pub fn train(
             target: learner.target_weights().clone(),
             optimizer: learner.optimizer_state().map_err(|e| e.to_string())?,
         };
+        if opts.save_replay {
+            memory.save(&dir.join("replay.bin"), state.updates)?;
+            demos.save(&dir.join("demos.bin"), state.updates)?;
+        }
         ck.save(&ckpt_dir.join(checkpoint::file_name(state.updates)))?;
         let all = checkpoint::list(&ckpt_dir);
         for (_, old) in all

@@ -41,6 +41,10 @@ pub struct TrainArgs {
     /// Warm-up transitions before the first update (default: the preset's).
     #[arg(long)]
     pub warmup: Option<usize>,
+    /// Save the replay memories with each checkpoint and read them back on --resume
+    /// (without it, --resume refills them: demonstrations, then a warm-up with the current policy).
+    #[arg(long)]
+    pub save_replay: bool,
 }
 
 /// Runs the training.
@@ -92,6 +96,7 @@ pub fn run(a: &TrainArgs) -> Result<(), String> {
         updates: a.updates,
         max_wall_s: a.hours.map(|h| h * 3600.0),
         progress: true,
+        save_replay: a.save_replay,
     };
     let mut on_eval = |ev: &EvalEvent| -> Result<(), String> {
         let points: Vec<(f64, f64, f64)> = ev
