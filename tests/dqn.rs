@@ -17,6 +17,7 @@ fn small() -> QNetConfig {
         post_filters: 4,
         post_convs: 1,
         dueling_units: 8,
+        ..QNetConfig::default()
     }
 }
 

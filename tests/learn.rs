@@ -27,6 +27,7 @@ fn tiny_net() -> QNetConfig {
         post_filters: 4,
         post_convs: 1,
         dueling_units: 8,
+        ..QNetConfig::default()
     }
 }
 

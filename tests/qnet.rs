@@ -475,3 +475,46 @@ fn devices_are_named_and_cuda_needs_the_feature() {
             .contains("--features cuda"));
     }
 }
+
+#[test]
+fn input_and_correlation_scales_act_where_they_say() {
+    let base = small();
+    let dev = Device::Cpu;
+    let (m, n) = inputs(&base, 2, 8);
+    let plain = QModel::new(&base, 4, &dev).unwrap();
+    // input_scale s on x is the thesis's network on s·x (the same weights).
+    let scaled_cfg = QNetConfig {
+        input_scale: 4.0,
+        ..base.clone()
+    };
+    let scaled = QModel::new(&scaled_cfg, 4, &dev).unwrap();
+    let a = scaled.net.forward_parts(&m, &n).unwrap();
+    let b = plain
+        .net
+        .forward_parts(&m.affine(4.0, 0.0).unwrap(), &n.affine(4.0, 0.0).unwrap())
+        .unwrap();
+    assert!(max_abs_diff(&a.q, &b.q) < 1e-4 * (1.0 + max_abs_diff(&b.q, &(&b.q * 0.0).unwrap())));
+    // correlation_scale changes the advantage map, not the value stream.
+    let corr = QModel::new(
+        &QNetConfig {
+            correlation_scale: 0.01,
+            ..base.clone()
+        },
+        4,
+        &dev,
+    )
+    .unwrap();
+    let (c, p) = (
+        corr.net.forward_parts(&m, &n).unwrap(),
+        plain.net.forward_parts(&m, &n).unwrap(),
+    );
+    assert_eq!(max_abs_diff(&c.value, &p.value), 0.0);
+    assert!(max_abs_diff(&c.advantage, &p.advantage) > 0.0);
+    for bad in [0.0f32, -1.0, f32::NAN, f32::INFINITY] {
+        let cfg = QNetConfig {
+            input_scale: bad,
+            ..base.clone()
+        };
+        assert!(matches!(cfg.validate(), Err(QNetError::Config(_))), "{bad}");
+    }
+}

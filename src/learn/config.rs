@@ -170,7 +170,13 @@ impl TrainConfig {
     ///   ε 0.5 → 0.05 over 6 000 updates, learning rate 1e-4 (at 2.5e-4 the
     ///   object branch's top block died within 500 updates);
     /// - DIoU reward (the thesis's best run), 4 transitions per update from
-    ///   two collectors.
+    ///   two collectors;
+    /// - inputs × 4 and the correlation × 1/256 (1 / object²): at the
+    ///   thesis's scale (metres, raw sums) the advantage map's spread at
+    ///   initialisation is 9 (in training-return units, episodes return
+    ///   about 10) and the object branch's top block died within 500
+    ///   updates in two runs (at learning rates 2.5e-4 and 1e-4, with the
+    ///   guard restoring it three times); scaled, the spread starts at 0.58.
     ///
     /// Not yet measured one by one at equal wall time: the run that chose
     /// them is the first of this preset.
@@ -188,6 +194,8 @@ impl TrainConfig {
                 post_filters: 16,
                 post_convs: 2,
                 dueling_units: 128,
+                input_scale: 4.0,
+                correlation_scale: 1.0 / 256.0,
             },
             dqn: DqnConfig {
                 learning_rate: 1e-4,

@@ -29,7 +29,7 @@ use std::collections::HashMap;
 use std::path::Path;
 
 /// The network's sizes. `QNetConfig::default()` is the thesis's.
-#[derive(Clone, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct QNetConfig {
     /// Side of the overhead and goal maps, px.
     pub overhead: usize,
@@ -49,6 +49,22 @@ pub struct QNetConfig {
     pub post_convs: usize,
     /// Units of the value stream's hidden layer.
     pub dueling_units: usize,
+    /// Factor on the input maps (m → unitless) before the first layer.
+    /// The thesis feeds metres (1.0). Heights of a few centimetres make
+    /// every layer's signal small beside the biases that Adam moves by
+    /// about the learning rate per update, and layers die; a factor of
+    /// order 1 / (goal height) keeps the inputs of order 1.
+    #[serde(default = "one")]
+    pub input_scale: f32,
+    /// Factor on the cross-correlation, which sums `correlation_channels ·
+    /// object²` products (the thesis: 1.0); about 1 / object² keeps the
+    /// advantage map of order 1 at initialisation.
+    #[serde(default = "one")]
+    pub correlation_scale: f32,
+}
+
+fn one() -> f32 {
+    1.0
 }
 
 impl Default for QNetConfig {
@@ -63,6 +79,8 @@ impl Default for QNetConfig {
             post_filters: 16,
             post_convs: 2,
             dueling_units: 256,
+            input_scale: 1.0,
+            correlation_scale: 1.0,
         }
     }
 }
@@ -137,6 +155,10 @@ impl QNetConfig {
             || self.right_levels > 8
         {
             return bad("left_levels and right_levels must be in 1..=8".into());
+        }
+        let positive = |x: f32| x.is_finite() && x > 0.0;
+        if !positive(self.input_scale) || !positive(self.correlation_scale) {
+            return bad("input_scale and correlation_scale must be finite and positive".into());
         }
         if self.object == 0 || self.object > self.overhead {
             return bad(format!(
@@ -506,17 +528,36 @@ impl QNet {
         self.forward_parts_here(m, n)
     }
 
+    /// The inputs times `input_scale` (no copy at 1).
+    fn scaled(&self, m: &Tensor, n: &Tensor) -> candle_core::Result<(Tensor, Tensor)> {
+        let s = self.config.input_scale;
+        if s == 1.0 {
+            return Ok((m.clone(), n.clone()));
+        }
+        Ok((m.affine(s as f64, 0.0)?, n.affine(s as f64, 0.0)?))
+    }
+
+    /// The correlation times `correlation_scale` (no copy at 1).
+    fn correlation_scaled(&self, x: Tensor) -> candle_core::Result<Tensor> {
+        let s = self.config.correlation_scale;
+        if s == 1.0 {
+            return Ok(x);
+        }
+        x.affine(s as f64, 0.0)
+    }
+
     fn forward_parts_here(&self, m: &Tensor, n: &Tensor) -> candle_core::Result<QOutput> {
-        let (fm, bottom) = self.left.forward(m)?;
-        let (fk, _) = self.right.forward(n)?;
+        let (m, n) = self.scaled(m, n)?;
+        let (fm, bottom) = self.left.forward(&m)?;
+        let (fk, _) = self.right.forward(&n)?;
         let fast = match self.post_out.kernels {
             Kernels::Fast => super::kernels::cross_correlate_cpu(&fm, &fk)?,
             Kernels::Candle => None,
         };
-        let mut x = match fast {
+        let mut x = self.correlation_scaled(match fast {
             Some(x) => x,
             None => cross_correlate(&fm, &fk)?,
-        };
+        })?;
         for c in &self.post {
             x = c.forward_act(&x, true)?;
         }
@@ -544,13 +585,15 @@ impl QNet {
         n: &Tensor,
     ) -> candle_core::Result<(Vec<(String, f32)>, f32)> {
         let mut rec = Vec::new();
-        let (fm, bottom) = self.left.forward_recording(m, "left", Some(&mut rec))?;
-        let (fk, _) = self.right.forward_recording(n, "right", Some(&mut rec))?;
-        let mut x = match self.post_out.kernels {
+        let (m, n) = self.scaled(m, n)?;
+        let (fm, bottom) = self.left.forward_recording(&m, "left", Some(&mut rec))?;
+        let (fk, _) = self.right.forward_recording(&n, "right", Some(&mut rec))?;
+        let x = match self.post_out.kernels {
             Kernels::Fast => super::kernels::cross_correlate_cpu(&fm, &fk)?,
             Kernels::Candle => None,
         }
         .map_or_else(|| cross_correlate(&fm, &fk), Ok)?;
+        let mut x = self.correlation_scaled(x)?;
         for (k, c) in self.post.iter().enumerate() {
             x = c.forward_act(&x, true)?;
             rec.push((format!("post.c{}", k + 1), active_share(&x)?));

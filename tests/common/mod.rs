@@ -108,5 +108,6 @@ pub fn small_qnet() -> drystack::policy::qnet::QNetConfig {
         post_filters: 4,
         post_convs: 2,
         dueling_units: 8,
+        ..drystack::policy::qnet::QNetConfig::default()
     }
 }
