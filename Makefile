@@ -3,7 +3,7 @@ SHELL := /bin/bash
 export PATH := $(HOME)/.cargo/bin:$(PATH)
 CARGO ?= cargo
 
-.PHONY: all deps demo test build fmt clippy header bench eval clean
+.PHONY: all deps demo test build fmt clippy header bench eval train clean
 
 all: build
 
@@ -41,12 +41,23 @@ bench: deps
 ## original's own rocks when ../shared/fixtures is there. Tables, CSVs and plots in eval-out/.
 EVAL = $(CARGO) run --release --quiet -- evaluate --episodes 100 --seed 1 --json
 eval: deps
-	$(EVAL) --rocks test --out eval-out/standard
+	$(EVAL) --policy learned,random,random-goal,cross-correlation --rocks test --out eval-out/standard
 	$(CARGO) run --release --quiet -- generate --irregularity 0.5:1.0:0.05 --count 50 --seed 7 --out eval-out/exported-rocks
 	$(EVAL) --rocks eval-out/exported-rocks --out eval-out/exported
 	@if [ -d ../shared/fixtures/rocks ]; then \
 		$(EVAL) --rocks ../shared/fixtures/rocks --out eval-out/original; \
 	else echo "../shared/fixtures/rocks not found: skipping the original's rocks"; fi
+
+## make train: the cpu preset's DQN training for TRAIN_HOURS (default 2) into
+## runs/cpu, continuing from its latest checkpoint when there is one.
+TRAIN_HOURS ?= 2
+TRAIN_DIR ?= runs/cpu
+train: deps
+	@if ls $(TRAIN_DIR)/checkpoints/ckpt-*.safetensors >/dev/null 2>&1; then \
+		$(CARGO) run --release --quiet -- train --out $(TRAIN_DIR) --resume --save-replay --hours $(TRAIN_HOURS); \
+	else \
+		$(CARGO) run --release --quiet -- train --preset cpu --out $(TRAIN_DIR) --save-replay --hours $(TRAIN_HOURS); \
+	fi
 
 clean:
 	$(CARGO) clean

@@ -400,3 +400,24 @@ fn evaluate_runs_the_greedy_policy_of_a_checkpoint() {
     assert!(!out.status.success());
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn train_checks_its_arguments() {
+    let dir = std::env::temp_dir().join(format!("drystack-train-args-{}", std::process::id()));
+    let d = dir.to_str().unwrap();
+    let fails_with = |args: &[&str], want: &str| {
+        let out = drystack(args);
+        let err = String::from_utf8_lossy(&out.stderr).to_string();
+        assert!(!out.status.success(), "{args:?} succeeded");
+        assert!(err.contains(want), "{args:?}: {err}");
+    };
+    fails_with(&["train", "--preset", "gpu", "--out", d], "unknown preset");
+    fails_with(&["train", "--out", d, "--hours", "-1"], "--hours must be positive");
+    fails_with(&["train", "--out", d, "--resume"], "no checkpoint in");
+    fails_with(
+        &["train", "--out", d, "--resume", "--collectors", "3"],
+        "takes the settings from the checkpoint",
+    );
+    fails_with(&["train", "--out", d, "--collectors", "0"], "collectors must be ≥ 1");
+    std::fs::remove_dir_all(&dir).ok();
+}

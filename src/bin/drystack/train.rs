@@ -24,7 +24,7 @@ pub struct TrainArgs {
     #[arg(long)]
     pub resume: bool,
     /// Stop after this many hours of wall time (a checkpoint is kept at every evaluation).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub hours: Option<f64>,
     /// Collector threads (default: the preset's).
     #[arg(long)]
