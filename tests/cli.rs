@@ -412,12 +412,18 @@ fn train_checks_its_arguments() {
         assert!(err.contains(want), "{args:?}: {err}");
     };
     fails_with(&["train", "--preset", "gpu", "--out", d], "unknown preset");
-    fails_with(&["train", "--out", d, "--hours", "-1"], "--hours must be positive");
+    fails_with(
+        &["train", "--out", d, "--hours", "-1"],
+        "--hours must be positive",
+    );
     fails_with(&["train", "--out", d, "--resume"], "no checkpoint in");
     fails_with(
         &["train", "--out", d, "--resume", "--collectors", "3"],
         "takes the settings from the checkpoint",
     );
-    fails_with(&["train", "--out", d, "--collectors", "0"], "collectors must be ≥ 1");
+    fails_with(
+        &["train", "--out", d, "--collectors", "0"],
+        "collectors must be ≥ 1",
+    );
     std::fs::remove_dir_all(&dir).ok();
 }

@@ -254,6 +254,27 @@ type LearnerSnapshot = (
     u64,
 );
 
+/// Samples `n` transitions of `mem` (none when `n` is 0) into `parts`,
+/// their importance weights into `weights`.
+fn draw(
+    mem: &ReplayMemory,
+    n: usize,
+    demo: bool,
+    beta: f64,
+    rng: &mut ChaCha8Rng,
+    parts: &mut BatchParts,
+    weights: &mut Vec<f32>,
+) -> Result<Option<super::replay::Sample>, String> {
+    if n == 0 {
+        return Ok(None);
+    }
+    let s = mem.sample(n, beta, rng).map_err(|e| e.to_string())?;
+    mem.extend_parts(&s.slots, demo, parts)
+        .map_err(|e| e.to_string())?;
+    weights.extend(&s.weights);
+    Ok(Some(s))
+}
+
 /// Links each collector's consecutive states in one memory.
 struct Linker {
     pending: Vec<Option<(StateId, u32, f32)>>,
@@ -585,30 +606,24 @@ pub fn train(
                 let n_agent = config.batch_size - n_demo;
                 let mut parts = BatchParts::default();
                 let mut weights_all: Vec<f32> = Vec::with_capacity(config.batch_size);
-                let sa = if n_agent > 0 {
-                    let s = memory
-                        .sample(n_agent, beta, &mut rng)
-                        .map_err(|e| e.to_string())?;
-                    memory
-                        .extend_parts(&s.slots, false, &mut parts)
-                        .map_err(|e| e.to_string())?;
-                    weights_all.extend(&s.weights);
-                    Some(s)
-                } else {
-                    None
-                };
-                let sd = if n_demo > 0 {
-                    let s = demos
-                        .sample(n_demo, beta, &mut rng)
-                        .map_err(|e| e.to_string())?;
-                    demos
-                        .extend_parts(&s.slots, true, &mut parts)
-                        .map_err(|e| e.to_string())?;
-                    weights_all.extend(&s.weights);
-                    Some(s)
-                } else {
-                    None
-                };
+                let sa = draw(
+                    &memory,
+                    n_agent,
+                    false,
+                    beta,
+                    &mut rng,
+                    &mut parts,
+                    &mut weights_all,
+                )?;
+                let sd = draw(
+                    &demos,
+                    n_demo,
+                    true,
+                    beta,
+                    &mut rng,
+                    &mut parts,
+                    &mut weights_all,
+                )?;
                 let batch = parts
                     .into_batch(config.net.overhead, config.net.object, &device)
                     .map_err(|e| e.to_string())?;

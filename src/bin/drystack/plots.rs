@@ -30,6 +30,25 @@ fn register_fonts() -> Result<(), String> {
     result
 }
 
+/// Draws with `draw` into a temporary PNG beside `path`, then renames it
+/// (the bitmap encoder picks the format from the extension, so the
+/// temporary name keeps ".png").
+fn write_png_atomically(
+    path: &Path,
+    draw: impl FnOnce(&Path) -> Result<(), Box<dyn std::error::Error>>,
+) -> Result<(), String> {
+    let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("plot");
+    let tmp = path.with_file_name(format!(".{name}.tmp-{}.png", std::process::id()));
+    let result = draw(&tmp)
+        .map_err(|e| e.to_string())
+        .and_then(|()| std::fs::rename(&tmp, path).map_err(|e| e.to_string()));
+    if let Err(e) = result {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(format!("cannot write {}: {e}", path.display()));
+    }
+    Ok(())
+}
+
 /// One curve: a label and its values at t = 1, 2, ….
 pub struct Curve<'a> {
     /// Legend label.
@@ -54,12 +73,8 @@ pub fn line_plot(
         .max()
         .unwrap_or(1)
         .max(1);
-    // The bitmap encoder picks the format from the extension, so the
-    // temporary name keeps ".png".
-    let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("plot");
-    let tmp = path.with_file_name(format!(".{name}.tmp-{}.png", std::process::id()));
-    let draw = || -> Result<(), Box<dyn std::error::Error>> {
-        let root = BitMapBackend::new(&tmp, (800, 500)).into_drawing_area();
+    write_png_atomically(path, |tmp| {
+        let root = BitMapBackend::new(tmp, (800, 500)).into_drawing_area();
         root.fill(&WHITE)?;
         let mut chart = ChartBuilder::on(&root)
             .caption(title, ("sans-serif", 24))
@@ -97,15 +112,7 @@ pub fn line_plot(
             .draw()?;
         root.present()?;
         Ok(())
-    };
-    let result = draw()
-        .map_err(|e| e.to_string())
-        .and_then(|()| std::fs::rename(&tmp, path).map_err(|e| e.to_string()));
-    if let Err(e) = result {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(format!("cannot write {}: {e}", path.display()));
-    }
-    Ok(())
+    })
 }
 
 /// The thesis's Figures 6 and 7: evaluation IoU_30 (left) and AD_30 (right)
@@ -118,10 +125,8 @@ pub fn learning_curve(
 ) -> Result<(), String> {
     register_fonts()?;
     let x_max = points.iter().map(|p| p.0).fold(1.0, f64::max);
-    let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("plot");
-    let tmp = path.with_file_name(format!(".{name}.tmp-{}.png", std::process::id()));
-    let draw = || -> Result<(), Box<dyn std::error::Error>> {
-        let root = BitMapBackend::new(&tmp, (1200, 500)).into_drawing_area();
+    write_png_atomically(path, |tmp| {
+        let root = BitMapBackend::new(tmp, (1200, 500)).into_drawing_area();
         root.fill(&WHITE)?;
         let panels = root.split_evenly((1, 2));
         for (k, panel) in panels.iter().enumerate() {
@@ -178,13 +183,5 @@ pub fn learning_curve(
         }
         root.present()?;
         Ok(())
-    };
-    let result = draw()
-        .map_err(|e| e.to_string())
-        .and_then(|()| std::fs::rename(&tmp, path).map_err(|e| e.to_string()));
-    if let Err(e) = result {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(format!("cannot write {}: {e}", path.display()));
-    }
-    Ok(())
+    })
 }
