@@ -178,8 +178,13 @@ impl TrainConfig {
     ///   updates in two runs (at learning rates 2.5e-4 and 1e-4, with the
     ///   guard restoring it three times); scaled, the spread starts at 0.58.
     ///
-    /// Not yet measured one by one at equal wall time: the run that chose
-    /// them is the first of this preset.
+    /// Measured (seed 1, 20 evaluation episodes, where random-goal scores
+    /// IoU_30 0.230 / AD_30 0.514 and cross-correlation 0.281 / 0.784):
+    /// without the scaling (learning rate 1e-4; 1 000 updates in 15 min):
+    /// 0.215 / 0.712 at 500 updates, then the dead block, and 0.217 / 0.460
+    /// at 1 000; with it (1 000 updates in 13 min): 0.255 / 0.652 and
+    /// 0.256 / 0.612. The other levers are not yet measured one by one at
+    /// equal wall time.
     pub fn cpu() -> TrainConfig {
         let gamma = 1.0 - 1.0 / 30.0;
         TrainConfig {
