@@ -10,6 +10,8 @@ static void test_episode(void) {
     drystack_env_config cfg;
     CHECK_STATUS(drystack_env_config_default(&cfg), DRYSTACK_OK);
     CHECK(cfg.episode_length == 30 && cfg.time_step == 0.01 && cfg.goal_ratio == 0.25);
+    /* The enums the config names are in the header. */
+    CHECK(cfg.reward_metric == DRYSTACK_METRIC_IOU && cfg.rocks == DRYSTACK_ROCKS_STANDARD_TEST);
     cfg.episode_length = 3;
     drystack_env* env = NULL;
     CHECK_STATUS(drystack_env_new(&cfg, &env), DRYSTACK_OK);
@@ -68,7 +70,7 @@ static void test_bad_configs(void) {
     cfg.time_step = -1;
     CHECK_STATUS(drystack_env_new(&cfg, &env), DRYSTACK_ERR_INVALID_ARGUMENT);
     drystack_env_config_default(&cfg);
-    cfg.reward_metric = 9;
+    cfg.reward_metric = DRYSTACK_METRIC_DOR + 6;
     CHECK_STATUS(drystack_env_new(&cfg, &env), DRYSTACK_ERR_INVALID_ARGUMENT);
     CHECK(env == NULL);
     CHECK_STATUS(drystack_env_new(NULL, NULL), DRYSTACK_ERR_NULL_POINTER);

@@ -68,6 +68,50 @@ typedef int32_t drystack_status;
 #endif // __STDC_VERSION__ >= 202311L
 #endif // __cplusplus
 
+// Rocks an environment draws from.
+enum drystack_rocks
+#if defined(__cplusplus) || __STDC_VERSION__ >= 202311L
+  : int32_t
+#endif // defined(__cplusplus) || __STDC_VERSION__ >= 202311L
+ {
+  // The held-out evaluation rocks of the standard set (550).
+  DRYSTACK_ROCKS_STANDARD_TEST = 0,
+  // The training rocks of the standard set (4950).
+  DRYSTACK_ROCKS_STANDARD_TRAIN = 1,
+  // All 5500 standard rocks.
+  DRYSTACK_ROCKS_STANDARD_ALL = 2,
+};
+#ifndef __cplusplus
+#if __STDC_VERSION__ >= 202311L
+typedef enum drystack_rocks drystack_rocks;
+#else
+typedef int32_t drystack_rocks;
+#endif // __STDC_VERSION__ >= 202311L
+#endif // __cplusplus
+
+// Reward metrics (`reward_metric` of the config).
+enum drystack_metric
+#if defined(__cplusplus) || __STDC_VERSION__ >= 202311L
+  : int32_t
+#endif // defined(__cplusplus) || __STDC_VERSION__ >= 202311L
+ {
+  // Intersection over union.
+  DRYSTACK_METRIC_IOU = 0,
+  // Occupancy ratio.
+  DRYSTACK_METRIC_OR = 1,
+  // Discounted IoU.
+  DRYSTACK_METRIC_DIOU = 2,
+  // Discounted occupancy ratio.
+  DRYSTACK_METRIC_DOR = 3,
+};
+#ifndef __cplusplus
+#if __STDC_VERSION__ >= 202311L
+typedef enum drystack_metric drystack_metric;
+#else
+typedef int32_t drystack_metric;
+#endif // __STDC_VERSION__ >= 202311L
+#endif // __cplusplus
+
 // An opaque environment. Made by `drystack_env_new`, freed by
 // `drystack_env_free`. Use each from one thread at a time.
 typedef struct drystack_env drystack_env;

@@ -34,3 +34,53 @@ fn checked_in_header_matches_cbindgen_output() {
         );
     }
 }
+
+/// Every `drystack_*` name the header mentions, in a declaration or in a
+/// comment, is declared in it: a type (struct, enum, typedef), a function
+/// or a macro. cbindgen drops enums that no function signature uses, which
+/// left config fields documented with types C could not name.
+#[test]
+fn every_drystack_name_in_the_header_is_declared_in_it() {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let header = std::fs::read_to_string(root.join("include/drystack.h")).expect("read the header");
+    let mut used = std::collections::BTreeSet::new();
+    let bytes = header.as_bytes();
+    let is_ident = |c: u8| c.is_ascii_alphanumeric() || c == b'_';
+    let mut k = 0;
+    while let Some(at) = header[k..].find("drystack_") {
+        let start = k + at;
+        let mut end = start;
+        while end < bytes.len() && is_ident(bytes[end]) {
+            end += 1;
+        }
+        if start == 0 || !is_ident(bytes[start - 1]) {
+            used.insert(header[start..end].to_string());
+        }
+        k = end;
+    }
+    let declared = |name: &str| {
+        [
+            format!("struct {name} {{"),
+            format!("struct {name} {name};"),
+            format!("enum {name}\n"),
+            format!("enum {name} {{"),
+            format!(" {name};"),
+            format!("}} {name};"),
+            format!(" {name}("),
+            format!("*{name}("),
+            format!("#define {name}"),
+        ]
+        .iter()
+        .any(|pattern| header.contains(pattern.as_str()))
+    };
+    let missing: Vec<&String> = used.iter().filter(|n| !declared(n)).collect();
+    assert!(
+        missing.is_empty(),
+        "named in include/drystack.h but not declared there: {missing:?}"
+    );
+    assert!(
+        used.len() > 30,
+        "found only {} names: the scan is broken",
+        used.len()
+    );
+}
