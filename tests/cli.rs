@@ -427,3 +427,36 @@ fn train_checks_its_arguments() {
     );
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn evaluate_runs_the_shipped_learned_policy_beside_a_baseline() {
+    let out = drystack(&[
+        "evaluate",
+        "--policy",
+        "learned,random-goal",
+        "--episodes",
+        "2",
+        "--json",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let s = String::from_utf8_lossy(&out.stdout);
+    let rows: Vec<serde_json::Value> = s
+        .lines()
+        .filter(|l| l.starts_with('{'))
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(rows.len(), 2, "{s}");
+    assert_eq!(rows[0]["policy"], "learned");
+    assert_eq!(rows[1]["policy"], "random-goal");
+    for r in &rows {
+        let (iou, ad) = (
+            r["iou"]["mean"].as_f64().unwrap(),
+            r["ad"]["mean"].as_f64().unwrap(),
+        );
+        assert!(iou > 0.0 && iou < 1.0 && ad > 0.0 && ad <= 1.0, "{r}");
+    }
+}
