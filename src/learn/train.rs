@@ -188,6 +188,12 @@ pub struct Times {
     pub eval_s: f64,
     /// Wall time of this process's part of the run.
     pub wall_s: f64,
+    /// Wall time of the learning rounds (collecting while updating), s.
+    pub learning_s: f64,
+    /// Updates in those rounds.
+    pub learning_updates: u64,
+    /// Transitions collected in those rounds.
+    pub learning_transitions: u64,
 }
 
 /// What the caller sees at each evaluation.
@@ -658,6 +664,7 @@ pub fn train(
             }
             Ok((replay_s, update_s))
         };
+        let round_start = Instant::now();
         let (learned, gathered) = std::thread::scope(|scope| {
             let handles: Vec<_> = collectors
                 .iter_mut()
@@ -705,6 +712,11 @@ pub fn train(
             }
         }
         round_updates += n_updates;
+        if n_updates > 0 {
+            times.learning_s += round_start.elapsed().as_secs_f64();
+            times.learning_updates += n_updates;
+            times.learning_transitions += (steps_each * collectors.len()) as u64;
+        }
         if demo_phase && demos.states_pushed() >= config.demo_transitions as u64 {
             // The demonstrator's episodes end here; the agent starts afresh.
             for c in &mut collectors {

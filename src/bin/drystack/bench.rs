@@ -20,6 +20,18 @@ pub enum BenchCommand {
         #[arg(long)]
         json: bool,
     },
+    /// The training loop of the cpu preset under each split of the cores:
+    /// 1 or 2 collector threads beside a learner on 1 or 2 threads (each
+    /// split a `drystack train` child with RAYON_NUM_THREADS set), timed
+    /// over the learning rounds only.
+    Train {
+        /// Updates per split (after a 200-transition warm-up, no demonstrations).
+        #[arg(long, default_value_t = 60)]
+        updates: u64,
+        /// Print one JSON object on the last line as well.
+        #[arg(long)]
+        json: bool,
+    },
     /// Decision time of each baseline policy on one core (observations of a 10-rock scene).
     Policy {
         /// Print one JSON object on the last line as well.
@@ -76,6 +88,7 @@ pub fn run(cmd: BenchCommand) -> Result<(), String> {
         BenchCommand::Rocks { json } => rocks(json),
         BenchCommand::Env { json } => env(json),
         BenchCommand::Policy { json } => policy(json),
+        BenchCommand::Train { updates, json } => train_splits(updates, json),
         BenchCommand::Qnet {
             hw,
             ow,
@@ -767,4 +780,77 @@ fn pool_of(threads: usize) -> Result<rayon::ThreadPool, String> {
         .num_threads(threads)
         .build()
         .map_err(|x| x.to_string())
+}
+
+/// `bench train`: updates/s and transitions/s of the cpu preset's learning
+/// rounds for each split of the cores.
+fn train_splits(updates: u64, json: bool) -> Result<(), String> {
+    if updates == 0 {
+        return Err("--updates must be at least 1".into());
+    }
+    let exe = std::env::current_exe().map_err(|e| e.to_string())?;
+    let base = std::env::temp_dir().join(format!("drystack-bench-train-{}", std::process::id()));
+    println!(
+        "drystack bench train: cpu preset, {updates} updates per split after a 200-transition warm-up"
+    );
+    println!(
+        "{:>10} {:>15} {:>10} {:>14} {:>18}",
+        "collectors", "learner threads", "updates/s", "transitions/s", "s per 1000 updates"
+    );
+    let mut rows = Vec::new();
+    for (collectors, threads) in [(1usize, 2usize), (2, 2), (1, 1), (2, 1)] {
+        let dir = base.join(format!("c{collectors}-t{threads}"));
+        let _ = std::fs::remove_dir_all(&dir);
+        let out = std::process::Command::new(&exe)
+            .env("RAYON_NUM_THREADS", threads.to_string())
+            .args(["train", "--preset", "cpu", "--out"])
+            .arg(&dir)
+            .args([
+                "--updates",
+                &updates.to_string(),
+                "--eval-period",
+                &updates.to_string(),
+            ])
+            .args([
+                "--eval-episodes",
+                "1",
+                "--demo-transitions",
+                "0",
+                "--warmup",
+                "200",
+            ])
+            .args(["--collectors", &collectors.to_string()])
+            .output()
+            .map_err(|e| format!("cannot run {}: {e}", exe.display()))?;
+        if !out.status.success() {
+            return Err(format!(
+                "train with {collectors} collectors and {threads} learner threads failed: {}",
+                String::from_utf8_lossy(&out.stderr)
+            ));
+        }
+        let timing: serde_json::Value = std::fs::read_to_string(dir.join("timing.json"))
+            .ok()
+            .and_then(|t| serde_json::from_str(&t).ok())
+            .ok_or("the training run wrote no timing.json")?;
+        let u = timing["learning_rounds"]["updates_per_s"]
+            .as_f64()
+            .unwrap_or(f64::NAN);
+        let t = timing["learning_rounds"]["transitions_per_s"]
+            .as_f64()
+            .unwrap_or(f64::NAN);
+        println!(
+            "{collectors:>10} {threads:>15} {u:>10.3} {t:>14.2} {:>18.0}",
+            1000.0 / u
+        );
+        rows.push(serde_json::json!({"collectors": collectors, "learner_threads": threads, "updates_per_s": u, "transitions_per_s": t}));
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+    let _ = std::fs::remove_dir_all(&base);
+    println!(
+        "the cpu preset collects 4 transitions per update, so a faster split also gathers more"
+    );
+    if json {
+        println!("{}", serde_json::json!({ "splits": rows }));
+    }
+    Ok(())
 }

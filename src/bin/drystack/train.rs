@@ -114,7 +114,11 @@ pub fn run(a: &TrainArgs) -> Result<(), String> {
         let timing = serde_json::json!({
             "updates_per_s": ev.rates.1,
             "transitions_per_s": ev.rates.0,
-            "seconds": {"env": t.env_s, "act": t.act_s, "replay": t.replay_s, "update": t.update_s, "eval": t.eval_s, "wall": t.wall_s},
+            "seconds": {"env": t.env_s, "act": t.act_s, "replay": t.replay_s, "update": t.update_s, "eval": t.eval_s, "wall": t.wall_s, "learning": t.learning_s},
+            "learning_rounds": {
+                "updates_per_s": t.learning_updates as f64 / t.learning_s.max(1e-9),
+                "transitions_per_s": t.learning_transitions as f64 / t.learning_s.max(1e-9),
+            },
             "peak_memory_mb": drystack::learn::train::peak_memory_mb(),
         });
         drystack::rock::write_atomic(&ev.dir.join("timing.json"), timing.to_string().as_bytes())
