@@ -112,6 +112,26 @@ typedef int32_t drystack_metric;
 #endif // __STDC_VERSION__ >= 202311L
 #endif // __cplusplus
 
+// What `drystack_elevation_map` puts in cells no point fell in.
+enum drystack_empty_cells
+#if defined(__cplusplus) || __STDC_VERSION__ >= 202311L
+  : int32_t
+#endif // defined(__cplusplus) || __STDC_VERSION__ >= 202311L
+ {
+  // The ground: 0.
+  DRYSTACK_EMPTY_GROUND = 0,
+  // The lowest filled neighbouring cell, spreading inwards (holes in a
+  // scan never become obstacles); cells no data reaches stay 0.
+  DRYSTACK_EMPTY_FILL_LOWEST = 1,
+};
+#ifndef __cplusplus
+#if __STDC_VERSION__ >= 202311L
+typedef enum drystack_empty_cells drystack_empty_cells;
+#else
+typedef int32_t drystack_empty_cells;
+#endif // __STDC_VERSION__ >= 202311L
+#endif // __cplusplus
+
 // An opaque environment. Made by `drystack_env_new`, freed by
 // `drystack_env_free`. Use each from one thread at a time.
 typedef struct drystack_env drystack_env;
@@ -484,6 +504,53 @@ drystack_status drystack_rock_write_obj(const struct drystack_rock *rock, const 
 drystack_status drystack_rock_write_urdf(const struct drystack_rock *rock,
                                          const char *path,
                                          const char *mesh_filename);
+
+// The object map of a rock's mesh, as the environment computes it: the
+// mesh (`vertices`: x y z per vertex, m, in the rock's frame; `triangles`:
+// 3 indices each) turned by `yaw` (rad, about the vertical axis through
+// the frame's origin), seen from below on `side × side` pixels of `pixel`
+// m centred on the origin, rows along x. Each pixel holds h − z_bottom
+// with h = side·pixel / 2, and 0 where the rock does not cover it. With
+// pixel 1/256, side 32 and yaw 0 it is the environment's object map (give
+// it to `drystack_policy_act` or `drystack_plan`). `out` receives
+// side² floats (`out_len` ≥ side²).
+//
+// # Safety
+// `vertices` must hold 3·n_vertices doubles, `triangles` 3·n_triangles
+// indices, `out` `out_len` floats.
+drystack_status drystack_object_map(const double *vertices,
+                                    size_t n_vertices,
+                                    const uint32_t *triangles,
+                                    size_t n_triangles,
+                                    double yaw,
+                                    double pixel,
+                                    size_t side,
+                                    float *out,
+                                    size_t out_len);
+
+// The overhead elevation map of a point cloud (`points`: x y z per point,
+// m, in the map's frame, z up from the ground): `rows × cols` cells of
+// `pixel` m, cell (i, j) covering [origin_x + i·pixel, origin_x +
+// (i+1)·pixel) × [origin_y + j·pixel, origin_y + (j+1)·pixel), rows along x,
+// row-major. Each cell holds the highest z that fell in it, clipped to
+// [0, 0.375] m; cells with no point as `empty` says (a
+// `drystack_empty_cells` value). Points outside the map are ignored. The
+// environment's camera samples pixel (i, j) at ((i+1)·p, j·p): a cloud
+// of its scene gives its overhead map with origin (p/2, −p/2), p = 1/256.
+// `out` receives rows·cols floats.
+//
+// # Safety
+// `points` must hold 3·n_points doubles, `out` `out_len` floats.
+drystack_status drystack_elevation_map(const double *points,
+                                       size_t n_points,
+                                       double origin_x,
+                                       double origin_y,
+                                       double pixel,
+                                       size_t rows,
+                                       size_t cols,
+                                       int32_t empty,
+                                       float *out,
+                                       size_t out_len);
 
 #ifdef __cplusplus
 }  // extern "C"

@@ -111,3 +111,9 @@ fn c_policies_act_plan_and_errors() {
     let out = build_and_run("cc", C_FLAGS, "ffi-tests/test_policy.c");
     assert!(out.contains(", 0 failed"), "{out}");
 }
+
+#[test]
+fn c_maps_from_a_controllers_mesh_and_point_cloud() {
+    let out = build_and_run("cc", C_FLAGS, "ffi-tests/test_sensors.c");
+    assert!(out.contains(", 0 failed"), "{out}");
+}

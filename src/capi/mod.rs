@@ -18,6 +18,7 @@ mod guard;
 mod physics;
 mod policy;
 mod rock;
+mod sensors;
 
 pub use alloc::{drystack_retain_freed_memory, retain_freed_memory};
 pub use env::{
@@ -32,10 +33,12 @@ pub use guard::{
 };
 pub use physics::{drystack_drop, drystack_drop_result, drystack_pose};
 pub use policy::{
-    drystack_plan, drystack_policy, drystack_policy_act, drystack_policy_free, drystack_policy_new,
+    drystack_plan, drystack_policy, drystack_policy_act, drystack_policy_free,
+    drystack_policy_load, drystack_policy_new,
 };
 pub use rock::{
     drystack_rock, drystack_rock_counts, drystack_rock_free, drystack_rock_generate,
     drystack_rock_mass_properties, drystack_rock_mesh, drystack_rock_standard,
     drystack_rock_write_obj, drystack_rock_write_urdf,
 };
+pub use sensors::{drystack_elevation_map, drystack_empty_cells, drystack_object_map};

@@ -47,7 +47,11 @@ pub struct drystack_drop_result {
 ///
 /// # Safety
 /// When non-NULL, `ptr` must point at `n` readable, initialised `T`.
-unsafe fn slice_arg<'a, T>(ptr: *const T, n: usize, what: &str) -> Result<&'a [T], Failure> {
+pub(crate) unsafe fn slice_arg<'a, T>(
+    ptr: *const T,
+    n: usize,
+    what: &str,
+) -> Result<&'a [T], Failure> {
     if n == 0 {
         return Ok(&[]);
     }

@@ -4,6 +4,7 @@
 pub mod goal;
 pub mod metrics;
 pub mod observe;
+pub mod sensors;
 pub mod stack;
 pub mod tinyrender;
 pub mod vec;
