@@ -245,6 +245,31 @@ drystack_status drystack_env_config_default(struct drystack_env_config *out);
 drystack_status drystack_env_new(const struct drystack_env_config *config,
                                  struct drystack_env **out);
 
+// Creates an environment over the caller's own rocks: every `*.urdf` rock
+// in folder `dir` with the OBJ mesh it names (as `drystack generate`
+// writes them, or the original's files), sorted by name. `config`'s
+// `rocks` field is ignored (NULL config: the thesis's evaluation setting).
+// An unreadable folder or file is `DRYSTACK_ERR_IO`, a malformed one
+// `DRYSTACK_ERR_PARSE`, and `drystack_last_error` names the file and, where
+// there is one, the line. Free with `drystack_env_free`.
+//
+// # Safety
+// `config` NULL or readable; `dir` NULL or NUL-terminated; `out` writable.
+drystack_status drystack_env_new_from_dir(const struct drystack_env_config *config,
+                                          const char *dir,
+                                          struct drystack_env **out);
+
+// Creates an environment over `n_rocks` rock handles (copied: the handles
+// stay the caller's). `config`'s `rocks` field is ignored. Free with
+// `drystack_env_free`.
+//
+// # Safety
+// `config` NULL or readable; `rocks` NULL or `n_rocks` live rock pointers; `out` writable.
+drystack_status drystack_env_new_from_rocks(const struct drystack_env_config *config,
+                                            const struct drystack_rock *const *rocks,
+                                            size_t n_rocks,
+                                            struct drystack_env **out);
+
 // Frees an environment. NULL is accepted and ignored.
 //
 // # Safety

@@ -117,3 +117,9 @@ fn c_maps_from_a_controllers_mesh_and_point_cloud() {
     let out = build_and_run("cc", C_FLAGS, "ffi-tests/test_sensors.c");
     assert!(out.contains(", 0 failed"), "{out}");
 }
+
+#[test]
+fn c_environment_over_the_callers_own_rocks() {
+    let out = build_and_run("cc", C_FLAGS, "ffi-tests/test_own_rocks.c");
+    assert!(out.contains(", 0 failed"), "{out}");
+}

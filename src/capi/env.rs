@@ -222,6 +222,107 @@ pub unsafe extern "C" fn drystack_env_new(
     })
 }
 
+/// The status of a rock folder's error: unreadable files and folders are
+/// `DRYSTACK_ERR_IO`, malformed ones `DRYSTACK_ERR_PARSE`.
+fn rock_failure(e: crate::rock::RockError) -> Failure {
+    use crate::rock::RockError;
+    let code = match &e {
+        RockError::File(f) if f.message.starts_with("cannot read") => {
+            drystack_status::DRYSTACK_ERR_IO
+        }
+        RockError::File(_) | RockError::Mesh { .. } => drystack_status::DRYSTACK_ERR_PARSE,
+        _ => drystack_status::DRYSTACK_ERR_INVALID_ARGUMENT,
+    };
+    Failure::new(code, e.to_string())
+}
+
+/// Makes the environment of `config` (NULL: the thesis's evaluation
+/// setting) over `rocks` and hands it out.
+///
+/// # Safety
+/// As `drystack_env_new`.
+unsafe fn new_over(
+    config: *const drystack_env_config,
+    rocks: RockSet,
+    out: *mut *mut drystack_env,
+) -> Result<(), Failure> {
+    // SAFETY: NULL or readable by contract.
+    let c = unsafe { config.as_ref() }
+        .copied()
+        .unwrap_or_else(default_config);
+    let cfg = EnvConfig {
+        rocks,
+        ..to_config(&c)?
+    };
+    let env = StackEnv::new(cfg).map_err(fail)?;
+    let boxed = Box::into_raw(Box::new(drystack_env { env, last: None }));
+    // SAFETY: non-NULL (checked by the callers) and writable by contract.
+    unsafe { out.write(boxed) };
+    Ok(())
+}
+
+/// Creates an environment over the caller's own rocks: every `*.urdf` rock
+/// in folder `dir` with the OBJ mesh it names (as `drystack generate`
+/// writes them, or the original's files), sorted by name. `config`'s
+/// `rocks` field is ignored (NULL config: the thesis's evaluation setting).
+/// An unreadable folder or file is `DRYSTACK_ERR_IO`, a malformed one
+/// `DRYSTACK_ERR_PARSE`, and `drystack_last_error` names the file and, where
+/// there is one, the line. Free with `drystack_env_free`.
+///
+/// # Safety
+/// `config` NULL or readable; `dir` NULL or NUL-terminated; `out` writable.
+#[no_mangle]
+pub unsafe extern "C" fn drystack_env_new_from_dir(
+    config: *const drystack_env_config,
+    dir: *const std::ffi::c_char,
+    out: *mut *mut drystack_env,
+) -> drystack_status {
+    guard(|| {
+        if out.is_null() {
+            return Err(Failure::null("out"));
+        }
+        // SAFETY: NULL or NUL-terminated by contract.
+        let dir = unsafe { super::rock::path_arg(dir, "dir")? };
+        let rocks = RockSet::from_dir(&dir).map_err(rock_failure)?;
+        // SAFETY: as this function's contract.
+        unsafe { new_over(config, rocks, out) }
+    })
+}
+
+/// Creates an environment over `n_rocks` rock handles (copied: the handles
+/// stay the caller's). `config`'s `rocks` field is ignored. Free with
+/// `drystack_env_free`.
+///
+/// # Safety
+/// `config` NULL or readable; `rocks` NULL or `n_rocks` live rock pointers; `out` writable.
+#[no_mangle]
+pub unsafe extern "C" fn drystack_env_new_from_rocks(
+    config: *const drystack_env_config,
+    rocks: *const *const super::rock::drystack_rock,
+    n_rocks: usize,
+    out: *mut *mut drystack_env,
+) -> drystack_status {
+    guard(|| {
+        if out.is_null() {
+            return Err(Failure::null("out"));
+        }
+        if n_rocks == 0 {
+            return Err(invalid("n_rocks must be at least 1"));
+        }
+        // SAFETY: n_rocks pointers by contract.
+        let handles = unsafe { super::physics::slice_arg(rocks, n_rocks, "rocks")? };
+        let mut owned = Vec::with_capacity(n_rocks);
+        for (k, &h) in handles.iter().enumerate() {
+            // SAFETY: each NULL or a live rock by contract.
+            let r = unsafe { super::rock::rock_ref(h) }
+                .map_err(|_| Failure::null(&format!("rocks[{k}]")))?;
+            owned.push(r.clone());
+        }
+        // SAFETY: as this function's contract.
+        unsafe { new_over(config, RockSet::from_rocks(owned), out) }
+    })
+}
+
 /// Frees an environment. NULL is accepted and ignored.
 ///
 /// # Safety

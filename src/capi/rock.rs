@@ -24,7 +24,7 @@ fn invalid(msg: impl Into<String>) -> Failure {
 
 /// # Safety
 /// `rock` must be NULL or a pointer returned by a drystack rock constructor and not yet freed.
-unsafe fn rock_ref<'a>(rock: *const drystack_rock) -> Result<&'a Rock, Failure> {
+pub(crate) unsafe fn rock_ref<'a>(rock: *const drystack_rock) -> Result<&'a Rock, Failure> {
     // SAFETY: the caller guarantees the pointer is NULL or a live rock.
     unsafe { rock.as_ref() }
         .map(|r| &r.rock)
@@ -42,7 +42,10 @@ unsafe fn hand_out(out: *mut *mut drystack_rock, rock: Rock) -> Result<(), Failu
 
 /// # Safety
 /// `path` must be NULL or a NUL-terminated string.
-unsafe fn path_arg(path: *const c_char, what: &str) -> Result<std::path::PathBuf, Failure> {
+pub(crate) unsafe fn path_arg(
+    path: *const c_char,
+    what: &str,
+) -> Result<std::path::PathBuf, Failure> {
     if path.is_null() {
         return Err(Failure::null(what));
     }
