@@ -3,7 +3,7 @@ SHELL := /bin/bash
 export PATH := $(HOME)/.cargo/bin:$(PATH)
 CARGO ?= cargo
 
-.PHONY: all deps demo test build fmt clippy header bench eval train clean
+.PHONY: all deps demo test build fmt clippy header bench eval train install clean
 
 all: build
 
@@ -59,6 +59,12 @@ train: deps
 	else \
 		$(CARGO) run --release --quiet -- train --preset cpu --out $(TRAIN_DIR) --save-replay --hours $(TRAIN_HOURS); \
 	fi
+
+## make install PREFIX=/usr/local: the shared library (with its soname), the static
+## library, the header and a pkg-config file, in cargo-c's layout.
+PREFIX ?= /usr/local
+install: build
+	./scripts/install.sh $(PREFIX) target/release
 
 clean:
 	$(CARGO) clean

@@ -77,6 +77,10 @@ fn main() {
     }
     // The shim is C++; it needs the C++ runtime after Bullet's libraries.
     println!("cargo:rustc-link-lib=stdc++");
+    // The shared library's soname is libdrystack.so.MAJOR (cargo-c's layout;
+    // `make install` adds the versioned file and the links).
+    let major = env::var("CARGO_PKG_VERSION_MAJOR").unwrap_or_else(|_| "0".into());
+    println!("cargo:rustc-cdylib-link-arg=-Wl,-soname,libdrystack.so.{major}");
 
     let mut bindings = bindgen::Builder::default()
         .header(format!("{SHIM_DIR}/drystack_shim.h"))

@@ -123,3 +123,103 @@ fn c_environment_over_the_callers_own_rocks() {
     let out = build_and_run("cc", C_FLAGS, "ffi-tests/test_own_rocks.c");
     assert!(out.contains(", 0 failed"), "{out}");
 }
+
+/// `scripts/install.sh` (what `make install` runs) into a temporary prefix;
+/// then the C example and the C++ header test build with nothing but
+/// `pkg-config --cflags --libs drystack`, shared and `--static`, and run.
+#[test]
+fn installed_library_builds_with_pkg_config_shared_and_static() {
+    let prefix = out_dir().join("prefix");
+    let _ = std::fs::remove_dir_all(&prefix);
+    let st = Command::new("bash")
+        .arg(root().join("scripts/install.sh"))
+        .arg(&prefix)
+        .arg(lib_dir())
+        .output()
+        .expect("run scripts/install.sh");
+    assert!(
+        st.status.success(),
+        "{}",
+        String::from_utf8_lossy(&st.stderr)
+    );
+    let lib = prefix.join("lib");
+    let version = env!("CARGO_PKG_VERSION");
+    let major = env!("CARGO_PKG_VERSION_MAJOR");
+    assert!(lib.join(format!("libdrystack.so.{version}")).is_file());
+    assert_eq!(
+        std::fs::read_link(lib.join(format!("libdrystack.so.{major}"))).unwrap(),
+        PathBuf::from(format!("libdrystack.so.{version}"))
+    );
+    assert_eq!(
+        std::fs::read_link(lib.join("libdrystack.so")).unwrap(),
+        PathBuf::from(format!("libdrystack.so.{major}"))
+    );
+    let dynamic = Command::new("readelf")
+        .arg("-d")
+        .arg(lib.join(format!("libdrystack.so.{version}")))
+        .output()
+        .expect("readelf (binutils)");
+    assert!(
+        String::from_utf8_lossy(&dynamic.stdout).contains(&format!("[libdrystack.so.{major}]")),
+        "soname: {}",
+        String::from_utf8_lossy(&dynamic.stdout)
+    );
+    let pc_path = format!(
+        "{}:{}",
+        lib.join("pkgconfig").display(),
+        std::env::var("PKG_CONFIG_PATH").unwrap_or_default()
+    );
+    let flags = |extra: &[&str]| -> Vec<String> {
+        let out = Command::new("pkg-config")
+            .env("PKG_CONFIG_PATH", &pc_path)
+            .args(extra)
+            .args(["--cflags", "--libs", "drystack"])
+            .output()
+            .expect("pkg-config");
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        String::from_utf8_lossy(&out.stdout)
+            .split_whitespace()
+            .map(str::to_string)
+            .collect()
+    };
+    for (compiler, source, link) in [
+        ("cc", "examples/c/drop_rock.c", "shared"),
+        ("cc", "examples/c/drop_rock.c", "static"),
+        ("c++", "ffi-tests/header_cpp.cpp", "shared"),
+    ] {
+        let exe = out_dir().join(format!("installed-{link}-{compiler}"));
+        let mut cmd = Command::new(compiler);
+        cmd.arg(root().join(source)).arg("-o").arg(&exe);
+        if link == "static" {
+            // The archive, then what it needs (Libs.private, Bullet's Requires.private).
+            let f = flags(&["--static"]);
+            cmd.args(f.iter().filter(|a| a.as_str() != "-ldrystack"))
+                .arg(lib.join("libdrystack.a"));
+            cmd.args(
+                f.iter()
+                    .filter(|a| a.starts_with("-l") && a.as_str() != "-ldrystack"),
+            );
+        } else {
+            cmd.args(flags(&[]))
+                .arg(format!("-Wl,-rpath,{}", lib.display()));
+        }
+        let out = cmd.output().expect("compile");
+        assert!(
+            out.status.success(),
+            "{compiler} {source} ({link}): {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let run = Command::new(&exe).output().expect("run");
+        assert!(
+            run.status.success(),
+            "{source} ({link}) failed: {}{}",
+            String::from_utf8_lossy(&run.stdout),
+            String::from_utf8_lossy(&run.stderr)
+        );
+    }
+    let _ = std::fs::remove_dir_all(&prefix);
+}

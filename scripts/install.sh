@@ -1,0 +1,39 @@
+#!/usr/bin/env bash
+# Installs the built library in cargo-c's layout:
+#   PREFIX/lib/libdrystack.so.X.Y.Z (soname libdrystack.so.X) and its two links,
+#   PREFIX/lib/libdrystack.a, PREFIX/include/drystack.h,
+#   PREFIX/lib/pkgconfig/drystack.pc (Libs.private and Requires.private for a static link).
+# Usage: scripts/install.sh PREFIX [LIBDIR]   (LIBDIR: where cargo put the libraries,
+# default target/release). `make install PREFIX=...` builds and calls it.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+prefix=${1:?usage: scripts/install.sh PREFIX [LIBDIR]}
+libdir_in=${2:-target/release}
+dest=${DESTDIR:-}
+version=$(sed -n 's/^version = "\(.*\)"/\1/p' Cargo.toml | head -1)
+major=${version%%.*}
+for f in libdrystack.so libdrystack.a; do
+    [ -f "$libdir_in/$f" ] || { echo "install: $libdir_in/$f not found (run cargo build --release first)" >&2; exit 1; }
+done
+lib="$dest$prefix/lib"
+install -d "$lib/pkgconfig" "$dest$prefix/include"
+install -m 0755 "$libdir_in/libdrystack.so" "$lib/libdrystack.so.$version"
+ln -sf "libdrystack.so.$version" "$lib/libdrystack.so.$major"
+ln -sf "libdrystack.so.$major" "$lib/libdrystack.so"
+install -m 0644 "$libdir_in/libdrystack.a" "$lib/libdrystack.a"
+install -m 0644 include/drystack.h "$dest$prefix/include/drystack.h"
+cat > "$lib/pkgconfig/drystack.pc" <<PC
+prefix=$prefix
+exec_prefix=\${prefix}
+libdir=\${exec_prefix}/lib
+includedir=\${prefix}/include
+
+Name: drystack
+Description: Learn and plan dry-stone walls from irregular rocks (C ABI)
+Version: $version
+Requires.private: bullet-float64
+Libs: -L\${libdir} -ldrystack
+Libs.private: -lstdc++ -lgcc_s -lutil -lrt -lpthread -lm -ldl -lc
+Cflags: -I\${includedir}
+PC
+echo "installed drystack $version into $dest$prefix (lib, include, lib/pkgconfig/drystack.pc)"
