@@ -81,6 +81,21 @@ fn main() {
     // `make install` adds the versioned file and the links).
     let major = env::var("CARGO_PKG_VERSION_MAJOR").unwrap_or_else(|_| "0".into());
     println!("cargo:rustc-cdylib-link-arg=-Wl,-soname,libdrystack.so.{major}");
+    // A program linked with `-L target/<profile> -ldrystack` then asks for
+    // libdrystack.so.MAJOR at run time: point that name at cargo's file in
+    // the profile folder and in deps/ (OUT_DIR is <profile>/build/<pkg>/out).
+    if let Some(profile) = PathBuf::from(env::var("OUT_DIR").unwrap_or_default())
+        .ancestors()
+        .nth(3)
+    {
+        for dir in [profile.to_path_buf(), profile.join("deps")] {
+            let link = dir.join(format!("libdrystack.so.{major}"));
+            if std::fs::symlink_metadata(&link).is_err() && dir.is_dir() {
+                #[cfg(unix)]
+                let _ = std::os::unix::fs::symlink("libdrystack.so", &link);
+            }
+        }
+    }
 
     let mut bindings = bindgen::Builder::default()
         .header(format!("{SHIM_DIR}/drystack_shim.h"))

@@ -294,6 +294,15 @@ drystack_status drystack_env_step(struct drystack_env *env,
                                   uint32_t action,
                                   struct drystack_step_result *out);
 
+// The rock the next step places, as a new rock handle (a copy: free it
+// with `drystack_rock_free`), so a controller can work from its mesh as a
+// scanner would see it. After the last step of an episode it is
+// `DRYSTACK_ERR_STATE`.
+//
+// # Safety
+// `env` must be NULL or a live environment; `out` writable storage for one pointer.
+drystack_status drystack_env_next_rock(struct drystack_env *env, struct drystack_rock **out);
+
 // Steps `n` distinct environments with `actions[k]` each, in parallel, into
 // `results[k]`. On an error no environment has been stepped when the
 // arguments are wrong (NULL, repeated environment); otherwise each

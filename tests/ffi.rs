@@ -27,6 +27,28 @@ fn out_dir() -> PathBuf {
     d
 }
 
+/// Compiles `source` into `exe` against the library, without running it.
+fn build_only(compiler: &str, flags: &[&str], source: &str, exe: &Path) {
+    let lib = lib_dir();
+    let out = Command::new(compiler)
+        .args(flags)
+        .arg("-I")
+        .arg(root().join("include"))
+        .arg(root().join(source))
+        .arg("-o")
+        .arg(exe)
+        .arg(format!("-L{}", lib.display()))
+        .arg(format!("-Wl,-rpath,{}", lib.display()))
+        .args(["-ldrystack", "-lm", "-lpthread"])
+        .output()
+        .unwrap_or_else(|e| panic!("cannot run {compiler}: {e}"));
+    assert!(
+        out.status.success(),
+        "{compiler} failed on {source}:\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
 /// Compiles `source` (relative to the crate root) with `compiler` and `flags`,
 /// links the library, runs the program,
 /// and returns its standard output.
@@ -83,6 +105,48 @@ fn header_compiles_as_cxx17_with_matching_layout() {
 fn c_basic_version_status_and_errors() {
     let out = build_and_run("cc", C_FLAGS, "ffi-tests/test_basic.c");
     assert!(out.contains(", 0 failed"), "{out}");
+}
+
+#[test]
+fn c_controller_example_plans_from_a_point_cloud_and_a_scanned_mesh() {
+    let exe = out_dir().join("controller");
+    build_only("cc", C_FLAGS, "examples/c/controller.c", &exe);
+    for policy in ["learned", "cross-correlation"] {
+        let run = Command::new(&exe)
+            .args([policy, "4"])
+            .output()
+            .expect("run controller");
+        let out = String::from_utf8_lossy(&run.stdout);
+        assert!(
+            run.status.success(),
+            "{out}{}",
+            String::from_utf8_lossy(&run.stderr)
+        );
+        let rows: Vec<Vec<f64>> = out
+            .lines()
+            .filter(|l| {
+                l.split_whitespace()
+                    .next()
+                    .is_some_and(|t| t.parse::<u32>().is_ok())
+            })
+            .map(|l| {
+                l.replace(['(', ')', ','], " ")
+                    .split_whitespace()
+                    .map(|x| x.parse().unwrap())
+                    .collect()
+            })
+            .collect();
+        assert_eq!(rows.len(), 4, "{out}");
+        for r in &rows {
+            // t, action, x, y, z, IoU_t, AD_t: the pose lies over the map, the metrics in [0, 1].
+            assert!(r[1] < 9409.0 && (0.0..0.5).contains(&r[2]) && (0.0..0.5).contains(&r[3]));
+            assert!(
+                (0.0..=1.0).contains(&r[5]) && (0.0..=1.0).contains(&r[6]),
+                "{out}"
+            );
+        }
+        assert!(rows[3][5] > 0.0, "{out}");
+    }
 }
 
 #[test]

@@ -410,6 +410,40 @@ pub unsafe extern "C" fn drystack_env_step(
     })
 }
 
+/// The rock the next step places, as a new rock handle (a copy: free it
+/// with `drystack_rock_free`), so a controller can work from its mesh as a
+/// scanner would see it. After the last step of an episode it is
+/// `DRYSTACK_ERR_STATE`.
+///
+/// # Safety
+/// `env` must be NULL or a live environment; `out` writable storage for one pointer.
+#[no_mangle]
+pub unsafe extern "C" fn drystack_env_next_rock(
+    env: *mut drystack_env,
+    out: *mut *mut super::rock::drystack_rock,
+) -> drystack_status {
+    guard(|| {
+        // SAFETY: NULL or live by contract.
+        let e = unsafe { env_mut(env)? };
+        if out.is_null() {
+            return Err(Failure::null("out"));
+        }
+        let rock = e
+            .env
+            .next_rock()
+            .map_err(fail)?
+            .ok_or_else(|| {
+                Failure::new(
+                    drystack_status::DRYSTACK_ERR_STATE,
+                    "no rock left: the episode is over (drystack_env_reset starts another)",
+                )
+            })?
+            .clone();
+        // SAFETY: non-NULL and writable by contract.
+        unsafe { super::rock::hand_out(out, rock) }
+    })
+}
+
 /// Steps `n` distinct environments with `actions[k]` each, in parallel, into
 /// `results[k]`. On an error no environment has been stepped when the
 /// arguments are wrong (NULL, repeated environment); otherwise each

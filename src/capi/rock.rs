@@ -33,7 +33,7 @@ pub(crate) unsafe fn rock_ref<'a>(rock: *const drystack_rock) -> Result<&'a Rock
 
 /// # Safety
 /// `out` must be NULL or point at writable storage for one pointer.
-unsafe fn hand_out(out: *mut *mut drystack_rock, rock: Rock) -> Result<(), Failure> {
+pub(crate) unsafe fn hand_out(out: *mut *mut drystack_rock, rock: Rock) -> Result<(), Failure> {
     let boxed = Box::into_raw(Box::new(drystack_rock { rock }));
     // SAFETY: `out` was checked non-NULL by the callers and is writable by contract.
     unsafe { out.write(boxed) };
