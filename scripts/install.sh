@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Installs the built library in cargo-c's layout:
 #   PREFIX/lib/libdrystack.so.X.Y.Z (soname libdrystack.so.X) and its two links,
-#   PREFIX/lib/libdrystack.a, PREFIX/include/drystack.h,
+#   PREFIX/lib/libdrystack.a, PREFIX/include/drystack.h and drystack.hpp (C++17 RAII wrapper),
 #   PREFIX/lib/pkgconfig/drystack.pc (Libs.private and Requires.private for a static link).
 # Usage: scripts/install.sh PREFIX [LIBDIR]   (LIBDIR: where cargo put the libraries,
 # default target/release). `make install PREFIX=...` builds and calls it.
@@ -21,7 +21,7 @@ install -m 0755 "$libdir_in/libdrystack.so" "$lib/libdrystack.so.$version"
 ln -sf "libdrystack.so.$version" "$lib/libdrystack.so.$major"
 ln -sf "libdrystack.so.$major" "$lib/libdrystack.so"
 install -m 0644 "$libdir_in/libdrystack.a" "$lib/libdrystack.a"
-install -m 0644 include/drystack.h "$dest$prefix/include/drystack.h"
+install -m 0644 include/drystack.h include/drystack.hpp "$dest$prefix/include/"
 cat > "$lib/pkgconfig/drystack.pc" <<PC
 prefix=$prefix
 exec_prefix=\${prefix}

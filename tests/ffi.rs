@@ -150,6 +150,36 @@ fn c_controller_example_plans_from_a_point_cloud_and_a_scanned_mesh() {
 }
 
 #[test]
+fn cpp_controller_example_runs_through_the_raii_wrapper() {
+    let exe = out_dir().join("controller_cpp");
+    build_only("c++", CXX_FLAGS, "examples/cpp/controller.cpp", &exe);
+    let run = Command::new(&exe)
+        .args(["cross-correlation", "3"])
+        .output()
+        .expect("run");
+    let out = String::from_utf8_lossy(&run.stdout);
+    assert!(
+        run.status.success(),
+        "{out}{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let rows = out
+        .lines()
+        .filter(|l| {
+            l.split_whitespace()
+                .next()
+                .is_some_and(|t| t.parse::<u32>().is_ok())
+        })
+        .count();
+    assert_eq!(rows, 3, "{out}");
+    // The episode is over: the extra step throws an Error carrying the status.
+    assert!(
+        out.contains("a bad step throws") && out.contains("status -"),
+        "{out}"
+    );
+}
+
+#[test]
 fn c_example_controller_runs() {
     let out = build_and_run("cc", C_FLAGS, "examples/c/drop_rock.c");
     assert!(

@@ -1,0 +1,194 @@
+// drystack for C++17: a header-only wrapper over the C ABI (drystack.h).
+//
+// Owning handles free themselves (move-only), and every failing call throws
+// drystack::Error, which carries the status and drystack_last_error()'s
+// message. Maps are std::vector<float>, row-major, rows along x, metres.
+// Like the C handles, each object is used from one thread at a time.
+#ifndef DRYSTACK_HPP
+#define DRYSTACK_HPP
+
+#include <cstdint>
+#include <memory>
+#include <stdexcept>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "drystack.h"
+
+namespace drystack {
+
+// A failed call: its status and the library's message.
+class Error : public std::runtime_error {
+   public:
+    Error(drystack_status status, const std::string& what)
+        : std::runtime_error(what + ": " + drystack_status_str(status) + ": " + drystack_last_error()),
+          status_(status) {}
+    drystack_status status() const noexcept { return status_; }
+
+   private:
+    drystack_status status_;
+};
+
+// Throws Error unless `st` is DRYSTACK_OK.
+inline void check(drystack_status st, const char* what) {
+    if (st != DRYSTACK_OK) throw Error(st, what);
+}
+
+namespace detail {
+template <typename T, void (*Free)(T*)>
+struct Deleter {
+    void operator()(T* p) const noexcept { Free(p); }
+};
+template <typename T, void (*Free)(T*)>
+using Handle = std::unique_ptr<T, Deleter<T, Free>>;
+}  // namespace detail
+
+// The thesis's map sizes and pixel.
+constexpr size_t kSide = 128;
+constexpr size_t kObjectSide = 32;
+constexpr double kPixel = 1.0 / 256.0;
+
+// A triangle mesh: x y z per vertex (m), three indices per triangle.
+struct Mesh {
+    std::vector<double> vertices;
+    std::vector<uint32_t> triangles;
+};
+
+// A rock: generated, from the standard set, or the environment's next one.
+class Rock {
+   public:
+    static Rock generate(double irregularity, uint32_t subdivisions = 3, double radius = 0.0625,
+                         uint64_t seed = 1) {
+        drystack_rock* r = nullptr;
+        check(drystack_rock_generate(irregularity, subdivisions, radius, seed, &r), "drystack_rock_generate");
+        return Rock(r);
+    }
+    static Rock standard(size_t index) {
+        drystack_rock* r = nullptr;
+        check(drystack_rock_standard(index, &r), "drystack_rock_standard");
+        return Rock(r);
+    }
+    explicit Rock(drystack_rock* owned) : h_(owned) {}
+    Mesh mesh() const {
+        size_t nv = 0, nt = 0;
+        check(drystack_rock_counts(h_.get(), &nv, &nt), "drystack_rock_counts");
+        Mesh m{std::vector<double>(3 * nv), std::vector<uint32_t>(3 * nt)};
+        check(drystack_rock_mesh(h_.get(), m.vertices.data(), m.vertices.size(), m.triangles.data(),
+                                 m.triangles.size()),
+              "drystack_rock_mesh");
+        return m;
+    }
+    const drystack_rock* get() const noexcept { return h_.get(); }
+
+   private:
+    detail::Handle<drystack_rock, drystack_rock_free> h_;
+};
+
+// The object map of a mesh turned by `yaw` (rad): side² floats (see drystack_object_map).
+inline std::vector<float> object_map(const Mesh& m, double yaw = 0.0, double pixel = kPixel,
+                                     size_t side = kObjectSide) {
+    std::vector<float> out(side * side);
+    check(drystack_object_map(m.vertices.data(), m.vertices.size() / 3, m.triangles.data(),
+                              m.triangles.size() / 3, yaw, pixel, side, out.data(), out.size()),
+          "drystack_object_map");
+    return out;
+}
+
+// The elevation map of a point cloud (x y z per point, m; see drystack_elevation_map).
+inline std::vector<float> elevation_map(const std::vector<double>& points, double origin_x, double origin_y,
+                                        double pixel = kPixel, size_t rows = kSide, size_t cols = kSide,
+                                        drystack_empty_cells empty = DRYSTACK_EMPTY_GROUND) {
+    std::vector<float> out(rows * cols);
+    check(drystack_elevation_map(points.data(), points.size() / 3, origin_x, origin_y, pixel, rows, cols,
+                                 empty, out.data(), out.size()),
+          "drystack_elevation_map");
+    return out;
+}
+
+// The three maps an environment observes.
+struct Maps {
+    std::vector<float> overhead, goal, object;
+};
+
+// The thesis's stacking environment.
+class Env {
+   public:
+    explicit Env(const drystack_env_config* config = nullptr) {
+        drystack_env* e = nullptr;
+        check(drystack_env_new(config, &e), "drystack_env_new");
+        h_.reset(e);
+    }
+    // Over a folder of the caller's OBJ + URDF rocks.
+    static Env from_dir(const std::string& dir, const drystack_env_config* config = nullptr) {
+        drystack_env* e = nullptr;
+        check(drystack_env_new_from_dir(config, dir.c_str(), &e), "drystack_env_new_from_dir");
+        return Env(e);
+    }
+    static drystack_env_config default_config() {
+        drystack_env_config c;
+        check(drystack_env_config_default(&c), "drystack_env_config_default");
+        return c;
+    }
+    void reset(uint64_t seed) { check(drystack_env_reset(h_.get(), seed), "drystack_env_reset"); }
+    drystack_step_result step(uint32_t action) {
+        drystack_step_result r;
+        check(drystack_env_step(h_.get(), action, &r), "drystack_env_step");
+        return r;
+    }
+    Maps maps() const {
+        Maps m{std::vector<float>(kSide * kSide), std::vector<float>(kSide * kSide),
+               std::vector<float>(kObjectSide * kObjectSide)};
+        check(drystack_env_maps(h_.get(), m.overhead.data(), m.overhead.size(), m.goal.data(), m.goal.size(),
+                                m.object.data(), m.object.size()),
+              "drystack_env_maps");
+        return m;
+    }
+    Rock next_rock() {
+        drystack_rock* r = nullptr;
+        check(drystack_env_next_rock(h_.get(), &r), "drystack_env_next_rock");
+        return Rock(r);
+    }
+
+   private:
+    explicit Env(drystack_env* owned) : h_(owned) {}
+    detail::Handle<drystack_env, drystack_env_free> h_;
+};
+
+// A placement decision: the action (i·97 + j) and the rock's placing pose.
+struct Plan {
+    uint32_t action;
+    drystack_pose pose;
+};
+
+// A policy: "learned", a baseline by name, or a network checkpoint file.
+class Policy {
+   public:
+    explicit Policy(const std::string& name, uint64_t seed = 0) {
+        drystack_policy* p = nullptr;
+        check(drystack_policy_new(name.c_str(), seed, &p), "drystack_policy_new");
+        h_.reset(p);
+    }
+    static Policy load(const std::string& path) {
+        drystack_policy* p = nullptr;
+        check(drystack_policy_load(path.c_str(), &p), "drystack_policy_load");
+        return Policy(p);
+    }
+    // The placement for maps of kSide² (overhead, goal) and kObjectSide² (object) at `pixel` m.
+    Plan plan(const std::vector<float>& overhead, const std::vector<float>& goal, const std::vector<float>& object,
+              double pixel = kPixel) {
+        Plan out{};
+        check(drystack_plan(h_.get(), overhead.data(), kSide, kSide, goal.data(), object.data(), kObjectSide,
+                            pixel, &out.pose, &out.action),
+              "drystack_plan");
+        return out;
+    }
+
+   private:
+    explicit Policy(drystack_policy* owned) : h_(owned) {}
+    detail::Handle<drystack_policy, drystack_policy_free> h_;
+};
+
+}  // namespace drystack
+
+#endif  // DRYSTACK_HPP
