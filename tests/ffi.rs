@@ -317,3 +317,9 @@ fn installed_library_builds_with_pkg_config_shared_and_static() {
     }
     let _ = std::fs::remove_dir_all(&prefix);
 }
+
+#[test]
+fn c_thousands_of_bad_arguments_get_statuses_and_messages() {
+    let out = build_and_run("cc", C_FLAGS, "ffi-tests/test_fuzz.c");
+    assert!(out.contains(", 0 failed"), "{out}");
+}
