@@ -50,7 +50,8 @@ static void test_status_strings(void) {
 static void test_drop_errors(void) {
     drystack_drop_result r;
     memset(&r, 0x5a, sizeof r);
-    const drystack_drop_result untouched = r;
+    drystack_drop_result untouched;
+    memcpy(&untouched, &r, sizeof r); /* bytes, padding included: a struct copy may skip it */
     const double com[3] = {0, 0, 0};
 
     CHECK_STATUS(drystack_drop(BOX_V, 8, BOX_T, 12, 0.3, com, 0.6, 0.25, 0.25, NULL, NULL),
@@ -111,7 +112,12 @@ static void test_drop_box(void) {
     /* The same drop twice gives the same result, bit for bit. */
     drystack_drop_result again;
     CHECK_STATUS(drystack_drop(BOX_V, 8, BOX_T, 12, mass, com, 0.6, 0.25, 0.25, NULL, &again), DRYSTACK_OK);
-    CHECK(memcmp(&r, &again, sizeof r) == 0);
+    /* Field by field: the padding after the last field is never written. */
+    CHECK(memcmp(&r.placing_pose, &again.placing_pose, sizeof r.placing_pose) == 0);
+    CHECK(memcmp(&r.pose_after_controlled, &again.pose_after_controlled, sizeof r.placing_pose) == 0);
+    CHECK(memcmp(&r.final_pose, &again.final_pose, sizeof r.final_pose) == 0);
+    CHECK(r.steps_controlled == again.steps_controlled && r.steps_free == again.steps_free);
+    CHECK(r.final_contacts == again.final_contacts);
 }
 
 int main(void) {

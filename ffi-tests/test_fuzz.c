@@ -62,7 +62,10 @@ int main(void) {
     const char* names[] = {"", "learned ", "LEARNED", "cross", "random-goal\n", "q-network", "height"};
     const char* files[] = {"", "/", "Cargo.toml", "no/such.safetensors", "include/drystack.h", "models"};
 
-    for (int it = 0; it < 3000; ++it) {
+    /* DRYSTACK_FUZZ_ITERATIONS shortens the run (valgrind's pass). */
+    const char* env_iters = getenv("DRYSTACK_FUZZ_ITERATIONS");
+    const int iterations = env_iters ? atoi(env_iters) : 3000;
+    for (int it = 0; it < iterations; ++it) {
         for (int k = 0; k < 4; ++k) poison(fbuf[k], 128 * 128 + 64);
         drystack_policy* p = pick(8) == 0 ? NULL : policies[pick(3)];
         const float* o = pick(10) == 0 ? NULL : fbuf[0];
@@ -160,7 +163,7 @@ int main(void) {
         }
     }
     printf("fuzz: %d calls, %d refused\n", calls, errors);
-    CHECK(calls > 2500 && errors > calls / 2);
+    CHECK(calls > iterations * 5 / 6 && errors > calls / 2);
     for (int k = 0; k < 3; ++k) drystack_policy_free(policies[k]);
     drystack_rock_free(rock);
     drystack_env_free(env);

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Installs the system packages drystack builds against, only when missing:
 # Bullet (double precision) through pkg-config, libclang for bindgen, and a
-# C/C++ compiler for the shim and the ffi tests. Debian/Ubuntu (apt-get).
+# C/C++ compiler for the shim and the ffi tests, valgrind for their memcheck
+# pass. Debian/Ubuntu (apt-get).
 set -euo pipefail
 
 missing=()
@@ -18,6 +19,8 @@ fi
 command -v c++ >/dev/null 2>&1 || missing+=(g++)
 command -v cc >/dev/null 2>&1 || missing+=(gcc)
 command -v make >/dev/null 2>&1 || missing+=(make)
+# The ffi tests run the C programs under valgrind's memcheck too.
+command -v valgrind >/dev/null 2>&1 || missing+=(valgrind)
 
 if [ ${#missing[@]} -eq 0 ]; then
     exit 0

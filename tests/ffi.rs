@@ -323,3 +323,69 @@ fn c_thousands_of_bad_arguments_get_statuses_and_messages() {
     let out = build_and_run("cc", C_FLAGS, "ffi-tests/test_fuzz.c");
     assert!(out.contains(", 0 failed"), "{out}");
 }
+
+/// Every C program of the ffi tests and the C controller, under valgrind's
+/// memcheck: no error and no definitely lost byte (`--error-exitcode`), on
+/// short variants (the fuzz test at 600 combinations, a 2-rock controller).
+/// valgrind comes with `make test`'s dependencies; without it the test says
+/// so and passes, except in CI.
+#[test]
+fn c_programs_are_memcheck_clean() {
+    if Command::new("valgrind").arg("--version").output().is_err() {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "valgrind is missing in CI: scripts/install-deps.sh installs it"
+        );
+        eprintln!("valgrind not installed: skipping the memcheck pass (apt-get install valgrind)");
+        return;
+    }
+    let programs: Vec<(&str, Vec<&str>)> = vec![
+        ("ffi-tests/test_basic.c", vec![]),
+        ("ffi-tests/test_rock.c", vec![]),
+        ("ffi-tests/test_env.c", vec![]),
+        ("ffi-tests/test_policy.c", vec![]),
+        ("ffi-tests/test_sensors.c", vec![]),
+        ("ffi-tests/test_own_rocks.c", vec![]),
+        ("ffi-tests/test_fuzz.c", vec![]),
+        ("examples/c/controller.c", vec!["learned", "2"]),
+    ];
+    let failures: Vec<String> = std::thread::scope(|s| {
+        let handles: Vec<_> = programs
+            .iter()
+            .map(|(source, args)| {
+                s.spawn(move || {
+                    let stem = Path::new(source).file_stem().unwrap().to_string_lossy();
+                    let exe = out_dir().join(format!("memcheck-{stem}"));
+                    build_only("cc", C_FLAGS, source, &exe);
+                    let t0 = std::time::Instant::now();
+                    let run = Command::new("valgrind")
+                        .args(["-q", "--error-exitcode=99", "--leak-check=full"])
+                        .arg("--errors-for-leak-kinds=definite")
+                        .arg(&exe)
+                        .args(args)
+                        .env("DRYSTACK_FUZZ_ITERATIONS", "600")
+                        .current_dir(root())
+                        .output()
+                        .expect("run valgrind");
+                    eprintln!("memcheck {source}: {:.1} s", t0.elapsed().as_secs_f64());
+                    (!run.status.success()).then(|| {
+                        format!(
+                            "{source}: exit {:?}\n{}",
+                            run.status.code(),
+                            String::from_utf8_lossy(&run.stderr)
+                        )
+                    })
+                })
+            })
+            .collect();
+        handles
+            .into_iter()
+            .filter_map(|h| h.join().unwrap())
+            .collect()
+    });
+    assert!(
+        failures.is_empty(),
+        "memcheck found problems:\n{}",
+        failures.join("\n")
+    );
+}
