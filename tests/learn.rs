@@ -324,6 +324,7 @@ fn run(config: TrainConfig, dir: &Path, resume: bool, updates: Option<u64>) {
         max_wall_s: None,
         progress: false,
         save_replay: false,
+        device: "cpu".into(),
     };
     train(config, &opts, &mut |_| Ok(())).unwrap();
 }
@@ -438,6 +439,7 @@ fn training_runs_are_reproducible_move_the_target_at_its_period_and_resume_exact
         max_wall_s: None,
         progress: false,
         save_replay: false,
+        device: "cpu".into(),
     };
     let err = train(tiny_run(), &opts, &mut |_| Ok(())).unwrap_err();
     assert!(err.contains("--resume"), "{err}");
@@ -540,6 +542,7 @@ fn resume_with_save_replay_continues_the_saved_memory() {
         max_wall_s: None,
         progress: false,
         save_replay: true,
+        device: "cpu".into(),
     };
     train(tiny_run(), &opts(false, 4), &mut |_| Ok(())).unwrap();
     let (m4, t4) = ReplayMemory::load(&d.join("replay.bin")).unwrap();

@@ -17,7 +17,7 @@ use crate::policy::dqn::{net_over, DqnLearner};
 use crate::policy::qnet::{QModel, QNet, QPolicy};
 use crate::policy::{Baseline, BaselineKind, Policy};
 use crate::rock::RockSet;
-use candle_core::{Device, Tensor};
+use candle_core::Tensor;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use std::collections::BTreeMap;
@@ -224,6 +224,8 @@ pub struct TrainOptions {
     pub max_wall_s: Option<f64>,
     /// Print progress (a bar on a terminal).
     pub progress: bool,
+    /// Where the networks run: "cpu", or "cuda" in a build with the `cuda` feature.
+    pub device: String,
     /// Save the replay memories with every checkpoint (`replay.bin`,
     /// `demos.bin`), and on resume read them back instead of refilling.
     pub save_replay: bool,
@@ -331,7 +333,7 @@ pub fn train(
     let dir = &opts.dir;
     let ckpt_dir = dir.join("checkpoints");
     std::fs::create_dir_all(&ckpt_dir).map_err(|e| format!("{}: {e}", ckpt_dir.display()))?;
-    let device = Device::Cpu;
+    let device = crate::policy::qnet::device(&opts.device).map_err(|e| e.to_string())?;
     let say = |s: &str| {
         if opts.progress {
             eprintln!("{s}");

@@ -41,6 +41,9 @@ pub struct TrainArgs {
     /// Warm-up transitions before the first update (default: the preset's).
     #[arg(long)]
     pub warmup: Option<usize>,
+    /// Where the networks run: cpu, or cuda in a build with the `cuda` feature.
+    #[arg(long, default_value = "cpu")]
+    pub device: String,
     /// Save the replay memories with each checkpoint and read them back on --resume
     /// (without it, --resume refills them: demonstrations, then a warm-up with the current policy).
     #[arg(long)]
@@ -97,6 +100,7 @@ pub fn run(a: &TrainArgs) -> Result<(), String> {
         max_wall_s: a.hours.map(|h| h * 3600.0),
         progress: true,
         save_replay: a.save_replay,
+        device: a.device.clone(),
     };
     let mut on_eval = |ev: &EvalEvent| -> Result<(), String> {
         let points: Vec<(f64, f64, f64)> = ev
