@@ -36,6 +36,7 @@ bench: deps
 	$(CARGO) run --release --quiet -- bench qnet
 	$(CARGO) run --release --quiet -- bench qnet --hw 64 --ow 16 --f 8
 	$(CARGO) run --release --quiet -- bench train
+	$(CARGO) run --release --quiet -- bench capi
 
 ## make eval: the thesis's Table 1 for the three baselines, 100 episodes each, seed 1, on
 ## the held-out standard rocks, on rocks exported by `drystack generate`, and on the

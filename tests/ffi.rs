@@ -389,3 +389,10 @@ fn c_programs_are_memcheck_clean() {
         failures.join("\n")
     );
 }
+
+#[test]
+fn stepping_through_the_c_abi_gives_the_rust_results() {
+    let (c, rust, same) = drystack::capi::bench::step_cost(1, 3).unwrap();
+    assert!(same, "drystack_env_step and StackEnv::step disagree");
+    assert!(c > 0.0 && rust > 0.0);
+}

@@ -13,6 +13,7 @@
 #![allow(non_camel_case_types)]
 
 mod alloc;
+pub mod bench;
 mod env;
 mod guard;
 mod physics;

@@ -32,6 +32,15 @@ pub enum BenchCommand {
         #[arg(long)]
         json: bool,
     },
+    /// The C ABI's cost: the same seeded episodes through drystack_env_step and StackEnv::step.
+    Capi {
+        /// Episodes (each stepped both ways).
+        #[arg(long, default_value_t = 20)]
+        episodes: usize,
+        /// Rocks per episode.
+        #[arg(long, default_value_t = 10)]
+        rocks: usize,
+    },
     /// Decision time of each baseline policy on one core (observations of a 10-rock scene).
     Policy {
         /// Print one JSON object on the last line as well.
@@ -89,6 +98,21 @@ pub fn run(cmd: BenchCommand) -> Result<(), String> {
         BenchCommand::Env { json } => env(json),
         BenchCommand::Policy { json } => policy(json),
         BenchCommand::Train { updates, json } => train_splits(updates, json),
+        BenchCommand::Capi { episodes, rocks } => {
+            if episodes == 0 || rocks == 0 {
+                return Err("--episodes and --rocks must be at least 1".into());
+            }
+            let (c, r, same) = drystack::capi::bench::step_cost(episodes, rocks)?;
+            println!("drystack bench capi: {episodes} episodes of {rocks} rocks, each stepped through both");
+            println!("drystack_env_step   {:>8.2} ms per step", c * 1e3);
+            println!("StackEnv::step      {:>8.2} ms per step", r * 1e3);
+            println!(
+                "ratio               {:>8.3}   (results {})",
+                c / r,
+                if same { "identical" } else { "DIFFER" }
+            );
+            Ok(())
+        }
         BenchCommand::Qnet {
             hw,
             ow,

@@ -1,0 +1,78 @@
+//! The cost of the C ABI: the same seeded episodes stepped through
+//! `drystack_env_step` and through `StackEnv::step`, for `drystack bench capi`.
+
+use super::drystack_status;
+use super::env::{
+    drystack_env, drystack_env_config_default, drystack_env_free, drystack_env_new,
+    drystack_env_reset, drystack_env_step, drystack_step_result,
+};
+use crate::env::{Action, EnvConfig, StackEnv};
+use std::time::Instant;
+
+/// Seconds per step of `episodes` episodes of `rocks` rocks (seeds 1, 2, …,
+/// the actions a fixed sequence over the goal's rows) through the C ABI and
+/// through Rust, alternating the two so that both see the same machine:
+/// (C ABI, Rust) mean seconds per step, and whether every result agreed.
+pub fn step_cost(episodes: usize, rocks: usize) -> Result<(f64, f64, bool), String> {
+    let actions: Vec<u32> = (0..rocks as u32)
+        .map(|t| 97 * (30 + 3 * (t % 12)) + 30 + 5 * (t % 9))
+        .collect();
+    let (mut c_s, mut rust_s, mut steps, mut same) = (0.0, 0.0, 0usize, true);
+    for e in 0..episodes {
+        let seed = 1 + e as u64;
+        // Through the C ABI.
+        let mut cfg = std::mem::MaybeUninit::uninit();
+        let mut env: *mut drystack_env = std::ptr::null_mut();
+        // SAFETY: cfg is writable storage for one config; env for one pointer.
+        let st = unsafe { drystack_env_config_default(cfg.as_mut_ptr()) };
+        if st != drystack_status::DRYSTACK_OK {
+            return Err("drystack_env_config_default failed".into());
+        }
+        // SAFETY: initialised by the call above.
+        let mut cfg = unsafe { cfg.assume_init() };
+        cfg.episode_length = rocks as u32;
+        // SAFETY: cfg is a valid config and env writable storage.
+        if unsafe { drystack_env_new(&cfg, &mut env) } != drystack_status::DRYSTACK_OK
+            // SAFETY: env is the live environment just made.
+            || unsafe { drystack_env_reset(env, seed) } != drystack_status::DRYSTACK_OK
+        {
+            // SAFETY: NULL or the environment made above, freed once.
+            unsafe { drystack_env_free(env) };
+            return Err("could not make the C ABI's environment".into());
+        }
+        let mut c_iou = Vec::new();
+        for &a in &actions {
+            let mut r = std::mem::MaybeUninit::<drystack_step_result>::uninit();
+            let t0 = Instant::now();
+            // SAFETY: env is live and ours; r is writable storage for one result.
+            let st = unsafe { drystack_env_step(env, a, r.as_mut_ptr()) };
+            c_s += t0.elapsed().as_secs_f64();
+            if st != drystack_status::DRYSTACK_OK {
+                // SAFETY: the environment made above, freed once.
+                unsafe { drystack_env_free(env) };
+                return Err(format!("drystack_env_step failed with {st:?}"));
+            }
+            // SAFETY: the call succeeded, so it wrote the result.
+            c_iou.push(unsafe { r.assume_init() }.iou);
+        }
+        // SAFETY: the environment made above, freed once.
+        unsafe { drystack_env_free(env) };
+        // Through Rust.
+        let mut env = StackEnv::new(EnvConfig {
+            episode_length: rocks,
+            ..EnvConfig::default()
+        })
+        .map_err(|e| e.to_string())?;
+        env.reset(Some(seed)).map_err(|e| e.to_string())?;
+        for (&a, &iou) in actions.iter().zip(&c_iou) {
+            let t0 = Instant::now();
+            let s = env
+                .step(Action::Flat(a as usize))
+                .map_err(|e| e.to_string())?;
+            rust_s += t0.elapsed().as_secs_f64();
+            same &= s.info.iou == iou;
+        }
+        steps += actions.len();
+    }
+    Ok((c_s / steps as f64, rust_s / steps as f64, same))
+}
