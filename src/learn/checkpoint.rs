@@ -76,8 +76,10 @@ pub struct TrainState {
     pub rng: RngState,
     /// Each collector's counters.
     pub collectors: Vec<CollectorState>,
-    /// Best evaluation score so far (IoU_30 + 0.3·AD_30).
-    pub best_score: f64,
+    /// Best evaluation score so far (IoU_30 + 0.3·AD_30); `None` before
+    /// the first evaluation (JSON has no −∞).
+    #[serde(default)]
+    pub best_score: Option<f64>,
     /// Breakdowns detected and recovered from.
     pub breakdowns: u64,
     /// Update at which the target network was last synchronised.

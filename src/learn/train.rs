@@ -283,6 +283,57 @@ fn draw(
     Ok(Some(s))
 }
 
+/// What a checkpoint is written from.
+struct Stores<'a> {
+    dir: &'a Path,
+    config: &'a TrainConfig,
+    learner: &'a DqnLearner,
+    collectors: &'a [Collector],
+    memory: &'a ReplayMemory,
+    demos: &'a ReplayMemory,
+    save_replay: bool,
+}
+
+/// Writes the checkpoint of `state` (with the random streams and the
+/// learner's weights and optimiser; the replay memories too when asked)
+/// and keeps the newest `keep_checkpoints`.
+fn write_checkpoint(s: &Stores, state: &mut TrainState, rng: &ChaCha8Rng) -> Result<(), String> {
+    state.rng = RngState::new(rng.get_seed(), rng.get_word_pos());
+    state.collectors = s
+        .collectors
+        .iter()
+        .map(|c| {
+            let (seed, pos) = c.rng_state();
+            CollectorState {
+                episodes: c.episodes,
+                rng: RngState::new(seed, pos),
+            }
+        })
+        .collect();
+    state.learning_rate = s.learner.learning_rate();
+    let ck = Checkpoint {
+        config: s.config.clone(),
+        state: state.clone(),
+        online: s.learner.online_weights().map_err(|e| e.to_string())?,
+        target: s.learner.target_weights().clone(),
+        optimizer: s.learner.optimizer_state().map_err(|e| e.to_string())?,
+    };
+    if s.save_replay {
+        s.memory.save(&s.dir.join("replay.bin"), state.updates)?;
+        s.demos.save(&s.dir.join("demos.bin"), state.updates)?;
+    }
+    let ckpt_dir = s.dir.join("checkpoints");
+    ck.save(&ckpt_dir.join(checkpoint::file_name(state.updates)))?;
+    let all = checkpoint::list(&ckpt_dir);
+    for (_, old) in all
+        .iter()
+        .take(all.len().saturating_sub(s.config.keep_checkpoints))
+    {
+        let _ = std::fs::remove_file(old);
+    }
+    Ok(())
+}
+
 /// Links each collector's consecutive states in one memory.
 struct Linker {
     pending: Vec<Option<(StateId, u32, f32)>>,
@@ -385,7 +436,7 @@ pub fn train(
         learning_rate: config.dqn.learning_rate,
         rng: RngState::new(rng.get_seed(), rng.get_word_pos()),
         collectors: Vec::new(),
-        best_score: f64::NEG_INFINITY,
+        best_score: None,
         breakdowns: 0,
         target_synced_at: 0,
     };
@@ -552,6 +603,7 @@ pub fn train(
     let mut good: Option<LearnerSnapshot> = None;
     let mut probe: Option<(Tensor, Tensor)> = None;
     let mut last_guard = state.updates;
+    let mut last_checkpoint = state.updates;
     let mut last_eval = String::from("-");
     let (mut round_transitions, mut round_updates) = (0u64, 0u64);
     let this_start = Instant::now();
@@ -565,7 +617,23 @@ pub fn train(
         }
         if let Some(max) = opts.max_wall_s {
             if this_start.elapsed().as_secs_f64() >= max {
-                say("wall-time limit reached");
+                if state.updates > last_checkpoint {
+                    state.wall_s = wall_before + this_start.elapsed().as_secs_f64();
+                    let stores = Stores {
+                        dir,
+                        config: &config,
+                        learner: &learner,
+                        collectors: &collectors,
+                        memory: &memory,
+                        demos: &demos,
+                        save_replay: opts.save_replay,
+                    };
+                    write_checkpoint(&stores, &mut state, &rng)?;
+                }
+                say(&format!(
+                    "wall-time limit reached: stopped at update {} with a checkpoint",
+                    state.updates
+                ));
                 break;
             }
         }
@@ -872,8 +940,8 @@ pub fn train(
         returns.clear();
         append(&log_path, &row.csv())?;
         last_eval = format!("IoU {:.3} AD {:.3}", row.eval_iou, row.eval_ad);
-        if row.score() > state.best_score {
-            state.best_score = row.score();
+        if state.best_score.is_none_or(|b| row.score() > b) {
+            state.best_score = Some(row.score());
             learner
                 .online()
                 .save(&dir.join("best.safetensors"))
@@ -883,37 +951,17 @@ pub fn train(
         times.wall_s = this_start.elapsed().as_secs_f64();
         // --- Checkpoint.
         state.wall_s = wall;
-        state.rng = RngState::new(rng.get_seed(), rng.get_word_pos());
-        state.collectors = collectors
-            .iter()
-            .map(|c| {
-                let (s, p) = c.rng_state();
-                CollectorState {
-                    episodes: c.episodes,
-                    rng: RngState::new(s, p),
-                }
-            })
-            .collect();
-        state.learning_rate = learner.learning_rate();
-        let ck = Checkpoint {
-            config: config.clone(),
-            state: state.clone(),
-            online: learner.online_weights().map_err(|e| e.to_string())?,
-            target: learner.target_weights().clone(),
-            optimizer: learner.optimizer_state().map_err(|e| e.to_string())?,
+        let stores = Stores {
+            dir,
+            config: &config,
+            learner: &learner,
+            collectors: &collectors,
+            memory: &memory,
+            demos: &demos,
+            save_replay: opts.save_replay,
         };
-        if opts.save_replay {
-            memory.save(&dir.join("replay.bin"), state.updates)?;
-            demos.save(&dir.join("demos.bin"), state.updates)?;
-        }
-        ck.save(&ckpt_dir.join(checkpoint::file_name(state.updates)))?;
-        let all = checkpoint::list(&ckpt_dir);
-        for (_, old) in all
-            .iter()
-            .take(all.len().saturating_sub(config.keep_checkpoints))
-        {
-            let _ = std::fs::remove_file(old);
-        }
+        write_checkpoint(&stores, &mut state, &rng)?;
+        last_checkpoint = state.updates;
         let secs = this_start.elapsed().as_secs_f64().max(1e-9);
         on_eval(&EvalEvent {
             rows: &rows,
