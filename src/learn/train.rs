@@ -604,6 +604,20 @@ pub fn train(
     let mut probe: Option<(Tensor, Tensor)> = None;
     let mut last_guard = state.updates;
     let mut last_checkpoint = state.updates;
+    // What a checkpoint is written from, borrowed afresh at each use.
+    macro_rules! stores {
+        () => {
+            Stores {
+                dir,
+                config: &config,
+                learner: &learner,
+                collectors: &collectors,
+                memory: &memory,
+                demos: &demos,
+                save_replay: opts.save_replay,
+            }
+        };
+    }
     let mut last_eval = String::from("-");
     let (mut round_transitions, mut round_updates) = (0u64, 0u64);
     let this_start = Instant::now();
@@ -619,16 +633,7 @@ pub fn train(
             if this_start.elapsed().as_secs_f64() >= max {
                 if state.updates > last_checkpoint {
                     state.wall_s = wall_before + this_start.elapsed().as_secs_f64();
-                    let stores = Stores {
-                        dir,
-                        config: &config,
-                        learner: &learner,
-                        collectors: &collectors,
-                        memory: &memory,
-                        demos: &demos,
-                        save_replay: opts.save_replay,
-                    };
-                    write_checkpoint(&stores, &mut state, &rng)?;
+                    write_checkpoint(&stores!(), &mut state, &rng)?;
                 }
                 say(&format!(
                     "wall-time limit reached: stopped at update {} with a checkpoint",
@@ -951,16 +956,7 @@ pub fn train(
         times.wall_s = this_start.elapsed().as_secs_f64();
         // --- Checkpoint.
         state.wall_s = wall;
-        let stores = Stores {
-            dir,
-            config: &config,
-            learner: &learner,
-            collectors: &collectors,
-            memory: &memory,
-            demos: &demos,
-            save_replay: opts.save_replay,
-        };
-        write_checkpoint(&stores, &mut state, &rng)?;
+        write_checkpoint(&stores!(), &mut state, &rng)?;
         last_checkpoint = state.updates;
         let secs = this_start.elapsed().as_secs_f64().max(1e-9);
         on_eval(&EvalEvent {
