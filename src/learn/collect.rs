@@ -4,10 +4,10 @@
 //! round's end, in collector order, so a run does not depend on timing.
 
 use crate::env::{EnvConfig, EnvError, Observation, StackEnv};
-use crate::policy::qnet::{argmax, QNet};
+use crate::policy::qnet::QNet;
 use crate::policy::resolution::{action_side, downsample};
 use crate::policy::{Baseline, BaselineKind};
-use candle_core::{Device, Tensor};
+use candle_core::Device;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::time::Instant;
@@ -173,16 +173,5 @@ impl Collector {
 
 /// The greedy action's flat index for a coarse state.
 pub fn greedy(net: &QNet, state: &Observation, device: &Device) -> candle_core::Result<usize> {
-    let cfg = net.config();
-    let (o, k) = (cfg.overhead, cfg.object);
-    let mut m: Vec<f32> = state.overhead.iter().copied().collect();
-    m.extend(state.goal.iter().copied());
-    let m = Tensor::from_vec(m, (1, 2, o, o), device)?;
-    let n = Tensor::from_vec(
-        state.object.iter().copied().collect::<Vec<_>>(),
-        (1, 1, k, k),
-        device,
-    )?;
-    let q: Vec<f32> = net.forward(&m, &n)?.flatten_all()?.to_vec1()?;
-    Ok(argmax(&q))
+    Ok(crate::policy::qnet::q_values(net, state, device)?.1)
 }

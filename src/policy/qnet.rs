@@ -910,20 +910,30 @@ impl QPolicy {
     /// at the network's resolution, and the index of the highest (ties go to
     /// the first).
     pub fn q_values(&self, obs: &Observation) -> candle_core::Result<(Vec<f32>, usize)> {
-        let cfg = self.net.config();
-        let (o, k) = (cfg.overhead, cfg.object);
-        let mut m: Vec<f32> = obs.overhead.iter().copied().collect();
-        m.extend(obs.goal.iter().copied());
-        let m = Tensor::from_vec(m, (1, 2, o, o), &self.device)?;
-        let n = Tensor::from_vec(
-            obs.object.iter().copied().collect::<Vec<f32>>(),
-            (1, 1, k, k),
-            &self.device,
-        )?;
-        let q: Vec<f32> = self.net.forward(&m, &n)?.flatten_all()?.to_vec1()?;
-        let best = argmax(&q);
-        Ok((q, best))
+        q_values(&self.net, obs, &self.device)
     }
+}
+
+/// Q values of every action of `net`'s own grid for maps already at its
+/// resolution, and the index of the highest (ties go to the first).
+pub fn q_values(
+    net: &QNet,
+    obs: &Observation,
+    device: &Device,
+) -> candle_core::Result<(Vec<f32>, usize)> {
+    let cfg = net.config();
+    let (o, k) = (cfg.overhead, cfg.object);
+    let mut m: Vec<f32> = obs.overhead.iter().copied().collect();
+    m.extend(obs.goal.iter().copied());
+    let m = Tensor::from_vec(m, (1, 2, o, o), device)?;
+    let n = Tensor::from_vec(
+        obs.object.iter().copied().collect::<Vec<f32>>(),
+        (1, 1, k, k),
+        device,
+    )?;
+    let q: Vec<f32> = net.forward(&m, &n)?.flatten_all()?.to_vec1()?;
+    let best = argmax(&q);
+    Ok((q, best))
 }
 
 /// Index of the largest value (the first among equals; 0 for an empty slice).
