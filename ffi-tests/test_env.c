@@ -94,9 +94,23 @@ static void test_step_many(void) {
     CHECK(res[0].steps_controlled == res[1].steps_controlled && res[0].steps_free == res[1].steps_free);
     drystack_env* twice[2] = {envs[0], envs[0]};
     CHECK_STATUS(drystack_env_step_many((drystack_env* const*)twice, 2, actions, res), DRYSTACK_ERR_INVALID_ARGUMENT);
+    /* A bad action in environment 1 leaves environment 0 unstepped too. */
+    static float before[128 * 128], after[128 * 128];
+    CHECK_STATUS(drystack_env_maps(envs[0], before, 128 * 128, NULL, 0, NULL, 0), DRYSTACK_OK);
     actions[1] = 10000;
     CHECK_STATUS(drystack_env_step_many((drystack_env* const*)envs, 2, actions, res), DRYSTACK_ERR_OUT_OF_RANGE);
     CHECK(strstr(drystack_last_error(), "environment 1") != NULL);
+    CHECK_STATUS(drystack_env_maps(envs[0], after, 128 * 128, NULL, 0, NULL, 0), DRYSTACK_OK);
+    CHECK(memcmp(before, after, sizeof before) == 0);
+    actions[1] = actions[0];
+    CHECK_STATUS(drystack_env_step_many((drystack_env* const*)envs, 2, actions, res), DRYSTACK_OK);
+    CHECK(res[0].t == 2 && res[1].t == 2);
+    /* A freed environment is a status, not a crash. */
+    drystack_env_free(envs[1]);
+    CHECK_STATUS(drystack_env_step_many((drystack_env* const*)envs, 2, actions, res), DRYSTACK_ERR_HANDLE);
+    CHECK(strstr(drystack_last_error(), "environment 1") != NULL);
+    CHECK_STATUS(drystack_env_reset(envs[1], 1), DRYSTACK_ERR_HANDLE);
+    envs[1] = NULL;
     for (int k = 0; k < 2; ++k) drystack_env_free(envs[k]);
 }
 

@@ -1,13 +1,20 @@
-/* Thousands of bad argument combinations thrown at the exported functions:
- * NULLs, wrong shapes and lengths, NaN and infinite values, out-of-range
- * actions and indices, unknown names and files. Every buffer really holds
- * at least the length claimed for it (the contract), so what is tested is
- * the library's checking: every call returns a status, an error status
- * comes with a message, and nothing crashes. Seeded: the same run each time. */
+/* Thousands of bad argument combinations thrown at every exported function:
+ * NULLs, wrong shapes and lengths, NaN and infinite values, huge sizes,
+ * out-of-range actions and indices, unknown names, files and folders, and
+ * handles that were freed already or are of another type. Every buffer
+ * really holds at least the length claimed for it (the contract), so what
+ * is tested is the library's checking: every call returns a status, an
+ * error status comes with a message, nothing crashes, and a refused call
+ * changes nothing: not the environment's maps, not the caller's outputs.
+ * Seeded: the same run each time. */
+#define _DEFAULT_SOURCE /* mkdtemp, mkdir */
 #include "drystack.h"
 #include "check.h"
 
 #include <math.h>
+#include <stdlib.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
 static uint64_t rng = 0x9E3779B97F4A7C15ull;
 static uint32_t next(void) {
@@ -35,7 +42,7 @@ static void poison(float* f, size_t n) {
     }
 }
 
-static int calls = 0, errors = 0;
+static int calls = 0, errors = 0, stale_refused = 0;
 static void seen(drystack_status st) {
     ++calls;
     CHECK(st == DRYSTACK_OK || (st < 0 && st >= -100));
@@ -44,6 +51,31 @@ static void seen(drystack_status st) {
         CHECK(drystack_last_error()[0] != '\0');
         CHECK(strcmp(drystack_status_str(st), "unknown status") != 0);
     }
+}
+
+/* Outputs: each call's outputs are filled with a pattern first, and a
+ * refused call must leave the pattern. */
+static unsigned char shadow[sizeof(float) * CAP];
+static void arm(void* p, size_t bytes) {
+    if (p) memset(p, 0xA5, bytes);
+}
+static int armed(const void* p, size_t bytes) {
+    if (!p) return 1;
+    const unsigned char* c = (const unsigned char*)p;
+    for (size_t k = 0; k < bytes; ++k)
+        if (c[k] != 0xA5) return 0;
+    return 1;
+}
+
+/* The environment's maps after its last accepted change. */
+static float snap[2][2 * 128 * 128 + 32 * 32], now[2 * 128 * 128 + 32 * 32];
+static void maps_of(drystack_env* e, float* dst) {
+    CHECK_STATUS(drystack_env_maps(e, dst, 128 * 128, dst + 128 * 128, 128 * 128, dst + 2 * 128 * 128, 32 * 32),
+                 DRYSTACK_OK);
+}
+static int unchanged(drystack_env* e, int k) {
+    maps_of(e, now);
+    return memcmp(now, snap[k], sizeof now) == 0;
 }
 
 int main(void) {
@@ -59,6 +91,59 @@ int main(void) {
     CHECK_STATUS(drystack_env_reset(env, 3), DRYSTACK_OK);
     drystack_rock* rock = NULL;
     CHECK_STATUS(drystack_rock_standard(5, &rock), DRYSTACK_OK);
+    drystack_env* env2 = NULL;
+    CHECK_STATUS(drystack_env_new(&cfg, &env2), DRYSTACK_OK);
+    CHECK_STATUS(drystack_env_reset(env2, 4), DRYSTACK_OK);
+    drystack_env* envs_live[2] = {env, env2};
+    maps_of(env, snap[0]);
+    maps_of(env2, snap[1]);
+
+    /* Handles freed before use, and handles of another type: never live
+     * while they are passed (every temporary below is freed in its own case). */
+    drystack_env* stale_env = NULL;
+    drystack_policy* stale_policy = NULL;
+    drystack_rock* stale_rock = NULL;
+    CHECK_STATUS(drystack_env_new(&cfg, &stale_env), DRYSTACK_OK);
+    CHECK_STATUS(drystack_policy_new("random", 1, &stale_policy), DRYSTACK_OK);
+    CHECK_STATUS(drystack_rock_standard(6, &stale_rock), DRYSTACK_OK);
+    drystack_env_free(stale_env);
+    drystack_policy_free(stale_policy);
+    drystack_rock_free(stale_rock);
+    drystack_env_free(stale_env); /* a double free does nothing */
+    drystack_rock_free(stale_rock);
+    drystack_env* const bad_envs[3] = {stale_env, (drystack_env*)rock, (drystack_env*)policies[0]};
+    drystack_rock* const bad_rocks[3] = {stale_rock, (drystack_rock*)env, (drystack_rock*)policies[1]};
+    drystack_policy* const bad_policies[3] = {stale_policy, (drystack_policy*)env, (drystack_policy*)rock};
+
+    /* Folders: one good rock, one malformed, and files to write into. */
+    char tmp[] = "/tmp/drystack-fuzz-XXXXXX";
+    CHECK(mkdtemp(tmp) != NULL);
+    char good_dir[64], bad_dir[64], paths[6][96];
+    snprintf(good_dir, sizeof good_dir, "%s/good", tmp);
+    snprintf(bad_dir, sizeof bad_dir, "%s/bad", tmp);
+    mkdir(good_dir, 0755);
+    mkdir(bad_dir, 0755);
+    {
+        char obj[96], urdf[96];
+        snprintf(obj, sizeof obj, "%s/rock_0.obj", good_dir);
+        snprintf(urdf, sizeof urdf, "%s/rock_0.urdf", good_dir);
+        CHECK_STATUS(drystack_rock_write_obj(rock, obj), DRYSTACK_OK);
+        CHECK_STATUS(drystack_rock_write_urdf(rock, urdf, "rock_0.obj"), DRYSTACK_OK);
+        snprintf(obj, sizeof obj, "%s/rock_0.obj", bad_dir);
+        snprintf(urdf, sizeof urdf, "%s/rock_0.urdf", bad_dir);
+        FILE* f = fopen(obj, "w");
+        if (f) { fputs("v 0 0 0\nv 1 0 nan\nf 1 2 9\n", f); fclose(f); }
+        CHECK_STATUS(drystack_rock_write_urdf(rock, urdf, "rock_0.obj"), DRYSTACK_OK);
+    }
+    snprintf(paths[0], sizeof paths[0], "%s/out.obj", tmp);
+    snprintf(paths[1], sizeof paths[1], "%s/no/such/dir/out.obj", tmp);
+    snprintf(paths[2], sizeof paths[2], "%s", tmp);
+    snprintf(paths[3], sizeof paths[3], "%s", "");
+    snprintf(paths[4], sizeof paths[4], "%s/out.urdf", tmp);
+    snprintf(paths[5], sizeof paths[5], "%s", "/proc/no-writing-here.obj");
+    const char* dirs[] = {"", "/no/such/folder", good_dir, bad_dir, tmp, "Cargo.toml"};
+    CHECK(drystack_version()[0] != '\0');
+    CHECK(drystack_abi_version() == DRYSTACK_ABI_VERSION);
     const char* names[] = {"", "learned ", "LEARNED", "cross", "random-goal\n", "q-network", "height"};
     const char* files[] = {"", "/", "Cargo.toml", "no/such.safetensors", "include/drystack.h", "models"};
 
@@ -67,7 +152,17 @@ int main(void) {
     const int iterations = env_iters ? atoi(env_iters) : 3000;
     for (int it = 0; it < iterations; ++it) {
         for (int k = 0; k < 4; ++k) poison(fbuf[k], 128 * 128 + 64);
-        drystack_policy* p = pick(8) == 0 ? NULL : policies[pick(3)];
+        drystack_policy* p = pick(8) == 0 ? NULL : pick(12) == 0 ? bad_policies[pick(3)] : policies[pick(3)];
+        drystack_env* e_any = pick(10) == 0 ? NULL : pick(8) == 0 ? bad_envs[pick(3)] : envs_live[pick(2)];
+        drystack_rock* r_any = pick(10) == 0 ? NULL : pick(6) == 0 ? bad_rocks[pick(3)] : rock;
+        if (pick(8) == 0) {
+            int k = (int)pick(2);
+            seen(drystack_env_reset(envs_live[k], pick(5)));
+            maps_of(envs_live[k], snap[k]);
+        }
+        int stale_call = 0;
+        int env_call = 0;
+        drystack_status st = DRYSTACK_OK;
         const float* o = pick(10) == 0 ? NULL : fbuf[0];
         const float* g = pick(10) == 0 ? NULL : fbuf[1];
         const float* n = pick(10) == 0 ? NULL : fbuf[2];
@@ -76,42 +171,75 @@ int main(void) {
         uint32_t action = 0;
         int32_t has = 0;
         drystack_pose pose;
-        switch (pick(11)) {
+        switch (pick(20)) {
             case 0:
-                seen(drystack_policy_act(p, o, rows, cols, g, n, side, pick(6) ? &action : NULL,
-                                         pick(2) ? fbuf[3] : NULL, pick(CAP), pick(2) ? &has : NULL));
+                arm(&action, sizeof action);
+                arm(&has, sizeof has);
+                memcpy(shadow, fbuf[3], sizeof(float) * 128 * 128);
+                stale_call = p != NULL && p != policies[0] && p != policies[1] && p != policies[2];
+                st = drystack_policy_act(p, o, rows, cols, g, n, side, pick(6) ? &action : NULL,
+                                         pick(2) ? fbuf[3] : NULL, pick(CAP), pick(2) ? &has : NULL);
+                if (st != DRYSTACK_OK) {
+                    CHECK(armed(&action, sizeof action) && armed(&has, sizeof has));
+                    CHECK(memcmp(shadow, fbuf[3], sizeof(float) * 128 * 128) == 0);
+                }
                 break;
             case 1:
-                seen(drystack_plan(p, o, rows, cols, g, n, side, any_double(), pick(6) ? &pose : NULL,
-                                   pick(2) ? &action : NULL));
+                arm(&action, sizeof action);
+                arm(&pose, sizeof pose);
+                stale_call = p != NULL && p != policies[0] && p != policies[1] && p != policies[2];
+                st = drystack_plan(p, o, rows, cols, g, n, side, any_double(), pick(6) ? &pose : NULL,
+                                   pick(2) ? &action : NULL);
+                if (st != DRYSTACK_OK) CHECK(armed(&action, sizeof action) && armed(&pose, sizeof pose));
                 break;
             case 2: {
                 size_t nv = pick(40), nt = pick(40);
                 for (size_t k = 0; k < 3 * nv; ++k) dbuf[k] = pick(20) == 0 ? any_double() : (pick(100) - 50) / 1000.0;
                 for (size_t k = 0; k < 3 * nt; ++k) ubuf[k] = pick(45);
-                seen(drystack_object_map(pick(10) ? dbuf : NULL, nv, pick(10) ? ubuf : NULL, nt, any_double(),
-                                         any_double(), side, pick(10) ? fbuf[3] : NULL, pick(CAP)));
+                size_t len = pick(CAP);
+                arm(fbuf[3], sizeof(float) * len);
+                st = drystack_object_map(pick(10) ? dbuf : NULL, nv, pick(10) ? ubuf : NULL, nt, any_double(),
+                                         any_double(), side, pick(10) ? fbuf[3] : NULL, len);
+                if (st != DRYSTACK_OK) CHECK(armed(fbuf[3], sizeof(float) * len));
                 break;
             }
             case 3: {
-                size_t np = pick(500);
-                for (size_t k = 0; k < 3 * np; ++k) dbuf[k] = pick(50) == 0 ? any_double() : pick(600) / 1000.0;
-                seen(drystack_elevation_map(pick(10) ? dbuf : NULL, np, any_double(), any_double(), any_double(),
-                                            rows, cols, (int32_t)pick(4) - 1, pick(10) ? fbuf[3] : NULL,
-                                            pick(CAP)));
+                size_t np = pick(3) ? pick(500) : (size_t)1 << (40 + pick(20));
+                size_t use = np > 500 ? 500 : np;
+                for (size_t k = 0; k < 3 * use; ++k) dbuf[k] = pick(50) == 0 ? any_double() : pick(600) / 1000.0;
+                size_t len = pick(CAP);
+                arm(fbuf[3], sizeof(float) * len);
+                /* A huge count with a short buffer breaks the contract; only pass
+                 * it with NULL points, which must be refused before any read. */
+                const double* pts = np > 500 ? NULL : (pick(10) ? dbuf : NULL);
+                st = drystack_elevation_map(pts, np, any_double(), any_double(), any_double(),
+                                            rows, cols, (int32_t)pick(4) - 1, pick(10) ? fbuf[3] : NULL, len);
+                if (st != DRYSTACK_OK) CHECK(armed(fbuf[3], sizeof(float) * len));
                 break;
             }
             case 4: {
                 drystack_step_result r;
                 uint32_t a = pick(3) ? pick(20000) : 9408;
-                seen(drystack_env_step(pick(10) ? env : NULL, a, pick(10) ? &r : NULL));
-                if (pick(4) == 0) seen(drystack_env_reset(env, pick(5)));
+                arm(&r, sizeof r);
+                env_call = 1;
+                st = drystack_env_step(e_any, a, pick(10) ? &r : NULL);
+                if (st != DRYSTACK_OK) CHECK(armed(&r, sizeof r));
                 break;
             }
-            case 5:
-                seen(drystack_env_maps(pick(10) ? env : NULL, pick(8) ? fbuf[0] : NULL, pick(CAP),
-                                       pick(8) ? fbuf[1] : NULL, pick(CAP), pick(8) ? fbuf[2] : NULL, pick(2000)));
+            case 5: {
+                size_t lo = pick(CAP), lg = pick(CAP), lb = pick(2000);
+                arm(fbuf[0], sizeof(float) * lo);
+                arm(fbuf[1], sizeof(float) * lg);
+                arm(fbuf[2], sizeof(float) * lb);
+                float* bo = pick(8) ? fbuf[0] : NULL;
+                float* bg = pick(8) ? fbuf[1] : NULL;
+                float* bb = pick(8) ? fbuf[2] : NULL;
+                st = drystack_env_maps(e_any, bo, lo, bg, lg, bb, lb);
+                if (st != DRYSTACK_OK)
+                    CHECK(armed(fbuf[0], sizeof(float) * lo) && armed(fbuf[1], sizeof(float) * lg) &&
+                          armed(fbuf[2], sizeof(float) * lb));
                 break;
+            }
             case 6: {
                 drystack_env_config c = cfg;
                 c.episode_length = pick(4);
@@ -121,51 +249,150 @@ int main(void) {
                 c.rocks = (int32_t)pick(5) - 1;
                 c.solver_iterations = (int32_t)pick(60) - 5;
                 drystack_env* e = NULL;
-                drystack_status st = drystack_env_new(pick(10) ? &c : NULL, pick(10) ? &e : NULL);
-                seen(st);
+                st = drystack_env_new(pick(10) ? &c : NULL, pick(10) ? &e : NULL);
                 CHECK((st == DRYSTACK_OK) == (e != NULL));
                 drystack_env_free(e);
                 break;
             }
             case 7: {
                 drystack_policy* q = NULL;
-                drystack_status st = pick(2) ? drystack_policy_new(pick(8) ? names[pick(7)] : NULL, next(), pick(8) ? &q : NULL)
-                                             : drystack_policy_load(pick(8) ? files[pick(6)] : NULL, pick(8) ? &q : NULL);
-                seen(st);
+                st = pick(2) ? drystack_policy_new(pick(8) ? names[pick(7)] : NULL, next(), pick(8) ? &q : NULL)
+                             : drystack_policy_load(pick(8) ? files[pick(6)] : NULL, pick(8) ? &q : NULL);
                 CHECK((st == DRYSTACK_OK) == (q != NULL));
                 drystack_policy_free(q);
                 break;
             }
             case 8: {
                 drystack_rock* r = NULL;
-                drystack_status st = pick(2) ? drystack_rock_generate(any_double(), pick(9), any_double(), next(), pick(8) ? &r : NULL)
-                                             : drystack_rock_standard(pick(3) ? pick(5500) : 5500 + pick(99), pick(8) ? &r : NULL);
-                seen(st);
+                st = pick(2) ? drystack_rock_generate(any_double(), pick(9), any_double(), next(), pick(8) ? &r : NULL)
+                             : drystack_rock_standard(pick(3) ? pick(5500) : 5500 + pick(99), pick(8) ? &r : NULL);
                 CHECK((st == DRYSTACK_OK) == (r != NULL));
                 drystack_rock_free(r);
                 break;
             }
-            case 9:
-                seen(drystack_rock_mesh(pick(10) ? rock : NULL, pick(8) ? dbuf : NULL, pick(600),
-                                        pick(8) ? ubuf : NULL, pick(600)));
+            case 9: {
+                size_t lv = pick(600), lt = pick(600);
+                arm(dbuf, sizeof(double) * lv);
+                arm(ubuf, sizeof(uint32_t) * lt);
+                stale_call = r_any != NULL && r_any != rock;
+                st = drystack_rock_mesh(r_any, pick(8) ? dbuf : NULL, lv, pick(8) ? ubuf : NULL, lt);
+                if (st != DRYSTACK_OK) CHECK(armed(dbuf, sizeof(double) * lv) && armed(ubuf, sizeof(uint32_t) * lt));
                 break;
+            }
             case 10: {
                 size_t nv = pick(12), nt = pick(12);
                 for (size_t k = 0; k < 3 * nv; ++k) dbuf[k] = pick(10) == 0 ? any_double() : (pick(100) - 50) / 1000.0;
                 for (size_t k = 0; k < 3 * nt; ++k) ubuf[k] = pick(14);
                 const double com[3] = {0, 0, 0};
                 drystack_drop_result r;
-                seen(drystack_drop(pick(10) ? dbuf : NULL, nv, pick(10) ? ubuf : NULL, nt, any_double(),
+                arm(&r, sizeof r);
+                st = drystack_drop(pick(10) ? dbuf : NULL, nv, pick(10) ? ubuf : NULL, nt, any_double(),
                                    pick(10) ? com : NULL, any_double(), any_double(), any_double(), NULL,
-                                   pick(10) ? &r : NULL));
+                                   pick(10) ? &r : NULL);
+                if (st != DRYSTACK_OK) CHECK(armed(&r, sizeof r));
+                break;
+            }
+            case 11: {
+                size_t a[3];
+                arm(a, sizeof a);
+                env_call = 1;
+                st = drystack_env_dims(e_any, pick(8) ? &a[0] : NULL, pick(8) ? &a[1] : NULL, pick(8) ? &a[2] : NULL);
+                if (st != DRYSTACK_OK) CHECK(armed(a, sizeof a));
+                else CHECK(a[0] == 128 && a[1] == 32 && a[2] == 9409);
+                break;
+            }
+            case 12: {
+                drystack_env* e = NULL;
+                drystack_env_config c = cfg;
+                c.episode_length = pick(3);
+                st = drystack_env_new_from_dir(pick(6) ? &c : NULL, pick(10) ? dirs[pick(6)] : NULL, pick(10) ? &e : NULL);
+                CHECK((st == DRYSTACK_OK) == (e != NULL));
+                drystack_env_free(e);
+                break;
+            }
+            case 13: {
+                const drystack_rock* list[4];
+                size_t nr = pick(5);
+                for (size_t k = 0; k < nr; ++k) list[k] = pick(6) == 0 ? r_any : rock;
+                drystack_env* e = NULL;
+                st = drystack_env_new_from_rocks(pick(6) ? &cfg : NULL, pick(10) ? list : NULL, nr, pick(10) ? &e : NULL);
+                CHECK((st == DRYSTACK_OK) == (e != NULL));
+                drystack_env_free(e);
+                break;
+            }
+            case 14: {
+                drystack_rock* r = NULL;
+                env_call = 1;
+                st = drystack_env_next_rock(e_any, pick(10) ? &r : NULL);
+                CHECK((st == DRYSTACK_OK) == (r != NULL));
+                drystack_rock_free(r);
+                break;
+            }
+            case 15: {
+                drystack_env* list[3];
+                size_t ne = pick(4);
+                for (size_t k = 0; k < ne; ++k) {
+                    list[k] = pick(4) == 0 ? e_any : envs_live[k % 2];
+                    if (list[k] != NULL && list[k] != env && list[k] != env2) stale_call = 1;
+                }
+                uint32_t acts[3];
+                for (size_t k = 0; k < 3; ++k) acts[k] = pick(3) ? pick(9409) : pick(3) ? 9409 + pick(100) : UINT32_MAX;
+                drystack_step_result rs[3];
+                arm(rs, sizeof rs);
+                st = drystack_env_step_many(pick(10) ? list : NULL, ne, pick(10) ? acts : NULL, pick(10) ? rs : NULL);
+                if (st != DRYSTACK_OK) CHECK(armed(rs, sizeof rs));
+                break;
+            }
+            case 16: {
+                size_t a[2];
+                arm(a, sizeof a);
+                stale_call = r_any != NULL && r_any != rock;
+                st = drystack_rock_counts(r_any, pick(8) ? &a[0] : NULL, pick(8) ? &a[1] : NULL);
+                if (st != DRYSTACK_OK) CHECK(armed(a, sizeof a));
+                break;
+            }
+            case 17: {
+                double m[1 + 3 + 9];
+                arm(m, sizeof m);
+                stale_call = r_any != NULL && r_any != rock;
+                st = drystack_rock_mass_properties(r_any, pick(8) ? &m[0] : NULL, pick(8) ? &m[1] : NULL,
+                                                   pick(8) ? &m[4] : NULL);
+                if (st != DRYSTACK_OK) CHECK(armed(m, sizeof m));
+                else CHECK(m[0] > 0.0 && isfinite(m[1]));
+                break;
+            }
+            case 18:
+            case 19: {
+                const char* path = pick(10) ? paths[pick(6)] : NULL;
+                stale_call = r_any != NULL && r_any != rock;
+                st = pick(2) ? drystack_rock_write_obj(r_any, path)
+                             : drystack_rock_write_urdf(r_any, path, pick(8) ? "rock_0.obj" : pick(2) ? "" : NULL);
                 break;
             }
         }
+        seen(st);
+        if (env_call && e_any != NULL && e_any != env && e_any != env2) stale_call = 1;
+        if (stale_call) {
+            CHECK(st != DRYSTACK_OK);
+            stale_refused += st == DRYSTACK_ERR_HANDLE;
+        }
+        /* The environments' maps move only with an accepted step or reset. */
+        for (int k = 0; k < 2; ++k) {
+            if (st == DRYSTACK_OK) {
+                maps_of(envs_live[k], snap[k]);
+            } else {
+                CHECK(unchanged(envs_live[k], k));
+            }
+        }
     }
-    printf("fuzz: %d calls, %d refused\n", calls, errors);
-    CHECK(calls > iterations * 5 / 6 && errors > calls / 2);
+    printf("fuzz: %d calls, %d refused (%d stale or foreign handles)\n", calls, errors, stale_refused);
+    CHECK(calls > iterations * 5 / 6 && errors > calls / 2 && stale_refused > iterations / 200);
     for (int k = 0; k < 3; ++k) drystack_policy_free(policies[k]);
     drystack_rock_free(rock);
     drystack_env_free(env);
+    drystack_env_free(env2);
+    char cmd[128];
+    snprintf(cmd, sizeof cmd, "rm -rf '%s'", tmp);
+    CHECK(system(cmd) == 0);
     return finish("test_fuzz");
 }

@@ -57,6 +57,9 @@ enum drystack_status
   DRYSTACK_ERR_TIME_LIMIT = -8,
   // The call is not valid in the object's current state (e.g. a step after the episode ended).
   DRYSTACK_ERR_STATE = -9,
+  // A handle argument is not a live handle of its type: freed already, of
+  // another type, or not made by this library.
+  DRYSTACK_ERR_HANDLE = -10,
   // A panic inside the library was caught; the message says where.
   DRYSTACK_ERR_INTERNAL = -100,
 };
@@ -271,6 +274,8 @@ drystack_status drystack_env_new_from_rocks(const struct drystack_env_config *co
                                             struct drystack_env **out);
 
 // Frees an environment. NULL is accepted and ignored.
+// So is a pointer that is not a live environment (freed already: a double
+// free does nothing).
 //
 // # Safety
 // `env` must be NULL or from `drystack_env_new`, freed once.
@@ -304,10 +309,11 @@ drystack_status drystack_env_step(struct drystack_env *env,
 drystack_status drystack_env_next_rock(struct drystack_env *env, struct drystack_rock **out);
 
 // Steps `n` distinct environments with `actions[k]` each, in parallel, into
-// `results[k]`. On an error no environment has been stepped when the
-// arguments are wrong (NULL, repeated environment); otherwise each
-// environment's own error stops the call with that status and
-// `drystack_last_error` names the index.
+// `results[k]`. Every argument is checked before any environment moves: a
+// NULL, stale or repeated environment, an out-of-range action or an
+// episode that is over leaves all of them as they were, and
+// `drystack_last_error` names the index. `results` is written only when
+// every environment stepped.
 //
 // # Safety
 // `envs` must hold `n` live, distinct environments not used elsewhere during
@@ -409,6 +415,8 @@ drystack_status drystack_policy_new(const char *name, uint64_t seed, struct drys
 drystack_status drystack_policy_load(const char *path, struct drystack_policy **out);
 
 // Frees a policy. NULL is accepted and ignored.
+// So is a pointer that is not a live policy (freed already: a double
+// free does nothing).
 //
 // # Safety
 // `policy` must be NULL or a live policy from `drystack_policy_new`, not used afterwards.
@@ -486,6 +494,8 @@ drystack_status drystack_rock_generate(double irregularity,
 drystack_status drystack_rock_standard(size_t index, struct drystack_rock **out);
 
 // Frees a rock. NULL is accepted and ignored.
+// So is a pointer that is not a live rock (freed already: a double
+// free does nothing).
 //
 // # Safety
 // `rock` must be NULL or a pointer from a drystack rock constructor, freed once.

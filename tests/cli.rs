@@ -425,6 +425,27 @@ fn train_checks_its_arguments() {
         &["train", "--out", d, "--collectors", "0"],
         "collectors must be ≥ 1",
     );
+    // --config: a missing file, a foreign one and bad settings name the file.
+    std::fs::create_dir_all(&dir).unwrap();
+    let cfg = dir.join("settings.json");
+    let c = cfg.to_str().unwrap();
+    fails_with(&["train", "--out", d, "--config", c], "cannot read");
+    std::fs::write(&cfg, "{\"preset\": 3}").unwrap();
+    fails_with(
+        &["train", "--out", d, "--config", c],
+        "not a training configuration",
+    );
+    let mut bad = drystack::learn::TrainConfig::cpu();
+    bad.batch_size = 0;
+    std::fs::write(&cfg, serde_json::to_string(&bad).unwrap()).unwrap();
+    fails_with(
+        &["train", "--out", d, "--config", c],
+        "batch_size must be ≥ 1",
+    );
+    fails_with(
+        &["train", "--out", d, "--config", c, "--preset", "cpu"],
+        "cannot be used with",
+    );
     std::fs::remove_dir_all(&dir).ok();
 }
 

@@ -146,3 +146,29 @@ fn learner_config() -> DqnConfig {
         ..DqnConfig::default()
     }
 }
+
+/// The margin table spares the demonstrated action, and with a radius its
+/// neighbours within that Chebyshev distance (clipped at the grid's edge).
+#[test]
+fn margins_spare_the_demonstrated_neighbourhood() {
+    use drystack::policy::dqn::margins;
+    // A 5 × 5 action grid; sample 0 demonstrated (2, 2), sample 1 (0, 4).
+    let acts = [2 * 5 + 2, 4];
+    let plain = margins(&acts, 25, 0.8, 0);
+    assert_eq!(plain.iter().filter(|&&x| x == 0.0).count(), 2);
+    assert_eq!(plain[12], 0.0);
+    assert_eq!(plain[25 + 4], 0.0);
+    assert_eq!(plain[13], 0.8);
+    let wide = margins(&acts, 25, 0.8, 1);
+    let zeros = |row: &[f32]| -> Vec<usize> {
+        row.iter()
+            .enumerate()
+            .filter(|(_, &x)| x == 0.0)
+            .map(|(k, _)| k)
+            .collect()
+    };
+    assert_eq!(zeros(&wide[..25]), vec![6, 7, 8, 11, 12, 13, 16, 17, 18]);
+    // At the corner only the 2 × 2 block inside the grid is spared.
+    assert_eq!(zeros(&wide[25..]), vec![3, 4, 8, 9]);
+    assert!(wide.iter().all(|&x| x == 0.0 || x == 0.8));
+}

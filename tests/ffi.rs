@@ -318,6 +318,49 @@ fn installed_library_builds_with_pkg_config_shared_and_static() {
     let _ = std::fs::remove_dir_all(&prefix);
 }
 
+/// With DRYSTACK_INJECT_PANIC=3 every third call panics inside the library:
+/// each comes back as DRYSTACK_ERR_INTERNAL, and, retried, the episode's
+/// results are those of a run without injection, bit for bit.
+#[test]
+fn c_internal_panics_are_statuses_and_the_library_goes_on() {
+    let exe = out_dir().join("test_panic");
+    build_only("cc", C_FLAGS, "ffi-tests/test_panic.c", &exe);
+    let run = |inject: Option<&str>| {
+        let mut cmd = Command::new(&exe);
+        cmd.arg("3").current_dir(root());
+        match inject {
+            Some(n) => cmd.env("DRYSTACK_INJECT_PANIC", n),
+            None => cmd.env_remove("DRYSTACK_INJECT_PANIC"),
+        };
+        let out = cmd.output().expect("run test_panic");
+        let text = String::from_utf8_lossy(&out.stdout).to_string();
+        assert!(
+            out.status.success(),
+            "{text}{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        text
+    };
+    let plain = run(None);
+    let injected = run(Some("3"));
+    let caught = |t: &str| -> usize {
+        t.lines()
+            .find_map(|l| l.strip_prefix("internal errors caught: "))
+            .and_then(|n| n.trim().parse().ok())
+            .expect("the count line")
+    };
+    assert_eq!(caught(&plain), 0, "{plain}");
+    assert!(caught(&injected) >= 5, "{injected}");
+    let results = |t: &str| -> Vec<String> {
+        t.lines()
+            .filter(|l| l.starts_with("step ") || l.starts_with("rock "))
+            .map(str::to_string)
+            .collect()
+    };
+    assert_eq!(results(&plain).len(), 4, "{plain}");
+    assert_eq!(results(&plain), results(&injected));
+}
+
 #[test]
 fn c_thousands_of_bad_arguments_get_statuses_and_messages() {
     let out = build_and_run("cc", C_FLAGS, "ffi-tests/test_fuzz.c");

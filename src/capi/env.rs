@@ -2,7 +2,8 @@
 //! read the maps.
 
 use super::drystack_status;
-use super::guard::{guard, Failure};
+use super::guard::{guard, guard_free, Failure};
+use super::handles::{check, hand_out, take_back, Kind};
 use super::physics::drystack_pose;
 use crate::bullet::PhysicsSettings;
 use crate::env::observe::{ACTION_SIDE, OBJECT_PIXELS, OVERHEAD_PIXELS};
@@ -215,7 +216,7 @@ pub unsafe extern "C" fn drystack_env_new(
             .copied()
             .unwrap_or_else(default_config);
         let env = StackEnv::new(to_config(&c)?).map_err(fail)?;
-        let boxed = Box::into_raw(Box::new(drystack_env { env, last: None }));
+        let boxed = hand_out(drystack_env { env, last: None }, Kind::Env);
         // SAFETY: non-NULL and writable by contract.
         unsafe { out.write(boxed) };
         Ok(())
@@ -255,7 +256,7 @@ unsafe fn new_over(
         ..to_config(&c)?
     };
     let env = StackEnv::new(cfg).map_err(fail)?;
-    let boxed = Box::into_raw(Box::new(drystack_env { env, last: None }));
+    let boxed = hand_out(drystack_env { env, last: None }, Kind::Env);
     // SAFETY: non-NULL (checked by the callers) and writable by contract.
     unsafe { out.write(boxed) };
     Ok(())
@@ -324,21 +325,24 @@ pub unsafe extern "C" fn drystack_env_new_from_rocks(
 }
 
 /// Frees an environment. NULL is accepted and ignored.
+/// So is a pointer that is not a live environment (freed already: a double
+/// free does nothing).
 ///
 /// # Safety
 /// `env` must be NULL or from `drystack_env_new`, freed once.
 #[no_mangle]
 pub unsafe extern "C" fn drystack_env_free(env: *mut drystack_env) {
-    if !env.is_null() {
-        // SAFETY: from Box::into_raw in drystack_env_new, freed once by contract.
-        drop(unsafe { Box::from_raw(env) });
-    }
+    guard_free(|| {
+        // SAFETY: environments are handed out as drystack_env only.
+        drop(unsafe { take_back(env, Kind::Env) });
+    });
 }
 
 /// # Safety
 /// `env` must be NULL or a live environment not used elsewhere during the call.
 unsafe fn env_mut<'a>(env: *mut drystack_env) -> Result<&'a mut drystack_env, Failure> {
-    // SAFETY: NULL or live and exclusively ours for the call, by contract.
+    check(env, Kind::Env, "env")?;
+    // SAFETY: a live environment (checked), exclusively ours for the call by contract.
     unsafe { env.as_mut() }.ok_or_else(|| Failure::null("env"))
 }
 
@@ -445,10 +449,11 @@ pub unsafe extern "C" fn drystack_env_next_rock(
 }
 
 /// Steps `n` distinct environments with `actions[k]` each, in parallel, into
-/// `results[k]`. On an error no environment has been stepped when the
-/// arguments are wrong (NULL, repeated environment); otherwise each
-/// environment's own error stops the call with that status and
-/// `drystack_last_error` names the index.
+/// `results[k]`. Every argument is checked before any environment moves: a
+/// NULL, stale or repeated environment, an out-of-range action or an
+/// episode that is over leaves all of them as they were, and
+/// `drystack_last_error` names the index. `results` is written only when
+/// every environment stepped.
 ///
 /// # Safety
 /// `envs` must hold `n` live, distinct environments not used elsewhere during
@@ -475,34 +480,45 @@ pub unsafe extern "C" fn drystack_env_step_many(
             )
         };
         let mut seen = std::collections::HashSet::new();
-        for &p in ptrs {
-            if p.is_null() {
-                return Err(Failure::null("an environment"));
-            }
+        for (k, &p) in ptrs.iter().enumerate() {
+            check(p, Kind::Env, &format!("environment {k}"))?;
             if !seen.insert(p as usize) {
                 return Err(invalid("the same environment appears twice"));
             }
         }
         // SAFETY: the pointers are live, distinct (checked) and exclusively ours by contract.
         let mut refs: Vec<&mut drystack_env> = ptrs.iter().map(|&p| unsafe { &mut *p }).collect();
+        // Every action is checked before any environment moves.
+        let mut prepared = Vec::with_capacity(n);
+        for (k, (e, &a)) in refs.iter().zip(acts).enumerate() {
+            let p = e
+                .env
+                .prepare_step(Action::Flat(a as usize), None)
+                .map_err(|err| {
+                    let f = fail(err);
+                    Failure::new(f.status, format!("environment {k}: {}", f.message))
+                })?;
+            prepared.push(p);
+        }
         let out: Vec<Result<drystack_step_result, Failure>> = refs
             .par_iter_mut()
-            .zip(acts)
-            .map(|(e, &a)| step_one(e, a))
+            .zip(prepared)
+            .map(|(e, p)| {
+                let s = e.env.step_prepared(p).map_err(fail)?;
+                let r = result_of(&s);
+                e.last = Some(s.observation);
+                Ok(r)
+            })
             .collect();
+        let mut all = Vec::with_capacity(n);
+        for (k, r) in out.into_iter().enumerate() {
+            all.push(
+                r.map_err(|f| Failure::new(f.status, format!("environment {k}: {}", f.message)))?,
+            );
+        }
         // SAFETY: `results` holds n writable results by contract.
         let dst = unsafe { std::slice::from_raw_parts_mut(results, n) };
-        for (k, (slot, r)) in dst.iter_mut().zip(out).enumerate() {
-            match r {
-                Ok(r) => *slot = r,
-                Err(f) => {
-                    return Err(Failure::new(
-                        f.status,
-                        format!("environment {k}: {}", f.message),
-                    ))
-                }
-            }
-        }
+        dst.copy_from_slice(&all);
         Ok(())
     })
 }
@@ -519,9 +535,7 @@ pub unsafe extern "C" fn drystack_env_dims(
     n_actions: *mut usize,
 ) -> drystack_status {
     guard(|| {
-        if env.is_null() {
-            return Err(Failure::null("env"));
-        }
+        check(env, Kind::Env, "env")?;
         if overhead_side.is_null() || object_side.is_null() || n_actions.is_null() {
             return Err(Failure::null("outputs"));
         }
@@ -553,7 +567,8 @@ pub unsafe extern "C" fn drystack_env_maps(
     object_len: usize,
 ) -> drystack_status {
     guard(|| {
-        // SAFETY: NULL or a live environment by contract.
+        check(env, Kind::Env, "env")?;
+        // SAFETY: a live environment (checked), not changed elsewhere during the call by contract.
         let e = unsafe { env.as_ref() }.ok_or_else(|| Failure::null("env"))?;
         let obs = e.last.as_ref().ok_or_else(|| {
             Failure::new(

@@ -40,13 +40,16 @@ pub enum drystack_status {
     DRYSTACK_ERR_TIME_LIMIT = -8,
     /// The call is not valid in the object's current state (e.g. a step after the episode ended).
     DRYSTACK_ERR_STATE = -9,
+    /// A handle argument is not a live handle of its type: freed already, of
+    /// another type, or not made by this library.
+    DRYSTACK_ERR_HANDLE = -10,
     /// A panic inside the library was caught; the message says where.
     DRYSTACK_ERR_INTERNAL = -100,
 }
 
 impl drystack_status {
     /// Every status, for name lookups.
-    pub(crate) const ALL: [drystack_status; 11] = [
+    pub(crate) const ALL: [drystack_status; 12] = [
         drystack_status::DRYSTACK_OK,
         drystack_status::DRYSTACK_ERR_NULL_POINTER,
         drystack_status::DRYSTACK_ERR_INVALID_ARGUMENT,
@@ -57,6 +60,7 @@ impl drystack_status {
         drystack_status::DRYSTACK_ERR_PHYSICS,
         drystack_status::DRYSTACK_ERR_TIME_LIMIT,
         drystack_status::DRYSTACK_ERR_STATE,
+        drystack_status::DRYSTACK_ERR_HANDLE,
         drystack_status::DRYSTACK_ERR_INTERNAL,
     ];
 
@@ -89,6 +93,9 @@ impl drystack_status {
             }
             drystack_status::DRYSTACK_ERR_STATE => {
                 "DRYSTACK_ERR_STATE: the call is not valid in the current state\0"
+            }
+            drystack_status::DRYSTACK_ERR_HANDLE => {
+                "DRYSTACK_ERR_HANDLE: a handle is freed, of another type, or foreign\0"
             }
             drystack_status::DRYSTACK_ERR_INTERNAL => {
                 "DRYSTACK_ERR_INTERNAL: internal error (caught panic)\0"
@@ -144,7 +151,13 @@ fn set_last_error(message: &str) {
 /// Runs an exported function's body: converts its error into a status and a
 /// last-error message, and a panic into `DRYSTACK_ERR_INTERNAL`.
 pub(crate) fn guard(f: impl FnOnce() -> Result<(), Failure>) -> drystack_status {
-    match catch_unwind(AssertUnwindSafe(f)) {
+    let body = || {
+        if injected_panic_due() {
+            panic!("injected by DRYSTACK_INJECT_PANIC");
+        }
+        f()
+    };
+    match catch_unwind(AssertUnwindSafe(body)) {
         Ok(Ok(())) => drystack_status::DRYSTACK_OK,
         Ok(Err(fail)) => {
             set_last_error(&fail.message);
@@ -160,6 +173,38 @@ pub(crate) fn guard(f: impl FnOnce() -> Result<(), Failure>) -> drystack_status 
             drystack_status::DRYSTACK_ERR_INTERNAL
         }
     }
+}
+
+/// Runs a `_free` function's body: a panic (from a destructor) is caught
+/// and kept as the last error, since `_free` returns nothing. Never
+/// injected (see [`guard`]): a skipped free would leak.
+pub(crate) fn guard_free(f: impl FnOnce()) {
+    if let Err(payload) = catch_unwind(AssertUnwindSafe(f)) {
+        let what = payload
+            .downcast_ref::<&str>()
+            .map(|s| s.to_string())
+            .or_else(|| payload.downcast_ref::<String>().cloned())
+            .unwrap_or_else(|| "unknown panic".into());
+        set_last_error(&format!("internal error while freeing: {what}"));
+    }
+}
+
+/// Fault injection, for testing a caller's (and this library's) handling of
+/// `DRYSTACK_ERR_INTERNAL`: when the environment variable
+/// `DRYSTACK_INJECT_PANIC` holds N > 0 at the first call, every N-th
+/// guarded call panics inside its guard before its body runs.
+fn injected_panic_due() -> bool {
+    use std::sync::atomic::{AtomicU64, Ordering};
+    use std::sync::OnceLock;
+    static EVERY: OnceLock<u64> = OnceLock::new();
+    static CALLS: AtomicU64 = AtomicU64::new(0);
+    let every = *EVERY.get_or_init(|| {
+        std::env::var("DRYSTACK_INJECT_PANIC")
+            .ok()
+            .and_then(|v| v.trim().parse().ok())
+            .unwrap_or(0)
+    });
+    every > 0 && (CALLS.fetch_add(1, Ordering::Relaxed) + 1) % every == 0
 }
 
 /// The message of the most recent failed call on this thread, or "" if none

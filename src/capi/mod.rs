@@ -16,6 +16,7 @@ mod alloc;
 pub mod bench;
 mod env;
 mod guard;
+mod handles;
 mod physics;
 mod policy;
 mod rock;

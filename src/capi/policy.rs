@@ -3,7 +3,8 @@
 //! without the simulator.
 
 use super::drystack_status;
-use super::guard::{guard, Failure};
+use super::guard::{guard, guard_free, Failure};
+use super::handles::{check, hand_out, take_back, Kind};
 use super::physics::drystack_pose;
 use crate::env::observe::{ACTION_SIDE, COVER_THRESHOLD, OBJECT_PIXELS, OVERHEAD_PIXELS};
 use crate::env::Observation;
@@ -52,11 +53,11 @@ pub unsafe extern "C" fn drystack_policy_new(
         let name = unsafe { CStr::from_ptr(name) }
             .to_str()
             .map_err(|_| invalid("name is not UTF-8"))?;
-        let p = Box::new(drystack_policy {
+        let p = drystack_policy {
             policy: crate::policy::learned::by_name(name, seed)?,
-        });
+        };
         // SAFETY: non-NULL and writable by contract.
-        unsafe { out.write(Box::into_raw(p)) };
+        unsafe { out.write(hand_out(p, Kind::Policy)) };
         Ok(())
     })
 }
@@ -98,25 +99,27 @@ pub unsafe extern "C" fn drystack_policy_load(
             };
             Failure::new(code, e.to_string())
         })?;
-        let p = Box::new(drystack_policy {
+        let p = drystack_policy {
             policy: Box::new(policy),
-        });
+        };
         // SAFETY: non-NULL and writable by contract.
-        unsafe { out.write(Box::into_raw(p)) };
+        unsafe { out.write(hand_out(p, Kind::Policy)) };
         Ok(())
     })
 }
 
 /// Frees a policy. NULL is accepted and ignored.
+/// So is a pointer that is not a live policy (freed already: a double
+/// free does nothing).
 ///
 /// # Safety
 /// `policy` must be NULL or a live policy from `drystack_policy_new`, not used afterwards.
 #[no_mangle]
 pub unsafe extern "C" fn drystack_policy_free(policy: *mut drystack_policy) {
-    if !policy.is_null() {
-        // SAFETY: a live policy made by Box::into_raw, freed once by contract.
-        drop(unsafe { Box::from_raw(policy) });
-    }
+    guard_free(|| {
+        // SAFETY: policies are handed out as drystack_policy only.
+        drop(unsafe { take_back(policy, Kind::Policy) });
+    });
 }
 
 /// One map as the caller passes it: pointer, rows and columns.
@@ -162,7 +165,8 @@ unsafe fn decide(
     object: *const f32,
     object_side: usize,
 ) -> Result<(Decision, usize, usize), Failure> {
-    // SAFETY: NULL or a live policy used from this thread only, by contract.
+    check(policy, Kind::Policy, "policy")?;
+    // SAFETY: a live policy (checked), used from this thread only by contract.
     let p = unsafe { policy.as_mut() }.ok_or_else(|| Failure::null("policy"))?;
     let big = (OVERHEAD_PIXELS, OVERHEAD_PIXELS);
     let small = (OBJECT_PIXELS, OBJECT_PIXELS);

@@ -2,7 +2,8 @@
 //! mesh and mass properties, write its files, free it.
 
 use super::drystack_status;
-use super::guard::{guard, Failure};
+use super::guard::{guard, guard_free, Failure};
+use super::handles::{check, hand_out as hand_out_handle, take_back, Kind};
 use crate::rock::{write_atomic, Rock, RockParams, RockSet};
 use std::ffi::{c_char, CStr};
 use std::sync::OnceLock;
@@ -25,7 +26,8 @@ fn invalid(msg: impl Into<String>) -> Failure {
 /// # Safety
 /// `rock` must be NULL or a pointer returned by a drystack rock constructor and not yet freed.
 pub(crate) unsafe fn rock_ref<'a>(rock: *const drystack_rock) -> Result<&'a Rock, Failure> {
-    // SAFETY: the caller guarantees the pointer is NULL or a live rock.
+    check(rock, Kind::Rock, "rock")?;
+    // SAFETY: a live rock (checked), not freed during the call by contract.
     unsafe { rock.as_ref() }
         .map(|r| &r.rock)
         .ok_or_else(|| Failure::null("rock"))
@@ -34,7 +36,7 @@ pub(crate) unsafe fn rock_ref<'a>(rock: *const drystack_rock) -> Result<&'a Rock
 /// # Safety
 /// `out` must be NULL or point at writable storage for one pointer.
 pub(crate) unsafe fn hand_out(out: *mut *mut drystack_rock, rock: Rock) -> Result<(), Failure> {
-    let boxed = Box::into_raw(Box::new(drystack_rock { rock }));
+    let boxed = hand_out_handle(drystack_rock { rock }, Kind::Rock);
     // SAFETY: `out` was checked non-NULL by the callers and is writable by contract.
     unsafe { out.write(boxed) };
     Ok(())
@@ -121,15 +123,17 @@ pub unsafe extern "C" fn drystack_rock_standard(
 }
 
 /// Frees a rock. NULL is accepted and ignored.
+/// So is a pointer that is not a live rock (freed already: a double
+/// free does nothing).
 ///
 /// # Safety
 /// `rock` must be NULL or a pointer from a drystack rock constructor, freed once.
 #[no_mangle]
 pub unsafe extern "C" fn drystack_rock_free(rock: *mut drystack_rock) {
-    if !rock.is_null() {
-        // SAFETY: the pointer came from Box::into_raw in hand_out and is freed once by contract.
-        drop(unsafe { Box::from_raw(rock) });
-    }
+    guard_free(|| {
+        // SAFETY: rocks are handed out as drystack_rock only.
+        drop(unsafe { take_back(rock, Kind::Rock) });
+    });
 }
 
 /// The number of vertices and triangles of a rock's mesh.

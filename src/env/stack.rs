@@ -410,6 +410,11 @@ impl StackEnv {
         forced: Option<Pose>,
     ) -> Result<Step, EnvError> {
         let prepared = self.prepare_step(action, forced)?;
+        self.step_prepared(prepared)
+    }
+
+    /// Runs a step that [`StackEnv::prepare_step`] accepted, to its end.
+    pub(crate) fn step_prepared(&mut self, prepared: PreparedStep) -> Result<Step, EnvError> {
         self.begin_step(prepared)?;
         loop {
             if let Some(step) = self.advance_step(u64::MAX)? {

@@ -247,6 +247,78 @@ impl TrainConfig {
         }
     }
 
+    /// The `cpu` preset with one lever at a time undone, for
+    /// `drystack bench levers`: (name, what differs, settings). The first
+    /// is the preset itself; the last tries a lever the preset lacks.
+    pub fn cpu_levers() -> Vec<(&'static str, &'static str, TrainConfig)> {
+        let cpu = TrainConfig::cpu();
+        let with = |name: &str, f: &dyn Fn(&mut TrainConfig)| {
+            let mut c = cpu.clone();
+            c.preset = format!("cpu/{name}");
+            f(&mut c);
+            c
+        };
+        vec![
+            ("cpu", "the preset", cpu.clone()),
+            (
+                "full-resolution",
+                "the thesis's pixel: 128² and 32² maps, 97² actions",
+                with("full-resolution", &|c| {
+                    c.net.overhead = 128;
+                    c.net.object = 32;
+                    c.net.correlation_scale = 1.0 / 1024.0;
+                }),
+            ),
+            (
+                "thesis-filters",
+                "the thesis's 16 filters and 256 dueling units",
+                with("thesis-filters", &|c| {
+                    c.net.filters = 16;
+                    c.net.dueling_units = 256;
+                }),
+            ),
+            (
+                "no-demonstrations",
+                "no demonstrations, no margin loss, no pre-training",
+                with("no-demonstrations", &|c| {
+                    c.demo_transitions = 0;
+                    c.demo_fraction = 0.0;
+                    c.pretrain_updates = 0;
+                    c.dqn.margin_weight = 0.0;
+                }),
+            ),
+            (
+                "one-step",
+                "1-step returns",
+                with("one-step", &|c| c.replay.n_step = 1),
+            ),
+            (
+                "unscaled",
+                "the thesis's input and correlation scales (1)",
+                with("unscaled", &|c| {
+                    c.net.input_scale = 1.0;
+                    c.net.correlation_scale = 1.0;
+                }),
+            ),
+            (
+                "thesis-epsilon",
+                "the thesis's ε schedule, 1 → 0.1 over 400 000 updates",
+                with("thesis-epsilon", &|c| {
+                    c.epsilon = Linear {
+                        start: 1.0,
+                        end: 0.1,
+                        steps: 400_000,
+                    }
+                }),
+            ),
+            (
+                "margin-radius-2",
+                "(not in the preset) the margin spares actions within 2 px of the demonstrated one",
+                with("margin-radius-2", &|c| c.dqn.margin_radius = 2),
+            ),
+        ]
+    }
+
     /// The observation factor: 128 / net.overhead.
     pub fn factor(&self) -> Result<usize, String> {
         crate::policy::resolution::factor_for(self.net.overhead, self.net.object)

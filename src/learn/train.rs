@@ -635,6 +635,7 @@ pub fn train(
                     state.wall_s = wall_before + this_start.elapsed().as_secs_f64();
                     write_checkpoint(&stores!(), &mut state, &rng)?;
                 }
+                save_last(dir, &learner)?;
                 say(&format!(
                     "wall-time limit reached: stopped at update {} with a checkpoint",
                     state.updates
@@ -981,5 +982,15 @@ pub fn train(
         });
     }
     bar.finish_and_clear();
+    save_last(dir, &learner)?;
     Ok(())
+}
+
+/// Writes `dir/last.safetensors`: the online network where the run stopped,
+/// loadable like `best.safetensors` (`drystack evaluate --checkpoint`).
+fn save_last(dir: &Path, learner: &DqnLearner) -> Result<(), String> {
+    learner
+        .online()
+        .save(&dir.join("last.safetensors"))
+        .map_err(|e| e.to_string())
 }

@@ -39,6 +39,12 @@ pub struct DqnConfig {
     /// Weight λ of the large-margin loss beside the TD loss.
     #[serde(default)]
     pub margin_weight: f64,
+    /// Actions within this many action-grid pixels of the demonstrated
+    /// one (Chebyshev distance) are spared the margin as well. DQfD's
+    /// loss (0) asks a convolutional network to rank the demonstrated
+    /// pixel above its neighbours, which see nearly the same input.
+    #[serde(default)]
+    pub margin_radius: usize,
 }
 
 fn default_margin() -> f64 {
@@ -56,6 +62,7 @@ impl Default for DqnConfig {
             huber_delta: 1.0,
             margin: default_margin(),
             margin_weight: 0.0,
+            margin_radius: 0,
         }
     }
 }
@@ -94,6 +101,23 @@ pub struct UpdateReport {
     pub margin_loss: f32,
     /// |Q(s, a) − y| per sample (for prioritised replay).
     pub td_errors: Vec<f32>,
+}
+
+/// DQfD's ℓ(a_E, a) for each sample (rows) and action (columns, a square
+/// action grid of `actions` cells, row-major): `margin`, but 0 within
+/// Chebyshev distance `radius` of the sample's demonstrated action.
+pub fn margins(demonstrated: &[u32], actions: usize, margin: f32, radius: usize) -> Vec<f32> {
+    let side = (actions as f64).sqrt().round() as usize;
+    let mut ell = vec![margin; demonstrated.len() * actions];
+    for (k, &act) in demonstrated.iter().enumerate() {
+        let (ai, aj) = (act as usize / side, act as usize % side);
+        for i in ai.saturating_sub(radius)..(ai + radius + 1).min(side) {
+            for j in aj.saturating_sub(radius)..(aj + radius + 1).min(side) {
+                ell[k * actions + i * side + j] = 0.0;
+            }
+        }
+    }
+    ell
 }
 
 /// Adam (with bias correction) over named variables, its moments kept so
@@ -409,10 +433,12 @@ impl DqnLearner {
             Some(demo) if self.config.margin_weight > 0.0 => {
                 let (b, a) = q.dims2()?;
                 let acts: Vec<u32> = batch.actions.to_vec1()?;
-                let mut ell = vec![self.config.margin as f32; b * a];
-                for (k, &act) in acts.iter().enumerate() {
-                    ell[k * a + act as usize] = 0.0;
-                }
+                let ell = margins(
+                    &acts,
+                    a,
+                    self.config.margin as f32,
+                    self.config.margin_radius,
+                );
                 let ell = Tensor::from_vec(ell, (b, a), &device)?;
                 let hinge = ((q + ell)?.max(D::Minus1)? - &q_sa)?;
                 let n_demo: f32 = demo.sum_all()?.to_scalar()?;

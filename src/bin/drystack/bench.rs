@@ -32,6 +32,28 @@ pub enum BenchCommand {
         #[arg(long)]
         json: bool,
     },
+    /// The cpu preset's levers: the preset and, one at a time, each lever
+    /// undone, trained for the same wall time (child `drystack train` runs
+    /// under OUT/NAME) and evaluated on the same held-out episodes. A
+    /// variant with a result in OUT is not run again.
+    Levers {
+        /// Training wall time per variant, min.
+        #[arg(long, default_value_t = 10.0)]
+        minutes: f64,
+        /// Evaluation episodes per variant.
+        #[arg(long, default_value_t = 100)]
+        episodes: usize,
+        /// Seed of the first evaluation episode.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Folder of the runs and the results (levers.md, levers.json).
+        #[arg(long, default_value = "runs/levers")]
+        out: std::path::PathBuf,
+        /// Only these variants, comma-separated (cpu, full-resolution, thesis-filters,
+        /// no-demonstrations, one-step, unscaled, thesis-epsilon, margin-radius-2).
+        #[arg(long)]
+        only: Option<String>,
+    },
     /// The C ABI's cost: the same seeded episodes through drystack_env_step and StackEnv::step.
     Capi {
         /// Episodes (each stepped both ways).
@@ -98,6 +120,19 @@ pub fn run(cmd: BenchCommand) -> Result<(), String> {
         BenchCommand::Env { json } => env(json),
         BenchCommand::Policy { json } => policy(json),
         BenchCommand::Train { updates, json } => train_splits(updates, json),
+        BenchCommand::Levers {
+            minutes,
+            episodes,
+            seed,
+            out,
+            only,
+        } => super::levers::run(&super::levers::LeverOptions {
+            minutes,
+            episodes,
+            seed,
+            out,
+            only: only.map(|s| s.split(',').map(|x| x.trim().to_string()).collect()),
+        }),
         BenchCommand::Capi { episodes, rocks } => {
             if episodes == 0 || rocks == 0 {
                 return Err("--episodes and --rocks must be at least 1".into());

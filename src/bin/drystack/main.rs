@@ -10,6 +10,7 @@ use std::process::ExitCode;
 mod bench;
 mod evaluate;
 mod generate;
+mod levers;
 mod plots;
 mod render;
 mod train;

@@ -9,8 +9,12 @@ use std::path::PathBuf;
 #[derive(Args, Debug, Clone)]
 pub struct TrainArgs {
     /// `cpu` (learns within hours on 2 cores) or `paper` (the thesis's schedule exactly).
-    #[arg(long, default_value = "cpu")]
+    #[arg(long, default_value = "cpu", conflicts_with = "config")]
     pub preset: String,
+    /// The settings as JSON instead of a preset: a run's `config.json`, edited
+    /// (every field of the `TrainConfig` of the library's documentation).
+    #[arg(long)]
+    pub config: Option<PathBuf>,
     /// The run's folder: log.csv, learning_curve.png, checkpoints/, best.safetensors.
     #[arg(long)]
     pub out: PathBuf,
@@ -52,7 +56,18 @@ pub struct TrainArgs {
 
 /// Runs the training.
 pub fn run(a: &TrainArgs) -> Result<(), String> {
-    let mut config = TrainConfig::preset(&a.preset)?;
+    let mut config = match &a.config {
+        Some(path) => {
+            let text = std::fs::read_to_string(path)
+                .map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
+            let c: TrainConfig = serde_json::from_str(&text)
+                .map_err(|e| format!("{}: not a training configuration: {e}", path.display()))?;
+            c.validate()
+                .map_err(|e| format!("{}: {e}", path.display()))?;
+            c
+        }
+        None => TrainConfig::preset(&a.preset)?,
+    };
     if let Some(c) = a.collectors {
         config.collectors = c;
     }
@@ -70,6 +85,7 @@ pub fn run(a: &TrainArgs) -> Result<(), String> {
     }
     if a.resume
         && (a.collectors.is_some()
+            || a.config.is_some()
             || a.eval_period.is_some()
             || a.eval_episodes.is_some()
             || a.demo_transitions.is_some()
