@@ -3,7 +3,7 @@ SHELL := /bin/bash
 export PATH := $(HOME)/.cargo/bin:$(PATH)
 CARGO ?= cargo
 
-.PHONY: all deps demo test build fmt clippy header bench eval train install clean
+.PHONY: all deps demo test build fmt clippy header bench eval train levers install clean
 
 all: build
 
@@ -60,6 +60,13 @@ train: deps
 	else \
 		$(CARGO) run --release --quiet -- train --preset cpu --out $(TRAIN_DIR) --save-replay --hours $(TRAIN_HOURS); \
 	fi
+
+## make levers: the cpu preset against itself with one lever undone at a time,
+## LEVER_MINUTES (10) of training each, 100 held-out episodes each (about 90 min
+## in all); a variant measured before is not run again.
+LEVER_MINUTES ?= 10
+levers: deps
+	$(CARGO) run --release --quiet -- bench levers --minutes $(LEVER_MINUTES) --out runs/levers
 
 ## make install PREFIX=/usr/local: the shared library (with its soname), the static
 ## library, the header and a pkg-config file, in cargo-c's layout.

@@ -77,6 +77,39 @@ static void test_bad_configs(void) {
     CHECK_STATUS(drystack_env_reset(NULL, 1), DRYSTACK_ERR_NULL_POINTER);
 }
 
+/* A placing yaw: 0 is the plain step bit for bit, a quarter turn is
+ * recorded in the placing pose, a NaN yaw moves nothing. */
+static void test_step_yaw(void) {
+    drystack_env_config cfg;
+    drystack_env_config_default(&cfg);
+    cfg.episode_length = 2;
+    drystack_env* a = NULL;
+    drystack_env* b = NULL;
+    CHECK_STATUS(drystack_env_new(&cfg, &a), DRYSTACK_OK);
+    CHECK_STATUS(drystack_env_new(&cfg, &b), DRYSTACK_OK);
+    CHECK_STATUS(drystack_env_reset(a, 9), DRYSTACK_OK);
+    CHECK_STATUS(drystack_env_reset(b, 9), DRYSTACK_OK);
+    drystack_step_result ra, rb;
+    CHECK_STATUS(drystack_env_step(a, 4704, &ra), DRYSTACK_OK);
+    CHECK_STATUS(drystack_env_step_yaw(b, 4704, 0.0, &rb), DRYSTACK_OK);
+    CHECK(ra.reward == rb.reward && ra.iou == rb.iou && ra.ad == rb.ad && ra.t == rb.t);
+    CHECK(memcmp(&ra.placed_pose, &rb.placed_pose, sizeof ra.placed_pose) == 0);
+    CHECK(memcmp(&ra.placing_pose, &rb.placing_pose, sizeof ra.placing_pose) == 0);
+    CHECK(ra.steps_controlled == rb.steps_controlled && ra.steps_free == rb.steps_free);
+    static float before[128 * 128], after[128 * 128];
+    CHECK_STATUS(drystack_env_maps(b, before, 128 * 128, NULL, 0, NULL, 0), DRYSTACK_OK);
+    CHECK_STATUS(drystack_env_step_yaw(b, 4704, NAN, &rb), DRYSTACK_ERR_INVALID_ARGUMENT);
+    CHECK(strstr(drystack_last_error(), "yaw") != NULL);
+    CHECK_STATUS(drystack_env_maps(b, after, 128 * 128, NULL, 0, NULL, 0), DRYSTACK_OK);
+    CHECK(memcmp(before, after, sizeof before) == 0);
+    CHECK_STATUS(drystack_env_step_yaw(b, 4704, 1.5707963267948966, &rb), DRYSTACK_OK);
+    CHECK(rb.t == 2);
+    const double* q = rb.placing_pose.orientation_xyzw;
+    CHECK(fabs(2.0 * atan2(q[2], q[3]) - 1.5707963267948966) < 1e-12);
+    drystack_env_free(a);
+    drystack_env_free(b);
+}
+
 static void test_step_many(void) {
     drystack_env_config cfg;
     drystack_env_config_default(&cfg);
@@ -148,6 +181,7 @@ static void test_two_threads(void) {
 int main(void) {
     test_episode();
     test_bad_configs();
+    test_step_yaw();
     test_step_many();
     test_two_threads();
     return finish("test_env");

@@ -222,7 +222,8 @@ int main(void) {
                 uint32_t a = pick(3) ? pick(20000) : 9408;
                 arm(&r, sizeof r);
                 env_call = 1;
-                st = drystack_env_step(e_any, a, pick(10) ? &r : NULL);
+                st = pick(2) ? drystack_env_step(e_any, a, pick(10) ? &r : NULL)
+                             : drystack_env_step_yaw(e_any, a, pick(2) ? any_double() : 0.5, pick(10) ? &r : NULL);
                 if (st != DRYSTACK_OK) CHECK(armed(&r, sizeof r));
                 break;
             }

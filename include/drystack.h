@@ -299,6 +299,19 @@ drystack_status drystack_env_step(struct drystack_env *env,
                                   uint32_t action,
                                   struct drystack_step_result *out);
 
+// `drystack_env_step` with the rock turned by `yaw` (rad, counter-clockwise
+// seen from above) about the vertical through its centre of mass before
+// it is placed: the placing formula uses the turned rock, which goes down
+// at that orientation. Yaw 0 is `drystack_env_step` bit for bit; a
+// non-finite yaw is `DRYSTACK_ERR_INVALID_ARGUMENT` and nothing moves.
+//
+// # Safety
+// `env` must be a live environment; `out` a writable result.
+drystack_status drystack_env_step_yaw(struct drystack_env *env,
+                                      uint32_t action,
+                                      double yaw,
+                                      struct drystack_step_result *out);
+
 // The rock the next step places, as a new rock handle (a copy: free it
 // with `drystack_rock_free`), so a controller can work from its mesh as a
 // scanner would see it. After the last step of an episode it is

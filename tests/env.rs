@@ -330,3 +330,68 @@ fn episodes_draw_rocks_uniformly_without_replacement() {
     assert_eq!(env.episode_rocks().len(), 5);
     assert!(env.episode_rocks().iter().all(|&k| k < 3));
 }
+
+/// A placing yaw: 0 is the thesis's step bit for bit; a quarter turn puts
+/// the rock down turned by a quarter turn where the placing formula says,
+/// its object map turned with it; a non-finite yaw is refused with nothing
+/// changed.
+#[test]
+fn a_placing_yaw_turns_the_rock_and_yaw_zero_is_the_thesis_step() {
+    let cfg = small_config(RockSet::standard().test(), 2);
+    let mut plain = StackEnv::new(cfg.clone()).unwrap();
+    let mut zero = StackEnv::new(cfg.clone()).unwrap();
+    let mut turned = StackEnv::new(cfg).unwrap();
+    for e in [&mut plain, &mut zero, &mut turned] {
+        e.reset(Some(21)).unwrap();
+    }
+    let a = Action::Pixel(48, 48);
+    let s0 = plain.step(a).unwrap();
+    let s1 = zero.step_with_yaw(a, 0.0).unwrap();
+    assert_eq!(s0.info, s1.info);
+    assert_eq!(s0.reward.to_bits(), s1.reward.to_bits());
+    assert_eq!(s0.observation.overhead, s1.observation.overhead);
+
+    // The object map at a full turn is the map at 0; at a quarter turn it
+    // covers about as many pixels, elsewhere.
+    let m0 = turned.object_map_at(0.0).unwrap().unwrap();
+    assert_eq!(m0, turned.observation().unwrap().object);
+    let full = turned
+        .object_map_at(2.0 * std::f64::consts::PI)
+        .unwrap()
+        .unwrap();
+    let covered = |m: &ndarray::Array2<f32>| m.iter().filter(|&&v| v > 0.0).count() as f64;
+    assert!((covered(&full) - covered(&m0)).abs() <= 0.02 * covered(&m0));
+    let quarter = turned
+        .object_map_at(std::f64::consts::FRAC_PI_2)
+        .unwrap()
+        .unwrap();
+    assert!((covered(&quarter) - covered(&m0)).abs() <= 0.1 * covered(&m0));
+    assert_ne!(quarter, m0);
+
+    assert!(matches!(
+        turned.step_with_yaw(a, f64::NAN),
+        Err(EnvError::Yaw(_))
+    ));
+    assert!(matches!(
+        turned.object_map_at(f64::INFINITY),
+        Err(EnvError::Yaw(_))
+    ));
+    assert_eq!(turned.episode_rocks().len(), 2);
+    let s = turned
+        .step_with_yaw(a, std::f64::consts::FRAC_PI_2)
+        .unwrap();
+    assert_eq!(s.info.t, 1, "the refused steps did not count");
+    let placing = s.info.placing_pose.unwrap();
+    let q = placing.orientation_xyzw;
+    let yaw_of = |q: [f64; 4]| 2.0 * q[2].atan2(q[3]);
+    assert!((yaw_of(q) - std::f64::consts::FRAC_PI_2).abs() < 1e-12);
+    let placed = s.info.placed_pose.unwrap();
+    let dx = placed.position[0] - placing.position[0];
+    let dy = placed.position[1] - placing.position[1];
+    assert!(dx.hypot(dy) < 0.02, "the rock slid {} m", dx.hypot(dy));
+    assert!(
+        (yaw_of(placed.orientation_xyzw) - std::f64::consts::FRAC_PI_2).abs() < 0.3,
+        "{:?}",
+        placed.orientation_xyzw
+    );
+}

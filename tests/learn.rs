@@ -557,3 +557,23 @@ fn resume_with_save_replay_continues_the_saved_memory() {
     assert_eq!(demos.states_pushed(), tiny_run().demo_transitions as u64);
     let _ = std::fs::remove_dir_all(&d);
 }
+
+/// The lever study's variants: the preset first, each other valid, named
+/// once, and different from the preset.
+#[test]
+fn lever_variants_are_valid_and_each_differs_from_the_preset() {
+    let levers = drystack::learn::TrainConfig::cpu_levers();
+    let cpu = drystack::learn::TrainConfig::cpu();
+    assert_eq!(levers[0].2, cpu);
+    let mut names = std::collections::HashSet::new();
+    for (name, _, c) in &levers {
+        assert!(names.insert(*name), "{name} twice");
+        c.validate().unwrap_or_else(|e| panic!("{name}: {e}"));
+        if *name != "cpu" {
+            let mut same = c.clone();
+            same.preset = cpu.preset.clone();
+            assert_ne!(same, cpu, "{name} is the preset");
+        }
+    }
+    assert!(levers.len() >= 7);
+}

@@ -108,9 +108,10 @@ fn status_of(e: &EnvError) -> drystack_status {
     match e {
         EnvError::Action(_) => drystack_status::DRYSTACK_ERR_OUT_OF_RANGE,
         EnvError::EpisodeOver => drystack_status::DRYSTACK_ERR_STATE,
-        EnvError::ActionCount { .. } | EnvError::NoRocks | EnvError::Policy(_) => {
-            drystack_status::DRYSTACK_ERR_INVALID_ARGUMENT
-        }
+        EnvError::ActionCount { .. }
+        | EnvError::NoRocks
+        | EnvError::Policy(_)
+        | EnvError::Yaw(_) => drystack_status::DRYSTACK_ERR_INVALID_ARGUMENT,
         EnvError::Rock(_) | EnvError::Physics(_) => drystack_status::DRYSTACK_ERR_PHYSICS,
         EnvError::InEnv(_, inner) => status_of(inner),
     }
@@ -381,7 +382,18 @@ fn result_of(s: &Step) -> drystack_step_result {
 }
 
 fn step_one(e: &mut drystack_env, action: u32) -> Result<drystack_step_result, Failure> {
-    let s = e.env.step(Action::Flat(action as usize)).map_err(fail)?;
+    step_turned(e, action, 0.0)
+}
+
+fn step_turned(
+    e: &mut drystack_env,
+    action: u32,
+    yaw: f64,
+) -> Result<drystack_step_result, Failure> {
+    let s = e
+        .env
+        .step_with_yaw(Action::Flat(action as usize), yaw)
+        .map_err(fail)?;
     let r = result_of(&s);
     e.last = Some(s.observation);
     Ok(r)
@@ -408,6 +420,34 @@ pub unsafe extern "C" fn drystack_env_step(
             return Err(Failure::null("out"));
         }
         let r = step_one(e, action)?;
+        // SAFETY: non-NULL and writable by contract.
+        unsafe { out.write(r) };
+        Ok(())
+    })
+}
+
+/// `drystack_env_step` with the rock turned by `yaw` (rad, counter-clockwise
+/// seen from above) about the vertical through its centre of mass before
+/// it is placed: the placing formula uses the turned rock, which goes down
+/// at that orientation. Yaw 0 is `drystack_env_step` bit for bit; a
+/// non-finite yaw is `DRYSTACK_ERR_INVALID_ARGUMENT` and nothing moves.
+///
+/// # Safety
+/// `env` must be a live environment; `out` a writable result.
+#[no_mangle]
+pub unsafe extern "C" fn drystack_env_step_yaw(
+    env: *mut drystack_env,
+    action: u32,
+    yaw: f64,
+    out: *mut drystack_step_result,
+) -> drystack_status {
+    guard(|| {
+        // SAFETY: by contract.
+        let e = unsafe { env_mut(env)? };
+        if out.is_null() {
+            return Err(Failure::null("out"));
+        }
+        let r = step_turned(e, action, yaw)?;
         // SAFETY: non-NULL and writable by contract.
         unsafe { out.write(r) };
         Ok(())

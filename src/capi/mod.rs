@@ -27,7 +27,8 @@ pub use env::{
     drystack_env, drystack_env_config, drystack_env_config_default, drystack_env_dims,
     drystack_env_free, drystack_env_maps, drystack_env_new, drystack_env_new_from_dir,
     drystack_env_new_from_rocks, drystack_env_next_rock, drystack_env_reset, drystack_env_step,
-    drystack_env_step_many, drystack_metric, drystack_rocks, drystack_step_result,
+    drystack_env_step_many, drystack_env_step_yaw, drystack_metric, drystack_rocks,
+    drystack_step_result,
 };
 pub use guard::{
     drystack_abi_version, drystack_last_error, drystack_status, drystack_status_str,

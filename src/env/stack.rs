@@ -187,6 +187,9 @@ pub enum EnvError {
     /// The policy driving [`crate::env::VecStackEnv::run_episodes`] failed.
     #[error("policy: {0}")]
     Policy(String),
+    /// A placing yaw that is not a finite angle.
+    #[error("the placing yaw must be finite, got {0} rad")]
+    Yaw(f64),
     /// Environment `0` of a vectorised step refused its action (nothing moved).
     #[error("environment {0}: {1}")]
     InEnv(usize, Box<EnvError>),
@@ -402,6 +405,37 @@ impl StackEnv {
         self.step_with_pose(action, None)
     }
 
+    /// [`StackEnv::step`] with the rock turned by `yaw` (rad, counter-
+    /// clockwise seen from above) about the vertical through its centre of
+    /// mass before it is placed: the placing formula works on the turned
+    /// rock's object map ([`StackEnv::object_map_at`]) and the rock goes
+    /// down at that orientation. Yaw 0 is [`StackEnv::step`] bit for bit.
+    pub fn step_with_yaw(&mut self, action: Action, yaw: f64) -> Result<Step, EnvError> {
+        let prepared = self.prepare_turned_step(action, None, yaw)?;
+        self.step_prepared(prepared)
+    }
+
+    /// The object map (m, 32 × 32, as in observations) of the next rock
+    /// turned by `yaw` (rad) about the vertical through its centre of mass;
+    /// yaw 0 is the observation's object map. `None` once the episode has
+    /// placed all its rocks.
+    pub fn object_map_at(&self, yaw: f64) -> Result<Option<Array2<f32>>, EnvError> {
+        if !yaw.is_finite() {
+            return Err(EnvError::Yaw(yaw));
+        }
+        let Some(rock) = self.next_rock()? else {
+            return Ok(None);
+        };
+        let map = object_map(&turned(rock, yaw));
+        Ok(Some(
+            Array2::from_shape_vec(
+                (OBJECT_PIXELS, OBJECT_PIXELS),
+                map.into_iter().map(|x| x as f32).collect(),
+            )
+            .unwrap_or_else(|_| unreachable!("map sizes are fixed")),
+        ))
+    }
+
     /// [`StackEnv::step`], optionally forcing the placing pose (e.g. a
     /// recorded one) instead of the placing formula's.
     pub fn step_with_pose(
@@ -431,19 +465,44 @@ impl StackEnv {
         action: Action,
         forced: Option<Pose>,
     ) -> Result<PreparedStep, EnvError> {
+        self.prepare_turned_step(action, forced, 0.0)
+    }
+
+    /// [`StackEnv::prepare_step`] for the rock turned by `yaw` (rad).
+    pub(crate) fn prepare_turned_step(
+        &self,
+        action: Action,
+        forced: Option<Pose>,
+        yaw: f64,
+    ) -> Result<PreparedStep, EnvError> {
+        if !yaw.is_finite() {
+            return Err(EnvError::Yaw(yaw));
+        }
         if self.over {
             return Err(EnvError::EpisodeOver);
         }
         let (i, j) = action.pixel().ok_or(EnvError::Action(action))?;
         let rock = self.next_rock()?.ok_or(EnvError::EpisodeOver)?;
+        let mesh = turned(rock, yaw);
+        let at = |p: [f64; 3]| {
+            if yaw == 0.0 {
+                Pose::at(p)
+            } else {
+                let (s, c) = (yaw / 2.0).sin_cos();
+                Pose {
+                    position: p,
+                    orientation_xyzw: [0.0, 0.0, s, c],
+                }
+            }
+        };
         let pose = match forced {
             Some(p) => p,
             None if self.config.reference_heights => {
                 let scene = self.placed_meshes(&self.current_poses()?);
-                let n = reference_object_map(&rock.mesh, rock.com);
+                let n = reference_object_map(&mesh, rock.com);
                 let p =
                     reference_placing_position(&scene, &n, i, j).ok_or(EnvError::Action(action))?;
-                Pose::at(p)
+                at(p)
             }
             None => {
                 let computed;
@@ -455,9 +514,9 @@ impl StackEnv {
                         &computed
                     }
                 };
-                let n = object_map(&rock.mesh);
+                let n = object_map(&mesh);
                 let p = placing_position(o, &n, i, j).ok_or(EnvError::Action(action))?;
-                Pose::at(p)
+                at(p)
             }
         };
         Ok(PreparedStep { pose })
@@ -570,6 +629,31 @@ impl StackEnv {
 }
 
 /// A checked action and its placing pose ([`StackEnv::prepare_step`]).
+/// The rock's mesh turned by `yaw` (rad) about the vertical through its
+/// centre of mass, in the mesh frame: what the placing formula sees of the
+/// rock placed at that yaw (a body at orientation yaw turns about its centre
+/// of mass). Yaw 0 borrows the mesh unchanged.
+fn turned(rock: &Rock, yaw: f64) -> std::borrow::Cow<'_, crate::rock::TriMesh> {
+    if yaw == 0.0 {
+        return std::borrow::Cow::Borrowed(&rock.mesh);
+    }
+    let (s, c) = yaw.sin_cos();
+    let [cx, cy, _] = rock.com;
+    let vertices = rock
+        .mesh
+        .vertices
+        .iter()
+        .map(|v| {
+            let (x, y) = (v[0] - cx, v[1] - cy);
+            [cx + c * x - s * y, cy + s * x + c * y, v[2]]
+        })
+        .collect();
+    std::borrow::Cow::Owned(crate::rock::TriMesh {
+        vertices,
+        triangles: rock.mesh.triangles.clone(),
+    })
+}
+
 pub(crate) struct PreparedStep {
     pose: Pose,
 }

@@ -249,7 +249,8 @@ impl TrainConfig {
 
     /// The `cpu` preset with one lever at a time undone, for
     /// `drystack bench levers`: (name, what differs, settings). The first
-    /// is the preset itself; the last tries a lever the preset lacks.
+    /// is the preset itself; the second (`margin-radius-2`) tries a lever
+    /// the preset lacks.
     pub fn cpu_levers() -> Vec<(&'static str, &'static str, TrainConfig)> {
         let cpu = TrainConfig::cpu();
         let with = |name: &str, f: &dyn Fn(&mut TrainConfig)| {
@@ -261,21 +262,9 @@ impl TrainConfig {
         vec![
             ("cpu", "the preset", cpu.clone()),
             (
-                "full-resolution",
-                "the thesis's pixel: 128² and 32² maps, 97² actions",
-                with("full-resolution", &|c| {
-                    c.net.overhead = 128;
-                    c.net.object = 32;
-                    c.net.correlation_scale = 1.0 / 1024.0;
-                }),
-            ),
-            (
-                "thesis-filters",
-                "the thesis's 16 filters and 256 dueling units",
-                with("thesis-filters", &|c| {
-                    c.net.filters = 16;
-                    c.net.dueling_units = 256;
-                }),
+                "margin-radius-2",
+                "(not in the preset) the margin spares actions within 2 px of the demonstrated one",
+                with("margin-radius-2", &|c| c.dqn.margin_radius = 2),
             ),
             (
                 "no-demonstrations",
@@ -291,6 +280,23 @@ impl TrainConfig {
                 "one-step",
                 "1-step returns",
                 with("one-step", &|c| c.replay.n_step = 1),
+            ),
+            (
+                "thesis-filters",
+                "the thesis's 16 filters and 256 dueling units",
+                with("thesis-filters", &|c| {
+                    c.net.filters = 16;
+                    c.net.dueling_units = 256;
+                }),
+            ),
+            (
+                "full-resolution",
+                "the thesis's pixel: 128² and 32² maps, 97² actions",
+                with("full-resolution", &|c| {
+                    c.net.overhead = 128;
+                    c.net.object = 32;
+                    c.net.correlation_scale = 1.0 / 1024.0;
+                }),
             ),
             (
                 "unscaled",
@@ -310,11 +316,6 @@ impl TrainConfig {
                         steps: 400_000,
                     }
                 }),
-            ),
-            (
-                "margin-radius-2",
-                "(not in the preset) the margin spares actions within 2 px of the demonstrated one",
-                with("margin-radius-2", &|c| c.dqn.margin_radius = 2),
             ),
         ]
     }

@@ -49,8 +49,8 @@ pub enum BenchCommand {
         /// Folder of the runs and the results (levers.md, levers.json).
         #[arg(long, default_value = "runs/levers")]
         out: std::path::PathBuf,
-        /// Only these variants, comma-separated (cpu, full-resolution, thesis-filters,
-        /// no-demonstrations, one-step, unscaled, thesis-epsilon, margin-radius-2).
+        /// Only these variants, comma-separated (cpu, margin-radius-2, no-demonstrations,
+        /// one-step, thesis-filters, full-resolution, unscaled, thesis-epsilon).
         #[arg(long)]
         only: Option<String>,
     },
