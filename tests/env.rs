@@ -395,3 +395,42 @@ fn a_placing_yaw_turns_the_rock_and_yaw_zero_is_the_thesis_step() {
         placed.orientation_xyzw
     );
 }
+
+/// A fork sees the scene as it is, steps without touching the original,
+/// places where the original would (the same placing pose), and predicts
+/// where the rock comes to rest.
+#[test]
+fn a_fork_tries_a_placement_without_touching_the_environment() {
+    let mut env = StackEnv::new(small_config(RockSet::standard().test(), 4)).unwrap();
+    env.reset(Some(3)).unwrap();
+    for a in [Action::Pixel(40, 44), Action::Pixel(44, 50)] {
+        env.step(a).unwrap();
+    }
+    let before = env.observation().unwrap();
+    let mut fork = env.fork().unwrap();
+    assert_eq!(fork.observation().unwrap(), before);
+    assert_eq!(fork.goal(), env.goal());
+    let a = Action::Pixel(42, 47);
+    let tried = fork.step(a).unwrap();
+    assert_eq!(tried.info.t, 3);
+    // The original has not moved.
+    assert_eq!(env.observation().unwrap(), before);
+    let done = env.step(a).unwrap();
+    assert_eq!(done.info.placing_pose, tried.info.placing_pose);
+    let (p, q) = (
+        done.info.placed_pose.unwrap().position,
+        tried.info.placed_pose.unwrap().position,
+    );
+    let err = ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2)).sqrt();
+    assert!(
+        err < 0.01,
+        "the fork's rock rests {err} m from the real one"
+    );
+    assert!((done.info.iou - tried.info.iou).abs() < 0.02);
+    // Forking an episode that is over gives an environment that is over too.
+    while !env.step(Action::Pixel(48, 48)).unwrap().terminated {}
+    assert!(matches!(
+        env.fork().unwrap().step(a),
+        Err(EnvError::EpisodeOver)
+    ));
+}

@@ -107,8 +107,9 @@ fn fail(e: EnvError) -> Failure {
 fn status_of(e: &EnvError) -> drystack_status {
     match e {
         EnvError::Action(_) => drystack_status::DRYSTACK_ERR_OUT_OF_RANGE,
-        EnvError::EpisodeOver => drystack_status::DRYSTACK_ERR_STATE,
+        EnvError::EpisodeOver | EnvError::Pending => drystack_status::DRYSTACK_ERR_STATE,
         EnvError::ActionCount { .. }
+        | EnvError::Upcoming { .. }
         | EnvError::NoRocks
         | EnvError::Policy(_)
         | EnvError::Yaw(_) => drystack_status::DRYSTACK_ERR_INVALID_ARGUMENT,

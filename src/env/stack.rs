@@ -187,6 +187,17 @@ pub enum EnvError {
     /// The policy driving [`crate::env::VecStackEnv::run_episodes`] failed.
     #[error("policy: {0}")]
     Policy(String),
+    /// [`StackEnv::set_upcoming`] got more rocks than the episode has left.
+    #[error("{got} upcoming rocks given; the episode places {room} after the next")]
+    Upcoming {
+        /// Rocks the episode places after the next one.
+        room: usize,
+        /// Rocks given.
+        got: usize,
+    },
+    /// [`StackEnv::fork`] between a placement's start and its end.
+    #[error("a placement is under way")]
+    Pending,
     /// A placing yaw that is not a finite angle.
     #[error("the placing yaw must be finite, got {0} rad")]
     Yaw(f64),
@@ -270,6 +281,44 @@ impl StackEnv {
     pub fn world_mut(&mut self) -> &mut World {
         self.overhead_cache = None;
         &mut self.world
+    }
+
+    /// A copy of the environment as it is now, for trying placements without
+    /// touching this one: the same settings, goal, episode, counters and
+    /// random stream, and a new physics world holding the placed rocks at
+    /// their current poses, at rest. Stepping the copy predicts a step here
+    /// rather than repeating it bit for bit: Bullet's contact caches and the
+    /// rocks' residual speeds start afresh (`drystack bench fork` measures
+    /// the difference). Refused while a placement is under way.
+    pub fn fork(&self) -> Result<StackEnv, EnvError> {
+        if self.pending.is_some() {
+            return Err(EnvError::Pending);
+        }
+        let mut world = World::new(self.config.physics.clone())?;
+        let poses = self.current_poses()?;
+        let mut bodies = Vec::with_capacity(self.bodies.len());
+        for (rock, pose) in self.placed_rocks.iter().zip(&poses) {
+            // add_hull takes the mesh frame's pose; reset_pose the centre of mass's.
+            let b = world.add_hull(&rock.hull_body()?, *pose)?;
+            world.reset_pose(b, *pose)?;
+            bodies.push(b);
+        }
+        Ok(StackEnv {
+            config: self.config.clone(),
+            world,
+            rng: self.rng.clone(),
+            goal: self.goal,
+            episode: self.episode.clone(),
+            placed_rocks: self.placed_rocks.clone(),
+            bodies,
+            placed_poses: self.placed_poses.clone(),
+            metric: self.metric,
+            t: self.t,
+            over: self.over,
+            overhead_cache: self.overhead_cache.clone(),
+            raster: Default::default(),
+            pending: None,
+        })
     }
 
     /// Recomputes the current observation (maps of the scene as it is now).
@@ -373,6 +422,34 @@ impl StackEnv {
     /// The episode's rocks: indices into the configuration's rock set, in placing order.
     pub fn episode_rocks(&self) -> &[usize] {
         &self.episode
+    }
+
+    /// Rocks placed so far in the episode, t.
+    pub fn placed(&self) -> usize {
+        self.t
+    }
+
+    /// Replaces the rocks the episode places after the next one (indices
+    /// into the rock set, from position t + 1 on) with `rocks`, keeping the
+    /// episode's length; for a planner's fork, which must not know the rocks
+    /// to come. `rocks` may be shorter than what remains (the rest stay).
+    pub fn set_upcoming(&mut self, rocks: &[usize]) -> Result<(), EnvError> {
+        if let Some(&bad) = rocks.iter().find(|&&k| k >= self.config.rocks.len()) {
+            return Err(EnvError::Rock(RockError::Index {
+                index: bad,
+                len: self.config.rocks.len(),
+            }));
+        }
+        let from = self.t + 1;
+        let room = self.episode.len().saturating_sub(from);
+        if rocks.len() > room {
+            return Err(EnvError::Upcoming {
+                room,
+                got: rocks.len(),
+            });
+        }
+        self.episode[from..from + rocks.len()].copy_from_slice(rocks);
+        Ok(())
     }
 
     /// The rock the next step places; `None` once the episode has placed all its rocks.

@@ -128,6 +128,11 @@ impl VecStackEnv {
         &self.envs
     }
 
+    /// The environments, taken out (e.g. to keep one's final structure).
+    pub fn into_envs(self) -> Vec<StackEnv> {
+        self.envs
+    }
+
     /// Resets every environment; environment k gets seed `seed + k`.
     pub fn reset(&mut self, seed: u64) -> Result<Vec<(Observation, Info)>, EnvError> {
         self.envs

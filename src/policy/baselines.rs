@@ -249,25 +249,52 @@ pub fn select(values: &[f32], mask: &[bool]) -> usize {
     select_on(values, mask, A)
 }
 
-/// [`select`] on a `side × side` grid of values.
-pub fn select_on(values: &[f32], mask: &[bool], side: usize) -> usize {
-    let is_min = |i: usize, j: usize| {
-        let v = values[i * side + j];
-        for di in -1i64..=1 {
-            for dj in -1i64..=1 {
-                let (a, b) = (i as i64 + di, j as i64 + dj);
-                let u = if (0..side as i64).contains(&a) && (0..side as i64).contains(&b) {
-                    values[a as usize * side + b as usize]
-                } else {
-                    0.0
-                };
-                if u < v {
-                    return false;
-                }
+/// The cross-correlation baseline's `k` best proposals on `obs`: its local
+/// minima (as in [`select`]) inside the goal mask, lowest first, so the
+/// first is the baseline's own choice; where there are fewer than `k`, only
+/// those (and where there is none, the baseline's fallback choice alone).
+/// Flat action indices.
+pub fn cross_correlation_proposals(obs: &Observation, k: usize) -> Result<Vec<usize>, PolicyError> {
+    check_map(&obs.overhead, "overhead", (O, O))?;
+    check_map(&obs.goal, "goal", (O, O))?;
+    check_map(&obs.object, "object", (N, N))?;
+    let mut cc = Baseline::new(BaselineKind::CrossCorrelation, 0);
+    let (values, mask) = cc.values_and_mask(obs)?;
+    let mut minima: Vec<usize> = (0..A * A)
+        .filter(|&q| mask[q] && is_local_min(&values, A, q / A, q % A))
+        .collect();
+    // Stable: ties keep row-major order, as select's do.
+    minima.sort_by(|&a, &b| values[a].total_cmp(&values[b]));
+    minima.truncate(k.max(1));
+    if minima.is_empty() {
+        minima.push(select(&values, &mask));
+    }
+    Ok(minima)
+}
+
+/// True when `values[i, j]` is the minimum of its 3 × 3 neighbourhood, the
+/// border padded with 0 (the baselines' local minimum).
+fn is_local_min(values: &[f32], side: usize, i: usize, j: usize) -> bool {
+    let v = values[i * side + j];
+    for di in -1i64..=1 {
+        for dj in -1i64..=1 {
+            let (a, b) = (i as i64 + di, j as i64 + dj);
+            let u = if (0..side as i64).contains(&a) && (0..side as i64).contains(&b) {
+                values[a as usize * side + b as usize]
+            } else {
+                0.0
+            };
+            if u < v {
+                return false;
             }
         }
-        true
-    };
+    }
+    true
+}
+
+/// [`select`] on a `side × side` grid of values.
+pub fn select_on(values: &[f32], mask: &[bool], side: usize) -> usize {
+    let is_min = |i: usize, j: usize| is_local_min(values, side, i, j);
     let argmin = |keep: &dyn Fn(usize) -> bool| {
         let mut best: Option<(usize, f32)> = None;
         for (k, &v) in values.iter().enumerate() {

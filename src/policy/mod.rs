@@ -5,6 +5,7 @@ pub mod baselines;
 pub mod dqn;
 pub mod kernels;
 pub mod learned;
+pub mod lookahead;
 pub mod qnet;
 pub mod resolution;
 
@@ -42,6 +43,9 @@ pub enum PolicyError {
     /// The network failed to run.
     #[error("Q-network: {0}")]
     Network(String),
+    /// The look-ahead planner's settings or simulations failed.
+    #[error("lookahead: {0}")]
+    Planner(String),
     /// No such policy.
     #[error(
         "unknown policy {0:?} (known: learned, random, random-goal, cross-correlation, height, difference)"

@@ -54,6 +54,20 @@ pub enum BenchCommand {
         #[arg(long)]
         only: Option<String>,
     },
+    /// How well a fork of the environment (StackEnv::fork, a world rebuilt from
+    /// the resting rocks) predicts a step: cross-correlation's placements, each
+    /// tried on a fork and then taken, the two outcomes compared.
+    Fork {
+        /// Episodes (in parallel).
+        #[arg(long, default_value_t = 10)]
+        episodes: usize,
+        /// Rocks per episode.
+        #[arg(long, default_value_t = 30)]
+        rocks: usize,
+        /// Seed of the first episode.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+    },
     /// The C ABI's cost: the same seeded episodes through drystack_env_step and StackEnv::step.
     Capi {
         /// Episodes (each stepped both ways).
@@ -120,6 +134,11 @@ pub fn run(cmd: BenchCommand) -> Result<(), String> {
         BenchCommand::Env { json } => env(json),
         BenchCommand::Policy { json } => policy(json),
         BenchCommand::Train { updates, json } => train_splits(updates, json),
+        BenchCommand::Fork {
+            episodes,
+            rocks,
+            seed,
+        } => super::fork::run(episodes, rocks, seed),
         BenchCommand::Levers {
             minutes,
             episodes,

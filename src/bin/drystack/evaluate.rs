@@ -2,7 +2,8 @@
 //! IoU_30 and AD_30, as in the thesis's Table 1.
 
 use clap::Args;
-use drystack::env::{EnvConfig, VecStackEnv};
+use drystack::env::{EnvConfig, StackEnv, VecStackEnv};
+use drystack::policy::lookahead::{Lookahead, LookaheadConfig};
 use drystack::policy::qnet::QPolicy;
 use drystack::policy::{Baseline, BaselineKind, Policy};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -13,8 +14,8 @@ use std::time::Instant;
 /// Arguments of `drystack evaluate`.
 #[derive(Args, Debug, Clone)]
 pub struct EvaluateArgs {
-    /// Policies, comma-separated: learned (the shipped network), random, random-goal,
-    /// cross-correlation, height, difference.
+    /// Policies, comma-separated: learned (the shipped network), lookahead (the
+    /// physics-checked planner), random, random-goal, cross-correlation, height, difference.
     #[arg(
         long,
         default_value = "random,random-goal,cross-correlation",
@@ -39,6 +40,18 @@ pub struct EvaluateArgs {
     /// Also print one JSON object per policy, on the last lines.
     #[arg(long)]
     pub json: bool,
+    /// lookahead: proposals per yaw (the baseline's k best local minima).
+    #[arg(long, default_value_t = LookaheadConfig::default().candidates)]
+    pub candidates: usize,
+    /// lookahead: yaws per proposal, evenly spaced over a full turn.
+    #[arg(long, default_value_t = LookaheadConfig::default().yaws)]
+    pub yaws: usize,
+    /// lookahead: rocks placed after each proposal in its simulation.
+    #[arg(long, default_value_t = LookaheadConfig::default().depth)]
+    pub depth: usize,
+    /// lookahead: rocks of the episode the planner sees, M (1: only the rock to place).
+    #[arg(long, default_value_t = LookaheadConfig::default().visible_rocks)]
+    pub visible_rocks: usize,
     /// Write steps.csv (per-step IoU_t and AD_t of every episode), iou.png and ad.png (mean IoU_t
     /// and AD_t over the episode, one curve per policy) and final_POLICY.png (episode 0's final
     /// structure) into this folder.
@@ -50,6 +63,7 @@ pub struct EvaluateArgs {
 enum Candidate {
     Baseline(BaselineKind),
     Network(Box<QPolicy>),
+    Lookahead(LookaheadConfig),
 }
 
 impl Candidate {
@@ -57,6 +71,7 @@ impl Candidate {
         match self {
             Candidate::Baseline(k) => k.name().to_string(),
             Candidate::Network(q) => q.name().to_string(),
+            Candidate::Lookahead(_) => "lookahead".to_string(),
         }
     }
 
@@ -66,6 +81,7 @@ impl Candidate {
         match self {
             Candidate::Baseline(k) => Box::new(Baseline::new(*k, seed)),
             Candidate::Network(q) => Box::new((**q).clone()),
+            Candidate::Lookahead(_) => unreachable!("the planner runs its own episodes"),
         }
     }
 }
@@ -77,6 +93,70 @@ struct EpisodeResult {
     step_s: f64,
     decide_s: f64,
     truncated: Option<String>,
+    /// Each decision's wall time, s (the planner's; empty for the others).
+    decisions: Vec<f64>,
+}
+
+/// The planner's episodes, one after another (each decision simulates its
+/// proposals on all of `pool`'s threads), and the last episode's environment.
+fn lookahead_episodes(
+    config: &EnvConfig,
+    planner: &LookaheadConfig,
+    episodes: usize,
+    seed: u64,
+    pool: &rayon::ThreadPool,
+    bar: &ProgressBar,
+) -> Result<(Vec<EpisodeResult>, Option<StackEnv>), String> {
+    let e = |x: drystack::env::EnvError| x.to_string();
+    let mut out = Vec::new();
+    let mut first = None;
+    for k in 0..episodes {
+        let s = seed.wrapping_add(k as u64);
+        let la = &Lookahead::new(planner.clone(), s).map_err(|x| x.to_string())?;
+        let mut env = StackEnv::new(config.clone()).map_err(e)?;
+        env.reset(Some(s)).map_err(e)?;
+        let mut r = EpisodeResult {
+            iou: Vec::new(),
+            ad: Vec::new(),
+            step_s: 0.0,
+            decide_s: 0.0,
+            truncated: None,
+            decisions: Vec::new(),
+        };
+        loop {
+            let t0 = Instant::now();
+            // The environment moves to the pool's thread and back (it is Send, not Sync).
+            let (plan, back) = pool.install(move || (la.plan(&env), env));
+            env = back;
+            let plan = plan.map_err(|x| x.to_string())?;
+            let dt = t0.elapsed().as_secs_f64();
+            r.decide_s += dt;
+            r.decisions.push(dt);
+            let t0 = Instant::now();
+            let step = env.step_with_yaw(plan.action, plan.yaw).map_err(e)?;
+            r.step_s += t0.elapsed().as_secs_f64();
+            r.iou.push(step.info.iou);
+            r.ad.push(step.info.ad);
+            bar.inc(1);
+            if step.terminated || step.truncated {
+                r.truncated = step.info.truncation.clone();
+                break;
+            }
+        }
+        out.push(r);
+        if k == 0 {
+            first = Some(env);
+        }
+    }
+    Ok((out, first))
+}
+
+fn quantile(v: &[f64], q: f64) -> f64 {
+    let mut v = v.to_vec();
+    v.sort_by(f64::total_cmp);
+    v.get(((v.len().max(1) - 1) as f64 * q).round() as usize)
+        .copied()
+        .unwrap_or(f64::NAN)
 }
 
 /// A policy's mean IoU_t and AD_t, t = 1..=T.
@@ -115,6 +195,53 @@ fn mean_std(v: &[f64]) -> (f64, f64) {
     (m, s)
 }
 
+/// A policy's episodes, all at once in lock-step environments on `pool`,
+/// and those environments (episode 0's holds its final structure).
+fn policy_episodes(
+    kind: &Candidate,
+    config: &EnvConfig,
+    args: &EvaluateArgs,
+    pool: &rayon::ThreadPool,
+    bar: &ProgressBar,
+) -> Result<(Vec<EpisodeResult>, StackEnv), String> {
+    // One environment and one policy per episode: episode e seeds both
+    // with seed + e, so the results do not depend on the thread count.
+    let policies: Vec<Mutex<(Box<dyn Policy>, f64)>> = (0..args.episodes)
+        .map(|e| Mutex::new((kind.make(args.seed.wrapping_add(e as u64)), 0.0)))
+        .collect();
+    let mut envs = VecStackEnv::new(config.clone(), args.episodes).map_err(|e| e.to_string())?;
+    let records = pool
+        .install(|| {
+            envs.run_episodes(args.seed, |k, _, obs| {
+                let mut slot = policies[k].lock().unwrap_or_else(|p| p.into_inner());
+                let t0 = Instant::now();
+                let action = slot.0.act(obs)?;
+                slot.1 += t0.elapsed().as_secs_f64();
+                bar.inc(1);
+                Ok(action)
+            })
+        })
+        .map_err(|e| e.to_string())?;
+    let results: Vec<EpisodeResult> = records
+        .iter()
+        .zip(&policies)
+        .map(|(steps, p)| EpisodeResult {
+            iou: steps.iter().map(|s| s.info.iou).collect(),
+            ad: steps.iter().map(|s| s.info.ad).collect(),
+            step_s: steps.iter().map(|s| s.step_seconds).sum(),
+            decide_s: p.lock().map_or(0.0, |p| p.1),
+            truncated: steps.last().and_then(|s| s.info.truncation.clone()),
+            decisions: Vec::new(),
+        })
+        .collect();
+    let env = envs
+        .into_envs()
+        .into_iter()
+        .next()
+        .ok_or("no environment")?;
+    Ok((results, env))
+}
+
 /// Runs the evaluation and prints its table.
 pub fn run(args: &EvaluateArgs) -> Result<(), String> {
     if args.episodes == 0 {
@@ -132,6 +259,17 @@ pub fn run(args: &EvaluateArgs) -> Result<(), String> {
                 "learned" => QPolicy::learned()
                     .map(|q| Candidate::Network(Box::new(q)))
                     .map_err(|e| e.to_string()),
+                "lookahead" => {
+                    let c = LookaheadConfig {
+                        candidates: args.candidates,
+                        yaws: args.yaws,
+                        depth: args.depth,
+                        visible_rocks: args.visible_rocks,
+                        ..LookaheadConfig::default()
+                    };
+                    c.validate().map_err(|e| e.to_string())?;
+                    Ok(Candidate::Lookahead(c))
+                }
                 name => BaselineKind::from_name(name)
                     .map(Candidate::Baseline)
                     .map_err(|e| e.to_string()),
@@ -176,39 +314,16 @@ pub fn run(args: &EvaluateArgs) -> Result<(), String> {
         );
         bar.set_message(kind.name());
         let wall = Instant::now();
-        // One environment and one policy per episode: episode e seeds both
-        // with seed + e, so the results do not depend on the thread count.
-        let policies: Vec<Mutex<(Box<dyn Policy>, f64)>> = (0..args.episodes)
-            .map(|e| Mutex::new((kind.make(args.seed.wrapping_add(e as u64)), 0.0)))
-            .collect();
-        let mut envs =
-            VecStackEnv::new(config.clone(), args.episodes).map_err(|e| e.to_string())?;
-        let records = pool
-            .install(|| {
-                envs.run_episodes(args.seed, |k, _, obs| {
-                    let mut slot = policies[k].lock().unwrap_or_else(|p| p.into_inner());
-                    let t0 = Instant::now();
-                    let action = slot.0.act(obs)?;
-                    slot.1 += t0.elapsed().as_secs_f64();
-                    bar.inc(1);
-                    Ok(action)
-                })
-            })
-            .map_err(|e| e.to_string())?;
-        let results: Vec<EpisodeResult> = records
-            .iter()
-            .zip(&policies)
-            .map(|(steps, p)| EpisodeResult {
-                iou: steps.iter().map(|s| s.info.iou).collect(),
-                ad: steps.iter().map(|s| s.info.ad).collect(),
-                step_s: steps.iter().map(|s| s.step_seconds).sum(),
-                decide_s: p.lock().map_or(0.0, |p| p.1),
-                truncated: steps.last().and_then(|s| s.info.truncation.clone()),
-            })
-            .collect();
-        if let Some(dir) = &args.out {
+        let (results, final_env) = if let Candidate::Lookahead(planner) = kind {
+            let (results, env) =
+                lookahead_episodes(&config, planner, args.episodes, args.seed, &pool, &bar)?;
+            (results, env)
+        } else {
+            let (results, env) = policy_episodes(kind, &config, args, &pool, &bar)?;
+            (results, Some(env))
+        };
+        if let (Some(dir), Some(env)) = (&args.out, &final_env) {
             // Episode 0's environment still holds its final structure.
-            let env = &envs.envs()[0];
             let scene = env.scene().map_err(|e| e.to_string())?;
             drystack::render::top_view(&scene, &env.goal(), 512)
                 .write_png(&dir.join(format!("final_{}.png", kind.name())))
@@ -223,6 +338,16 @@ pub fn run(args: &EvaluateArgs) -> Result<(), String> {
         let step_s: f64 = results.iter().map(|r| r.step_s).sum();
         let decide_s: f64 = results.iter().map(|r| r.decide_s).sum();
         let truncated = results.iter().filter(|r| r.truncated.is_some()).count();
+        let decisions: Vec<f64> = results.iter().flat_map(|r| r.decisions.clone()).collect();
+        if !decisions.is_empty() {
+            println!(
+                "{}: decision time median {:.3} s, 95th percentile {:.3} s, over {} decisions",
+                kind.name(),
+                quantile(&decisions, 0.5),
+                quantile(&decisions, 0.95),
+                decisions.len()
+            );
+        }
         for (e, r) in results.iter().enumerate() {
             for (t, (i, a)) in r.iou.iter().zip(&r.ad).enumerate() {
                 csv.push_str(&format!("{},{},{},{},{}\n", kind.name(), e, t + 1, i, a));
@@ -233,7 +358,7 @@ pub fn run(args: &EvaluateArgs) -> Result<(), String> {
             iou: mean_curve(&results, |r| &r.iou, config.episode_length),
             ad: mean_curve(&results, |r| &r.ad, config.episode_length),
         });
-        summaries.push(serde_json::json!({
+        let mut summary = serde_json::json!({
             "policy": kind.name(),
             "episodes": args.episodes,
             "seed": args.seed,
@@ -246,7 +371,15 @@ pub fn run(args: &EvaluateArgs) -> Result<(), String> {
             "decisions_per_s": steps as f64 / decide_s.max(1e-12),
             "truncated_episodes": truncated,
             "wall_s": wall,
-        }));
+        });
+        if let Candidate::Lookahead(p) = kind {
+            summary["decision_s"] = serde_json::json!({
+                "median": quantile(&decisions, 0.5),
+                "p95": quantile(&decisions, 0.95),
+            });
+            summary["planner"] = serde_json::to_value(p).map_err(|e| e.to_string())?;
+        }
+        summaries.push(summary);
     }
     println!(
         "{:<18} {:>17} {:>17} {:>12} {:>13} {:>10}",

@@ -9,6 +9,7 @@ use std::process::ExitCode;
 
 mod bench;
 mod evaluate;
+mod fork;
 mod generate;
 mod levers;
 mod plots;

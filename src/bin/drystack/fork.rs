@@ -1,0 +1,117 @@
+//! `drystack bench fork`: how well a fork of the environment predicts a step.
+//! In each episode the cross-correlation baseline chooses every placement;
+//! a fork of the environment tries it first, then the environment takes it,
+//! and the two outcomes are compared.
+
+use drystack::env::{EnvConfig, StackEnv};
+use drystack::policy::{Baseline, BaselineKind, Policy};
+use rayon::prelude::*;
+use std::time::Instant;
+
+/// One step's prediction errors: the placed rock's rest position (m), IoU_t
+/// and AD_t; and the fork's cost (s).
+struct Miss {
+    position: f64,
+    iou: f64,
+    ad: f64,
+    fork_s: f64,
+}
+
+fn episode(seed: u64, rocks: usize) -> Result<Vec<Miss>, String> {
+    let e = |x: drystack::env::EnvError| x.to_string();
+    let mut env = StackEnv::new(EnvConfig {
+        episode_length: rocks,
+        ..EnvConfig::default()
+    })
+    .map_err(e)?;
+    let (mut obs, _) = env.reset(Some(seed)).map_err(e)?;
+    let mut policy = Baseline::new(BaselineKind::CrossCorrelation, seed);
+    let mut out = Vec::new();
+    loop {
+        let a = policy.act(&obs).map_err(|x| x.to_string())?;
+        let t0 = Instant::now();
+        let mut fork = env.fork().map_err(e)?;
+        let fork_s = t0.elapsed().as_secs_f64();
+        let guess = fork.step(a).map_err(e)?;
+        let real = env.step(a).map_err(e)?;
+        if let (Some(p), Some(q)) = (real.info.placed_pose, guess.info.placed_pose) {
+            let d: f64 = (0..3)
+                .map(|k| (p.position[k] - q.position[k]).powi(2))
+                .sum();
+            out.push(Miss {
+                position: d.sqrt(),
+                iou: (real.info.iou - guess.info.iou).abs(),
+                ad: (real.info.ad - guess.info.ad).abs(),
+                fork_s,
+            });
+        }
+        obs = real.observation;
+        if real.terminated || real.truncated {
+            return Ok(out);
+        }
+    }
+}
+
+fn quantile(v: &mut [f64], q: f64) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[((v.len() - 1) as f64 * q).round() as usize]
+}
+
+/// Runs `episodes` episodes of `rocks` rocks (seeds from `seed`) on the
+/// held-out rocks and prints the prediction errors' median, 95th percentile
+/// and maximum.
+pub fn run(episodes: usize, rocks: usize, seed: u64) -> Result<(), String> {
+    if episodes == 0 || rocks == 0 {
+        return Err("--episodes and --rocks must be at least 1".into());
+    }
+    println!(
+        "drystack bench fork: {episodes} episodes of {rocks} rocks (seeds {seed}…), cross-correlation's placements, each tried on a fork first"
+    );
+    let all: Vec<Vec<Miss>> = (0..episodes as u64)
+        .into_par_iter()
+        .map(|k| episode(seed + k, rocks))
+        .collect::<Result<_, _>>()?;
+    let misses: Vec<&Miss> = all.iter().flatten().collect();
+    if misses.is_empty() {
+        return Err("no step placed a rock".into());
+    }
+    let column = |f: &dyn Fn(&Miss) -> f64| -> Vec<f64> { misses.iter().map(|m| f(m)).collect() };
+    println!(
+        "{:<34} {:>10} {:>10} {:>10}",
+        format!("over {} steps", misses.len()),
+        "median",
+        "95 %",
+        "max"
+    );
+    for (name, scale, mut v) in [
+        (
+            "placed rock's rest position, mm",
+            1e3,
+            column(&|m| m.position),
+        ),
+        ("|IoU_t difference|", 1.0, column(&|m| m.iou)),
+        ("|AD_t difference|", 1.0, column(&|m| m.ad)),
+        ("making the fork, ms", 1e3, column(&|m| m.fork_s)),
+    ] {
+        let (a, b, c) = (
+            quantile(&mut v, 0.5),
+            quantile(&mut v, 0.95),
+            quantile(&mut v, 1.0),
+        );
+        println!(
+            "{name:<34} {:>10.4} {:>10.4} {:>10.4}",
+            a * scale,
+            b * scale,
+            c * scale
+        );
+    }
+    let within = |mm: f64| {
+        misses.iter().filter(|m| m.position * 1e3 <= mm).count() as f64 / misses.len() as f64
+    };
+    println!(
+        "rests within 1 mm: {:.1} %, within 5 mm: {:.1} %",
+        100.0 * within(1.0),
+        100.0 * within(5.0)
+    );
+    Ok(())
+}

@@ -1,0 +1,209 @@
+//! A physics-checked planner: it proposes placements (position and yaw)
+//! from the cross-correlation baseline, tries each on a fork of the
+//! environment ([`StackEnv::fork`]), lets the baseline place the rocks that
+//! follow there too (stand-ins drawn from the rock set for the rocks it may
+//! not know), and takes the proposal whose simulated outcome scores best.
+//!
+//! Unlike a [`super::Policy`], which sees only the maps, the planner needs
+//! the scene itself: [`Lookahead::plan`] takes the environment and its
+//! answer goes to [`StackEnv::step_with_yaw`].
+
+use super::baselines::cross_correlation_proposals;
+use super::{Baseline, BaselineKind, Policy, PolicyError};
+use crate::env::{Action, EnvError, Info, StackEnv};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+
+/// The planner's settings.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct LookaheadConfig {
+    /// Proposals per yaw, k: the baseline's k lowest local minima in the
+    /// goal mask (its own choice first).
+    pub candidates: usize,
+    /// Yaws per proposal position, n, evenly spaced over a full turn from 0
+    /// (1: the thesis's unrotated rocks only).
+    pub yaws: usize,
+    /// Rocks placed after the proposal in its simulation, by the baseline.
+    pub depth: usize,
+    /// Rocks of the episode the planner may see, M: the rock to place and
+    /// the next M − 1 (1: the thesis's setting). The simulation places
+    /// stand-ins drawn from the rock set for the rocks it may not see.
+    pub visible_rocks: usize,
+    /// Weight of IoU_t in the score of a simulated outcome.
+    pub iou_weight: f64,
+    /// Weight of DIoU_t.
+    pub diou_weight: f64,
+    /// Weight of AD_t (the placed rocks' stability).
+    pub ad_weight: f64,
+}
+
+impl Default for LookaheadConfig {
+    /// k = 6, n = 1, one rock of look-ahead, M = 1, scored by DIoU_t: the
+    /// setting measured before the issue was filed (8 episodes: 0.284 /
+    /// 0.780 against cross-correlation's 0.271 / 0.773).
+    fn default() -> Self {
+        LookaheadConfig {
+            candidates: 6,
+            yaws: 1,
+            depth: 1,
+            visible_rocks: 1,
+            iou_weight: 0.0,
+            diou_weight: 1.0,
+            ad_weight: 0.0,
+        }
+    }
+}
+
+impl LookaheadConfig {
+    /// Checks the settings.
+    pub fn validate(&self) -> Result<(), PolicyError> {
+        let bad = |m: &str| Err(PolicyError::Planner(m.to_string()));
+        if self.candidates == 0 || self.yaws == 0 || self.visible_rocks == 0 {
+            return bad("candidates, yaws and visible_rocks must be at least 1");
+        }
+        if self.candidates * self.yaws > 4096 || self.depth > 64 {
+            return bad("at most 4096 proposals and a depth of 64");
+        }
+        if ![self.iou_weight, self.diou_weight, self.ad_weight]
+            .iter()
+            .all(|w| w.is_finite())
+        {
+            return bad("the score's weights must be finite");
+        }
+        Ok(())
+    }
+
+    fn score(&self, info: &Info) -> f64 {
+        self.iou_weight * info.iou + self.diou_weight * info.diou + self.ad_weight * info.ad
+    }
+}
+
+/// The planner's choice for the rock to place.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Plan {
+    /// Where to place it.
+    pub action: Action,
+    /// At what yaw, rad (for [`StackEnv::step_with_yaw`]).
+    pub yaw: f64,
+    /// Its simulated outcome's score.
+    pub score: f64,
+    /// Proposals simulated.
+    pub proposals: usize,
+}
+
+/// The look-ahead planner; deterministic for its seed whatever the thread
+/// count (each proposal's stand-ins come from its own stream).
+pub struct Lookahead {
+    config: LookaheadConfig,
+    seed: u64,
+}
+
+impl Lookahead {
+    /// A planner with `config` and `seed` (for the stand-in rocks).
+    pub fn new(config: LookaheadConfig, seed: u64) -> Result<Lookahead, PolicyError> {
+        config.validate()?;
+        Ok(Lookahead { config, seed })
+    }
+
+    /// The settings.
+    pub fn config(&self) -> &LookaheadConfig {
+        &self.config
+    }
+
+    /// The best proposal for the rock `env` places next, by simulation on
+    /// forks of `env` (all cores), which itself is left as it is.
+    pub fn plan(&self, env: &StackEnv) -> Result<Plan, PolicyError> {
+        let c = &self.config;
+        let t = env.placed();
+        let yaws: Vec<f64> = (0..c.yaws)
+            .map(|k| std::f64::consts::TAU * k as f64 / c.yaws as f64)
+            .collect();
+        let base = env.observation().map_err(env_err)?;
+        let mut proposals: Vec<(Action, f64)> = Vec::new();
+        for &yaw in &yaws {
+            let mut obs = base.clone();
+            obs.object = env
+                .object_map_at(yaw)
+                .map_err(env_err)?
+                .ok_or_else(|| env_err(EnvError::EpisodeOver))?;
+            for a in cross_correlation_proposals(&obs, c.candidates)? {
+                proposals.push((Action::Flat(a), yaw));
+            }
+        }
+        // The stand-ins: the same for every proposal, so that proposals
+        // compete on the same future; a stream per episode step.
+        let stand_ins = self.stand_ins(env, t);
+        // An environment is not shared between threads: fork here, simulate there.
+        let forks: Vec<StackEnv> = proposals
+            .iter()
+            .map(|_| env.fork())
+            .collect::<Result<_, _>>()
+            .map_err(env_err)?;
+        let scores: Vec<Result<f64, PolicyError>> = forks
+            .into_par_iter()
+            .zip(proposals.par_iter())
+            .map(|(fork, &(a, yaw))| self.simulate(fork, a, yaw, &stand_ins))
+            .collect();
+        let mut best: Option<(usize, f64)> = None;
+        for (k, s) in scores.into_iter().enumerate() {
+            let s = s?;
+            if best.is_none_or(|(_, b)| s > b) {
+                best = Some((k, s));
+            }
+        }
+        let (k, score) = best.ok_or_else(|| env_err(EnvError::EpisodeOver))?;
+        Ok(Plan {
+            action: proposals[k].0,
+            yaw: proposals[k].1,
+            score,
+            proposals: proposals.len(),
+        })
+    }
+
+    /// Rocks for the simulated steps after the proposal: the episode's own
+    /// for the M − 1 the planner may see, stand-ins after those.
+    fn stand_ins(&self, env: &StackEnv, t: usize) -> Vec<usize> {
+        let episode = env.episode_rocks();
+        let left = episode.len().saturating_sub(t + 1).min(self.config.depth);
+        let mut rng = ChaCha8Rng::seed_from_u64(self.seed ^ (t as u64).wrapping_mul(0x9E37_79B9));
+        let n = env.config().rocks.len();
+        (0..left)
+            .map(|d| {
+                if d + 1 < self.config.visible_rocks {
+                    episode[t + 1 + d]
+                } else {
+                    rng.random_range(0..n)
+                }
+            })
+            .collect()
+    }
+
+    fn simulate(
+        &self,
+        mut fork: StackEnv,
+        action: Action,
+        yaw: f64,
+        upcoming: &[usize],
+    ) -> Result<f64, PolicyError> {
+        fork.set_upcoming(upcoming).map_err(env_err)?;
+        let mut step = fork.step_with_yaw(action, yaw).map_err(env_err)?;
+        let mut follower = Baseline::new(BaselineKind::CrossCorrelation, 0);
+        for _ in 0..upcoming.len() {
+            if step.terminated || step.truncated {
+                break;
+            }
+            let a = follower.act(&step.observation)?;
+            step = fork.step(a).map_err(env_err)?;
+        }
+        if step.truncated {
+            // The simulation blew up or ran out of time: the worst outcome.
+            return Ok(f64::NEG_INFINITY);
+        }
+        Ok(self.config.score(&step.info))
+    }
+}
+
+fn env_err(e: EnvError) -> PolicyError {
+    PolicyError::Planner(e.to_string())
+}
