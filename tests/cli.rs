@@ -481,3 +481,46 @@ fn evaluate_runs_the_shipped_learned_policy_beside_a_baseline() {
         assert!(iou > 0.0 && iou < 1.0 && ad > 0.0 && ad <= 1.0, "{r}");
     }
 }
+
+/// The planner from the command line: render places with it; evaluate
+/// refuses settings it cannot run.
+#[test]
+fn the_lookahead_planner_renders_and_checks_its_settings() {
+    let dir = std::env::temp_dir().join(format!("drystack-render-la-{}", std::process::id()));
+    let d = dir.to_str().unwrap();
+    let out = drystack(&[
+        "render",
+        "--policy",
+        "lookahead",
+        "--steps",
+        "1",
+        "--seed",
+        "4",
+        "--out",
+        d,
+    ]);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(text.contains("policy lookahead"), "{text}");
+    assert!(dir.join("01_top.png").exists());
+    std::fs::remove_dir_all(&dir).ok();
+    let out = drystack(&[
+        "evaluate",
+        "--policy",
+        "lookahead",
+        "--candidates",
+        "0",
+        "--episodes",
+        "1",
+    ]);
+    assert!(!out.status.success());
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("candidates, yaws and visible_rocks"),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}

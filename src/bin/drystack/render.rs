@@ -4,6 +4,7 @@
 use clap::Args;
 use drystack::env::observe::{OBJECT_PIXELS, OVERHEAD_PIXELS};
 use drystack::env::{EnvConfig, StackEnv};
+use drystack::policy::lookahead::{Lookahead, LookaheadConfig};
 use drystack::render::{map_image, overhead_picture, top_view};
 use drystack::rock::RockSet;
 use std::path::{Path, PathBuf};
@@ -26,7 +27,8 @@ pub struct RenderArgs {
     /// Screen pixels per map pixel in the map pictures.
     #[arg(long, default_value_t = 4)]
     pub scale: usize,
-    /// The policy that picks the actions: learned, random, random-goal, cross-correlation, height, difference.
+    /// The policy that picks the actions: learned, lookahead (the physics-checked planner,
+    /// default settings), random, random-goal, cross-correlation, height, difference.
     #[arg(long, default_value = "random")]
     pub policy: String,
 }
@@ -42,6 +44,12 @@ pub fn rock_set(name: &str) -> Result<RockSet, String> {
 }
 
 /// Runs the episode, prints its table and writes its pictures.
+/// What picks the placements: a policy on the maps, or the planner on the scene.
+enum Chooser {
+    Policy(Box<dyn drystack::policy::Policy>),
+    Planner(Lookahead),
+}
+
 pub fn run(args: &RenderArgs) -> Result<(), String> {
     episode(args).map(|_| ())
 }
@@ -54,8 +62,17 @@ pub fn episode(args: &RenderArgs) -> Result<(f64, f64, usize), String> {
     if args.scale == 0 || args.scale > 16 {
         return Err("--scale must be between 1 and 16".into());
     }
-    let mut policy =
-        drystack::policy::learned::by_name(&args.policy, args.seed).map_err(|e| e.to_string())?;
+    // The planner needs the scene, not only the maps: it is not a Policy.
+    let mut chooser = if args.policy == "lookahead" {
+        Chooser::Planner(
+            Lookahead::new(LookaheadConfig::default(), args.seed).map_err(|e| e.to_string())?,
+        )
+    } else {
+        Chooser::Policy(
+            drystack::policy::learned::by_name(&args.policy, args.seed)
+                .map_err(|e| e.to_string())?,
+        )
+    };
     let config = EnvConfig {
         rocks: rock_set(&args.rocks)?,
         ..EnvConfig::default()
@@ -108,9 +125,15 @@ pub fn episode(args: &RenderArgs) -> Result<(f64, f64, usize), String> {
             format!("{t:02}_object.png"),
             &mut written,
         )?;
-        let action = policy.act(&obs).map_err(|e| e.to_string())?;
+        let (action, yaw) = match &mut chooser {
+            Chooser::Policy(p) => (p.act(&obs).map_err(|e| e.to_string())?, 0.0),
+            Chooser::Planner(l) => {
+                let plan = l.plan(&env).map_err(|e| e.to_string())?;
+                (plan.action, plan.yaw)
+            }
+        };
         let (i, j) = action.pixel().unwrap_or((0, 0));
-        let step = env.step(action).map_err(|e| e.to_string())?;
+        let step = env.step_with_yaw(action, yaw).map_err(|e| e.to_string())?;
         let info = &step.info;
         let rest = info
             .placed_pose
