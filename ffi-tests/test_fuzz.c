@@ -171,7 +171,7 @@ int main(void) {
         uint32_t action = 0;
         int32_t has = 0;
         drystack_pose pose;
-        switch (pick(20)) {
+        switch (pick(22)) {
             case 0:
                 arm(&action, sizeof action);
                 arm(&has, sizeof has);
@@ -360,6 +360,22 @@ int main(void) {
                                                    pick(8) ? &m[4] : NULL);
                 if (st != DRYSTACK_OK) CHECK(armed(m, sizeof m));
                 else CHECK(m[0] > 0.0 && isfinite(m[1]));
+                break;
+            }
+            case 20: {
+                drystack_env_config c;
+                arm(&c, sizeof c);
+                st = drystack_env_config_default(pick(4) ? &c : NULL);
+                if (st == DRYSTACK_OK) CHECK(c.episode_length == 30);
+                break;
+            }
+            case 21: {
+                /* Any code has a static description; unknown ones say so. */
+                int32_t code = pick(2) ? (int32_t)next() : -(int32_t)pick(120);
+                const char* text = drystack_status_str(code);
+                CHECK(text != NULL && text[0] != '\0');
+                CHECK(drystack_retain_freed_memory() == 0 || drystack_retain_freed_memory() == 1);
+                st = DRYSTACK_OK;
                 break;
             }
             case 18:
