@@ -265,8 +265,16 @@ int main(void) {
             }
             case 8: {
                 drystack_rock* r = NULL;
-                st = pick(2) ? drystack_rock_generate(any_double(), pick(9), any_double(), next(), pick(8) ? &r : NULL)
-                             : drystack_rock_standard(pick(3) ? pick(5500) : 5500 + pick(99), pick(8) ? &r : NULL);
+                if (pick(3) == 0) {
+                    size_t nv = pick(12), nt = pick(14);
+                    for (size_t k = 0; k < 3 * nv; ++k) dbuf[k] = pick(10) == 0 ? any_double() : (pick(100) - 50) / 1000.0;
+                    for (size_t k = 0; k < 3 * nt; ++k) ubuf[k] = pick(14);
+                    st = drystack_rock_from_mesh(pick(10) ? dbuf : NULL, nv, pick(10) ? ubuf : NULL, nt, any_double(),
+                                                 any_double(), pick(8) ? &r : NULL);
+                } else {
+                    st = pick(2) ? drystack_rock_generate(any_double(), pick(9), any_double(), next(), pick(8) ? &r : NULL)
+                                 : drystack_rock_standard(pick(3) ? pick(5500) : 5500 + pick(99), pick(8) ? &r : NULL);
+                }
                 CHECK((st == DRYSTACK_OK) == (r != NULL));
                 drystack_rock_free(r);
                 break;

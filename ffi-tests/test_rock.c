@@ -115,7 +115,54 @@ static void test_errors_and_standard(void) {
     drystack_rock_free(NULL); /* accepted */
 }
 
+/* A caller's mesh (a scan): an 8 x 5 x 3 cm box at 2 500 kg/m^3 weighs
+ * 0.3 kg with its centre of mass at the box's centre; a mesh that is open,
+ * inside out or not finite, or a bad density, is refused. */
+static void test_from_mesh(void) {
+    const double v[8 * 3] = {
+        0.00, 0.00, 0.00, 0.08, 0.00, 0.00, 0.00, 0.05, 0.00, 0.08, 0.05, 0.00,
+        0.00, 0.00, 0.03, 0.08, 0.00, 0.03, 0.00, 0.05, 0.03, 0.08, 0.05, 0.03,
+    };
+    uint32_t t[12 * 3] = {
+        0, 2, 3, 0, 3, 1, 4, 5, 7, 4, 7, 6, 0, 1, 5, 0, 5, 4,
+        2, 6, 7, 2, 7, 3, 0, 4, 6, 0, 6, 2, 1, 3, 7, 1, 7, 5,
+    };
+    drystack_rock* r = NULL;
+    CHECK_STATUS(drystack_rock_from_mesh(v, 8, t, 12, 2500.0, 0.6, &r), DRYSTACK_OK);
+    double mass = 0, com[3] = {0, 0, 0}, inertia[9];
+    CHECK_STATUS(drystack_rock_mass_properties(r, &mass, com, inertia), DRYSTACK_OK);
+    CHECK(fabs(mass - 0.3) < 1e-9);
+    CHECK(fabs(com[0] - 0.04) < 1e-12 && fabs(com[1] - 0.025) < 1e-12 && fabs(com[2] - 0.015) < 1e-12);
+    /* I_zz of a box: m (a^2 + b^2) / 12. */
+    CHECK(fabs(inertia[8] - 0.3 * (0.08 * 0.08 + 0.05 * 0.05) / 12.0) < 1e-12);
+    size_t nv = 0, nt = 0;
+    CHECK_STATUS(drystack_rock_counts(r, &nv, &nt), DRYSTACK_OK);
+    CHECK(nv == 8 && nt == 12);
+    drystack_rock_free(r);
+
+    drystack_rock* bad = NULL;
+    CHECK_STATUS(drystack_rock_from_mesh(v, 8, t, 11, 2500.0, 0.6, &bad), DRYSTACK_ERR_INVALID_ARGUMENT);
+    CHECK(strstr(drystack_last_error(), "not closed") != NULL);
+    CHECK_STATUS(drystack_rock_from_mesh(v, 8, t, 12, -1.0, 0.6, &bad), DRYSTACK_ERR_INVALID_ARGUMENT);
+    CHECK(strstr(drystack_last_error(), "density") != NULL);
+    CHECK_STATUS(drystack_rock_from_mesh(v, 8, t, 12, 2500.0, NAN, &bad), DRYSTACK_ERR_INVALID_ARGUMENT);
+    CHECK_STATUS(drystack_rock_from_mesh(NULL, 8, t, 12, 2500.0, 0.6, &bad), DRYSTACK_ERR_NULL_POINTER);
+    CHECK_STATUS(drystack_rock_from_mesh(v, 8, t, 12, 2500.0, 0.6, NULL), DRYSTACK_ERR_NULL_POINTER);
+    /* Inside out: every triangle reversed. */
+    for (int k = 0; k < 12; ++k) {
+        uint32_t x = t[3 * k + 1];
+        t[3 * k + 1] = t[3 * k + 2];
+        t[3 * k + 2] = x;
+    }
+    CHECK_STATUS(drystack_rock_from_mesh(v, 8, t, 12, 2500.0, 0.6, &bad), DRYSTACK_ERR_INVALID_ARGUMENT);
+    CHECK(strstr(drystack_last_error(), "no volume") != NULL);
+    t[0] = 99;
+    CHECK_STATUS(drystack_rock_from_mesh(v, 8, t, 12, 2500.0, 0.6, &bad), DRYSTACK_ERR_INVALID_ARGUMENT);
+    CHECK(bad == NULL);
+}
+
 int main(void) {
+    test_from_mesh();
     test_generate_and_read();
     test_errors_and_standard();
     return finish("test_rock");

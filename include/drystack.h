@@ -498,6 +498,27 @@ drystack_status drystack_rock_generate(double irregularity,
                                        uint64_t seed,
                                        struct drystack_rock **out);
 
+// A rock from the caller's mesh, e.g. a scan of the rock in the gripper:
+// `vertices` holds x y z per vertex (m, `3 * n_vertices` doubles),
+// `triangles` three vertex indices per triangle (`3 * n_triangles`,
+// counter-clockwise seen from outside; the mesh must be closed). Its mass,
+// centre of mass and inertia follow from the mesh at uniform `density`
+// (kg/m³; the standard rocks draw theirs from 2 200 to 2 600); `friction`
+// is its lateral friction coefficient (the standard rocks: 0.6, multiplied
+// with the other body's).
+// A mesh that is not finite, not closed or encloses no volume is
+// `DRYSTACK_ERR_INVALID_ARGUMENT`. Free it with `drystack_rock_free`.
+//
+// # Safety
+// `vertices` and `triangles` must hold the counts given; `out` writable.
+drystack_status drystack_rock_from_mesh(const double *vertices,
+                                        size_t n_vertices,
+                                        const uint32_t *triangles,
+                                        size_t n_triangles,
+                                        double density,
+                                        double friction,
+                                        struct drystack_rock **out);
+
 // Rock `index` (0 ≤ index < 5500) of the standard set: 500 rocks for each
 // irregularity 0.50, 0.55, …, 1.00, in that order. The last 50 of each
 // group are the held-out evaluation rocks. Free it with `drystack_rock_free`.

@@ -41,8 +41,8 @@ pub use policy::{
     drystack_policy_load, drystack_policy_new,
 };
 pub use rock::{
-    drystack_rock, drystack_rock_counts, drystack_rock_free, drystack_rock_generate,
-    drystack_rock_mass_properties, drystack_rock_mesh, drystack_rock_standard,
-    drystack_rock_write_obj, drystack_rock_write_urdf,
+    drystack_rock, drystack_rock_counts, drystack_rock_free, drystack_rock_from_mesh,
+    drystack_rock_generate, drystack_rock_mass_properties, drystack_rock_mesh,
+    drystack_rock_standard, drystack_rock_write_obj, drystack_rock_write_urdf,
 };
 pub use sensors::{drystack_elevation_map, drystack_empty_cells, drystack_object_map};

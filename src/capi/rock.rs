@@ -91,6 +91,58 @@ pub unsafe extern "C" fn drystack_rock_generate(
     })
 }
 
+/// A rock from the caller's mesh, e.g. a scan of the rock in the gripper:
+/// `vertices` holds x y z per vertex (m, `3 * n_vertices` doubles),
+/// `triangles` three vertex indices per triangle (`3 * n_triangles`,
+/// counter-clockwise seen from outside; the mesh must be closed). Its mass,
+/// centre of mass and inertia follow from the mesh at uniform `density`
+/// (kg/m³; the standard rocks draw theirs from 2 200 to 2 600); `friction`
+/// is its lateral friction coefficient (the standard rocks: 0.6, multiplied
+/// with the other body's).
+/// A mesh that is not finite, not closed or encloses no volume is
+/// `DRYSTACK_ERR_INVALID_ARGUMENT`. Free it with `drystack_rock_free`.
+///
+/// # Safety
+/// `vertices` and `triangles` must hold the counts given; `out` writable.
+#[no_mangle]
+pub unsafe extern "C" fn drystack_rock_from_mesh(
+    vertices: *const f64,
+    n_vertices: usize,
+    triangles: *const u32,
+    n_triangles: usize,
+    density: f64,
+    friction: f64,
+    out: *mut *mut drystack_rock,
+) -> drystack_status {
+    guard(|| {
+        if out.is_null() {
+            return Err(Failure::null("out"));
+        }
+        if vertices.is_null() || triangles.is_null() {
+            return Err(Failure::null("vertices/triangles"));
+        }
+        let (n_v3, n_t3) = match (n_vertices.checked_mul(3), n_triangles.checked_mul(3)) {
+            (Some(a), Some(b)) => (a, b),
+            _ => return Err(invalid("the vertex or triangle count overflows")),
+        };
+        // SAFETY: non-NULL and holding the counts given, by contract.
+        let (v, t) = unsafe {
+            (
+                super::physics::slice_arg(vertices, n_v3, "vertices")?,
+                super::physics::slice_arg(triangles, n_t3, "triangles")?,
+            )
+        };
+        let mesh = crate::rock::TriMesh {
+            vertices: v.chunks_exact(3).map(|p| [p[0], p[1], p[2]]).collect(),
+            triangles: t.chunks_exact(3).map(|p| [p[0], p[1], p[2]]).collect(),
+        };
+        let rock = Rock::from_mesh("caller_mesh", mesh, density, friction)
+            .map_err(|e| invalid(e.to_string()))?;
+        // SAFETY: `out` is non-NULL and writable by contract.
+        unsafe { hand_out(out, rock) }
+    })
+}
+
 /// Rock `index` (0 ≤ index < 5500) of the standard set: 500 rocks for each
 /// irregularity 0.50, 0.55, …, 1.00, in that order. The last 50 of each
 /// group are the held-out evaluation rocks. Free it with `drystack_rock_free`.

@@ -178,13 +178,35 @@ impl TrainConfig {
     ///   updates in two runs (at learning rates 2.5e-4 and 1e-4, with the
     ///   guard restoring it three times); scaled, the spread starts at 0.58.
     ///
-    /// Measured (seed 1, 20 evaluation episodes, where random-goal scores
-    /// IoU_30 0.230 / AD_30 0.514 and cross-correlation 0.281 / 0.784):
-    /// without the scaling (learning rate 1e-4; 1 000 updates in 15 min):
-    /// 0.215 / 0.712 at 500 updates, then the dead block, and 0.217 / 0.460
-    /// at 1 000; with it (1 000 updates in 13 min): 0.255 / 0.652 and
-    /// 0.256 / 0.612. The other levers are not yet measured one by one at
-    /// equal wall time.
+    /// Each lever measured against the preset without it at equal wall time
+    /// (`drystack bench levers --minutes 10`: 10 minutes of training from
+    /// seed 1 on this 2-core machine, then 100 greedy episodes on the
+    /// held-out rocks, seed 1; standard error about 0.003 IoU_30 and 0.006
+    /// AD_30; random-goal 0.228 / 0.502, cross-correlation 0.267 / 0.766):
+    ///
+    /// | variant | updates | IoU_30 | AD_30 |
+    /// |---|---:|---:|---:|
+    /// | this preset | 736¹ | 0.257 | 0.652 |
+    /// | the thesis's pixel (128² maps) | 216 | 0.207 | 0.585 |
+    /// | the thesis's 16 filters, 256 dueling units | 360 | 0.091 | 0.551 |
+    /// | no demonstrations (nor margin loss, pre-training) | 776¹ | 0.256 | 0.531 |
+    /// | 1-step returns | 632¹ | 0.259 | 0.660 |
+    /// | inputs and correlation unscaled | 696 | 0.214 | 0.491 |
+    /// | the thesis's ε schedule (1 → 0.1 over 400 000) | 744 | 0.255 | 0.639 |
+    /// | (not kept) margin spares 2 px around the expert's | 688¹ | 0.252 | 0.620 |
+    ///
+    /// ¹ niced compiles shared the machine during these four runs (the others
+    /// had it to themselves), so they made fewer updates. The resolution,
+    /// the filters, the scaling and the demonstrations each pay for
+    /// themselves within 10 minutes; the shorter ε schedule gains 0.013
+    /// AD_30 (about 1.6 standard errors of the difference); 3-step returns
+    /// do not show a gain there (kept: the long run used them), nor does
+    /// sparing the expert's
+    /// neighbourhood in the margin (not adopted). The memory's size is not
+    /// measured this way: a 10-minute run stores fewer than 4 000 states, so
+    /// a 50 000- and a 400 000-state memory would hold the same; its gain is
+    /// memory (221 MB; the paper preset's 400 000 states of 128² maps take
+    /// 6 991 MB).
     pub fn cpu() -> TrainConfig {
         let gamma = 1.0 - 1.0 / 30.0;
         TrainConfig {

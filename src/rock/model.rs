@@ -63,6 +63,9 @@ pub enum RockError {
         /// The set's size.
         len: usize,
     },
+    /// A caller's mesh or material is not usable as a rock.
+    #[error("{0}")]
+    Invalid(String),
     /// A mesh is not usable as a rock.
     #[error("{path}: {message}")]
     Mesh {
@@ -86,6 +89,71 @@ impl Rock {
             inertia: mp.inertia,
             friction: ROCK_FRICTION,
             params: Some(*params),
+        })
+    }
+
+    /// A rock from a caller's mesh (vertices in m, e.g. a scan of the rock in
+    /// a gripper; a closed triangle mesh, its triangles counter-clockwise
+    /// seen from outside), of uniform `density` (kg/m³) and lateral
+    /// `friction`: its mass, centre of mass and inertia are computed from the
+    /// mesh. The physics uses the mesh's convex hull, as for every rock.
+    pub fn from_mesh(
+        name: impl Into<String>,
+        mesh: TriMesh,
+        density: f64,
+        friction: f64,
+    ) -> Result<Rock, RockError> {
+        let bad = |m: String| Err(RockError::Invalid(m));
+        if !(density.is_finite() && density > 0.0) {
+            return bad(format!("the density must be positive, got {density} kg/m³"));
+        }
+        if !(friction.is_finite() && friction >= 0.0) {
+            return bad(format!(
+                "the friction must be finite and ≥ 0, got {friction}"
+            ));
+        }
+        if mesh.vertices.len() < 4 || mesh.triangles.len() < 4 {
+            return bad(format!(
+                "a rock needs at least 4 vertices and 4 triangles, got {} and {}",
+                mesh.vertices.len(),
+                mesh.triangles.len()
+            ));
+        }
+        if let Some(v) = mesh
+            .vertices
+            .iter()
+            .find(|v| v.iter().any(|c| !c.is_finite()))
+        {
+            return bad(format!("a vertex is not finite: {v:?}"));
+        }
+        if let Some(t) = mesh
+            .triangles
+            .iter()
+            .find(|t| t.iter().any(|&k| k as usize >= mesh.vertices.len()))
+        {
+            return bad(format!(
+                "triangle {t:?} names a vertex beyond the {} given",
+                mesh.vertices.len()
+            ));
+        }
+        if !mesh.is_closed() {
+            return bad("the mesh is not closed (every edge must join exactly two faces)".into());
+        }
+        let mp = mass_properties(&mesh, density);
+        if !(mp.mass.is_finite() && mp.mass > 0.0) {
+            return bad(format!(
+                "the mesh encloses no volume (mass {} kg): are its triangles counter-clockwise from outside?",
+                mp.mass
+            ));
+        }
+        Ok(Rock {
+            name: name.into(),
+            mesh,
+            mass: mp.mass,
+            com: mp.com,
+            inertia: mp.inertia,
+            friction,
+            params: None,
         })
     }
 
