@@ -382,10 +382,6 @@ fn result_of(s: &Step) -> drystack_step_result {
     }
 }
 
-fn step_one(e: &mut drystack_env, action: u32) -> Result<drystack_step_result, Failure> {
-    step_turned(e, action, 0.0)
-}
-
 fn step_turned(
     e: &mut drystack_env,
     action: u32,
@@ -414,17 +410,8 @@ pub unsafe extern "C" fn drystack_env_step(
     action: u32,
     out: *mut drystack_step_result,
 ) -> drystack_status {
-    guard(|| {
-        // SAFETY: by contract.
-        let e = unsafe { env_mut(env)? };
-        if out.is_null() {
-            return Err(Failure::null("out"));
-        }
-        let r = step_one(e, action)?;
-        // SAFETY: non-NULL and writable by contract.
-        unsafe { out.write(r) };
-        Ok(())
-    })
+    // SAFETY: the same contract; yaw 0 is the thesis's step.
+    unsafe { drystack_env_step_yaw(env, action, 0.0, out) }
 }
 
 /// `drystack_env_step` with the rock turned by `yaw` (rad, counter-clockwise

@@ -418,13 +418,7 @@ pub fn train(
     }
     config.validate()?;
     let factor = config.factor()?;
-    crate::rock::write_atomic(
-        &dir.join("config.json"),
-        serde_json::to_string_pretty(&config)
-            .map_err(|e| e.to_string())?
-            .as_bytes(),
-    )
-    .map_err(|e| e.message)?;
+    super::write_json(&dir.join("config.json"), &config)?;
     let model = QModel::new(&config.net, opts.seed, &device).map_err(|e| e.to_string())?;
     let mut learner =
         DqnLearner::new(model, config.dqn.clone(), &device).map_err(|e| e.to_string())?;
@@ -567,13 +561,7 @@ pub fn train(
                     &|s| Box::new(Baseline::new(kind, s)),
                 )?);
             }
-            crate::rock::write_atomic(
-                &baselines_path,
-                serde_json::to_string_pretty(&out)
-                    .map_err(|e| e.to_string())?
-                    .as_bytes(),
-            )
-            .map_err(|e| e.message)?;
+            super::write_json(&baselines_path, &out)?;
             out
         }
     };

@@ -151,7 +151,8 @@ fn lookahead_episodes(
     Ok((out, first))
 }
 
-fn quantile(v: &[f64], q: f64) -> f64 {
+/// The `q` quantile of `v` (nearest rank; NaN when empty).
+pub(crate) fn quantile(v: &[f64], q: f64) -> f64 {
     let mut v = v.to_vec();
     v.sort_by(f64::total_cmp);
     v.get(((v.len().max(1) - 1) as f64 * q).round() as usize)

@@ -52,11 +52,6 @@ fn episode(seed: u64, rocks: usize) -> Result<Vec<Miss>, String> {
     }
 }
 
-fn quantile(v: &mut [f64], q: f64) -> f64 {
-    v.sort_by(f64::total_cmp);
-    v[((v.len() - 1) as f64 * q).round() as usize]
-}
-
 /// Runs `episodes` episodes of `rocks` rocks (seeds from `seed`) on the
 /// held-out rocks and prints the prediction errors' median, 95th percentile
 /// and maximum.
@@ -83,7 +78,7 @@ pub fn run(episodes: usize, rocks: usize, seed: u64) -> Result<(), String> {
         "95 %",
         "max"
     );
-    for (name, scale, mut v) in [
+    for (name, scale, v) in [
         (
             "placed rock's rest position, mm",
             1e3,
@@ -93,11 +88,8 @@ pub fn run(episodes: usize, rocks: usize, seed: u64) -> Result<(), String> {
         ("|AD_t difference|", 1.0, column(&|m| m.ad)),
         ("making the fork, ms", 1e3, column(&|m| m.fork_s)),
     ] {
-        let (a, b, c) = (
-            quantile(&mut v, 0.5),
-            quantile(&mut v, 0.95),
-            quantile(&mut v, 1.0),
-        );
+        let q = |p| super::evaluate::quantile(&v, p);
+        let (a, b, c) = (q(0.5), q(0.95), q(1.0));
         println!(
             "{name:<34} {:>10.4} {:>10.4} {:>10.4}",
             a * scale,

@@ -88,13 +88,7 @@ pub fn run(o: &LeverOptions) -> Result<(), String> {
         config.updates = 1_000_000;
         config.eval_episodes = 1;
         let cfg_path = dir.join("settings.json");
-        drystack::rock::write_atomic(
-            &cfg_path,
-            serde_json::to_string_pretty(&config)
-                .map_err(|e| e.to_string())?
-                .as_bytes(),
-        )
-        .map_err(|e| e.message)?;
+        drystack::learn::write_json(&cfg_path, &config)?;
         eprintln!("{name} ({differs}): training for {} min", o.minutes);
         let log = std::fs::File::create(dir.join("train.log"))
             .map_err(|e| format!("{}: {e}", dir.display()))?;
@@ -135,13 +129,7 @@ pub fn run(o: &LeverOptions) -> Result<(), String> {
             updates,
             eval,
         };
-        drystack::rock::write_atomic(
-            &result_path,
-            serde_json::to_string_pretty(&r)
-                .map_err(|e| e.to_string())?
-                .as_bytes(),
-        )
-        .map_err(|e| e.message)?;
+        drystack::learn::write_json(&result_path, &r)?;
         results.push(r);
     }
     report(o, &baselines, &results)
@@ -169,13 +157,7 @@ fn baselines(
             Box::new(Baseline::new(kind, s))
         })?);
     }
-    drystack::rock::write_atomic(
-        &path,
-        serde_json::to_string_pretty(&b)
-            .map_err(|e| e.to_string())?
-            .as_bytes(),
-    )
-    .map_err(|e| e.message)?;
+    drystack::learn::write_json(&path, &b)?;
     Ok(b)
 }
 
