@@ -114,6 +114,17 @@ int main(void) {
     drystack_env* const bad_envs[3] = {stale_env, (drystack_env*)rock, (drystack_env*)policies[0]};
     drystack_rock* const bad_rocks[3] = {stale_rock, (drystack_rock*)env, (drystack_rock*)policies[1]};
     drystack_policy* const bad_policies[3] = {stale_policy, (drystack_policy*)env, (drystack_policy*)rock};
+    /* A scene with a goal and one rock, and bad scene handles. */
+    drystack_scene* scene = NULL;
+    CHECK_STATUS(drystack_scene_new(NULL, &scene), DRYSTACK_OK);
+    CHECK_STATUS(drystack_scene_set_goal(scene, 0.1, 0.1, 0.3, 0.3), DRYSTACK_OK);
+    const drystack_pose rest = {{0.2, 0.2, 0.03}, {0.0, 0.0, 0.0, 1.0}};
+    CHECK_STATUS(drystack_scene_add_rock(scene, rock, &rest), DRYSTACK_OK);
+    drystack_scene* stale_scene = NULL;
+    CHECK_STATUS(drystack_scene_new(NULL, &stale_scene), DRYSTACK_OK);
+    drystack_scene_free(stale_scene);
+    drystack_scene* const bad_scenes[3] = {stale_scene, (drystack_scene*)rock, (drystack_scene*)env};
+    uint32_t scene_rocks = 1;
 
     /* Folders: one good rock, one malformed, and files to write into. */
     char tmp[] = "/tmp/drystack-fuzz-XXXXXX";
@@ -171,7 +182,8 @@ int main(void) {
         uint32_t action = 0;
         int32_t has = 0;
         drystack_pose pose;
-        switch (pick(22)) {
+        drystack_scene* s_any = pick(10) == 0 ? NULL : pick(6) == 0 ? bad_scenes[pick(3)] : scene;
+        switch (pick(24)) {
             case 0:
                 arm(&action, sizeof action);
                 arm(&has, sizeof has);
@@ -386,6 +398,75 @@ int main(void) {
                 st = DRYSTACK_OK;
                 break;
             }
+            case 22: {
+                /* Goals, rocks and counts; a refused call adds nothing. */
+                int stale_scene_arg = s_any != NULL && s_any != scene;
+                drystack_pose p = rest;
+                if (pick(3) == 0) p.position[pick(3)] = any_double();
+                if (pick(3) == 0) p.orientation_xyzw[pick(4)] = any_double();
+                uint32_t count = 0;
+                arm(&count, sizeof count);
+                int grow = scene_rocks < 3; /* plans stay cheap */
+                switch (pick(4)) {
+                    case 0:
+                        stale_call = stale_scene_arg;
+                        st = drystack_scene_set_goal(s_any, any_double(), pick(2) ? 0.1 : any_double(),
+                                                     pick(2) ? 0.3 : any_double(), any_double());
+                        break;
+                    case 1:
+                        stale_call = stale_scene_arg || (grow && r_any != NULL && r_any != rock);
+                        st = grow ? drystack_scene_add_rock(s_any, r_any, pick(8) ? &p : NULL)
+                                  : drystack_scene_rock_count(s_any, pick(8) ? &count : NULL);
+                        if (st == DRYSTACK_OK && grow) ++scene_rocks;
+                        break;
+                    case 2:
+                        stale_call = stale_scene_arg;
+                        st = drystack_scene_rock_count(s_any, pick(8) ? &count : NULL);
+                        if (st == DRYSTACK_OK) CHECK(count == scene_rocks);
+                        else CHECK(armed(&count, sizeof count));
+                        break;
+                    default: {
+                        drystack_scene* t = NULL;
+                        drystack_env_config c = cfg;
+                        c.time_step = pick(3) ? 0.01 : any_double();
+                        c.solver_iterations = (int32_t)pick(60) - 5;
+                        st = drystack_scene_new(pick(8) ? &c : NULL, pick(10) ? &t : NULL);
+                        CHECK((st == DRYSTACK_OK) == (t != NULL));
+                        drystack_scene_free(t);
+                        break;
+                    }
+                }
+                if (st != DRYSTACK_OK && s_any == scene) {
+                    uint32_t now_count = 0;
+                    CHECK_STATUS(drystack_scene_rock_count(scene, &now_count), DRYSTACK_OK);
+                    CHECK(now_count == scene_rocks);
+                }
+                break;
+            }
+            case 23: {
+                /* Plans: cheap settings (at most 2 proposals, no look-ahead) so
+                 * that the accepted ones cost a few placements. */
+                drystack_planner_config pc;
+                if (pick(20) == 0) CHECK_STATUS(drystack_planner_config_default(NULL), DRYSTACK_ERR_NULL_POINTER);
+                CHECK_STATUS(drystack_planner_config_default(&pc), DRYSTACK_OK);
+                pc.candidates = pick(3);
+                pc.yaws = pick(3);
+                pc.depth = pick(4) == 0;
+                pc.choose_rock = (int32_t)pick(2);
+                if (pick(6) == 0) pc.iou_weight = any_double();
+                const drystack_rock* list[2];
+                size_t nr = pick(3);
+                for (size_t k = 0; k < nr; ++k) list[k] = pick(6) == 0 ? r_any : rock;
+                for (size_t k = 0; k < nr; ++k)
+                    if (list[k] != NULL && list[k] != rock) stale_call = 1;
+                if (s_any != NULL && s_any != scene) stale_call = 1;
+                drystack_placement out;
+                arm(&out, sizeof out);
+                st = drystack_scene_plan(s_any, pick(10) ? list : NULL, nr, pick(6) ? &pc : NULL, pick(10) ? &out : NULL);
+                if (st != DRYSTACK_OK) CHECK(armed(&out, sizeof out));
+                else CHECK(out.rock < nr && out.action < 97 * 97 && isfinite(out.pose.position[2]));
+                break;
+            }
             case 18:
             case 19: {
                 const char* path = pick(10) ? paths[pick(6)] : NULL;
@@ -413,6 +494,8 @@ int main(void) {
     printf("fuzz: %d calls, %d refused (%d stale or foreign handles)\n", calls, errors, stale_refused);
     CHECK(calls > iterations * 5 / 6 && errors > calls / 2 && stale_refused > iterations / 200);
     for (int k = 0; k < 3; ++k) drystack_policy_free(policies[k]);
+    drystack_scene_free(scene);
+    drystack_scene_free(scene); /* a double free does nothing */
     drystack_rock_free(rock);
     drystack_env_free(env);
     drystack_env_free(env2);

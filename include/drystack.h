@@ -147,6 +147,11 @@ typedef struct drystack_policy drystack_policy;
 // free it with `drystack_rock_free`.
 typedef struct drystack_rock drystack_rock;
 
+// An opaque scene: settings, a goal and the rocks built so far. Made by
+// `drystack_scene_new`, freed by `drystack_scene_free`. Use each from one
+// thread at a time.
+typedef struct drystack_scene drystack_scene;
+
 // Environment settings; `drystack_env_config_default` fills in the
 // thesis's evaluation setting.
 typedef struct drystack_env_config {
@@ -222,6 +227,53 @@ typedef struct drystack_drop_result {
   // Contact points of the rock at rest.
   uint32_t final_contacts;
 } drystack_drop_result;
+
+// The planner's settings for `drystack_scene_plan`;
+// `drystack_planner_config_default` fills in the library's defaults.
+typedef struct drystack_planner_config {
+  // Proposals per yaw, k ≥ 1: the cross-correlation baseline's k best
+  // local minima inside the goal.
+  uint32_t candidates;
+  // Yaws per proposal position, n ≥ 1, evenly spaced over a full turn.
+  uint32_t yaws;
+  // Rocks each simulation places after the proposal (the caller's next
+  // rocks first, then stand-ins drawn from the scene's rocks).
+  uint32_t depth;
+  // Nonzero: the planner may choose which of the given rocks to place.
+  int32_t choose_rock;
+  // Weight of IoU_t in the score of a simulated outcome.
+  double iou_weight;
+  // Weight of DIoU_t.
+  double diou_weight;
+  // Weight of AD_t.
+  double ad_weight;
+  // Seed of the stand-in rocks.
+  uint64_t seed;
+} drystack_planner_config;
+
+// The answer of `drystack_scene_plan`.
+typedef struct drystack_placement {
+  // Which of the given rocks to place (0 unless `choose_rock`).
+  uint32_t rock;
+  // The placing pose of its centre of mass: where to release it (m) and
+  // its orientation, the rock's mesh frame turned by `yaw` about the
+  // vertical through its centre of mass.
+  struct drystack_pose pose;
+  // The yaw, rad, counter-clockwise seen from above.
+  double yaw;
+  // The placement as the thesis's flat action, i·97 + j (pixels).
+  uint32_t action;
+  // Where the simulation of this placement alone lets the rock rest.
+  struct drystack_pose predicted_rest;
+  // IoU_t of the scene after that simulation.
+  double predicted_iou;
+  // AD_t after that simulation (1: nothing moved).
+  double predicted_ad;
+  // The winning proposal's score (with its look-ahead).
+  double score;
+  // Proposals simulated.
+  uint32_t proposals;
+} drystack_placement;
 
 #ifdef __cplusplus
 extern "C" {
@@ -582,6 +634,84 @@ drystack_status drystack_rock_write_obj(const struct drystack_rock *rock, const 
 drystack_status drystack_rock_write_urdf(const struct drystack_rock *rock,
                                          const char *path,
                                          const char *mesh_filename);
+
+// Writes the planner's default settings (those of `drystack evaluate
+// --policy lookahead`) into `*out`.
+//
+// # Safety
+// `out` must be NULL or point at a writable `drystack_planner_config`.
+drystack_status drystack_planner_config_default(struct drystack_planner_config *out);
+
+// Creates an empty scene with the physics and placing settings of
+// `config` (NULL: the thesis's; its episode, goal, reward and rocks
+// fields are not used). The scene's frame is the environment's: the
+// ground is z = 0 and the map covers 0 ≤ x, y < 0.5 m. Set a goal with
+// `drystack_scene_set_goal` before planning; free with `drystack_scene_free`.
+//
+// # Safety
+// `config` must be NULL or readable; `out` writable storage for one pointer.
+drystack_status drystack_scene_new(const struct drystack_env_config *config,
+                                   struct drystack_scene **out);
+
+// Sets the goal: the rectangle x_min ≤ x < x_max, y_min ≤ y < y_max (m)
+// of the map, filled up to 0.25 m, rounded to whole pixels of 1/256 m.
+// A rectangle off the map (0 to 0.5 m), NaN or narrower than one pixel is
+// `DRYSTACK_ERR_INVALID_ARGUMENT`, and the goal stays as it was.
+//
+// # Safety
+// `scene` must be a live scene.
+drystack_status drystack_scene_set_goal(struct drystack_scene *scene,
+                                        double x_min,
+                                        double y_min,
+                                        double x_max,
+                                        double y_max);
+
+// Adds a rock the controller has built into the structure (copied: the
+// handle stays the caller's), resting with its centre of mass at `pose`
+// (as `drystack_rock_mass_properties` gives the centre of mass in the
+// mesh frame). A pose that is not finite or whose quaternion is not of
+// unit length (to 1e-6) is `DRYSTACK_ERR_INVALID_ARGUMENT` and the scene
+// stays as it was.
+//
+// # Safety
+// `scene` a live scene; `rock` a live rock; `pose` NULL or readable.
+drystack_status drystack_scene_add_rock(struct drystack_scene *scene,
+                                        const struct drystack_rock *rock,
+                                        const struct drystack_pose *pose);
+
+// The number of rocks in the scene.
+//
+// # Safety
+// `scene` a live scene; `out` writable.
+drystack_status drystack_scene_rock_count(struct drystack_scene *scene, uint32_t *out);
+
+// Plans where to place `rocks[0]`, the rock in the gripper: `rocks[1..n]`
+// are the next rocks the controller will place, if it knows them (its
+// scanned pile), and with `config->choose_rock` the planner may pick any
+// of the n instead. The planner proposes cross-correlation's best
+// placements at `config->yaws` yaws, simulates each on a copy of the scene
+// with `config->depth` further rocks placed after it, and answers with
+// the best (`config` NULL: the defaults). The scene itself does not
+// change: add the rock with its measured resting pose once it is placed.
+// The simulations run on rayon's global pool (all cores, or
+// `RAYON_NUM_THREADS`). A scene without a goal is `DRYSTACK_ERR_STATE`;
+// bad settings `DRYSTACK_ERR_INVALID_ARGUMENT`.
+//
+// # Safety
+// `scene` a live scene; `rocks` `n_rocks` live rock pointers; `config`
+// NULL or readable; `out` writable.
+drystack_status drystack_scene_plan(struct drystack_scene *scene,
+                                    const struct drystack_rock *const *rocks,
+                                    size_t n_rocks,
+                                    const struct drystack_planner_config *config,
+                                    struct drystack_placement *out);
+
+// Frees a scene. NULL, and a pointer that is not a live scene (freed
+// already), are accepted and ignored.
+//
+// # Safety
+// `scene` must be NULL or from `drystack_scene_new`.
+void drystack_scene_free(struct drystack_scene *scene);
 
 // The object map of a rock's mesh, as the environment computes it: the
 // mesh (`vertices`: x y z per vertex, m, in the rock's frame; `triangles`:

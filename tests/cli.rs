@@ -524,3 +524,46 @@ fn the_lookahead_planner_renders_and_checks_its_settings() {
         String::from_utf8_lossy(&out.stderr)
     );
 }
+
+/// `bench planner` measures a small grid, writes its table, JSON and plot,
+/// and on a second run finds every setting measured already.
+#[test]
+fn bench_planner_measures_a_grid_and_resumes() {
+    let dir = std::env::temp_dir().join(format!("drystack-bench-planner-{}", std::process::id()));
+    let d = dir.to_str().unwrap();
+    let args = [
+        "bench",
+        "planner",
+        "--candidates",
+        "1,2",
+        "--yaws",
+        "1,2",
+        "--depth",
+        "0",
+        "--episodes",
+        "1",
+        "--seed",
+        "7",
+        "--out",
+        d,
+    ];
+    let out = drystack(&args);
+    let text = String::from_utf8_lossy(&out.stdout).to_string();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    // k = 1, n = 1 without look-ahead is the baseline; the table has 4 rows.
+    assert_eq!(text.matches(": IoU_30 ").count(), 4, "{text}");
+    for f in ["planner.json", "planner.md", "planner.png"] {
+        assert!(dir.join(f).exists(), "{f} missing");
+    }
+    let again = drystack(&args);
+    let text = String::from_utf8_lossy(&again.stdout).to_string();
+    assert_eq!(text.matches("measured already").count(), 4, "{text}");
+    let bad = drystack(&["bench", "planner", "--yaws", "1,x", "--out", d]);
+    assert!(!bad.status.success());
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("--yaws"));
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -218,6 +218,13 @@ fn c_environment_over_the_callers_own_rocks() {
     assert!(out.contains(", 0 failed"), "{out}");
 }
 
+#[test]
+fn c_controller_plans_in_its_own_scene() {
+    let out = build_and_run("cc", C_FLAGS, "ffi-tests/test_scene.c");
+    assert!(out.contains(", 0 failed"), "{out}");
+    assert!(out.contains("scene: 5 rocks built"), "{out}");
+}
+
 /// `scripts/install.sh` (what `make install` runs) into a temporary prefix;
 /// then the C example and the C++ header test build with nothing but
 /// `pkg-config --cflags --libs drystack`, shared and `--static`, and run.
@@ -390,6 +397,7 @@ fn c_programs_are_memcheck_clean() {
         ("ffi-tests/test_sensors.c", vec![]),
         ("ffi-tests/test_own_rocks.c", vec![]),
         ("ffi-tests/test_fuzz.c", vec![]),
+        ("ffi-tests/test_scene.c", vec!["quick"]),
         ("examples/c/controller.c", vec!["learned", "2"]),
     ];
     let failures: Vec<String> = std::thread::scope(|s| {

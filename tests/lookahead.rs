@@ -2,7 +2,7 @@
 //! the cross-correlation baseline; its plan does not depend on the thread
 //! count; planning leaves the environment as it was; bad settings are errors.
 
-use drystack::env::{Action, EnvConfig, StackEnv};
+use drystack::env::{Action, EnvConfig, EnvError, StackEnv};
 use drystack::policy::lookahead::{Lookahead, LookaheadConfig};
 use drystack::policy::{Baseline, BaselineKind, Policy};
 use drystack::rock::RockSet;
@@ -103,4 +103,70 @@ fn bad_settings_and_finished_episodes_are_errors() {
     let mut e = env(1, 2);
     e.step(Action::Pixel(48, 48)).unwrap();
     assert!(la.plan(&e).is_err());
+}
+
+#[test]
+fn a_scene_rebuilt_from_resting_poses_is_the_episode_it_came_from() {
+    let mut e = env(5, 6);
+    for a in [Action::Pixel(40, 44), Action::Pixel(44, 50)] {
+        e.step(a).unwrap();
+    }
+    let poses = e.poses().unwrap();
+    let mut rebuilt = StackEnv::new(e.config().clone()).unwrap();
+    let (obs, info) = rebuilt
+        .reset_with_scene(e.episode_rocks().to_vec(), e.goal(), &poses)
+        .unwrap();
+    assert_eq!(info.t, 2);
+    assert_eq!(rebuilt.placed(), 2);
+    assert_eq!(obs, e.observation().unwrap());
+    // The rebuilt scene plans the same placement. (Scores differ: the
+    // scene counts its rocks as placed where they rest, the episode where
+    // its controlled descents ended, so the discounts differ.)
+    let la = Lookahead::new(LookaheadConfig::default(), 4).unwrap();
+    let (p, q) = (la.plan(&rebuilt).unwrap(), la.plan(&e).unwrap());
+    assert_eq!((p.action, p.yaw, p.rock), (q.action, q.yaw, q.rock));
+    // Bad scenes are refused and change nothing.
+    let mut bad = poses.clone();
+    bad[1].orientation_xyzw[3] = 0.5;
+    let err = rebuilt.reset_with_scene(e.episode_rocks().to_vec(), e.goal(), &bad);
+    assert!(matches!(err, Err(EnvError::Scene(_))), "{err:?}");
+    let too_many = vec![poses[0]; 6];
+    let err = rebuilt.reset_with_scene(e.episode_rocks().to_vec(), e.goal(), &too_many);
+    assert!(matches!(err, Err(EnvError::Scene(_))), "{err:?}");
+    assert_eq!(rebuilt.observation().unwrap(), obs);
+}
+
+#[test]
+fn choosing_the_rock_reorders_the_queue_and_the_planner_may_pick_any_visible_one() {
+    let mut e = env(4, 9);
+    let queue = e.episode_rocks().to_vec();
+    e.choose_next(2).unwrap();
+    assert_eq!(e.episode_rocks(), [queue[2], queue[1], queue[0], queue[3]]);
+    assert!(matches!(e.choose_next(4), Err(EnvError::Choice { .. })));
+    let choose = |choose_rock| {
+        Lookahead::new(
+            LookaheadConfig {
+                candidates: 2,
+                depth: 1,
+                visible_rocks: 3,
+                choose_rock,
+                ..LookaheadConfig::default()
+            },
+            2,
+        )
+        .unwrap()
+    };
+    let fixed = choose(false).plan(&e).unwrap();
+    let free = choose(true).plan(&e).unwrap();
+    assert_eq!(fixed.rock, 0);
+    assert!(free.rock < 3);
+    assert!(free.proposals > fixed.proposals && free.proposals <= 3 * fixed.proposals);
+    // Rock 0's proposals are among the free planner's: it scores no worse.
+    assert!(free.score >= fixed.score, "{free:?} vs {fixed:?}");
+    // plan_and_step places the chosen rock.
+    let chosen = e.episode_rocks()[free.rock];
+    let (plan, step) = choose(true).plan_and_step(&mut e).unwrap();
+    assert_eq!(plan, free);
+    assert_eq!(e.episode_rocks()[0], chosen);
+    assert_eq!(step.info.t, 1);
 }

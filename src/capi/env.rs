@@ -100,7 +100,7 @@ pub struct drystack_env {
     last: Option<Observation>,
 }
 
-fn fail(e: EnvError) -> Failure {
+pub(crate) fn fail(e: EnvError) -> Failure {
     Failure::new(status_of(&e), e.to_string())
 }
 
@@ -112,7 +112,9 @@ fn status_of(e: &EnvError) -> drystack_status {
         | EnvError::Upcoming { .. }
         | EnvError::NoRocks
         | EnvError::Policy(_)
-        | EnvError::Yaw(_) => drystack_status::DRYSTACK_ERR_INVALID_ARGUMENT,
+        | EnvError::Yaw(_)
+        | EnvError::Scene(_) => drystack_status::DRYSTACK_ERR_INVALID_ARGUMENT,
+        EnvError::Choice { .. } => drystack_status::DRYSTACK_ERR_OUT_OF_RANGE,
         EnvError::Rock(_) | EnvError::Physics(_) => drystack_status::DRYSTACK_ERR_PHYSICS,
         EnvError::InEnv(_, inner) => status_of(inner),
     }
@@ -122,7 +124,7 @@ fn invalid(msg: impl Into<String>) -> Failure {
     Failure::new(drystack_status::DRYSTACK_ERR_INVALID_ARGUMENT, msg)
 }
 
-fn default_config() -> drystack_env_config {
+pub(crate) fn default_config() -> drystack_env_config {
     let d = EnvConfig::default();
     drystack_env_config {
         episode_length: d.episode_length as u32,
@@ -136,7 +138,7 @@ fn default_config() -> drystack_env_config {
     }
 }
 
-fn to_config(c: &drystack_env_config) -> Result<EnvConfig, Failure> {
+pub(crate) fn to_config(c: &drystack_env_config) -> Result<EnvConfig, Failure> {
     if c.episode_length == 0 {
         return Err(invalid("episode_length must be at least 1"));
     }

@@ -16,6 +16,7 @@ pub(crate) enum Kind {
     Env,
     Policy,
     Rock,
+    Scene,
 }
 
 impl Kind {
@@ -24,6 +25,7 @@ impl Kind {
             Kind::Env => "drystack_env",
             Kind::Policy => "drystack_policy",
             Kind::Rock => "drystack_rock",
+            Kind::Scene => "drystack_scene",
         }
     }
 }

@@ -20,6 +20,7 @@ mod handles;
 mod physics;
 mod policy;
 mod rock;
+mod scene;
 mod sensors;
 
 pub use alloc::{drystack_retain_freed_memory, retain_freed_memory};
@@ -44,5 +45,10 @@ pub use rock::{
     drystack_rock, drystack_rock_counts, drystack_rock_free, drystack_rock_from_mesh,
     drystack_rock_generate, drystack_rock_mass_properties, drystack_rock_mesh,
     drystack_rock_standard, drystack_rock_write_obj, drystack_rock_write_urdf,
+};
+pub use scene::{
+    drystack_placement, drystack_planner_config, drystack_planner_config_default, drystack_scene,
+    drystack_scene_add_rock, drystack_scene_free, drystack_scene_new, drystack_scene_plan,
+    drystack_scene_rock_count, drystack_scene_set_goal,
 };
 pub use sensors::{drystack_elevation_map, drystack_empty_cells, drystack_object_map};

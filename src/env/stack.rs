@@ -195,6 +195,17 @@ pub enum EnvError {
         /// Rocks given.
         got: usize,
     },
+    /// [`StackEnv::choose_next`] was asked for a rock past the episode's end.
+    #[error("rock {offset} of the queue asked for; the episode has {left} left to place")]
+    Choice {
+        /// The offset asked for.
+        offset: usize,
+        /// Rocks left to place, the next one included.
+        left: usize,
+    },
+    /// [`StackEnv::reset_with_scene`] got a scene it cannot build.
+    #[error("scene: {0}")]
+    Scene(String),
     /// [`StackEnv::fork`] between a placement's start and its end.
     #[error("a placement is under way")]
     Pending,
@@ -375,6 +386,98 @@ impl StackEnv {
         self.start(rocks, goal)
     }
 
+    /// Starts an episode in a scene that is already built: `rocks` (indices
+    /// into the rock set) is the whole episode, and its first
+    /// `resting.len()` rocks stand at `resting` (centre-of-mass poses, m and
+    /// unit quaternions), at rest, counted as placed there (a rock that
+    /// moves later is discounted from that pose). The next step places
+    /// `rocks[resting.len()]`. For a controller that knows the structure it
+    /// has built and asks where to place the next rock.
+    pub fn reset_with_scene(
+        &mut self,
+        rocks: Vec<usize>,
+        goal: Goal,
+        resting: &[Pose],
+    ) -> Result<(Observation, Info), EnvError> {
+        if resting.len() > rocks.len() {
+            return Err(EnvError::Scene(format!(
+                "{} resting poses for an episode of {} rocks",
+                resting.len(),
+                rocks.len()
+            )));
+        }
+        if goal.u0 >= goal.u1 || goal.v0 >= goal.v1 || goal.u1 > goal.rows || goal.v1 > goal.cols {
+            return Err(EnvError::Scene(format!(
+                "the goal {goal:?} is empty or off the map"
+            )));
+        }
+        for (k, p) in resting.iter().enumerate() {
+            let norm = p.orientation_xyzw.iter().map(|x| x * x).sum::<f64>().sqrt();
+            let finite = p
+                .position
+                .iter()
+                .chain(&p.orientation_xyzw)
+                .all(|x| x.is_finite());
+            if !finite || (norm - 1.0).abs() > 1e-6 {
+                return Err(EnvError::Scene(format!(
+                    "resting pose {k} is not a finite position and unit quaternion: {p:?}"
+                )));
+            }
+        }
+        let (_, info) = self.reset_with(rocks, goal)?;
+        for &pose in resting {
+            let rock = self.next_rock()?.ok_or(EnvError::EpisodeOver)?.clone();
+            // add_hull takes the mesh frame's pose; reset_pose the centre of mass's.
+            let body = self.world.add_hull(&rock.hull_body()?, pose)?;
+            self.world.reset_pose(body, pose)?;
+            self.placed_rocks.push(rock);
+            self.bodies.push(body);
+            self.placed_poses.push(pose);
+            self.t += 1;
+        }
+        self.over = self.t >= self.episode.len();
+        let current = self.current_poses()?;
+        let overhead = self.overhead(&current);
+        self.metric = match self.config.reward_metric {
+            RewardMetric::Iou => iou(&overhead, &self.goal),
+            RewardMetric::Or => occupancy_ratio(&overhead, &self.goal),
+            RewardMetric::Diou => discounted_iou(
+                &self.placed_poses,
+                &current,
+                &self.goal,
+                self.config.episode_length,
+            ),
+            RewardMetric::Dor => discounted_occupancy(
+                &self.placed_poses,
+                &current,
+                &self.goal,
+                self.config.episode_length,
+            ),
+        };
+        let observation = self.observation_with(&overhead)?;
+        self.overhead_cache = Some(overhead);
+        Ok((observation, Info { t: self.t, ..info }))
+    }
+
+    /// Lets the next step place the rock `offset` places further down the
+    /// episode's queue (0: the next one, unchanged) by swapping the two in
+    /// the episode's order: a robot picking which of its scanned rocks to
+    /// place. The episode's rocks stay the same; only their order changes.
+    pub fn choose_next(&mut self, offset: usize) -> Result<(), EnvError> {
+        if self.over {
+            return Err(EnvError::EpisodeOver);
+        }
+        if self.pending.is_some() {
+            return Err(EnvError::Pending);
+        }
+        let left = self.episode.len() - self.t;
+        if offset >= left {
+            return Err(EnvError::Choice { offset, left });
+        }
+        self.episode.swap(self.t, self.t + offset);
+        Ok(())
+    }
+
     fn start(&mut self, episode: Vec<usize>, goal: Goal) -> Result<(Observation, Info), EnvError> {
         self.world.reset()?;
         self.goal = goal;
@@ -403,6 +506,12 @@ impl StackEnv {
 
     fn placed_meshes(&self, poses: &[Pose]) -> Vec<PlacedMesh<'_>> {
         PlacedMesh::scene(&self.placed_rocks, poses)
+    }
+
+    /// The current centre-of-mass poses of the rocks placed so far, in
+    /// placing order (m, unit quaternions x, y, z, w).
+    pub fn poses(&self) -> Result<Vec<Pose>, EnvError> {
+        self.current_poses()
     }
 
     /// The rocks placed so far, at their current poses (for drawing the scene).
@@ -497,10 +606,29 @@ impl StackEnv {
     /// yaw 0 is the observation's object map. `None` once the episode has
     /// placed all its rocks.
     pub fn object_map_at(&self, yaw: f64) -> Result<Option<Array2<f32>>, EnvError> {
+        self.queued_object_map(0, yaw)
+    }
+
+    /// The rock `offset` places down the episode's queue (0: the next one);
+    /// `None` past the episode's end.
+    pub fn queued_rock(&self, offset: usize) -> Result<Option<&Rock>, EnvError> {
+        match self.episode.get(self.t + offset) {
+            Some(&k) => Ok(Some(self.config.rocks.get(k)?)),
+            None => Ok(None),
+        }
+    }
+
+    /// [`StackEnv::object_map_at`] for the rock `offset` places down the
+    /// queue ([`StackEnv::queued_rock`]), as it would look placed next.
+    pub fn queued_object_map(
+        &self,
+        offset: usize,
+        yaw: f64,
+    ) -> Result<Option<Array2<f32>>, EnvError> {
         if !yaw.is_finite() {
             return Err(EnvError::Yaw(yaw));
         }
-        let Some(rock) = self.next_rock()? else {
+        let Some(rock) = self.queued_rock(offset)? else {
             return Ok(None);
         };
         let map = object_map(&turned(rock, yaw));

@@ -10,7 +10,7 @@
 
 use super::baselines::cross_correlation_proposals;
 use super::{Baseline, BaselineKind, Policy, PolicyError};
-use crate::env::{Action, EnvError, Info, StackEnv};
+use crate::env::{Action, EnvError, Info, StackEnv, Step};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
@@ -30,6 +30,12 @@ pub struct LookaheadConfig {
     /// the next M − 1 (1: the thesis's setting). The simulation places
     /// stand-ins drawn from the rock set for the rocks it may not see.
     pub visible_rocks: usize,
+    /// Whether the planner also chooses which of the M visible rocks to
+    /// place now (the thesis's future work): each visible rock's proposals
+    /// are simulated, with the other visible rocks placed after it. False:
+    /// the next rock of the episode, as in the thesis.
+    #[serde(default)]
+    pub choose_rock: bool,
     /// Weight of IoU_t in the score of a simulated outcome.
     pub iou_weight: f64,
     /// Weight of DIoU_t.
@@ -48,6 +54,7 @@ impl Default for LookaheadConfig {
             yaws: 1,
             depth: 1,
             visible_rocks: 1,
+            choose_rock: false,
             iou_weight: 0.0,
             diou_weight: 1.0,
             ad_weight: 0.0,
@@ -82,6 +89,10 @@ impl LookaheadConfig {
 /// The planner's choice for the rock to place.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Plan {
+    /// Which rock to place: its place in the episode's queue (0: the next
+    /// rock; more only with [`LookaheadConfig::choose_rock`]), for
+    /// [`StackEnv::choose_next`] before the step.
+    pub rock: usize,
     /// Where to place it.
     pub action: Action,
     /// At what yaw, rad (for [`StackEnv::step_with_yaw`]).
@@ -120,15 +131,27 @@ impl Lookahead {
             .map(|k| std::f64::consts::TAU * k as f64 / c.yaws as f64)
             .collect();
         let base = env.observation().map_err(env_err)?;
-        let mut proposals: Vec<(Action, f64)> = Vec::new();
-        for &yaw in &yaws {
-            let mut obs = base.clone();
-            obs.object = env
-                .object_map_at(yaw)
-                .map_err(env_err)?
-                .ok_or_else(|| env_err(EnvError::EpisodeOver))?;
-            for a in cross_correlation_proposals(&obs, c.candidates)? {
-                proposals.push((Action::Flat(a), yaw));
+        let left = env.episode_rocks().len().saturating_sub(t);
+        let choices = if c.choose_rock {
+            c.visible_rocks.min(left).max(1)
+        } else {
+            1
+        };
+        let mut proposals: Vec<Proposal> = Vec::new();
+        for rock in 0..choices {
+            for &yaw in &yaws {
+                let mut obs = base.clone();
+                obs.object = env
+                    .queued_object_map(rock, yaw)
+                    .map_err(env_err)?
+                    .ok_or_else(|| env_err(EnvError::EpisodeOver))?;
+                for a in cross_correlation_proposals(&obs, c.candidates)? {
+                    proposals.push(Proposal {
+                        rock,
+                        action: Action::Flat(a),
+                        yaw,
+                    });
+                }
             }
         }
         // The stand-ins: the same for every proposal, so that proposals
@@ -143,7 +166,7 @@ impl Lookahead {
         let scores: Vec<Result<f64, PolicyError>> = forks
             .into_par_iter()
             .zip(proposals.par_iter())
-            .map(|(fork, &(a, yaw))| self.simulate(fork, a, yaw, &stand_ins))
+            .map(|(fork, p)| self.simulate(fork, p, &stand_ins))
             .collect();
         let mut best: Option<(usize, f64)> = None;
         for (k, s) in scores.into_iter().enumerate() {
@@ -154,11 +177,21 @@ impl Lookahead {
         }
         let (k, score) = best.ok_or_else(|| env_err(EnvError::EpisodeOver))?;
         Ok(Plan {
-            action: proposals[k].0,
-            yaw: proposals[k].1,
+            rock: proposals[k].rock,
+            action: proposals[k].action,
+            yaw: proposals[k].yaw,
             score,
             proposals: proposals.len(),
         })
+    }
+
+    /// [`Lookahead::plan`], then the planned step on `env` itself (the
+    /// chosen rock moved to the front of the queue first).
+    pub fn plan_and_step(&self, env: &mut StackEnv) -> Result<(Plan, Step), PolicyError> {
+        let plan = self.plan(env)?;
+        env.choose_next(plan.rock).map_err(env_err)?;
+        let step = env.step_with_yaw(plan.action, plan.yaw).map_err(env_err)?;
+        Ok((plan, step))
     }
 
     /// Rocks for the simulated steps after the proposal: the episode's own
@@ -182,12 +215,15 @@ impl Lookahead {
     fn simulate(
         &self,
         mut fork: StackEnv,
-        action: Action,
-        yaw: f64,
+        p: &Proposal,
         upcoming: &[usize],
     ) -> Result<f64, PolicyError> {
-        fork.set_upcoming(upcoming).map_err(env_err)?;
-        let mut step = fork.step_with_yaw(action, yaw).map_err(env_err)?;
+        // The chosen rock goes first; the queue's others follow in the
+        // order they were seen (the swap puts the next rock in its place).
+        fork.choose_next(p.rock).map_err(env_err)?;
+        fork.set_upcoming(&upcoming_after(&fork, p.rock, upcoming))
+            .map_err(env_err)?;
+        let mut step = fork.step_with_yaw(p.action, p.yaw).map_err(env_err)?;
         let mut follower = Baseline::new(BaselineKind::CrossCorrelation, 0);
         for _ in 0..upcoming.len() {
             if step.terminated || step.truncated {
@@ -202,6 +238,26 @@ impl Lookahead {
         }
         Ok(self.config.score(&step.info))
     }
+}
+
+/// One proposal: which queued rock, where, at what yaw.
+struct Proposal {
+    rock: usize,
+    action: Action,
+    yaw: f64,
+}
+
+/// The rocks a fork places after the chosen one: the planner's list, except
+/// that when rock `chosen` of the queue was taken first, the next rock (swapped
+/// into its place) stands where it was.
+fn upcoming_after(fork: &StackEnv, chosen: usize, upcoming: &[usize]) -> Vec<usize> {
+    let mut u = upcoming.to_vec();
+    if chosen > 0 {
+        if let Some(slot) = u.get_mut(chosen - 1) {
+            *slot = fork.episode_rocks()[fork.placed() + chosen];
+        }
+    }
+    u
 }
 
 fn env_err(e: EnvError) -> PolicyError {

@@ -2,6 +2,7 @@
 
 use clap::Subcommand;
 use drystack::bullet::{HullBody, PhysicsSettings, PlaceSettings, Pose, World};
+use drystack::policy::lookahead::LookaheadConfig;
 use drystack::rock::RockSet;
 use drystack::single_drop::SPAWN_POSITION;
 use std::path::Path;
@@ -67,6 +68,42 @@ pub enum BenchCommand {
         /// Seed of the first episode.
         #[arg(long, default_value_t = 1)]
         seed: u64,
+    },
+    /// The lookahead planner's quality against its decision time over a grid
+    /// of k (proposals per yaw) and n (yaws), on the same held-out episodes,
+    /// one episode after another, each decision on all cores. Resumable: a
+    /// setting with a result in OUT/planner.json is not run again.
+    Planner {
+        /// Proposals per yaw, comma-separated.
+        #[arg(long, default_value = "1,4,16,64")]
+        candidates: String,
+        /// Yaws, comma-separated.
+        #[arg(long, default_value = "1,4,8")]
+        yaws: String,
+        /// Rocks placed after each proposal in its simulation.
+        #[arg(long, default_value_t = LookaheadConfig::default().depth)]
+        depth: usize,
+        /// Rocks of the episode the planner sees, M.
+        #[arg(long, default_value_t = LookaheadConfig::default().visible_rocks)]
+        visible_rocks: usize,
+        /// Weight of IoU_t in the score.
+        #[arg(long, default_value_t = LookaheadConfig::default().iou_weight)]
+        iou_weight: f64,
+        /// Weight of DIoU_t in the score.
+        #[arg(long, default_value_t = LookaheadConfig::default().diou_weight)]
+        diou_weight: f64,
+        /// Weight of AD_t in the score.
+        #[arg(long, default_value_t = LookaheadConfig::default().ad_weight)]
+        ad_weight: f64,
+        /// Episodes per setting.
+        #[arg(long, default_value_t = 10)]
+        episodes: usize,
+        /// Seed of the first episode.
+        #[arg(long, default_value_t = 1000)]
+        seed: u64,
+        /// Folder of the results (planner.json, planner.md, planner.png).
+        #[arg(long, default_value = "runs/planner")]
+        out: std::path::PathBuf,
     },
     /// The C ABI's cost: the same seeded episodes through drystack_env_step and StackEnv::step.
     Capi {
@@ -152,6 +189,43 @@ pub fn run(cmd: BenchCommand) -> Result<(), String> {
             out,
             only: only.map(|s| s.split(',').map(|x| x.trim().to_string()).collect()),
         }),
+        BenchCommand::Planner {
+            candidates,
+            yaws,
+            depth,
+            visible_rocks,
+            iou_weight,
+            diou_weight,
+            ad_weight,
+            episodes,
+            seed,
+            out,
+        } => {
+            let list = |s: &str, what: &str| -> Result<Vec<usize>, String> {
+                s.split(',')
+                    .map(|x| {
+                        x.trim()
+                            .parse::<usize>()
+                            .map_err(|_| format!("--{what}: not a list of counts: {s}"))
+                    })
+                    .collect()
+            };
+            super::planner::run(&super::planner::PlannerOptions {
+                candidates: list(&candidates, "candidates")?,
+                yaws: list(&yaws, "yaws")?,
+                base: LookaheadConfig {
+                    depth,
+                    visible_rocks,
+                    iou_weight,
+                    diou_weight,
+                    ad_weight,
+                    ..LookaheadConfig::default()
+                },
+                episodes,
+                seed,
+                out,
+            })
+        }
         BenchCommand::Capi { episodes, rocks } => {
             if episodes == 0 || rocks == 0 {
                 return Err("--episodes and --rocks must be at least 1".into());

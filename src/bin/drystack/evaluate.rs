@@ -52,6 +52,18 @@ pub struct EvaluateArgs {
     /// lookahead: rocks of the episode the planner sees, M (1: only the rock to place).
     #[arg(long, default_value_t = LookaheadConfig::default().visible_rocks)]
     pub visible_rocks: usize,
+    /// lookahead: also choose which of the visible rocks to place now.
+    #[arg(long)]
+    pub choose_rock: bool,
+    /// lookahead: weight of IoU_t in the score of a simulated outcome.
+    #[arg(long, default_value_t = LookaheadConfig::default().iou_weight)]
+    pub iou_weight: f64,
+    /// lookahead: weight of DIoU_t in the score.
+    #[arg(long, default_value_t = LookaheadConfig::default().diou_weight)]
+    pub diou_weight: f64,
+    /// lookahead: weight of AD_t in the score.
+    #[arg(long, default_value_t = LookaheadConfig::default().ad_weight)]
+    pub ad_weight: f64,
     /// Write steps.csv (per-step IoU_t and AD_t of every episode), iou.png and ad.png (mean IoU_t
     /// and AD_t over the episode, one curve per policy) and final_POLICY.png (episode 0's final
     /// structure) into this folder.
@@ -87,19 +99,21 @@ impl Candidate {
 }
 
 /// One episode's per-step metrics and timings.
-struct EpisodeResult {
-    iou: Vec<f64>,
-    ad: Vec<f64>,
+pub(crate) struct EpisodeResult {
+    pub(crate) iou: Vec<f64>,
+    pub(crate) ad: Vec<f64>,
     step_s: f64,
     decide_s: f64,
     truncated: Option<String>,
     /// Each decision's wall time, s (the planner's; empty for the others).
-    decisions: Vec<f64>,
+    pub(crate) decisions: Vec<f64>,
+    /// Each decision's proposals simulated (the planner's; empty for the others).
+    pub(crate) proposals: Vec<f64>,
 }
 
 /// The planner's episodes, one after another (each decision simulates its
 /// proposals on all of `pool`'s threads), and the last episode's environment.
-fn lookahead_episodes(
+pub(crate) fn lookahead_episodes(
     config: &EnvConfig,
     planner: &LookaheadConfig,
     episodes: usize,
@@ -122,6 +136,7 @@ fn lookahead_episodes(
             decide_s: 0.0,
             truncated: None,
             decisions: Vec::new(),
+            proposals: Vec::new(),
         };
         loop {
             let t0 = Instant::now();
@@ -132,7 +147,9 @@ fn lookahead_episodes(
             let dt = t0.elapsed().as_secs_f64();
             r.decide_s += dt;
             r.decisions.push(dt);
+            r.proposals.push(plan.proposals as f64);
             let t0 = Instant::now();
+            env.choose_next(plan.rock).map_err(e)?;
             let step = env.step_with_yaw(plan.action, plan.yaw).map_err(e)?;
             r.step_s += t0.elapsed().as_secs_f64();
             r.iou.push(step.info.iou);
@@ -233,6 +250,7 @@ fn policy_episodes(
             decide_s: p.lock().map_or(0.0, |p| p.1),
             truncated: steps.last().and_then(|s| s.info.truncation.clone()),
             decisions: Vec::new(),
+            proposals: Vec::new(),
         })
         .collect();
     let env = envs
@@ -266,7 +284,10 @@ pub fn run(args: &EvaluateArgs) -> Result<(), String> {
                         yaws: args.yaws,
                         depth: args.depth,
                         visible_rocks: args.visible_rocks,
-                        ..LookaheadConfig::default()
+                        choose_rock: args.choose_rock,
+                        iou_weight: args.iou_weight,
+                        diou_weight: args.diou_weight,
+                        ad_weight: args.ad_weight,
                     };
                     c.validate().map_err(|e| e.to_string())?;
                     Ok(Candidate::Lookahead(c))

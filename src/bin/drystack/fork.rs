@@ -8,10 +8,12 @@ use drystack::policy::{Baseline, BaselineKind, Policy};
 use rayon::prelude::*;
 use std::time::Instant;
 
-/// One step's prediction errors: the placed rock's rest position (m), IoU_t
-/// and AD_t; and the fork's cost (s).
+/// One step's prediction errors: the placed rock's position at rest and
+/// where its controlled descent ended (m), IoU_t and AD_t; and the fork's
+/// cost (s).
 struct Miss {
     position: f64,
+    descent: f64,
     iou: f64,
     ad: f64,
     fork_s: f64,
@@ -34,12 +36,19 @@ fn episode(seed: u64, rocks: usize) -> Result<Vec<Miss>, String> {
         let fork_s = t0.elapsed().as_secs_f64();
         let guess = fork.step(a).map_err(e)?;
         let real = env.step(a).map_err(e)?;
-        if let (Some(p), Some(q)) = (real.info.placed_pose, guess.info.placed_pose) {
-            let d: f64 = (0..3)
-                .map(|k| (p.position[k] - q.position[k]).powi(2))
-                .sum();
+        let dist = |p: [f64; 3], q: [f64; 3]| -> f64 {
+            (0..3).map(|k| (p[k] - q[k]).powi(2)).sum::<f64>().sqrt()
+        };
+        let rest = |env: &StackEnv| env.poses().ok().and_then(|p| p.last().map(|p| p.position));
+        if let (Some(p), Some(q), Some(a), Some(b)) = (
+            real.info.placed_pose,
+            guess.info.placed_pose,
+            rest(&env),
+            rest(&fork),
+        ) {
             out.push(Miss {
-                position: d.sqrt(),
+                position: dist(a, b),
+                descent: dist(p.position, q.position),
                 iou: (real.info.iou - guess.info.iou).abs(),
                 ad: (real.info.ad - guess.info.ad).abs(),
                 fork_s,
@@ -84,6 +93,7 @@ pub fn run(episodes: usize, rocks: usize, seed: u64) -> Result<(), String> {
             1e3,
             column(&|m| m.position),
         ),
+        ("end of its descent, mm", 1e3, column(&|m| m.descent)),
         ("|IoU_t difference|", 1.0, column(&|m| m.iou)),
         ("|AD_t difference|", 1.0, column(&|m| m.ad)),
         ("making the fork, ms", 1e3, column(&|m| m.fork_s)),

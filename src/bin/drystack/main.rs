@@ -12,6 +12,7 @@ mod evaluate;
 mod fork;
 mod generate;
 mod levers;
+mod planner;
 mod plots;
 mod render;
 mod train;

@@ -185,3 +185,83 @@ pub fn learning_curve(
         Ok(())
     })
 }
+
+/// A point of [`tradeoff_plot`]: median decision time (s), IoU_30, AD_30, k.
+pub type TradeoffPoint = (f64, f64, f64, usize);
+
+/// Quality against time: IoU_30 (left) and AD_30 (right) against the median
+/// decision time (s, log scale), one line per series of (time, IoU, AD, k)
+/// points, each point labelled with its k; one PNG (1200 × 500 px).
+pub fn tradeoff_plot(path: &Path, series: &[(String, Vec<TradeoffPoint>)]) -> Result<(), String> {
+    register_fonts()?;
+    let all = series.iter().flat_map(|s| s.1.iter());
+    let (lo, hi) = all.fold((f64::INFINITY, 0f64), |(lo, hi), p| {
+        (lo.min(p.0), hi.max(p.0))
+    });
+    let (lo, hi) = if lo.is_finite() && hi > 0.0 {
+        (lo / 1.5, hi * 1.5)
+    } else {
+        (0.01, 10.0)
+    };
+    let y_range = |k: usize| {
+        let vals: Vec<f64> = series
+            .iter()
+            .flat_map(|s| s.1.iter().map(|p| if k == 0 { p.1 } else { p.2 }))
+            .collect();
+        let lo = vals.iter().copied().fold(f64::INFINITY, f64::min);
+        let hi = vals.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        if lo.is_finite() && hi.is_finite() {
+            let pad = ((hi - lo) * 0.15).max(0.005);
+            (lo - pad)..(hi + pad)
+        } else {
+            0.0..1.0
+        }
+    };
+    write_png_atomically(path, |tmp| {
+        let root = BitMapBackend::new(tmp, (1200, 500)).into_drawing_area();
+        root.fill(&WHITE)?;
+        let panels = root.split_evenly((1, 2));
+        for (k, panel) in panels.iter().enumerate() {
+            let title = if k == 0 { "IoU_30" } else { "AD_30" };
+            let mut chart = ChartBuilder::on(panel)
+                .caption(format!("{title} against decision time"), ("sans-serif", 22))
+                .margin(14)
+                .x_label_area_size(44)
+                .y_label_area_size(60)
+                .build_cartesian_2d((lo..hi).log_scale(), y_range(k))?;
+            chart
+                .configure_mesh()
+                .x_desc("median decision time, s")
+                .y_desc(title)
+                .label_style(("sans-serif", 14))
+                .draw()?;
+            for (s, (label, pts)) in series.iter().enumerate() {
+                let colour = COLOURS[s % COLOURS.len()];
+                let pick = move |p: &TradeoffPoint| (p.0, if k == 0 { p.1 } else { p.2 });
+                chart
+                    .draw_series(LineSeries::new(
+                        pts.iter().map(pick),
+                        colour.stroke_width(2),
+                    ))?
+                    .label(label.as_str())
+                    .legend(move |(x, y)| {
+                        PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2))
+                    });
+                chart.draw_series(pts.iter().map(|p| {
+                    EmptyElement::at(pick(p))
+                        + Circle::new((0, 0), 4, colour.filled())
+                        + Text::new(format!("k={}", p.3), (6, -14), ("sans-serif", 13))
+                }))?;
+            }
+            chart
+                .configure_series_labels()
+                .background_style(WHITE.mix(0.85))
+                .border_style(BLACK)
+                .label_font(("sans-serif", 14))
+                .position(SeriesLabelPosition::LowerRight)
+                .draw()?;
+        }
+        root.present()?;
+        Ok(())
+    })
+}

@@ -1,0 +1,144 @@
+/* A controller's physics-checked planning through the C ABI: it keeps a
+ * scene of the rocks it has built (meshes and resting poses), sets its goal
+ * in metres, and asks where to place the rock in its gripper; it then adds
+ * the rock where the plan predicts it rests, as a robot would add the pose
+ * it measures. Checks the answers' sense (inside the goal, at a planned
+ * yaw, the fill growing), determinism, the choice among scanned rocks, and
+ * every refusal. "quick" as the first argument: fewer, cheaper plans (the
+ * valgrind pass). */
+#include "drystack.h"
+#include "check.h"
+
+#include <math.h>
+
+static const double PI = 3.14159265358979323846;
+static const double X0 = 0.15, Y0 = 0.10, X1 = 0.30, Y1 = 0.35;
+
+static int inside_goal(const drystack_pose* p) {
+    /* The centre of mass lies over the goal, give or take a rock's radius. */
+    const double r = 0.0625;
+    return p->position[0] > X0 - r && p->position[0] < X1 + r && p->position[1] > Y0 - r &&
+           p->position[1] < Y1 + r;
+}
+
+int main(int argc, char** argv) {
+    const int quick = argc > 1 && strcmp(argv[1], "quick") == 0;
+    const int n_rocks = quick ? 2 : 5;
+    drystack_rock* rocks[6] = {NULL};
+    for (int k = 0; k < 6; ++k) CHECK_STATUS(drystack_rock_standard(5000 + 97 * k, &rocks[k]), DRYSTACK_OK);
+
+    drystack_scene* scene = NULL;
+    CHECK_STATUS(drystack_scene_new(NULL, &scene), DRYSTACK_OK);
+    drystack_planner_config pc;
+    CHECK_STATUS(drystack_planner_config_default(&pc), DRYSTACK_OK);
+    CHECK(pc.candidates >= 1 && pc.yaws >= 1);
+    pc.candidates = quick ? 2 : 4;
+    pc.yaws = quick ? 1 : 4;
+    pc.depth = quick ? 0 : 1;
+    pc.seed = 11;
+    const drystack_rock* in_hand[1] = {rocks[0]};
+    drystack_placement pl;
+
+    /* No goal yet: the call is refused and the output untouched. */
+    memset(&pl, 0xA5, sizeof pl);
+    CHECK_STATUS(drystack_scene_plan(scene, in_hand, 1, &pc, &pl), DRYSTACK_ERR_STATE);
+    CHECK(strstr(drystack_last_error(), "goal") != NULL);
+    CHECK(((unsigned char*)&pl)[0] == 0xA5);
+    /* Goals off the map, NaN or empty. */
+    CHECK_STATUS(drystack_scene_set_goal(scene, -0.1, Y0, X1, Y1), DRYSTACK_ERR_INVALID_ARGUMENT);
+    CHECK_STATUS(drystack_scene_set_goal(scene, X0, Y0, 0.6, Y1), DRYSTACK_ERR_INVALID_ARGUMENT);
+    CHECK_STATUS(drystack_scene_set_goal(scene, X0, NAN, X1, Y1), DRYSTACK_ERR_INVALID_ARGUMENT);
+    CHECK_STATUS(drystack_scene_set_goal(scene, X1, Y0, X0, Y1), DRYSTACK_ERR_INVALID_ARGUMENT);
+    CHECK_STATUS(drystack_scene_set_goal(scene, X0, Y0, X0, Y1), DRYSTACK_ERR_INVALID_ARGUMENT);
+    CHECK_STATUS(drystack_scene_plan(scene, in_hand, 1, &pc, &pl), DRYSTACK_ERR_STATE);
+    CHECK_STATUS(drystack_scene_set_goal(scene, X0, Y0, X1, Y1), DRYSTACK_OK);
+
+    /* Build a small wall: plan, then add the rock where the plan says it rests. */
+    double last_iou = 0.0;
+    for (int k = 0; k < n_rocks; ++k) {
+        const drystack_rock* hand[1] = {rocks[k]};
+        CHECK_STATUS(drystack_scene_plan(scene, hand, 1, &pc, &pl), DRYSTACK_OK);
+        CHECK(pl.rock == 0);
+        CHECK(pl.proposals >= 1 && pl.proposals <= pc.candidates * pc.yaws);
+        CHECK(pl.action < 97 * 97);
+        CHECK(inside_goal(&pl.pose) && inside_goal(&pl.predicted_rest));
+        /* The yaw is one of the n evenly spaced ones, and the pose turns by it about z. */
+        double step = 2.0 * PI / pc.yaws, turns = pl.yaw / step;
+        CHECK(fabs(turns - round(turns)) < 1e-9 && pl.yaw >= 0.0 && pl.yaw < 2.0 * PI);
+        CHECK(fabs(pl.pose.orientation_xyzw[2] - sin(pl.yaw / 2)) < 1e-12);
+        CHECK(fabs(pl.pose.orientation_xyzw[3] - cos(pl.yaw / 2)) < 1e-12);
+        /* It rests above the ground and below the map's top (0.375 m). */
+        CHECK(pl.predicted_rest.position[2] > 0.0 && pl.predicted_rest.position[2] < 0.375);
+        CHECK(pl.predicted_iou > last_iou && pl.predicted_iou < 1.0);
+        CHECK(pl.predicted_ad > 0.0 && pl.predicted_ad <= 1.0);
+        CHECK(isfinite(pl.score));
+        last_iou = pl.predicted_iou;
+        /* Asking again gives the same answer, bit for bit, and the scene did not change. */
+        drystack_placement again;
+        CHECK_STATUS(drystack_scene_plan(scene, hand, 1, &pc, &again), DRYSTACK_OK);
+        CHECK(memcmp(&pl, &again, sizeof pl) == 0);
+        uint32_t count = 99;
+        CHECK_STATUS(drystack_scene_rock_count(scene, &count), DRYSTACK_OK);
+        CHECK(count == (uint32_t)k);
+        CHECK_STATUS(drystack_scene_add_rock(scene, rocks[k], &pl.predicted_rest), DRYSTACK_OK);
+    }
+    printf("scene: %d rocks built, IoU %.4f\n", n_rocks, last_iou);
+
+    /* Choosing among the scanned rocks: the answer names one of them. */
+    const drystack_rock* pile[3] = {rocks[n_rocks], rocks[(n_rocks + 1) % 6], rocks[0]};
+    drystack_planner_config choose = pc;
+    choose.choose_rock = 1;
+    CHECK_STATUS(drystack_scene_plan(scene, pile, 3, &choose, &pl), DRYSTACK_OK);
+    CHECK(pl.rock < 3);
+    CHECK(pl.proposals >= 3 && pl.proposals <= 3 * pc.candidates * pc.yaws);
+    CHECK(pl.predicted_iou > last_iou);
+    printf("scene: chose rock %u of 3 (IoU %.4f)\n", pl.rock, pl.predicted_iou);
+
+    /* Refusals: nothing written, nothing added. */
+    memset(&pl, 0xA5, sizeof pl);
+    drystack_pose bad = {{0.2, 0.2, 0.05}, {0.0, 0.0, 0.0, 1.0}};
+    bad.position[1] = NAN;
+    CHECK_STATUS(drystack_scene_add_rock(scene, rocks[1], &bad), DRYSTACK_ERR_INVALID_ARGUMENT);
+    bad.position[1] = 0.2;
+    bad.orientation_xyzw[3] = 0.9; /* not a unit quaternion */
+    CHECK_STATUS(drystack_scene_add_rock(scene, rocks[1], &bad), DRYSTACK_ERR_INVALID_ARGUMENT);
+    CHECK_STATUS(drystack_scene_add_rock(scene, rocks[1], NULL), DRYSTACK_ERR_NULL_POINTER);
+    CHECK_STATUS(drystack_scene_add_rock(scene, NULL, &bad), DRYSTACK_ERR_NULL_POINTER);
+    CHECK_STATUS(drystack_scene_add_rock(NULL, rocks[1], &bad), DRYSTACK_ERR_NULL_POINTER);
+    uint32_t count = 0;
+    CHECK_STATUS(drystack_scene_rock_count(scene, &count), DRYSTACK_OK);
+    CHECK(count == (uint32_t)n_rocks);
+    CHECK_STATUS(drystack_scene_rock_count(scene, NULL), DRYSTACK_ERR_NULL_POINTER);
+    CHECK_STATUS(drystack_scene_plan(scene, in_hand, 0, &pc, &pl), DRYSTACK_ERR_INVALID_ARGUMENT);
+    CHECK_STATUS(drystack_scene_plan(scene, NULL, 1, &pc, &pl), DRYSTACK_ERR_NULL_POINTER);
+    CHECK_STATUS(drystack_scene_plan(scene, in_hand, 1, &pc, NULL), DRYSTACK_ERR_NULL_POINTER);
+    const drystack_rock* holes[2] = {rocks[0], NULL};
+    CHECK_STATUS(drystack_scene_plan(scene, holes, 2, &pc, &pl), DRYSTACK_ERR_NULL_POINTER);
+    CHECK(strstr(drystack_last_error(), "rocks[1]") != NULL);
+    drystack_planner_config wrong = pc;
+    wrong.candidates = 0;
+    CHECK_STATUS(drystack_scene_plan(scene, in_hand, 1, &wrong, &pl), DRYSTACK_ERR_INVALID_ARGUMENT);
+    wrong = pc;
+    wrong.ad_weight = NAN;
+    CHECK_STATUS(drystack_scene_plan(scene, in_hand, 1, &wrong, &pl), DRYSTACK_ERR_INVALID_ARGUMENT);
+    CHECK(((unsigned char*)&pl)[sizeof pl - 1] == 0xA5 && ((unsigned char*)&pl)[0] == 0xA5);
+    /* Handles of another type, or freed. */
+    CHECK_STATUS(drystack_scene_plan((drystack_scene*)rocks[0], in_hand, 1, &pc, &pl), DRYSTACK_ERR_HANDLE);
+    const drystack_rock* not_rock[1] = {(const drystack_rock*)scene};
+    CHECK_STATUS(drystack_scene_plan(scene, not_rock, 1, &pc, &pl), DRYSTACK_ERR_HANDLE);
+    drystack_scene* gone = NULL;
+    CHECK_STATUS(drystack_scene_new(NULL, &gone), DRYSTACK_OK);
+    drystack_scene_free(gone);
+    CHECK_STATUS(drystack_scene_set_goal(gone, X0, Y0, X1, Y1), DRYSTACK_ERR_HANDLE);
+    drystack_scene_free(gone); /* a double free does nothing */
+    drystack_scene_free(NULL);
+    drystack_env_config cfg;
+    CHECK_STATUS(drystack_env_config_default(&cfg), DRYSTACK_OK);
+    cfg.time_step = -1.0;
+    CHECK_STATUS(drystack_scene_new(&cfg, &gone), DRYSTACK_ERR_INVALID_ARGUMENT);
+    CHECK_STATUS(drystack_scene_new(NULL, NULL), DRYSTACK_ERR_NULL_POINTER);
+
+    drystack_scene_free(scene);
+    for (int k = 0; k < 6; ++k) drystack_rock_free(rocks[k]);
+    return finish("test_scene");
+}

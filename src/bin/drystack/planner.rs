@@ -1,0 +1,198 @@
+//! `drystack bench planner`: the lookahead planner's quality against its
+//! decision time, over a grid of proposals per yaw (k) and yaws (n), on the
+//! same held-out episodes. Each setting's result is kept in OUT/planner.json
+//! as soon as it is measured, so a stopped run goes on where it stopped;
+//! OUT/planner.png plots IoU_30 and AD_30 against the median decision time.
+
+use super::evaluate::{lookahead_episodes, quantile};
+use drystack::env::EnvConfig;
+use drystack::policy::lookahead::LookaheadConfig;
+use indicatif::{ProgressBar, ProgressStyle};
+use std::path::PathBuf;
+
+/// What `bench planner` runs.
+pub struct PlannerOptions {
+    /// Proposals per yaw, k.
+    pub candidates: Vec<usize>,
+    /// Yaws, n.
+    pub yaws: Vec<usize>,
+    /// Everything else about the planner (k and n are replaced).
+    pub base: LookaheadConfig,
+    /// Episodes per setting.
+    pub episodes: usize,
+    /// Seed of the first episode.
+    pub seed: u64,
+    /// Results folder.
+    pub out: PathBuf,
+}
+
+/// One setting's measurement.
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
+struct Point {
+    planner: LookaheadConfig,
+    episodes: usize,
+    seed: u64,
+    iou: f64,
+    iou_se: f64,
+    ad: f64,
+    ad_se: f64,
+    decision_median_s: f64,
+    decision_p95_s: f64,
+    proposals_mean: f64,
+    wall_s: f64,
+}
+
+fn mean_se(v: &[f64]) -> (f64, f64) {
+    let n = v.len().max(1) as f64;
+    let m = v.iter().sum::<f64>() / n;
+    let var = v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0).max(1.0);
+    (m, (var / n).sqrt())
+}
+
+/// Runs the grid and writes planner.json, planner.md and planner.png in `out`.
+pub fn run(o: &PlannerOptions) -> Result<(), String> {
+    if o.episodes == 0 || o.candidates.is_empty() || o.yaws.is_empty() {
+        return Err("--episodes, --candidates and --yaws must not be empty or 0".into());
+    }
+    std::fs::create_dir_all(&o.out)
+        .map_err(|e| format!("cannot create {}: {e}", o.out.display()))?;
+    let path = o.out.join("planner.json");
+    let mut points: Vec<Point> = match std::fs::read_to_string(&path) {
+        Ok(text) => serde_json::from_str(&text)
+            .map_err(|e| format!("{}: not a planner result file: {e}", path.display()))?,
+        Err(_) => Vec::new(),
+    };
+    let config = EnvConfig {
+        rocks: drystack::rock::RockSet::standard().test(),
+        ..EnvConfig::default()
+    };
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|e| e.to_string())?;
+    println!(
+        "drystack bench planner: k ∈ {:?} × n ∈ {:?}, depth {}, M = {}, {} episodes from seed {}, {} threads, into {}",
+        o.candidates,
+        o.yaws,
+        o.base.depth,
+        o.base.visible_rocks,
+        o.episodes,
+        o.seed,
+        threads,
+        o.out.display()
+    );
+    for &n in &o.yaws {
+        for &k in &o.candidates {
+            let planner = LookaheadConfig {
+                candidates: k,
+                yaws: n,
+                ..o.base.clone()
+            };
+            planner.validate().map_err(|e| e.to_string())?;
+            let done = points
+                .iter()
+                .any(|p| p.planner == planner && p.episodes == o.episodes && p.seed == o.seed);
+            if done {
+                println!("k = {k:>3}, n = {n}: measured already");
+                continue;
+            }
+            let bar = ProgressBar::new((o.episodes * config.episode_length) as u64).with_style(
+                ProgressStyle::with_template(
+                    "{msg:>14} [{bar:30}] {pos}/{len} decisions, {eta} left",
+                )
+                .map_err(|e| e.to_string())?
+                .progress_chars("=> "),
+            );
+            bar.set_message(format!("k {k}, n {n}"));
+            let wall = std::time::Instant::now();
+            let (results, _) =
+                lookahead_episodes(&config, &planner, o.episodes, o.seed, &pool, &bar)?;
+            bar.finish_and_clear();
+            let last = |v: &Vec<f64>| v.last().copied().unwrap_or(0.0);
+            let (iou, iou_se) = mean_se(&results.iter().map(|r| last(&r.iou)).collect::<Vec<_>>());
+            let (ad, ad_se) = mean_se(&results.iter().map(|r| last(&r.ad)).collect::<Vec<_>>());
+            let decisions: Vec<f64> = results.iter().flat_map(|r| r.decisions.clone()).collect();
+            let proposals: Vec<f64> = results.iter().flat_map(|r| r.proposals.clone()).collect();
+            let p = Point {
+                planner,
+                episodes: o.episodes,
+                seed: o.seed,
+                iou,
+                iou_se,
+                ad,
+                ad_se,
+                decision_median_s: quantile(&decisions, 0.5),
+                decision_p95_s: quantile(&decisions, 0.95),
+                proposals_mean: proposals.iter().sum::<f64>() / proposals.len().max(1) as f64,
+                wall_s: wall.elapsed().as_secs_f64(),
+            };
+            println!(
+                "k = {k:>3}, n = {n}: IoU_30 {:.3} ± {:.3}, AD_30 {:.3} ± {:.3}, decision median {:.3} s, p95 {:.3} s, {:.1} proposals",
+                p.iou, p.iou_se, p.ad, p.ad_se, p.decision_median_s, p.decision_p95_s, p.proposals_mean
+            );
+            points.push(p);
+            drystack::learn::write_json(&path, &points)?;
+        }
+    }
+    let mine: Vec<&Point> = points
+        .iter()
+        .filter(|p| {
+            p.episodes == o.episodes
+                && p.seed == o.seed
+                && LookaheadConfig {
+                    candidates: o.base.candidates,
+                    yaws: o.base.yaws,
+                    ..p.planner.clone()
+                } == o.base
+        })
+        .collect();
+    let mut md = format!(
+        "# Planner quality against decision time\n\n`drystack bench planner`: {} held-out episodes from seed {}, depth {}, M = {}, \
+         score {}·IoU + {}·DIoU + {}·AD; mean ± standard error.\n\n\
+         | k | n | proposals | IoU_30 | AD_30 | decision median, s | p95, s |\n|---:|---:|---:|---|---|---:|---:|\n",
+        o.episodes,
+        o.seed,
+        o.base.depth,
+        o.base.visible_rocks,
+        o.base.iou_weight,
+        o.base.diou_weight,
+        o.base.ad_weight
+    );
+    for p in &mine {
+        md.push_str(&format!(
+            "| {} | {} | {:.1} | {:.3} ± {:.3} | {:.3} ± {:.3} | {:.3} | {:.3} |\n",
+            p.planner.candidates,
+            p.planner.yaws,
+            p.proposals_mean,
+            p.iou,
+            p.iou_se,
+            p.ad,
+            p.ad_se,
+            p.decision_median_s,
+            p.decision_p95_s
+        ));
+    }
+    drystack::rock::write_atomic(&o.out.join("planner.md"), md.as_bytes())
+        .map_err(|e| e.to_string())?;
+    print!("{md}");
+    let series: Vec<(String, Vec<super::plots::TradeoffPoint>)> = o
+        .yaws
+        .iter()
+        .map(|&n| {
+            let mut pts: Vec<super::plots::TradeoffPoint> = mine
+                .iter()
+                .filter(|p| p.planner.yaws == n)
+                .map(|p| (p.decision_median_s, p.iou, p.ad, p.planner.candidates))
+                .collect();
+            pts.sort_by_key(|p| p.3);
+            (format!("n = {n} yaws"), pts)
+        })
+        .collect();
+    super::plots::tradeoff_plot(&o.out.join("planner.png"), &series)?;
+    println!(
+        "wrote planner.json, planner.md and planner.png in {}",
+        o.out.display()
+    );
+    Ok(())
+}

@@ -1,0 +1,407 @@
+//! C ABI for physics-checked planning in a controller's own scene: the
+//! controller adds the rocks it has built (meshes and resting poses), sets
+//! its goal, and asks where to place the rock in its gripper; the planner
+//! simulates proposals (position and yaw) on copies of the scene and
+//! answers with a placing pose, as `drystack evaluate --policy lookahead`
+//! does in an episode.
+
+use super::drystack_status;
+use super::env::{default_config, drystack_env_config, fail, to_config};
+use super::guard::{guard, guard_free, Failure};
+use super::handles::{check, hand_out, take_back, Kind};
+use super::physics::{drystack_pose, slice_arg};
+use crate::bullet::Pose;
+use crate::env::goal::Goal;
+use crate::env::observe::{ACTION_SIDE, OVERHEAD_PIXELS, PIXEL_SIZE};
+use crate::env::{EnvConfig, StackEnv};
+use crate::policy::lookahead::{Lookahead, LookaheadConfig};
+use crate::rock::{Rock, RockSet};
+
+/// The planner's settings for `drystack_scene_plan`;
+/// `drystack_planner_config_default` fills in the library's defaults.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct drystack_planner_config {
+    /// Proposals per yaw, k ≥ 1: the cross-correlation baseline's k best
+    /// local minima inside the goal.
+    pub candidates: u32,
+    /// Yaws per proposal position, n ≥ 1, evenly spaced over a full turn.
+    pub yaws: u32,
+    /// Rocks each simulation places after the proposal (the caller's next
+    /// rocks first, then stand-ins drawn from the scene's rocks).
+    pub depth: u32,
+    /// Nonzero: the planner may choose which of the given rocks to place.
+    pub choose_rock: i32,
+    /// Weight of IoU_t in the score of a simulated outcome.
+    pub iou_weight: f64,
+    /// Weight of DIoU_t.
+    pub diou_weight: f64,
+    /// Weight of AD_t.
+    pub ad_weight: f64,
+    /// Seed of the stand-in rocks.
+    pub seed: u64,
+}
+
+/// The answer of `drystack_scene_plan`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct drystack_placement {
+    /// Which of the given rocks to place (0 unless `choose_rock`).
+    pub rock: u32,
+    /// The placing pose of its centre of mass: where to release it (m) and
+    /// its orientation, the rock's mesh frame turned by `yaw` about the
+    /// vertical through its centre of mass.
+    pub pose: drystack_pose,
+    /// The yaw, rad, counter-clockwise seen from above.
+    pub yaw: f64,
+    /// The placement as the thesis's flat action, i·97 + j (pixels).
+    pub action: u32,
+    /// Where the simulation of this placement alone lets the rock rest.
+    pub predicted_rest: drystack_pose,
+    /// IoU_t of the scene after that simulation.
+    pub predicted_iou: f64,
+    /// AD_t after that simulation (1: nothing moved).
+    pub predicted_ad: f64,
+    /// The winning proposal's score (with its look-ahead).
+    pub score: f64,
+    /// Proposals simulated.
+    pub proposals: u32,
+}
+
+/// An opaque scene: settings, a goal and the rocks built so far. Made by
+/// `drystack_scene_new`, freed by `drystack_scene_free`. Use each from one
+/// thread at a time.
+pub struct drystack_scene {
+    config: EnvConfig,
+    goal: Option<Goal>,
+    rocks: Vec<(Rock, Pose)>,
+}
+
+fn invalid(msg: impl Into<String>) -> Failure {
+    Failure::new(drystack_status::DRYSTACK_ERR_INVALID_ARGUMENT, msg)
+}
+
+/// # Safety
+/// `scene` must be NULL or a pointer from `drystack_scene_new`.
+unsafe fn scene_mut<'a>(scene: *mut drystack_scene) -> Result<&'a mut drystack_scene, Failure> {
+    check(scene, Kind::Scene, "scene")?;
+    // SAFETY: a live scene (checked), used from one thread at a time by contract.
+    unsafe { scene.as_mut() }.ok_or_else(|| Failure::null("scene"))
+}
+
+fn default_planner() -> drystack_planner_config {
+    let d = LookaheadConfig::default();
+    drystack_planner_config {
+        candidates: d.candidates as u32,
+        yaws: d.yaws as u32,
+        depth: d.depth as u32,
+        choose_rock: i32::from(d.choose_rock),
+        iou_weight: d.iou_weight,
+        diou_weight: d.diou_weight,
+        ad_weight: d.ad_weight,
+        seed: 0,
+    }
+}
+
+/// Writes the planner's default settings (those of `drystack evaluate
+/// --policy lookahead`) into `*out`.
+///
+/// # Safety
+/// `out` must be NULL or point at a writable `drystack_planner_config`.
+#[no_mangle]
+pub unsafe extern "C" fn drystack_planner_config_default(
+    out: *mut drystack_planner_config,
+) -> drystack_status {
+    guard(|| {
+        if out.is_null() {
+            return Err(Failure::null("out"));
+        }
+        // SAFETY: non-NULL and writable by contract.
+        unsafe { out.write(default_planner()) };
+        Ok(())
+    })
+}
+
+/// Creates an empty scene with the physics and placing settings of
+/// `config` (NULL: the thesis's; its episode, goal, reward and rocks
+/// fields are not used). The scene's frame is the environment's: the
+/// ground is z = 0 and the map covers 0 ≤ x, y < 0.5 m. Set a goal with
+/// `drystack_scene_set_goal` before planning; free with `drystack_scene_free`.
+///
+/// # Safety
+/// `config` must be NULL or readable; `out` writable storage for one pointer.
+#[no_mangle]
+pub unsafe extern "C" fn drystack_scene_new(
+    config: *const drystack_env_config,
+    out: *mut *mut drystack_scene,
+) -> drystack_status {
+    guard(|| {
+        if out.is_null() {
+            return Err(Failure::null("out"));
+        }
+        // SAFETY: NULL or readable by contract.
+        let c = unsafe { config.as_ref() }
+            .copied()
+            .unwrap_or_else(default_config);
+        let scene = drystack_scene {
+            config: to_config(&c)?,
+            goal: None,
+            rocks: Vec::new(),
+        };
+        // SAFETY: non-NULL and writable by contract.
+        unsafe { out.write(hand_out(scene, Kind::Scene)) };
+        Ok(())
+    })
+}
+
+/// Sets the goal: the rectangle x_min ≤ x < x_max, y_min ≤ y < y_max (m)
+/// of the map, filled up to 0.25 m, rounded to whole pixels of 1/256 m.
+/// A rectangle off the map (0 to 0.5 m), NaN or narrower than one pixel is
+/// `DRYSTACK_ERR_INVALID_ARGUMENT`, and the goal stays as it was.
+///
+/// # Safety
+/// `scene` must be a live scene.
+#[no_mangle]
+pub unsafe extern "C" fn drystack_scene_set_goal(
+    scene: *mut drystack_scene,
+    x_min: f64,
+    y_min: f64,
+    x_max: f64,
+    y_max: f64,
+) -> drystack_status {
+    guard(|| {
+        // SAFETY: by contract.
+        let s = unsafe { scene_mut(scene)? };
+        let side = OVERHEAD_PIXELS as f64 * PIXEL_SIZE;
+        let px = |x: f64, what: &str| {
+            if x.is_finite() && (0.0..=side).contains(&x) {
+                Ok((x / PIXEL_SIZE).round() as usize)
+            } else {
+                Err(invalid(format!(
+                    "{what} must lie in [0, {side}] m, got {x}"
+                )))
+            }
+        };
+        let (u0, u1) = (px(x_min, "x_min")?, px(x_max, "x_max")?);
+        let (v0, v1) = (px(y_min, "y_min")?, px(y_max, "y_max")?);
+        if u1 <= u0 || v1 <= v0 {
+            return Err(invalid(format!(
+                "the goal [{x_min}, {x_max}) × [{y_min}, {y_max}) m is less than one pixel wide"
+            )));
+        }
+        s.goal = Some(Goal {
+            u0,
+            v0,
+            u1,
+            v1,
+            rows: OVERHEAD_PIXELS,
+            cols: OVERHEAD_PIXELS,
+        });
+        Ok(())
+    })
+}
+
+/// Adds a rock the controller has built into the structure (copied: the
+/// handle stays the caller's), resting with its centre of mass at `pose`
+/// (as `drystack_rock_mass_properties` gives the centre of mass in the
+/// mesh frame). A pose that is not finite or whose quaternion is not of
+/// unit length (to 1e-6) is `DRYSTACK_ERR_INVALID_ARGUMENT` and the scene
+/// stays as it was.
+///
+/// # Safety
+/// `scene` a live scene; `rock` a live rock; `pose` NULL or readable.
+#[no_mangle]
+pub unsafe extern "C" fn drystack_scene_add_rock(
+    scene: *mut drystack_scene,
+    rock: *const super::rock::drystack_rock,
+    pose: *const drystack_pose,
+) -> drystack_status {
+    guard(|| {
+        // SAFETY: by contract.
+        let s = unsafe { scene_mut(scene)? };
+        // SAFETY: NULL or a live rock by contract.
+        let r = unsafe { super::rock::rock_ref(rock)? };
+        // SAFETY: NULL or readable by contract.
+        let p = unsafe { pose.as_ref() }.ok_or_else(|| Failure::null("pose"))?;
+        let p = Pose {
+            position: p.position,
+            orientation_xyzw: p.orientation_xyzw,
+        };
+        let norm = p.orientation_xyzw.iter().map(|x| x * x).sum::<f64>().sqrt();
+        let finite = p
+            .position
+            .iter()
+            .chain(&p.orientation_xyzw)
+            .all(|x| x.is_finite());
+        if !finite || (norm - 1.0).abs() > 1e-6 {
+            return Err(invalid(format!(
+                "pose must be a finite position and a unit quaternion, got {p:?}"
+            )));
+        }
+        s.rocks.push((r.clone(), p));
+        Ok(())
+    })
+}
+
+/// The number of rocks in the scene.
+///
+/// # Safety
+/// `scene` a live scene; `out` writable.
+#[no_mangle]
+pub unsafe extern "C" fn drystack_scene_rock_count(
+    scene: *mut drystack_scene,
+    out: *mut u32,
+) -> drystack_status {
+    guard(|| {
+        // SAFETY: by contract.
+        let s = unsafe { scene_mut(scene)? };
+        if out.is_null() {
+            return Err(Failure::null("out"));
+        }
+        // SAFETY: non-NULL and writable by contract.
+        unsafe { out.write(s.rocks.len() as u32) };
+        Ok(())
+    })
+}
+
+/// Plans where to place `rocks[0]`, the rock in the gripper: `rocks[1..n]`
+/// are the next rocks the controller will place, if it knows them (its
+/// scanned pile), and with `config->choose_rock` the planner may pick any
+/// of the n instead. The planner proposes cross-correlation's best
+/// placements at `config->yaws` yaws, simulates each on a copy of the scene
+/// with `config->depth` further rocks placed after it, and answers with
+/// the best (`config` NULL: the defaults). The scene itself does not
+/// change: add the rock with its measured resting pose once it is placed.
+/// The simulations run on rayon's global pool (all cores, or
+/// `RAYON_NUM_THREADS`). A scene without a goal is `DRYSTACK_ERR_STATE`;
+/// bad settings `DRYSTACK_ERR_INVALID_ARGUMENT`.
+///
+/// # Safety
+/// `scene` a live scene; `rocks` `n_rocks` live rock pointers; `config`
+/// NULL or readable; `out` writable.
+#[no_mangle]
+pub unsafe extern "C" fn drystack_scene_plan(
+    scene: *mut drystack_scene,
+    rocks: *const *const super::rock::drystack_rock,
+    n_rocks: usize,
+    config: *const drystack_planner_config,
+    out: *mut drystack_placement,
+) -> drystack_status {
+    guard(|| {
+        // SAFETY: by contract.
+        let s = unsafe { scene_mut(scene)? };
+        if out.is_null() {
+            return Err(Failure::null("out"));
+        }
+        if n_rocks == 0 {
+            return Err(invalid("n_rocks must be at least 1 (the rock to place)"));
+        }
+        // SAFETY: n_rocks pointers by contract.
+        let handles = unsafe { slice_arg(rocks, n_rocks, "rocks")? };
+        let mut queue = Vec::with_capacity(n_rocks);
+        for (k, &h) in handles.iter().enumerate() {
+            // SAFETY: each NULL or a live rock by contract.
+            let r = unsafe { super::rock::rock_ref(h) }
+                .map_err(|f| Failure::new(f.status, format!("rocks[{k}]: {}", f.message)))?;
+            queue.push(r.clone());
+        }
+        // SAFETY: NULL or readable by contract.
+        let p = unsafe { config.as_ref() }
+            .copied()
+            .unwrap_or_else(default_planner);
+        let goal = s.goal.ok_or_else(|| {
+            Failure::new(
+                drystack_status::DRYSTACK_ERR_STATE,
+                "the scene has no goal: call drystack_scene_set_goal first",
+            )
+        })?;
+        let planner = LookaheadConfig {
+            candidates: p.candidates as usize,
+            yaws: p.yaws as usize,
+            depth: p.depth as usize,
+            visible_rocks: n_rocks,
+            choose_rock: p.choose_rock != 0,
+            iou_weight: p.iou_weight,
+            diou_weight: p.diou_weight,
+            ad_weight: p.ad_weight,
+        };
+        let planner = Lookahead::new(planner, p.seed)?;
+        let placement = plan_in(s, goal, queue, &planner)?;
+        // SAFETY: non-NULL and writable by contract.
+        unsafe { out.write(placement) };
+        Ok(())
+    })
+}
+
+/// The scene as an episode (its rocks placed, then the queue, then room
+/// for the look-ahead's stand-ins), the plan, and the chosen placement
+/// simulated alone for its predicted outcome.
+fn plan_in(
+    s: &drystack_scene,
+    goal: Goal,
+    queue: Vec<Rock>,
+    planner: &Lookahead,
+) -> Result<drystack_placement, Failure> {
+    let built = s.rocks.len();
+    let given = queue.len();
+    let mut all: Vec<Rock> = s.rocks.iter().map(|(r, _)| r.clone()).collect();
+    all.extend(queue);
+    // Slots past the queue are only ever filled by the planner's stand-ins
+    // (drawn from all the scene's rocks); the gripper's rock marks them.
+    let room = planner.config().depth.saturating_sub(given - 1);
+    let mut episode: Vec<usize> = (0..built + given).collect();
+    episode.extend(std::iter::repeat_n(built, room));
+    let config = EnvConfig {
+        rocks: RockSet::from_rocks(all),
+        episode_length: episode.len(),
+        ..s.config.clone()
+    };
+    let mut env = StackEnv::new(config).map_err(fail)?;
+    let resting: Vec<Pose> = s.rocks.iter().map(|(_, p)| *p).collect();
+    env.reset_with_scene(episode, goal, &resting)
+        .map_err(fail)?;
+    let plan = planner.plan(&env)?;
+    let mut outcome = env.fork().map_err(fail)?;
+    outcome.choose_next(plan.rock).map_err(fail)?;
+    let step = outcome.step_with_yaw(plan.action, plan.yaw).map_err(fail)?;
+    if step.truncated {
+        return Err(Failure::new(
+            drystack_status::DRYSTACK_ERR_PHYSICS,
+            format!(
+                "the chosen placement's simulation failed: {}",
+                step.info.truncation.unwrap_or_default()
+            ),
+        ));
+    }
+    let rest = outcome
+        .poses()
+        .map_err(fail)?
+        .last()
+        .copied()
+        .ok_or_else(|| Failure::new(drystack_status::DRYSTACK_ERR_INTERNAL, "no rock placed"))?;
+    let (i, j) = plan.action.pixel().unwrap_or((0, 0));
+    Ok(drystack_placement {
+        rock: plan.rock as u32,
+        pose: step.info.placing_pose.map(Into::into).unwrap_or_default(),
+        yaw: plan.yaw,
+        action: (i * ACTION_SIDE + j) as u32,
+        predicted_rest: rest.into(),
+        predicted_iou: step.info.iou,
+        predicted_ad: step.info.ad,
+        score: plan.score,
+        proposals: plan.proposals as u32,
+    })
+}
+
+/// Frees a scene. NULL, and a pointer that is not a live scene (freed
+/// already), are accepted and ignored.
+///
+/// # Safety
+/// `scene` must be NULL or from `drystack_scene_new`.
+#[no_mangle]
+pub unsafe extern "C" fn drystack_scene_free(scene: *mut drystack_scene) {
+    guard_free(|| {
+        // SAFETY: scenes are handed out as drystack_scene only.
+        drop(unsafe { take_back(scene, Kind::Scene) });
+    });
+}
