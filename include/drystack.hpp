@@ -189,6 +189,46 @@ class Policy {
     detail::Handle<drystack_policy, drystack_policy_free> h_;
 };
 
+// A controller's own structure for physics-checked planning: the rocks it
+// has built at their resting poses, and its goal (see drystack_scene_plan).
+class Scene {
+   public:
+    explicit Scene(const drystack_env_config* config = nullptr) {
+        drystack_scene* s = nullptr;
+        check(drystack_scene_new(config, &s), "drystack_scene_new");
+        h_.reset(s);
+    }
+    static drystack_planner_config default_planner() {
+        drystack_planner_config c{};
+        check(drystack_planner_config_default(&c), "drystack_planner_config_default");
+        return c;
+    }
+    // The goal rectangle on the ground, m (filled up to 0.25 m).
+    void set_goal(double x_min, double y_min, double x_max, double y_max) {
+        check(drystack_scene_set_goal(h_.get(), x_min, y_min, x_max, y_max), "drystack_scene_set_goal");
+    }
+    // A rock of the structure, its centre of mass resting at `pose`.
+    void add_rock(const Rock& rock, const drystack_pose& pose) {
+        check(drystack_scene_add_rock(h_.get(), rock.get(), &pose), "drystack_scene_add_rock");
+    }
+    uint32_t rock_count() const {
+        uint32_t n = 0;
+        check(drystack_scene_rock_count(h_.get(), &n), "drystack_scene_rock_count");
+        return n;
+    }
+    // Where to place rocks[0] (rocks[1..]: the next ones, if known).
+    drystack_placement plan(const std::vector<const Rock*>& rocks, const drystack_planner_config& config) {
+        std::vector<const drystack_rock*> handles;
+        for (const Rock* r : rocks) handles.push_back(r ? r->get() : nullptr);
+        drystack_placement out{};
+        check(drystack_scene_plan(h_.get(), handles.data(), handles.size(), &config, &out), "drystack_scene_plan");
+        return out;
+    }
+
+   private:
+    detail::Handle<drystack_scene, drystack_scene_free> h_;
+};
+
 }  // namespace drystack
 
 #endif  // DRYSTACK_HPP

@@ -180,6 +180,36 @@ fn cpp_controller_example_runs_through_the_raii_wrapper() {
 }
 
 #[test]
+fn cpp_scene_planner_example_builds_a_wall_by_simulation() {
+    let exe = out_dir().join("scene_planner_cpp");
+    build_only("c++", CXX_FLAGS, "examples/cpp/scene_planner.cpp", &exe);
+    let run = Command::new(&exe).arg("3").output().expect("run");
+    let out = String::from_utf8_lossy(&run.stdout);
+    assert!(
+        run.status.success(),
+        "{out}{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    assert!(out.contains("scene holds 3 rocks"), "{out}");
+    // IoU_t grows with each rock placed.
+    let ious: Vec<f64> = out
+        .lines()
+        .filter(|l| {
+            l.split_whitespace()
+                .next()
+                .is_some_and(|t| t.parse::<u32>().is_ok())
+        })
+        .map(|l| l.split_whitespace().nth(5).unwrap().parse().unwrap())
+        .collect();
+    assert_eq!(ious.len(), 3, "{out}");
+    assert!(ious.windows(2).all(|w| w[1] > w[0]), "{out}");
+    assert!(
+        out.contains("planning without a goal throws") && out.contains("DRYSTACK_ERR_STATE"),
+        "{out}"
+    );
+}
+
+#[test]
 fn c_example_controller_runs() {
     let out = build_and_run("cc", C_FLAGS, "examples/c/drop_rock.c");
     assert!(

@@ -30,6 +30,7 @@ fn one_proposal_without_look_ahead_is_the_baseline() {
     let la = Lookahead::new(
         LookaheadConfig {
             candidates: 1,
+            yaws: 1,
             depth: 0,
             ..LookaheadConfig::default()
         },
@@ -169,4 +170,46 @@ fn choosing_the_rock_reorders_the_queue_and_the_planner_may_pick_any_visible_one
     assert_eq!(plan, free);
     assert_eq!(e.episode_rocks()[0], chosen);
     assert_eq!(step.info.t, 1);
+}
+
+#[test]
+fn a_plan_predicts_the_step_it_proposes() {
+    let la = Lookahead::new(
+        LookaheadConfig {
+            candidates: 2,
+            yaws: 2,
+            ..LookaheadConfig::default()
+        },
+        1,
+    )
+    .unwrap();
+    let mut e = env(4, 12);
+    for _ in 0..4 {
+        let plan = la.plan(&e).unwrap();
+        let p = plan.prediction.expect("the simulation did not blow up");
+        // The prediction is the chosen proposal's simulation, bit for bit:
+        // a fork that takes the same step ends the same way.
+        let mut fork = e.fork().unwrap();
+        let tried = fork.step_with_yaw(plan.action, plan.yaw).unwrap();
+        assert_eq!(
+            (p.iou, p.ad, p.rest),
+            (
+                tried.info.iou,
+                tried.info.ad,
+                fork.poses().unwrap().last().unwrap().position
+            )
+        );
+        // With no look-ahead the score is the predicted step's.
+        let scored = la.config().score(&tried.info);
+        assert_eq!(plan.score, scored);
+        // The step taken ends near it (the fork's contact caches start afresh).
+        let step = e.step_with_yaw(plan.action, plan.yaw).unwrap();
+        let rest = e.poses().unwrap().last().unwrap().position;
+        let miss = (0..3)
+            .map(|k| (p.rest[k] - rest[k]).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        assert!(miss < 0.01, "the rock rests {miss} m from its prediction");
+        assert!((p.iou - step.info.iou).abs() < 0.01);
+    }
 }

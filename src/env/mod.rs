@@ -9,5 +9,7 @@ pub mod stack;
 pub mod tinyrender;
 pub mod vec;
 
-pub use stack::{Action, EnvConfig, EnvError, Info, Observation, RewardMetric, StackEnv, Step};
+pub use stack::{
+    Action, EnvConfig, EnvError, Info, Observation, RewardMetric, Snapshot, StackEnv, Step,
+};
 pub use vec::{StepRecord, VecStackEnv};

@@ -223,6 +223,54 @@ impl From<crate::policy::PolicyError> for EnvError {
     }
 }
 
+/// An environment's state without its physics world ([`StackEnv::snapshot`]):
+/// `Sync`, so that planner threads make their forks from one snapshot.
+#[derive(Clone, Debug)]
+pub struct Snapshot {
+    config: EnvConfig,
+    rng: ChaCha8Rng,
+    goal: Goal,
+    episode: Vec<usize>,
+    placed_rocks: Vec<Rock>,
+    poses: Vec<Pose>,
+    placed_poses: Vec<Pose>,
+    metric: f64,
+    t: usize,
+    over: bool,
+    overhead_cache: Option<Vec<f64>>,
+}
+
+impl Snapshot {
+    /// A new environment in this state ([`StackEnv::fork`]): a new physics
+    /// world holding the placed rocks at their poses, at rest.
+    pub fn fork(&self) -> Result<StackEnv, EnvError> {
+        let mut world = World::new(self.config.physics.clone())?;
+        let mut bodies = Vec::with_capacity(self.placed_rocks.len());
+        for (rock, pose) in self.placed_rocks.iter().zip(&self.poses) {
+            // add_hull takes the mesh frame's pose; reset_pose the centre of mass's.
+            let b = world.add_hull(&rock.hull_body()?, *pose)?;
+            world.reset_pose(b, *pose)?;
+            bodies.push(b);
+        }
+        Ok(StackEnv {
+            config: self.config.clone(),
+            world,
+            rng: self.rng.clone(),
+            goal: self.goal,
+            episode: self.episode.clone(),
+            placed_rocks: self.placed_rocks.clone(),
+            bodies,
+            placed_poses: self.placed_poses.clone(),
+            metric: self.metric,
+            t: self.t,
+            over: self.over,
+            overhead_cache: self.overhead_cache.clone(),
+            raster: Default::default(),
+            pending: None,
+        })
+    }
+}
+
 /// The stacking environment. `Send`; one per thread.
 pub struct StackEnv {
     config: EnvConfig,
@@ -302,33 +350,27 @@ impl StackEnv {
     /// rocks' residual speeds start afresh (`drystack bench fork` measures
     /// the difference). Refused while a placement is under way.
     pub fn fork(&self) -> Result<StackEnv, EnvError> {
+        self.snapshot()?.fork()
+    }
+
+    /// What [`StackEnv::fork`] copies, without a physics world: a value
+    /// that threads may share, so that each makes its own forks.
+    pub fn snapshot(&self) -> Result<Snapshot, EnvError> {
         if self.pending.is_some() {
             return Err(EnvError::Pending);
         }
-        let mut world = World::new(self.config.physics.clone())?;
-        let poses = self.current_poses()?;
-        let mut bodies = Vec::with_capacity(self.bodies.len());
-        for (rock, pose) in self.placed_rocks.iter().zip(&poses) {
-            // add_hull takes the mesh frame's pose; reset_pose the centre of mass's.
-            let b = world.add_hull(&rock.hull_body()?, *pose)?;
-            world.reset_pose(b, *pose)?;
-            bodies.push(b);
-        }
-        Ok(StackEnv {
+        Ok(Snapshot {
             config: self.config.clone(),
-            world,
             rng: self.rng.clone(),
             goal: self.goal,
             episode: self.episode.clone(),
             placed_rocks: self.placed_rocks.clone(),
-            bodies,
+            poses: self.current_poses()?,
             placed_poses: self.placed_poses.clone(),
             metric: self.metric,
             t: self.t,
             over: self.over,
             overhead_cache: self.overhead_cache.clone(),
-            raster: Default::default(),
-            pending: None,
         })
     }
 

@@ -45,19 +45,21 @@ pub struct LookaheadConfig {
 }
 
 impl Default for LookaheadConfig {
-    /// k = 6, n = 1, one rock of look-ahead, M = 1, scored by DIoU_t: the
-    /// setting measured before the issue was filed (8 episodes: 0.284 /
-    /// 0.780 against cross-correlation's 0.271 / 0.773).
+    /// k = 6 proposals at each of n = 8 yaws, no look-ahead, M = 1, scored
+    /// by IoU_t + 0.5·AD_t: chosen by measurement (`docs/planning.md`: on
+    /// 20 tuning episodes, seeds 1000–1019, yaws were the lever that paid,
+    /// a look-ahead with stand-in rocks added nothing at twice the cost, and
+    /// the AD term kept the stability that IoU alone gave away).
     fn default() -> Self {
         LookaheadConfig {
             candidates: 6,
-            yaws: 1,
-            depth: 1,
+            yaws: 8,
+            depth: 0,
             visible_rocks: 1,
             choose_rock: false,
-            iou_weight: 0.0,
-            diou_weight: 1.0,
-            ad_weight: 0.0,
+            iou_weight: 1.0,
+            diou_weight: 0.0,
+            ad_weight: 0.5,
         }
     }
 }
@@ -81,7 +83,8 @@ impl LookaheadConfig {
         Ok(())
     }
 
-    fn score(&self, info: &Info) -> f64 {
+    /// The score of a simulated outcome.
+    pub fn score(&self, info: &Info) -> f64 {
         self.iou_weight * info.iou + self.diou_weight * info.diou + self.ad_weight * info.ad
     }
 }
@@ -101,6 +104,20 @@ pub struct Plan {
     pub score: f64,
     /// Proposals simulated.
     pub proposals: usize,
+    /// What the simulation predicts of the planned step itself (before any
+    /// look-ahead): `None` when it blew up.
+    pub prediction: Option<Prediction>,
+}
+
+/// The simulated outcome of a planned step, to compare with the step taken.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Prediction {
+    /// Where the placed rock's centre of mass comes to rest, m.
+    pub rest: [f64; 3],
+    /// IoU_t after the step.
+    pub iou: f64,
+    /// AD_t after the step.
+    pub ad: f64,
 }
 
 /// The look-ahead planner; deterministic for its seed whatever the thread
@@ -157,31 +174,28 @@ impl Lookahead {
         // The stand-ins: the same for every proposal, so that proposals
         // compete on the same future; a stream per episode step.
         let stand_ins = self.stand_ins(env, t);
-        // An environment is not shared between threads: fork here, simulate there.
-        let forks: Vec<StackEnv> = proposals
-            .iter()
-            .map(|_| env.fork())
-            .collect::<Result<_, _>>()
-            .map_err(env_err)?;
-        let scores: Vec<Result<f64, PolicyError>> = forks
-            .into_par_iter()
-            .zip(proposals.par_iter())
-            .map(|(fork, p)| self.simulate(fork, p, &stand_ins))
+        // An environment is not shared between threads, its snapshot is:
+        // each thread makes the forks it simulates.
+        let snapshot = env.snapshot().map_err(env_err)?;
+        let outcomes: Vec<Result<(f64, Option<Prediction>), PolicyError>> = proposals
+            .par_iter()
+            .map(|p| self.simulate(snapshot.fork().map_err(env_err)?, p, &stand_ins))
             .collect();
-        let mut best: Option<(usize, f64)> = None;
-        for (k, s) in scores.into_iter().enumerate() {
-            let s = s?;
-            if best.is_none_or(|(_, b)| s > b) {
-                best = Some((k, s));
+        let mut best: Option<(usize, f64, Option<Prediction>)> = None;
+        for (k, o) in outcomes.into_iter().enumerate() {
+            let (s, prediction) = o?;
+            if best.as_ref().is_none_or(|b| s > b.1) {
+                best = Some((k, s, prediction));
             }
         }
-        let (k, score) = best.ok_or_else(|| env_err(EnvError::EpisodeOver))?;
+        let (k, score, prediction) = best.ok_or_else(|| env_err(EnvError::EpisodeOver))?;
         Ok(Plan {
             rock: proposals[k].rock,
             action: proposals[k].action,
             yaw: proposals[k].yaw,
             score,
             proposals: proposals.len(),
+            prediction,
         })
     }
 
@@ -217,13 +231,21 @@ impl Lookahead {
         mut fork: StackEnv,
         p: &Proposal,
         upcoming: &[usize],
-    ) -> Result<f64, PolicyError> {
+    ) -> Result<(f64, Option<Prediction>), PolicyError> {
         // The chosen rock goes first; the queue's others follow in the
         // order they were seen (the swap puts the next rock in its place).
         fork.choose_next(p.rock).map_err(env_err)?;
         fork.set_upcoming(&upcoming_after(&fork, p.rock, upcoming))
             .map_err(env_err)?;
         let mut step = fork.step_with_yaw(p.action, p.yaw).map_err(env_err)?;
+        let prediction = match (step.truncated, fork.poses().map_err(env_err)?.last()) {
+            (false, Some(rest)) => Some(Prediction {
+                rest: rest.position,
+                iou: step.info.iou,
+                ad: step.info.ad,
+            }),
+            _ => None,
+        };
         let mut follower = Baseline::new(BaselineKind::CrossCorrelation, 0);
         for _ in 0..upcoming.len() {
             if step.terminated || step.truncated {
@@ -234,9 +256,9 @@ impl Lookahead {
         }
         if step.truncated {
             // The simulation blew up or ran out of time: the worst outcome.
-            return Ok(f64::NEG_INFINITY);
+            return Ok((f64::NEG_INFINITY, prediction));
         }
-        Ok(self.config.score(&step.info))
+        Ok((self.config.score(&step.info), prediction))
     }
 }
 

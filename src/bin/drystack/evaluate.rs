@@ -109,6 +109,9 @@ pub(crate) struct EpisodeResult {
     pub(crate) decisions: Vec<f64>,
     /// Each decision's proposals simulated (the planner's; empty for the others).
     pub(crate) proposals: Vec<f64>,
+    /// How far each executed step ended from the planner's simulation of
+    /// it: the placed rock's rest position (m), |ΔIoU_t| and |ΔAD_t|.
+    pub(crate) misses: Vec<[f64; 3]>,
 }
 
 /// The planner's episodes, one after another (each decision simulates its
@@ -137,6 +140,7 @@ pub(crate) fn lookahead_episodes(
             truncated: None,
             decisions: Vec::new(),
             proposals: Vec::new(),
+            misses: Vec::new(),
         };
         loop {
             let t0 = Instant::now();
@@ -152,6 +156,20 @@ pub(crate) fn lookahead_episodes(
             env.choose_next(plan.rock).map_err(e)?;
             let step = env.step_with_yaw(plan.action, plan.yaw).map_err(e)?;
             r.step_s += t0.elapsed().as_secs_f64();
+            if let (Some(p), false) = (plan.prediction, step.truncated) {
+                let rest = env.poses().map_err(e)?.last().map(|q| q.position);
+                if let Some(q) = rest {
+                    let d = (0..3)
+                        .map(|k| (p.rest[k] - q[k]).powi(2))
+                        .sum::<f64>()
+                        .sqrt();
+                    r.misses.push([
+                        d,
+                        (p.iou - step.info.iou).abs(),
+                        (p.ad - step.info.ad).abs(),
+                    ]);
+                }
+            }
             r.iou.push(step.info.iou);
             r.ad.push(step.info.ad);
             bar.inc(1);
@@ -251,6 +269,7 @@ fn policy_episodes(
             truncated: steps.last().and_then(|s| s.info.truncation.clone()),
             decisions: Vec::new(),
             proposals: Vec::new(),
+            misses: Vec::new(),
         })
         .collect();
     let env = envs
@@ -398,6 +417,27 @@ pub fn run(args: &EvaluateArgs) -> Result<(), String> {
             summary["decision_s"] = serde_json::json!({
                 "median": quantile(&decisions, 0.5),
                 "p95": quantile(&decisions, 0.95),
+            });
+            let misses: Vec<[f64; 3]> = results.iter().flat_map(|r| r.misses.clone()).collect();
+            let col = |k: usize| misses.iter().map(|m| m[k]).collect::<Vec<f64>>();
+            let (rest, diou, dad) = (col(0), col(1), col(2));
+            println!(
+                "{}: the simulation of each chosen placement against the step taken, over {} steps: rest position {:.2} mm median, {:.2} mm p95, {:.1} mm max; |ΔIoU_t| {:.4} median, {:.4} p95; |ΔAD_t| {:.4} median, {:.4} p95",
+                kind.name(),
+                misses.len(),
+                quantile(&rest, 0.5) * 1e3,
+                quantile(&rest, 0.95) * 1e3,
+                quantile(&rest, 1.0) * 1e3,
+                quantile(&diou, 0.5),
+                quantile(&diou, 0.95),
+                quantile(&dad, 0.5),
+                quantile(&dad, 0.95)
+            );
+            summary["prediction"] = serde_json::json!({
+                "steps": misses.len(),
+                "rest_mm": {"median": quantile(&rest, 0.5) * 1e3, "p95": quantile(&rest, 0.95) * 1e3, "max": quantile(&rest, 1.0) * 1e3},
+                "iou_abs": {"median": quantile(&diou, 0.5), "p95": quantile(&diou, 0.95)},
+                "ad_abs": {"median": quantile(&dad, 0.5), "p95": quantile(&dad, 0.95)},
             });
             summary["planner"] = serde_json::to_value(p).map_err(|e| e.to_string())?;
         }

@@ -129,6 +129,7 @@ pub fn episode(args: &RenderArgs) -> Result<(f64, f64, usize), String> {
             Chooser::Policy(p) => (p.act(&obs).map_err(|e| e.to_string())?, 0.0),
             Chooser::Planner(l) => {
                 let plan = l.plan(&env).map_err(|e| e.to_string())?;
+                env.choose_next(plan.rock).map_err(|e| e.to_string())?;
                 (plan.action, plan.yaw)
             }
         };
