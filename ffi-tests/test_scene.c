@@ -21,6 +21,17 @@ static int inside_goal(const drystack_pose* p) {
            p->position[1] < Y1 + r;
 }
 
+/* Field by field: the struct's padding bytes carry no value. */
+static int same_pose(const drystack_pose* a, const drystack_pose* b) {
+    return memcmp(a->position, b->position, sizeof a->position) == 0 &&
+           memcmp(a->orientation_xyzw, b->orientation_xyzw, sizeof a->orientation_xyzw) == 0;
+}
+static int same_placement(const drystack_placement* a, const drystack_placement* b) {
+    return a->rock == b->rock && same_pose(&a->pose, &b->pose) && a->yaw == b->yaw && a->action == b->action &&
+           same_pose(&a->predicted_rest, &b->predicted_rest) && a->predicted_iou == b->predicted_iou &&
+           a->predicted_ad == b->predicted_ad && a->score == b->score && a->proposals == b->proposals;
+}
+
 int main(int argc, char** argv) {
     const int quick = argc > 1 && strcmp(argv[1], "quick") == 0;
     const int n_rocks = quick ? 2 : 5;
@@ -76,7 +87,7 @@ int main(int argc, char** argv) {
         /* Asking again gives the same answer, bit for bit, and the scene did not change. */
         drystack_placement again;
         CHECK_STATUS(drystack_scene_plan(scene, hand, 1, &pc, &again), DRYSTACK_OK);
-        CHECK(memcmp(&pl, &again, sizeof pl) == 0);
+        CHECK(same_placement(&pl, &again));
         uint32_t count = 99;
         CHECK_STATUS(drystack_scene_rock_count(scene, &count), DRYSTACK_OK);
         CHECK(count == (uint32_t)k);
@@ -93,6 +104,12 @@ int main(int argc, char** argv) {
     CHECK(pl.proposals >= 3 && pl.proposals <= 3 * pc.candidates * pc.yaws);
     CHECK(pl.predicted_iou > last_iou);
     printf("scene: chose rock %u of 3 (IoU %.4f)\n", pl.rock, pl.predicted_iou);
+
+    /* The shipped network proposes instead of the baseline. */
+    drystack_planner_config learned = pc;
+    learned.proposer = 1;
+    CHECK_STATUS(drystack_scene_plan(scene, in_hand, 1, &learned, &pl), DRYSTACK_OK);
+    CHECK(pl.proposals >= 1 && inside_goal(&pl.pose));
 
     /* Refusals: nothing written, nothing added. */
     memset(&pl, 0xA5, sizeof pl);
@@ -118,6 +135,10 @@ int main(int argc, char** argv) {
     drystack_planner_config wrong = pc;
     wrong.candidates = 0;
     CHECK_STATUS(drystack_scene_plan(scene, in_hand, 1, &wrong, &pl), DRYSTACK_ERR_INVALID_ARGUMENT);
+    wrong = pc;
+    wrong.proposer = 7;
+    CHECK_STATUS(drystack_scene_plan(scene, in_hand, 1, &wrong, &pl), DRYSTACK_ERR_INVALID_ARGUMENT);
+    CHECK(strstr(drystack_last_error(), "proposer") != NULL);
     wrong = pc;
     wrong.ad_weight = NAN;
     CHECK_STATUS(drystack_scene_plan(scene, in_hand, 1, &wrong, &pl), DRYSTACK_ERR_INVALID_ARGUMENT);

@@ -234,6 +234,9 @@ typedef struct drystack_planner_config {
   // Proposals per yaw, k ≥ 1: the cross-correlation baseline's k best
   // local minima inside the goal.
   uint32_t candidates;
+  // Where the proposals come from: 0 the cross-correlation baseline, 1 the
+  // shipped network (the learned policy).
+  int32_t proposer;
   // Yaws per proposal position, n ≥ 1, evenly spaced over a full turn.
   uint32_t yaws;
   // Rocks each simulation places after the proposal (the caller's next

@@ -17,6 +17,16 @@ fn lib_dir() -> PathBuf {
     deps
 }
 
+/// The program at `exe`, loading the library of this test run: cargo's
+/// LD_LIBRARY_PATH also names target/<profile>, where an older
+/// `cargo build` may have left a stale libdrystack.so that would win over
+/// the rpath.
+fn program(exe: &Path) -> Command {
+    let mut cmd = Command::new(exe);
+    cmd.env("LD_LIBRARY_PATH", lib_dir());
+    cmd
+}
+
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
@@ -77,7 +87,7 @@ fn build_and_run(compiler: &str, flags: &[&str], source: &str) -> String {
         "{compiler} failed on {source}:\n{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let run = Command::new(&exe).output().expect("run the ffi test");
+    let run = program(&exe).output().expect("run the ffi test");
     let stdout = String::from_utf8_lossy(&run.stdout).to_string();
     assert!(
         run.status.success(),
@@ -112,7 +122,7 @@ fn c_controller_example_plans_from_a_point_cloud_and_a_scanned_mesh() {
     let exe = out_dir().join("controller");
     build_only("cc", C_FLAGS, "examples/c/controller.c", &exe);
     for policy in ["learned", "cross-correlation"] {
-        let run = Command::new(&exe)
+        let run = program(&exe)
             .args([policy, "4"])
             .output()
             .expect("run controller");
@@ -153,7 +163,7 @@ fn c_controller_example_plans_from_a_point_cloud_and_a_scanned_mesh() {
 fn cpp_controller_example_runs_through_the_raii_wrapper() {
     let exe = out_dir().join("controller_cpp");
     build_only("c++", CXX_FLAGS, "examples/cpp/controller.cpp", &exe);
-    let run = Command::new(&exe)
+    let run = program(&exe)
         .args(["cross-correlation", "3"])
         .output()
         .expect("run");
@@ -183,7 +193,7 @@ fn cpp_controller_example_runs_through_the_raii_wrapper() {
 fn cpp_scene_planner_example_builds_a_wall_by_simulation() {
     let exe = out_dir().join("scene_planner_cpp");
     build_only("c++", CXX_FLAGS, "examples/cpp/scene_planner.cpp", &exe);
-    let run = Command::new(&exe).arg("3").output().expect("run");
+    let run = program(&exe).arg("3").output().expect("run");
     let out = String::from_utf8_lossy(&run.stdout);
     assert!(
         run.status.success(),
@@ -344,7 +354,7 @@ fn installed_library_builds_with_pkg_config_shared_and_static() {
             "{compiler} {source} ({link}): {}",
             String::from_utf8_lossy(&out.stderr)
         );
-        let run = Command::new(&exe).output().expect("run");
+        let run = program(&exe).output().expect("run");
         assert!(
             run.status.success(),
             "{source} ({link}) failed: {}{}",
@@ -363,7 +373,7 @@ fn c_internal_panics_are_statuses_and_the_library_goes_on() {
     let exe = out_dir().join("test_panic");
     build_only("cc", C_FLAGS, "ffi-tests/test_panic.c", &exe);
     let run = |inject: Option<&str>| {
-        let mut cmd = Command::new(&exe);
+        let mut cmd = program(&exe);
         cmd.arg("3").current_dir(root());
         match inject {
             Some(n) => cmd.env("DRYSTACK_INJECT_PANIC", n),
@@ -440,6 +450,7 @@ fn c_programs_are_memcheck_clean() {
                     build_only("cc", C_FLAGS, source, &exe);
                     let t0 = std::time::Instant::now();
                     let run = Command::new("valgrind")
+                        .env("LD_LIBRARY_PATH", lib_dir())
                         .args(["-q", "--error-exitcode=99", "--leak-check=full"])
                         .arg("--errors-for-leak-kinds=definite")
                         .arg(&exe)

@@ -3,7 +3,7 @@
 //! count; planning leaves the environment as it was; bad settings are errors.
 
 use drystack::env::{Action, EnvConfig, EnvError, StackEnv};
-use drystack::policy::lookahead::{Lookahead, LookaheadConfig};
+use drystack::policy::lookahead::{Lookahead, LookaheadConfig, Proposer};
 use drystack::policy::{Baseline, BaselineKind, Policy};
 use drystack::rock::RockSet;
 
@@ -212,4 +212,42 @@ fn a_plan_predicts_the_step_it_proposes() {
         assert!(miss < 0.01, "the rock rests {miss} m from its prediction");
         assert!((p.iou - step.info.iou).abs() < 0.01);
     }
+}
+
+#[test]
+fn the_learned_policy_can_propose_and_alone_it_is_that_policy() {
+    let la = Lookahead::new(
+        LookaheadConfig {
+            candidates: 1,
+            yaws: 1,
+            depth: 0,
+            proposer: Proposer::Learned,
+            ..LookaheadConfig::default()
+        },
+        1,
+    )
+    .unwrap();
+    let mut e = env(3, 5);
+    let mut q = drystack::policy::learned::by_name("learned", 5).unwrap();
+    for _ in 0..3 {
+        let plan = la.plan(&e).unwrap();
+        assert_eq!(plan.proposals, 1);
+        let a = q.act(&e.observation().unwrap()).unwrap();
+        assert_eq!(plan.action.pixel(), a.pixel());
+        e.step_with_yaw(plan.action, plan.yaw).unwrap();
+    }
+    // More proposals: the network's own choice and other maxima in the goal.
+    let wide = Lookahead::new(
+        LookaheadConfig {
+            candidates: 4,
+            yaws: 2,
+            proposer: Proposer::Learned,
+            ..LookaheadConfig::default()
+        },
+        1,
+    )
+    .unwrap();
+    let plan = wide.plan(&env(3, 6)).unwrap();
+    assert!(plan.proposals >= 2 && plan.proposals <= 8, "{plan:?}");
+    assert!(Proposer::from_name("nope").is_err());
 }

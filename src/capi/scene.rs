@@ -25,6 +25,9 @@ pub struct drystack_planner_config {
     /// Proposals per yaw, k ≥ 1: the cross-correlation baseline's k best
     /// local minima inside the goal.
     pub candidates: u32,
+    /// Where the proposals come from: 0 the cross-correlation baseline, 1 the
+    /// shipped network (the learned policy).
+    pub proposer: i32,
     /// Yaws per proposal position, n ≥ 1, evenly spaced over a full turn.
     pub yaws: u32,
     /// Rocks each simulation places after the proposal (the caller's next
@@ -93,6 +96,7 @@ fn default_planner() -> drystack_planner_config {
     let d = LookaheadConfig::default();
     drystack_planner_config {
         candidates: d.candidates as u32,
+        proposer: 0,
         yaws: d.yaws as u32,
         depth: d.depth as u32,
         choose_rock: i32::from(d.choose_rock),
@@ -315,8 +319,18 @@ pub unsafe extern "C" fn drystack_scene_plan(
                 "the scene has no goal: call drystack_scene_set_goal first",
             )
         })?;
+        let proposer = match p.proposer {
+            0 => crate::policy::lookahead::Proposer::CrossCorrelation,
+            1 => crate::policy::lookahead::Proposer::Learned,
+            other => {
+                return Err(invalid(format!(
+                    "proposer must be 0 (cross-correlation) or 1 (learned), got {other}"
+                )))
+            }
+        };
         let planner = LookaheadConfig {
             candidates: p.candidates as usize,
+            proposer,
             yaws: p.yaws as usize,
             depth: p.depth as usize,
             visible_rocks: n_rocks,

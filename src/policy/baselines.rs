@@ -272,6 +272,57 @@ pub fn cross_correlation_proposals(obs: &Observation, k: usize) -> Result<Vec<us
     Ok(minima)
 }
 
+/// A policy's `k` best proposals from its value map (`values`: 97 × 97,
+/// higher preferred, as [`super::Decision::values`]): the local maxima
+/// inside the goal mask, highest first, after `first` (the policy's own
+/// choice, always kept). Flat action indices.
+pub fn value_proposals(
+    obs: &Observation,
+    values: &[f32],
+    first: usize,
+    k: usize,
+) -> Result<Vec<usize>, PolicyError> {
+    check_map(&obs.overhead, "overhead", (O, O))?;
+    check_map(&obs.goal, "goal", (O, O))?;
+    check_map(&obs.object, "object", (N, N))?;
+    if values.len() != A * A || first >= A * A {
+        return Err(PolicyError::Planner(format!(
+            "a value map of {} values and a choice {first} for a {A} × {A} action grid",
+            values.len()
+        )));
+    }
+    let g_max = obs.goal.iter().copied().fold(0.0f32, f32::max);
+    if g_max <= 0.0 {
+        return Err(PolicyError::NoGoal);
+    }
+    let scaled = |m: &Array2<f32>| m.iter().map(|&v| v / g_max).collect::<Vec<f32>>();
+    let mask = goal_mask(
+        &scaled(&obs.overhead),
+        &scaled(&obs.goal),
+        &scaled(&obs.object),
+    );
+    // A local maximum over the neighbours that exist (no padding: values
+    // of any sign).
+    let is_max = |q: usize| {
+        let (i, j) = ((q / A) as i64, (q % A) as i64);
+        (-1i64..=1).all(|di| {
+            (-1i64..=1).all(|dj| {
+                let (a, b) = (i + di, j + dj);
+                !(0..A as i64).contains(&a)
+                    || !(0..A as i64).contains(&b)
+                    || values[a as usize * A + b as usize] <= values[q]
+            })
+        })
+    };
+    let mut maxima: Vec<usize> = (0..A * A)
+        .filter(|&q| q != first && mask[q] && is_max(q))
+        .collect();
+    maxima.sort_by(|&a, &b| values[b].total_cmp(&values[a]));
+    maxima.truncate(k.max(1) - 1);
+    maxima.insert(0, first);
+    Ok(maxima)
+}
+
 /// True when `values[i, j]` is the minimum of its 3 × 3 neighbourhood, the
 /// border padded with 0 (the baselines' local minimum).
 fn is_local_min(values: &[f32], side: usize, i: usize, j: usize) -> bool {

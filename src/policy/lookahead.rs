@@ -8,19 +8,49 @@
 //! the scene itself: [`Lookahead::plan`] takes the environment and its
 //! answer goes to [`StackEnv::step_with_yaw`].
 
-use super::baselines::cross_correlation_proposals;
+use super::baselines::{cross_correlation_proposals, value_proposals};
 use super::{Baseline, BaselineKind, Policy, PolicyError};
+use crate::env::observe::ACTION_SIDE;
 use crate::env::{Action, EnvError, Info, StackEnv, Step};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 
+/// Where the planner's proposals come from.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Proposer {
+    /// The cross-correlation baseline's value map (its k lowest local
+    /// minima in the goal mask).
+    #[default]
+    CrossCorrelation,
+    /// The shipped network's Q values (its greedy choice and the k − 1
+    /// highest other local maxima in the goal mask).
+    Learned,
+}
+
+impl Proposer {
+    /// The name the command line uses.
+    pub fn from_name(name: &str) -> Result<Proposer, PolicyError> {
+        match name {
+            "cross-correlation" => Ok(Proposer::CrossCorrelation),
+            "learned" => Ok(Proposer::Learned),
+            other => Err(PolicyError::Planner(format!(
+                "unknown proposer {other:?} (cross-correlation or learned)"
+            ))),
+        }
+    }
+}
+
 /// The planner's settings.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct LookaheadConfig {
-    /// Proposals per yaw, k: the baseline's k lowest local minima in the
+    /// Proposals per yaw, k: the proposer's k best local optima in the
     /// goal mask (its own choice first).
     pub candidates: usize,
+    /// The policy whose value map proposes the placements.
+    #[serde(default)]
+    pub proposer: Proposer,
     /// Yaws per proposal position, n, evenly spaced over a full turn from 0
     /// (1: the thesis's unrotated rocks only).
     pub yaws: usize,
@@ -53,6 +83,7 @@ impl Default for LookaheadConfig {
     fn default() -> Self {
         LookaheadConfig {
             candidates: 6,
+            proposer: Proposer::CrossCorrelation,
             yaws: 8,
             depth: 0,
             visible_rocks: 1,
@@ -125,13 +156,26 @@ pub struct Prediction {
 pub struct Lookahead {
     config: LookaheadConfig,
     seed: u64,
+    /// The shipped network, for [`Proposer::Learned`].
+    network: Option<crate::policy::qnet::QPolicy>,
 }
 
 impl Lookahead {
     /// A planner with `config` and `seed` (for the stand-in rocks).
     pub fn new(config: LookaheadConfig, seed: u64) -> Result<Lookahead, PolicyError> {
         config.validate()?;
-        Ok(Lookahead { config, seed })
+        let network = match config.proposer {
+            Proposer::CrossCorrelation => None,
+            Proposer::Learned => Some(
+                crate::policy::qnet::QPolicy::learned()
+                    .map_err(|e| PolicyError::Network(e.to_string()))?,
+            ),
+        };
+        Ok(Lookahead {
+            config,
+            seed,
+            network,
+        })
     }
 
     /// The settings.
@@ -162,7 +206,7 @@ impl Lookahead {
                     .queued_object_map(rock, yaw)
                     .map_err(env_err)?
                     .ok_or_else(|| env_err(EnvError::EpisodeOver))?;
-                for a in cross_correlation_proposals(&obs, c.candidates)? {
+                for a in self.propose(&obs)? {
                     proposals.push(Proposal {
                         rock,
                         action: Action::Flat(a),
@@ -206,6 +250,26 @@ impl Lookahead {
         env.choose_next(plan.rock).map_err(env_err)?;
         let step = env.step_with_yaw(plan.action, plan.yaw).map_err(env_err)?;
         Ok((plan, step))
+    }
+
+    /// The proposer's placements for `obs` (flat actions, best first).
+    fn propose(&self, obs: &crate::env::Observation) -> Result<Vec<usize>, PolicyError> {
+        match &self.network {
+            None => cross_correlation_proposals(obs, self.config.candidates),
+            Some(q) => {
+                // decide() needs the policy mutably; a clone shares the weights.
+                let d = q.clone().decide(obs)?;
+                let (i, j) = d
+                    .action
+                    .pixel()
+                    .ok_or_else(|| PolicyError::Planner("the network chose no pixel".into()))?;
+                let values = d
+                    .values
+                    .ok_or_else(|| PolicyError::Planner("the network gave no values".into()))?;
+                let values: Vec<f32> = values.iter().copied().collect();
+                value_proposals(obs, &values, i * ACTION_SIDE + j, self.config.candidates)
+            }
+        }
     }
 
     /// Rocks for the simulated steps after the proposal: the episode's own

@@ -3,7 +3,7 @@
 
 use clap::Args;
 use drystack::env::{EnvConfig, StackEnv, VecStackEnv};
-use drystack::policy::lookahead::{Lookahead, LookaheadConfig};
+use drystack::policy::lookahead::{Lookahead, LookaheadConfig, Proposer};
 use drystack::policy::qnet::QPolicy;
 use drystack::policy::{Baseline, BaselineKind, Policy};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -52,6 +52,10 @@ pub struct EvaluateArgs {
     /// lookahead: rocks of the episode the planner sees, M (1: only the rock to place).
     #[arg(long, default_value_t = LookaheadConfig::default().visible_rocks)]
     pub visible_rocks: usize,
+    /// lookahead: the policy whose value map proposes the placements
+    /// (cross-correlation or learned).
+    #[arg(long, default_value = "cross-correlation")]
+    pub proposer: String,
     /// lookahead: also choose which of the visible rocks to place now.
     #[arg(long)]
     pub choose_rock: bool,
@@ -300,6 +304,7 @@ pub fn run(args: &EvaluateArgs) -> Result<(), String> {
                 "lookahead" => {
                     let c = LookaheadConfig {
                         candidates: args.candidates,
+                        proposer: Proposer::from_name(&args.proposer).map_err(|e| e.to_string())?,
                         yaws: args.yaws,
                         depth: args.depth,
                         visible_rocks: args.visible_rocks,

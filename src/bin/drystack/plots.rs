@@ -232,6 +232,7 @@ pub fn tradeoff_plot(path: &Path, series: &[(String, Vec<TradeoffPoint>)]) -> Re
             chart
                 .configure_mesh()
                 .x_desc("median decision time, s")
+                .x_label_formatter(&|x| format!("{x:.2}"))
                 .y_desc(title)
                 .label_style(("sans-serif", 14))
                 .draw()?;
