@@ -47,7 +47,7 @@ pub fn rock_set(name: &str) -> Result<RockSet, String> {
 /// What picks the placements: a policy on the maps, or the planner on the scene.
 enum Chooser {
     Policy(Box<dyn drystack::policy::Policy>),
-    Planner(Lookahead),
+    Planner(Box<Lookahead>),
 }
 
 pub fn run(args: &RenderArgs) -> Result<(), String> {
@@ -64,9 +64,9 @@ pub fn episode(args: &RenderArgs) -> Result<(f64, f64, usize), String> {
     }
     // The planner needs the scene, not only the maps: it is not a Policy.
     let mut chooser = if args.policy == "lookahead" {
-        Chooser::Planner(
+        Chooser::Planner(Box::new(
             Lookahead::new(LookaheadConfig::default(), args.seed).map_err(|e| e.to_string())?,
-        )
+        ))
     } else {
         Chooser::Policy(
             drystack::policy::learned::by_name(&args.policy, args.seed)
