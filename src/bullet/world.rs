@@ -80,6 +80,22 @@ impl Pose {
         }
     }
 
+    /// True when the position is finite and the quaternion finite and of
+    /// unit length to 1e-6: a pose a caller may give as a rock's rest.
+    pub fn is_finite_unit(&self) -> bool {
+        let norm = self
+            .orientation_xyzw
+            .iter()
+            .map(|x| x * x)
+            .sum::<f64>()
+            .sqrt();
+        self.position
+            .iter()
+            .chain(&self.orientation_xyzw)
+            .all(|x| x.is_finite())
+            && (norm - 1.0).abs() <= 1e-6
+    }
+
     /// As an nalgebra isometry (normalising the quaternion).
     pub fn to_isometry(&self) -> nalgebra::Isometry3<f64> {
         let [x, y, z, w] = self.orientation_xyzw;

@@ -231,13 +231,7 @@ pub unsafe extern "C" fn drystack_scene_add_rock(
             position: p.position,
             orientation_xyzw: p.orientation_xyzw,
         };
-        let norm = p.orientation_xyzw.iter().map(|x| x * x).sum::<f64>().sqrt();
-        let finite = p
-            .position
-            .iter()
-            .chain(&p.orientation_xyzw)
-            .all(|x| x.is_finite());
-        if !finite || (norm - 1.0).abs() > 1e-6 {
+        if !p.is_finite_unit() {
             return Err(invalid(format!(
                 "pose must be a finite position and a unit quaternion, got {p:?}"
             )));

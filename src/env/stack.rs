@@ -454,13 +454,7 @@ impl StackEnv {
             )));
         }
         for (k, p) in resting.iter().enumerate() {
-            let norm = p.orientation_xyzw.iter().map(|x| x * x).sum::<f64>().sqrt();
-            let finite = p
-                .position
-                .iter()
-                .chain(&p.orientation_xyzw)
-                .all(|x| x.is_finite());
-            if !finite || (norm - 1.0).abs() > 1e-6 {
+            if !p.is_finite_unit() {
                 return Err(EnvError::Scene(format!(
                     "resting pose {k} is not a finite position and unit quaternion: {p:?}"
                 )));
