@@ -192,7 +192,7 @@ fn a_plan_predicts_the_step_it_proposes() {
         let mut fork = e.fork().unwrap();
         let tried = fork.step_with_yaw(plan.action, plan.yaw).unwrap();
         assert_eq!(
-            (p.iou, p.ad, p.rest),
+            (p.iou, p.ad, p.rest.position),
             (
                 tried.info.iou,
                 tried.info.ad,
@@ -206,7 +206,7 @@ fn a_plan_predicts_the_step_it_proposes() {
         let step = e.step_with_yaw(plan.action, plan.yaw).unwrap();
         let rest = e.poses().unwrap().last().unwrap().position;
         let miss = (0..3)
-            .map(|k| (p.rest[k] - rest[k]).powi(2))
+            .map(|k| (p.rest.position[k] - rest[k]).powi(2))
             .sum::<f64>()
             .sqrt();
         assert!(miss < 0.01, "the rock rests {miss} m from its prediction");

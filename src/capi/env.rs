@@ -124,6 +124,17 @@ fn invalid(msg: impl Into<String>) -> Failure {
     Failure::new(drystack_status::DRYSTACK_ERR_INVALID_ARGUMENT, msg)
 }
 
+/// `*config`, or the thesis's evaluation setting for NULL.
+///
+/// # Safety
+/// `config` must be NULL or point at a readable config.
+pub(crate) unsafe fn config_or_default(config: *const drystack_env_config) -> drystack_env_config {
+    // SAFETY: NULL or readable by contract.
+    unsafe { config.as_ref() }
+        .copied()
+        .unwrap_or_else(default_config)
+}
+
 pub(crate) fn default_config() -> drystack_env_config {
     let d = EnvConfig::default();
     drystack_env_config {
@@ -216,9 +227,7 @@ pub unsafe extern "C" fn drystack_env_new(
             return Err(Failure::null("out"));
         }
         // SAFETY: NULL or readable by contract.
-        let c = unsafe { config.as_ref() }
-            .copied()
-            .unwrap_or_else(default_config);
+        let c = unsafe { config_or_default(config) };
         let env = StackEnv::new(to_config(&c)?).map_err(fail)?;
         let boxed = hand_out(drystack_env { env, last: None }, Kind::Env);
         // SAFETY: non-NULL and writable by contract.
@@ -252,9 +261,7 @@ unsafe fn new_over(
     out: *mut *mut drystack_env,
 ) -> Result<(), Failure> {
     // SAFETY: NULL or readable by contract.
-    let c = unsafe { config.as_ref() }
-        .copied()
-        .unwrap_or_else(default_config);
+    let c = unsafe { config_or_default(config) };
     let cfg = EnvConfig {
         rocks,
         ..to_config(&c)?

@@ -6,7 +6,7 @@
 //! does in an episode.
 
 use super::drystack_status;
-use super::env::{default_config, drystack_env_config, fail, to_config};
+use super::env::{config_or_default, drystack_env_config, fail, to_config};
 use super::guard::{guard, guard_free, Failure};
 use super::handles::{check, hand_out, take_back, Kind};
 use super::physics::{drystack_pose, slice_arg};
@@ -144,9 +144,7 @@ pub unsafe extern "C" fn drystack_scene_new(
             return Err(Failure::null("out"));
         }
         // SAFETY: NULL or readable by contract.
-        let c = unsafe { config.as_ref() }
-            .copied()
-            .unwrap_or_else(default_config);
+        let c = unsafe { config_or_default(config) };
         let scene = drystack_scene {
             config: to_config(&c)?,
             goal: None,
@@ -369,33 +367,28 @@ fn plan_in(
     env.reset_with_scene(episode, goal, &resting)
         .map_err(fail)?;
     let plan = planner.plan(&env)?;
-    let mut outcome = env.fork().map_err(fail)?;
-    outcome.choose_next(plan.rock).map_err(fail)?;
-    let step = outcome.step_with_yaw(plan.action, plan.yaw).map_err(fail)?;
-    if step.truncated {
-        return Err(Failure::new(
+    // The plan carries its step's simulation; only the placing pose is
+    // still to compute (the placing formula, no physics).
+    let predicted = plan.prediction.ok_or_else(|| {
+        Failure::new(
             drystack_status::DRYSTACK_ERR_PHYSICS,
-            format!(
-                "the chosen placement's simulation failed: {}",
-                step.info.truncation.unwrap_or_default()
-            ),
-        ));
-    }
-    let rest = outcome
-        .poses()
+            "the chosen placement's simulation blew up",
+        )
+    })?;
+    env.choose_next(plan.rock).map_err(fail)?;
+    let placing = env
+        .prepare_turned_step(plan.action, None, plan.yaw)
         .map_err(fail)?
-        .last()
-        .copied()
-        .ok_or_else(|| Failure::new(drystack_status::DRYSTACK_ERR_INTERNAL, "no rock placed"))?;
+        .pose();
     let (i, j) = plan.action.pixel().unwrap_or((0, 0));
     Ok(drystack_placement {
         rock: plan.rock as u32,
-        pose: step.info.placing_pose.map(Into::into).unwrap_or_default(),
+        pose: placing.into(),
         yaw: plan.yaw,
         action: (i * ACTION_SIDE + j) as u32,
-        predicted_rest: rest.into(),
-        predicted_iou: step.info.iou,
-        predicted_ad: step.info.ad,
+        predicted_rest: predicted.rest.into(),
+        predicted_iou: predicted.iou,
+        predicted_ad: predicted.ad,
         score: plan.score,
         proposals: plan.proposals as u32,
     })

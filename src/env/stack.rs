@@ -474,22 +474,13 @@ impl StackEnv {
         self.over = self.t >= self.episode.len();
         let current = self.current_poses()?;
         let overhead = self.overhead(&current);
-        self.metric = match self.config.reward_metric {
-            RewardMetric::Iou => iou(&overhead, &self.goal),
-            RewardMetric::Or => occupancy_ratio(&overhead, &self.goal),
-            RewardMetric::Diou => discounted_iou(
-                &self.placed_poses,
-                &current,
-                &self.goal,
-                self.config.episode_length,
-            ),
-            RewardMetric::Dor => discounted_occupancy(
-                &self.placed_poses,
-                &current,
-                &self.goal,
-                self.config.episode_length,
-            ),
-        };
+        let t_len = self.config.episode_length;
+        self.metric = self.reward_metric_value(
+            &overhead,
+            &current,
+            iou(&overhead, &self.goal),
+            discounted_iou(&self.placed_poses, &current, &self.goal, t_len),
+        );
         let observation = self.observation_with(&overhead)?;
         self.overhead_cache = Some(overhead);
         Ok((observation, Info { t: self.t, ..info }))
@@ -778,6 +769,20 @@ impl StackEnv {
         Ok(())
     }
 
+    /// The configured reward metric of the scene with `overhead` and
+    /// `current` poses, given its IoU_t and DIoU_t (computed already).
+    fn reward_metric_value(&self, overhead: &[f64], current: &[Pose], iou: f64, diou: f64) -> f64 {
+        let t_len = self.config.episode_length;
+        match self.config.reward_metric {
+            RewardMetric::Iou => iou,
+            RewardMetric::Or => occupancy_ratio(overhead, &self.goal),
+            RewardMetric::Diou => diou,
+            RewardMetric::Dor => {
+                discounted_occupancy(&self.placed_poses, current, &self.goal, t_len)
+            }
+        }
+    }
+
     /// Runs the placement begun by [`StackEnv::begin_step`] for at most
     /// `max_physics_steps` more physics steps; `Some` with the step once it
     /// has finished.
@@ -845,14 +850,7 @@ impl StackEnv {
                 info.rocks_in_goal += 1;
             }
         }
-        let metric = match self.config.reward_metric {
-            RewardMetric::Iou => info.iou,
-            RewardMetric::Or => occupancy_ratio(&overhead, &self.goal),
-            RewardMetric::Diou => info.diou,
-            RewardMetric::Dor => {
-                discounted_occupancy(&self.placed_poses, &current, &self.goal, t_len)
-            }
-        };
+        let metric = self.reward_metric_value(&overhead, &current, info.iou, info.diou);
         let reward = (metric - self.metric) * self.config.reward_scale;
         self.metric = metric;
         let terminated = self.t >= self.episode.len();
@@ -897,4 +895,11 @@ fn turned(rock: &Rock, yaw: f64) -> std::borrow::Cow<'_, crate::rock::TriMesh> {
 
 pub(crate) struct PreparedStep {
     pose: Pose,
+}
+
+impl PreparedStep {
+    /// The placing pose (the pose given to the pose reset).
+    pub(crate) fn pose(&self) -> Pose {
+        self.pose
+    }
 }

@@ -143,8 +143,8 @@ pub struct Plan {
 /// The simulated outcome of a planned step, to compare with the step taken.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Prediction {
-    /// Where the placed rock's centre of mass comes to rest, m.
-    pub rest: [f64; 3],
+    /// The placed rock's centre-of-mass pose at rest (m, unit quaternion).
+    pub rest: crate::bullet::Pose,
     /// IoU_t after the step.
     pub iou: f64,
     /// AD_t after the step.
@@ -304,7 +304,7 @@ impl Lookahead {
         let mut step = fork.step_with_yaw(p.action, p.yaw).map_err(env_err)?;
         let prediction = match (step.truncated, fork.poses().map_err(env_err)?.last()) {
             (false, Some(rest)) => Some(Prediction {
-                rest: rest.position,
+                rest: *rest,
                 iou: step.info.iou,
                 ad: step.info.ad,
             }),

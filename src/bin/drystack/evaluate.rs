@@ -164,7 +164,7 @@ pub(crate) fn lookahead_episodes(
                 let rest = env.poses().map_err(e)?.last().map(|q| q.position);
                 if let Some(q) = rest {
                     let d = (0..3)
-                        .map(|k| (p.rest[k] - q[k]).powi(2))
+                        .map(|k| (p.rest.position[k] - q[k]).powi(2))
                         .sum::<f64>()
                         .sqrt();
                     r.misses.push([
