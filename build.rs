@@ -101,6 +101,7 @@ fn main() {
         .header(format!("{SHIM_DIR}/drystack_shim.h"))
         .allowlist_function("dsb_.*")
         .allowlist_type("dsb_.*")
+        .allowlist_var("DSB_.*")
         .rustified_enum("dsb_status")
         .derive_default(true)
         .derive_debug(true)

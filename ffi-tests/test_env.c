@@ -57,6 +57,43 @@ static void test_episode(void) {
     drystack_env_free(NULL);
 }
 
+/* The fast mode from C: an episode that repeats bit for bit and differs
+ * from the exact mode's (another engine), with the same rocks and goal. */
+static void fast_episode(int32_t physics, drystack_step_result out[3]) {
+    drystack_env_config cfg;
+    CHECK_STATUS(drystack_env_config_default(&cfg), DRYSTACK_OK);
+    CHECK(cfg.physics == DRYSTACK_PHYSICS_EXACT);
+    cfg.episode_length = 3;
+    cfg.physics = physics;
+    drystack_env* env = NULL;
+    CHECK_STATUS(drystack_env_new(&cfg, &env), DRYSTACK_OK);
+    CHECK_STATUS(drystack_env_reset(env, 42), DRYSTACK_OK);
+    for (uint32_t t = 0; t < 3; ++t)
+        CHECK_STATUS(drystack_env_step(env, 40 * 97 + 40 + 10 * t, &out[t]), DRYSTACK_OK);
+    CHECK(out[2].terminated == 1 && out[2].truncated == 0);
+    drystack_env_free(env);
+}
+
+static void test_fast_physics(void) {
+    drystack_step_result a[3], b[3], exact[3];
+    fast_episode(DRYSTACK_PHYSICS_FAST, a);
+    fast_episode(DRYSTACK_PHYSICS_FAST, b);
+    fast_episode(DRYSTACK_PHYSICS_EXACT, exact);
+    for (int t = 0; t < 3; ++t) {
+        CHECK(a[t].iou == b[t].iou && a[t].ad == b[t].ad);
+        CHECK(memcmp(&a[t].placed_pose, &b[t].placed_pose, sizeof a[t].placed_pose) == 0);
+        /* The same placing pose (the maps do not depend on the engine for the first rock). */
+        if (t == 0) CHECK(memcmp(&a[0].placing_pose, &exact[0].placing_pose, sizeof a[0].placing_pose) == 0);
+        /* Ends its descent within a few centimetres of where the exact mode does. */
+        double d = 0;
+        for (int k = 0; k < 3; ++k) {
+            double x = a[t].placed_pose.position[k] - exact[t].placed_pose.position[k];
+            d += x * x;
+        }
+        CHECK(sqrt(d) < 0.05);
+    }
+}
+
 static void test_bad_configs(void) {
     drystack_env_config cfg;
     drystack_env* env = NULL;
@@ -72,6 +109,10 @@ static void test_bad_configs(void) {
     drystack_env_config_default(&cfg);
     cfg.reward_metric = DRYSTACK_METRIC_DOR + 6;
     CHECK_STATUS(drystack_env_new(&cfg, &env), DRYSTACK_ERR_INVALID_ARGUMENT);
+    drystack_env_config_default(&cfg);
+    cfg.physics = DRYSTACK_PHYSICS_FAST + 1;
+    CHECK_STATUS(drystack_env_new(&cfg, &env), DRYSTACK_ERR_INVALID_ARGUMENT);
+    CHECK(strstr(drystack_last_error(), "physics") != NULL);
     CHECK(env == NULL);
     CHECK_STATUS(drystack_env_new(NULL, NULL), DRYSTACK_ERR_NULL_POINTER);
     CHECK_STATUS(drystack_env_reset(NULL, 1), DRYSTACK_ERR_NULL_POINTER);
@@ -181,6 +222,7 @@ static void test_two_threads(void) {
 int main(void) {
     test_episode();
     test_bad_configs();
+    test_fast_physics();
     test_step_yaw();
     test_step_many();
     test_two_threads();

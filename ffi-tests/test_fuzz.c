@@ -261,6 +261,7 @@ int main(void) {
                 c.reward_metric = (int32_t)pick(6) - 1;
                 c.rocks = (int32_t)pick(5) - 1;
                 c.solver_iterations = (int32_t)pick(60) - 5;
+                c.physics = (int32_t)pick(4) - 1;
                 drystack_env* e = NULL;
                 st = drystack_env_new(pick(10) ? &c : NULL, pick(10) ? &e : NULL);
                 CHECK((st == DRYSTACK_OK) == (e != NULL));
@@ -430,6 +431,7 @@ int main(void) {
                         drystack_env_config c = cfg;
                         c.time_step = pick(3) ? 0.01 : any_double();
                         c.solver_iterations = (int32_t)pick(60) - 5;
+                        c.physics = (int32_t)pick(4) - 1;
                         st = drystack_scene_new(pick(8) ? &c : NULL, pick(10) ? &t : NULL);
                         CHECK((st == DRYSTACK_OK) == (t != NULL));
                         drystack_scene_free(t);

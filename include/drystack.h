@@ -135,6 +135,26 @@ typedef int32_t drystack_empty_cells;
 #endif // __STDC_VERSION__ >= 202311L
 #endif // __cplusplus
 
+// Physics modes (`physics` of the config).
+enum drystack_physics
+#if defined(__cplusplus) || __STDC_VERSION__ >= 202311L
+  : int32_t
+#endif // defined(__cplusplus) || __STDC_VERSION__ >= 202311L
+ {
+  // PyBullet's multibody world, bit for bit (the thesis's numbers).
+  DRYSTACK_PHYSICS_EXACT = 0,
+  // Plain rigid bodies, at least 2.5 times as fast per core, with the
+  // same statistics (docs/performance.md).
+  DRYSTACK_PHYSICS_FAST = 1,
+};
+#ifndef __cplusplus
+#if __STDC_VERSION__ >= 202311L
+typedef enum drystack_physics drystack_physics;
+#else
+typedef int32_t drystack_physics;
+#endif // __STDC_VERSION__ >= 202311L
+#endif // __cplusplus
+
 // An opaque environment. Made by `drystack_env_new`, freed by
 // `drystack_env_free`. Use each from one thread at a time.
 typedef struct drystack_env drystack_env;
@@ -167,11 +187,14 @@ typedef struct drystack_env_config {
   double reward_scale;
   // A `drystack_rocks` value.
   int32_t rocks;
-  // Solver iterations (50 = PyBullet's exact mode).
+  // Solver iterations (50 in both modes; the exact mode is PyBullet's only at 50).
   int32_t solver_iterations;
   // Nonzero: the placing formula uses the original's heights, bit for bit
   // (TinyRenderer emulation); zero: the exact rasterised heights.
   int32_t reference_heights;
+  // A `drystack_physics` value (default: exact). A scene's planner
+  // simulates its trial placements with it.
+  int32_t physics;
 } drystack_env_config;
 
 // A pose of a body's centre of mass: position (m) and unit quaternion (x, y, z, w).

@@ -4,6 +4,7 @@
 mod common;
 
 use common::*;
+use drystack::bullet::PhysicsSettings;
 
 #[test]
 fn drop_of_a_reference_urdf_ends_where_pybullet_ends() {
@@ -401,6 +402,98 @@ fn evaluate_runs_the_greedy_policy_of_a_checkpoint() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
+/// `--physics fast` reaches the environment (other numbers, the same seed
+/// repeating them) and says so; bad modes and settings files are refused.
+#[test]
+fn evaluate_and_render_take_a_physics_mode() {
+    let json_of = |args: &[&str]| -> (serde_json::Value, String) {
+        let out = drystack(args);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let s = String::from_utf8_lossy(&out.stdout).to_string();
+        let line = s.lines().rfind(|l| l.starts_with('{')).unwrap().to_string();
+        (serde_json::from_str(&line).unwrap(), s)
+    };
+    let base = [
+        "evaluate",
+        "--policy",
+        "random",
+        "--episodes",
+        "1",
+        "--json",
+    ];
+    let (exact, _) = json_of(&base);
+    let fast_args = [&base[..], &["--physics", "fast"]].concat();
+    let (fast, text) = json_of(&fast_args);
+    assert_eq!(exact["physics"], "exact");
+    assert_eq!(fast["physics"], "fast");
+    assert!(text.contains("fast physics"), "{text}");
+    assert_ne!(exact["ad"], fast["ad"]);
+    assert_eq!(json_of(&fast_args).0["ad"], fast["ad"]);
+    // A settings file equal to the fast mode gives the fast mode's episode.
+    let dir = std::env::temp_dir().join(format!("drystack-physics-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("physics.json");
+    let f = file.to_str().unwrap();
+    std::fs::write(
+        &file,
+        serde_json::to_string(&PhysicsSettings::fast()).unwrap(),
+    )
+    .unwrap();
+    let (from_file, _) = json_of(&[&base[..], &["--physics-settings", f]].concat());
+    assert_eq!(from_file["ad"], fast["ad"]);
+    assert_eq!(from_file["physics"], f);
+    for (contents, want) in [
+        (
+            "{\"engine\": \"rigid\", \"frction_scale\": 1}",
+            "unknown field",
+        ),
+        ("{\"bare_shapes\": true}", "needs the rigid engine"),
+    ] {
+        std::fs::write(&file, contents).unwrap();
+        let out = drystack(&[&base[..], &["--physics-settings", f]].concat());
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            !out.status.success() && err.contains(want),
+            "{contents}: {err}"
+        );
+    }
+    std::fs::remove_dir_all(&dir).ok();
+    for args in [
+        vec!["evaluate", "--physics", "quick"],
+        vec!["render", "--physics", "quick"],
+        vec!["bench", "env", "--physics", "quick"],
+        vec!["train", "--out", "/nonexistent", "--physics", "quick"],
+    ] {
+        let out = drystack(&args);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            !out.status.success() && err.contains("exact or fast"),
+            "{args:?}: {err}"
+        );
+    }
+    let render = std::env::temp_dir().join(format!("drystack-render-fast-{}", std::process::id()));
+    let out = drystack(&[
+        "render",
+        "--steps",
+        "2",
+        "--physics",
+        "fast",
+        "--out",
+        render.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(String::from_utf8_lossy(&out.stdout).contains("fast physics"));
+    std::fs::remove_dir_all(&render).ok();
+}
+
 #[test]
 fn train_checks_its_arguments() {
     let dir = std::env::temp_dir().join(format!("drystack-train-args-{}", std::process::id()));
@@ -419,6 +512,10 @@ fn train_checks_its_arguments() {
     fails_with(&["train", "--out", d, "--resume"], "no checkpoint in");
     fails_with(
         &["train", "--out", d, "--resume", "--collectors", "3"],
+        "takes the settings from the checkpoint",
+    );
+    fails_with(
+        &["train", "--out", d, "--resume", "--physics", "fast"],
         "takes the settings from the checkpoint",
     );
     fails_with(

@@ -2,6 +2,7 @@
 //! the cross-correlation baseline; its plan does not depend on the thread
 //! count; planning leaves the environment as it was; bad settings are errors.
 
+use drystack::bullet::PhysicsMode;
 use drystack::env::{Action, EnvConfig, EnvError, StackEnv};
 use drystack::policy::lookahead::{Lookahead, LookaheadConfig, Proposer};
 use drystack::policy::{Baseline, BaselineKind, Policy};
@@ -250,4 +251,39 @@ fn the_learned_policy_can_propose_and_alone_it_is_that_policy() {
     let plan = wide.plan(&env(3, 6)).unwrap();
     assert!(plan.proposals >= 2 && plan.proposals <= 8, "{plan:?}");
     assert!(Proposer::from_name("nope").is_err());
+}
+
+/// Trial placements in the fast mode: each plan's prediction is a fast-mode
+/// fork's simulation of its step, and the exact episode still follows it.
+#[test]
+fn the_planner_can_simulate_with_the_fast_mode() {
+    let la = Lookahead::new(
+        LookaheadConfig {
+            candidates: 2,
+            yaws: 2,
+            physics: Some(PhysicsMode::Fast),
+            ..LookaheadConfig::default()
+        },
+        1,
+    )
+    .unwrap();
+    let mut e = env(3, 12);
+    for _ in 0..3 {
+        let plan = la.plan(&e).unwrap();
+        let p = plan.prediction.expect("the simulation did not blow up");
+        let mut snapshot = e.snapshot().unwrap();
+        snapshot.set_physics(PhysicsMode::Fast.settings());
+        let mut fork = snapshot.fork().unwrap();
+        assert_eq!(fork.config().physics, PhysicsMode::Fast.settings());
+        let tried = fork.step_with_yaw(plan.action, plan.yaw).unwrap();
+        assert_eq!((p.iou, p.ad), (tried.info.iou, tried.info.ad));
+        let step = e.step_with_yaw(plan.action, plan.yaw).unwrap();
+        assert_eq!(e.config().physics, PhysicsMode::Exact.settings());
+        assert!(
+            (p.iou - step.info.iou).abs() < 0.05,
+            "{} vs {}",
+            p.iou,
+            step.info.iou
+        );
+    }
 }

@@ -98,7 +98,19 @@ fn run_drop(
     World,
     drystack::bullet::Body,
 ) {
-    let mut world = World::new(PhysicsSettings::default()).unwrap();
+    run_drop_with(r, PhysicsSettings::default())
+}
+
+fn run_drop_with(
+    r: &FixtureRock,
+    physics: PhysicsSettings,
+) -> (
+    Vec<[f64; 15]>,
+    drystack::bullet::Placement,
+    World,
+    drystack::bullet::Body,
+) {
+    let mut world = World::new(physics).unwrap();
     let body = world
         .add_hull(&r.rock.hull().unwrap(), Pose::at(SPAWN_POSITION))
         .unwrap();
@@ -295,4 +307,47 @@ fn the_same_drop_twice_is_bit_identical() {
             .zip(&b)
             .all(|(x, y)| x.iter().zip(y).all(|(p, q)| p.to_bits() == q.to_bits())));
     }
+}
+
+/// The fast mode's acceptance on the 24 recorded drops: the median rock
+/// rests within 1 mm and 1° of PyBullet's (the exact mode's) rest pose. The
+/// worst drop is printed (`--nocapture`), with its step counts.
+#[test]
+fn fast_mode_drops_rest_within_a_millimetre_and_a_degree_of_pybullet_median() {
+    let Some(drops) = load_json("single_drop.json") else {
+        return;
+    };
+    let rocks = fixture_rocks(&drops);
+    let mut rows = Vec::new();
+    for r in &rocks {
+        let exact = pose_of(&r.entry["final_pose"]);
+        let (_, p, _, _) = run_drop_with(r, PhysicsSettings::fast());
+        let fast = p.final_poses[0].1;
+        rows.push((
+            fast.distance_to(&exact) * 1e3,
+            fast.angle_to(&exact).to_degrees(),
+            r.name.clone(),
+            (p.steps_controlled, p.steps_free),
+            (
+                r.entry["steps_controlled"].as_u64().unwrap(),
+                r.entry["steps_free"].as_u64().unwrap(),
+            ),
+        ));
+    }
+    let median = |k: usize| {
+        let mut v: Vec<f64> = rows
+            .iter()
+            .map(|r| if k == 0 { r.0 } else { r.1 })
+            .collect();
+        v.sort_by(f64::total_cmp);
+        (v[v.len() / 2 - 1] + v[v.len() / 2]) / 2.0
+    };
+    let (mm, deg) = (median(0), median(1));
+    let worst = rows.iter().max_by(|a, b| a.0.total_cmp(&b.0)).unwrap();
+    println!(
+        "fast mode, 24 recorded drops: median {mm:.3} mm, {deg:.3}°; worst {} at {:.3} mm, {:.3}° \
+         (steps controlled + free: fast {:?}, PyBullet {:?})",
+        worst.2, worst.0, worst.1, worst.3, worst.4
+    );
+    assert!(mm < 1.0 && deg < 1.0, "median {mm} mm, {deg}°: {rows:?}");
 }

@@ -24,5 +24,5 @@ mod settings;
 mod world;
 
 pub use placing::{Phase, PlaceSettings, Placement, PlacementTask};
-pub use settings::PhysicsSettings;
+pub use settings::{Engine, PhysicsMode, PhysicsSettings};
 pub use world::{Body, BodyState, Contact, HullBody, PhysicsError, Pose, World};

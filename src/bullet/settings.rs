@@ -10,6 +10,72 @@ pub const SOLVER_USE_WARMSTARTING: i32 = 4;
 pub const SOLVER_USE_2_FRICTION_DIRECTIONS: i32 = 16;
 /// `btContactSolverInfo::m_solverMode` bit: SIMD solver path (no effect in double precision).
 pub const SOLVER_SIMD: i32 = 256;
+/// `btContactSolverInfo::m_solverMode` bit: the first friction direction of a
+/// contact does not follow its sliding velocity. The rigid-body solver needs it
+/// (with two friction directions) to keep single drops and pile statistics
+/// close to the multibody solver's implicit cone friction.
+pub const SOLVER_DISABLE_VELOCITY_DEPENDENT_FRICTION_DIRECTION: i32 = 64;
+
+/// Which Bullet dynamics a [`World`](super::World) runs.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Engine {
+    /// PyBullet's: every rock a `btMultiBody` base in a
+    /// `btSoftMultiBodyDynamicsWorld` with the multibody constraint solver.
+    #[default]
+    Multibody,
+    /// Plain `btRigidBody` rocks in a `btDiscreteDynamicsWorld` with the
+    /// sequential-impulse solver: the same shapes, masses and inertias.
+    Rigid,
+}
+
+/// The two physics modes a user picks from (`--physics exact|fast`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum PhysicsMode {
+    /// PyBullet bit for bit ([`PhysicsSettings::default`]).
+    #[default]
+    Exact,
+    /// Faster, with the thesis's statistics ([`PhysicsSettings::fast`]).
+    Fast,
+}
+
+impl PhysicsMode {
+    /// The settings of this mode.
+    pub fn settings(self) -> PhysicsSettings {
+        match self {
+            PhysicsMode::Exact => PhysicsSettings::default(),
+            PhysicsMode::Fast => PhysicsSettings::fast(),
+        }
+    }
+
+    /// The mode's name on the command line and in files: `exact` or `fast`.
+    pub fn name(self) -> &'static str {
+        match self {
+            PhysicsMode::Exact => "exact",
+            PhysicsMode::Fast => "fast",
+        }
+    }
+}
+
+impl std::fmt::Display for PhysicsMode {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for PhysicsMode {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "exact" => Ok(PhysicsMode::Exact),
+            "fast" => Ok(PhysicsMode::Fast),
+            _ => Err(format!(
+                "unknown physics mode {s:?} (expected exact or fast)"
+            )),
+        }
+    }
+}
 
 /// Settings of one physics [`World`](super::World).
 ///
@@ -18,7 +84,7 @@ pub const SOLVER_SIMD: i32 = 256;
 /// Only `num_solver_iterations` is meant to be lowered for a faster mode
 /// (20 iterations keeps single drops within 0.025 mm of the exact mode).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 pub struct PhysicsSettings {
     /// Length of one step, s. The thesis evaluates at 0.01 s and trained at 0.0125 s.
     pub time_step: f64,
@@ -72,6 +138,27 @@ pub struct PhysicsSettings {
     pub max_linear_speed: f64,
     /// A body turning faster than this after a step is a blow-up, rad/s.
     pub max_angular_speed: f64,
+    /// The dynamics (PyBullet's multibodies, or plain rigid bodies).
+    pub engine: Engine,
+    /// Rigid engine only: collide the bare hull (in the centre-of-mass frame)
+    /// and the bare ground box instead of PyBullet's compound wrappers. Mass
+    /// and inertia stay the same.
+    pub bare_shapes: bool,
+    /// Rigid engine only: how far each broadphase box reaches beyond its
+    /// shape, m. Pairs whose boxes overlap go through the narrowphase (GJK)
+    /// every step. The multibody engine always uses Bullet's process-wide
+    /// 0.02 m, the default.
+    pub aabb_padding: f64,
+    /// Rigid engine only: a pair of bodies whose relative pose moved less
+    /// than this since its last narrowphase query (the motion of a point
+    /// 0.1 m from the origin, m) keeps its contact points, refreshed, without
+    /// a new query. 0 queries every pair every step (Bullet's behaviour).
+    pub contact_reuse: f64,
+    /// Rigid engine only: every contact's friction coefficient times this.
+    /// The rigid solver bounds friction by a square of two directions, which
+    /// holds up to √2 times more than the multibody solver's cone in some
+    /// directions; a scale below 1 gives back the cone's statistics.
+    pub friction_scale: f64,
 }
 
 impl Default for PhysicsSettings {
@@ -102,11 +189,37 @@ impl Default for PhysicsSettings {
             force_update_all_aabbs: false,
             max_linear_speed: 50.0,
             max_angular_speed: 1000.0,
+            engine: Engine::Multibody,
+            bare_shapes: false,
+            aabb_padding: 0.02,
+            contact_reuse: 0.0,
+            friction_scale: 1.0,
         }
     }
 }
 
 impl PhysicsSettings {
+    /// The fast mode: plain rigid bodies with bare shapes, whose resting
+    /// contact pairs skip the narrowphase, and with friction scaled by 0.89
+    /// (the mean reach of the rigid solver's friction square over the
+    /// multibody cone's is 1.12). Chosen by measurement (`drystack bench
+    /// physics-modes`, docs/performance.md): without the scale, rocks slid
+    /// less than in the exact mode and the cross-correlation baseline
+    /// gained 0.014 IoU_30.
+    pub fn fast() -> Self {
+        PhysicsSettings {
+            engine: Engine::Rigid,
+            bare_shapes: true,
+            contact_reuse: 1e-4,
+            friction_scale: 0.89,
+            solver_mode: SOLVER_USE_WARMSTARTING
+                | SOLVER_USE_2_FRICTION_DIRECTIONS
+                | SOLVER_DISABLE_VELOCITY_DEPENDENT_FRICTION_DIRECTION
+                | SOLVER_SIMD,
+            ..Self::default()
+        }
+    }
+
     /// The exact mode with a different solver iteration count: a faster mode
     /// when `iterations` < 50.
     pub fn with_solver_iterations(iterations: i32) -> Self {
@@ -164,6 +277,38 @@ impl PhysicsSettings {
         {
             return Err(
                 "physics settings max_linear_speed and max_angular_speed must be > 0".into(),
+            );
+        }
+        if self.bare_shapes && self.engine != Engine::Rigid {
+            return Err("physics setting bare_shapes needs the rigid engine".into());
+        }
+        if self.aabb_padding.is_nan() || self.aabb_padding < 0.0 {
+            return Err(format!(
+                "physics setting aabb_padding must be >= 0 m, got {}",
+                self.aabb_padding
+            ));
+        }
+        if self.contact_reuse.is_nan() || self.contact_reuse < 0.0 {
+            return Err(format!(
+                "physics setting contact_reuse must be >= 0 m, got {}",
+                self.contact_reuse
+            ));
+        }
+        if self.contact_reuse > 0.0 && self.engine != Engine::Rigid {
+            return Err("physics setting contact_reuse needs the rigid engine".into());
+        }
+        if !(self.friction_scale > 0.0 && self.friction_scale.is_finite()) {
+            return Err(format!(
+                "physics setting friction_scale must be a finite number > 0, got {}",
+                self.friction_scale
+            ));
+        }
+        if self.friction_scale != 1.0 && self.engine != Engine::Rigid {
+            return Err("physics setting friction_scale needs the rigid engine".into());
+        }
+        if self.aabb_padding != 0.02 && self.engine != Engine::Rigid {
+            return Err(
+                "physics setting aabb_padding other than 0.02 m needs the rigid engine".into(),
             );
         }
         if self.ground_friction < 0.0 || self.ground_margin < 0.0 {

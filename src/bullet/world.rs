@@ -1,7 +1,7 @@
 //! The safe owning wrapper over the shim's `dsb_world`.
 
 use super::ffi;
-use super::settings::PhysicsSettings;
+use super::settings::{Engine, PhysicsSettings};
 use std::ptr::NonNull;
 use std::sync::atomic::{AtomicU64, Ordering};
 
@@ -94,6 +94,21 @@ impl Pose {
             .chain(&self.orientation_xyzw)
             .all(|x| x.is_finite())
             && (norm - 1.0).abs() <= 1e-6
+    }
+
+    /// Distance between the two positions, m.
+    pub fn distance_to(&self, other: &Pose) -> f64 {
+        let d: f64 = (0..3)
+            .map(|k| (self.position[k] - other.position[k]).powi(2))
+            .sum();
+        d.sqrt()
+    }
+
+    /// Angle of the rotation from this orientation to `other`'s, radians in [0, π].
+    pub fn angle_to(&self, other: &Pose) -> f64 {
+        let a = self.to_isometry().rotation;
+        let b = other.to_isometry().rotation;
+        a.angle_to(&b)
     }
 
     /// As an nalgebra isometry (normalising the quaternion).
@@ -377,8 +392,16 @@ impl World {
             angular_damping: s.angular_damping,
             ground_friction: s.ground_friction,
             ground_margin: s.ground_margin,
+            aabb_padding: s.aabb_padding,
+            contact_reuse: s.contact_reuse,
+            friction_scale: s.friction_scale,
             split_impulse: i32::from(s.split_impulse),
             force_update_all_aabbs: i32::from(s.force_update_all_aabbs),
+            engine: match s.engine {
+                Engine::Multibody => ffi::DSB_ENGINE_MULTIBODY as i32,
+                Engine::Rigid => ffi::DSB_ENGINE_RIGID as i32,
+            },
+            bare_shapes: i32::from(s.bare_shapes),
         };
         let mut out: *mut ffi::dsb_world = std::ptr::null_mut();
         // SAFETY: both pointers are valid for the call; the shim writes `out`

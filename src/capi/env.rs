@@ -5,7 +5,7 @@ use super::drystack_status;
 use super::guard::{guard, guard_free, Failure};
 use super::handles::{check, hand_out, take_back, Kind};
 use super::physics::drystack_pose;
-use crate::bullet::PhysicsSettings;
+use crate::bullet::{PhysicsMode, PhysicsSettings};
 use crate::env::observe::{ACTION_SIDE, OBJECT_PIXELS, OVERHEAD_PIXELS};
 use crate::env::{Action, EnvConfig, EnvError, Observation, RewardMetric, StackEnv, Step};
 use crate::rock::RockSet;
@@ -37,6 +37,17 @@ pub enum drystack_metric {
     DRYSTACK_METRIC_DOR = 3,
 }
 
+/// Physics modes (`physics` of the config).
+#[repr(i32)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum drystack_physics {
+    /// PyBullet's multibody world, bit for bit (the thesis's numbers).
+    DRYSTACK_PHYSICS_EXACT = 0,
+    /// Plain rigid bodies, at least 2.5 times as fast per core, with the
+    /// same statistics (docs/performance.md).
+    DRYSTACK_PHYSICS_FAST = 1,
+}
+
 /// Environment settings; `drystack_env_config_default` fills in the
 /// thesis's evaluation setting.
 #[repr(C)]
@@ -54,11 +65,14 @@ pub struct drystack_env_config {
     pub reward_scale: f64,
     /// A `drystack_rocks` value.
     pub rocks: i32,
-    /// Solver iterations (50 = PyBullet's exact mode).
+    /// Solver iterations (50 in both modes; the exact mode is PyBullet's only at 50).
     pub solver_iterations: i32,
     /// Nonzero: the placing formula uses the original's heights, bit for bit
     /// (TinyRenderer emulation); zero: the exact rasterised heights.
     pub reference_heights: i32,
+    /// A `drystack_physics` value (default: exact). A scene's planner
+    /// simulates its trial placements with it.
+    pub physics: i32,
 }
 
 /// What one step did (see `drystack_env_step`).
@@ -146,6 +160,7 @@ pub(crate) fn default_config() -> drystack_env_config {
         rocks: drystack_rocks::DRYSTACK_ROCKS_STANDARD_TEST as i32,
         solver_iterations: d.physics.num_solver_iterations,
         reference_heights: i32::from(d.reference_heights),
+        physics: drystack_physics::DRYSTACK_PHYSICS_EXACT as i32,
     }
 }
 
@@ -175,10 +190,15 @@ pub(crate) fn to_config(c: &drystack_env_config) -> Result<EnvConfig, Failure> {
         2 => RockSet::standard(),
         r => return Err(invalid(format!("unknown rocks {r}"))),
     };
+    let mode = match c.physics {
+        m if m == drystack_physics::DRYSTACK_PHYSICS_EXACT as i32 => PhysicsMode::Exact,
+        m if m == drystack_physics::DRYSTACK_PHYSICS_FAST as i32 => PhysicsMode::Fast,
+        m => return Err(invalid(format!("unknown physics {m} (0: exact, 1: fast)"))),
+    };
     let physics = PhysicsSettings {
         time_step: c.time_step,
         num_solver_iterations: c.solver_iterations,
-        ..PhysicsSettings::default()
+        ..mode.settings()
     };
     physics.validate().map_err(invalid)?;
     Ok(EnvConfig {

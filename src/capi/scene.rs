@@ -330,6 +330,8 @@ pub unsafe extern "C" fn drystack_scene_plan(
             iou_weight: p.iou_weight,
             diou_weight: p.diou_weight,
             ad_weight: p.ad_weight,
+            // The scene's own physics (its config's `physics`).
+            physics: None,
         };
         let planner = Lookahead::new(planner, p.seed)?;
         let placement = plan_in(s, goal, queue, &planner)?;

@@ -241,6 +241,12 @@ pub struct Snapshot {
 }
 
 impl Snapshot {
+    /// Makes the forks run with other physics settings (e.g. the fast mode's
+    /// for a planner's trial placements). The placed rocks keep their poses.
+    pub fn set_physics(&mut self, physics: PhysicsSettings) {
+        self.config.physics = physics;
+    }
+
     /// A new environment in this state ([`StackEnv::fork`]): a new physics
     /// world holding the placed rocks at their poses, at rest.
     pub fn fork(&self) -> Result<StackEnv, EnvError> {

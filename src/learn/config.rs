@@ -1,6 +1,7 @@
 //! Everything a training run is set by, and its two presets.
 
 use super::replay::ReplayConfig;
+use crate::bullet::PhysicsMode;
 use crate::env::RewardMetric;
 use crate::policy::dqn::DqnConfig;
 use crate::policy::qnet::QNetConfig;
@@ -73,6 +74,11 @@ pub struct TrainConfig {
     pub reward_scale: f64,
     /// Physics time step of the training environments, s.
     pub time_step: f64,
+    /// Physics of the training environments (the collectors). The periodic
+    /// evaluation always runs the exact mode, so that its figures are the
+    /// thesis's. A configuration file without this field means exact.
+    #[serde(default)]
+    pub physics: PhysicsMode,
     /// Collector threads (each runs one environment).
     pub collectors: usize,
     /// Checkpoints kept.
@@ -149,6 +155,7 @@ impl TrainConfig {
             reward_metric: RewardMetric::Iou,
             reward_scale: 30.0,
             time_step: 0.0125,
+            physics: PhysicsMode::Exact,
             collectors: 2,
             keep_checkpoints: 3,
             episode_length: 30,
@@ -262,6 +269,7 @@ impl TrainConfig {
             reward_metric: RewardMetric::Diou,
             reward_scale: 30.0,
             time_step: 0.01,
+            physics: PhysicsMode::Exact,
             collectors: 2,
             keep_checkpoints: 3,
             episode_length: 30,

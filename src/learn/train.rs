@@ -450,6 +450,7 @@ pub fn train(
         reward_metric: config.reward_metric,
         reward_scale: config.reward_scale,
         episode_length: config.episode_length,
+        physics: config.physics.settings(),
         ..EnvConfig::default()
     };
     train_env.physics.time_step = config.time_step;

@@ -10,6 +10,7 @@
 
 use super::baselines::{cross_correlation_proposals, value_proposals};
 use super::{Baseline, BaselineKind, Policy, PolicyError};
+use crate::bullet::PhysicsMode;
 use crate::env::observe::ACTION_SIDE;
 use crate::env::{Action, EnvError, Info, StackEnv, Step};
 use rand::{Rng, SeedableRng};
@@ -72,6 +73,11 @@ pub struct LookaheadConfig {
     pub diou_weight: f64,
     /// Weight of AD_t (the placed rocks' stability).
     pub ad_weight: f64,
+    /// Physics of the simulations: `None` simulates with the environment's
+    /// own settings, so that in the exact mode each plan predicts its step
+    /// closely; `Some(PhysicsMode::Fast)` trades that closeness for speed.
+    #[serde(default)]
+    pub physics: Option<PhysicsMode>,
 }
 
 impl Default for LookaheadConfig {
@@ -91,6 +97,7 @@ impl Default for LookaheadConfig {
             iou_weight: 1.0,
             diou_weight: 0.0,
             ad_weight: 0.5,
+            physics: None,
         }
     }
 }
@@ -220,7 +227,10 @@ impl Lookahead {
         let stand_ins = self.stand_ins(env, t);
         // An environment is not shared between threads, its snapshot is:
         // each thread makes the forks it simulates.
-        let snapshot = env.snapshot().map_err(env_err)?;
+        let mut snapshot = env.snapshot().map_err(env_err)?;
+        if let Some(mode) = c.physics {
+            snapshot.set_physics(mode.settings());
+        }
         let outcomes: Vec<Result<(f64, Option<Prediction>), PolicyError>> = proposals
             .par_iter()
             .map(|p| self.simulate(snapshot.fork().map_err(env_err)?, p, &stand_ins))

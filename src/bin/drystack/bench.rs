@@ -1,7 +1,7 @@
 //! `drystack bench ...`: benchmarks that print a table.
 
 use clap::Subcommand;
-use drystack::bullet::{HullBody, PhysicsSettings, PlaceSettings, Pose, World};
+use drystack::bullet::{HullBody, PhysicsMode, PhysicsSettings, PlaceSettings, Pose, World};
 use drystack::policy::lookahead::LookaheadConfig;
 use drystack::rock::RockSet;
 use drystack::single_drop::SPAWN_POSITION;
@@ -17,6 +17,13 @@ const PYBULLET_STEP_S: [(usize, f64); 3] = [(1, 19.36e-6), (10, 0.3204e-3), (30,
 pub enum BenchCommand {
     /// The environment: observer, environment step, physics share, VecStackEnv throughput.
     Env {
+        /// Physics of the environments. With fast, the table ends with the
+        /// environment step of both modes side by side (same episodes, one thread).
+        #[arg(long, default_value = "exact")]
+        physics: PhysicsMode,
+        /// Episodes per mode of the side-by-side timing.
+        #[arg(long, default_value_t = 4)]
+        side_by_side_episodes: usize,
         /// Print one JSON object on the last line as well.
         #[arg(long)]
         json: bool,
@@ -148,6 +155,23 @@ pub enum BenchCommand {
         #[arg(long)]
         json: bool,
     },
+    /// The fast physics mode's changes one at a time against the exact mode,
+    /// timed in the same run (random-policy episodes, one thread), with the
+    /// single drops' distance from the exact mode's rest poses.
+    PhysicsModes {
+        /// Episodes per variant.
+        #[arg(long, default_value_t = 4)]
+        episodes: usize,
+        /// Rocks per episode.
+        #[arg(long, default_value_t = 30)]
+        rocks: usize,
+        /// Single drops of held-out rocks per variant.
+        #[arg(long, default_value_t = 24)]
+        drops: usize,
+        /// Only these variants (comma-separated) beside the exact mode.
+        #[arg(long)]
+        only: Option<String>,
+    },
     /// Mean time of one physics step with 1, 10 and 30 resting rocks, beside PyBullet's.
     Physics {
         /// Steps timed per scene.
@@ -168,7 +192,11 @@ pub enum BenchCommand {
 pub fn run(cmd: BenchCommand) -> Result<(), String> {
     match cmd {
         BenchCommand::Rocks { json } => rocks(json),
-        BenchCommand::Env { json } => env(json),
+        BenchCommand::Env {
+            physics,
+            side_by_side_episodes,
+            json,
+        } => env(physics, side_by_side_episodes, json),
         BenchCommand::Policy { json } => policy(json),
         BenchCommand::Train { updates, json } => train_splits(updates, json),
         BenchCommand::Fork {
@@ -249,6 +277,12 @@ pub fn run(cmd: BenchCommand) -> Result<(), String> {
             device,
             json,
         } => qnet(hw, ow, f, reps, &device, json),
+        BenchCommand::PhysicsModes {
+            episodes,
+            rocks,
+            drops,
+            only,
+        } => crate::modes::run(episodes, rocks, drops, only.as_deref()),
         BenchCommand::Physics {
             steps,
             solver_iterations,
@@ -491,13 +525,16 @@ const PYBULLET_STEP10_S: f64 = 0.3204e-3;
 const PYBULLET_ENV_STEP_S: f64 = 47.9e-3;
 const PYBULLET_PHYSICS_SHARE: f64 = 0.83;
 
-fn env(json: bool) -> Result<(), String> {
+fn env(mode: PhysicsMode, side_by_side: usize, json: bool) -> Result<(), String> {
     use drystack::env::observe::{object_map, overhead_map};
     use drystack::env::{Action, EnvConfig, StackEnv, VecStackEnv};
     use rand::{Rng, SeedableRng};
     let e = |x: drystack::env::EnvError| x.to_string();
-    let cfg = EnvConfig::default();
-    println!("drystack bench env: thesis evaluation settings (T = 30, held-out standard rocks, exact physics)");
+    let cfg = EnvConfig {
+        physics: mode.settings(),
+        ..EnvConfig::default()
+    };
+    println!("drystack bench env: thesis evaluation settings (T = 30, held-out standard rocks, {mode} physics)");
 
     // Observer and one physics step on a 10-rock resting scene.
     let mut env = StackEnv::new(cfg.clone()).map_err(e)?;
@@ -694,10 +731,35 @@ fn env(json: bool) -> Result<(), String> {
         free2 / free1
     );
     println!("ratios: observer = PyBullet / drystack (higher is faster); others = drystack / PyBullet. PyBullet: fixtures/timing.json.");
+    // The mode against the exact mode: the same seeded random-policy
+    // episodes on this one thread, interleaved.
+    let versus = if mode != PhysicsMode::Exact && side_by_side > 0 {
+        let t = crate::modes::time_episodes(
+            &[PhysicsMode::Exact.settings(), mode.settings()],
+            side_by_side,
+            cfg.episode_length,
+        )?;
+        let (exact, this) = (t[0].env_step_s(), t[1].env_step_s());
+        println!(
+            "{:<38} {:>9.2} ms exact, {:.2} ms {mode}: {:.2}× per core ({} episodes each, one thread, interleaved)",
+            "environment step, side by side",
+            exact * 1e3,
+            this * 1e3,
+            exact / this,
+            side_by_side
+        );
+        Some(
+            serde_json::json!({"exact_env_step_ms": exact * 1e3, "env_step_ms": this * 1e3, "speedup": exact / this, "episodes": side_by_side}),
+        )
+    } else {
+        None
+    };
     if json {
         println!(
             "{}",
             serde_json::json!({
+                "physics": mode.name(),
+                "side_by_side": versus,
                 "observer_ms": observer * 1e3,
                 "observation_incremental_ms": observation * 1e3,
                 "physics_step_ms_10": step10 * 1e3,

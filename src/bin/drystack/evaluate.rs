@@ -2,6 +2,7 @@
 //! IoU_30 and AD_30, as in the thesis's Table 1.
 
 use clap::Args;
+use drystack::bullet::PhysicsMode;
 use drystack::env::{EnvConfig, StackEnv, VecStackEnv};
 use drystack::policy::lookahead::{Lookahead, LookaheadConfig, Proposer};
 use drystack::policy::qnet::QPolicy;
@@ -68,6 +69,16 @@ pub struct EvaluateArgs {
     /// lookahead: weight of AD_t in the score.
     #[arg(long, default_value_t = LookaheadConfig::default().ad_weight)]
     pub ad_weight: f64,
+    /// Physics: exact (PyBullet bit for bit) or fast (rigid bodies, the same statistics).
+    #[arg(long, default_value = "exact")]
+    pub physics: PhysicsMode,
+    /// Physics settings from a JSON file instead (the fields of
+    /// `PhysicsSettings`; those left out keep the exact mode's values).
+    #[arg(long, conflicts_with = "physics")]
+    pub physics_settings: Option<PathBuf>,
+    /// lookahead: physics of the planner's simulations (default: the same as --physics).
+    #[arg(long)]
+    pub planner_physics: Option<PhysicsMode>,
     /// Write steps.csv (per-step IoU_t and AD_t of every episode), iou.png and ad.png (mean IoU_t
     /// and AD_t over the episode, one curve per policy) and final_POLICY.png (episode 0's final
     /// structure) into this folder.
@@ -312,6 +323,7 @@ pub fn run(args: &EvaluateArgs) -> Result<(), String> {
                         iou_weight: args.iou_weight,
                         diou_weight: args.diou_weight,
                         ad_weight: args.ad_weight,
+                        physics: args.planner_physics,
                     };
                     c.validate().map_err(|e| e.to_string())?;
                     Ok(Candidate::Lookahead(c))
@@ -324,6 +336,10 @@ pub fn run(args: &EvaluateArgs) -> Result<(), String> {
     };
     let config = EnvConfig {
         rocks: super::render::rock_set(&args.rocks)?,
+        physics: match &args.physics_settings {
+            Some(path) => read_physics(path)?,
+            None => args.physics.settings(),
+        },
         ..EnvConfig::default()
     };
     if let Some(dir) = &args.out {
@@ -341,12 +357,13 @@ pub fn run(args: &EvaluateArgs) -> Result<(), String> {
         .build()
         .map_err(|e| e.to_string())?;
     println!(
-        "drystack evaluate: {} episodes per policy, seed {}, rocks {} ({} rocks), T = {}, {} threads",
+        "drystack evaluate: {} episodes per policy, seed {}, rocks {} ({} rocks), T = {}, {} physics, {} threads",
         args.episodes,
         args.seed,
         args.rocks,
         config.rocks.len(),
         config.episode_length,
+        physics_name(args),
         jobs
     );
     let mut csv = String::from("policy,episode,t,iou,ad\n");
@@ -361,6 +378,10 @@ pub fn run(args: &EvaluateArgs) -> Result<(), String> {
         bar.set_message(kind.name());
         let wall = Instant::now();
         let (results, final_env) = if let Candidate::Lookahead(planner) = kind {
+            println!(
+                "lookahead: trial placements simulated with {} physics",
+                planner.physics.unwrap_or(args.physics)
+            );
             let (results, env) =
                 lookahead_episodes(&config, planner, args.episodes, args.seed, &pool, &bar)?;
             (results, env)
@@ -409,6 +430,7 @@ pub fn run(args: &EvaluateArgs) -> Result<(), String> {
             "episodes": args.episodes,
             "seed": args.seed,
             "rocks": args.rocks,
+            "physics": physics_name(args),
             "iou": {"mean": iou, "std": iou_sd},
             "ad": {"mean": ad, "std": ad_sd},
             "ms_per_step": (step_s + decide_s) / steps as f64 * 1e3,
@@ -504,4 +526,23 @@ pub fn run(args: &EvaluateArgs) -> Result<(), String> {
         }
     }
     Ok(())
+}
+
+/// A JSON `PhysicsSettings` file (`--physics-settings`), checked.
+fn read_physics(path: &std::path::Path) -> Result<drystack::bullet::PhysicsSettings, String> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
+    let s: drystack::bullet::PhysicsSettings = serde_json::from_str(&text)
+        .map_err(|e| format!("{}: not physics settings: {e}", path.display()))?;
+    s.validate()
+        .map_err(|e| format!("{}: {e}", path.display()))?;
+    Ok(s)
+}
+
+/// The physics named in the output: the mode, or the settings file.
+fn physics_name(args: &EvaluateArgs) -> String {
+    match &args.physics_settings {
+        Some(p) => p.display().to_string(),
+        None => args.physics.name().to_string(),
+    }
 }

@@ -12,6 +12,7 @@ mod evaluate;
 mod fork;
 mod generate;
 mod levers;
+mod modes;
 mod planner;
 mod plots;
 mod render;
@@ -185,6 +186,7 @@ fn run_demo() -> Result<(), String> {
             out: PathBuf::from("demo-out").join(policy),
             scale: 4,
             policy: policy.into(),
+            physics: drystack::bullet::PhysicsMode::Exact,
         })?;
         rows.push((policy, r));
         println!();

@@ -2,6 +2,7 @@
 //! steps and PNG pictures of each step.
 
 use clap::Args;
+use drystack::bullet::PhysicsMode;
 use drystack::env::observe::{OBJECT_PIXELS, OVERHEAD_PIXELS};
 use drystack::env::{EnvConfig, StackEnv};
 use drystack::policy::lookahead::{Lookahead, LookaheadConfig};
@@ -31,6 +32,9 @@ pub struct RenderArgs {
     /// default settings), random, random-goal, cross-correlation, height, difference.
     #[arg(long, default_value = "random")]
     pub policy: String,
+    /// Physics: exact (PyBullet bit for bit) or fast (rigid bodies, the same statistics).
+    #[arg(long, default_value = "exact")]
+    pub physics: PhysicsMode,
 }
 
 /// The rock set named on the command line.
@@ -75,6 +79,7 @@ pub fn episode(args: &RenderArgs) -> Result<(f64, f64, usize), String> {
     };
     let config = EnvConfig {
         rocks: rock_set(&args.rocks)?,
+        physics: args.physics.settings(),
         ..EnvConfig::default()
     };
     let steps = args.steps.min(config.episode_length);
@@ -84,8 +89,8 @@ pub fn episode(args: &RenderArgs) -> Result<(f64, f64, usize), String> {
     let (mut obs, _) = env.reset(Some(args.seed)).map_err(|e| e.to_string())?;
     let goal = env.goal();
     println!(
-        "episode: seed {}, rocks {}, goal rows {}..{} × columns {}..{}, policy {}",
-        args.seed, args.rocks, goal.u0, goal.u1, goal.v0, goal.v1, args.policy
+        "episode: seed {}, rocks {}, goal rows {}..{} × columns {}..{}, policy {}, {} physics",
+        args.seed, args.rocks, goal.u0, goal.u1, goal.v0, goal.v1, args.policy, args.physics
     );
     println!(
         "{:>3} {:>9} {:>16} {:>26} {:>7} {:>7} {:>8} {:>11} {:>8}",

@@ -1,6 +1,7 @@
 //! `drystack train`: DQN training with a preset, checkpoints and a learning curve.
 
 use clap::Args;
+use drystack::bullet::PhysicsMode;
 use drystack::learn::train::{train, EvalEvent, TrainOptions};
 use drystack::learn::TrainConfig;
 use std::path::PathBuf;
@@ -52,6 +53,10 @@ pub struct TrainArgs {
     /// (without it, --resume refills them: demonstrations, then a warm-up with the current policy).
     #[arg(long)]
     pub save_replay: bool,
+    /// Physics of the collectors' environments: exact or fast (default: the
+    /// preset's, exact). The periodic evaluation always runs exact physics.
+    #[arg(long)]
+    pub physics: Option<PhysicsMode>,
 }
 
 /// Runs the training.
@@ -83,13 +88,17 @@ pub fn run(a: &TrainArgs) -> Result<(), String> {
     if let Some(w) = a.warmup {
         config.warmup_transitions = w;
     }
+    if let Some(p) = a.physics {
+        config.physics = p;
+    }
     if a.resume
         && (a.collectors.is_some()
             || a.config.is_some()
             || a.eval_period.is_some()
             || a.eval_episodes.is_some()
             || a.demo_transitions.is_some()
-            || a.warmup.is_some())
+            || a.warmup.is_some()
+            || a.physics.is_some())
     {
         return Err(
             "--resume takes the settings from the checkpoint; drop the options that change them"
@@ -102,11 +111,12 @@ pub fn run(a: &TrainArgs) -> Result<(), String> {
         }
     }
     eprintln!(
-        "drystack train: preset {}, {} updates, seed {}, into {}",
+        "drystack train: preset {}, {} updates, seed {}, into {}, collectors on {} physics (evaluation: exact)",
         config.preset,
         a.updates.unwrap_or(config.updates),
         a.seed,
-        a.out.display()
+        a.out.display(),
+        config.physics
     );
     let opts = TrainOptions {
         dir: a.out.clone(),

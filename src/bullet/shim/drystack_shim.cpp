@@ -4,6 +4,12 @@
 // the pose and velocity resets of processInitPoseCommand. Bit-for-bit parity
 // with PyBullet depends on that order, so each block says which server code it
 // mirrors.
+//
+// A second engine (settings.engine == DSB_ENGINE_RIGID) builds the same
+// bodies as plain btRigidBody objects in a btDiscreteDynamicsWorld: not
+// PyBullet, but the same masses, inertias and contact parameters, for
+// drystack's fast mode. With settings.bare_shapes the collision shapes lose
+// PyBullet's compound wrappers (the hull sits in the centre-of-mass frame).
 
 #include "drystack_shim.h"
 
@@ -20,27 +26,42 @@
 #include <mutex>
 #include <new>
 #include <type_traits>
+#include <unordered_map>
 #include <vector>
 
 static_assert(std::is_same<btScalar, double>::value,
               "drystack needs Bullet in double precision (BT_USE_DOUBLE_PRECISION, pkg-config bullet-float64)");
 static_assert(sizeof(dsb_pose) == 7 * sizeof(double), "dsb_pose layout");
 static_assert(sizeof(dsb_state) == 13 * sizeof(double), "dsb_state layout");
-static_assert(sizeof(dsb_settings) == 20 * sizeof(double) + 4 * sizeof(int32_t), "dsb_settings layout");
+static_assert(sizeof(dsb_settings) == 23 * sizeof(double) + 6 * sizeof(int32_t), "dsb_settings layout");
 static_assert(sizeof(dsb_contact) == 2 * sizeof(int32_t) + 11 * sizeof(double), "dsb_contact layout");
 static_assert(sizeof(dsb_hull_desc) == sizeof(void*) + sizeof(size_t) + 13 * sizeof(double), "dsb_hull_desc layout");
 
 namespace {
 
+// One body of either engine: `mb` + `col` (multibody) or `rb` (rigid).
 struct Body {
     btMultiBody* mb = nullptr;
     btMultiBodyLinkCollider* col = nullptr;
+    btRigidBody* rb = nullptr;
     // Shapes owned by this body; the ground uses only `outer` and `box`.
     btCompoundShape* outer = nullptr;
     btCompoundShape* inner = nullptr;
     btConvexHullShape* hull = nullptr;
     btBoxShape* box = nullptr;
     bool dynamic = false;
+
+    bool live() const { return mb || rb; }
+    const btCollisionObject* object() const {
+        return rb ? static_cast<const btCollisionObject*>(rb) : static_cast<const btCollisionObject*>(col);
+    }
+    // Centre-of-mass position, world-from-body rotation and velocities.
+    btVector3 position() const { return rb ? rb->getCenterOfMassPosition() : mb->getBasePos(); }
+    btQuaternion orientation() const {
+        return rb ? rb->getCenterOfMassTransform().getRotation() : mb->getWorldToBaseRot().inverse();
+    }
+    btVector3 linear_velocity() const { return rb ? rb->getLinearVelocity() : mb->getBaseVel(); }
+    btVector3 angular_velocity() const { return rb ? rb->getAngularVelocity() : mb->getBaseOmega(); }
 };
 
 std::once_flag g_dbvt_margin_once;
@@ -59,13 +80,18 @@ double norm3(const btVector3& v) {
     return std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
 }
 
-void free_body(btMultiBodyDynamicsWorld* world, Body& b) {
-    if (b.mb) {
-        world->removeMultiBody(b.mb);
+// `mb_world` is null in a rigid-body world, which holds no multibodies.
+void free_body(btDiscreteDynamicsWorld* world, btMultiBodyDynamicsWorld* mb_world, Body& b) {
+    if (b.rb) {
+        world->removeRigidBody(b.rb);
+    }
+    if (b.mb && mb_world) {
+        mb_world->removeMultiBody(b.mb);
     }
     if (b.col) {
         world->removeCollisionObject(b.col);
     }
+    delete b.rb;
     delete b.col;
     delete b.mb;
     delete b.outer;
@@ -75,6 +101,110 @@ void free_body(btMultiBodyDynamicsWorld* world, Body& b) {
     b = Body();
 }
 
+// The rigid engine's world: btDiscreteDynamicsWorld with its own growth of
+// the broadphase boxes. Bullet grows every box by the process-wide
+// gContactBreakingThreshold (0.02 m), which the multibody worlds of the exact
+// mode must keep; here each world has its own value.
+class PaddedWorld : public btDiscreteDynamicsWorld {
+public:
+    PaddedWorld(btDispatcher* d, btBroadphaseInterface* b, btConstraintSolver* s, btCollisionConfiguration* c,
+                btScalar padding)
+        : btDiscreteDynamicsWorld(d, b, s, c), m_padding(padding) {}
+
+    // btCollisionWorld::updateSingleAabb with m_padding for the threshold.
+    void update_padded_aabb(btCollisionObject* o) {
+        btVector3 lo, hi;
+        o->getCollisionShape()->getAabb(o->getWorldTransform(), lo, hi);
+        btVector3 pad(m_padding, m_padding, m_padding);
+        lo -= pad;
+        hi += pad;
+        if (getDispatchInfo().m_useContinuous && o->getInternalType() == btCollisionObject::CO_RIGID_BODY &&
+            !o->isStaticOrKinematicObject()) {
+            btVector3 lo2, hi2;
+            o->getCollisionShape()->getAabb(o->getInterpolationWorldTransform(), lo2, hi2);
+            lo.setMin(lo2 - pad);
+            hi.setMax(hi2 + pad);
+        }
+        m_broadphasePairCache->setAabb(o->getBroadphaseHandle(), lo, hi, m_dispatcher1);
+    }
+
+    void updateAabbs() override {
+        for (int i = 0; i < m_collisionObjects.size(); ++i) {
+            btCollisionObject* o = m_collisionObjects[i];
+            if (m_forceUpdateAllAabbs || o->isActive()) update_padded_aabb(o);
+        }
+    }
+
+private:
+    btScalar m_padding;
+};
+
+// The rigid engine's dispatcher: it skips the narrowphase query (GJK) of a
+// pair whose relative pose has hardly changed since its last query, and only
+// refreshes the pair's persistent contact points, as the query itself would
+// have done. In a resting pile most pairs are such pairs.
+class ReuseDispatcher : public btCollisionDispatcher {
+public:
+    ReuseDispatcher(btCollisionConfiguration* c, btScalar reuse) : btCollisionDispatcher(c), m_reuse(reuse) {
+        if (reuse > 0) setNearCallback(&ReuseDispatcher::near_callback);
+    }
+
+    // Forgets every pair of `o` (a body about to be freed: its address may be reused).
+    void forget(const btCollisionObject* o) {
+        for (auto it = m_last.begin(); it != m_last.end();) {
+            if (it->first.a == o || it->first.b == o)
+                it = m_last.erase(it);
+            else
+                ++it;
+        }
+    }
+
+private:
+    struct Key {
+        const btCollisionObject* a;
+        const btCollisionObject* b;
+        bool operator==(const Key& o) const { return a == o.a && b == o.b; }
+    };
+    struct KeyHash {
+        size_t operator()(const Key& k) const {
+            size_t h = std::hash<const void*>()(k.a);
+            return h ^ (std::hash<const void*>()(k.b) + 0x9e3779b97f4a7c15ULL + (h << 6) + (h >> 2));
+        }
+    };
+
+    // How far a point 0.1 m from the origin moves between two relative poses, about.
+    static btScalar motion(const btTransform& x, const btTransform& y) {
+        btScalar dq = btFabs(x.getRotation().dot(y.getRotation()));
+        btScalar angle = dq >= 1 ? 0 : 2 * btAcos(dq);
+        return (x.getOrigin() - y.getOrigin()).length() + btScalar(0.1) * angle;
+    }
+
+    static void near_callback(btBroadphasePair& pair, btCollisionDispatcher& d, const btDispatcherInfo& info) {
+        ReuseDispatcher& self = static_cast<ReuseDispatcher&>(d);
+        const btCollisionObject* a = static_cast<const btCollisionObject*>(pair.m_pProxy0->m_clientObject);
+        const btCollisionObject* b = static_cast<const btCollisionObject*>(pair.m_pProxy1->m_clientObject);
+        btTransform rel = a->getWorldTransform().inverseTimes(b->getWorldTransform());
+        Key key{a, b};
+        if (pair.m_algorithm) {
+            auto it = self.m_last.find(key);
+            if (it != self.m_last.end() && motion(it->second, rel) < self.m_reuse) {
+                btManifoldArray manifolds;
+                pair.m_algorithm->getAllContactManifolds(manifolds);
+                for (int i = 0; i < manifolds.size(); ++i) {
+                    btPersistentManifold* m = manifolds[i];
+                    m->refreshContactPoints(m->getBody0()->getWorldTransform(), m->getBody1()->getWorldTransform());
+                }
+                return;
+            }
+        }
+        btCollisionDispatcher::defaultNearCallback(pair, d, info);
+        if (pair.m_algorithm) self.m_last[key] = rel;
+    }
+
+    btScalar m_reuse;
+    std::unordered_map<Key, btTransform, KeyHash> m_last;
+};
+
 }  // namespace
 
 struct dsb_world {
@@ -83,14 +213,19 @@ struct dsb_world {
     btCollisionDispatcher* dispatcher = nullptr;
     btHashedOverlappingPairCache* pair_cache = nullptr;
     btDbvtBroadphase* broadphase = nullptr;
-    btMultiBodyConstraintSolver* solver = nullptr;
-    btSoftMultiBodyDynamicsWorld* world = nullptr;
+    btConstraintSolver* solver = nullptr;
+    // The world of either engine; `mb_world` is the same object in the
+    // multibody engine and null in the rigid one.
+    btDiscreteDynamicsWorld* world = nullptr;
+    btSoftMultiBodyDynamicsWorld* mb_world = nullptr;
     std::vector<Body> bodies;
+
+    bool rigid() const { return settings.engine == DSB_ENGINE_RIGID; }
 
     ~dsb_world() {
         if (world) {
             for (size_t i = bodies.size(); i-- > 0;) {
-                free_body(world, bodies[i]);
+                free_body(world, mb_world, bodies[i]);
             }
         }
         delete world;
@@ -104,7 +239,7 @@ struct dsb_world {
     Body* body(int32_t id) {
         if (id < 0 || static_cast<size_t>(id) >= bodies.size()) return nullptr;
         Body* b = &bodies[static_cast<size_t>(id)];
-        return b->mb ? b : nullptr;
+        return b->live() ? b : nullptr;
     }
     const Body* body(int32_t id) const { return const_cast<dsb_world*>(this)->body(id); }
 };
@@ -134,7 +269,27 @@ void finish_multibody(dsb_world* w, btMultiBody* mb, const btTransform& base) {
     btAlignedObjectArray<btVector3> scratch_m;
     mb->forwardKinematics(scratch_q, scratch_m);
     mb->updateCollisionObjectWorldTransforms(scratch_q, scratch_m);
-    w->world->addMultiBody(mb);
+    w->mb_world->addMultiBody(mb);
+}
+
+// A rigid body whose frame is the centre-of-mass frame `com_frame`.
+btRigidBody* new_rigid_body(dsb_world* w, double mass, btCollisionShape* shape, const btVector3& inertia,
+                            const btTransform& com_frame, double friction) {
+    btRigidBody::btRigidBodyConstructionInfo ci(mass, nullptr, shape, inertia);
+    ci.m_startWorldTransform = com_frame;
+    // A contact's coefficient is the product of its two bodies': scaling
+    // each by the square root scales every contact by friction_scale.
+    ci.m_friction = friction * std::sqrt(w->settings.friction_scale);
+    ci.m_restitution = 0;
+    if (mass > 0) {
+        ci.m_linearDamping = w->settings.linear_damping;
+        ci.m_angularDamping = w->settings.angular_damping;
+    }
+    btRigidBody* rb = new btRigidBody(ci);
+    // The placing procedure zeroes the new rock's velocity for many steps;
+    // a sleeping island would freeze it in mid-air.
+    rb->setActivationState(DISABLE_DEACTIVATION);
+    return rb;
 }
 
 void configure(dsb_world* w) {
@@ -174,6 +329,25 @@ void add_ground(dsb_world* w) {
     inertial.setIdentity();
     b.outer->addChildShape(inertial.inverse() * child, b.box);
 
+    int group = int(btBroadphaseProxy::StaticFilter);
+    int mask = int(btBroadphaseProxy::AllFilter ^ btBroadphaseProxy::StaticFilter);
+    if (w->rigid()) {
+        btTransform frame;
+        frame.setIdentity();
+        btCollisionShape* shape = b.outer;
+        if (w->settings.bare_shapes) {
+            frame.setOrigin(btVector3(0, 0, -1));
+            delete b.outer;
+            b.outer = nullptr;
+            shape = b.box;
+        }
+        b.rb = new_rigid_body(w, 0, shape, btVector3(0, 0, 0), frame, w->settings.ground_friction);
+        w->world->addRigidBody(b.rb, group, mask);
+        b.dynamic = false;
+        w->bodies.push_back(b);
+        return;
+    }
+
     b.mb = new btMultiBody(0, 0, btVector3(0, 0, 0), true, false);
     b.col = new btMultiBodyLinkCollider(b.mb, -1);
     b.col->setCollisionShape(b.outer);
@@ -182,8 +356,6 @@ void add_ground(dsb_world* w) {
     root.setOrigin(btVector3(0, 0, 0));
     root.setRotation(btQuaternion(0, 0, 0, 1));
     b.col->setWorldTransform(root);
-    int group = int(btBroadphaseProxy::StaticFilter);
-    int mask = int(btBroadphaseProxy::AllFilter ^ btBroadphaseProxy::StaticFilter);
     w->world->addCollisionObject(b.col, group, mask);
     b.col->setFriction(w->settings.ground_friction);
     b.col->setCollisionFlags(b.col->getCollisionFlags() | btCollisionObject::CF_STATIC_OBJECT);
@@ -217,6 +389,14 @@ int32_t dsb_scalar_is_double(void) { return sizeof(btScalar) == sizeof(double) ?
 dsb_status dsb_world_new(const dsb_settings* settings, dsb_world** out) {
     if (!settings || !out) return DSB_ERR_NULL;
     *out = nullptr;
+    if ((settings->engine != DSB_ENGINE_MULTIBODY && settings->engine != DSB_ENGINE_RIGID) ||
+        (settings->bare_shapes != 0 && settings->engine != DSB_ENGINE_RIGID) ||
+        !(settings->aabb_padding >= 0) || !std::isfinite(settings->aabb_padding) ||
+        !(settings->contact_reuse >= 0) || !std::isfinite(settings->contact_reuse) ||
+        (settings->contact_reuse > 0 && settings->engine != DSB_ENGINE_RIGID) ||
+        !(settings->friction_scale > 0) || !std::isfinite(settings->friction_scale) ||
+        (settings->friction_scale != 1 && settings->engine != DSB_ENGINE_RIGID))
+        return DSB_ERR_BAD_ARGUMENT;
     DSB_GUARD_BEGIN
     // PyBullet sets this global in createEmptyDynamicsWorld; it is the same
     // value for every world, so setting it once per process is enough.
@@ -225,12 +405,22 @@ dsb_status dsb_world_new(const dsb_settings* settings, dsb_world** out) {
     dsb_world* w = new dsb_world();
     w->settings = *settings;
     w->config = new btSoftBodyRigidBodyCollisionConfiguration();
-    w->dispatcher = new btCollisionDispatcher(w->config);
+    if (settings->engine == DSB_ENGINE_RIGID)
+        w->dispatcher = new ReuseDispatcher(w->config, settings->contact_reuse);
+    else
+        w->dispatcher = new btCollisionDispatcher(w->config);
     w->pair_cache = new btHashedOverlappingPairCache();
     w->broadphase = new btDbvtBroadphase(w->pair_cache);
     w->broadphase->setVelocityPrediction(0);
-    w->solver = new btMultiBodyConstraintSolver();
-    w->world = new btSoftMultiBodyDynamicsWorld(w->dispatcher, w->broadphase, w->solver, w->config);
+    if (w->rigid()) {
+        w->solver = new btSequentialImpulseConstraintSolver();
+        w->world = new PaddedWorld(w->dispatcher, w->broadphase, w->solver, w->config, settings->aabb_padding);
+    } else {
+        auto* solver = new btMultiBodyConstraintSolver();
+        w->solver = solver;
+        w->mb_world = new btSoftMultiBodyDynamicsWorld(w->dispatcher, w->broadphase, solver, w->config);
+        w->world = w->mb_world;
+    }
     w->world->setForceUpdateAllAabbs(settings->force_update_all_aabbs != 0);
     w->world->setGravity(btVector3(0, 0, 0));
     configure(w);
@@ -286,6 +476,36 @@ dsb_status dsb_world_add_hull(dsb_world* w, const dsb_hull_desc* d, int32_t* out
     btVector3 inertia(0, 0, 0);
     b.outer->calculateLocalInertia(d->mass, inertia);
 
+    if (w->rigid()) {
+        btCollisionShape* shape = b.outer;
+        if (w->settings.bare_shapes) {
+            // The same hull with its points in the centre-of-mass frame; the
+            // inertia above stays PyBullet's (the compound's AABB-box rule).
+            btConvexHullShape* bare = new btConvexHullShape();
+            bare->setMargin(d->margin);
+            btVector3 com(d->com[0], d->com[1], d->com[2]);
+            for (int i = 0; i < b.hull->getNumPoints(); ++i) bare->addPoint(b.hull->getUnscaledPoints()[i] - com, false);
+            bare->recalcLocalAabb();
+            delete b.outer;
+            delete b.inner;
+            delete b.hull;
+            b.outer = nullptr;
+            b.inner = nullptr;
+            b.hull = bare;
+            shape = bare;
+        }
+        btTransform root;
+        root.setIdentity();
+        root.setOrigin(btVector3(d->spawn.position[0], d->spawn.position[1], d->spawn.position[2]));
+        root.setRotation(btQuaternion(d->spawn.orientation[0], d->spawn.orientation[1], d->spawn.orientation[2],
+                                      d->spawn.orientation[3]));
+        b.rb = new_rigid_body(w, d->mass, shape, inertia, root * inertial, d->friction);
+        w->world->addRigidBody(b.rb, int(btBroadphaseProxy::DefaultFilter), int(btBroadphaseProxy::AllFilter));
+        w->bodies.push_back(b);
+        *out_id = static_cast<int32_t>(w->bodies.size() - 1);
+        return DSB_OK;
+    }
+
     btTransform root;
     root.setIdentity();
     root.setOrigin(btVector3(d->spawn.position[0], d->spawn.position[1], d->spawn.position[2]));
@@ -316,7 +536,8 @@ dsb_status dsb_world_remove_body(dsb_world* w, int32_t id) {
     Body* b = w->body(id);
     if (!b || !b->dynamic) return DSB_ERR_BAD_BODY;
     DSB_GUARD_BEGIN
-    free_body(w->world, *b);
+    if (b->rb) static_cast<ReuseDispatcher*>(w->dispatcher)->forget(b->rb);
+    free_body(w->world, w->mb_world, *b);
     return DSB_OK;
     DSB_GUARD_END
 }
@@ -330,11 +551,11 @@ dsb_status dsb_world_step(dsb_world* w, double max_linear_speed, double max_angu
     w->world->stepSimulation(w->settings.time_step, 0);
     for (size_t i = 0; i < w->bodies.size(); ++i) {
         const Body& b = w->bodies[i];
-        if (!b.mb || !b.dynamic) continue;
-        const btVector3& p = b.mb->getBasePos();
-        const btQuaternion& q = b.mb->getWorldToBaseRot();
-        btVector3 v = b.mb->getBaseVel();
-        btVector3 om = b.mb->getBaseOmega();
+        if (!b.live() || !b.dynamic) continue;
+        btVector3 p = b.position();
+        btQuaternion q = b.orientation();
+        btVector3 v = b.linear_velocity();
+        btVector3 om = b.angular_velocity();
         bool ok = std::isfinite(p[0]) && std::isfinite(p[1]) && std::isfinite(p[2]) && std::isfinite(q[0]) &&
                   std::isfinite(q[1]) && std::isfinite(q[2]) && std::isfinite(q[3]) && std::isfinite(v[0]) &&
                   std::isfinite(v[1]) && std::isfinite(v[2]) && std::isfinite(om[0]) && std::isfinite(om[1]) &&
@@ -354,10 +575,20 @@ dsb_status dsb_world_reset_pose(dsb_world* w, int32_t id, const dsb_pose* pose) 
     if (!b || !b->dynamic) return DSB_ERR_BAD_BODY;
     if (!finite_pose(*pose)) return DSB_ERR_BAD_ARGUMENT;
     DSB_GUARD_BEGIN
-    btMultiBody* mb = b->mb;
     btVector3 zero(0, 0, 0);
     btQuaternion orn(0, 0, 0, 1);
     orn.setValue(pose->orientation[0], pose->orientation[1], pose->orientation[2], pose->orientation[3]);
+    if (b->rb) {
+        btTransform t(orn, btVector3(pose->position[0], pose->position[1], pose->position[2]));
+        b->rb->setCenterOfMassTransform(t);
+        b->rb->setLinearVelocity(zero);
+        b->rb->setAngularVelocity(zero);
+        b->rb->setInterpolationLinearVelocity(zero);
+        b->rb->setInterpolationAngularVelocity(zero);
+        static_cast<PaddedWorld*>(w->world)->update_padded_aabb(b->rb);
+        return DSB_OK;
+    }
+    btMultiBody* mb = b->mb;
     mb->setBaseVel(zero);
     mb->setBasePos(btVector3(pose->position[0], pose->position[1], pose->position[2]));
     mb->setBaseOmega(zero);
@@ -374,6 +605,11 @@ dsb_status dsb_world_set_velocity(dsb_world* w, int32_t id, const double linear[
     if (!b || !b->dynamic) return DSB_ERR_BAD_BODY;
     if (!finite3(linear) || !finite3(angular)) return DSB_ERR_BAD_ARGUMENT;
     DSB_GUARD_BEGIN
+    if (b->rb) {
+        b->rb->setLinearVelocity(btVector3(linear[0], linear[1], linear[2]));
+        b->rb->setAngularVelocity(btVector3(angular[0], angular[1], angular[2]));
+        return DSB_OK;
+    }
     b->mb->setBaseVel(btVector3(linear[0], linear[1], linear[2]));
     b->mb->setBaseOmega(btVector3(angular[0], angular[1], angular[2]));
     sync_after_reset(w, b->mb);
@@ -386,17 +622,18 @@ dsb_status dsb_world_get_state(const dsb_world* w, int32_t id, dsb_state* out) {
     const Body* b = w->body(id);
     if (!b) return DSB_ERR_BAD_BODY;
     DSB_GUARD_BEGIN
-    const btMultiBody* mb = b->mb;
     // processRequestActualStateCommand: the orientation goes through a
     // quaternion -> matrix -> quaternion round trip.
     btTransform tr;
-    tr.setOrigin(mb->getBasePos());
-    tr.setRotation(mb->getWorldToBaseRot().inverse());
+    tr.setOrigin(b->position());
+    tr.setRotation(b->orientation());
     btQuaternion q = tr.getRotation();
+    btVector3 v = b->linear_velocity();
+    btVector3 om = b->angular_velocity();
     for (int k = 0; k < 3; ++k) out->pose.position[k] = tr.getOrigin()[k];
     for (int k = 0; k < 4; ++k) out->pose.orientation[k] = q[k];
-    for (int k = 0; k < 3; ++k) out->linear_velocity[k] = mb->getBaseVel()[k];
-    for (int k = 0; k < 3; ++k) out->angular_velocity[k] = mb->getBaseOmega()[k];
+    for (int k = 0; k < 3; ++k) out->linear_velocity[k] = v[k];
+    for (int k = 0; k < 3; ++k) out->angular_velocity[k] = om[k];
     return DSB_OK;
     DSB_GUARD_END
 }
@@ -411,7 +648,7 @@ dsb_status dsb_world_contact_count(const dsb_world* w, int32_t id, int32_t* out)
     int32_t count = 0;
     for (int i = 0; i < n; ++i) {
         const btPersistentManifold* m = dispatcher->getManifoldByIndexInternal(i);
-        if (m->getBody0() == b->col || m->getBody1() == b->col) count += m->getNumContacts();
+        if (m->getBody0() == b->object() || m->getBody1() == b->object()) count += m->getNumContacts();
     }
     *out = count;
     return DSB_OK;
@@ -425,7 +662,7 @@ dsb_status dsb_world_contacts(const dsb_world* w, int32_t id, dsb_contact* buf, 
     DSB_GUARD_BEGIN
     auto index_of = [w](const btCollisionObject* o) -> int32_t {
         for (size_t i = 0; i < w->bodies.size(); ++i)
-            if (w->bodies[i].col == o) return static_cast<int32_t>(i);
+            if (w->bodies[i].live() && w->bodies[i].object() == o) return static_cast<int32_t>(i);
         return -1;
     };
     btDispatcher* dispatcher = w->world->getDispatcher();
@@ -434,9 +671,9 @@ dsb_status dsb_world_contacts(const dsb_world* w, int32_t id, dsb_contact* buf, 
     for (int i = 0; i < n; ++i) {
         const btPersistentManifold* m = dispatcher->getManifoldByIndexInternal(i);
         bool swap;
-        if (m->getBody0() == b->col)
+        if (m->getBody0() == b->object())
             swap = false;
-        else if (m->getBody1() == b->col)
+        else if (m->getBody1() == b->object())
             swap = true;
         else
             continue;
@@ -466,8 +703,8 @@ dsb_status dsb_world_max_linear_speed(const dsb_world* w, double* out) {
     DSB_GUARD_BEGIN
     double best = 0;
     for (const Body& b : w->bodies) {
-        if (!b.mb || !b.dynamic) continue;
-        double s = norm3(b.mb->getBaseVel());
+        if (!b.live() || !b.dynamic) continue;
+        double s = norm3(b.linear_velocity());
         if (!(s <= best)) best = s;  // NaN propagates
     }
     *out = best;
@@ -480,6 +717,12 @@ dsb_status dsb_world_mass_properties(const dsb_world* w, int32_t id, double* mas
     const Body* b = w->body(id);
     if (!b) return DSB_ERR_BAD_BODY;
     DSB_GUARD_BEGIN
+    if (b->rb) {
+        *mass = b->rb->getMass();
+        btVector3 i3 = b->rb->getLocalInertia();
+        for (int k = 0; k < 3; ++k) inertia[k] = i3[k];
+        return DSB_OK;
+    }
     *mass = b->mb->getBaseMass();
     const btVector3& i3 = b->mb->getBaseInertia();
     for (int k = 0; k < 3; ++k) inertia[k] = i3[k];

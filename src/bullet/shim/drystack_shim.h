@@ -50,9 +50,28 @@ typedef struct dsb_settings {
     double angular_damping;
     double ground_friction;
     double ground_margin;                    /* m, margin of the ground box */
+    double aabb_padding;                     /* m, rigid engine: broadphase box growth
+                                                (Bullet's gContactBreakingThreshold, 0.02,
+                                                in the multibody engine) */
+    double contact_reuse;                    /* m, rigid engine: a pair whose relative pose
+                                                moved less than this (a point 0.1 m from the
+                                                origin) since its last narrowphase query keeps
+                                                its refreshed contact points; 0 = off */
+    double friction_scale;                   /* rigid engine: every contact's friction
+                                                coefficient times this (1 = as given) */
     int32_t split_impulse;
     int32_t force_update_all_aabbs;
+    /* 0: PyBullet's multibody world (btMultiBody links, the exact mode).
+     * 1: plain rigid bodies (btRigidBody in a btDiscreteDynamicsWorld). */
+    int32_t engine;
+    /* 0: PyBullet's shapes (hull in a compound in a compound, ground box in a
+     * compound). 1: the hull itself in the centre-of-mass frame and the bare
+     * ground box, with the same mass and inertia. */
+    int32_t bare_shapes;
 } dsb_settings;
+
+#define DSB_ENGINE_MULTIBODY 0
+#define DSB_ENGINE_RIGID 1
 
 /* A pose of a body's centre-of-mass frame. */
 typedef struct dsb_pose {
