@@ -577,3 +577,28 @@ fn lever_variants_are_valid_and_each_differs_from_the_preset() {
     }
     assert!(levers.len() >= 7);
 }
+
+/// The collectors in the fast physics mode: the run trains, its checkpoint
+/// records the mode (a resumed run keeps it), and it learned from other
+/// transitions than the exact run; a configuration from before the mode
+/// existed reads as exact.
+#[test]
+fn training_collectors_can_run_the_fast_physics_mode() {
+    use drystack::bullet::PhysicsMode;
+    let exact = tempdir("physics-exact");
+    let fast = tempdir("physics-fast");
+    run(tiny_run(), &exact, false, Some(4));
+    let mut c = tiny_run();
+    c.physics = PhysicsMode::Fast;
+    run(c, &fast, false, Some(4));
+    let (e, f) = (ckpt(&exact, 4), ckpt(&fast, 4));
+    assert_eq!(e.config.physics, PhysicsMode::Exact);
+    assert_eq!(f.config.physics, PhysicsMode::Fast);
+    assert!(!tensors_equal(&e.online, &f.online));
+    let mut json = serde_json::to_value(TrainConfig::cpu()).unwrap();
+    json.as_object_mut().unwrap().remove("physics");
+    let old: TrainConfig = serde_json::from_value(json).unwrap();
+    assert_eq!(old.physics, PhysicsMode::Exact);
+    std::fs::remove_dir_all(&exact).ok();
+    std::fs::remove_dir_all(&fast).ok();
+}

@@ -200,7 +200,8 @@ impl Default for PhysicsSettings {
 
 impl PhysicsSettings {
     /// The fast mode: plain rigid bodies with bare shapes, whose resting
-    /// contact pairs skip the narrowphase, and with friction scaled by 0.89
+    /// contact pairs skip the narrowphase, with 5 mm broadphase padding
+    /// instead of 20 mm, and with friction scaled by 0.89
     /// (the mean reach of the rigid solver's friction square over the
     /// multibody cone's is 1.12). Chosen by measurement (`drystack bench
     /// physics-modes`, docs/performance.md): without the scale, rocks slid
@@ -210,8 +211,9 @@ impl PhysicsSettings {
         PhysicsSettings {
             engine: Engine::Rigid,
             bare_shapes: true,
-            contact_reuse: 1e-4,
+            contact_reuse: 1e-5,
             friction_scale: 0.89,
+            aabb_padding: 0.005,
             solver_mode: SOLVER_USE_WARMSTARTING
                 | SOLVER_USE_2_FRICTION_DIRECTIONS
                 | SOLVER_DISABLE_VELOCITY_DEPENDENT_FRICTION_DIRECTION

@@ -102,6 +102,10 @@ pub enum BenchCommand {
         /// Weight of AD_t in the score.
         #[arg(long, default_value_t = LookaheadConfig::default().ad_weight)]
         ad_weight: f64,
+        /// Physics of the planner's trial placements (default: the episodes'
+        /// exact physics). Settings measured in either mode are kept apart.
+        #[arg(long)]
+        planner_physics: Option<PhysicsMode>,
         /// Episodes per setting.
         #[arg(long, default_value_t = 10)]
         episodes: usize,
@@ -177,9 +181,12 @@ pub enum BenchCommand {
         /// Steps timed per scene.
         #[arg(long, default_value_t = 100)]
         steps: usize,
-        /// Solver iterations (50 = exact mode).
+        /// Solver iterations (50 = both modes' own).
         #[arg(long, default_value_t = 50)]
         solver_iterations: i32,
+        /// Physics mode.
+        #[arg(long, default_value = "exact")]
+        physics: PhysicsMode,
         /// Rocks to pile: a folder of URDF + OBJ rocks (e.g. the original's). Default: rock-like shapes made in code.
         #[arg(long)]
         rocks: Option<std::path::PathBuf>,
@@ -225,6 +232,7 @@ pub fn run(cmd: BenchCommand) -> Result<(), String> {
             iou_weight,
             diou_weight,
             ad_weight,
+            planner_physics,
             episodes,
             seed,
             out,
@@ -247,6 +255,7 @@ pub fn run(cmd: BenchCommand) -> Result<(), String> {
                     iou_weight,
                     diou_weight,
                     ad_weight,
+                    physics: planner_physics,
                     ..LookaheadConfig::default()
                 },
                 episodes,
@@ -286,9 +295,10 @@ pub fn run(cmd: BenchCommand) -> Result<(), String> {
         BenchCommand::Physics {
             steps,
             solver_iterations,
+            physics: mode,
             rocks,
             json,
-        } => physics(steps, solver_iterations, rocks.as_deref(), json),
+        } => physics(steps, mode, solver_iterations, rocks.as_deref(), json),
     }
 }
 
@@ -420,6 +430,7 @@ fn build_scene(
 
 fn physics(
     steps: usize,
+    mode: PhysicsMode,
     solver_iterations: i32,
     rocks: Option<&Path>,
     json: bool,
@@ -427,11 +438,14 @@ fn physics(
     if steps == 0 {
         return Err("--steps must be at least 1".into());
     }
-    let settings = PhysicsSettings::with_solver_iterations(solver_iterations);
+    let settings = PhysicsSettings {
+        num_solver_iterations: solver_iterations,
+        ..mode.settings()
+    };
     let pool = rocks.map(load_rocks).transpose()?;
     const SCENES: u64 = 4;
     println!(
-        "drystack bench physics: {} scenes of up to 30 rocks ({} solver iterations; rocks: {})",
+        "drystack bench physics: {} scenes of up to 30 rocks ({mode} physics, {} solver iterations; rocks: {})",
         SCENES,
         solver_iterations,
         rocks.map_or("made in code".to_string(), |p| p.display().to_string())
@@ -484,7 +498,7 @@ fn physics(
     if json {
         println!(
             "{}",
-            serde_json::json!({ "bench": "physics", "solver_iterations": solver_iterations, "scenes": SCENES, "resting_steps": steps, "rows": rows })
+            serde_json::json!({ "bench": "physics", "physics": mode.name(), "solver_iterations": solver_iterations, "scenes": SCENES, "resting_steps": steps, "rows": rows })
         );
     }
     Ok(())

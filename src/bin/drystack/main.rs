@@ -1,7 +1,7 @@
 //! The `drystack` command line.
 
 use clap::{Args, Parser, Subcommand};
-use drystack::bullet::{PhysicsSettings, PlaceSettings, Pose};
+use drystack::bullet::{PhysicsMode, PhysicsSettings, PlaceSettings, Pose};
 use drystack::rock::{read_obj, read_urdf};
 use drystack::single_drop::{drop_on_ground, RockSpec};
 use std::path::PathBuf;
@@ -79,6 +79,9 @@ struct DropArgs {
     /// Solver iterations (50 = PyBullet's exact mode).
     #[arg(long, default_value_t = 50)]
     solver_iterations: i32,
+    /// Physics: exact (PyBullet bit for bit) or fast (rigid bodies, the same statistics).
+    #[arg(long, default_value = "exact")]
+    physics: PhysicsMode,
     /// Print one JSON object instead of text.
     #[arg(long)]
     json: bool,
@@ -127,7 +130,10 @@ fn run_drop(a: DropArgs) -> Result<(), String> {
             return Err(format!("{name} must be a finite number, got {v}"));
         }
     }
-    let physics = PhysicsSettings::with_solver_iterations(a.solver_iterations);
+    let physics = PhysicsSettings {
+        num_solver_iterations: a.solver_iterations,
+        ..a.physics.settings()
+    };
     let r = drop_on_ground(&rock, a.x, a.y, a.z, &physics, &PlaceSettings::default())
         .map_err(|e| e.to_string())?;
     if a.json {

@@ -65,12 +65,20 @@ fn variants() -> Vec<Variant> {
         },
         Variant {
             name: "rigid-bare-reuse",
-            change: "+ resting pairs keep their contacts (0.1 mm)",
+            change: "+ resting pairs keep their contacts (10 µm)",
             settings: reuse,
         },
         Variant {
+            name: "rigid-bare-reuse-friction",
+            change: "+ friction x 0.89",
+            settings: PhysicsSettings {
+                aabb_padding: exact.aabb_padding,
+                ..fast.clone()
+            },
+        },
+        Variant {
             name: "fast",
-            change: "+ friction x 0.89: PhysicsSettings::fast()",
+            change: "+ 5 mm broadphase padding: PhysicsSettings::fast()",
             settings: fast.clone(),
         },
         Variant {
@@ -78,14 +86,6 @@ fn variants() -> Vec<Variant> {
             change: "fast with 20 solver iterations (left out)",
             settings: PhysicsSettings {
                 num_solver_iterations: 20,
-                ..fast.clone()
-            },
-        },
-        Variant {
-            name: "fast-pad5",
-            change: "fast with 5 mm broadphase padding (left out)",
-            settings: PhysicsSettings {
-                aabb_padding: 0.005,
                 ..fast.clone()
             },
         },
@@ -256,7 +256,7 @@ pub fn run(episodes: usize, rocks: usize, drops: usize, only: Option<&str>) -> R
         }
     }
     println!(
-        "{:<24} {:>10} {:>9} {:>10} {:>11} {:>17} {:>15}  change",
+        "{:<26} {:>10} {:>9} {:>10} {:>11} {:>17} {:>15}  change",
         "variant",
         "env step",
         "speed-up",
@@ -272,7 +272,7 @@ pub fn run(episodes: usize, rocks: usize, drops: usize, only: Option<&str>) -> R
         let per_physics = t.time.stepping_s / t.time.physics_steps.max(1) as f64;
         let steps_per_env = t.time.physics_steps as f64 / t.time.env_steps.max(1) as f64;
         println!(
-            "{:<24} {:>7.1} ms {:>8.2}× {:>10.0} {:>11.0} {:>8.3}/{:<8.3} {:>7.2}/{:<7.2}  {}{}",
+            "{:<26} {:>7.1} ms {:>8.2}× {:>10.0} {:>11.0} {:>8.3}/{:<8.3} {:>7.2}/{:<7.2}  {}{}",
             v.name,
             per_step * 1e3,
             base / per_step,
