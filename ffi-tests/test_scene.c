@@ -158,6 +158,22 @@ int main(int argc, char** argv) {
     cfg.time_step = -1.0;
     CHECK_STATUS(drystack_scene_new(&cfg, &gone), DRYSTACK_ERR_INVALID_ARGUMENT);
     CHECK_STATUS(drystack_scene_new(NULL, NULL), DRYSTACK_ERR_NULL_POINTER);
+    cfg.time_step = 0.01;
+    cfg.physics = 9;
+    CHECK_STATUS(drystack_scene_new(&cfg, &gone), DRYSTACK_ERR_INVALID_ARGUMENT);
+
+    /* The same goal planned with fast physics: a plan inside the goal, the
+     * same answer twice. */
+    cfg.physics = DRYSTACK_PHYSICS_FAST;
+    drystack_scene* fast = NULL;
+    CHECK_STATUS(drystack_scene_new(&cfg, &fast), DRYSTACK_OK);
+    CHECK_STATUS(drystack_scene_set_goal(fast, X0, Y0, X1, Y1), DRYSTACK_OK);
+    drystack_placement f1, f2;
+    CHECK_STATUS(drystack_scene_plan(fast, in_hand, 1, &pc, &f1), DRYSTACK_OK);
+    CHECK_STATUS(drystack_scene_plan(fast, in_hand, 1, &pc, &f2), DRYSTACK_OK);
+    CHECK(same_placement(&f1, &f2));
+    CHECK(inside_goal(&f1.predicted_rest) && f1.predicted_iou > 0);
+    drystack_scene_free(fast);
 
     drystack_scene_free(scene);
     for (int k = 0; k < 6; ++k) drystack_rock_free(rocks[k]);

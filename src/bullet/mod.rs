@@ -3,7 +3,10 @@
 //! This is the only module that talks to Bullet. [`World`] owns a
 //! `btMultiBodyDynamicsWorld` (PyBullet's `btSoftMultiBodyDynamicsWorld` with a
 //! `btMultiBodyConstraintSolver`) built exactly as PyBullet's physics server
-//! builds it, so that the same drop ends in the same pose, bit for bit.
+//! builds it, so that the same drop ends in the same pose, bit for bit. With
+//! [`Engine::Rigid`] (the fast mode, [`PhysicsSettings::fast`]) it holds plain
+//! rigid bodies in a `btDiscreteDynamicsWorld` instead: the same bodies and
+//! contact parameters, other bits, the same statistics.
 //!
 //! # Frames and units
 //! Lengths are metres, times seconds, masses kilograms, angles radians.

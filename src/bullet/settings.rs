@@ -81,8 +81,10 @@ impl std::str::FromStr for PhysicsMode {
 ///
 /// `PhysicsSettings::default()` is the exact mode: every value equals what
 /// PyBullet's physics server uses, so drops end bit-for-bit as in PyBullet.
-/// Only `num_solver_iterations` is meant to be lowered for a faster mode
-/// (20 iterations keeps single drops within 0.025 mm of the exact mode).
+/// [`PhysicsSettings::fast`] is the fast mode (the rigid engine and its
+/// settings), 2.8 times as fast per core with the thesis's statistics
+/// (docs/performance.md). Fewer `num_solver_iterations` in the exact mode is
+/// a milder speed-up (20: 1.7 times, single drops within 0.4 mm).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct PhysicsSettings {
