@@ -25,6 +25,18 @@ pub struct RockSpec {
     pub friction: f64,
 }
 
+impl From<&crate::rock::Rock> for RockSpec {
+    /// A generated or loaded rock's mesh, mass, centre of mass and friction.
+    fn from(r: &crate::rock::Rock) -> Self {
+        RockSpec {
+            mesh: r.mesh.clone(),
+            mass: r.mass,
+            com: r.com,
+            friction: r.friction,
+        }
+    }
+}
+
 impl RockSpec {
     /// The physics body of this rock (hull points as PyBullet builds them).
     pub fn hull(&self) -> Result<HullBody, PhysicsError> {

@@ -205,12 +205,7 @@ fn single_drops_of_held_out_rocks_rest_close_to_the_exact_modes() {
     let mut deg = Vec::new();
     for k in (0..set.len()).step_by(set.len() / 12) {
         let rock = set.get(k).unwrap();
-        let spec = RockSpec {
-            mesh: rock.mesh.clone(),
-            mass: rock.mass,
-            com: rock.com,
-            friction: rock.friction,
-        };
+        let spec = RockSpec::from(rock);
         let place = PlaceSettings::default();
         let exact = drop_on_ground(&spec, 0.25, 0.25, None, &PhysicsSettings::default(), &place)
             .unwrap()

@@ -232,12 +232,7 @@ pub fn run(episodes: usize, rocks: usize, drops: usize, only: Option<&str>) -> R
         let rock = set
             .get(k * (set.len() / drops.max(1)).max(1))
             .map_err(|x| x.to_string())?;
-        let spec = RockSpec {
-            mesh: rock.mesh.clone(),
-            mass: rock.mass,
-            com: rock.com,
-            friction: rock.friction,
-        };
+        let spec = RockSpec::from(rock);
         let reference = drop_on_ground(&spec, 0.25, 0.25, None, &list[0].settings, &place)
             .map_err(|x| x.to_string())?
             .final_pose;
