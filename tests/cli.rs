@@ -515,10 +515,6 @@ fn train_checks_its_arguments() {
         "takes the settings from the checkpoint",
     );
     fails_with(
-        &["train", "--out", d, "--resume", "--physics", "fast"],
-        "takes the settings from the checkpoint",
-    );
-    fails_with(
         &["train", "--out", d, "--collectors", "0"],
         "collectors must be ≥ 1",
     );

@@ -325,6 +325,7 @@ fn run(config: TrainConfig, dir: &Path, resume: bool, updates: Option<u64>) {
         progress: false,
         save_replay: false,
         device: "cpu".into(),
+        physics: None,
     };
     train(config, &opts, &mut |_| Ok(())).unwrap();
 }
@@ -440,6 +441,7 @@ fn training_runs_are_reproducible_move_the_target_at_its_period_and_resume_exact
         progress: false,
         save_replay: false,
         device: "cpu".into(),
+        physics: None,
     };
     let err = train(tiny_run(), &opts, &mut |_| Ok(())).unwrap_err();
     assert!(err.contains("--resume"), "{err}");
@@ -543,6 +545,7 @@ fn resume_with_save_replay_continues_the_saved_memory() {
         progress: false,
         save_replay: true,
         device: "cpu".into(),
+        physics: None,
     };
     train(tiny_run(), &opts(false, 4), &mut |_| Ok(())).unwrap();
     let (m4, t4) = ReplayMemory::load(&d.join("replay.bin")).unwrap();
@@ -595,6 +598,20 @@ fn training_collectors_can_run_the_fast_physics_mode() {
     assert_eq!(e.config.physics, PhysicsMode::Exact);
     assert_eq!(f.config.physics, PhysicsMode::Fast);
     assert!(!tensors_equal(&e.online, &f.online));
+    // Going on with fast collectors: the run's later checkpoints say so.
+    let opts = TrainOptions {
+        dir: exact.clone(),
+        seed: 11,
+        resume: true,
+        updates: Some(6),
+        max_wall_s: None,
+        progress: false,
+        save_replay: false,
+        device: "cpu".into(),
+        physics: Some(PhysicsMode::Fast),
+    };
+    train(tiny_run(), &opts, &mut |_| Ok(())).unwrap();
+    assert_eq!(ckpt(&exact, 6).config.physics, PhysicsMode::Fast);
     let mut json = serde_json::to_value(TrainConfig::cpu()).unwrap();
     json.as_object_mut().unwrap().remove("physics");
     let old: TrainConfig = serde_json::from_value(json).unwrap();

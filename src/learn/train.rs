@@ -12,6 +12,7 @@ use super::checkpoint::{self, Checkpoint, CollectorState, RngState, TrainState};
 use super::collect::{Acting, CollectTimes, Collector, Gathered};
 use super::replay::{BatchParts, ReplayMemory, StateId};
 use super::TrainConfig;
+use crate::bullet::PhysicsMode;
 use crate::env::{EnvConfig, VecStackEnv};
 use crate::policy::dqn::{net_over, DqnLearner};
 use crate::policy::qnet::{QModel, QNet, QPolicy};
@@ -229,6 +230,9 @@ pub struct TrainOptions {
     /// Save the replay memories with every checkpoint (`replay.bin`,
     /// `demos.bin`), and on resume read them back instead of refilling.
     pub save_replay: bool,
+    /// The collectors' physics, replacing the settings' (also on resume: a
+    /// run may go on with other physics; the checkpoints record it).
+    pub physics: Option<PhysicsMode>,
 }
 
 fn append(path: &Path, line: &str) -> Result<(), String> {
@@ -416,7 +420,14 @@ pub fn train(
     if let Some(u) = opts.updates {
         config.updates = u;
     }
+    if let Some(p) = opts.physics {
+        config.physics = p;
+    }
     config.validate()?;
+    say(&format!(
+        "{} collectors on {} physics; evaluations on exact physics",
+        config.collectors, config.physics
+    ));
     let factor = config.factor()?;
     super::write_json(&dir.join("config.json"), &config)?;
     let model = QModel::new(&config.net, opts.seed, &device).map_err(|e| e.to_string())?;

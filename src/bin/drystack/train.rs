@@ -54,7 +54,8 @@ pub struct TrainArgs {
     #[arg(long)]
     pub save_replay: bool,
     /// Physics of the collectors' environments: exact or fast (default: the
-    /// preset's, exact). The periodic evaluation always runs exact physics.
+    /// preset's or the checkpoint's, exact; with --resume it switches the
+    /// run's collectors). The periodic evaluation always runs exact physics.
     #[arg(long)]
     pub physics: Option<PhysicsMode>,
 }
@@ -88,17 +89,13 @@ pub fn run(a: &TrainArgs) -> Result<(), String> {
     if let Some(w) = a.warmup {
         config.warmup_transitions = w;
     }
-    if let Some(p) = a.physics {
-        config.physics = p;
-    }
     if a.resume
         && (a.collectors.is_some()
             || a.config.is_some()
             || a.eval_period.is_some()
             || a.eval_episodes.is_some()
             || a.demo_transitions.is_some()
-            || a.warmup.is_some()
-            || a.physics.is_some())
+            || a.warmup.is_some())
     {
         return Err(
             "--resume takes the settings from the checkpoint; drop the options that change them"
@@ -111,12 +108,11 @@ pub fn run(a: &TrainArgs) -> Result<(), String> {
         }
     }
     eprintln!(
-        "drystack train: preset {}, {} updates, seed {}, into {}, collectors on {} physics (evaluation: exact)",
+        "drystack train: preset {}, {} updates, seed {}, into {}",
         config.preset,
         a.updates.unwrap_or(config.updates),
         a.seed,
-        a.out.display(),
-        config.physics
+        a.out.display()
     );
     let opts = TrainOptions {
         dir: a.out.clone(),
@@ -127,6 +123,7 @@ pub fn run(a: &TrainArgs) -> Result<(), String> {
         progress: true,
         save_replay: a.save_replay,
         device: a.device.clone(),
+        physics: a.physics,
     };
     let mut on_eval = |ev: &EvalEvent| -> Result<(), String> {
         let points: Vec<(f64, f64, f64)> = ev
