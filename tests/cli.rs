@@ -660,3 +660,52 @@ fn bench_planner_measures_a_grid_and_resumes() {
     assert!(String::from_utf8_lossy(&bad.stderr).contains("--yaws"));
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// `bench physics-modes` times the exact mode beside the variants asked
+/// for, one JSON row each, and refuses a variant it does not know.
+#[test]
+fn bench_physics_modes_compares_variants_with_the_exact_mode() {
+    let out = drystack(&[
+        "bench",
+        "physics-modes",
+        "--episodes",
+        "1",
+        "--rocks",
+        "2",
+        "--drops",
+        "2",
+        "--only",
+        "fast,rigid",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let s = String::from_utf8_lossy(&out.stdout);
+    let v: serde_json::Value =
+        serde_json::from_str(s.lines().rfind(|l| l.starts_with('{')).unwrap()).unwrap();
+    let rows = v["rows"].as_array().unwrap();
+    let names: Vec<&str> = rows
+        .iter()
+        .map(|r| r["variant"].as_str().unwrap())
+        .collect();
+    assert_eq!(names, ["exact", "rigid", "fast"]);
+    assert_eq!(rows[0]["speedup"], 1.0);
+    assert_eq!(rows[0]["drop_mm_max"], 0.0);
+    for r in rows {
+        assert!(r["env_step_s"].as_f64().unwrap() > 0.0, "{r}");
+        assert!(
+            r["physics_steps_per_env_step"].as_f64().unwrap() >= 1.0,
+            "{r}"
+        );
+        assert!(r["drop_mm_median"].as_f64().unwrap() < 5.0, "{r}");
+        assert_eq!(r["failures"], 0);
+    }
+    let out = drystack(&["bench", "physics-modes", "--only", "warp"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && err.contains("unknown variant"),
+        "{err}"
+    );
+}
