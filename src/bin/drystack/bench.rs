@@ -36,6 +36,9 @@ pub enum BenchCommand {
         /// Updates per split (after a 200-transition warm-up, no demonstrations).
         #[arg(long, default_value_t = 60)]
         updates: u64,
+        /// Physics of the collectors.
+        #[arg(long, default_value = "exact")]
+        physics: PhysicsMode,
         /// Print one JSON object on the last line as well.
         #[arg(long)]
         json: bool,
@@ -205,7 +208,11 @@ pub fn run(cmd: BenchCommand) -> Result<(), String> {
             json,
         } => env(physics, side_by_side_episodes, json),
         BenchCommand::Policy { json } => policy(json),
-        BenchCommand::Train { updates, json } => train_splits(updates, json),
+        BenchCommand::Train {
+            updates,
+            physics,
+            json,
+        } => train_splits(updates, physics, json),
         BenchCommand::Fork {
             episodes,
             rocks,
@@ -1012,14 +1019,14 @@ fn pool_of(threads: usize) -> Result<rayon::ThreadPool, String> {
 
 /// `bench train`: updates/s and transitions/s of the cpu preset's learning
 /// rounds for each split of the cores.
-fn train_splits(updates: u64, json: bool) -> Result<(), String> {
+fn train_splits(updates: u64, physics: PhysicsMode, json: bool) -> Result<(), String> {
     if updates == 0 {
         return Err("--updates must be at least 1".into());
     }
     let exe = std::env::current_exe().map_err(|e| e.to_string())?;
     let base = std::env::temp_dir().join(format!("drystack-bench-train-{}", std::process::id()));
     println!(
-        "drystack bench train: cpu preset, {updates} updates per split after a 200-transition warm-up"
+        "drystack bench train: cpu preset, {updates} updates per split after a 200-transition warm-up, collectors on {physics} physics"
     );
     println!(
         "{:>10} {:>15} {:>10} {:>14} {:>18}",
@@ -1048,6 +1055,7 @@ fn train_splits(updates: u64, json: bool) -> Result<(), String> {
                 "200",
             ])
             .args(["--collectors", &collectors.to_string()])
+            .args(["--physics", physics.name()])
             .output()
             .map_err(|e| format!("cannot run {}: {e}", exe.display()))?;
         if !out.status.success() {
@@ -1078,7 +1086,10 @@ fn train_splits(updates: u64, json: bool) -> Result<(), String> {
         "the cpu preset collects 4 transitions per update, so a faster split also gathers more"
     );
     if json {
-        println!("{}", serde_json::json!({ "splits": rows }));
+        println!(
+            "{}",
+            serde_json::json!({ "physics": physics.name(), "splits": rows })
+        );
     }
     Ok(())
 }
