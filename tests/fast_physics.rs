@@ -252,3 +252,22 @@ fn fast_episodes_are_deterministic_and_reach_their_end() {
     assert_eq!(pa, pb);
     assert!(a.last().unwrap().1 > 0.0, "nothing in the goal: {a:?}");
 }
+
+#[test]
+fn stepping_on_after_a_fast_blow_up_stays_an_error_not_a_hang() {
+    let mut w = fast_world();
+    let b = w
+        .add_hull(&box_body(0.3), Pose::at(SPAWN_POSITION))
+        .unwrap();
+    w.reset_pose(b, Pose::at([0.25, 0.25, 0.2])).unwrap();
+    w.set_velocity(b, [1e9, 0.0, 0.0], [0.0; 3]).unwrap();
+    for _ in 0..3 {
+        assert!(matches!(w.step(), Err(PhysicsError::BlowUp { .. })));
+    }
+    w.reset().unwrap();
+    let b = w
+        .add_hull(&box_body(0.3), Pose::at(SPAWN_POSITION))
+        .unwrap();
+    w.place(b, Pose::at([0.25, 0.25, 0.02]), &PlaceSettings::default())
+        .unwrap();
+}

@@ -125,7 +125,12 @@ public:
             lo.setMin(lo2 - pad);
             hi.setMax(hi2 + pad);
         }
-        m_broadphasePairCache->setAabb(o->getBroadphaseHandle(), lo, hi, m_dispatcher1);
+        // As Bullet does: a body whose box is absurd (a blow-up, NaN) leaves
+        // the simulation instead of reaching the broadphase.
+        if (o->isStaticObject() || (hi - lo).length2() < btScalar(1e12))
+            m_broadphasePairCache->setAabb(o->getBroadphaseHandle(), lo, hi, m_dispatcher1);
+        else
+            o->setActivationState(DISABLE_SIMULATION);
     }
 
     void updateAabbs() override {
