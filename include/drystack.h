@@ -143,7 +143,7 @@ enum drystack_physics
  {
   // PyBullet's multibody world, bit for bit (the thesis's numbers).
   DRYSTACK_PHYSICS_EXACT = 0,
-  // Plain rigid bodies, at least 2.5 times as fast per core, with the
+  // Plain rigid bodies, about 2.8 times as fast per core, with the
   // same statistics (docs/performance.md).
   DRYSTACK_PHYSICS_FAST = 1,
 };
