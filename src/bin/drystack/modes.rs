@@ -2,6 +2,7 @@
 //! timed against the exact mode in the same run, with how far single drops
 //! end from where the exact mode puts them.
 
+use super::evaluate::quantile;
 use drystack::bullet::{Engine, PhysicsMode, PhysicsSettings, PlaceSettings};
 use drystack::env::{Action, EnvConfig, StackEnv};
 use drystack::rock::RockSet;
@@ -179,17 +180,11 @@ pub fn time_episodes(
 }
 
 fn median(v: &[f64]) -> f64 {
-    let mut s = v.to_vec();
-    s.sort_by(f64::total_cmp);
-    if s.is_empty() {
-        f64::NAN
-    } else {
-        s[s.len() / 2]
-    }
+    quantile(v, 0.5)
 }
 
 fn max(v: &[f64]) -> f64 {
-    v.iter().copied().fold(f64::NAN, f64::max)
+    quantile(v, 1.0)
 }
 
 /// Runs the bench: `episodes` random-policy episodes of `rocks` steps per
