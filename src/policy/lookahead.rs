@@ -75,7 +75,9 @@ pub struct LookaheadConfig {
     pub ad_weight: f64,
     /// Physics of the simulations: `None` simulates with the environment's
     /// own settings, so that in the exact mode each plan predicts its step
-    /// closely; `Some(PhysicsMode::Fast)` trades that closeness for speed.
+    /// closely; `Some(PhysicsMode::Fast)` trades that closeness for speed
+    /// (docs/performance.md: decisions 1.7 times as fast, in exact episodes
+    /// 0.009 IoU_30 and 0.025 AD_30 lower on 20 tuning episodes).
     #[serde(default)]
     pub physics: Option<PhysicsMode>,
 }
