@@ -62,7 +62,7 @@ static void test_episode(void) {
 static void fast_episode(int32_t physics, drystack_step_result out[3]) {
     drystack_env_config cfg;
     CHECK_STATUS(drystack_env_config_default(&cfg), DRYSTACK_OK);
-    CHECK(cfg.physics == DRYSTACK_PHYSICS_EXACT);
+    CHECK(cfg.physics == DRYSTACK_PHYSICS_EXACT && cfg.solver_iterations == 0); /* the mode's own */
     cfg.episode_length = 3;
     cfg.physics = physics;
     drystack_env* env = NULL;
@@ -108,6 +108,9 @@ static void test_bad_configs(void) {
     CHECK_STATUS(drystack_env_new(&cfg, &env), DRYSTACK_ERR_INVALID_ARGUMENT);
     drystack_env_config_default(&cfg);
     cfg.reward_metric = DRYSTACK_METRIC_DOR + 6;
+    CHECK_STATUS(drystack_env_new(&cfg, &env), DRYSTACK_ERR_INVALID_ARGUMENT);
+    drystack_env_config_default(&cfg);
+    cfg.solver_iterations = -3;
     CHECK_STATUS(drystack_env_new(&cfg, &env), DRYSTACK_ERR_INVALID_ARGUMENT);
     drystack_env_config_default(&cfg);
     cfg.physics = DRYSTACK_PHYSICS_FAST + 1;

@@ -143,7 +143,7 @@ enum drystack_physics
  {
   // PyBullet's multibody world, bit for bit (the thesis's numbers).
   DRYSTACK_PHYSICS_EXACT = 0,
-  // Plain rigid bodies, about 2.8 times as fast per core, with the
+  // Plain rigid bodies, about 3 times as fast per core, with the
   // same statistics (docs/performance.md).
   DRYSTACK_PHYSICS_FAST = 1,
 };
@@ -187,7 +187,8 @@ typedef struct drystack_env_config {
   double reward_scale;
   // A `drystack_rocks` value.
   int32_t rocks;
-  // Solver iterations (50 in both modes; the exact mode is PyBullet's only at 50).
+  // Solver iterations; 0 (the default): the mode's own, 50 in the exact
+  // mode (PyBullet's only at 50) and 20 in the fast mode.
   int32_t solver_iterations;
   // Nonzero: the placing formula uses the original's heights, bit for bit
   // (TinyRenderer emulation); zero: the exact rasterised heights.

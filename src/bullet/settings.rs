@@ -82,7 +82,7 @@ impl std::str::FromStr for PhysicsMode {
 /// `PhysicsSettings::default()` is the exact mode: every value equals what
 /// PyBullet's physics server uses, so drops end bit-for-bit as in PyBullet.
 /// [`PhysicsSettings::fast`] is the fast mode (the rigid engine and its
-/// settings), 2.8 times as fast per core with the thesis's statistics
+/// settings), 3 times as fast per core with the thesis's statistics
 /// (docs/performance.md). Fewer `num_solver_iterations` in the exact mode is
 /// a milder speed-up (20: 1.7 times, single drops within 0.4 mm).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -203,7 +203,7 @@ impl Default for PhysicsSettings {
 impl PhysicsSettings {
     /// The fast mode: plain rigid bodies with bare shapes, whose resting
     /// contact pairs skip the narrowphase, with 5 mm broadphase padding
-    /// instead of 20 mm, and with friction scaled by 0.89
+    /// instead of 20 mm, 20 solver iterations, and with friction scaled by 0.89
     /// (the mean reach of the rigid solver's friction square over the
     /// multibody cone's is 1.12). Chosen by measurement (`drystack bench
     /// physics-modes`, docs/performance.md): without the scale, rocks slid
@@ -216,6 +216,7 @@ impl PhysicsSettings {
             contact_reuse: 1e-5,
             friction_scale: 0.89,
             aabb_padding: 0.005,
+            num_solver_iterations: 20,
             solver_mode: SOLVER_USE_WARMSTARTING
                 | SOLVER_USE_2_FRICTION_DIRECTIONS
                 | SOLVER_DISABLE_VELOCITY_DEPENDENT_FRICTION_DIRECTION

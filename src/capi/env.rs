@@ -43,7 +43,7 @@ pub enum drystack_metric {
 pub enum drystack_physics {
     /// PyBullet's multibody world, bit for bit (the thesis's numbers).
     DRYSTACK_PHYSICS_EXACT = 0,
-    /// Plain rigid bodies, about 2.8 times as fast per core, with the
+    /// Plain rigid bodies, about 3 times as fast per core, with the
     /// same statistics (docs/performance.md).
     DRYSTACK_PHYSICS_FAST = 1,
 }
@@ -65,7 +65,8 @@ pub struct drystack_env_config {
     pub reward_scale: f64,
     /// A `drystack_rocks` value.
     pub rocks: i32,
-    /// Solver iterations (50 in both modes; the exact mode is PyBullet's only at 50).
+    /// Solver iterations; 0 (the default): the mode's own, 50 in the exact
+    /// mode (PyBullet's only at 50) and 20 in the fast mode.
     pub solver_iterations: i32,
     /// Nonzero: the placing formula uses the original's heights, bit for bit
     /// (TinyRenderer emulation); zero: the exact rasterised heights.
@@ -158,7 +159,7 @@ pub(crate) fn default_config() -> drystack_env_config {
         reward_metric: drystack_metric::DRYSTACK_METRIC_IOU as i32,
         reward_scale: d.reward_scale,
         rocks: drystack_rocks::DRYSTACK_ROCKS_STANDARD_TEST as i32,
-        solver_iterations: d.physics.num_solver_iterations,
+        solver_iterations: 0,
         reference_heights: i32::from(d.reference_heights),
         physics: drystack_physics::DRYSTACK_PHYSICS_EXACT as i32,
     }
@@ -195,10 +196,15 @@ pub(crate) fn to_config(c: &drystack_env_config) -> Result<EnvConfig, Failure> {
         m if m == drystack_physics::DRYSTACK_PHYSICS_FAST as i32 => PhysicsMode::Fast,
         m => return Err(invalid(format!("unknown physics {m} (0: exact, 1: fast)"))),
     };
+    let own = mode.settings();
     let physics = PhysicsSettings {
         time_step: c.time_step,
-        num_solver_iterations: c.solver_iterations,
-        ..mode.settings()
+        num_solver_iterations: if c.solver_iterations == 0 {
+            own.num_solver_iterations
+        } else {
+            c.solver_iterations
+        },
+        ..own
     };
     physics.validate().map_err(invalid)?;
     Ok(EnvConfig {

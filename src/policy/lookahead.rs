@@ -76,8 +76,8 @@ pub struct LookaheadConfig {
     /// Physics of the simulations: `None` simulates with the environment's
     /// own settings, so that in the exact mode each plan predicts its step
     /// closely; `Some(PhysicsMode::Fast)` trades that closeness for speed
-    /// (docs/performance.md: decisions 1.7 times as fast, in exact episodes
-    /// 0.009 IoU_30 and 0.025 AD_30 lower on 20 tuning episodes).
+    /// (docs/performance.md: decisions 1.8 times as fast, in exact episodes
+    /// 0.010 IoU_30 and 0.033 AD_30 lower on 20 tuning episodes).
     #[serde(default)]
     pub physics: Option<PhysicsMode>,
 }

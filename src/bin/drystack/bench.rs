@@ -184,9 +184,9 @@ pub enum BenchCommand {
         /// Steps timed per scene.
         #[arg(long, default_value_t = 100)]
         steps: usize,
-        /// Solver iterations (50 = both modes' own).
-        #[arg(long, default_value_t = 50)]
-        solver_iterations: i32,
+        /// Solver iterations (default: the mode's own, 50 exact, 20 fast).
+        #[arg(long)]
+        solver_iterations: Option<i32>,
         /// Physics mode.
         #[arg(long, default_value = "exact")]
         physics: PhysicsMode,
@@ -438,16 +438,18 @@ fn build_scene(
 fn physics(
     steps: usize,
     mode: PhysicsMode,
-    solver_iterations: i32,
+    solver_iterations: Option<i32>,
     rocks: Option<&Path>,
     json: bool,
 ) -> Result<(), String> {
     if steps == 0 {
         return Err("--steps must be at least 1".into());
     }
+    let own = mode.settings();
+    let solver_iterations = solver_iterations.unwrap_or(own.num_solver_iterations);
     let settings = PhysicsSettings {
         num_solver_iterations: solver_iterations,
-        ..mode.settings()
+        ..own
     };
     let pool = rocks.map(load_rocks).transpose()?;
     const SCENES: u64 = 4;

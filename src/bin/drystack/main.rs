@@ -76,9 +76,9 @@ struct DropArgs {
     /// Lateral friction (default 0.6, or the URDF's value).
     #[arg(long, allow_hyphen_values = true)]
     friction: Option<f64>,
-    /// Solver iterations (50 = PyBullet's exact mode).
-    #[arg(long, default_value_t = 50)]
-    solver_iterations: i32,
+    /// Solver iterations (default: the mode's own, 50 exact, 20 fast).
+    #[arg(long)]
+    solver_iterations: Option<i32>,
     /// Physics: exact (PyBullet bit for bit) or fast (rigid bodies, the same statistics).
     #[arg(long, default_value = "exact")]
     physics: PhysicsMode,
@@ -130,9 +130,10 @@ fn run_drop(a: DropArgs) -> Result<(), String> {
             return Err(format!("{name} must be a finite number, got {v}"));
         }
     }
+    let own = a.physics.settings();
     let physics = PhysicsSettings {
-        num_solver_iterations: a.solver_iterations,
-        ..a.physics.settings()
+        num_solver_iterations: a.solver_iterations.unwrap_or(own.num_solver_iterations),
+        ..own
     };
     let r = drop_on_ground(&rock, a.x, a.y, a.z, &physics, &PlaceSettings::default())
         .map_err(|e| e.to_string())?;

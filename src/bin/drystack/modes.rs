@@ -74,21 +74,22 @@ fn variants() -> Vec<Variant> {
             change: "+ friction x 0.89",
             settings: PhysicsSettings {
                 aabb_padding: exact.aabb_padding,
+                num_solver_iterations: exact.num_solver_iterations,
+                ..fast.clone()
+            },
+        },
+        Variant {
+            name: "rigid-bare-reuse-friction-pad5",
+            change: "+ 5 mm broadphase padding",
+            settings: PhysicsSettings {
+                num_solver_iterations: exact.num_solver_iterations,
                 ..fast.clone()
             },
         },
         Variant {
             name: "fast",
-            change: "+ 5 mm broadphase padding: PhysicsSettings::fast()",
+            change: "+ 20 solver iterations: PhysicsSettings::fast()",
             settings: fast.clone(),
-        },
-        Variant {
-            name: "fast-20it",
-            change: "fast with 20 solver iterations (left out)",
-            settings: PhysicsSettings {
-                num_solver_iterations: 20,
-                ..fast.clone()
-            },
         },
         Variant {
             name: "fast-dt20",
@@ -246,7 +247,7 @@ pub fn run(episodes: usize, rocks: usize, drops: usize, only: Option<&str>) -> R
         }
     }
     println!(
-        "{:<26} {:>10} {:>9} {:>10} {:>11} {:>17} {:>15}  change",
+        "{:<31} {:>10} {:>9} {:>10} {:>11} {:>17} {:>15}  change",
         "variant",
         "env step",
         "speed-up",
@@ -262,7 +263,7 @@ pub fn run(episodes: usize, rocks: usize, drops: usize, only: Option<&str>) -> R
         let per_physics = t.time.stepping_s / t.time.physics_steps.max(1) as f64;
         let steps_per_env = t.time.physics_steps as f64 / t.time.env_steps.max(1) as f64;
         println!(
-            "{:<26} {:>7.1} ms {:>8.2}× {:>10.0} {:>11.0} {:>8.3}/{:<8.3} {:>7.2}/{:<7.2}  {}{}",
+            "{:<31} {:>7.1} ms {:>8.2}× {:>10.0} {:>11.0} {:>8.3}/{:<8.3} {:>7.2}/{:<7.2}  {}{}",
             v.name,
             per_step * 1e3,
             base / per_step,
