@@ -17,6 +17,15 @@ fn fast_world() -> World {
     World::new(PhysicsSettings::fast()).unwrap()
 }
 
+/// Adds a 0.3 kg box and places its centre of mass at `at` (m).
+fn place_box(w: &mut World, at: [f64; 3]) -> drystack::bullet::Body {
+    let b = w
+        .add_hull(&box_body(0.3), Pose::at(SPAWN_POSITION))
+        .unwrap();
+    w.place(b, Pose::at(at), &PlaceSettings::default()).unwrap();
+    b
+}
+
 #[test]
 fn the_modes_parse_and_name_themselves() {
     assert_eq!("fast".parse::<PhysicsMode>(), Ok(PhysicsMode::Fast));
@@ -159,24 +168,8 @@ fn a_fast_blow_up_is_a_typed_error_and_reset_recovers() {
 fn removing_a_resting_rock_lets_the_one_above_fall() {
     // The reused contacts of a removed body must go with it.
     let mut w = fast_world();
-    let lower = w
-        .add_hull(&box_body(0.3), Pose::at(SPAWN_POSITION))
-        .unwrap();
-    w.place(
-        lower,
-        Pose::at([0.25, 0.25, 0.016]),
-        &PlaceSettings::default(),
-    )
-    .unwrap();
-    let upper = w
-        .add_hull(&box_body(0.3), Pose::at([0.0, 0.0, 0.8]))
-        .unwrap();
-    w.place(
-        upper,
-        Pose::at([0.25, 0.25, 0.05]),
-        &PlaceSettings::default(),
-    )
-    .unwrap();
+    let lower = place_box(&mut w, [0.25, 0.25, 0.016]);
+    let upper = place_box(&mut w, [0.25, 0.25, 0.05]);
     let on_top = w.pose(upper).unwrap().position[2];
     assert!(on_top > 0.04, "the upper box rests at z = {on_top}");
     w.remove(lower).unwrap();
@@ -186,15 +179,7 @@ fn removing_a_resting_rock_lets_the_one_above_fall() {
     let after = w.pose(upper).unwrap().position[2];
     assert!((after - 0.015).abs() < 0.003, "fell to z = {after}");
     // A new body may take the freed memory; it still collides.
-    let again = w
-        .add_hull(&box_body(0.3), Pose::at(SPAWN_POSITION))
-        .unwrap();
-    w.place(
-        again,
-        Pose::at([0.25, 0.25, 0.05]),
-        &PlaceSettings::default(),
-    )
-    .unwrap();
+    let again = place_box(&mut w, [0.25, 0.25, 0.05]);
     assert!(w.pose(again).unwrap().position[2] > 0.04);
 }
 
