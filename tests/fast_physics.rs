@@ -148,23 +148,6 @@ fn a_fast_drop_rests_on_the_ground_with_contacts_and_repeats_bit_for_bit() {
 }
 
 #[test]
-fn a_fast_blow_up_is_a_typed_error_and_reset_recovers() {
-    let mut w = fast_world();
-    let b = w
-        .add_hull(&box_body(0.3), Pose::at(SPAWN_POSITION))
-        .unwrap();
-    w.reset_pose(b, Pose::at([0.25, 0.25, 0.2])).unwrap();
-    w.set_velocity(b, [80.0, 0.0, 0.0], [0.0; 3]).unwrap();
-    assert!(matches!(w.step(), Err(PhysicsError::BlowUp { body, step: 1 }) if body == b.index()));
-    w.reset().unwrap();
-    let b = w
-        .add_hull(&box_body(0.3), Pose::at(SPAWN_POSITION))
-        .unwrap();
-    w.place(b, Pose::at([0.25, 0.25, 0.02]), &PlaceSettings::default())
-        .unwrap();
-}
-
-#[test]
 fn removing_a_resting_rock_lets_the_one_above_fall() {
     // The reused contacts of a removed body must go with it.
     let mut w = fast_world();
@@ -239,20 +222,24 @@ fn fast_episodes_are_deterministic_and_reach_their_end() {
 }
 
 #[test]
-fn stepping_on_after_a_fast_blow_up_stays_an_error_not_a_hang() {
-    let mut w = fast_world();
-    let b = w
-        .add_hull(&box_body(0.3), Pose::at(SPAWN_POSITION))
-        .unwrap();
-    w.reset_pose(b, Pose::at([0.25, 0.25, 0.2])).unwrap();
-    w.set_velocity(b, [1e9, 0.0, 0.0], [0.0; 3]).unwrap();
-    for _ in 0..3 {
-        assert!(matches!(w.step(), Err(PhysicsError::BlowUp { .. })));
+fn a_fast_blow_up_is_a_typed_error_stepping_on_too_and_reset_recovers() {
+    // 80 m/s passes the speed bound; 1e9 m/s also makes an absurd
+    // broadphase box, which must not reach the broadphase.
+    for speed in [80.0, 1e9] {
+        let mut w = fast_world();
+        let b = w
+            .add_hull(&box_body(0.3), Pose::at(SPAWN_POSITION))
+            .unwrap();
+        w.reset_pose(b, Pose::at([0.25, 0.25, 0.2])).unwrap();
+        w.set_velocity(b, [speed, 0.0, 0.0], [0.0; 3]).unwrap();
+        assert!(
+            matches!(w.step(), Err(PhysicsError::BlowUp { body, step: 1 }) if body == b.index())
+        );
+        for _ in 0..2 {
+            assert!(matches!(w.step(), Err(PhysicsError::BlowUp { .. })));
+        }
+        w.reset().unwrap();
+        let b = place_box(&mut w, [0.25, 0.25, 0.02]);
+        assert!(w.pose(b).unwrap().position[2] > 0.01);
     }
-    w.reset().unwrap();
-    let b = w
-        .add_hull(&box_body(0.3), Pose::at(SPAWN_POSITION))
-        .unwrap();
-    w.place(b, Pose::at([0.25, 0.25, 0.02]), &PlaceSettings::default())
-        .unwrap();
 }
