@@ -49,6 +49,16 @@ impl PhysicsMode {
         }
     }
 
+    /// The settings of this mode with `solver_iterations` instead of its
+    /// own count (50 exact, 20 fast) when given.
+    pub fn settings_with_iterations(self, solver_iterations: Option<i32>) -> PhysicsSettings {
+        let own = self.settings();
+        PhysicsSettings {
+            num_solver_iterations: solver_iterations.unwrap_or(own.num_solver_iterations),
+            ..own
+        }
+    }
+
     /// The mode's name on the command line and in files: `exact` or `fast`.
     pub fn name(self) -> &'static str {
         match self {

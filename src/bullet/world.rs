@@ -83,17 +83,20 @@ impl Pose {
     /// True when the position is finite and the quaternion finite and of
     /// unit length to 1e-6: a pose a caller may give as a rock's rest.
     pub fn is_finite_unit(&self) -> bool {
-        let norm = self
-            .orientation_xyzw
-            .iter()
-            .map(|x| x * x)
-            .sum::<f64>()
-            .sqrt();
+        let norm = self.quaternion_norm();
         self.position
             .iter()
             .chain(&self.orientation_xyzw)
             .all(|x| x.is_finite())
             && (norm - 1.0).abs() <= 1e-6
+    }
+
+    fn quaternion_norm(&self) -> f64 {
+        self.orientation_xyzw
+            .iter()
+            .map(|x| x * x)
+            .sum::<f64>()
+            .sqrt()
     }
 
     /// Distance between the two positions, m.
@@ -125,12 +128,7 @@ impl Pose {
         if self.orientation_xyzw.iter().any(|v| !v.is_finite()) {
             return Err(PhysicsError::NonFinite("pose orientation"));
         }
-        let n = self
-            .orientation_xyzw
-            .iter()
-            .map(|v| v * v)
-            .sum::<f64>()
-            .sqrt();
+        let n = self.quaternion_norm();
         if (n - 1.0).abs() > UNIT_QUATERNION_TOLERANCE {
             return Err(PhysicsError::NonUnitQuaternion(n));
         }

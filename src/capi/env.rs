@@ -196,15 +196,9 @@ pub(crate) fn to_config(c: &drystack_env_config) -> Result<EnvConfig, Failure> {
         m if m == drystack_physics::DRYSTACK_PHYSICS_FAST as i32 => PhysicsMode::Fast,
         m => return Err(invalid(format!("unknown physics {m} (0: exact, 1: fast)"))),
     };
-    let own = mode.settings();
     let physics = PhysicsSettings {
         time_step: c.time_step,
-        num_solver_iterations: if c.solver_iterations == 0 {
-            own.num_solver_iterations
-        } else {
-            c.solver_iterations
-        },
-        ..own
+        ..mode.settings_with_iterations((c.solver_iterations != 0).then_some(c.solver_iterations))
     };
     physics.validate().map_err(invalid)?;
     Ok(EnvConfig {

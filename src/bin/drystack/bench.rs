@@ -445,12 +445,8 @@ fn physics(
     if steps == 0 {
         return Err("--steps must be at least 1".into());
     }
-    let own = mode.settings();
-    let solver_iterations = solver_iterations.unwrap_or(own.num_solver_iterations);
-    let settings = PhysicsSettings {
-        num_solver_iterations: solver_iterations,
-        ..own
-    };
+    let settings = mode.settings_with_iterations(solver_iterations);
+    let solver_iterations = settings.num_solver_iterations;
     let pool = rocks.map(load_rocks).transpose()?;
     const SCENES: u64 = 4;
     println!(

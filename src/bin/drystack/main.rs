@@ -1,7 +1,7 @@
 //! The `drystack` command line.
 
 use clap::{Args, Parser, Subcommand};
-use drystack::bullet::{PhysicsMode, PhysicsSettings, PlaceSettings, Pose};
+use drystack::bullet::{PhysicsMode, PlaceSettings, Pose};
 use drystack::rock::{read_obj, read_urdf};
 use drystack::single_drop::{drop_on_ground, RockSpec};
 use std::path::PathBuf;
@@ -130,11 +130,7 @@ fn run_drop(a: DropArgs) -> Result<(), String> {
             return Err(format!("{name} must be a finite number, got {v}"));
         }
     }
-    let own = a.physics.settings();
-    let physics = PhysicsSettings {
-        num_solver_iterations: a.solver_iterations.unwrap_or(own.num_solver_iterations),
-        ..own
-    };
+    let physics = a.physics.settings_with_iterations(a.solver_iterations);
     let r = drop_on_ground(&rock, a.x, a.y, a.z, &physics, &PlaceSettings::default())
         .map_err(|e| e.to_string())?;
     if a.json {

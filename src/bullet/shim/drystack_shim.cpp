@@ -39,6 +39,10 @@ static_assert(sizeof(dsb_hull_desc) == sizeof(void*) + sizeof(size_t) + 13 * siz
 
 namespace {
 
+bool finite3(const double* v) {
+    return std::isfinite(v[0]) && std::isfinite(v[1]) && std::isfinite(v[2]);
+}
+
 // One body of either engine: `mb` + `col` (multibody) or `rb` (rigid).
 struct Body {
     btMultiBody* mb = nullptr;
@@ -61,14 +65,21 @@ struct Body {
         return rb ? rb->getCenterOfMassTransform().getRotation() : mb->getWorldToBaseRot().inverse();
     }
     btVector3 linear_velocity() const { return rb ? rb->getLinearVelocity() : mb->getBaseVel(); }
+    // The stored rotation is finite (checked every step: no conversion to a quaternion).
+    bool finite_rotation() const {
+        if (rb) {
+            const btMatrix3x3& m = rb->getCenterOfMassTransform().getBasis();
+            for (int r = 0; r < 3; ++r)
+                if (!finite3(&m[r][0])) return false;
+            return true;
+        }
+        const btQuaternion& q = mb->getWorldToBaseRot();
+        return std::isfinite(q[0]) && std::isfinite(q[1]) && std::isfinite(q[2]) && std::isfinite(q[3]);
+    }
     btVector3 angular_velocity() const { return rb ? rb->getAngularVelocity() : mb->getBaseOmega(); }
 };
 
 std::once_flag g_dbvt_margin_once;
-
-bool finite3(const double* v) {
-    return std::isfinite(v[0]) && std::isfinite(v[1]) && std::isfinite(v[2]);
-}
 
 bool finite_pose(const dsb_pose& p) {
     return finite3(p.position) && std::isfinite(p.orientation[0]) && std::isfinite(p.orientation[1]) &&
@@ -558,13 +569,10 @@ dsb_status dsb_world_step(dsb_world* w, double max_linear_speed, double max_angu
         const Body& b = w->bodies[i];
         if (!b.live() || !b.dynamic) continue;
         btVector3 p = b.position();
-        btQuaternion q = b.orientation();
         btVector3 v = b.linear_velocity();
         btVector3 om = b.angular_velocity();
-        bool ok = std::isfinite(p[0]) && std::isfinite(p[1]) && std::isfinite(p[2]) && std::isfinite(q[0]) &&
-                  std::isfinite(q[1]) && std::isfinite(q[2]) && std::isfinite(q[3]) && std::isfinite(v[0]) &&
-                  std::isfinite(v[1]) && std::isfinite(v[2]) && std::isfinite(om[0]) && std::isfinite(om[1]) &&
-                  std::isfinite(om[2]) && norm3(v) <= max_linear_speed && norm3(om) <= max_angular_speed;
+        bool ok = finite3(&p[0]) && b.finite_rotation() && finite3(&v[0]) && finite3(&om[0]) &&
+                  norm3(v) <= max_linear_speed && norm3(om) <= max_angular_speed;
         if (!ok) {
             if (bad_body) *bad_body = static_cast<int32_t>(i);
             return DSB_ERR_BLOW_UP;
