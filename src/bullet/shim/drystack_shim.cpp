@@ -188,37 +188,45 @@ private:
         }
     };
 
+    // A pair's relative pose at its last query, its rotation converted once.
+    struct RelPose {
+        btVector3 origin;
+        btQuaternion rotation;
+    };
+
     // How far a point 0.1 m from the origin moves between two relative poses, about.
-    static btScalar motion(const btTransform& x, const btTransform& y) {
-        btScalar dq = btFabs(x.getRotation().dot(y.getRotation()));
+    static btScalar motion(const RelPose& x, const RelPose& y) {
+        btScalar dq = btFabs(x.rotation.dot(y.rotation));
         btScalar angle = dq >= 1 ? 0 : 2 * btAcos(dq);
-        return (x.getOrigin() - y.getOrigin()).length() + btScalar(0.1) * angle;
+        return (x.origin - y.origin).length() + btScalar(0.1) * angle;
     }
 
     static void near_callback(btBroadphasePair& pair, btCollisionDispatcher& d, const btDispatcherInfo& info) {
         ReuseDispatcher& self = static_cast<ReuseDispatcher&>(d);
         const btCollisionObject* a = static_cast<const btCollisionObject*>(pair.m_pProxy0->m_clientObject);
         const btCollisionObject* b = static_cast<const btCollisionObject*>(pair.m_pProxy1->m_clientObject);
-        btTransform rel = a->getWorldTransform().inverseTimes(b->getWorldTransform());
-        Key key{a, b};
-        if (pair.m_algorithm) {
-            auto it = self.m_last.find(key);
-            if (it != self.m_last.end() && motion(it->second, rel) < self.m_reuse) {
-                btManifoldArray manifolds;
-                pair.m_algorithm->getAllContactManifolds(manifolds);
-                for (int i = 0; i < manifolds.size(); ++i) {
-                    btPersistentManifold* m = manifolds[i];
-                    m->refreshContactPoints(m->getBody0()->getWorldTransform(), m->getBody1()->getWorldTransform());
-                }
-                return;
+        btTransform t = a->getWorldTransform().inverseTimes(b->getWorldTransform());
+        RelPose rel{t.getOrigin(), t.getRotation()};
+        auto it = self.m_last.find(Key{a, b});
+        if (pair.m_algorithm && it != self.m_last.end() && motion(it->second, rel) < self.m_reuse) {
+            btManifoldArray manifolds;
+            pair.m_algorithm->getAllContactManifolds(manifolds);
+            for (int i = 0; i < manifolds.size(); ++i) {
+                btPersistentManifold* m = manifolds[i];
+                m->refreshContactPoints(m->getBody0()->getWorldTransform(), m->getBody1()->getWorldTransform());
             }
+            return;
         }
         btCollisionDispatcher::defaultNearCallback(pair, d, info);
-        if (pair.m_algorithm) self.m_last[key] = rel;
+        if (!pair.m_algorithm) return;
+        if (it != self.m_last.end())
+            it->second = rel;
+        else
+            self.m_last.emplace(Key{a, b}, rel);
     }
 
     btScalar m_reuse;
-    std::unordered_map<Key, btTransform, KeyHash> m_last;
+    std::unordered_map<Key, RelPose, KeyHash> m_last;
 };
 
 }  // namespace
