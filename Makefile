@@ -25,7 +25,7 @@ test: deps
 
 ## Regenerate include/drystack.h from src/capi with cbindgen.
 header:
-	DRYSTACK_BLESS_HEADER=1 $(CARGO) test --test header checked_in_header
+	DRYSTACK_BLESS_HEADER=1 $(CARGO) test --test it header::checked_in_header
 
 ## Benchmarks (tables, not assertions).
 bench: deps

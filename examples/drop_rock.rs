@@ -6,27 +6,40 @@
 //! Without an argument it drops an octahedron made in code.
 
 use drystack::bullet::{PhysicsSettings, PlaceSettings};
-use drystack::demo::octahedron_mesh;
-use drystack::rock::read_urdf;
-use drystack::single_drop::{drop_on_ground, RockSpec};
+use drystack::rock::{Rock, TriMesh};
+use drystack::single_drop::drop_on_ground;
+
+/// A regular octahedron with vertices `r` (m) from its centre on the axes,
+/// squashed along z by `squash`; triangles counter-clockwise from outside.
+fn octahedron(r: f64, squash: f64) -> TriMesh {
+    let z = r * squash;
+    TriMesh {
+        vertices: vec![
+            [r, 0.0, 0.0],
+            [-r, 0.0, 0.0],
+            [0.0, r, 0.0],
+            [0.0, -r, 0.0],
+            [0.0, 0.0, z],
+            [0.0, 0.0, -z],
+        ],
+        triangles: vec![
+            [0, 2, 4],
+            [2, 1, 4],
+            [1, 3, 4],
+            [3, 0, 4],
+            [2, 0, 5],
+            [1, 2, 5],
+            [3, 1, 5],
+            [0, 3, 5],
+        ],
+    }
+}
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let rock = match std::env::args().nth(1) {
-        Some(path) => {
-            let r = read_urdf(&path)?;
-            RockSpec {
-                mesh: r.mesh,
-                mass: r.mass,
-                com: r.com,
-                friction: r.friction,
-            }
-        }
-        None => RockSpec {
-            mesh: octahedron_mesh(0.05, 0.6),
-            mass: 0.3,
-            com: [0.0; 3],
-            friction: 0.6,
-        },
+        Some(path) => Rock::from_urdf(&path, false)?,
+        // Granite-like density, kg/m³.
+        None => Rock::from_mesh("octahedron", octahedron(0.05, 0.6), 2700.0, 0.6)?,
     };
     // PyBullet's exact mode; the rock starts touching the ground at (0.25, 0.25).
     let r = drop_on_ground(

@@ -7,7 +7,7 @@
 //! `random`, `random-goal`, `cross-correlation`.
 
 use drystack::env::{EnvConfig, StackEnv};
-use drystack::policy::learned::by_name;
+use drystack::policy::by_name;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().skip(1).collect();

@@ -11,7 +11,7 @@
 use drystack::env::observe::{placing_position, ACTION_SIDE, PIXEL_SIZE};
 use drystack::env::sensors::{elevation_map, object_map, EmptyCells};
 use drystack::env::Observation;
-use drystack::policy::learned::by_name;
+use drystack::policy::by_name;
 use drystack::rock::RockSet;
 use ndarray::Array2;
 

@@ -58,6 +58,7 @@ impl Image {
             path: path.to_path_buf(),
             line: None,
             message: format!("cannot encode PNG: {e}"),
+            io: None,
         })?;
         crate::rock::write_atomic(path, &bytes)
     }

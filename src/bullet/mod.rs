@@ -27,5 +27,5 @@ mod settings;
 mod world;
 
 pub use placing::{Phase, PlaceSettings, Placement, PlacementTask};
-pub use settings::{Engine, PhysicsMode, PhysicsSettings};
+pub use settings::{Engine, PhysicsMode, PhysicsSettings, SettingsError, UnknownMode};
 pub use world::{Body, BodyState, Contact, HullBody, PhysicsError, Pose, World};

@@ -74,18 +74,27 @@ impl std::fmt::Display for PhysicsMode {
     }
 }
 
+/// A name that is not a [`PhysicsMode`].
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("unknown physics mode {0:?} (expected exact or fast)")]
+pub struct UnknownMode(pub String);
+
 impl std::str::FromStr for PhysicsMode {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
+    type Err = UnknownMode;
+    fn from_str(s: &str) -> Result<Self, UnknownMode> {
         match s {
             "exact" => Ok(PhysicsMode::Exact),
             "fast" => Ok(PhysicsMode::Fast),
-            _ => Err(format!(
-                "unknown physics mode {s:?} (expected exact or fast)"
-            )),
+            _ => Err(UnknownMode(s.to_string())),
         }
     }
 }
+
+/// A [`PhysicsSettings`] value that is not usable: the message names the
+/// first such field and what it must be.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{0}")]
+pub struct SettingsError(pub String);
 
 /// Settings of one physics [`World`](super::World).
 ///
@@ -245,7 +254,7 @@ impl PhysicsSettings {
     }
 
     /// Checks that every value is usable, naming the first that is not.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), SettingsError> {
         let finite = [
             ("time_step", self.time_step),
             ("gravity[0]", self.gravity[0]),
@@ -268,66 +277,74 @@ impl PhysicsSettings {
         ];
         for (name, v) in finite {
             if !v.is_finite() {
-                return Err(format!(
+                return Err(SettingsError(format!(
                     "physics setting {name} is {v}, not a finite number"
-                ));
+                )));
             }
         }
         if self.time_step <= 0.0 {
-            return Err(format!(
+            return Err(SettingsError(format!(
                 "physics setting time_step must be > 0 s, got {}",
                 self.time_step
-            ));
+            )));
         }
         if self.num_solver_iterations < 1 {
-            return Err(format!(
+            return Err(SettingsError(format!(
                 "physics setting num_solver_iterations must be >= 1, got {}",
                 self.num_solver_iterations
-            ));
+            )));
         }
         if self.max_linear_speed.is_nan()
             || self.max_linear_speed <= 0.0
             || self.max_angular_speed.is_nan()
             || self.max_angular_speed <= 0.0
         {
-            return Err(
+            return Err(SettingsError(
                 "physics settings max_linear_speed and max_angular_speed must be > 0".into(),
-            );
+            ));
         }
         if self.bare_shapes && self.engine != Engine::Rigid {
-            return Err("physics setting bare_shapes needs the rigid engine".into());
+            return Err(SettingsError(
+                "physics setting bare_shapes needs the rigid engine".into(),
+            ));
         }
         if self.aabb_padding.is_nan() || self.aabb_padding < 0.0 {
-            return Err(format!(
+            return Err(SettingsError(format!(
                 "physics setting aabb_padding must be >= 0 m, got {}",
                 self.aabb_padding
-            ));
+            )));
         }
         if self.contact_reuse.is_nan() || self.contact_reuse < 0.0 {
-            return Err(format!(
+            return Err(SettingsError(format!(
                 "physics setting contact_reuse must be >= 0 m, got {}",
                 self.contact_reuse
-            ));
+            )));
         }
         if self.contact_reuse > 0.0 && self.engine != Engine::Rigid {
-            return Err("physics setting contact_reuse needs the rigid engine".into());
-        }
-        if !(self.friction_scale > 0.0 && self.friction_scale.is_finite()) {
-            return Err(format!(
-                "physics setting friction_scale must be a finite number > 0, got {}",
-                self.friction_scale
+            return Err(SettingsError(
+                "physics setting contact_reuse needs the rigid engine".into(),
             ));
         }
+        if !(self.friction_scale > 0.0 && self.friction_scale.is_finite()) {
+            return Err(SettingsError(format!(
+                "physics setting friction_scale must be a finite number > 0, got {}",
+                self.friction_scale
+            )));
+        }
         if self.friction_scale != 1.0 && self.engine != Engine::Rigid {
-            return Err("physics setting friction_scale needs the rigid engine".into());
+            return Err(SettingsError(
+                "physics setting friction_scale needs the rigid engine".into(),
+            ));
         }
         if self.aabb_padding != 0.02 && self.engine != Engine::Rigid {
-            return Err(
+            return Err(SettingsError(
                 "physics setting aabb_padding other than 0.02 m needs the rigid engine".into(),
-            );
+            ));
         }
         if self.ground_friction < 0.0 || self.ground_margin < 0.0 {
-            return Err("physics settings ground_friction and ground_margin must be >= 0".into());
+            return Err(SettingsError(
+                "physics settings ground_friction and ground_margin must be >= 0".into(),
+            ));
         }
         Ok(())
     }

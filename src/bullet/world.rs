@@ -343,7 +343,9 @@ impl World {
     /// Creates a world with the ground in it. `PhysicsSettings::default()` is
     /// PyBullet's exact mode.
     pub fn new(settings: PhysicsSettings) -> Result<World, PhysicsError> {
-        settings.validate().map_err(PhysicsError::BadSettings)?;
+        settings
+            .validate()
+            .map_err(|e| PhysicsError::BadSettings(e.0))?;
         static LAYOUT_OK: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
         if !*LAYOUT_OK.get_or_init(layout_matches) {
             return Err(PhysicsError::Engine(

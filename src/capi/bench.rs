@@ -1,19 +1,32 @@
 //! The cost of the C ABI: the same seeded episodes stepped through
 //! `drystack_env_step` and through `StackEnv::step`, for `drystack bench capi`.
+//! Not part of the library's API (hidden from its documentation): it lives
+//! here because only this layer may call the C functions from Rust.
 
 use super::drystack_status;
 use super::env::{
     drystack_env, drystack_env_config_default, drystack_env_free, drystack_env_new,
     drystack_env_reset, drystack_env_step, drystack_step_result,
 };
-use crate::env::{Action, EnvConfig, StackEnv};
+use crate::env::{Action, EnvConfig, EnvError, StackEnv};
 use std::time::Instant;
+
+/// Why [`step_cost`] could not measure.
+#[derive(Debug, thiserror::Error)]
+pub enum BenchError {
+    /// A C function returned an error status.
+    #[error("{0} failed with {1:?}")]
+    Status(&'static str, drystack_status),
+    /// The Rust environment failed.
+    #[error(transparent)]
+    Env(#[from] EnvError),
+}
 
 /// Seconds per step of `episodes` episodes of `rocks` rocks (seeds 1, 2, …,
 /// the actions a fixed sequence over the goal's rows) through the C ABI and
 /// through Rust, alternating the two so that both see the same machine:
 /// (C ABI, Rust) mean seconds per step, and whether every result agreed.
-pub fn step_cost(episodes: usize, rocks: usize) -> Result<(f64, f64, bool), String> {
+pub fn step_cost(episodes: usize, rocks: usize) -> Result<(f64, f64, bool), BenchError> {
     let actions: Vec<u32> = (0..rocks as u32)
         .map(|t| 97 * (30 + 3 * (t % 12)) + 30 + 5 * (t % 9))
         .collect();
@@ -26,7 +39,7 @@ pub fn step_cost(episodes: usize, rocks: usize) -> Result<(f64, f64, bool), Stri
         // SAFETY: cfg is writable storage for one config; env for one pointer.
         let st = unsafe { drystack_env_config_default(cfg.as_mut_ptr()) };
         if st != drystack_status::DRYSTACK_OK {
-            return Err("drystack_env_config_default failed".into());
+            return Err(BenchError::Status("drystack_env_config_default", st));
         }
         // SAFETY: initialised by the call above.
         let mut cfg = unsafe { cfg.assume_init() };
@@ -38,7 +51,10 @@ pub fn step_cost(episodes: usize, rocks: usize) -> Result<(f64, f64, bool), Stri
         {
             // SAFETY: NULL or the environment made above, freed once.
             unsafe { drystack_env_free(env) };
-            return Err("could not make the C ABI's environment".into());
+            return Err(BenchError::Status(
+                "drystack_env_new or drystack_env_reset",
+                drystack_status::DRYSTACK_ERR_STATE,
+            ));
         }
         let mut c_iou = Vec::new();
         for &a in &actions {
@@ -50,7 +66,7 @@ pub fn step_cost(episodes: usize, rocks: usize) -> Result<(f64, f64, bool), Stri
             if st != drystack_status::DRYSTACK_OK {
                 // SAFETY: the environment made above, freed once.
                 unsafe { drystack_env_free(env) };
-                return Err(format!("drystack_env_step failed with {st:?}"));
+                return Err(BenchError::Status("drystack_env_step", st));
             }
             // SAFETY: the call succeeded, so it wrote the result.
             c_iou.push(unsafe { r.assume_init() }.iou);
@@ -61,14 +77,11 @@ pub fn step_cost(episodes: usize, rocks: usize) -> Result<(f64, f64, bool), Stri
         let mut env = StackEnv::new(EnvConfig {
             episode_length: rocks,
             ..EnvConfig::default()
-        })
-        .map_err(|e| e.to_string())?;
-        env.reset(Some(seed)).map_err(|e| e.to_string())?;
+        })?;
+        env.reset(Some(seed))?;
         for (&a, &iou) in actions.iter().zip(&c_iou) {
             let t0 = Instant::now();
-            let s = env
-                .step(Action::Flat(a as usize))
-                .map_err(|e| e.to_string())?;
+            let s = env.step(Action::Flat(a as usize))?;
             rust_s += t0.elapsed().as_secs_f64();
             same &= s.info.iou == iou;
         }

@@ -119,14 +119,13 @@ pub(crate) fn fail(e: EnvError) -> Failure {
     Failure::new(status_of(&e), e.to_string())
 }
 
-fn status_of(e: &EnvError) -> drystack_status {
+pub(crate) fn status_of(e: &EnvError) -> drystack_status {
     match e {
         EnvError::Action(_) => drystack_status::DRYSTACK_ERR_OUT_OF_RANGE,
         EnvError::EpisodeOver | EnvError::Pending => drystack_status::DRYSTACK_ERR_STATE,
         EnvError::ActionCount { .. }
         | EnvError::Upcoming { .. }
         | EnvError::NoRocks
-        | EnvError::Policy(_)
         | EnvError::Yaw(_)
         | EnvError::Scene(_) => drystack_status::DRYSTACK_ERR_INVALID_ARGUMENT,
         EnvError::Choice { .. } => drystack_status::DRYSTACK_ERR_OUT_OF_RANGE,
@@ -200,7 +199,7 @@ pub(crate) fn to_config(c: &drystack_env_config) -> Result<EnvConfig, Failure> {
         time_step: c.time_step,
         ..mode.settings_with_iterations((c.solver_iterations != 0).then_some(c.solver_iterations))
     };
-    physics.validate().map_err(invalid)?;
+    physics.validate().map_err(|e| invalid(e.to_string()))?;
     Ok(EnvConfig {
         episode_length: c.episode_length as usize,
         goal_ratio: c.goal_ratio,
@@ -261,9 +260,7 @@ pub unsafe extern "C" fn drystack_env_new(
 fn rock_failure(e: crate::rock::RockError) -> Failure {
     use crate::rock::RockError;
     let code = match &e {
-        RockError::File(f) if f.message.starts_with("cannot read") => {
-            drystack_status::DRYSTACK_ERR_IO
-        }
+        RockError::File(f) if f.io.is_some() => drystack_status::DRYSTACK_ERR_IO,
         RockError::File(_) | RockError::Mesh { .. } => drystack_status::DRYSTACK_ERR_PARSE,
         _ => drystack_status::DRYSTACK_ERR_INVALID_ARGUMENT,
     };

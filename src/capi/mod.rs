@@ -13,6 +13,7 @@
 #![allow(non_camel_case_types)]
 
 mod alloc;
+#[doc(hidden)]
 pub mod bench;
 mod env;
 mod guard;

@@ -3,8 +3,8 @@
 use super::drystack_status;
 use super::guard::{guard, Failure};
 use crate::bullet::{PhysicsSettings, PlaceSettings, Pose};
-use crate::rock::TriMesh;
-use crate::single_drop::{drop_on_ground, RockSpec};
+use crate::rock::{Rock, TriMesh};
+use crate::single_drop::drop_on_ground;
 
 /// A pose of a body's centre of mass: position (m) and unit quaternion (x, y, z, w).
 #[repr(C)]
@@ -151,12 +151,7 @@ pub unsafe extern "C" fn drystack_drop(
                 "z must be finite",
             ));
         }
-        let rock = RockSpec {
-            mesh,
-            mass,
-            com: [c[0], c[1], c[2]],
-            friction,
-        };
+        let rock = Rock::with_mass("drop", mesh, mass, [c[0], c[1], c[2]], friction);
         let r = drop_on_ground(
             &rock,
             x,

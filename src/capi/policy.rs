@@ -24,7 +24,7 @@ fn invalid(msg: impl Into<String>) -> Failure {
 
 impl From<PolicyError> for Failure {
     fn from(e: PolicyError) -> Self {
-        invalid(e.to_string())
+        invalid(crate::report(&e))
     }
 }
 
@@ -54,7 +54,7 @@ pub unsafe extern "C" fn drystack_policy_new(
             .to_str()
             .map_err(|_| invalid("name is not UTF-8"))?;
         let p = drystack_policy {
-            policy: crate::policy::learned::by_name(name, seed)?,
+            policy: crate::policy::by_name(name, seed)?,
         };
         // SAFETY: non-NULL and writable by contract.
         unsafe { out.write(hand_out(p, Kind::Policy)) };
@@ -90,14 +90,10 @@ pub unsafe extern "C" fn drystack_policy_load(
         let path = std::path::Path::new(path);
         let policy = crate::policy::qnet::QPolicy::load(path).map_err(|e| {
             let code = match &e {
-                crate::policy::qnet::QNetError::File { message, .. }
-                    if message.starts_with("cannot read") =>
-                {
-                    drystack_status::DRYSTACK_ERR_IO
-                }
+                crate::policy::qnet::QNetError::Read { .. } => drystack_status::DRYSTACK_ERR_IO,
                 _ => drystack_status::DRYSTACK_ERR_PARSE,
             };
-            Failure::new(code, e.to_string())
+            Failure::new(code, crate::report(&e))
         })?;
         let p = drystack_policy {
             policy: Box::new(policy),

@@ -14,7 +14,7 @@ use crate::bullet::Pose;
 use crate::env::goal::Goal;
 use crate::env::observe::{ACTION_SIDE, OVERHEAD_PIXELS, PIXEL_SIZE};
 use crate::env::{EnvConfig, StackEnv};
-use crate::policy::lookahead::{Lookahead, LookaheadConfig};
+use crate::plan::{Lookahead, LookaheadConfig, PlanError};
 use crate::rock::{Rock, RockSet};
 
 /// The planner's settings for `drystack_scene_plan`;
@@ -82,6 +82,25 @@ pub struct drystack_scene {
 
 fn invalid(msg: impl Into<String>) -> Failure {
     Failure::new(drystack_status::DRYSTACK_ERR_INVALID_ARGUMENT, msg)
+}
+
+impl From<PlanError> for Failure {
+    fn from(e: PlanError) -> Self {
+        let status = match &e {
+            PlanError::Env(inner) => return fail_ref(inner, &e),
+            PlanError::NothingToPlace => drystack_status::DRYSTACK_ERR_STATE,
+            PlanError::NoValues | PlanError::Threads(_) => drystack_status::DRYSTACK_ERR_INTERNAL,
+            PlanError::Config(_) | PlanError::Proposer(_) | PlanError::Policy(_) => {
+                drystack_status::DRYSTACK_ERR_INVALID_ARGUMENT
+            }
+        };
+        Failure::new(status, crate::report(&e))
+    }
+}
+
+/// An environment error inside a plan: its own status, the whole chain's message.
+fn fail_ref(inner: &crate::env::EnvError, whole: &PlanError) -> Failure {
+    Failure::new(super::env::status_of(inner), crate::report(whole))
 }
 
 /// # Safety
@@ -312,8 +331,8 @@ pub unsafe extern "C" fn drystack_scene_plan(
             )
         })?;
         let proposer = match p.proposer {
-            0 => crate::policy::lookahead::Proposer::CrossCorrelation,
-            1 => crate::policy::lookahead::Proposer::Learned,
+            0 => crate::plan::Proposer::CrossCorrelation,
+            1 => crate::plan::Proposer::Learned,
             other => {
                 return Err(invalid(format!(
                     "proposer must be 0 (cross-correlation) or 1 (learned), got {other}"

@@ -11,5 +11,6 @@ pub mod vec;
 
 pub use stack::{
     Action, EnvConfig, EnvError, Info, Observation, RewardMetric, Snapshot, StackEnv, Step,
+    SPAWN_POSITION,
 };
 pub use vec::{StepRecord, VecStackEnv};

@@ -13,11 +13,14 @@ use crate::bullet::{
     PhysicsError, PhysicsSettings, PlaceSettings, Placement, PlacementTask, Pose, World,
 };
 use crate::rock::{Rock, RockError, RockSet};
-use crate::single_drop::SPAWN_POSITION;
 use ndarray::Array2;
 use rand::seq::SliceRandom;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+
+/// Where a new rock waits before it is placed: stackrl's spawn position
+/// (0, 0, max_z + 0.125) m with identity orientation, for the mesh frame.
+pub const SPAWN_POSITION: [f64; 3] = [0.0, 0.0, 0.5];
 
 /// Which metric the reward is the increment of.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -184,9 +187,6 @@ pub enum EnvError {
     /// The physics could not be set up.
     #[error("{0}")]
     Physics(#[from] PhysicsError),
-    /// The policy driving [`crate::env::VecStackEnv::run_episodes`] failed.
-    #[error("policy: {0}")]
-    Policy(String),
     /// [`StackEnv::set_upcoming`] got more rocks than the episode has left.
     #[error("{got} upcoming rocks given; the episode places {room} after the next")]
     Upcoming {
@@ -215,12 +215,6 @@ pub enum EnvError {
     /// Environment `0` of a vectorised step refused its action (nothing moved).
     #[error("environment {0}: {1}")]
     InEnv(usize, Box<EnvError>),
-}
-
-impl From<crate::policy::PolicyError> for EnvError {
-    fn from(e: crate::policy::PolicyError) -> Self {
-        EnvError::Policy(e.to_string())
-    }
 }
 
 /// An environment's state without its physics world ([`StackEnv::snapshot`]):
@@ -873,7 +867,6 @@ impl StackEnv {
     }
 }
 
-/// A checked action and its placing pose ([`StackEnv::prepare_step`]).
 /// The rock's mesh turned by `yaw` (rad) about the vertical through its
 /// centre of mass, in the mesh frame: what the placing formula sees of the
 /// rock placed at that yaw (a body at orientation yaw turns about its centre
@@ -899,6 +892,7 @@ fn turned(rock: &Rock, yaw: f64) -> std::borrow::Cow<'_, crate::rock::TriMesh> {
     })
 }
 
+/// A checked action and its placing pose ([`StackEnv::prepare_step`]).
 pub(crate) struct PreparedStep {
     pose: Pose,
 }

@@ -225,14 +225,12 @@ impl VecStackEnv {
     /// environment. This is the fast way to evaluate a policy that acts on
     /// one observation at a time; [`VecStackEnv::step`] is the lock-step
     /// way, for policies that act on a batch. The records, like the
-    /// episodes, do not depend on the thread count.
-    pub fn run_episodes<F>(
-        &mut self,
-        seed: u64,
-        policy: F,
-    ) -> Result<Vec<Vec<StepRecord>>, EnvError>
+    /// episodes, do not depend on the thread count. The policy's own error
+    /// type `E` carries the environment's errors too.
+    pub fn run_episodes<F, E>(&mut self, seed: u64, policy: F) -> Result<Vec<Vec<StepRecord>>, E>
     where
-        F: Fn(usize, usize, &Observation) -> Result<Action, EnvError> + Sync,
+        F: Fn(usize, usize, &Observation) -> Result<Action, E> + Sync,
+        E: From<EnvError> + Send,
     {
         self.envs
             .par_iter_mut()

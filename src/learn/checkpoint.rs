@@ -3,8 +3,10 @@
 //! counter and the random streams. Written to a temporary file and renamed,
 //! so that a kill leaves the previous checkpoint whole.
 
+use super::dqn::AdamState;
+use super::error::RngStateError;
+use super::store::StoreError;
 use super::TrainConfig;
-use crate::policy::dqn::AdamState;
 use candle_core::{Device, Tensor};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -35,19 +37,19 @@ impl RngState {
     }
 
     /// Back to a seed and word position.
-    pub fn parts(&self) -> Result<([u8; 32], u128), String> {
-        if self.seed.len() != 64 {
-            return Err("random stream seed is not 32 bytes of hex".into());
+    pub fn parts(&self) -> Result<([u8; 32], u128), RngStateError> {
+        if self.seed.len() != 64 || !self.seed.is_ascii() {
+            return Err(RngStateError("the seed is not 32 bytes of hex"));
         }
         let mut seed = [0u8; 32];
         for (k, b) in seed.iter_mut().enumerate() {
             *b = u8::from_str_radix(&self.seed[2 * k..2 * k + 2], 16)
-                .map_err(|_| "random stream seed is not hex".to_string())?;
+                .map_err(|_| RngStateError("the seed is not hex"))?;
         }
         let pos = self
             .word_pos
             .parse()
-            .map_err(|_| "random stream position is not a number".to_string())?;
+            .map_err(|_| RngStateError("the position is not a number"))?;
         Ok((seed, pos))
     }
 }
@@ -110,15 +112,15 @@ pub struct Checkpoint {
     pub optimizer: AdamState,
 }
 
-fn file_err(path: &Path, m: impl std::fmt::Display) -> String {
-    format!("{}: {m}", path.display())
+fn file_err(path: &Path, m: impl std::fmt::Display) -> StoreError {
+    StoreError::invalid(path, m)
 }
 
 impl Checkpoint {
     /// Writes the checkpoint atomically to `path`.
-    pub fn save(&self, path: &Path) -> Result<(), String> {
+    pub fn save(&self, path: &Path) -> Result<(), StoreError> {
         let mut owned: Vec<(String, Vec<usize>, Vec<u8>)> = Vec::new();
-        let mut put = |prefix: &str, map: &BTreeMap<String, Tensor>| -> Result<(), String> {
+        let mut put = |prefix: &str, map: &BTreeMap<String, Tensor>| -> Result<(), StoreError> {
             for (k, t) in map {
                 let v: Vec<f32> = t
                     .flatten_all()
@@ -172,13 +174,13 @@ impl Checkpoint {
             ),
         ]);
         let bytes = safetensors::serialize(views, Some(meta)).map_err(|e| file_err(path, e))?;
-        crate::rock::write_atomic(path, &bytes).map_err(|e| file_err(path, e.message))
+        crate::rock::write_atomic(path, &bytes).map_err(|e| StoreError::write(path, e))
     }
 
     /// Reads a checkpoint written by [`Checkpoint::save`]. A truncated,
     /// foreign or inconsistent file is an error naming it.
-    pub fn load(path: &Path, device: &Device) -> Result<Checkpoint, String> {
-        let buf = std::fs::read(path).map_err(|e| file_err(path, format!("cannot read: {e}")))?;
+    pub fn load(path: &Path, device: &Device) -> Result<Checkpoint, StoreError> {
+        let buf = std::fs::read(path).map_err(|e| StoreError::read(path, e))?;
         let st = safetensors::SafeTensors::deserialize(&buf)
             .map_err(|e| file_err(path, format!("not a safetensors file (or truncated): {e}")))?;
         let (_, header) = safetensors::SafeTensors::read_metadata(&buf)

@@ -3,8 +3,10 @@
 //! their own thread. What they gather is handed to the replay memory at the
 //! round's end, in collector order, so a run does not depend on timing.
 
+use super::error::TrainError;
 use crate::env::{EnvConfig, EnvError, Observation, StackEnv};
 use crate::policy::qnet::QNet;
+use crate::policy::qnet::QNetError;
 use crate::policy::resolution::{action_side, downsample};
 use crate::policy::{Baseline, BaselineKind};
 use candle_core::Device;
@@ -112,7 +114,7 @@ impl Collector {
         acting: Acting,
         device: &Device,
         times: &mut CollectTimes,
-    ) -> Result<Vec<Gathered>, EnvError> {
+    ) -> Result<Vec<Gathered>, TrainError> {
         let side = action_side(self.factor);
         let mut out = Vec::with_capacity(steps);
         while out.len() < steps {
@@ -138,9 +140,7 @@ impl Collector {
                         let k = self.rng.random_range(0..side * side);
                         (k / side, k % side)
                     } else {
-                        let k = greedy(net, &state, device).map_err(|e| {
-                            EnvError::from(crate::policy::PolicyError::Network(e.to_string()))
-                        })?;
+                        let k = greedy(net, &state, device).map_err(QNetError::from)?;
                         (k / side, k % side)
                     }
                 }

@@ -1,9 +1,10 @@
 //! Everything a training run is set by, and its two presets.
 
+use super::dqn::DqnConfig;
+use super::error::ConfigError;
 use super::replay::ReplayConfig;
 use crate::bullet::PhysicsMode;
 use crate::env::RewardMetric;
-use crate::policy::dqn::DqnConfig;
 use crate::policy::qnet::QNetConfig;
 
 /// A linear schedule from `start` to `end` over `steps` updates, then `end`.
@@ -102,11 +103,11 @@ fn thirty() -> usize {
 
 impl TrainConfig {
     /// The preset named `name`: `paper` or `cpu`.
-    pub fn preset(name: &str) -> Result<TrainConfig, String> {
+    pub fn preset(name: &str) -> Result<TrainConfig, ConfigError> {
         match name {
             "paper" => Ok(TrainConfig::paper()),
             "cpu" => Ok(TrainConfig::cpu()),
-            other => Err(format!("unknown preset {other:?} (paper or cpu)")),
+            other => Err(ConfigError::UnknownPreset(other.to_string())),
         }
     }
 
@@ -351,16 +352,18 @@ impl TrainConfig {
     }
 
     /// The observation factor: 128 / net.overhead.
-    pub fn factor(&self) -> Result<usize, String> {
-        crate::policy::resolution::factor_for(self.net.overhead, self.net.object)
-            .map_err(|e| e.to_string())
+    pub fn factor(&self) -> Result<usize, ConfigError> {
+        Ok(crate::policy::resolution::factor_for(
+            self.net.overhead,
+            self.net.object,
+        )?)
     }
 
     /// Checks the settings.
-    pub fn validate(&self) -> Result<(), String> {
-        self.net.validate().map_err(|e| e.to_string())?;
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        self.net.validate()?;
         self.factor()?;
-        let bad = |m: &str| Err(m.to_string());
+        let bad = |m: &'static str| Err(ConfigError::Invalid(m));
         if self.batch_size == 0 {
             return bad("batch_size must be ≥ 1");
         }

@@ -11,9 +11,10 @@
 //! early at the end of an episode (terminal) or at a state whose successor is
 //! not stored yet (then it bootstraps from there).
 
+use super::dqn::Batch;
+use super::store::StoreError;
 use crate::env::observe::MAX_Z;
 use crate::env::Observation;
-use crate::policy::dqn::Batch;
 use candle_core::{Device, Tensor};
 use ndarray::Array2;
 use rand::Rng;
@@ -538,7 +539,7 @@ const MEMORY_MAGIC: &[u8; 8] = b"DSREPLY1";
 impl ReplayMemory {
     /// Writes the memory to `path` (through a temporary file and a rename),
     /// tagged with `tag` (the update count of the checkpoint it goes with).
-    pub fn save(&self, path: &Path, tag: u64) -> Result<(), String> {
+    pub fn save(&self, path: &Path, tag: u64) -> Result<(), StoreError> {
         let header = serde_json::json!({
             "config": self.config,
             "overhead": self.overhead,
@@ -572,17 +573,16 @@ impl ReplayMemory {
                 }
             }
         }
-        crate::rock::write_atomic(path, &out)
-            .map_err(|e| format!("{}: {}", path.display(), e.message))
+        crate::rock::write_atomic(path, &out).map_err(|e| StoreError::write(path, e))
     }
 
     /// Reads a memory written by [`ReplayMemory::save`] and its tag. A
     /// truncated or foreign file is an error naming it.
-    pub fn load(path: &Path) -> Result<(ReplayMemory, u64), String> {
-        let err = |m: &str| format!("{}: {m}", path.display());
-        let buf = std::fs::read(path).map_err(|e| err(&format!("cannot read: {e}")))?;
+    pub fn load(path: &Path) -> Result<(ReplayMemory, u64), StoreError> {
+        let err = |m: &str| StoreError::invalid(path, m);
+        let buf = std::fs::read(path).map_err(|e| StoreError::read(path, e))?;
         let mut at = 0usize;
-        let mut take = |n: usize| -> Result<&[u8], String> {
+        let mut take = |n: usize| -> Result<&[u8], StoreError> {
             let s = buf
                 .get(at..at + n)
                 .ok_or_else(|| err("truncated replay memory"))?;

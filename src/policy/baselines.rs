@@ -60,7 +60,8 @@ impl BaselineKind {
         }
     }
 
-    /// The kind with this name.
+    /// The kind with this name; other names, those of
+    /// [`super::PolicyName`] included, are [`PolicyError::Unknown`].
     pub fn from_name(name: &str) -> Result<BaselineKind, PolicyError> {
         BaselineKind::ALL
             .into_iter()
@@ -286,10 +287,10 @@ pub fn value_proposals(
     check_map(&obs.goal, "goal", (O, O))?;
     check_map(&obs.object, "object", (N, N))?;
     if values.len() != A * A || first >= A * A {
-        return Err(PolicyError::Planner(format!(
-            "a value map of {} values and a choice {first} for a {A} × {A} action grid",
-            values.len()
-        )));
+        return Err(PolicyError::ValueMap {
+            len: values.len(),
+            first,
+        });
     }
     let g_max = obs.goal.iter().copied().fold(0.0f32, f32::max);
     if g_max <= 0.0 {

@@ -2,20 +2,19 @@
 //! [`Action`]. The thesis's baselines live in [`baselines`].
 
 pub mod baselines;
-pub mod dqn;
 pub mod kernels;
-pub mod learned;
-pub mod lookahead;
 pub mod qnet;
+pub mod registry;
 pub mod resolution;
 
 use crate::env::{Action, Observation};
 use ndarray::Array2;
 
 pub use baselines::{Baseline, BaselineKind};
+pub use registry::{by_name, PolicyName};
 
-/// Why a policy could not act.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+/// Why a policy could not act, or could not be made.
+#[derive(Debug, thiserror::Error)]
 pub enum PolicyError {
     /// A map has the wrong shape for this policy.
     #[error("{map} map is {got:?}, this policy takes {expected:?}")]
@@ -40,17 +39,36 @@ pub enum PolicyError {
     /// The goal map is empty (all zero): there is nothing to aim at.
     #[error("the goal map is all zero")]
     NoGoal,
-    /// The network failed to run.
-    #[error("Q-network: {0}")]
-    Network(String),
-    /// The look-ahead planner's settings or simulations failed.
-    #[error("lookahead: {0}")]
-    Planner(String),
-    /// No such policy.
+    /// The network could not be loaded or failed to run.
+    #[error("Q-network")]
+    Network(#[from] qnet::QNetError),
+    /// A network's input sizes do not divide the environment's maps
+    /// (128 / f overhead and 32 / f object pixels for a whole factor f).
     #[error(
-        "unknown policy {0:?} (known: learned, random, random-goal, cross-correlation, height, difference)"
+        "a network of {overhead} × {overhead} overhead and {object} × {object} object maps \
+         does not observe the environment at a whole factor (128 / f and 32 / f px)"
     )]
+    Resolution {
+        /// Overhead side, px.
+        overhead: usize,
+        /// Object side, px.
+        object: usize,
+    },
+    /// A value map that does not fit the action grid, or a choice outside it.
+    #[error("a value map of {len} values and a choice {first} for a 97 × 97 action grid")]
+    ValueMap {
+        /// Values given.
+        len: usize,
+        /// The flat index of the policy's own choice.
+        first: usize,
+    },
+    /// No such policy.
+    #[error("unknown policy {0:?} (known: {known})", known = PolicyName::known())]
     Unknown(String),
+    /// The name is a planner's, which needs the scene and not only the maps
+    /// (`drystack::plan::Lookahead`).
+    #[error("{0:?} is a planner, not a policy over maps: use drystack::plan::Lookahead")]
+    Planner(&'static str),
 }
 
 /// A decision: the action and, where the policy has one, its value map

@@ -193,7 +193,16 @@ pub enum QNetError {
     /// candle failed.
     #[error("candle: {0}")]
     Candle(#[from] candle_core::Error),
-    /// A weights file could not be read or written.
+    /// A weights file could not be read.
+    #[error("{path}: cannot read")]
+    Read {
+        /// The file.
+        path: std::path::PathBuf,
+        /// Why.
+        #[source]
+        source: std::io::Error,
+    },
+    /// A weights file is not a network of this format, or could not be written.
     #[error("{path}: {message}")]
     File {
         /// The file.
@@ -219,7 +228,6 @@ struct Conv {
     weight: Tensor,
     bias: Tensor,
     padding: usize,
-    kernels: Kernels,
 }
 
 impl Conv {
@@ -228,15 +236,12 @@ impl Conv {
             weight: vb.get((cout, cin, k, k), "weight")?,
             bias: vb.get(cout, "bias")?,
             padding: k / 2,
-            kernels: Kernels::Fast,
         })
     }
-}
 
-impl Conv {
     /// The convolution, then ReLU if `relu` (fused in the fast kernels).
-    fn forward_act(&self, x: &Tensor, relu: bool) -> candle_core::Result<Tensor> {
-        match self.kernels {
+    fn forward_act(&self, x: &Tensor, relu: bool, kernels: Kernels) -> candle_core::Result<Tensor> {
+        match kernels {
             Kernels::Fast => super::kernels::conv2d_same(x, &self.weight, &self.bias, relu),
             Kernels::Candle => {
                 let y = x
@@ -249,12 +254,6 @@ impl Conv {
                 }
             }
         }
-    }
-}
-
-impl Module for Conv {
-    fn forward(&self, x: &Tensor) -> candle_core::Result<Tensor> {
-        self.forward_act(x, false)
     }
 }
 
@@ -274,9 +273,10 @@ impl Block {
     }
 }
 
-impl Module for Block {
-    fn forward(&self, x: &Tensor) -> candle_core::Result<Tensor> {
-        self.c2.forward_act(&self.c1.forward_act(x, true)?, true)
+impl Block {
+    fn forward(&self, x: &Tensor, kernels: Kernels) -> candle_core::Result<Tensor> {
+        self.c2
+            .forward_act(&self.c1.forward_act(x, true, kernels)?, true, kernels)
     }
 }
 
@@ -298,8 +298,8 @@ impl Up {
         })
     }
 
-    fn forward(&self, x: &Tensor, skip: &Tensor) -> candle_core::Result<Tensor> {
-        let u = match self.block.c1.kernels {
+    fn forward(&self, x: &Tensor, skip: &Tensor, kernels: Kernels) -> candle_core::Result<Tensor> {
+        let u = match kernels {
             Kernels::Fast => {
                 super::kernels::conv_transpose2x2(x, &self.t_weight, &self.t_bias, true)?
             }
@@ -308,7 +308,7 @@ impl Up {
                 .broadcast_add(&self.t_bias.reshape((1, (), 1, 1))?)?
                 .relu()?,
         };
-        self.block.forward(&Tensor::cat(&[skip, &u], 1)?)
+        self.block.forward(&Tensor::cat(&[skip, &u], 1)?, kernels)
     }
 }
 
@@ -355,8 +355,8 @@ impl UNet {
         })
     }
 
-    fn forward(&self, x: &Tensor) -> candle_core::Result<(Tensor, Tensor)> {
-        self.forward_recording(x, "", None)
+    fn forward(&self, x: &Tensor, kernels: Kernels) -> candle_core::Result<(Tensor, Tensor)> {
+        self.forward_recording(x, kernels, "", None)
     }
 
     /// The forward pass; with `rec`, the share of positive outputs of every
@@ -364,6 +364,7 @@ impl UNet {
     fn forward_recording(
         &self,
         x: &Tensor,
+        kernels: Kernels,
         prefix: &str,
         mut rec: Option<&mut Vec<(String, f32)>>,
     ) -> candle_core::Result<(Tensor, Tensor)> {
@@ -376,19 +377,19 @@ impl UNet {
         let mut skips = Vec::new();
         let mut h = x.clone();
         for (l, d) in self.downs.iter().enumerate() {
-            h = d.forward(&h)?;
+            h = d.forward(&h, kernels)?;
             note(format!("{prefix}.down{l}"), &h)?;
             skips.push(h.clone());
             h = max_pool2(&h)?;
         }
-        let bottom = self.bottom.forward(&h)?;
+        let bottom = self.bottom.forward(&h, kernels)?;
         note(format!("{prefix}.bottom"), &bottom)?;
         let mut h = bottom.clone();
         for (l, (up, skip)) in self.ups.iter().zip(&skips).enumerate().rev() {
-            h = up.forward(&h, skip)?;
+            h = up.forward(&h, skip, kernels)?;
             note(format!("{prefix}.up{l}"), &h)?;
         }
-        Ok((self.out.forward(&h)?, bottom))
+        Ok((self.out.forward_act(&h, false, kernels)?, bottom))
     }
 }
 
@@ -428,6 +429,8 @@ fn active_share(t: &Tensor) -> candle_core::Result<f32> {
 #[derive(Clone, Debug)]
 pub struct QNet {
     config: QNetConfig,
+    /// Which implementation every layer runs.
+    kernels: Kernels,
     left: UNet,
     right: UNet,
     post: Vec<Conv>,
@@ -478,6 +481,7 @@ impl QNet {
         let vv = vb.pp("value");
         Ok(QNet {
             config: cfg.clone(),
+            kernels: Kernels::Fast,
             left,
             right,
             post,
@@ -493,25 +497,8 @@ impl QNet {
     }
 
     /// The same network (sharing its weights) running `kernels`.
-    pub fn with_kernels(mut self, kernels: Kernels) -> QNet {
-        let mut convs: Vec<&mut Conv> = Vec::new();
-        for u in [&mut self.left, &mut self.right] {
-            for b in u.downs.iter_mut().chain(std::iter::once(&mut u.bottom)) {
-                convs.push(&mut b.c1);
-                convs.push(&mut b.c2);
-            }
-            for up in &mut u.ups {
-                convs.push(&mut up.block.c1);
-                convs.push(&mut up.block.c2);
-            }
-            convs.push(&mut u.out);
-        }
-        convs.extend(self.post.iter_mut());
-        convs.push(&mut self.post_out);
-        for c in convs {
-            c.kernels = kernels;
-        }
-        self
+    pub fn with_kernels(self, kernels: Kernels) -> QNet {
+        QNet { kernels, ..self }
     }
 
     /// Q, the advantage map and the value for `m` (B, 2, H, H: overhead and
@@ -548,9 +535,10 @@ impl QNet {
 
     fn forward_parts_here(&self, m: &Tensor, n: &Tensor) -> candle_core::Result<QOutput> {
         let (m, n) = self.scaled(m, n)?;
-        let (fm, bottom) = self.left.forward(&m)?;
-        let (fk, _) = self.right.forward(&n)?;
-        let fast = match self.post_out.kernels {
+        let k = self.kernels;
+        let (fm, bottom) = self.left.forward(&m, k)?;
+        let (fk, _) = self.right.forward(&n, k)?;
+        let fast = match k {
             Kernels::Fast => super::kernels::cross_correlate_cpu(&fm, &fk)?,
             Kernels::Candle => None,
         };
@@ -559,9 +547,9 @@ impl QNet {
             None => cross_correlate(&fm, &fk)?,
         })?;
         for c in &self.post {
-            x = c.forward_act(&x, true)?;
+            x = c.forward_act(&x, true, k)?;
         }
-        let a = self.post_out.forward(&x)?; // (B, 1, S, S)
+        let a = self.post_out.forward_act(&x, false, k)?; // (B, 1, S, S)
         let (b, _, s, _) = a.dims4()?;
         let a = a.reshape((b, s * s))?;
         let v = bottom.mean(D::Minus1)?.mean(D::Minus1)?; // (B, C)
@@ -586,19 +574,22 @@ impl QNet {
     ) -> candle_core::Result<(Vec<(String, f32)>, f32)> {
         let mut rec = Vec::new();
         let (m, n) = self.scaled(m, n)?;
-        let (fm, bottom) = self.left.forward_recording(&m, "left", Some(&mut rec))?;
-        let (fk, _) = self.right.forward_recording(&n, "right", Some(&mut rec))?;
-        let x = match self.post_out.kernels {
+        let k = self.kernels;
+        let (fm, bottom) = self.left.forward_recording(&m, k, "left", Some(&mut rec))?;
+        let (fk, _) = self
+            .right
+            .forward_recording(&n, k, "right", Some(&mut rec))?;
+        let x = match k {
             Kernels::Fast => super::kernels::cross_correlate_cpu(&fm, &fk)?,
             Kernels::Candle => None,
         }
         .map_or_else(|| cross_correlate(&fm, &fk), Ok)?;
         let mut x = self.correlation_scaled(x)?;
-        for (k, c) in self.post.iter().enumerate() {
-            x = c.forward_act(&x, true)?;
-            rec.push((format!("post.c{}", k + 1), active_share(&x)?));
+        for (i, c) in self.post.iter().enumerate() {
+            x = c.forward_act(&x, true, k)?;
+            rec.push((format!("post.c{}", i + 1), active_share(&x)?));
         }
-        let a = self.post_out.forward(&x)?;
+        let a = self.post_out.forward_act(&x, false, k)?;
         let (b, _, s, _) = a.dims4()?;
         let a = a.reshape((b, s * s))?;
         let centred = a.broadcast_sub(&a.mean_keepdim(1)?)?;
@@ -635,6 +626,10 @@ pub fn device(name: &str) -> Result<Device, QNetError> {
         ))),
     }
 }
+
+/// The bytes of `models/cpu-v1.safetensors`, the shipped network
+/// ([`QPolicy::learned`]; `models/README.md` has its training log).
+pub const CPU_V1: &[u8] = include_bytes!("../../models/cpu-v1.safetensors");
 
 /// Metadata key holding the JSON configuration in a weights file.
 pub const CONFIG_KEY: &str = "drystack.qnet.config";
@@ -729,9 +724,9 @@ impl QModel {
         expected: Option<&QNetConfig>,
         device: &Device,
     ) -> Result<QModel, QNetError> {
-        let buf = std::fs::read(path).map_err(|e| QNetError::File {
+        let buf = std::fs::read(path).map_err(|source| QNetError::Read {
             path: path.to_path_buf(),
-            message: format!("cannot read: {e}"),
+            source,
         })?;
         QModel::from_bytes(&buf, path, expected, device)
     }
@@ -854,7 +849,7 @@ impl QPolicy {
     pub fn learned() -> Result<QPolicy, QNetError> {
         let device = Device::Cpu;
         let model = QModel::from_bytes(
-            super::learned::CPU_V1,
+            CPU_V1,
             Path::new("<embedded models/cpu-v1.safetensors>"),
             None,
             &device,
@@ -893,9 +888,7 @@ impl Policy for QPolicy {
             coarse = super::resolution::downsample(full, factor);
             &coarse
         };
-        let (q, best) = self
-            .q_values(obs)
-            .map_err(|e| PolicyError::Network(e.to_string()))?;
+        let (q, best) = self.q_values(obs).map_err(QNetError::from)?;
         let s = cfg.action_side();
         let (i, j) = (best / s, best % s);
         Ok(Decision {

@@ -27,10 +27,7 @@ pub fn factor_for(overhead: usize, object: usize) -> Result<usize, PolicyError> 
         && OVERHEAD_PIXELS / overhead == OBJECT_PIXELS / object.max(1)
         && OBJECT_PIXELS % object == 0;
     if !ok {
-        return Err(PolicyError::Network(format!(
-            "a network of {overhead} × {overhead} overhead and {object} × {object} object maps \
-             does not observe the environment at a whole factor (128 / f and 32 / f px)"
-        )));
+        return Err(PolicyError::Resolution { overhead, object });
     }
     Ok(OVERHEAD_PIXELS / overhead)
 }

@@ -12,6 +12,9 @@ pub struct FileError {
     pub line: Option<usize>,
     /// What is wrong.
     pub message: String,
+    /// The operating system's error kind when the file could not be read
+    /// or written at all; `None` when its contents are at fault.
+    pub io: Option<std::io::ErrorKind>,
 }
 
 impl FileError {
@@ -24,6 +27,17 @@ impl FileError {
             path: path.into(),
             line,
             message: message.into(),
+            io: None,
+        }
+    }
+
+    /// The file could not be read or written: `what` failed with `e`.
+    pub(crate) fn io(path: impl Into<PathBuf>, what: &str, e: &std::io::Error) -> Self {
+        FileError {
+            path: path.into(),
+            line: None,
+            message: format!("{what}: {e}"),
+            io: Some(e.kind()),
         }
     }
 }

@@ -157,6 +157,52 @@ impl Rock {
         })
     }
 
+    /// A rock whose mass (kg), centre of mass (m, mesh frame) and friction
+    /// are given rather than computed: a recording's, or a URDF's. Nothing
+    /// is checked here; the physics checks them when it builds the body
+    /// ([`Rock::hull_body`]). The inertia (not used by the physics, which
+    /// computes its own from the hull) is the mesh's at the uniform density
+    /// that gives `mass`, about `com` by the parallel-axis theorem; zero for
+    /// a mesh that encloses no volume or names vertices it does not have.
+    pub fn with_mass(
+        name: impl Into<String>,
+        mesh: TriMesh,
+        mass: f64,
+        com: [f64; 3],
+        friction: f64,
+    ) -> Rock {
+        let n = mesh.vertices.len();
+        let usable = mesh.triangles.iter().flatten().all(|&k| (k as usize) < n)
+            && mesh.vertices.iter().flatten().all(|c| c.is_finite());
+        let unit_volume = if usable {
+            mass_properties(&mesh, 1.0).volume
+        } else {
+            0.0
+        };
+        let inertia = if unit_volume > 0.0 && mass.is_finite() {
+            let mp = mass_properties(&mesh, mass / unit_volume);
+            let d: [f64; 3] = std::array::from_fn(|k| com[k] - mp.com[k]);
+            let d2 = d.iter().map(|x| x * x).sum::<f64>();
+            std::array::from_fn(|r| {
+                std::array::from_fn(|c| {
+                    let delta = if r == c { d2 } else { 0.0 };
+                    mp.inertia[r][c] + mass * (delta - d[r] * d[c])
+                })
+            })
+        } else {
+            [[0.0; 3]; 3]
+        };
+        Rock {
+            name: name.into(),
+            mesh,
+            mass,
+            com,
+            inertia,
+            friction,
+            params: None,
+        }
+    }
+
     /// Reads a rock from a URDF file and the OBJ mesh it names. The mass,
     /// centre of mass, inertia and friction are the ones written in the URDF.
     /// The mesh must be closed; `require_convex` also demands convexity.
@@ -355,7 +401,7 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), FileError> {
     })();
     result.map_err(|e| {
         let _ = std::fs::remove_file(&tmp);
-        FileError::new(path, None, format!("cannot write: {e}"))
+        FileError::io(path, "cannot write", &e)
     })
 }
 

@@ -12,7 +12,7 @@ use std::path::Path;
 pub fn read_obj(path: impl AsRef<Path>) -> Result<TriMesh, FileError> {
     let path = path.as_ref();
     let text = std::fs::read_to_string(path)
-        .map_err(|e| FileError::new(path, None, format!("cannot read OBJ file: {e}")))?;
+        .map_err(|e| FileError::io(path, "cannot read OBJ file", &e))?;
     parse_obj(&text, path)
 }
 

@@ -118,11 +118,7 @@ impl RockSet {
     pub fn from_dir(dir: impl AsRef<Path>) -> Result<RockSet, RockError> {
         let dir = dir.as_ref();
         let read = std::fs::read_dir(dir).map_err(|e| {
-            RockError::File(super::error::FileError::new(
-                dir,
-                None,
-                format!("cannot read folder: {e}"),
-            ))
+            RockError::File(super::error::FileError::io(dir, "cannot read folder", &e))
         })?;
         let mut paths: Vec<_> = read
             .filter_map(|e| e.ok().map(|e| e.path()))

@@ -36,7 +36,7 @@ pub struct UrdfRock {
 pub fn read_urdf(path: impl AsRef<Path>) -> Result<UrdfRock, FileError> {
     let path = path.as_ref();
     let text = std::fs::read_to_string(path)
-        .map_err(|e| FileError::new(path, None, format!("cannot read URDF file: {e}")))?;
+        .map_err(|e| FileError::io(path, "cannot read URDF file", &e))?;
     parse_urdf(&text, path)
 }
 

@@ -2,9 +2,9 @@
 
 use clap::Subcommand;
 use drystack::bullet::{HullBody, PhysicsMode, PhysicsSettings, PlaceSettings, Pose, World};
-use drystack::policy::lookahead::LookaheadConfig;
+use drystack::env::SPAWN_POSITION;
+use drystack::plan::LookaheadConfig;
 use drystack::rock::RockSet;
-use drystack::single_drop::SPAWN_POSITION;
 use std::path::Path;
 use std::time::Instant;
 
@@ -274,7 +274,8 @@ pub fn run(cmd: BenchCommand) -> Result<(), String> {
             if episodes == 0 || rocks == 0 {
                 return Err("--episodes and --rocks must be at least 1".into());
             }
-            let (c, r, same) = drystack::capi::bench::step_cost(episodes, rocks)?;
+            let (c, r, same) =
+                drystack::capi::bench::step_cost(episodes, rocks).map_err(super::msg)?;
             println!("drystack bench capi: {episodes} episodes of {rocks} rocks, each stepped through both");
             println!("drystack_env_step   {:>8.2} ms per step", c * 1e3);
             println!("StackEnv::step      {:>8.2} ms per step", r * 1e3);
@@ -887,7 +888,7 @@ fn qnet(
     json: bool,
 ) -> Result<(), String> {
     use candle_core::{DType, Tensor};
-    use drystack::policy::dqn::{Batch, DqnConfig, DqnLearner};
+    use drystack::learn::dqn::{Batch, DqnConfig, DqnLearner};
     use drystack::policy::qnet::{QModel, QNetConfig};
     let e = |x: candle_core::Error| x.to_string();
     let dev = drystack::policy::qnet::device(device).map_err(|x| x.to_string())?;

@@ -98,7 +98,7 @@ pub fn run(episodes: usize, rocks: usize, seed: u64) -> Result<(), String> {
         ("|AD_t difference|", 1.0, column(&|m| m.ad)),
         ("making the fork, ms", 1e3, column(&|m| m.fork_s)),
     ] {
-        let q = |p| super::evaluate::quantile(&v, p);
+        let q = |p| drystack::plan::stats::quantile(&v, p);
         let (a, b, c) = (q(0.5), q(0.95), q(1.0));
         println!(
             "{name:<34} {:>10.4} {:>10.4} {:>10.4}",

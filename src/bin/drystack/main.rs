@@ -2,8 +2,8 @@
 
 use clap::{Args, Parser, Subcommand};
 use drystack::bullet::{PhysicsMode, PlaceSettings, Pose};
-use drystack::rock::{read_obj, read_urdf};
-use drystack::single_drop::{drop_on_ground, RockSpec};
+use drystack::rock::{read_obj, read_urdf, Rock};
+use drystack::single_drop::drop_on_ground;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -109,21 +109,18 @@ fn pose_json(p: &Pose) -> serde_json::Value {
 fn run_drop(a: DropArgs) -> Result<(), String> {
     let rock = if let Some(urdf) = &a.urdf {
         let r = read_urdf(urdf).map_err(|e| e.to_string())?;
-        RockSpec {
-            mesh: r.mesh,
-            mass: r.mass,
-            com: r.com,
-            friction: a.friction.unwrap_or(r.friction),
-        }
+        let friction = a.friction.unwrap_or(r.friction);
+        Rock::with_mass("drop", r.mesh, r.mass, r.com, friction)
     } else {
         let obj = a.obj.as_ref().ok_or("give --obj FILE or --urdf FILE")?;
         let mesh = read_obj(obj).map_err(|e| e.to_string())?;
-        RockSpec {
+        Rock::with_mass(
+            "drop",
             mesh,
-            mass: a.mass.ok_or("--obj needs --mass KG")?,
-            com: a.com.ok_or("--obj needs --com X,Y,Z")?,
-            friction: a.friction.unwrap_or(0.6),
-        }
+            a.mass.ok_or("--obj needs --mass KG")?,
+            a.com.ok_or("--obj needs --com X,Y,Z")?,
+            a.friction.unwrap_or(0.6),
+        )
     };
     for (name, v) in [("--x", a.x), ("--y", a.y), ("--z", a.z.unwrap_or(0.0))] {
         if !v.is_finite() {
@@ -203,6 +200,12 @@ fn run_demo() -> Result<(), String> {
     }
     println!("one episode, not a statistic: `drystack evaluate --policy learned,random-goal,cross-correlation` measures 100");
     Ok(())
+}
+
+/// An error of the library as the command line prints it: the error and
+/// its chain of causes on one line.
+pub(crate) fn msg<E: std::error::Error + 'static>(e: E) -> String {
+    drystack::report(&e)
 }
 
 fn main() -> ExitCode {

@@ -2,11 +2,11 @@
 //! timed against the exact mode in the same run, with how far single drops
 //! end from where the exact mode puts them.
 
-use super::evaluate::quantile;
 use drystack::bullet::{Engine, PhysicsMode, PhysicsSettings, PlaceSettings};
 use drystack::env::{Action, EnvConfig, StackEnv};
+use drystack::plan::stats::quantile;
 use drystack::rock::RockSet;
-use drystack::single_drop::{drop_on_ground, RockSpec};
+use drystack::single_drop::drop_on_ground;
 use rand::{Rng, SeedableRng};
 use std::time::Instant;
 
@@ -228,12 +228,12 @@ pub fn run(episodes: usize, rocks: usize, drops: usize, only: Option<&str>) -> R
         let rock = set
             .get(k * (set.len() / drops.max(1)).max(1))
             .map_err(|x| x.to_string())?;
-        let spec = RockSpec::from(rock);
-        let reference = drop_on_ground(&spec, 0.25, 0.25, None, &list[0].settings, &place)
+        let spec = rock;
+        let reference = drop_on_ground(spec, 0.25, 0.25, None, &list[0].settings, &place)
             .map_err(|x| x.to_string())?
             .final_pose;
         for (v, t) in list.iter().zip(tally.iter_mut()) {
-            match drop_on_ground(&spec, 0.25, 0.25, None, &v.settings, &place) {
+            match drop_on_ground(spec, 0.25, 0.25, None, &v.settings, &place) {
                 Ok(d) => {
                     t.drop_mm.push(d.final_pose.distance_to(&reference) * 1e3);
                     t.drop_deg

@@ -4,9 +4,10 @@
 //! as soon as it is measured, so a stopped run goes on where it stopped;
 //! OUT/planner.png plots IoU_30 and AD_30 against the median decision time.
 
-use super::evaluate::{lookahead_episodes, quantile};
-use drystack::env::EnvConfig;
-use drystack::policy::lookahead::LookaheadConfig;
+use drystack::env::{EnvConfig, StackEnv};
+use drystack::plan::{
+    evaluate, EpisodeSummary, EvalObserver, EvalOptions, LookaheadConfig, PolicySource, Summary,
+};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::PathBuf;
 
@@ -42,11 +43,15 @@ struct Point {
     wall_s: f64,
 }
 
-fn mean_se(v: &[f64]) -> (f64, f64) {
-    let n = v.len().max(1) as f64;
-    let m = v.iter().sum::<f64>() / n;
-    let var = v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0).max(1.0);
-    (m, (var / n).sqrt())
+/// The progress bar counts decisions.
+struct Decisions<'a>(&'a ProgressBar);
+
+impl EvalObserver for Decisions<'_> {
+    fn step(&self) {
+        self.0.inc(1);
+    }
+
+    fn episode_end(&self, _: &EpisodeSummary, _: &StackEnv) {}
 }
 
 /// Runs the grid and writes planner.json, planner.md and planner.png in `out`.
@@ -67,10 +72,6 @@ pub fn run(o: &PlannerOptions) -> Result<(), String> {
         ..EnvConfig::default()
     };
     let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .map_err(|e| e.to_string())?;
     println!(
         "drystack bench planner: k ∈ {:?} × n ∈ {:?}, depth {}, M = {}, {} episodes from seed {}, {} threads, into {}",
         o.candidates,
@@ -89,7 +90,7 @@ pub fn run(o: &PlannerOptions) -> Result<(), String> {
                 yaws: n,
                 ..o.base.clone()
             };
-            planner.validate().map_err(|e| e.to_string())?;
+            planner.validate().map_err(|e| drystack::report(&e))?;
             let done = points
                 .iter()
                 .any(|p| p.planner == planner && p.episodes == o.episodes && p.seed == o.seed);
@@ -105,34 +106,44 @@ pub fn run(o: &PlannerOptions) -> Result<(), String> {
                 .progress_chars("=> "),
             );
             bar.set_message(format!("k {k}, n {n}"));
-            let wall = std::time::Instant::now();
-            let (results, _) =
-                lookahead_episodes(&config, &planner, o.episodes, o.seed, &pool, &bar)?;
+            let opts = EvalOptions {
+                episodes: o.episodes,
+                seed: o.seed,
+                threads: Some(threads),
+            };
+            let source = PolicySource::Planner(planner.clone());
+            let evaluation = evaluate(&config, &source, opts, &Decisions(&bar))
+                .map_err(|e| drystack::report(&e))?;
             bar.finish_and_clear();
-            let last = |v: &Vec<f64>| v.last().copied().unwrap_or(0.0);
-            let (iou, iou_se) = mean_se(&results.iter().map(|r| last(&r.iou)).collect::<Vec<_>>());
-            let (ad, ad_se) = mean_se(&results.iter().map(|r| last(&r.ad)).collect::<Vec<_>>());
-            let decisions: Vec<f64> = results.iter().flat_map(|r| r.decisions.clone()).collect();
-            let proposals: Vec<f64> = results.iter().flat_map(|r| r.proposals.clone()).collect();
+            let (iou, ad) = (
+                Summary::of(&evaluation.final_iou()),
+                Summary::of(&evaluation.final_ad()),
+            );
+            let decisions = Summary::of(&evaluation.decisions());
+            let proposals: Vec<f64> = evaluation
+                .episodes
+                .iter()
+                .flat_map(|r| r.proposals.iter().map(|&p| p as f64))
+                .collect();
             let p = Point {
                 planner,
                 episodes: o.episodes,
                 seed: o.seed,
-                iou,
-                iou_se,
-                ad,
-                ad_se,
-                decision_median_s: quantile(&decisions, 0.5),
-                decision_p95_s: quantile(&decisions, 0.95),
+                iou: iou.mean,
+                iou_se: iou.sem,
+                ad: ad.mean,
+                ad_se: ad.sem,
+                decision_median_s: decisions.median,
+                decision_p95_s: decisions.p95,
                 proposals_mean: proposals.iter().sum::<f64>() / proposals.len().max(1) as f64,
-                wall_s: wall.elapsed().as_secs_f64(),
+                wall_s: evaluation.wall_s,
             };
             println!(
                 "k = {k:>3}, n = {n}: IoU_30 {:.3} ± {:.3}, AD_30 {:.3} ± {:.3}, decision median {:.3} s, p95 {:.3} s, {:.1} proposals",
                 p.iou, p.iou_se, p.ad, p.ad_se, p.decision_median_s, p.decision_p95_s, p.proposals_mean
             );
             points.push(p);
-            drystack::learn::write_json(&path, &points)?;
+            drystack::learn::write_json(&path, &points).map_err(|e| drystack::report(&e))?;
         }
     }
     let mine: Vec<&Point> = points

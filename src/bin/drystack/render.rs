@@ -5,7 +5,8 @@ use clap::Args;
 use drystack::bullet::PhysicsMode;
 use drystack::env::observe::{OBJECT_PIXELS, OVERHEAD_PIXELS};
 use drystack::env::{EnvConfig, StackEnv};
-use drystack::policy::lookahead::{Lookahead, LookaheadConfig};
+use drystack::plan::{Lookahead, LookaheadConfig};
+use drystack::policy::PolicyName;
 use drystack::render::{map_image, overhead_picture, top_view};
 use drystack::rock::RockSet;
 use std::path::{Path, PathBuf};
@@ -67,15 +68,11 @@ pub fn episode(args: &RenderArgs) -> Result<(f64, f64, usize), String> {
         return Err("--scale must be between 1 and 16".into());
     }
     // The planner needs the scene, not only the maps: it is not a Policy.
-    let mut chooser = if args.policy == "lookahead" {
-        Chooser::Planner(Box::new(
-            Lookahead::new(LookaheadConfig::default(), args.seed).map_err(|e| e.to_string())?,
-        ))
-    } else {
-        Chooser::Policy(
-            drystack::policy::learned::by_name(&args.policy, args.seed)
-                .map_err(|e| e.to_string())?,
-        )
+    let mut chooser = match PolicyName::parse(&args.policy).map_err(super::msg)? {
+        PolicyName::Lookahead => Chooser::Planner(Box::new(
+            Lookahead::new(LookaheadConfig::default(), args.seed).map_err(super::msg)?,
+        )),
+        name => Chooser::Policy(name.make(args.seed).map_err(super::msg)?),
     };
     let config = EnvConfig {
         rocks: rock_set(&args.rocks)?,
@@ -133,7 +130,7 @@ pub fn episode(args: &RenderArgs) -> Result<(f64, f64, usize), String> {
         let (action, yaw) = match &mut chooser {
             Chooser::Policy(p) => (p.act(&obs).map_err(|e| e.to_string())?, 0.0),
             Chooser::Planner(l) => {
-                let plan = l.plan(&env).map_err(|e| e.to_string())?;
+                let plan = l.plan(&env).map_err(super::msg)?;
                 env.choose_next(plan.rock).map_err(|e| e.to_string())?;
                 (plan.action, plan.yaw)
             }

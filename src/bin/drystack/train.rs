@@ -72,7 +72,7 @@ pub fn run(a: &TrainArgs) -> Result<(), String> {
                 .map_err(|e| format!("{}: {e}", path.display()))?;
             c
         }
-        None => TrainConfig::preset(&a.preset)?,
+        None => TrainConfig::preset(&a.preset).map_err(super::msg)?,
     };
     if let Some(c) = a.collectors {
         config.collectors = c;
@@ -125,7 +125,7 @@ pub fn run(a: &TrainArgs) -> Result<(), String> {
         device: a.device.clone(),
         physics: a.physics,
     };
-    let mut on_eval = |ev: &EvalEvent| -> Result<(), String> {
+    let mut on_eval = |ev: &EvalEvent| -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
         let points: Vec<(f64, f64, f64)> = ev
             .rows
             .iter()
@@ -146,10 +146,10 @@ pub fn run(a: &TrainArgs) -> Result<(), String> {
                 "updates_per_s": t.learning_updates as f64 / t.learning_s.max(1e-9),
                 "transitions_per_s": t.learning_transitions as f64 / t.learning_s.max(1e-9),
             },
-            "peak_memory_mb": drystack::learn::train::peak_memory_mb(),
+            "peak_memory_mb": drystack::learn::log::peak_memory_mb(),
         });
-        drystack::rock::write_atomic(&ev.dir.join("timing.json"), timing.to_string().as_bytes())
-            .map_err(|e| e.message)
+        drystack::rock::write_atomic(&ev.dir.join("timing.json"), timing.to_string().as_bytes())?;
+        Ok(())
     };
-    train(config, &opts, &mut on_eval)
+    train(config, &opts, &mut on_eval).map_err(super::msg)
 }

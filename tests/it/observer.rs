@@ -1,8 +1,6 @@
 //! The overhead and object maps against the original's (`fixtures/elevation_maps.json`).
 
-mod common;
-
-use common::*;
+use crate::common::*;
 use drystack::bullet::Pose;
 use drystack::env::observe::{object_map, overhead_map, PlacedMesh};
 use drystack::rock::Rock;

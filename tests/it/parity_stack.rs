@@ -2,12 +2,10 @@
 //! recorded placing poses forced, every rock's pose after every step and every
 //! step count equal the recording bit for bit.
 
-mod common;
-
-use common::*;
+use crate::common::*;
 use drystack::bullet::{PhysicsSettings, PlaceSettings, Pose, World};
-use drystack::rock::read_urdf;
-use drystack::single_drop::{RockSpec, SPAWN_POSITION};
+use drystack::env::SPAWN_POSITION;
+use drystack::rock::{read_urdf, Rock};
 use serde_json::Value;
 
 fn pose_of(v: &Value) -> Pose {
@@ -31,14 +29,9 @@ fn stack_sequences_with_forced_placing_poses_are_bit_identical() {
         for step in seq["steps"].as_array().unwrap() {
             let name = step["rock"].as_str().unwrap();
             let r = read_urdf(dir.join("rocks").join(format!("{name}.urdf"))).unwrap();
-            let rock = RockSpec {
-                mesh: r.mesh,
-                mass: r.mass,
-                com: r.com,
-                friction: r.friction,
-            };
+            let rock = Rock::with_mass(name, r.mesh, r.mass, r.com, r.friction);
             let body = world
-                .add_hull(&rock.hull().unwrap(), Pose::at(SPAWN_POSITION))
+                .add_hull(&rock.hull_body().unwrap(), Pose::at(SPAWN_POSITION))
                 .unwrap();
             bodies.push(body);
             let p = world

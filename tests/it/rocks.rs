@@ -1,11 +1,9 @@
 //! Rocks against the original's files: reading, mass properties, physics.
 
-mod common;
-
-use common::*;
+use crate::common::*;
 use drystack::bullet::{PhysicsSettings, PlaceSettings, Pose, World};
+use drystack::env::SPAWN_POSITION;
 use drystack::rock::{mass_properties, Rock, RockParams};
-use drystack::single_drop::SPAWN_POSITION;
 
 #[test]
 fn reference_rocks_read_with_the_mass_and_com_in_their_urdf() {

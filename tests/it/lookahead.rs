@@ -4,7 +4,7 @@
 
 use drystack::bullet::PhysicsMode;
 use drystack::env::{Action, EnvConfig, EnvError, StackEnv};
-use drystack::policy::lookahead::{Lookahead, LookaheadConfig, Proposer};
+use drystack::plan::{Lookahead, LookaheadConfig, Proposer};
 use drystack::policy::{Baseline, BaselineKind, Policy};
 use drystack::rock::RockSet;
 
@@ -79,7 +79,7 @@ fn plans_do_not_depend_on_the_thread_count_and_leave_the_scene_alone() {
     assert_eq!(e.placed(), 1);
 }
 
-fn la_plan(la: &Lookahead, e: &StackEnv) -> drystack::policy::lookahead::Plan {
+fn la_plan(la: &Lookahead, e: &StackEnv) -> drystack::plan::Plan {
     la.plan(e).unwrap()
 }
 
@@ -229,7 +229,7 @@ fn the_learned_policy_can_propose_and_alone_it_is_that_policy() {
     )
     .unwrap();
     let mut e = env(3, 5);
-    let mut q = drystack::policy::learned::by_name("learned", 5).unwrap();
+    let mut q = drystack::policy::by_name("learned", 5).unwrap();
     for _ in 0..3 {
         let plan = la.plan(&e).unwrap();
         assert_eq!(plan.proposals, 1);

@@ -1,8 +1,6 @@
 //! `StackEnv`: determinism, errors, and replays of the recorded sequences.
 
-mod common;
-
-use common::*;
+use crate::common::*;
 use drystack::bullet::Pose;
 use drystack::env::{Action, EnvConfig, EnvError, StackEnv};
 use drystack::rock::{Rock, RockSet};
@@ -232,7 +230,7 @@ fn vectorised_environments_are_deterministic_whatever_the_thread_count() {
             let mut v = VecStackEnv::new(small_config(RockSet::standard().test(), 3), 3).unwrap();
             let runs = v
                 .run_episodes(100, |k, t, _| {
-                    Ok(Action::Flat((1234 * (k + 1) + 777 * t) % 9409))
+                    Ok::<_, EnvError>(Action::Flat((1234 * (k + 1) + 777 * t) % 9409))
                 })
                 .unwrap();
             assert!(runs.iter().all(|r| r.len() == 3 && r[2].terminated));
@@ -247,18 +245,28 @@ fn vectorised_environments_are_deterministic_whatever_the_thread_count() {
     };
     assert_eq!(free(1), lockstep);
     assert_eq!(free(2), lockstep);
-    // A failing policy ends the run with its error.
+    // A failing policy ends the run with its own error.
+    #[derive(Debug, PartialEq)]
+    enum Refusal {
+        NoIdea(usize),
+        Env,
+    }
+    impl From<EnvError> for Refusal {
+        fn from(_: EnvError) -> Self {
+            Refusal::Env
+        }
+    }
     let mut v = VecStackEnv::new(small_config(RockSet::standard().test(), 3), 2).unwrap();
     let err = v
         .run_episodes(0, |k, t, _| {
             if k == 1 && t == 1 {
-                Err(EnvError::Policy("no idea".into()))
+                Err(Refusal::NoIdea(k))
             } else {
                 Ok(Action::Flat(4800))
             }
         })
         .unwrap_err();
-    assert_eq!(err, EnvError::Policy("no idea".into()));
+    assert_eq!(err, Refusal::NoIdea(1));
     let mut v = VecStackEnv::new(small_config(RockSet::standard().test(), 3), 2).unwrap();
     v.reset(0).unwrap();
     assert!(matches!(

@@ -5,10 +5,10 @@
 use candle_core::{Device, Tensor};
 use drystack::env::Observation;
 use drystack::learn::checkpoint::{self, Checkpoint};
+use drystack::learn::dqn::{DqnConfig, DqnLearner};
 use drystack::learn::replay::{ReplayConfig, ReplayMemory, SumTree, BYTE_STEP};
 use drystack::learn::train::{train, TrainOptions};
-use drystack::learn::{Linear, TrainConfig};
-use drystack::policy::dqn::{DqnConfig, DqnLearner};
+use drystack::learn::{Linear, StoreError, TrainConfig, TrainError};
 use drystack::policy::qnet::{QModel, QNetConfig};
 use ndarray::Array2;
 use rand::{Rng, SeedableRng};
@@ -409,7 +409,7 @@ fn training_runs_are_reproducible_move_the_target_at_its_period_and_resume_exact
     assert!(tensors_equal(l.target_weights(), &c6.target));
     let st = l.optimizer_state().unwrap();
     assert_eq!(st.step, c6.optimizer.step);
-    let split = |s: &drystack::policy::dqn::AdamState, second: bool| -> BTreeMap<String, Tensor> {
+    let split = |s: &drystack::learn::dqn::AdamState, second: bool| -> BTreeMap<String, Tensor> {
         s.moments
             .iter()
             .map(|(k, (m, v))| (k.clone(), if second { v.clone() } else { m.clone() }))
@@ -444,25 +444,36 @@ fn training_runs_are_reproducible_move_the_target_at_its_period_and_resume_exact
         physics: None,
     };
     let err = train(tiny_run(), &opts, &mut |_| Ok(())).unwrap_err();
-    assert!(err.contains("--resume"), "{err}");
+    assert!(matches!(err, TrainError::CheckpointsExist(_)), "{err:?}");
+    assert!(err.to_string().contains("--resume"), "{err}");
     let bad = a.join("checkpoints").join(checkpoint::file_name(12));
     let good = std::fs::read(a.join("checkpoints").join(checkpoint::file_name(10))).unwrap();
     std::fs::write(&bad, &good[..good.len() / 2]).unwrap();
     let err = Checkpoint::load(&bad, &Device::Cpu).err().unwrap();
-    assert!(err.contains(&bad.display().to_string()), "{err}");
+    assert!(
+        matches!(&err, StoreError::Invalid { path, .. } if *path == bad),
+        "{err:?}"
+    );
     let opts = TrainOptions {
         resume: true,
         ..opts
     };
     let err = train(tiny_run(), &opts, &mut |_| Ok(())).unwrap_err();
-    assert!(err.contains("ckpt-00000012"), "{err}");
+    assert!(
+        matches!(&err, TrainError::Store(StoreError::Invalid { path, .. }) if *path == bad),
+        "{err:?}"
+    );
+    assert!(drystack::report(&err).contains("ckpt-00000012"), "{err}");
     // A network file is not a training checkpoint.
     let foreign = a.join("net.safetensors");
     QModel::new(&tiny_net(), 1, &Device::Cpu)
         .unwrap()
         .save(&foreign)
         .unwrap();
-    let err = Checkpoint::load(&foreign, &Device::Cpu).err().unwrap();
+    let err = Checkpoint::load(&foreign, &Device::Cpu)
+        .err()
+        .unwrap()
+        .to_string();
     assert!(
         err.contains("net.safetensors") && err.contains("format"),
         "{err}"
@@ -520,7 +531,7 @@ fn a_saved_replay_memory_reads_back_whole_and_a_cut_one_is_refused() {
     }
     let bytes = std::fs::read(&path).unwrap();
     std::fs::write(&path, &bytes[..bytes.len() - 10]).unwrap();
-    let err = ReplayMemory::load(&path).err().unwrap();
+    let err = ReplayMemory::load(&path).err().unwrap().to_string();
     assert!(
         err.contains("replay.bin") && err.contains("truncated"),
         "{err}"
@@ -529,7 +540,12 @@ fn a_saved_replay_memory_reads_back_whole_and_a_cut_one_is_refused() {
     assert!(ReplayMemory::load(&path)
         .err()
         .unwrap()
+        .to_string()
         .contains("not a drystack replay memory"));
+    assert!(matches!(
+        ReplayMemory::load(&dir.join("absent.bin")),
+        Err(StoreError::Read { .. })
+    ));
     let _ = std::fs::remove_dir_all(&dir);
 }
 

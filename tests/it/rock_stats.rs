@@ -1,9 +1,7 @@
 //! Shape statistics of generated rocks against the original's rocks and the
 //! SPEC table (500 rocks per irregularity).
 
-mod common;
-
-use common::*;
+use crate::common::*;
 use drystack::rock::{Rock, RockParams, ShapeStats};
 
 fn means(stats: &[ShapeStats]) -> [f64; 4] {

@@ -4,15 +4,17 @@
 //! follow there too (stand-ins drawn from the rock set for the rocks it may
 //! not know), and takes the proposal whose simulated outcome scores best.
 //!
-//! Unlike a [`super::Policy`], which sees only the maps, the planner needs
-//! the scene itself: [`Lookahead::plan`] takes the environment and its
+//! Unlike a [`crate::policy::Policy`], which sees only the maps, the planner
+//! needs the scene itself: [`Lookahead::plan`] takes the environment and its
 //! answer goes to [`StackEnv::step_with_yaw`].
 
-use super::baselines::{cross_correlation_proposals, value_proposals};
-use super::{Baseline, BaselineKind, Policy, PolicyError};
-use crate::bullet::PhysicsMode;
+use super::PlanError;
+use crate::bullet::{PhysicsMode, Pose};
 use crate::env::observe::ACTION_SIDE;
-use crate::env::{Action, EnvError, Info, StackEnv, Step};
+use crate::env::{Action, Info, Observation, StackEnv, Step};
+use crate::policy::baselines::{cross_correlation_proposals, value_proposals};
+use crate::policy::qnet::QPolicy;
+use crate::policy::{Baseline, BaselineKind, Policy, PolicyName};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
@@ -31,14 +33,23 @@ pub enum Proposer {
 }
 
 impl Proposer {
-    /// The name the command line uses.
-    pub fn from_name(name: &str) -> Result<Proposer, PolicyError> {
-        match name {
-            "cross-correlation" => Ok(Proposer::CrossCorrelation),
-            "learned" => Ok(Proposer::Learned),
-            other => Err(PolicyError::Planner(format!(
-                "unknown proposer {other:?} (cross-correlation or learned)"
-            ))),
+    /// The proposer of this policy name ([`PolicyName`]); the policies
+    /// without a value map over the goal are [`PlanError::Proposer`].
+    pub fn from_name(name: &str) -> Result<Proposer, PlanError> {
+        match PolicyName::parse(name) {
+            Ok(PolicyName::Baseline(BaselineKind::CrossCorrelation)) => {
+                Ok(Proposer::CrossCorrelation)
+            }
+            Ok(PolicyName::Learned) => Ok(Proposer::Learned),
+            _ => Err(PlanError::Proposer(name.to_string())),
+        }
+    }
+
+    /// The policy name of this proposer.
+    pub fn name(self) -> &'static str {
+        match self {
+            Proposer::CrossCorrelation => BaselineKind::CrossCorrelation.name(),
+            Proposer::Learned => PolicyName::Learned.name(),
         }
     }
 }
@@ -76,18 +87,15 @@ pub struct LookaheadConfig {
     /// Physics of the simulations: `None` simulates with the environment's
     /// own settings, so that in the exact mode each plan predicts its step
     /// closely; `Some(PhysicsMode::Fast)` trades that closeness for speed
-    /// (docs/performance.md: decisions 1.8 times as fast, in exact episodes
-    /// 0.010 IoU_30 and 0.033 AD_30 lower on 20 tuning episodes).
+    /// (measured in `docs/performance.md`, "The planner").
     #[serde(default)]
     pub physics: Option<PhysicsMode>,
 }
 
 impl Default for LookaheadConfig {
     /// k = 6 proposals at each of n = 8 yaws, no look-ahead, M = 1, scored
-    /// by IoU_t + 0.5·AD_t: chosen by measurement (`docs/planning.md`: on
-    /// 20 tuning episodes, seeds 1000–1019, yaws were the lever that paid,
-    /// a look-ahead with stand-in rocks added nothing at twice the cost, and
-    /// the AD term kept the stability that IoU alone gave away).
+    /// by IoU_t + 0.5·AD_t: chosen by measurement on tuning episodes
+    /// (`docs/planning.md`, "Tuning").
     fn default() -> Self {
         LookaheadConfig {
             candidates: 6,
@@ -106,8 +114,8 @@ impl Default for LookaheadConfig {
 
 impl LookaheadConfig {
     /// Checks the settings.
-    pub fn validate(&self) -> Result<(), PolicyError> {
-        let bad = |m: &str| Err(PolicyError::Planner(m.to_string()));
+    pub fn validate(&self) -> Result<(), PlanError> {
+        let bad = |m: &'static str| Err(PlanError::Config(m));
         if self.candidates == 0 || self.yaws == 0 || self.visible_rocks == 0 {
             return bad("candidates, yaws and visible_rocks must be at least 1");
         }
@@ -153,7 +161,7 @@ pub struct Plan {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Prediction {
     /// The placed rock's centre-of-mass pose at rest (m, unit quaternion).
-    pub rest: crate::bullet::Pose,
+    pub rest: Pose,
     /// IoU_t after the step.
     pub iou: f64,
     /// AD_t after the step.
@@ -166,19 +174,16 @@ pub struct Lookahead {
     config: LookaheadConfig,
     seed: u64,
     /// The shipped network, for [`Proposer::Learned`].
-    network: Option<crate::policy::qnet::QPolicy>,
+    network: Option<QPolicy>,
 }
 
 impl Lookahead {
     /// A planner with `config` and `seed` (for the stand-in rocks).
-    pub fn new(config: LookaheadConfig, seed: u64) -> Result<Lookahead, PolicyError> {
+    pub fn new(config: LookaheadConfig, seed: u64) -> Result<Lookahead, PlanError> {
         config.validate()?;
         let network = match config.proposer {
             Proposer::CrossCorrelation => None,
-            Proposer::Learned => Some(
-                crate::policy::qnet::QPolicy::learned()
-                    .map_err(|e| PolicyError::Network(e.to_string()))?,
-            ),
+            Proposer::Learned => Some(QPolicy::learned().map_err(|e| PlanError::Policy(e.into()))?),
         };
         Ok(Lookahead {
             config,
@@ -194,13 +199,13 @@ impl Lookahead {
 
     /// The best proposal for the rock `env` places next, by simulation on
     /// forks of `env` (all cores), which itself is left as it is.
-    pub fn plan(&self, env: &StackEnv) -> Result<Plan, PolicyError> {
+    pub fn plan(&self, env: &StackEnv) -> Result<Plan, PlanError> {
         let c = &self.config;
         let t = env.placed();
         let yaws: Vec<f64> = (0..c.yaws)
             .map(|k| std::f64::consts::TAU * k as f64 / c.yaws as f64)
             .collect();
-        let base = env.observation().map_err(env_err)?;
+        let base = env.observation()?;
         let left = env.episode_rocks().len().saturating_sub(t);
         let choices = if c.choose_rock {
             c.visible_rocks.min(left).max(1)
@@ -212,9 +217,8 @@ impl Lookahead {
             for &yaw in &yaws {
                 let mut obs = base.clone();
                 obs.object = env
-                    .queued_object_map(rock, yaw)
-                    .map_err(env_err)?
-                    .ok_or_else(|| env_err(EnvError::EpisodeOver))?;
+                    .queued_object_map(rock, yaw)?
+                    .ok_or(PlanError::NothingToPlace)?;
                 for a in self.propose(&obs)? {
                     proposals.push(Proposal {
                         rock,
@@ -229,13 +233,13 @@ impl Lookahead {
         let stand_ins = self.stand_ins(env, t);
         // An environment is not shared between threads, its snapshot is:
         // each thread makes the forks it simulates.
-        let mut snapshot = env.snapshot().map_err(env_err)?;
+        let mut snapshot = env.snapshot()?;
         if let Some(mode) = c.physics {
             snapshot.set_physics(mode.settings());
         }
-        let outcomes: Vec<Result<(f64, Option<Prediction>), PolicyError>> = proposals
+        let outcomes: Vec<Result<(f64, Option<Prediction>), PlanError>> = proposals
             .par_iter()
-            .map(|p| self.simulate(snapshot.fork().map_err(env_err)?, p, &stand_ins))
+            .map(|p| self.simulate(snapshot.fork()?, p, &stand_ins))
             .collect();
         let mut best: Option<(usize, f64, Option<Prediction>)> = None;
         for (k, o) in outcomes.into_iter().enumerate() {
@@ -244,7 +248,7 @@ impl Lookahead {
                 best = Some((k, s, prediction));
             }
         }
-        let (k, score, prediction) = best.ok_or_else(|| env_err(EnvError::EpisodeOver))?;
+        let (k, score, prediction) = best.ok_or(PlanError::NothingToPlace)?;
         Ok(Plan {
             rock: proposals[k].rock,
             action: proposals[k].action,
@@ -257,29 +261,35 @@ impl Lookahead {
 
     /// [`Lookahead::plan`], then the planned step on `env` itself (the
     /// chosen rock moved to the front of the queue first).
-    pub fn plan_and_step(&self, env: &mut StackEnv) -> Result<(Plan, Step), PolicyError> {
+    pub fn plan_and_step(&self, env: &mut StackEnv) -> Result<(Plan, Step), PlanError> {
         let plan = self.plan(env)?;
-        env.choose_next(plan.rock).map_err(env_err)?;
-        let step = env.step_with_yaw(plan.action, plan.yaw).map_err(env_err)?;
+        let step = Lookahead::execute(&plan, env)?;
         Ok((plan, step))
     }
 
+    /// Takes `plan`'s step on `env`: its rock moved to the front of the
+    /// queue, placed at its action and yaw.
+    pub fn execute(plan: &Plan, env: &mut StackEnv) -> Result<Step, PlanError> {
+        env.choose_next(plan.rock)?;
+        Ok(env.step_with_yaw(plan.action, plan.yaw)?)
+    }
+
     /// The proposer's placements for `obs` (flat actions, best first).
-    fn propose(&self, obs: &crate::env::Observation) -> Result<Vec<usize>, PolicyError> {
+    fn propose(&self, obs: &Observation) -> Result<Vec<usize>, PlanError> {
         match &self.network {
-            None => cross_correlation_proposals(obs, self.config.candidates),
+            None => Ok(cross_correlation_proposals(obs, self.config.candidates)?),
             Some(q) => {
                 // decide() needs the policy mutably; a clone shares the weights.
                 let d = q.clone().decide(obs)?;
-                let (i, j) = d
-                    .action
-                    .pixel()
-                    .ok_or_else(|| PolicyError::Planner("the network chose no pixel".into()))?;
-                let values = d
-                    .values
-                    .ok_or_else(|| PolicyError::Planner("the network gave no values".into()))?;
+                let (i, j) = d.action.pixel().ok_or(PlanError::NoValues)?;
+                let values = d.values.ok_or(PlanError::NoValues)?;
                 let values: Vec<f32> = values.iter().copied().collect();
-                value_proposals(obs, &values, i * ACTION_SIDE + j, self.config.candidates)
+                Ok(value_proposals(
+                    obs,
+                    &values,
+                    i * ACTION_SIDE + j,
+                    self.config.candidates,
+                )?)
             }
         }
     }
@@ -307,14 +317,13 @@ impl Lookahead {
         mut fork: StackEnv,
         p: &Proposal,
         upcoming: &[usize],
-    ) -> Result<(f64, Option<Prediction>), PolicyError> {
+    ) -> Result<(f64, Option<Prediction>), PlanError> {
         // The chosen rock goes first; the queue's others follow in the
         // order they were seen (the swap puts the next rock in its place).
-        fork.choose_next(p.rock).map_err(env_err)?;
-        fork.set_upcoming(&upcoming_after(&fork, p.rock, upcoming))
-            .map_err(env_err)?;
-        let mut step = fork.step_with_yaw(p.action, p.yaw).map_err(env_err)?;
-        let prediction = match (step.truncated, fork.poses().map_err(env_err)?.last()) {
+        fork.choose_next(p.rock)?;
+        fork.set_upcoming(&upcoming_after(&fork, p.rock, upcoming))?;
+        let mut step = fork.step_with_yaw(p.action, p.yaw)?;
+        let prediction = match (step.truncated, fork.poses()?.last()) {
             (false, Some(rest)) => Some(Prediction {
                 rest: *rest,
                 iou: step.info.iou,
@@ -328,7 +337,7 @@ impl Lookahead {
                 break;
             }
             let a = follower.act(&step.observation)?;
-            step = fork.step(a).map_err(env_err)?;
+            step = fork.step(a)?;
         }
         if step.truncated {
             // The simulation blew up or ran out of time: the worst outcome.
@@ -356,8 +365,4 @@ fn upcoming_after(fork: &StackEnv, chosen: usize, upcoming: &[usize]) -> Vec<usi
         }
     }
     u
-}
-
-fn env_err(e: EnvError) -> PolicyError {
-    PolicyError::Planner(e.to_string())
 }

@@ -90,7 +90,7 @@ fn the_shipped_learned_policy_acts_on_full_resolution_maps() {
     let mut small = obs.clone();
     small.overhead = Array2::zeros((64, 64));
     assert!(policy.decide(&small).is_err());
-    let by_name = drystack::policy::learned::by_name("learned", 0).unwrap();
+    let by_name = drystack::policy::by_name("learned", 0).unwrap();
     assert_eq!(by_name.name(), "learned");
-    assert!(drystack::policy::learned::by_name("greedy", 0).is_err());
+    assert!(drystack::policy::by_name("greedy", 0).is_err());
 }

@@ -3,7 +3,7 @@
 //! moves when synchronised.
 
 use candle_core::{DType, Device, Tensor};
-use drystack::policy::dqn::{Batch, DqnConfig, DqnLearner};
+use drystack::learn::dqn::{Batch, DqnConfig, DqnLearner};
 use drystack::policy::qnet::{QModel, QNetConfig};
 
 fn small() -> QNetConfig {
@@ -151,7 +151,7 @@ fn learner_config() -> DqnConfig {
 /// neighbours within that Chebyshev distance (clipped at the grid's edge).
 #[test]
 fn margins_spare_the_demonstrated_neighbourhood() {
-    use drystack::policy::dqn::margins;
+    use drystack::learn::dqn::margins;
     // A 5 × 5 action grid; sample 0 demonstrated (2, 2), sample 1 (0, 4).
     let acts = [2 * 5 + 2, 4];
     let plain = margins(&acts, 25, 0.8, 0);

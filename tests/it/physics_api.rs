@@ -2,8 +2,8 @@
 //! giving a typed error rather than a crash or a hang.
 
 use drystack::bullet::{HullBody, PhysicsError, PhysicsSettings, PlaceSettings, Pose, World};
+use drystack::env::SPAWN_POSITION;
 use drystack::rock::TriMesh;
-use drystack::single_drop::SPAWN_POSITION;
 
 fn box_body(mass: f64) -> HullBody {
     let m = TriMesh::cuboid([0.04, 0.025, 0.015]);

@@ -2,10 +2,8 @@
 //! the cross-correlation against a grouped convolution, pooling gradients by
 //! finite differences, He initialisation, and safetensors checkpoints.
 
-mod common;
-
+use crate::common::small_qnet as small;
 use candle_core::{Device, Tensor, Var};
-use common::small_qnet as small;
 use drystack::policy::qnet::{cross_correlate, max_pool2, QModel, QNetConfig, QNetError, QPolicy};
 use drystack::policy::Policy;
 

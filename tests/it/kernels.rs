@@ -2,8 +2,6 @@
 //! every gradient, to 1e-4 relative, on the shapes the network uses; then
 //! the whole network with either set of kernels.
 
-mod common;
-
 use candle_core::{Device, Tensor, Var};
 use drystack::policy::kernels::{conv2d_same, conv_transpose2x2};
 use drystack::policy::qnet::{Kernels, QModel};
@@ -170,7 +168,7 @@ fn transposed_convolution_equals_candles_with_gradients() {
 
 #[test]
 fn the_network_with_fast_kernels_equals_the_pure_candle_network() {
-    let cfg = common::small_qnet();
+    let cfg = crate::common::small_qnet();
     let model = QModel::new(&cfg, 4, &Device::Cpu).unwrap();
     let fast = model.net.clone().with_kernels(Kernels::Fast);
     let reference = model.net.clone().with_kernels(Kernels::Candle);

@@ -1,18 +1,16 @@
 //! Parity of single drops with PyBullet 3.2.7 (`fixtures/single_drop.json`
 //! and `single_drop_trajectories.json`): every value of every step, bit for bit.
 
-mod common;
-
-use common::*;
+use crate::common::*;
 use drystack::bullet::{Phase, PhysicsSettings, PlaceSettings, Pose, World};
 use drystack::env::observe::{object_map, placing_height_on_ground};
-use drystack::rock::{read_obj, TriMesh};
-use drystack::single_drop::{RockSpec, SPAWN_POSITION};
+use drystack::env::SPAWN_POSITION;
+use drystack::rock::{read_obj, Rock, TriMesh};
 use serde_json::Value;
 
 struct FixtureRock {
     name: String,
-    rock: RockSpec,
+    rock: Rock,
     entry: Value,
 }
 
@@ -48,12 +46,13 @@ fn fixture_rocks(drops: &Value) -> Vec<FixtureRock> {
             // The same rock from the original's OBJ file must be the same mesh.
             let obj = read_obj(dir.join("rocks").join(format!("{name}.obj"))).expect("read OBJ");
             assert_eq!(obj, mesh, "{name}: OBJ file and embedded mesh differ");
-            let rock = RockSpec {
+            let rock = Rock::with_mass(
+                name.clone(),
                 mesh,
-                mass: e["urdf"]["mass"].as_f64().unwrap(),
-                com: vec3(&e["urdf"]["com_xyz"]),
-                friction: e["urdf"]["lateral_friction"].as_f64().unwrap(),
-            };
+                e["urdf"]["mass"].as_f64().unwrap(),
+                vec3(&e["urdf"]["com_xyz"]),
+                e["urdf"]["lateral_friction"].as_f64().unwrap(),
+            );
             FixtureRock {
                 name,
                 rock,
@@ -112,7 +111,7 @@ fn run_drop_with(
 ) {
     let mut world = World::new(physics).unwrap();
     let body = world
-        .add_hull(&r.rock.hull().unwrap(), Pose::at(SPAWN_POSITION))
+        .add_hull(&r.rock.hull_body().unwrap(), Pose::at(SPAWN_POSITION))
         .unwrap();
     let start = pose_of(&r.entry["placing_pose"]);
     let mut rows = Vec::new();
@@ -194,7 +193,7 @@ fn mass_and_inertia_equal_pybullets() {
     for r in fixture_rocks(&drops) {
         let mut world = World::new(PhysicsSettings::default()).unwrap();
         let body = world
-            .add_hull(&r.rock.hull().unwrap(), Pose::at(SPAWN_POSITION))
+            .add_hull(&r.rock.hull_body().unwrap(), Pose::at(SPAWN_POSITION))
             .unwrap();
         let (m, inertia) = world.mass_properties(body).unwrap();
         let info = &r.entry["pybullet_dynamics_info"];

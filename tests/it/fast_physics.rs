@@ -4,9 +4,10 @@
 use drystack::bullet::{
     Engine, HullBody, PhysicsError, PhysicsMode, PhysicsSettings, PlaceSettings, Pose, World,
 };
+use drystack::env::SPAWN_POSITION;
 use drystack::env::{Action, EnvConfig, StackEnv};
 use drystack::rock::{RockSet, TriMesh};
-use drystack::single_drop::{drop_on_ground, RockSpec, SPAWN_POSITION};
+use drystack::single_drop::drop_on_ground;
 
 fn box_body(mass: f64) -> HullBody {
     let m = TriMesh::cuboid([0.04, 0.025, 0.015]);
@@ -30,10 +31,9 @@ fn place_box(w: &mut World, at: [f64; 3]) -> drystack::bullet::Body {
 fn the_modes_parse_and_name_themselves() {
     assert_eq!("fast".parse::<PhysicsMode>(), Ok(PhysicsMode::Fast));
     assert_eq!("exact".parse::<PhysicsMode>(), Ok(PhysicsMode::Exact));
-    assert!("quick"
-        .parse::<PhysicsMode>()
-        .unwrap_err()
-        .contains("exact or fast"));
+    let e = "quick".parse::<PhysicsMode>().unwrap_err();
+    assert_eq!(e, drystack::bullet::UnknownMode("quick".into()));
+    assert!(e.to_string().contains("exact or fast"), "{e}");
     assert_eq!(PhysicsMode::Exact.settings(), PhysicsSettings::default());
     assert_eq!(PhysicsMode::Fast.settings(), PhysicsSettings::fast());
     assert_eq!(PhysicsSettings::fast().engine, Engine::Rigid);
@@ -173,12 +173,12 @@ fn single_drops_of_held_out_rocks_rest_close_to_the_exact_modes() {
     let mut deg = Vec::new();
     for k in (0..set.len()).step_by(set.len() / 12) {
         let rock = set.get(k).unwrap();
-        let spec = RockSpec::from(rock);
+        let spec = rock;
         let place = PlaceSettings::default();
-        let exact = drop_on_ground(&spec, 0.25, 0.25, None, &PhysicsSettings::default(), &place)
+        let exact = drop_on_ground(spec, 0.25, 0.25, None, &PhysicsSettings::default(), &place)
             .unwrap()
             .final_pose;
-        let fast = drop_on_ground(&spec, 0.25, 0.25, None, &PhysicsSettings::fast(), &place)
+        let fast = drop_on_ground(spec, 0.25, 0.25, None, &PhysicsSettings::fast(), &place)
             .unwrap()
             .final_pose;
         mm.push(fast.distance_to(&exact) * 1e3);

@@ -11,7 +11,7 @@
 //! networks built over *detached* copies of the weights: they build no
 //! graph, and the backward pass covers only the online pass on s.
 
-use super::qnet::{QModel, QNet, QNetConfig, QNetError};
+use crate::policy::qnet::{QModel, QNet, QNetConfig, QNetError};
 use candle_core::{DType, Device, Tensor, Var, D};
 use candle_nn::VarBuilder;
 use std::collections::BTreeMap;

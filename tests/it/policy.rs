@@ -97,14 +97,14 @@ fn bad_maps_are_refused_with_a_clear_error() {
     let mut p = Baseline::new(BaselineKind::CrossCorrelation, 0);
     let mut nan = obs.clone();
     nan.overhead[[3, 4]] = f32::NAN;
-    assert_eq!(
+    assert!(matches!(
         p.act(&nan),
         Err(PolicyError::NonFinite {
             map: "overhead",
             row: 3,
             col: 4
         })
-    );
+    ));
     let mut small = obs.clone();
     small.object = Array2::zeros((16, 16));
     assert!(matches!(
@@ -123,7 +123,7 @@ fn bad_maps_are_refused_with_a_clear_error() {
     ));
     let mut no_goal = obs.clone();
     no_goal.goal.fill(0.0);
-    assert_eq!(p.act(&no_goal), Err(PolicyError::NoGoal));
+    assert!(matches!(p.act(&no_goal), Err(PolicyError::NoGoal)));
     // The random policy needs no goal, but still checks its input.
     let mut r = Baseline::new(BaselineKind::Random, 0);
     assert!(r.act(&no_goal).is_ok());

@@ -1,9 +1,7 @@
 //! The `drystack` command line: `drop` against the PyBullet fixtures, and its
 //! errors.
 
-mod common;
-
-use common::*;
+use crate::common::*;
 use drystack::bullet::PhysicsSettings;
 
 #[test]
@@ -708,4 +706,39 @@ fn bench_physics_modes_compares_variants_with_the_exact_mode() {
         !out.status.success() && err.contains("unknown variant"),
         "{err}"
     );
+}
+
+/// `drystack evaluate`'s peak resident memory, MB, over `episodes` random
+/// episodes in the fast physics (as the command prints it).
+fn evaluate_peak_mb(episodes: usize) -> f64 {
+    let n = episodes.to_string();
+    let out = drystack(&[
+        "evaluate",
+        "--policy",
+        "random",
+        "--physics",
+        "fast",
+        "--seed",
+        "5",
+        "--episodes",
+        &n,
+    ]);
+    let s = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{s}");
+    s.lines()
+        .find_map(|l| l.strip_prefix("peak resident memory "))
+        .and_then(|l| l.trim_end_matches(" MB").parse().ok())
+        .unwrap_or_else(|| panic!("no peak memory line in {s}"))
+}
+
+/// An evaluation streams: its memory does not grow with its episodes
+/// (about 4 minutes on 2 cores: `cargo test --release --test it
+/// evaluation_memory -- --ignored --nocapture`).
+#[test]
+#[ignore]
+fn evaluation_memory_does_not_grow_with_episodes() {
+    let small = evaluate_peak_mb(20);
+    let large = evaluate_peak_mb(1000);
+    eprintln!("peak resident memory: 20 episodes {small:.0} MB, 1000 episodes {large:.0} MB");
+    assert!(large <= 1.5 * small, "{large} MB against {small} MB");
 }

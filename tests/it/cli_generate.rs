@@ -1,8 +1,6 @@
 //! `drystack generate`: files, CSV, and clear errors.
 
-mod common;
-
-use common::drystack;
+use crate::common::drystack;
 
 #[test]
 fn generate_writes_obj_urdf_and_csv() {

@@ -1,0 +1,27 @@
+//! The integration tests, one module per suite, in one test binary so that
+//! a clean build links the library once for all of them (run one suite with
+//! `cargo test --test it SUITE::`, e.g. `cargo test --test it parity_stack::`).
+
+mod common;
+
+mod cli;
+mod cli_generate;
+mod dqn;
+mod env;
+mod fast_physics;
+mod ffi;
+mod header;
+mod kernels;
+mod layers;
+mod learn;
+mod lookahead;
+mod observer;
+mod parity_single_drop;
+mod parity_stack;
+mod physics_api;
+mod policy;
+mod qnet;
+mod resolution;
+mod rock_stats;
+mod rocks;
+mod sensors;
