@@ -77,9 +77,18 @@ fn main() {
     }
     // The shim is C++; it needs the C++ runtime after Bullet's libraries.
     println!("cargo:rustc-link-lib=stdc++");
-    // The shared library's soname is libdrystack.so.MAJOR (cargo-c's layout;
-    // `make install` adds the versioned file and the links).
-    let major = env::var("CARGO_PKG_VERSION_MAJOR").unwrap_or_else(|_| "0".into());
+    // The shared library's soname is libdrystack.so.N with N the C ABI
+    // version, the one number src/capi/guard.rs states (`make install` adds
+    // the versioned file and the links): a program linked against one ABI
+    // never loads a library of another.
+    println!("cargo:rerun-if-changed=src/capi/guard.rs");
+    let guard = std::fs::read_to_string("src/capi/guard.rs").unwrap_or_default();
+    let major = guard
+        .lines()
+        .find_map(|l| l.strip_prefix("pub const DRYSTACK_ABI_VERSION: u32 = "))
+        .and_then(|v| v.strip_suffix(';'))
+        .map(str::to_string)
+        .unwrap_or_else(|| fail("src/capi/guard.rs states no DRYSTACK_ABI_VERSION"));
     println!("cargo:rustc-cdylib-link-arg=-Wl,-soname,libdrystack.so.{major}");
     // A program linked with `-L target/<profile> -ldrystack` then asks for
     // libdrystack.so.MAJOR at run time: point that name at cargo's file in

@@ -18,7 +18,7 @@ int main() {
         std::fprintf(stderr, "status string mismatch\n");
         ++failures;
     }
-    drystack_status st = drystack_drop(nullptr, 0, nullptr, 0, 1.0, nullptr, 0.6, 0.0, 0.0, nullptr, nullptr);
+    drystack_status st = drystack_drop(nullptr, nullptr, 0.0, 0.0, nullptr, nullptr);
     if (st != DRYSTACK_ERR_NULL_POINTER || std::strlen(drystack_last_error()) == 0) {
         std::fprintf(stderr, "expected a NULL-pointer error, got %d\n", static_cast<int>(st));
         ++failures;

@@ -6,15 +6,23 @@
 #include <math.h>
 #include <pthread.h>
 
+/* A configuration of episodes of `rocks` rocks; the caller frees it. */
+static drystack_env_config* config_of(uint32_t rocks) {
+    drystack_env_config* cfg = NULL;
+    CHECK_STATUS(drystack_env_config_new(&cfg), DRYSTACK_OK);
+    CHECK_STATUS(drystack_env_config_set_episode_length(cfg, rocks), DRYSTACK_OK);
+    return cfg;
+}
+
 static void test_episode(void) {
-    drystack_env_config cfg;
-    CHECK_STATUS(drystack_env_config_default(&cfg), DRYSTACK_OK);
-    CHECK(cfg.episode_length == 30 && cfg.time_step == 0.01 && cfg.goal_ratio == 0.25);
-    /* The enums the config names are in the header. */
-    CHECK(cfg.reward_metric == DRYSTACK_METRIC_IOU && cfg.rocks == DRYSTACK_ROCKS_STANDARD_TEST);
-    cfg.episode_length = 3;
+    drystack_env_config* cfg = config_of(3);
+    /* The enums the setters take are in the header. */
+    CHECK_STATUS(drystack_env_config_set_reward_metric(cfg, DRYSTACK_METRIC_IOU), DRYSTACK_OK);
+    CHECK_STATUS(drystack_env_config_set_rocks(cfg, DRYSTACK_ROCKS_STANDARD_TEST), DRYSTACK_OK);
     drystack_env* env = NULL;
-    CHECK_STATUS(drystack_env_new(&cfg, &env), DRYSTACK_OK);
+    CHECK_STATUS(drystack_env_new(cfg, &env), DRYSTACK_OK);
+    /* The environment copied the configuration: it may go now. */
+    drystack_env_config_free(cfg);
 
     size_t side = 0, oside = 0, nact = 0;
     CHECK_STATUS(drystack_env_dims(env, &side, &oside, &nact), DRYSTACK_OK);
@@ -60,13 +68,11 @@ static void test_episode(void) {
 /* The fast mode from C: an episode that repeats bit for bit and differs
  * from the exact mode's (another engine), with the same rocks and goal. */
 static void fast_episode(int32_t physics, drystack_step_result out[3]) {
-    drystack_env_config cfg;
-    CHECK_STATUS(drystack_env_config_default(&cfg), DRYSTACK_OK);
-    CHECK(cfg.physics == DRYSTACK_PHYSICS_EXACT && cfg.solver_iterations == 0); /* the mode's own */
-    cfg.episode_length = 3;
-    cfg.physics = physics;
+    drystack_env_config* cfg = config_of(3);
+    CHECK_STATUS(drystack_env_config_set_physics(cfg, physics), DRYSTACK_OK);
     drystack_env* env = NULL;
-    CHECK_STATUS(drystack_env_new(&cfg, &env), DRYSTACK_OK);
+    CHECK_STATUS(drystack_env_new(cfg, &env), DRYSTACK_OK);
+    drystack_env_config_free(cfg);
     CHECK_STATUS(drystack_env_reset(env, 42), DRYSTACK_OK);
     for (uint32_t t = 0; t < 3; ++t)
         CHECK_STATUS(drystack_env_step(env, 40 * 97 + 40 + 10 * t, &out[t]), DRYSTACK_OK);
@@ -94,43 +100,73 @@ static void test_fast_physics(void) {
     }
 }
 
+/* Every setter refuses a bad value at once and keeps the one it had: an
+ * environment made afterwards is the one of the good values. */
 static void test_bad_configs(void) {
-    drystack_env_config cfg;
+    drystack_env_config* cfg = config_of(2);
     drystack_env* env = NULL;
-    drystack_env_config_default(&cfg);
-    cfg.episode_length = 0;
-    CHECK_STATUS(drystack_env_new(&cfg, &env), DRYSTACK_ERR_INVALID_ARGUMENT);
-    drystack_env_config_default(&cfg);
-    cfg.goal_ratio = 1.5;
-    CHECK_STATUS(drystack_env_new(&cfg, &env), DRYSTACK_ERR_INVALID_ARGUMENT);
-    drystack_env_config_default(&cfg);
-    cfg.time_step = -1;
-    CHECK_STATUS(drystack_env_new(&cfg, &env), DRYSTACK_ERR_INVALID_ARGUMENT);
-    drystack_env_config_default(&cfg);
-    cfg.reward_metric = DRYSTACK_METRIC_DOR + 6;
-    CHECK_STATUS(drystack_env_new(&cfg, &env), DRYSTACK_ERR_INVALID_ARGUMENT);
-    drystack_env_config_default(&cfg);
-    cfg.solver_iterations = -3;
-    CHECK_STATUS(drystack_env_new(&cfg, &env), DRYSTACK_ERR_INVALID_ARGUMENT);
-    drystack_env_config_default(&cfg);
-    cfg.physics = DRYSTACK_PHYSICS_FAST + 1;
-    CHECK_STATUS(drystack_env_new(&cfg, &env), DRYSTACK_ERR_INVALID_ARGUMENT);
+    CHECK_STATUS(drystack_env_config_set_episode_length(cfg, 0), DRYSTACK_ERR_INVALID_ARGUMENT);
+    CHECK_STATUS(drystack_env_config_set_goal_ratio(cfg, 1.5), DRYSTACK_ERR_INVALID_ARGUMENT);
+    CHECK_STATUS(drystack_env_config_set_goal_ratio(cfg, NAN), DRYSTACK_ERR_INVALID_ARGUMENT);
+    CHECK_STATUS(drystack_env_config_set_time_step(cfg, -1), DRYSTACK_ERR_INVALID_ARGUMENT);
+    CHECK_STATUS(drystack_env_config_set_reward_metric(cfg, DRYSTACK_METRIC_DOR + 6), DRYSTACK_ERR_INVALID_ARGUMENT);
+    CHECK_STATUS(drystack_env_config_set_reward_scale(cfg, INFINITY), DRYSTACK_ERR_INVALID_ARGUMENT);
+    CHECK_STATUS(drystack_env_config_set_rocks(cfg, 7), DRYSTACK_ERR_INVALID_ARGUMENT);
+    CHECK_STATUS(drystack_env_config_set_solver_iterations(cfg, -3), DRYSTACK_ERR_INVALID_ARGUMENT);
+    CHECK_STATUS(drystack_env_config_set_physics(cfg, DRYSTACK_PHYSICS_FAST + 1), DRYSTACK_ERR_INVALID_ARGUMENT);
     CHECK(strstr(drystack_last_error(), "physics") != NULL);
+    CHECK_STATUS(drystack_env_config_set_place_time_limit(cfg, 0.0), DRYSTACK_ERR_INVALID_ARGUMENT);
+    CHECK_STATUS(drystack_env_new(cfg, &env), DRYSTACK_OK);
+    CHECK_STATUS(drystack_env_reset(env, 3), DRYSTACK_OK);
+    drystack_step_result r;
+    CHECK_STATUS(drystack_env_step(env, 4704, &r), DRYSTACK_OK);
+    CHECK_STATUS(drystack_env_step(env, 4704, &r), DRYSTACK_OK);
+    CHECK(r.terminated == 1 && r.t == 2); /* still T = 2 */
+    drystack_env_free(env);
+    env = NULL;
+    /* NULL and foreign handles. */
+    CHECK_STATUS(drystack_env_config_set_episode_length(NULL, 3), DRYSTACK_ERR_NULL_POINTER);
+    CHECK_STATUS(drystack_env_config_new(NULL), DRYSTACK_ERR_NULL_POINTER);
+    drystack_planner_config* planner = NULL;
+    CHECK_STATUS(drystack_planner_config_new(&planner), DRYSTACK_OK);
+    CHECK_STATUS(drystack_env_new((const drystack_env_config*)(const void*)planner, &env),
+                 DRYSTACK_ERR_HANDLE);
     CHECK(env == NULL);
+    drystack_planner_config_free(planner);
+    drystack_env_config_free(cfg);
+    drystack_env_config_free(NULL);
+    /* A freed configuration is a status, not a crash; a second free does nothing. */
+    CHECK_STATUS(drystack_env_config_set_goal_ratio(cfg, 0.5), DRYSTACK_ERR_HANDLE);
+    drystack_env_config_free(cfg);
     CHECK_STATUS(drystack_env_new(NULL, NULL), DRYSTACK_ERR_NULL_POINTER);
     CHECK_STATUS(drystack_env_reset(NULL, 1), DRYSTACK_ERR_NULL_POINTER);
+}
+
+/* One rule for a physics blow-up or a placement past its time limit: the
+ * step is DRYSTACK_OK with truncated = 1, and the episode is over. */
+static void test_truncation_is_an_outcome(void) {
+    drystack_env_config* cfg = config_of(3);
+    CHECK_STATUS(drystack_env_config_set_place_time_limit(cfg, 0.02), DRYSTACK_OK);
+    drystack_env* env = NULL;
+    CHECK_STATUS(drystack_env_new(cfg, &env), DRYSTACK_OK);
+    drystack_env_config_free(cfg);
+    CHECK_STATUS(drystack_env_reset(env, 4), DRYSTACK_OK);
+    drystack_step_result r;
+    CHECK_STATUS(drystack_env_step(env, 4704, &r), DRYSTACK_OK);
+    CHECK(r.truncated == 1 && r.terminated == 0);
+    CHECK_STATUS(drystack_env_step(env, 4704, &r), DRYSTACK_ERR_STATE);
+    drystack_env_free(env);
 }
 
 /* A placing yaw: 0 is the plain step bit for bit, a quarter turn is
  * recorded in the placing pose, a NaN yaw moves nothing. */
 static void test_step_yaw(void) {
-    drystack_env_config cfg;
-    drystack_env_config_default(&cfg);
-    cfg.episode_length = 2;
+    drystack_env_config* cfg = config_of(2);
     drystack_env* a = NULL;
     drystack_env* b = NULL;
-    CHECK_STATUS(drystack_env_new(&cfg, &a), DRYSTACK_OK);
-    CHECK_STATUS(drystack_env_new(&cfg, &b), DRYSTACK_OK);
+    CHECK_STATUS(drystack_env_new(cfg, &a), DRYSTACK_OK);
+    CHECK_STATUS(drystack_env_new(cfg, &b), DRYSTACK_OK);
+    drystack_env_config_free(cfg);
     CHECK_STATUS(drystack_env_reset(a, 9), DRYSTACK_OK);
     CHECK_STATUS(drystack_env_reset(b, 9), DRYSTACK_OK);
     drystack_step_result ra, rb;
@@ -155,14 +191,13 @@ static void test_step_yaw(void) {
 }
 
 static void test_step_many(void) {
-    drystack_env_config cfg;
-    drystack_env_config_default(&cfg);
-    cfg.episode_length = 2;
+    drystack_env_config* cfg = config_of(2);
     drystack_env* envs[2] = {NULL, NULL};
     for (int k = 0; k < 2; ++k) {
-        CHECK_STATUS(drystack_env_new(&cfg, &envs[k]), DRYSTACK_OK);
+        CHECK_STATUS(drystack_env_new(cfg, &envs[k]), DRYSTACK_OK);
         CHECK_STATUS(drystack_env_reset(envs[k], 7), DRYSTACK_OK); /* same seed: same episode */
     }
+    drystack_env_config_free(cfg);
     uint32_t actions[2] = {4704, 4704};
     drystack_step_result res[2];
     CHECK_STATUS(drystack_env_step_many((drystack_env* const*)envs, 2, actions, res), DRYSTACK_OK);
@@ -199,11 +234,13 @@ struct job {
 
 static void* run_episode(void* arg) {
     struct job* j = arg;
-    drystack_env_config cfg;
-    drystack_env_config_default(&cfg);
-    cfg.episode_length = 2;
+    drystack_env_config* cfg = NULL;
+    j->status = drystack_env_config_new(&cfg);
+    if (j->status != DRYSTACK_OK) return NULL;
+    j->status = drystack_env_config_set_episode_length(cfg, 2);
     drystack_env* env = NULL;
-    j->status = drystack_env_new(&cfg, &env);
+    if (j->status == DRYSTACK_OK) j->status = drystack_env_new(cfg, &env);
+    drystack_env_config_free(cfg);
     if (j->status != DRYSTACK_OK) return NULL;
     j->status = drystack_env_reset(env, j->seed);
     drystack_step_result r;
@@ -225,6 +262,7 @@ static void test_two_threads(void) {
 int main(void) {
     test_episode();
     test_bad_configs();
+    test_truncation_is_an_outcome();
     test_fast_physics();
     test_step_yaw();
     test_step_many();

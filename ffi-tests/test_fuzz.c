@@ -78,21 +78,66 @@ static int unchanged(drystack_env* e, int k) {
     return memcmp(now, snap[k], sizeof now) == 0;
 }
 
+/* A configuration changed by random setters, bad values among them (each
+ * refused with a status and nothing changed); the caller frees it. */
+static drystack_env_config* random_env_config(void) {
+    drystack_env_config* c = NULL;
+    CHECK_STATUS(drystack_env_config_new(&c), DRYSTACK_OK);
+    for (uint32_t k = pick(4); k > 0; --k) {
+        switch (pick(10)) {
+            case 0: seen(drystack_env_config_set_episode_length(c, pick(4))); break;
+            case 1: seen(drystack_env_config_set_time_step(c, pick(3) ? 0.01 : any_double())); break;
+            case 2: seen(drystack_env_config_set_goal_ratio(c, pick(3) ? 0.25 : any_double())); break;
+            case 3: seen(drystack_env_config_set_reward_metric(c, (int32_t)pick(6) - 1)); break;
+            case 4: seen(drystack_env_config_set_reward_scale(c, any_double())); break;
+            case 5: seen(drystack_env_config_set_rocks(c, (int32_t)pick(5) - 1)); break;
+            case 6: seen(drystack_env_config_set_solver_iterations(c, (int32_t)pick(60) - 5)); break;
+            case 7: seen(drystack_env_config_set_reference_heights(c, (int32_t)pick(3) - 1)); break;
+            case 8: seen(drystack_env_config_set_physics(c, (int32_t)pick(4) - 1)); break;
+            default: seen(drystack_env_config_set_place_time_limit(c, pick(2) ? 300.0 : any_double())); break;
+        }
+    }
+    /* Episodes stay short whatever was set. */
+    CHECK_STATUS(drystack_env_config_set_episode_length(c, 1 + pick(2)), DRYSTACK_OK);
+    return c;
+}
+
+/* A cheap planner configuration (at most 2 proposals, a look-ahead of at
+ * most 1) changed by random setters, bad values among them. */
+static drystack_planner_config* random_planner_config(void) {
+    drystack_planner_config* c = NULL;
+    CHECK_STATUS(drystack_planner_config_new(&c), DRYSTACK_OK);
+    CHECK_STATUS(drystack_planner_config_set_candidates(c, 1), DRYSTACK_OK);
+    CHECK_STATUS(drystack_planner_config_set_yaws(c, 1), DRYSTACK_OK);
+    for (uint32_t k = pick(4); k > 0; --k) {
+        switch (pick(7)) {
+            case 0: seen(drystack_planner_config_set_candidates(c, pick(3))); break;
+            case 1: seen(drystack_planner_config_set_yaws(c, pick(2) ? pick(3) : 5000 + pick(9))); break;
+            case 2: seen(drystack_planner_config_set_depth(c, pick(4) == 0 ? 1 : pick(2) ? 0 : 65 + pick(9))); break;
+            case 3: seen(drystack_planner_config_set_choose_rock(c, (int32_t)pick(2))); break;
+            case 4: seen(drystack_planner_config_set_score(c, any_double(), 0.0, pick(2) ? 0.5 : any_double())); break;
+            case 5: seen(drystack_planner_config_set_proposer(c, (int32_t)pick(4) - 1)); break;
+            default: seen(drystack_planner_config_set_seed(c, next())); break;
+        }
+    }
+    return c;
+}
+
 int main(void) {
     drystack_policy* policies[3] = {NULL, NULL, NULL};
     CHECK_STATUS(drystack_policy_new("cross-correlation", 1, &policies[0]), DRYSTACK_OK);
     CHECK_STATUS(drystack_policy_new("learned", 1, &policies[1]), DRYSTACK_OK);
     CHECK_STATUS(drystack_policy_new("random-goal", 1, &policies[2]), DRYSTACK_OK);
-    drystack_env_config cfg;
-    CHECK_STATUS(drystack_env_config_default(&cfg), DRYSTACK_OK);
-    cfg.episode_length = 2;
+    drystack_env_config* cfg = NULL;
+    CHECK_STATUS(drystack_env_config_new(&cfg), DRYSTACK_OK);
+    CHECK_STATUS(drystack_env_config_set_episode_length(cfg, 2), DRYSTACK_OK);
     drystack_env* env = NULL;
-    CHECK_STATUS(drystack_env_new(&cfg, &env), DRYSTACK_OK);
+    CHECK_STATUS(drystack_env_new(cfg, &env), DRYSTACK_OK);
     CHECK_STATUS(drystack_env_reset(env, 3), DRYSTACK_OK);
     drystack_rock* rock = NULL;
     CHECK_STATUS(drystack_rock_standard(5, &rock), DRYSTACK_OK);
     drystack_env* env2 = NULL;
-    CHECK_STATUS(drystack_env_new(&cfg, &env2), DRYSTACK_OK);
+    CHECK_STATUS(drystack_env_new(cfg, &env2), DRYSTACK_OK);
     CHECK_STATUS(drystack_env_reset(env2, 4), DRYSTACK_OK);
     drystack_env* envs_live[2] = {env, env2};
     maps_of(env, snap[0]);
@@ -103,7 +148,7 @@ int main(void) {
     drystack_env* stale_env = NULL;
     drystack_policy* stale_policy = NULL;
     drystack_rock* stale_rock = NULL;
-    CHECK_STATUS(drystack_env_new(&cfg, &stale_env), DRYSTACK_OK);
+    CHECK_STATUS(drystack_env_new(cfg, &stale_env), DRYSTACK_OK);
     CHECK_STATUS(drystack_policy_new("random", 1, &stale_policy), DRYSTACK_OK);
     CHECK_STATUS(drystack_rock_standard(6, &stale_rock), DRYSTACK_OK);
     drystack_env_free(stale_env);
@@ -114,6 +159,16 @@ int main(void) {
     drystack_env* const bad_envs[3] = {stale_env, (drystack_env*)rock, (drystack_env*)policies[0]};
     drystack_rock* const bad_rocks[3] = {stale_rock, (drystack_rock*)env, (drystack_rock*)policies[1]};
     drystack_policy* const bad_policies[3] = {stale_policy, (drystack_policy*)env, (drystack_policy*)rock};
+    drystack_env_config* stale_cfg = NULL;
+    drystack_planner_config* stale_planner = NULL;
+    CHECK_STATUS(drystack_env_config_new(&stale_cfg), DRYSTACK_OK);
+    CHECK_STATUS(drystack_planner_config_new(&stale_planner), DRYSTACK_OK);
+    drystack_env_config_free(stale_cfg);
+    drystack_planner_config_free(stale_planner);
+    drystack_env_config* const bad_cfgs[3] = {stale_cfg, (drystack_env_config*)rock,
+                                              (drystack_env_config*)(void*)stale_planner};
+    drystack_planner_config* const bad_planners[3] = {stale_planner, (drystack_planner_config*)(void*)cfg,
+                                                      (drystack_planner_config*)env};
     /* A scene with a goal and one rock, and bad scene handles. */
     drystack_scene* scene = NULL;
     CHECK_STATUS(drystack_scene_new(NULL, &scene), DRYSTACK_OK);
@@ -200,8 +255,8 @@ int main(void) {
                 arm(&action, sizeof action);
                 arm(&pose, sizeof pose);
                 stale_call = p != NULL && p != policies[0] && p != policies[1] && p != policies[2];
-                st = drystack_plan(p, o, rows, cols, g, n, side, any_double(), pick(6) ? &pose : NULL,
-                                   pick(2) ? &action : NULL);
+                st = drystack_policy_propose(p, o, rows, cols, g, n, side, any_double(), pick(6) ? &pose : NULL,
+                                             pick(2) ? &action : NULL);
                 if (st != DRYSTACK_OK) CHECK(armed(&action, sizeof action) && armed(&pose, sizeof pose));
                 break;
             case 2: {
@@ -254,18 +309,14 @@ int main(void) {
                 break;
             }
             case 6: {
-                drystack_env_config c = cfg;
-                c.episode_length = pick(4);
-                c.time_step = pick(3) ? 0.01 : any_double();
-                c.goal_ratio = pick(3) ? 0.25 : any_double();
-                c.reward_metric = (int32_t)pick(6) - 1;
-                c.rocks = (int32_t)pick(5) - 1;
-                c.solver_iterations = (int32_t)pick(60) - 5;
-                c.physics = (int32_t)pick(4) - 1;
+                drystack_env_config* c = random_env_config();
+                const drystack_env_config* use = pick(10) == 0 ? NULL : pick(8) == 0 ? bad_cfgs[pick(3)] : c;
+                stale_call = use != NULL && use != c;
                 drystack_env* e = NULL;
-                st = drystack_env_new(pick(10) ? &c : NULL, pick(10) ? &e : NULL);
+                st = drystack_env_new(use, pick(10) ? &e : NULL);
                 CHECK((st == DRYSTACK_OK) == (e != NULL));
                 drystack_env_free(e);
+                drystack_env_config_free(c);
                 break;
             }
             case 7: {
@@ -302,16 +353,17 @@ int main(void) {
                 break;
             }
             case 10: {
-                size_t nv = pick(12), nt = pick(12);
-                for (size_t k = 0; k < 3 * nv; ++k) dbuf[k] = pick(10) == 0 ? any_double() : (pick(100) - 50) / 1000.0;
-                for (size_t k = 0; k < 3 * nt; ++k) ubuf[k] = pick(14);
-                const double com[3] = {0, 0, 0};
+                drystack_env_config* c = pick(3) ? NULL : random_env_config();
+                const drystack_env_config* use = pick(8) == 0 ? bad_cfgs[pick(3)] : c;
+                double z = any_double();
                 drystack_drop_result r;
                 arm(&r, sizeof r);
-                st = drystack_drop(pick(10) ? dbuf : NULL, nv, pick(10) ? ubuf : NULL, nt, any_double(),
-                                   pick(10) ? com : NULL, any_double(), any_double(), any_double(), NULL,
+                stale_call = (r_any != NULL && r_any != rock) || (use != NULL && use != c);
+                st = drystack_drop(r_any, use, any_double(), pick(2) ? 0.25 : any_double(), pick(2) ? &z : NULL,
                                    pick(10) ? &r : NULL);
                 if (st != DRYSTACK_OK) CHECK(armed(&r, sizeof r));
+                else CHECK(r.truncated == 0 || r.truncated == 1);
+                drystack_env_config_free(c);
                 break;
             }
             case 11: {
@@ -325,11 +377,11 @@ int main(void) {
             }
             case 12: {
                 drystack_env* e = NULL;
-                drystack_env_config c = cfg;
-                c.episode_length = pick(3);
-                st = drystack_env_new_from_dir(pick(6) ? &c : NULL, pick(10) ? dirs[pick(6)] : NULL, pick(10) ? &e : NULL);
+                drystack_env_config* c = random_env_config();
+                st = drystack_env_new_from_dir(pick(6) ? c : NULL, pick(10) ? dirs[pick(6)] : NULL, pick(10) ? &e : NULL);
                 CHECK((st == DRYSTACK_OK) == (e != NULL));
                 drystack_env_free(e);
+                drystack_env_config_free(c);
                 break;
             }
             case 13: {
@@ -337,7 +389,7 @@ int main(void) {
                 size_t nr = pick(5);
                 for (size_t k = 0; k < nr; ++k) list[k] = pick(6) == 0 ? r_any : rock;
                 drystack_env* e = NULL;
-                st = drystack_env_new_from_rocks(pick(6) ? &cfg : NULL, pick(10) ? list : NULL, nr, pick(10) ? &e : NULL);
+                st = drystack_env_new_from_rocks(pick(6) ? cfg : NULL, pick(10) ? list : NULL, nr, pick(10) ? &e : NULL);
                 CHECK((st == DRYSTACK_OK) == (e != NULL));
                 drystack_env_free(e);
                 break;
@@ -384,10 +436,25 @@ int main(void) {
                 break;
             }
             case 20: {
-                drystack_env_config c;
-                arm(&c, sizeof c);
-                st = drystack_env_config_default(pick(4) ? &c : NULL);
-                if (st == DRYSTACK_OK) CHECK(c.episode_length == 30);
+                /* Setters on live, freed and foreign configurations. */
+                drystack_env_config* c = pick(6) ? bad_cfgs[pick(3)] : NULL;
+                drystack_planner_config* q = pick(6) ? bad_planners[pick(3)] : NULL;
+                stale_call = 1;
+                switch (pick(5)) {
+                    case 0: st = drystack_env_config_set_goal_ratio(c, 0.25); break;
+                    case 1: st = drystack_env_config_set_physics(c, DRYSTACK_PHYSICS_FAST); break;
+                    case 2: st = drystack_env_config_set_place_time_limit(c, 300.0); break;
+                    case 3: st = drystack_planner_config_set_yaws(q, 2); break;
+                    default: st = drystack_planner_config_set_seed(q, 5); break;
+                }
+                if (pick(10) == 0) {
+                    drystack_env_config* fresh = NULL;
+                    seen(drystack_env_config_new(pick(4) ? &fresh : NULL));
+                    drystack_env_config_free(fresh);
+                    drystack_planner_config* fresh_p = NULL;
+                    seen(drystack_planner_config_new(pick(4) ? &fresh_p : NULL));
+                    drystack_planner_config_free(fresh_p);
+                }
                 break;
             }
             case 21: {
@@ -395,7 +462,8 @@ int main(void) {
                 int32_t code = pick(2) ? (int32_t)next() : -(int32_t)pick(120);
                 const char* text = drystack_status_str(code);
                 CHECK(text != NULL && text[0] != '\0');
-                CHECK(drystack_retain_freed_memory() == 0 || drystack_retain_freed_memory() == 1);
+                int32_t applied = -1;
+                CHECK_STATUS(drystack_retain_freed_memory(pick(2) ? &applied : NULL), DRYSTACK_OK);
                 st = DRYSTACK_OK;
                 break;
             }
@@ -428,13 +496,13 @@ int main(void) {
                         break;
                     default: {
                         drystack_scene* t = NULL;
-                        drystack_env_config c = cfg;
-                        c.time_step = pick(3) ? 0.01 : any_double();
-                        c.solver_iterations = (int32_t)pick(60) - 5;
-                        c.physics = (int32_t)pick(4) - 1;
-                        st = drystack_scene_new(pick(8) ? &c : NULL, pick(10) ? &t : NULL);
+                        drystack_env_config* c = random_env_config();
+                        const drystack_env_config* use = pick(8) == 0 ? NULL : pick(8) == 0 ? bad_cfgs[pick(3)] : c;
+                        stale_call = use != NULL && use != c;
+                        st = drystack_scene_new(use, pick(10) ? &t : NULL);
                         CHECK((st == DRYSTACK_OK) == (t != NULL));
                         drystack_scene_free(t);
+                        drystack_env_config_free(c);
                         break;
                     }
                 }
@@ -448,14 +516,13 @@ int main(void) {
             case 23: {
                 /* Plans: cheap settings (at most 2 proposals, no look-ahead) so
                  * that the accepted ones cost a few placements. */
-                drystack_planner_config pc;
-                if (pick(20) == 0) CHECK_STATUS(drystack_planner_config_default(NULL), DRYSTACK_ERR_NULL_POINTER);
-                CHECK_STATUS(drystack_planner_config_default(&pc), DRYSTACK_OK);
-                pc.candidates = pick(3);
-                pc.yaws = pick(3);
-                pc.depth = pick(4) == 0;
-                pc.choose_rock = (int32_t)pick(2);
-                if (pick(6) == 0) pc.iou_weight = any_double();
+                drystack_planner_config* pc = random_planner_config();
+                const drystack_planner_config* use = pick(6) == 0 ? NULL : pick(8) == 0 ? bad_planners[pick(3)] : pc;
+                if (use == NULL) {
+                    /* NULL: the defaults, 48 proposals: too dear for thousands of calls. */
+                    use = pc;
+                }
+                if (use != pc) stale_call = 1;
                 const drystack_rock* list[2];
                 size_t nr = pick(3);
                 for (size_t k = 0; k < nr; ++k) list[k] = pick(6) == 0 ? r_any : rock;
@@ -464,9 +531,10 @@ int main(void) {
                 if (s_any != NULL && s_any != scene) stale_call = 1;
                 drystack_placement out;
                 arm(&out, sizeof out);
-                st = drystack_scene_plan(s_any, pick(10) ? list : NULL, nr, pick(6) ? &pc : NULL, pick(10) ? &out : NULL);
+                st = drystack_scene_plan(s_any, pick(10) ? list : NULL, nr, use, pick(10) ? &out : NULL);
                 if (st != DRYSTACK_OK) CHECK(armed(&out, sizeof out));
                 else CHECK(out.rock < nr && out.action < 97 * 97 && isfinite(out.pose.position[2]));
+                drystack_planner_config_free(pc);
                 break;
             }
             case 18:
@@ -501,6 +569,7 @@ int main(void) {
     drystack_rock_free(rock);
     drystack_env_free(env);
     drystack_env_free(env2);
+    drystack_env_config_free(cfg);
     char cmd[128];
     snprintf(cmd, sizeof cmd, "rm -rf '%s'", tmp);
     CHECK(system(cmd) == 0);

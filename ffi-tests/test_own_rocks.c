@@ -33,15 +33,15 @@ int main(void) {
         snprintf(path, sizeof path, "%s/lab_%d.urdf", DIR_OK, k);
         CHECK_STATUS(drystack_rock_write_urdf(rocks[k], path, mesh), DRYSTACK_OK);
     }
-    drystack_env_config cfg;
-    CHECK_STATUS(drystack_env_config_default(&cfg), DRYSTACK_OK);
-    cfg.episode_length = 3;
+    drystack_env_config* cfg = NULL;
+    CHECK_STATUS(drystack_env_config_new(&cfg), DRYSTACK_OK);
+    CHECK_STATUS(drystack_env_config_set_episode_length(cfg, 3), DRYSTACK_OK);
     drystack_env* env = NULL;
-    CHECK_STATUS(drystack_env_new_from_dir(&cfg, DIR_OK, &env), DRYSTACK_OK);
+    CHECK_STATUS(drystack_env_new_from_dir(cfg, DIR_OK, &env), DRYSTACK_OK);
     run_episode(env, 3);
     drystack_env_free(env);
     env = NULL;
-    CHECK_STATUS(drystack_env_new_from_rocks(&cfg, (const drystack_rock* const*)rocks, 3, &env), DRYSTACK_OK);
+    CHECK_STATUS(drystack_env_new_from_rocks(cfg, (const drystack_rock* const*)rocks, 3, &env), DRYSTACK_OK);
     /* A URDF naming the malformed mesh below. */
     snprintf(path, sizeof path, "%s/broken.urdf", DIR_BAD);
     CHECK_STATUS(drystack_rock_write_urdf(rocks[0], path, "broken.obj"), DRYSTACK_OK);
@@ -56,16 +56,17 @@ int main(void) {
     fputs("# broken\nv 0 0 0\nv 1 2\nv 0 1 0\nv 0 0 1\nf 1 2 3\n", f);
     fclose(f);
     env = NULL;
-    CHECK_STATUS(drystack_env_new_from_dir(&cfg, DIR_BAD, &env), DRYSTACK_ERR_PARSE);
+    CHECK_STATUS(drystack_env_new_from_dir(cfg, DIR_BAD, &env), DRYSTACK_ERR_PARSE);
     CHECK(strstr(drystack_last_error(), "broken.obj:3") != NULL);
     CHECK(env == NULL);
-    CHECK_STATUS(drystack_env_new_from_dir(&cfg, "target/no-such-rocks", &env), DRYSTACK_ERR_IO);
+    CHECK_STATUS(drystack_env_new_from_dir(cfg, "target/no-such-rocks", &env), DRYSTACK_ERR_IO);
     CHECK(strstr(drystack_last_error(), "no-such-rocks") != NULL);
-    CHECK_STATUS(drystack_env_new_from_dir(&cfg, NULL, &env), DRYSTACK_ERR_NULL_POINTER);
-    CHECK_STATUS(drystack_env_new_from_dir(&cfg, DIR_OK, NULL), DRYSTACK_ERR_NULL_POINTER);
+    CHECK_STATUS(drystack_env_new_from_dir(cfg, NULL, &env), DRYSTACK_ERR_NULL_POINTER);
+    CHECK_STATUS(drystack_env_new_from_dir(cfg, DIR_OK, NULL), DRYSTACK_ERR_NULL_POINTER);
     const drystack_rock* none[2] = {NULL, NULL};
-    CHECK_STATUS(drystack_env_new_from_rocks(&cfg, none, 2, &env), DRYSTACK_ERR_NULL_POINTER);
+    CHECK_STATUS(drystack_env_new_from_rocks(cfg, none, 2, &env), DRYSTACK_ERR_NULL_POINTER);
     CHECK(strstr(drystack_last_error(), "rocks[0]") != NULL);
-    CHECK_STATUS(drystack_env_new_from_rocks(&cfg, none, 0, &env), DRYSTACK_ERR_INVALID_ARGUMENT);
+    CHECK_STATUS(drystack_env_new_from_rocks(cfg, none, 0, &env), DRYSTACK_ERR_INVALID_ARGUMENT);
+    drystack_env_config_free(cfg);
     return finish("test_own_rocks");
 }

@@ -24,11 +24,12 @@ static int internal = 0;
 
 int main(int argc, char** argv) {
     int rocks = argc > 1 ? atoi(argv[1]) : 4;
-    drystack_env_config cfg;
-    RETRY(drystack_env_config_default(&cfg));
-    cfg.episode_length = (uint32_t)rocks;
+    drystack_env_config* cfg = NULL;
+    RETRY(drystack_env_config_new(&cfg));
+    RETRY(drystack_env_config_set_episode_length(cfg, (uint32_t)rocks));
     drystack_env* env = NULL;
-    RETRY(drystack_env_new(&cfg, &env));
+    RETRY(drystack_env_new(cfg, &env));
+    drystack_env_config_free(cfg);
     drystack_policy* policy = NULL;
     RETRY(drystack_policy_new("cross-correlation", 7, &policy));
     RETRY(drystack_env_reset(env, 11));

@@ -16,12 +16,14 @@ static void load_maps(drystack_env* env) {
 }
 
 static void test_act_and_plan(void) {
-    drystack_env_config cfg;
-    CHECK_STATUS(drystack_env_config_default(&cfg), DRYSTACK_OK);
-    cfg.episode_length = 4;
-    cfg.reference_heights = 0; /* the planner uses the heights as they are */
+    drystack_env_config* cfg = NULL;
+    CHECK_STATUS(drystack_env_config_new(&cfg), DRYSTACK_OK);
+    CHECK_STATUS(drystack_env_config_set_episode_length(cfg, 4), DRYSTACK_OK);
+    /* the planner uses the heights as they are */
+    CHECK_STATUS(drystack_env_config_set_reference_heights(cfg, 0), DRYSTACK_OK);
     drystack_env* env = NULL;
-    CHECK_STATUS(drystack_env_new(&cfg, &env), DRYSTACK_OK);
+    CHECK_STATUS(drystack_env_new(cfg, &env), DRYSTACK_OK);
+    drystack_env_config_free(cfg);
     CHECK_STATUS(drystack_env_reset(env, 5), DRYSTACK_OK);
 
     drystack_policy* cc = NULL;
@@ -39,7 +41,7 @@ static void test_act_and_plan(void) {
         for (int k = 0; k < 97 * 97; ++k) best = values[k] > best ? values[k] : best;
         CHECK(values[action] <= best);
         drystack_pose pose;
-        CHECK_STATUS(drystack_plan(cc, overhead, 128, 128, goal, object, 32, 1.0 / 256.0, &pose,
+        CHECK_STATUS(drystack_policy_propose(cc, overhead, 128, 128, goal, object, 32, 1.0 / 256.0, &pose,
                                    &planned_action),
                      DRYSTACK_OK);
         CHECK(planned_action == action);
@@ -58,11 +60,11 @@ static void test_act_and_plan(void) {
     CHECK_STATUS(drystack_policy_new("random-goal", 3, &rg), DRYSTACK_OK);
     drystack_pose a, b;
     uint32_t act_a = 0, act_b = 0;
-    CHECK_STATUS(drystack_plan(rg, overhead, 128, 128, goal, object, 32, 1.0 / 256.0, &a, &act_a), DRYSTACK_OK);
+    CHECK_STATUS(drystack_policy_propose(rg, overhead, 128, 128, goal, object, 32, 1.0 / 256.0, &a, &act_a), DRYSTACK_OK);
     drystack_policy_free(rg);
     rg = NULL;
     CHECK_STATUS(drystack_policy_new("random-goal", 3, &rg), DRYSTACK_OK);
-    CHECK_STATUS(drystack_plan(rg, overhead, 128, 128, goal, object, 32, 2.0 / 256.0, &b, &act_b), DRYSTACK_OK);
+    CHECK_STATUS(drystack_policy_propose(rg, overhead, 128, 128, goal, object, 32, 2.0 / 256.0, &b, &act_b), DRYSTACK_OK);
     CHECK(act_a == act_b); /* same seed, same maps, same choice */
     CHECK(fabs(b.position[0] - 2.0 * a.position[0]) < 1e-12);
     CHECK(fabs(b.position[1] - 2.0 * a.position[1]) < 1e-12);
@@ -123,7 +125,7 @@ static void test_errors(void) {
     CHECK_STATUS(drystack_policy_act(p, overhead, 128, 128, goal, object, 32, &action, NULL, 0, NULL),
                  DRYSTACK_ERR_INVALID_ARGUMENT);
     CHECK(strstr(drystack_last_error(), "(5, 7)") != NULL);
-    CHECK_STATUS(drystack_plan(p, overhead, 128, 128, goal, object, 32, 1.0 / 256.0, &pose, NULL),
+    CHECK_STATUS(drystack_policy_propose(p, overhead, 128, 128, goal, object, 32, 1.0 / 256.0, &pose, NULL),
                  DRYSTACK_ERR_INVALID_ARGUMENT);
     overhead[5 * 128 + 7] = 0.0f;
     object[3] = INFINITY;
@@ -136,17 +138,17 @@ static void test_errors(void) {
                  DRYSTACK_ERR_INVALID_ARGUMENT);
     CHECK(strstr(drystack_last_error(), "goal") != NULL);
     /* Planning: bad pixel sizes, NULL pose, a rock that covers nothing. */
-    CHECK_STATUS(drystack_plan(p, overhead, 128, 128, goal, object, 32, 0.0, &pose, NULL),
+    CHECK_STATUS(drystack_policy_propose(p, overhead, 128, 128, goal, object, 32, 0.0, &pose, NULL),
                  DRYSTACK_ERR_INVALID_ARGUMENT);
-    CHECK_STATUS(drystack_plan(p, overhead, 128, 128, goal, object, 32, NAN, &pose, NULL),
+    CHECK_STATUS(drystack_policy_propose(p, overhead, 128, 128, goal, object, 32, NAN, &pose, NULL),
                  DRYSTACK_ERR_INVALID_ARGUMENT);
-    CHECK_STATUS(drystack_plan(p, overhead, 128, 128, goal, object, 32, 1.0 / 256.0, NULL, NULL),
+    CHECK_STATUS(drystack_policy_propose(p, overhead, 128, 128, goal, object, 32, 1.0 / 256.0, NULL, NULL),
                  DRYSTACK_ERR_NULL_POINTER);
     static float nothing[32 * 32];
-    CHECK_STATUS(drystack_plan(p, overhead, 128, 128, goal, nothing, 32, 1.0 / 256.0, &pose, NULL),
+    CHECK_STATUS(drystack_policy_propose(p, overhead, 128, 128, goal, nothing, 32, 1.0 / 256.0, &pose, NULL),
                  DRYSTACK_ERR_INVALID_ARGUMENT);
     /* On flat ground a rock 0.03 m deep below the plane 0.0625 m above its origin rests with its origin at z = 0.03 − 0.0625. */
-    CHECK_STATUS(drystack_plan(p, overhead, 128, 128, goal, object, 32, 1.0 / 256.0, &pose, &action), DRYSTACK_OK);
+    CHECK_STATUS(drystack_policy_propose(p, overhead, 128, 128, goal, object, 32, 1.0 / 256.0, &pose, &action), DRYSTACK_OK);
     CHECK(fabs(pose.position[2] - (0.03f - 0.0625)) < 1e-7);
     CHECK(pose.position[0] == (action / 97) / 256.0 + 0.0625);
     CHECK(pose.position[1] == (action % 97) / 256.0 + 0.0625);

@@ -29,7 +29,7 @@ static int same_pose(const drystack_pose* a, const drystack_pose* b) {
 static int same_placement(const drystack_placement* a, const drystack_placement* b) {
     return a->rock == b->rock && same_pose(&a->pose, &b->pose) && a->yaw == b->yaw && a->action == b->action &&
            same_pose(&a->predicted_rest, &b->predicted_rest) && a->predicted_iou == b->predicted_iou &&
-           a->predicted_ad == b->predicted_ad && a->score == b->score && a->proposals == b->proposals;
+           a->predicted_ad == b->predicted_ad && a->score == b->score && a->proposals == b->proposals && a->truncated == b->truncated;
 }
 
 int main(int argc, char** argv) {
@@ -40,19 +40,19 @@ int main(int argc, char** argv) {
 
     drystack_scene* scene = NULL;
     CHECK_STATUS(drystack_scene_new(NULL, &scene), DRYSTACK_OK);
-    drystack_planner_config pc;
-    CHECK_STATUS(drystack_planner_config_default(&pc), DRYSTACK_OK);
-    CHECK(pc.candidates >= 1 && pc.yaws >= 1);
-    pc.candidates = quick ? 2 : 4;
-    pc.yaws = quick ? 1 : 4;
-    pc.depth = quick ? 0 : 1;
-    pc.seed = 11;
+    const uint32_t k_cand = quick ? 2 : 4, n_yaws = quick ? 1 : 4;
+    drystack_planner_config* pc = NULL;
+    CHECK_STATUS(drystack_planner_config_new(&pc), DRYSTACK_OK);
+    CHECK_STATUS(drystack_planner_config_set_candidates(pc, k_cand), DRYSTACK_OK);
+    CHECK_STATUS(drystack_planner_config_set_yaws(pc, n_yaws), DRYSTACK_OK);
+    CHECK_STATUS(drystack_planner_config_set_depth(pc, quick ? 0 : 1), DRYSTACK_OK);
+    CHECK_STATUS(drystack_planner_config_set_seed(pc, 11), DRYSTACK_OK);
     const drystack_rock* in_hand[1] = {rocks[0]};
     drystack_placement pl;
 
     /* No goal yet: the call is refused and the output untouched. */
     memset(&pl, 0xA5, sizeof pl);
-    CHECK_STATUS(drystack_scene_plan(scene, in_hand, 1, &pc, &pl), DRYSTACK_ERR_STATE);
+    CHECK_STATUS(drystack_scene_plan(scene, in_hand, 1, pc, &pl), DRYSTACK_ERR_STATE);
     CHECK(strstr(drystack_last_error(), "goal") != NULL);
     CHECK(((unsigned char*)&pl)[0] == 0xA5);
     /* Goals off the map, NaN or empty. */
@@ -61,20 +61,20 @@ int main(int argc, char** argv) {
     CHECK_STATUS(drystack_scene_set_goal(scene, X0, NAN, X1, Y1), DRYSTACK_ERR_INVALID_ARGUMENT);
     CHECK_STATUS(drystack_scene_set_goal(scene, X1, Y0, X0, Y1), DRYSTACK_ERR_INVALID_ARGUMENT);
     CHECK_STATUS(drystack_scene_set_goal(scene, X0, Y0, X0, Y1), DRYSTACK_ERR_INVALID_ARGUMENT);
-    CHECK_STATUS(drystack_scene_plan(scene, in_hand, 1, &pc, &pl), DRYSTACK_ERR_STATE);
+    CHECK_STATUS(drystack_scene_plan(scene, in_hand, 1, pc, &pl), DRYSTACK_ERR_STATE);
     CHECK_STATUS(drystack_scene_set_goal(scene, X0, Y0, X1, Y1), DRYSTACK_OK);
 
     /* Build a small wall: plan, then add the rock where the plan says it rests. */
     double last_iou = 0.0;
     for (int k = 0; k < n_rocks; ++k) {
         const drystack_rock* hand[1] = {rocks[k]};
-        CHECK_STATUS(drystack_scene_plan(scene, hand, 1, &pc, &pl), DRYSTACK_OK);
+        CHECK_STATUS(drystack_scene_plan(scene, hand, 1, pc, &pl), DRYSTACK_OK);
         CHECK(pl.rock == 0);
-        CHECK(pl.proposals >= 1 && pl.proposals <= pc.candidates * pc.yaws);
+        CHECK(pl.proposals >= 1 && pl.proposals <= k_cand * n_yaws);
         CHECK(pl.action < 97 * 97);
         CHECK(inside_goal(&pl.pose) && inside_goal(&pl.predicted_rest));
         /* The yaw is one of the n evenly spaced ones, and the pose turns by it about z. */
-        double step = 2.0 * PI / pc.yaws, turns = pl.yaw / step;
+        double step = 2.0 * PI / n_yaws, turns = pl.yaw / step;
         CHECK(fabs(turns - round(turns)) < 1e-9 && pl.yaw >= 0.0 && pl.yaw < 2.0 * PI);
         CHECK(fabs(pl.pose.orientation_xyzw[2] - sin(pl.yaw / 2)) < 1e-12);
         CHECK(fabs(pl.pose.orientation_xyzw[3] - cos(pl.yaw / 2)) < 1e-12);
@@ -86,7 +86,7 @@ int main(int argc, char** argv) {
         last_iou = pl.predicted_iou;
         /* Asking again gives the same answer, bit for bit, and the scene did not change. */
         drystack_placement again;
-        CHECK_STATUS(drystack_scene_plan(scene, hand, 1, &pc, &again), DRYSTACK_OK);
+        CHECK_STATUS(drystack_scene_plan(scene, hand, 1, pc, &again), DRYSTACK_OK);
         CHECK(same_placement(&pl, &again));
         uint32_t count = 99;
         CHECK_STATUS(drystack_scene_rock_count(scene, &count), DRYSTACK_OK);
@@ -97,19 +97,19 @@ int main(int argc, char** argv) {
 
     /* Choosing among the scanned rocks: the answer names one of them. */
     const drystack_rock* pile[3] = {rocks[n_rocks], rocks[(n_rocks + 1) % 6], rocks[0]};
-    drystack_planner_config choose = pc;
-    choose.choose_rock = 1;
-    CHECK_STATUS(drystack_scene_plan(scene, pile, 3, &choose, &pl), DRYSTACK_OK);
+    CHECK_STATUS(drystack_planner_config_set_choose_rock(pc, 1), DRYSTACK_OK);
+    CHECK_STATUS(drystack_scene_plan(scene, pile, 3, pc, &pl), DRYSTACK_OK);
+    CHECK_STATUS(drystack_planner_config_set_choose_rock(pc, 0), DRYSTACK_OK);
     CHECK(pl.rock < 3);
-    CHECK(pl.proposals >= 3 && pl.proposals <= 3 * pc.candidates * pc.yaws);
+    CHECK(pl.proposals >= 3 && pl.proposals <= 3 * k_cand * n_yaws);
     CHECK(pl.predicted_iou > last_iou);
     printf("scene: chose rock %u of 3 (IoU %.4f)\n", pl.rock, pl.predicted_iou);
 
     /* The shipped network proposes instead of the baseline. */
-    drystack_planner_config learned = pc;
-    learned.proposer = 1;
-    CHECK_STATUS(drystack_scene_plan(scene, in_hand, 1, &learned, &pl), DRYSTACK_OK);
-    CHECK(pl.proposals >= 1 && inside_goal(&pl.pose));
+    CHECK_STATUS(drystack_planner_config_set_proposer(pc, DRYSTACK_PROPOSER_LEARNED), DRYSTACK_OK);
+    CHECK_STATUS(drystack_scene_plan(scene, in_hand, 1, pc, &pl), DRYSTACK_OK);
+    CHECK(pl.proposals >= 1 && inside_goal(&pl.pose) && pl.truncated == 0);
+    CHECK_STATUS(drystack_planner_config_set_proposer(pc, DRYSTACK_PROPOSER_CROSS_CORRELATION), DRYSTACK_OK);
 
     /* Refusals: nothing written, nothing added. */
     memset(&pl, 0xA5, sizeof pl);
@@ -126,56 +126,65 @@ int main(int argc, char** argv) {
     CHECK_STATUS(drystack_scene_rock_count(scene, &count), DRYSTACK_OK);
     CHECK(count == (uint32_t)n_rocks);
     CHECK_STATUS(drystack_scene_rock_count(scene, NULL), DRYSTACK_ERR_NULL_POINTER);
-    CHECK_STATUS(drystack_scene_plan(scene, in_hand, 0, &pc, &pl), DRYSTACK_ERR_INVALID_ARGUMENT);
-    CHECK_STATUS(drystack_scene_plan(scene, NULL, 1, &pc, &pl), DRYSTACK_ERR_NULL_POINTER);
-    CHECK_STATUS(drystack_scene_plan(scene, in_hand, 1, &pc, NULL), DRYSTACK_ERR_NULL_POINTER);
+    CHECK_STATUS(drystack_scene_plan(scene, in_hand, 0, pc, &pl), DRYSTACK_ERR_INVALID_ARGUMENT);
+    CHECK_STATUS(drystack_scene_plan(scene, NULL, 1, pc, &pl), DRYSTACK_ERR_NULL_POINTER);
+    CHECK_STATUS(drystack_scene_plan(scene, in_hand, 1, pc, NULL), DRYSTACK_ERR_NULL_POINTER);
     const drystack_rock* holes[2] = {rocks[0], NULL};
-    CHECK_STATUS(drystack_scene_plan(scene, holes, 2, &pc, &pl), DRYSTACK_ERR_NULL_POINTER);
+    CHECK_STATUS(drystack_scene_plan(scene, holes, 2, pc, &pl), DRYSTACK_ERR_NULL_POINTER);
     CHECK(strstr(drystack_last_error(), "rocks[1]") != NULL);
-    drystack_planner_config wrong = pc;
-    wrong.candidates = 0;
-    CHECK_STATUS(drystack_scene_plan(scene, in_hand, 1, &wrong, &pl), DRYSTACK_ERR_INVALID_ARGUMENT);
-    wrong = pc;
-    wrong.proposer = 7;
-    CHECK_STATUS(drystack_scene_plan(scene, in_hand, 1, &wrong, &pl), DRYSTACK_ERR_INVALID_ARGUMENT);
+    /* The setters refuse bad values and keep the old ones. */
+    CHECK_STATUS(drystack_planner_config_set_candidates(pc, 0), DRYSTACK_ERR_INVALID_ARGUMENT);
+    CHECK_STATUS(drystack_planner_config_set_yaws(pc, 5000), DRYSTACK_ERR_INVALID_ARGUMENT);
+    CHECK_STATUS(drystack_planner_config_set_depth(pc, 65), DRYSTACK_ERR_INVALID_ARGUMENT);
+    CHECK_STATUS(drystack_planner_config_set_proposer(pc, 7), DRYSTACK_ERR_INVALID_ARGUMENT);
     CHECK(strstr(drystack_last_error(), "proposer") != NULL);
-    wrong = pc;
-    wrong.ad_weight = NAN;
-    CHECK_STATUS(drystack_scene_plan(scene, in_hand, 1, &wrong, &pl), DRYSTACK_ERR_INVALID_ARGUMENT);
+    CHECK_STATUS(drystack_planner_config_set_score(pc, 1.0, 0.0, NAN), DRYSTACK_ERR_INVALID_ARGUMENT);
+    CHECK_STATUS(drystack_planner_config_set_score(NULL, 1.0, 0.0, 0.5), DRYSTACK_ERR_NULL_POINTER);
+    /* Too many proposals in all (k · n > 4096) is refused when planning. */
+    drystack_planner_config* wide = NULL;
+    CHECK_STATUS(drystack_planner_config_new(&wide), DRYSTACK_OK);
+    CHECK_STATUS(drystack_planner_config_set_candidates(wide, 4096), DRYSTACK_OK);
+    CHECK_STATUS(drystack_planner_config_set_yaws(wide, 2), DRYSTACK_OK);
+    CHECK_STATUS(drystack_scene_plan(scene, in_hand, 1, wide, &pl), DRYSTACK_ERR_INVALID_ARGUMENT);
+    drystack_planner_config_free(wide);
     CHECK(((unsigned char*)&pl)[sizeof pl - 1] == 0xA5 && ((unsigned char*)&pl)[0] == 0xA5);
+    /* The refused setters left pc as it was: the same plan as with a fresh copy of its values. */
+    CHECK_STATUS(drystack_scene_plan(scene, in_hand, 1, pc, &pl), DRYSTACK_OK);
+    CHECK(pl.proposals >= 1 && pl.proposals <= k_cand * n_yaws);
     /* Handles of another type, or freed. */
-    CHECK_STATUS(drystack_scene_plan((drystack_scene*)rocks[0], in_hand, 1, &pc, &pl), DRYSTACK_ERR_HANDLE);
+    CHECK_STATUS(drystack_scene_plan((drystack_scene*)rocks[0], in_hand, 1, pc, &pl), DRYSTACK_ERR_HANDLE);
+    CHECK_STATUS(drystack_scene_plan(scene, in_hand, 1, (const drystack_planner_config*)(const void*)scene, &pl),
+                 DRYSTACK_ERR_HANDLE);
     const drystack_rock* not_rock[1] = {(const drystack_rock*)scene};
-    CHECK_STATUS(drystack_scene_plan(scene, not_rock, 1, &pc, &pl), DRYSTACK_ERR_HANDLE);
+    CHECK_STATUS(drystack_scene_plan(scene, not_rock, 1, pc, &pl), DRYSTACK_ERR_HANDLE);
     drystack_scene* gone = NULL;
     CHECK_STATUS(drystack_scene_new(NULL, &gone), DRYSTACK_OK);
     drystack_scene_free(gone);
     CHECK_STATUS(drystack_scene_set_goal(gone, X0, Y0, X1, Y1), DRYSTACK_ERR_HANDLE);
     drystack_scene_free(gone); /* a double free does nothing */
     drystack_scene_free(NULL);
-    drystack_env_config cfg;
-    CHECK_STATUS(drystack_env_config_default(&cfg), DRYSTACK_OK);
-    cfg.time_step = -1.0;
-    CHECK_STATUS(drystack_scene_new(&cfg, &gone), DRYSTACK_ERR_INVALID_ARGUMENT);
+    drystack_env_config* cfg = NULL;
+    CHECK_STATUS(drystack_env_config_new(&cfg), DRYSTACK_OK);
     CHECK_STATUS(drystack_scene_new(NULL, NULL), DRYSTACK_ERR_NULL_POINTER);
-    cfg.time_step = 0.01;
-    cfg.physics = 9;
-    CHECK_STATUS(drystack_scene_new(&cfg, &gone), DRYSTACK_ERR_INVALID_ARGUMENT);
+    CHECK_STATUS(drystack_scene_new((const drystack_env_config*)(const void*)pc, &gone), DRYSTACK_ERR_HANDLE);
 
     /* The same goal planned with fast physics: a plan inside the goal, the
      * same answer twice. */
-    cfg.physics = DRYSTACK_PHYSICS_FAST;
+    CHECK_STATUS(drystack_env_config_set_physics(cfg, DRYSTACK_PHYSICS_FAST), DRYSTACK_OK);
     drystack_scene* fast = NULL;
-    CHECK_STATUS(drystack_scene_new(&cfg, &fast), DRYSTACK_OK);
+    CHECK_STATUS(drystack_scene_new(cfg, &fast), DRYSTACK_OK);
+    drystack_env_config_free(cfg);
     CHECK_STATUS(drystack_scene_set_goal(fast, X0, Y0, X1, Y1), DRYSTACK_OK);
     drystack_placement f1, f2;
-    CHECK_STATUS(drystack_scene_plan(fast, in_hand, 1, &pc, &f1), DRYSTACK_OK);
-    CHECK_STATUS(drystack_scene_plan(fast, in_hand, 1, &pc, &f2), DRYSTACK_OK);
+    CHECK_STATUS(drystack_scene_plan(fast, in_hand, 1, pc, &f1), DRYSTACK_OK);
+    CHECK_STATUS(drystack_scene_plan(fast, in_hand, 1, pc, &f2), DRYSTACK_OK);
     CHECK(same_placement(&f1, &f2));
     CHECK(inside_goal(&f1.predicted_rest) && f1.predicted_iou > 0);
     drystack_scene_free(fast);
 
     drystack_scene_free(scene);
+    drystack_planner_config_free(pc);
+    drystack_planner_config_free(NULL);
     for (int k = 0; k < 6; ++k) drystack_rock_free(rocks[k]);
     return finish("test_scene");
 }

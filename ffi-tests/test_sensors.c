@@ -52,7 +52,7 @@ static void test_object_map(void) {
     drystack_policy* cc = NULL;
     CHECK_STATUS(drystack_policy_new("cross-correlation", 0, &cc), DRYSTACK_OK);
     drystack_pose pose;
-    CHECK_STATUS(drystack_plan(cc, overhead, 128, 128, goal, mine, 32, 1.0 / 256.0, &pose, NULL),
+    CHECK_STATUS(drystack_policy_propose(cc, overhead, 128, 128, goal, mine, 32, 1.0 / 256.0, &pose, NULL),
                  DRYSTACK_OK);
     CHECK(fabs(pose.position[2] - (deepest - 0.0625)) < 1e-6);
     drystack_policy_free(cc);
@@ -79,11 +79,12 @@ static void test_object_map(void) {
 }
 
 static void test_elevation_map(void) {
-    drystack_env_config cfg;
-    CHECK_STATUS(drystack_env_config_default(&cfg), DRYSTACK_OK);
-    cfg.episode_length = 6;
+    drystack_env_config* cfg = NULL;
+    CHECK_STATUS(drystack_env_config_new(&cfg), DRYSTACK_OK);
+    CHECK_STATUS(drystack_env_config_set_episode_length(cfg, 6), DRYSTACK_OK);
     drystack_env* env = NULL;
-    CHECK_STATUS(drystack_env_new(&cfg, &env), DRYSTACK_OK);
+    CHECK_STATUS(drystack_env_new(cfg, &env), DRYSTACK_OK);
+    drystack_env_config_free(cfg);
     CHECK_STATUS(drystack_env_reset(env, 21), DRYSTACK_OK);
     drystack_policy* cc = NULL;
     CHECK_STATUS(drystack_policy_new("cross-correlation", 0, &cc), DRYSTACK_OK);
@@ -120,8 +121,8 @@ static void test_elevation_map(void) {
     /* The same decision, and the same placing pose, from the scan. */
     drystack_pose a, b;
     uint32_t act_a = 0, act_b = 1;
-    CHECK_STATUS(drystack_plan(cc, overhead, 128, 128, goal, object, 32, p, &a, &act_a), DRYSTACK_OK);
-    CHECK_STATUS(drystack_plan(cc, scanned, 128, 128, goal, object, 32, p, &b, &act_b), DRYSTACK_OK);
+    CHECK_STATUS(drystack_policy_propose(cc, overhead, 128, 128, goal, object, 32, p, &a, &act_a), DRYSTACK_OK);
+    CHECK_STATUS(drystack_policy_propose(cc, scanned, 128, 128, goal, object, 32, p, &b, &act_b), DRYSTACK_OK);
     CHECK(act_a == act_b);
     for (int k = 0; k < 3; ++k) CHECK(a.position[k] == b.position[k]);
     /* Filling holes: never higher than the data around them. */

@@ -21,14 +21,17 @@
 #define DRYSTACK_VERSION_MAJOR 0
 
 // Minor version of the library.
-#define DRYSTACK_VERSION_MINOR 1
+#define DRYSTACK_VERSION_MINOR 2
 
 // Patch version of the library.
 #define DRYSTACK_VERSION_PATCH 0
 
-// Version of the C ABI. It changes whenever a signature or struct layout in
-// this header changes incompatibly; compare it with `drystack_abi_version()`.
-#define DRYSTACK_ABI_VERSION 1
+// Version of the C ABI: the N of the shared library's soname
+// `libdrystack.so.N`. It changes whenever a signature or struct layout in
+// this header changes incompatibly; a new function (such as a new
+// configuration setter) does not change it. Compare it with
+// `drystack_abi_version()`.
+#define DRYSTACK_ABI_VERSION 2
 
 // Status of every drystack call. 0 is success; errors are negative. In C the
 // type is `int32_t`, so unknown values from newer libraries stay representable.
@@ -92,7 +95,7 @@ typedef int32_t drystack_rocks;
 #endif // __STDC_VERSION__ >= 202311L
 #endif // __cplusplus
 
-// Reward metrics (`reward_metric` of the config).
+// Reward metrics (`drystack_env_config_set_reward_metric`).
 enum drystack_metric
 #if defined(__cplusplus) || __STDC_VERSION__ >= 202311L
   : int32_t
@@ -135,7 +138,7 @@ typedef int32_t drystack_empty_cells;
 #endif // __STDC_VERSION__ >= 202311L
 #endif // __cplusplus
 
-// Physics modes (`physics` of the config).
+// Physics modes (`drystack_env_config_set_physics`).
 enum drystack_physics
 #if defined(__cplusplus) || __STDC_VERSION__ >= 202311L
   : int32_t
@@ -155,9 +158,42 @@ typedef int32_t drystack_physics;
 #endif // __STDC_VERSION__ >= 202311L
 #endif // __cplusplus
 
+// Where the planner's proposals come from (`drystack_planner_config_set_proposer`).
+enum drystack_proposer
+#if defined(__cplusplus) || __STDC_VERSION__ >= 202311L
+  : int32_t
+#endif // defined(__cplusplus) || __STDC_VERSION__ >= 202311L
+ {
+  // The cross-correlation baseline's value map (its k best local minima
+  // inside the goal).
+  DRYSTACK_PROPOSER_CROSS_CORRELATION = 0,
+  // The shipped network's Q values (the learned policy).
+  DRYSTACK_PROPOSER_LEARNED = 1,
+};
+#ifndef __cplusplus
+#if __STDC_VERSION__ >= 202311L
+typedef enum drystack_proposer drystack_proposer;
+#else
+typedef int32_t drystack_proposer;
+#endif // __STDC_VERSION__ >= 202311L
+#endif // __cplusplus
+
 // An opaque environment. Made by `drystack_env_new`, freed by
 // `drystack_env_free`. Use each from one thread at a time.
 typedef struct drystack_env drystack_env;
+
+// An opaque environment configuration: the thesis's evaluation setting
+// until a setter changes it. Made by `drystack_env_config_new`, freed by
+// `drystack_env_config_free`; the environments, scenes and drops made from
+// it copy it, so it may be changed or freed afterwards. Use each from one
+// thread at a time.
+typedef struct drystack_env_config drystack_env_config;
+
+// An opaque planner configuration: the library's defaults (those of
+// `drystack evaluate --policy lookahead`) until a setter changes it. Made
+// by `drystack_planner_config_new`, freed by `drystack_planner_config_free`.
+// Use each from one thread at a time.
+typedef struct drystack_planner_config drystack_planner_config;
 
 // An opaque policy. Made by `drystack_policy_new`, freed by
 // `drystack_policy_free`. Use each from one thread at a time.
@@ -171,32 +207,6 @@ typedef struct drystack_rock drystack_rock;
 // `drystack_scene_new`, freed by `drystack_scene_free`. Use each from one
 // thread at a time.
 typedef struct drystack_scene drystack_scene;
-
-// Environment settings; `drystack_env_config_default` fills in the
-// thesis's evaluation setting.
-typedef struct drystack_env_config {
-  // Rocks per episode (T), ≥ 1.
-  uint32_t episode_length;
-  // Physics time step, s (> 0).
-  double time_step;
-  // Goal area over the map area, in (0, 1].
-  double goal_ratio;
-  // A `drystack_metric` value.
-  int32_t reward_metric;
-  // Reward scale (1 for evaluation, T for training).
-  double reward_scale;
-  // A `drystack_rocks` value.
-  int32_t rocks;
-  // Solver iterations; 0 (the default): the mode's own, 50 in the exact
-  // mode (PyBullet's only at 50) and 20 in the fast mode.
-  int32_t solver_iterations;
-  // Nonzero: the placing formula uses the original's heights, bit for bit
-  // (TinyRenderer emulation); zero: the exact rasterised heights.
-  int32_t reference_heights;
-  // A `drystack_physics` value (default: exact). A scene's planner
-  // simulates its trial placements with it.
-  int32_t physics;
-} drystack_env_config;
 
 // A pose of a body's centre of mass: position (m) and unit quaternion (x, y, z, w).
 typedef struct drystack_pose {
@@ -250,33 +260,10 @@ typedef struct drystack_drop_result {
   uint64_t steps_free;
   // Contact points of the rock at rest.
   uint32_t final_contacts;
+  // 1 when the simulation blew up or ran past the placing procedure's
+  // time limit (the poses are then zero).
+  int32_t truncated;
 } drystack_drop_result;
-
-// The planner's settings for `drystack_scene_plan`;
-// `drystack_planner_config_default` fills in the library's defaults.
-typedef struct drystack_planner_config {
-  // Proposals per yaw, k ≥ 1: the cross-correlation baseline's k best
-  // local minima inside the goal.
-  uint32_t candidates;
-  // Where the proposals come from: 0 the cross-correlation baseline, 1 the
-  // shipped network (the learned policy).
-  int32_t proposer;
-  // Yaws per proposal position, n ≥ 1, evenly spaced over a full turn.
-  uint32_t yaws;
-  // Rocks each simulation places after the proposal (the caller's next
-  // rocks first, then stand-ins drawn from the scene's rocks).
-  uint32_t depth;
-  // Nonzero: the planner may choose which of the given rocks to place.
-  int32_t choose_rock;
-  // Weight of IoU_t in the score of a simulated outcome.
-  double iou_weight;
-  // Weight of DIoU_t.
-  double diou_weight;
-  // Weight of AD_t.
-  double ad_weight;
-  // Seed of the stand-in rocks.
-  uint64_t seed;
-} drystack_planner_config;
 
 // The answer of `drystack_scene_plan`.
 typedef struct drystack_placement {
@@ -300,6 +287,10 @@ typedef struct drystack_placement {
   double score;
   // Proposals simulated.
   uint32_t proposals;
+  // 1 when the simulation of the chosen placement blew up or ran past
+  // its time limit (every proposal's did): the predicted fields are then
+  // zero.
+  int32_t truncated;
 } drystack_placement;
 
 #ifdef __cplusplus
@@ -308,29 +299,189 @@ extern "C" {
 
 // Makes the allocator keep freed memory for reuse (glibc: `mmap` threshold
 // 32 MiB, no trimming). Process-wide; call once at the start of a program
-// that trains or evaluates the Q-network. Returns 1 when the settings were
-// applied, 0 where the C library has no such settings (not glibc).
-int32_t drystack_retain_freed_memory(void);
-
-// Writes the thesis's evaluation setting into `*out`.
+// that trains or evaluates the Q-network. `*applied` (if not NULL) gets 1
+// when the settings were applied, 0 where the C library has no such
+// settings (not glibc); either way the status is `DRYSTACK_OK`.
 //
 // # Safety
-// `out` must be NULL or point at a writable `drystack_env_config`.
-drystack_status drystack_env_config_default(struct drystack_env_config *out);
+// `applied` must be NULL or writable.
+drystack_status drystack_retain_freed_memory(int32_t *applied);
+
+// Makes an environment configuration holding the thesis's evaluation
+// setting: T = 30 rocks, the held-out standard rocks, goal ratio 0.25, IoU
+// reward at scale 1, time step 0.01 s, the exact physics, the mode's own
+// solver iterations, the placing procedure's 300 s limit. Free it with
+// `drystack_env_config_free`.
+//
+// # Safety
+// `out` must be NULL or writable storage for one pointer.
+drystack_status drystack_env_config_new(struct drystack_env_config **out);
+
+// Frees an environment configuration. NULL, and a pointer that is not a
+// live configuration (freed already), are accepted and ignored.
+//
+// # Safety
+// `config` must be NULL or from `drystack_env_config_new`.
+void drystack_env_config_free(struct drystack_env_config *config);
+
+// Rocks per episode, T ≥ 1.
+//
+// # Safety
+// `config` must be NULL or from `drystack_env_config_new`.
+drystack_status drystack_env_config_set_episode_length(struct drystack_env_config *config,
+                                                       uint32_t rocks);
+
+// The physics time step, s (> 0; the thesis's 0.01 s by default).
+//
+// # Safety
+// `config` must be NULL or from `drystack_env_config_new`.
+drystack_status drystack_env_config_set_time_step(struct drystack_env_config *config,
+                                                  double seconds);
+
+// The goal's area over the map's area, in (0, 1].
+//
+// # Safety
+// `config` must be NULL or from `drystack_env_config_new`.
+drystack_status drystack_env_config_set_goal_ratio(struct drystack_env_config *config,
+                                                   double ratio);
+
+// The reward's metric: a `drystack_metric` value.
+//
+// # Safety
+// `config` must be NULL or from `drystack_env_config_new`.
+drystack_status drystack_env_config_set_reward_metric(struct drystack_env_config *config,
+                                                      int32_t metric);
+
+// The reward's scale (finite; 1 for evaluation, T for training).
+//
+// # Safety
+// `config` must be NULL or from `drystack_env_config_new`.
+drystack_status drystack_env_config_set_reward_scale(struct drystack_env_config *config,
+                                                     double scale);
+
+// The standard rocks episodes draw from: a `drystack_rocks` value
+// (`drystack_env_new_from_dir` and `_from_rocks` take their own rocks).
+//
+// # Safety
+// `config` must be NULL or from `drystack_env_config_new`.
+drystack_status drystack_env_config_set_rocks(struct drystack_env_config *config, int32_t rocks);
+
+// Solver iterations per physics step, ≥ 0; 0 (the default) is the mode's
+// own, 50 in the exact mode (PyBullet's only at 50) and 20 in the fast mode.
+//
+// # Safety
+// `config` must be NULL or from `drystack_env_config_new`.
+drystack_status drystack_env_config_set_solver_iterations(struct drystack_env_config *config,
+                                                          int32_t iterations);
+
+// Nonzero: the placing formula uses the original's heights, bit for bit
+// (TinyRenderer emulation); zero: the exact rasterised heights.
+//
+// # Safety
+// `config` must be NULL or from `drystack_env_config_new`.
+drystack_status drystack_env_config_set_reference_heights(struct drystack_env_config *config,
+                                                          int32_t on);
+
+// The physics mode: a `drystack_physics` value. A scene's planner
+// simulates its trial placements with it too.
+//
+// # Safety
+// `config` must be NULL or from `drystack_env_config_new`.
+drystack_status drystack_env_config_set_physics(struct drystack_env_config *config,
+                                                int32_t physics);
+
+// Makes a planner configuration with the library's defaults: 6 proposals
+// at each of 8 yaws, no look-ahead, the cross-correlation proposer, the
+// score IoU_t + 0.5·AD_t, seed 0. Free it with `drystack_planner_config_free`.
+//
+// # Safety
+// `out` must be NULL or writable storage for one pointer.
+drystack_status drystack_planner_config_new(struct drystack_planner_config **out);
+
+// Frees a planner configuration. NULL, and a pointer that is not a live
+// planner configuration, are accepted and ignored.
+//
+// # Safety
+// `config` must be NULL or from `drystack_planner_config_new`.
+void drystack_planner_config_free(struct drystack_planner_config *config);
+
+// Proposals per yaw, k (1 to 4096, and k · yaws ≤ 4096 when planning).
+//
+// # Safety
+// `config` must be NULL or from `drystack_planner_config_new`.
+drystack_status drystack_planner_config_set_candidates(struct drystack_planner_config *config,
+                                                       uint32_t k);
+
+// Yaws per proposal position, n (1 to 4096), evenly spaced over a full turn.
+//
+// # Safety
+// `config` must be NULL or from `drystack_planner_config_new`.
+drystack_status drystack_planner_config_set_yaws(struct drystack_planner_config *config,
+                                                 uint32_t n);
+
+// Rocks each simulation places after the proposal (0 to 64): the caller's
+// next rocks first, then stand-ins drawn from the scene's rocks.
+//
+// # Safety
+// `config` must be NULL or from `drystack_planner_config_new`.
+drystack_status drystack_planner_config_set_depth(struct drystack_planner_config *config,
+                                                  uint32_t depth);
+
+// Where the proposals come from: a `drystack_proposer` value.
+//
+// # Safety
+// `config` must be NULL or from `drystack_planner_config_new`.
+drystack_status drystack_planner_config_set_proposer(struct drystack_planner_config *config,
+                                                     int32_t proposer);
+
+// Nonzero: the planner may choose which of the given rocks to place.
+//
+// # Safety
+// `config` must be NULL or from `drystack_planner_config_new`.
+drystack_status drystack_planner_config_set_choose_rock(struct drystack_planner_config *config,
+                                                        int32_t on);
+
+// The weights of IoU_t, DIoU_t and AD_t in the score of a simulated
+// outcome (finite).
+//
+// # Safety
+// `config` must be NULL or from `drystack_planner_config_new`.
+drystack_status drystack_planner_config_set_score(struct drystack_planner_config *config,
+                                                  double iou_weight,
+                                                  double diou_weight,
+                                                  double ad_weight);
+
+// The seed of the stand-in rocks of the look-ahead.
+//
+// # Safety
+// `config` must be NULL or from `drystack_planner_config_new`.
+drystack_status drystack_planner_config_set_seed(struct drystack_planner_config *config,
+                                                 uint64_t seed);
+
+// The placing procedure's limit on one placement's simulated time, s
+// (> 0; 300 s by default): a placement still moving after it truncates
+// the episode. Added after ABI 2 was frozen (`ffi-tests/abi2/`): a program
+// built against that header runs unchanged against this library.
+//
+// # Safety
+// `config` must be NULL or from `drystack_env_config_new`.
+drystack_status drystack_env_config_set_place_time_limit(struct drystack_env_config *config,
+                                                         double seconds);
 
 // Creates an environment from `config` (NULL: the thesis's evaluation
-// setting). Call `drystack_env_reset` before stepping; free with
-// `drystack_env_free`.
+// setting; the configuration is copied). Call `drystack_env_reset` before
+// stepping; free with `drystack_env_free`.
 //
 // # Safety
-// `config` must be NULL or a readable config; `out` writable storage for one pointer.
+// `config` must be NULL or from `drystack_env_config_new`; `out` writable
+// storage for one pointer.
 drystack_status drystack_env_new(const struct drystack_env_config *config,
                                  struct drystack_env **out);
 
 // Creates an environment over the caller's own rocks: every `*.urdf` rock
 // in folder `dir` with the OBJ mesh it names (as `drystack generate`
 // writes them, or the original's files), sorted by name. `config`'s
-// `rocks` field is ignored (NULL config: the thesis's evaluation setting).
+// rocks are not used (NULL config: the thesis's evaluation setting).
 // An unreadable folder or file is `DRYSTACK_ERR_IO`, a malformed one
 // `DRYSTACK_ERR_PARSE`, and `drystack_last_error` names the file and, where
 // there is one, the line. Free with `drystack_env_free`.
@@ -342,7 +493,7 @@ drystack_status drystack_env_new_from_dir(const struct drystack_env_config *conf
                                           struct drystack_env **out);
 
 // Creates an environment over `n_rocks` rock handles (copied: the handles
-// stay the caller's). `config`'s `rocks` field is ignored. Free with
+// stay the caller's). `config`'s rocks are not used. Free with
 // `drystack_env_free`.
 //
 // # Safety
@@ -454,32 +605,26 @@ const char *drystack_version(void);
 // The C ABI version the library was built with (`DRYSTACK_ABI_VERSION`).
 uint32_t drystack_abi_version(void);
 
-// Places one rock on empty ground with the thesis's placing procedure, in
-// PyBullet's exact physics mode (time step 0.01 s), and reports where it
-// came to rest.
+// Places `rock` on empty ground with the thesis's placing procedure, its
+// centre of mass at (`x`, `y`) (m) and identity orientation, in the
+// physics of `config` (NULL: PyBullet's exact mode, time step 0.01 s; the
+// configuration's episode, goal, reward and rocks are not used), and
+// reports where it came to rest in `*out`.
 //
-// - `vertices`: `3 * n_vertices` doubles, x y z per vertex, m, mesh frame.
-// - `triangles`: `3 * n_triangles` vertex indices (counter-clockwise from outside).
-// - `mass` (kg, > 0), `com` (3 doubles, m, mesh frame), `friction` (>= 0, rocks 0.6).
-// - `x`, `y`: where the centre of mass is placed, m.
-// - `z`: NULL to start the rock touching the ground, else the centre-of-mass height, m.
-// - `out`: receives the result.
+// - `z`: NULL to start the rock touching the ground, else the centre of
+//   mass's height, m.
 //
-// Returns `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT` (NaN,
-// non-positive mass, index out of range, fewer than 4 non-coplanar points),
-// `DRYSTACK_ERR_PHYSICS` or `DRYSTACK_ERR_TIME_LIMIT` on failure; `*out` is
-// then left untouched.
+// A blow-up or a placement past the time limit is an outcome, not an
+// error, as in `drystack_env_step`: `DRYSTACK_OK` with `truncated` 1 and
+// the poses zero. A NULL or dead handle, NaN `x`, `y` or `*z` are errors,
+// and `*out` is then left untouched.
 //
 // # Safety
-// Each non-NULL pointer must point at the number of readable elements stated above,
-// and `out` at one writable `drystack_drop_result`.
-drystack_status drystack_drop(const double *vertices,
-                              size_t n_vertices,
-                              const uint32_t *triangles,
-                              size_t n_triangles,
-                              double mass,
-                              const double *com,
-                              double friction,
+// `rock` NULL or a live rock; `config` NULL or from
+// `drystack_env_config_new`; `z` NULL or one readable double; `out` NULL
+// or one writable `drystack_drop_result`.
+drystack_status drystack_drop(const struct drystack_rock *rock,
+                              const struct drystack_env_config *config,
                               double x,
                               double y,
                               const double *z,
@@ -540,7 +685,8 @@ drystack_status drystack_policy_act(struct drystack_policy *policy,
                                     size_t values_len,
                                     int32_t *has_values);
 
-// Plans a placement for a controller with its own depth camera: the policy
+// Proposes a placement from a controller's own depth-camera maps, without
+// simulating it (`drystack_scene_plan` simulates in a scene): the policy
 // picks the action (i, j) on the maps (as `drystack_policy_act`), and
 // `*pose` gets the placing pose of the rock's centre of mass by the
 // thesis's placing formula with pixel side `pixel_size` (m):
@@ -553,16 +699,16 @@ drystack_status drystack_policy_act(struct drystack_policy *policy,
 //
 // # Safety
 // As `drystack_policy_act`; `pose` writable; `action` NULL or writable.
-drystack_status drystack_plan(struct drystack_policy *policy,
-                              const float *overhead,
-                              size_t rows,
-                              size_t cols,
-                              const float *goal,
-                              const float *object,
-                              size_t object_side,
-                              double pixel_size,
-                              struct drystack_pose *pose,
-                              uint32_t *action);
+drystack_status drystack_policy_propose(struct drystack_policy *policy,
+                                        const float *overhead,
+                                        size_t rows,
+                                        size_t cols,
+                                        const float *goal,
+                                        const float *object,
+                                        size_t object_side,
+                                        double pixel_size,
+                                        struct drystack_pose *pose,
+                                        uint32_t *action);
 
 // Generates one rock with the thesis's method: irregularity in (0, 1],
 // `subdivisions` (the thesis: 3, at most 6), bounding radius `radius` (m, the
@@ -662,21 +808,15 @@ drystack_status drystack_rock_write_urdf(const struct drystack_rock *rock,
                                          const char *path,
                                          const char *mesh_filename);
 
-// Writes the planner's default settings (those of `drystack evaluate
-// --policy lookahead`) into `*out`.
-//
-// # Safety
-// `out` must be NULL or point at a writable `drystack_planner_config`.
-drystack_status drystack_planner_config_default(struct drystack_planner_config *out);
-
 // Creates an empty scene with the physics and placing settings of
-// `config` (NULL: the thesis's; its episode, goal, reward and rocks
-// fields are not used). The scene's frame is the environment's: the
+// `config` (NULL: the thesis's; its episode length, goal, reward and
+// rocks are not used; the configuration is copied). The scene's frame is the environment's: the
 // ground is z = 0 and the map covers 0 ≤ x, y < 0.5 m. Set a goal with
 // `drystack_scene_set_goal` before planning; free with `drystack_scene_free`.
 //
 // # Safety
-// `config` must be NULL or readable; `out` writable storage for one pointer.
+// `config` must be NULL or from `drystack_env_config_new`; `out` writable
+// storage for one pointer.
 drystack_status drystack_scene_new(const struct drystack_env_config *config,
                                    struct drystack_scene **out);
 
@@ -710,15 +850,18 @@ drystack_status drystack_scene_add_rock(struct drystack_scene *scene,
 //
 // # Safety
 // `scene` a live scene; `out` writable.
-drystack_status drystack_scene_rock_count(struct drystack_scene *scene, uint32_t *out);
+drystack_status drystack_scene_rock_count(const struct drystack_scene *scene, uint32_t *out);
 
 // Plans where to place `rocks[0]`, the rock in the gripper: `rocks[1..n]`
 // are the next rocks the controller will place, if it knows them (its
-// scanned pile), and with `config->choose_rock` the planner may pick any
-// of the n instead. The planner proposes cross-correlation's best
-// placements at `config->yaws` yaws, simulates each on a copy of the scene
-// with `config->depth` further rocks placed after it, and answers with
-// the best (`config` NULL: the defaults). The scene itself does not
+// scanned pile), and with `drystack_planner_config_set_choose_rock` the
+// planner may pick any of the n instead. The planner proposes its
+// proposer's best placements at each of the configuration's yaws,
+// simulates each on a copy of the scene with the configuration's depth of
+// further rocks placed after it, and answers with the best (`config`
+// NULL: the defaults). A placement whose simulation blew up is still an
+// answer: `DRYSTACK_OK` with `truncated` 1 (the one rule for a blow-up,
+// as in `drystack_env_step` and `drystack_drop`). The scene itself does not
 // change: add the rock with its measured resting pose once it is placed.
 // The simulations run on rayon's global pool (all cores, or
 // `RAYON_NUM_THREADS`). A scene without a goal is `DRYSTACK_ERR_STATE`;
@@ -726,7 +869,7 @@ drystack_status drystack_scene_rock_count(struct drystack_scene *scene, uint32_t
 //
 // # Safety
 // `scene` a live scene; `rocks` `n_rocks` live rock pointers; `config`
-// NULL or readable; `out` writable.
+// NULL or from `drystack_planner_config_new`; `out` writable.
 drystack_status drystack_scene_plan(struct drystack_scene *scene,
                                     const struct drystack_rock *const *rocks,
                                     size_t n_rocks,
@@ -747,7 +890,7 @@ void drystack_scene_free(struct drystack_scene *scene);
 // m centred on the origin, rows along x. Each pixel holds h − z_bottom
 // with h = side·pixel / 2, and 0 where the rock does not cover it. With
 // pixel 1/256, side 32 and yaw 0 it is the environment's object map (give
-// it to `drystack_policy_act` or `drystack_plan`). `out` receives
+// it to `drystack_policy_act` or `drystack_policy_propose`). `out` receives
 // side² floats (`out_len` ≥ side²).
 //
 // # Safety

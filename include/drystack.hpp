@@ -55,6 +55,108 @@ struct Mesh {
     std::vector<uint32_t> triangles;
 };
 
+// An environment configuration (the thesis's evaluation setting until a
+// setter changes it); the environments and scenes made from it copy it.
+// Setters return *this, so they chain: EnvConfig().episode_length(10).physics(DRYSTACK_PHYSICS_FAST).
+class EnvConfig {
+   public:
+    EnvConfig() {
+        drystack_env_config* c = nullptr;
+        check(drystack_env_config_new(&c), "drystack_env_config_new");
+        h_.reset(c);
+    }
+    EnvConfig& episode_length(uint32_t rocks) {
+        check(drystack_env_config_set_episode_length(h_.get(), rocks), "drystack_env_config_set_episode_length");
+        return *this;
+    }
+    EnvConfig& time_step(double seconds) {
+        check(drystack_env_config_set_time_step(h_.get(), seconds), "drystack_env_config_set_time_step");
+        return *this;
+    }
+    EnvConfig& goal_ratio(double ratio) {
+        check(drystack_env_config_set_goal_ratio(h_.get(), ratio), "drystack_env_config_set_goal_ratio");
+        return *this;
+    }
+    EnvConfig& reward_metric(drystack_metric metric) {
+        check(drystack_env_config_set_reward_metric(h_.get(), metric), "drystack_env_config_set_reward_metric");
+        return *this;
+    }
+    EnvConfig& reward_scale(double scale) {
+        check(drystack_env_config_set_reward_scale(h_.get(), scale), "drystack_env_config_set_reward_scale");
+        return *this;
+    }
+    EnvConfig& rocks(drystack_rocks rocks) {
+        check(drystack_env_config_set_rocks(h_.get(), rocks), "drystack_env_config_set_rocks");
+        return *this;
+    }
+    EnvConfig& solver_iterations(int32_t iterations) {
+        check(drystack_env_config_set_solver_iterations(h_.get(), iterations),
+              "drystack_env_config_set_solver_iterations");
+        return *this;
+    }
+    EnvConfig& reference_heights(bool on) {
+        check(drystack_env_config_set_reference_heights(h_.get(), on ? 1 : 0),
+              "drystack_env_config_set_reference_heights");
+        return *this;
+    }
+    EnvConfig& physics(drystack_physics mode) {
+        check(drystack_env_config_set_physics(h_.get(), mode), "drystack_env_config_set_physics");
+        return *this;
+    }
+    EnvConfig& place_time_limit(double seconds) {
+        check(drystack_env_config_set_place_time_limit(h_.get(), seconds),
+              "drystack_env_config_set_place_time_limit");
+        return *this;
+    }
+    const drystack_env_config* get() const noexcept { return h_.get(); }
+
+   private:
+    detail::Handle<drystack_env_config, drystack_env_config_free> h_;
+};
+
+// The planner's settings for Scene::plan (the library's defaults until a setter changes them).
+class PlannerConfig {
+   public:
+    PlannerConfig() {
+        drystack_planner_config* c = nullptr;
+        check(drystack_planner_config_new(&c), "drystack_planner_config_new");
+        h_.reset(c);
+    }
+    PlannerConfig& candidates(uint32_t k) {
+        check(drystack_planner_config_set_candidates(h_.get(), k), "drystack_planner_config_set_candidates");
+        return *this;
+    }
+    PlannerConfig& yaws(uint32_t n) {
+        check(drystack_planner_config_set_yaws(h_.get(), n), "drystack_planner_config_set_yaws");
+        return *this;
+    }
+    PlannerConfig& depth(uint32_t rocks) {
+        check(drystack_planner_config_set_depth(h_.get(), rocks), "drystack_planner_config_set_depth");
+        return *this;
+    }
+    PlannerConfig& proposer(drystack_proposer p) {
+        check(drystack_planner_config_set_proposer(h_.get(), p), "drystack_planner_config_set_proposer");
+        return *this;
+    }
+    PlannerConfig& choose_rock(bool on) {
+        check(drystack_planner_config_set_choose_rock(h_.get(), on ? 1 : 0), "drystack_planner_config_set_choose_rock");
+        return *this;
+    }
+    PlannerConfig& score(double iou_weight, double diou_weight, double ad_weight) {
+        check(drystack_planner_config_set_score(h_.get(), iou_weight, diou_weight, ad_weight),
+              "drystack_planner_config_set_score");
+        return *this;
+    }
+    PlannerConfig& seed(uint64_t seed) {
+        check(drystack_planner_config_set_seed(h_.get(), seed), "drystack_planner_config_set_seed");
+        return *this;
+    }
+    const drystack_planner_config* get() const noexcept { return h_.get(); }
+
+   private:
+    detail::Handle<drystack_planner_config, drystack_planner_config_free> h_;
+};
+
 // A rock: generated, from the standard set, or the environment's next one.
 class Rock {
    public:
@@ -80,6 +182,13 @@ class Rock {
         return m;
     }
     const drystack_rock* get() const noexcept { return h_.get(); }
+    // Dropped on empty ground at (x, y) m, touching it (see drystack_drop);
+    // a blow-up or time limit is a result with truncated = 1, not an exception.
+    drystack_drop_result drop(double x, double y, const EnvConfig* config = nullptr) const {
+        drystack_drop_result r{};
+        check(drystack_drop(h_.get(), config ? config->get() : nullptr, x, y, nullptr, &r), "drystack_drop");
+        return r;
+    }
 
    private:
     detail::Handle<drystack_rock, drystack_rock_free> h_;
@@ -114,21 +223,14 @@ struct Maps {
 // The thesis's stacking environment.
 class Env {
    public:
-    explicit Env(const drystack_env_config* config = nullptr) {
-        drystack_env* e = nullptr;
-        check(drystack_env_new(config, &e), "drystack_env_new");
-        h_.reset(e);
-    }
+    Env() : Env(static_cast<const drystack_env_config*>(nullptr)) {}
+    explicit Env(const EnvConfig& config) : Env(config.get()) {}
     // Over a folder of the caller's OBJ + URDF rocks.
-    static Env from_dir(const std::string& dir, const drystack_env_config* config = nullptr) {
+    static Env from_dir(const std::string& dir, const EnvConfig* config = nullptr) {
         drystack_env* e = nullptr;
-        check(drystack_env_new_from_dir(config, dir.c_str(), &e), "drystack_env_new_from_dir");
+        check(drystack_env_new_from_dir(config ? config->get() : nullptr, dir.c_str(), &e),
+              "drystack_env_new_from_dir");
         return Env(e);
-    }
-    static drystack_env_config default_config() {
-        drystack_env_config c;
-        check(drystack_env_config_default(&c), "drystack_env_config_default");
-        return c;
     }
     void reset(uint64_t seed) { check(drystack_env_reset(h_.get(), seed), "drystack_env_reset"); }
     drystack_step_result step(uint32_t action) {
@@ -151,6 +253,11 @@ class Env {
     }
 
    private:
+    explicit Env(const drystack_env_config* config) {
+        drystack_env* e = nullptr;
+        check(drystack_env_new(config, &e), "drystack_env_new");
+        h_.reset(e);
+    }
     explicit Env(drystack_env* owned) : h_(owned) {}
     detail::Handle<drystack_env, drystack_env_free> h_;
 };
@@ -174,13 +281,14 @@ class Policy {
         check(drystack_policy_load(path.c_str(), &p), "drystack_policy_load");
         return Policy(p);
     }
-    // The placement for maps of kSide² (overhead, goal) and kObjectSide² (object) at `pixel` m.
-    Plan plan(const std::vector<float>& overhead, const std::vector<float>& goal, const std::vector<float>& object,
-              double pixel = kPixel) {
+    // The proposed placement, without simulation, for maps of kSide²
+    // (overhead, goal) and kObjectSide² (object) at `pixel` m.
+    Plan propose(const std::vector<float>& overhead, const std::vector<float>& goal,
+                 const std::vector<float>& object, double pixel = kPixel) {
         Plan out{};
-        check(drystack_plan(h_.get(), overhead.data(), kSide, kSide, goal.data(), object.data(), kObjectSide,
-                            pixel, &out.pose, &out.action),
-              "drystack_plan");
+        check(drystack_policy_propose(h_.get(), overhead.data(), kSide, kSide, goal.data(), object.data(),
+                                      kObjectSide, pixel, &out.pose, &out.action),
+              "drystack_policy_propose");
         return out;
     }
 
@@ -193,16 +301,8 @@ class Policy {
 // has built at their resting poses, and its goal (see drystack_scene_plan).
 class Scene {
    public:
-    explicit Scene(const drystack_env_config* config = nullptr) {
-        drystack_scene* s = nullptr;
-        check(drystack_scene_new(config, &s), "drystack_scene_new");
-        h_.reset(s);
-    }
-    static drystack_planner_config default_planner() {
-        drystack_planner_config c{};
-        check(drystack_planner_config_default(&c), "drystack_planner_config_default");
-        return c;
-    }
+    Scene() : Scene(static_cast<const drystack_env_config*>(nullptr)) {}
+    explicit Scene(const EnvConfig& config) : Scene(config.get()) {}
     // The goal rectangle on the ground, m (filled up to 0.25 m).
     void set_goal(double x_min, double y_min, double x_max, double y_max) {
         check(drystack_scene_set_goal(h_.get(), x_min, y_min, x_max, y_max), "drystack_scene_set_goal");
@@ -217,15 +317,21 @@ class Scene {
         return n;
     }
     // Where to place rocks[0] (rocks[1..]: the next ones, if known).
-    drystack_placement plan(const std::vector<const Rock*>& rocks, const drystack_planner_config& config) {
+    drystack_placement plan(const std::vector<const Rock*>& rocks, const PlannerConfig& config = PlannerConfig()) {
         std::vector<const drystack_rock*> handles;
         for (const Rock* r : rocks) handles.push_back(r ? r->get() : nullptr);
         drystack_placement out{};
-        check(drystack_scene_plan(h_.get(), handles.data(), handles.size(), &config, &out), "drystack_scene_plan");
+        check(drystack_scene_plan(h_.get(), handles.data(), handles.size(), config.get(), &out),
+              "drystack_scene_plan");
         return out;
     }
 
    private:
+    explicit Scene(const drystack_env_config* config) {
+        drystack_scene* s = nullptr;
+        check(drystack_scene_new(config, &s), "drystack_scene_new");
+        h_.reset(s);
+    }
     detail::Handle<drystack_scene, drystack_scene_free> h_;
 };
 

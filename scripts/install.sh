@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Installs the built library in cargo-c's layout:
-#   PREFIX/lib/libdrystack.so.X.Y.Z (soname libdrystack.so.X) and its two links,
+#   PREFIX/lib/libdrystack.so.X.Y.Z (soname libdrystack.so.N, N the C ABI version) and its two links,
 #   PREFIX/lib/libdrystack.a, PREFIX/include/drystack.h and drystack.hpp (C++17 RAII wrapper),
 #   PREFIX/lib/pkgconfig/drystack.pc (Libs.private and Requires.private for a static link).
 # Usage: scripts/install.sh PREFIX [LIBDIR]   (LIBDIR: where cargo put the libraries,
@@ -11,15 +11,18 @@ prefix=${1:?usage: scripts/install.sh PREFIX [LIBDIR]}
 libdir_in=${2:-target/release}
 dest=${DESTDIR:-}
 version=$(sed -n 's/^version = "\(.*\)"/\1/p' Cargo.toml | head -1)
-major=${version%%.*}
+# The soname's number is the C ABI version (DRYSTACK_ABI_VERSION), which
+# changes only when the ABI breaks.
+abi=$(sed -n 's/^pub const DRYSTACK_ABI_VERSION: u32 = \([0-9]*\);/\1/p' src/capi/guard.rs)
+[ -n "$abi" ] || { echo "install: DRYSTACK_ABI_VERSION not found in src/capi/guard.rs" >&2; exit 1; }
 for f in libdrystack.so libdrystack.a; do
     [ -f "$libdir_in/$f" ] || { echo "install: $libdir_in/$f not found (run cargo build --release first)" >&2; exit 1; }
 done
 lib="$dest$prefix/lib"
 install -d "$lib/pkgconfig" "$dest$prefix/include"
 install -m 0755 "$libdir_in/libdrystack.so" "$lib/libdrystack.so.$version"
-ln -sf "libdrystack.so.$version" "$lib/libdrystack.so.$major"
-ln -sf "libdrystack.so.$major" "$lib/libdrystack.so"
+ln -sf "libdrystack.so.$version" "$lib/libdrystack.so.$abi"
+ln -sf "libdrystack.so.$abi" "$lib/libdrystack.so"
 install -m 0644 "$libdir_in/libdrystack.a" "$lib/libdrystack.a"
 install -m 0644 include/drystack.h include/drystack.hpp "$dest$prefix/include/"
 cat > "$lib/pkgconfig/drystack.pc" <<PC

@@ -35,11 +35,12 @@ int main(int argc, char** argv) {
     static float overhead[SIDE * SIDE], object[OBJ * OBJ];
     static double cloud[SIDE * SIDE * 3];
 
-    drystack_env_config cfg;
-    TRY("config", drystack_env_config_default(&cfg));
-    cfg.episode_length = rocks;
+    drystack_env_config* cfg = NULL;
+    TRY("config", drystack_env_config_new(&cfg));
+    TRY("config", drystack_env_config_set_episode_length(cfg, rocks));
     drystack_env* world = NULL;
-    TRY("environment", drystack_env_new(&cfg, &world));
+    TRY("environment", drystack_env_new(cfg, &world));
+    drystack_env_config_free(cfg); /* the environment keeps a copy */
     TRY("reset", drystack_env_reset(world, 1));
     drystack_policy* policy = NULL;
     TRY("policy", drystack_policy_new(policy_name, 1, &policy));
@@ -75,7 +76,7 @@ int main(int argc, char** argv) {
         /* Plan, then place. */
         drystack_pose pose;
         uint32_t action = 0;
-        TRY("plan", drystack_plan(policy, overhead, SIDE, SIDE, goal, object, OBJ, pixel, &pose, &action));
+        TRY("propose", drystack_policy_propose(policy, overhead, SIDE, SIDE, goal, object, OBJ, pixel, &pose, &action));
         drystack_step_result r;
         TRY("place", drystack_env_step(world, action, &r));
         printf("%3u %8u (%8.4f, %8.4f, %8.4f) %8.4f %8.4f\n", t, action, pose.position[0], pose.position[1],

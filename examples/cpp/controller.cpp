@@ -15,9 +15,7 @@ int main(int argc, char** argv) {
     const std::string policy_name = argc > 1 ? argv[1] : "learned";
     const unsigned rocks = argc > 2 ? static_cast<unsigned>(std::atoi(argv[2])) : 10;
     try {
-        auto cfg = drystack::Env::default_config();
-        cfg.episode_length = rocks;
-        drystack::Env world(&cfg);
+        drystack::Env world(drystack::EnvConfig().episode_length(rocks));
         world.reset(1);
         drystack::Policy policy(policy_name, 1);
         std::printf("drystack %s C++ controller: %u rocks, policy %s\n", drystack_version(), rocks,
@@ -37,7 +35,7 @@ int main(int argc, char** argv) {
             const auto overhead = drystack::elevation_map(cloud, 0.5 * p, -0.5 * p, p, drystack::kSide,
                                                           drystack::kSide, DRYSTACK_EMPTY_FILL_LOWEST);
             const auto object = drystack::object_map(world.next_rock().mesh());  // the scanner
-            const drystack::Plan plan = policy.plan(overhead, seen.goal, object);
+            const drystack::Plan plan = policy.propose(overhead, seen.goal, object);
             const drystack_step_result r = world.step(plan.action);
             std::printf("%3u %8u (%8.4f, %8.4f, %8.4f) %8.4f %8.4f\n", t, plan.action, plan.pose.position[0],
                         plan.pose.position[1], plan.pose.position[2], r.iou, r.ad);

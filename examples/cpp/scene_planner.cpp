@@ -14,7 +14,7 @@ int main(int argc, char** argv) {
     try {
         drystack::Scene scene;
         scene.set_goal(0.15, 0.10, 0.30, 0.35);  // m, on the ground
-        drystack_planner_config config = drystack::Scene::default_planner();
+        const drystack::PlannerConfig config;  // the library's defaults
         std::printf("%3s %8s %8s %8s %7s %7s %7s %10s\n", "t", "x", "y", "z", "yaw", "IoU_t", "AD_t", "proposals");
         for (int t = 0; t < rocks; ++t) {
             drystack::Rock rock = drystack::Rock::standard(5000 + 37 * t);  // the scanned rock in the gripper

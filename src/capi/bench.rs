@@ -3,10 +3,14 @@
 //! Not part of the library's API (hidden from its documentation): it lives
 //! here because only this layer may call the C functions from Rust.
 
+use super::config::{
+    drystack_env_config, drystack_env_config_free, drystack_env_config_new,
+    drystack_env_config_set_episode_length,
+};
 use super::drystack_status;
 use super::env::{
-    drystack_env, drystack_env_config_default, drystack_env_free, drystack_env_new,
-    drystack_env_reset, drystack_env_step, drystack_step_result,
+    drystack_env, drystack_env_free, drystack_env_new, drystack_env_reset, drystack_env_step,
+    drystack_step_result,
 };
 use crate::env::{Action, EnvConfig, EnvError, StackEnv};
 use std::time::Instant;
@@ -34,27 +38,33 @@ pub fn step_cost(episodes: usize, rocks: usize) -> Result<(f64, f64, bool), Benc
     for e in 0..episodes {
         let seed = 1 + e as u64;
         // Through the C ABI.
-        let mut cfg = std::mem::MaybeUninit::uninit();
+        let mut cfg: *mut drystack_env_config = std::ptr::null_mut();
         let mut env: *mut drystack_env = std::ptr::null_mut();
-        // SAFETY: cfg is writable storage for one config; env for one pointer.
-        let st = unsafe { drystack_env_config_default(cfg.as_mut_ptr()) };
+        // SAFETY: cfg is writable storage for one pointer.
+        let st = unsafe { drystack_env_config_new(&mut cfg) };
         if st != drystack_status::DRYSTACK_OK {
-            return Err(BenchError::Status("drystack_env_config_default", st));
+            return Err(BenchError::Status("drystack_env_config_new", st));
         }
-        // SAFETY: initialised by the call above.
-        let mut cfg = unsafe { cfg.assume_init() };
-        cfg.episode_length = rocks as u32;
-        // SAFETY: cfg is a valid config and env writable storage.
-        if unsafe { drystack_env_new(&cfg, &mut env) } != drystack_status::DRYSTACK_OK
-            // SAFETY: env is the live environment just made.
-            || unsafe { drystack_env_reset(env, seed) } != drystack_status::DRYSTACK_OK
-        {
+        // SAFETY: cfg is the live configuration just made; env writable
+        // storage for one pointer; cfg freed once, after the environment
+        // copied it.
+        let made = unsafe {
+            let set = drystack_env_config_set_episode_length(cfg, rocks as u32);
+            let new = drystack_env_new(cfg, &mut env);
+            drystack_env_config_free(cfg);
+            (set, new)
+        };
+        if made.0 != drystack_status::DRYSTACK_OK || made.1 != drystack_status::DRYSTACK_OK {
             // SAFETY: NULL or the environment made above, freed once.
             unsafe { drystack_env_free(env) };
-            return Err(BenchError::Status(
-                "drystack_env_new or drystack_env_reset",
-                drystack_status::DRYSTACK_ERR_STATE,
-            ));
+            return Err(BenchError::Status("drystack_env_new", made.1));
+        }
+        // SAFETY: env is the live environment just made.
+        let st = unsafe { drystack_env_reset(env, seed) };
+        if st != drystack_status::DRYSTACK_OK {
+            // SAFETY: the environment made above, freed once.
+            unsafe { drystack_env_free(env) };
+            return Err(BenchError::Status("drystack_env_reset", st));
         }
         let mut c_iou = Vec::new();
         for &a in &actions {

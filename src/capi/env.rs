@@ -1,80 +1,15 @@
 //! C ABI for the environment: create, reset, step (one or many at once),
 //! read the maps.
 
+use super::config::{drystack_env_config, env_config_or_default};
 use super::drystack_status;
 use super::guard::{guard, guard_free, Failure};
 use super::handles::{check, hand_out, take_back, Kind};
 use super::physics::drystack_pose;
-use crate::bullet::{PhysicsMode, PhysicsSettings};
 use crate::env::observe::{ACTION_SIDE, OBJECT_PIXELS, OVERHEAD_PIXELS};
-use crate::env::{Action, EnvConfig, EnvError, Observation, RewardMetric, StackEnv, Step};
+use crate::env::{Action, EnvConfig, EnvError, Observation, StackEnv, Step};
 use crate::rock::RockSet;
 use rayon::prelude::*;
-
-/// Rocks an environment draws from.
-#[repr(i32)]
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum drystack_rocks {
-    /// The held-out evaluation rocks of the standard set (550).
-    DRYSTACK_ROCKS_STANDARD_TEST = 0,
-    /// The training rocks of the standard set (4950).
-    DRYSTACK_ROCKS_STANDARD_TRAIN = 1,
-    /// All 5500 standard rocks.
-    DRYSTACK_ROCKS_STANDARD_ALL = 2,
-}
-
-/// Reward metrics (`reward_metric` of the config).
-#[repr(i32)]
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum drystack_metric {
-    /// Intersection over union.
-    DRYSTACK_METRIC_IOU = 0,
-    /// Occupancy ratio.
-    DRYSTACK_METRIC_OR = 1,
-    /// Discounted IoU.
-    DRYSTACK_METRIC_DIOU = 2,
-    /// Discounted occupancy ratio.
-    DRYSTACK_METRIC_DOR = 3,
-}
-
-/// Physics modes (`physics` of the config).
-#[repr(i32)]
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum drystack_physics {
-    /// PyBullet's multibody world, bit for bit (the thesis's numbers).
-    DRYSTACK_PHYSICS_EXACT = 0,
-    /// Plain rigid bodies, about 3 times as fast per core, with the
-    /// same statistics (docs/performance.md).
-    DRYSTACK_PHYSICS_FAST = 1,
-}
-
-/// Environment settings; `drystack_env_config_default` fills in the
-/// thesis's evaluation setting.
-#[repr(C)]
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct drystack_env_config {
-    /// Rocks per episode (T), ≥ 1.
-    pub episode_length: u32,
-    /// Physics time step, s (> 0).
-    pub time_step: f64,
-    /// Goal area over the map area, in (0, 1].
-    pub goal_ratio: f64,
-    /// A `drystack_metric` value.
-    pub reward_metric: i32,
-    /// Reward scale (1 for evaluation, T for training).
-    pub reward_scale: f64,
-    /// A `drystack_rocks` value.
-    pub rocks: i32,
-    /// Solver iterations; 0 (the default): the mode's own, 50 in the exact
-    /// mode (PyBullet's only at 50) and 20 in the fast mode.
-    pub solver_iterations: i32,
-    /// Nonzero: the placing formula uses the original's heights, bit for bit
-    /// (TinyRenderer emulation); zero: the exact rasterised heights.
-    pub reference_heights: i32,
-    /// A `drystack_physics` value (default: exact). A scene's planner
-    /// simulates its trial placements with it.
-    pub physics: i32,
-}
 
 /// What one step did (see `drystack_env_step`).
 #[repr(C)]
@@ -138,104 +73,13 @@ fn invalid(msg: impl Into<String>) -> Failure {
     Failure::new(drystack_status::DRYSTACK_ERR_INVALID_ARGUMENT, msg)
 }
 
-/// `*config`, or the thesis's evaluation setting for NULL.
-///
-/// # Safety
-/// `config` must be NULL or point at a readable config.
-pub(crate) unsafe fn config_or_default(config: *const drystack_env_config) -> drystack_env_config {
-    // SAFETY: NULL or readable by contract.
-    unsafe { config.as_ref() }
-        .copied()
-        .unwrap_or_else(default_config)
-}
-
-pub(crate) fn default_config() -> drystack_env_config {
-    let d = EnvConfig::default();
-    drystack_env_config {
-        episode_length: d.episode_length as u32,
-        time_step: d.physics.time_step,
-        goal_ratio: d.goal_ratio,
-        reward_metric: drystack_metric::DRYSTACK_METRIC_IOU as i32,
-        reward_scale: d.reward_scale,
-        rocks: drystack_rocks::DRYSTACK_ROCKS_STANDARD_TEST as i32,
-        solver_iterations: 0,
-        reference_heights: i32::from(d.reference_heights),
-        physics: drystack_physics::DRYSTACK_PHYSICS_EXACT as i32,
-    }
-}
-
-pub(crate) fn to_config(c: &drystack_env_config) -> Result<EnvConfig, Failure> {
-    if c.episode_length == 0 {
-        return Err(invalid("episode_length must be at least 1"));
-    }
-    if !(c.goal_ratio > 0.0 && c.goal_ratio <= 1.0) {
-        return Err(invalid(format!(
-            "goal_ratio must be in (0, 1], got {}",
-            c.goal_ratio
-        )));
-    }
-    if !c.reward_scale.is_finite() {
-        return Err(invalid("reward_scale must be finite"));
-    }
-    let reward_metric = match c.reward_metric {
-        0 => RewardMetric::Iou,
-        1 => RewardMetric::Or,
-        2 => RewardMetric::Diou,
-        3 => RewardMetric::Dor,
-        m => return Err(invalid(format!("unknown reward_metric {m}"))),
-    };
-    let rocks = match c.rocks {
-        0 => RockSet::standard().test(),
-        1 => RockSet::standard().train(),
-        2 => RockSet::standard(),
-        r => return Err(invalid(format!("unknown rocks {r}"))),
-    };
-    let mode = match c.physics {
-        m if m == drystack_physics::DRYSTACK_PHYSICS_EXACT as i32 => PhysicsMode::Exact,
-        m if m == drystack_physics::DRYSTACK_PHYSICS_FAST as i32 => PhysicsMode::Fast,
-        m => return Err(invalid(format!("unknown physics {m} (0: exact, 1: fast)"))),
-    };
-    let physics = PhysicsSettings {
-        time_step: c.time_step,
-        ..mode.settings_with_iterations((c.solver_iterations != 0).then_some(c.solver_iterations))
-    };
-    physics.validate().map_err(|e| invalid(e.to_string()))?;
-    Ok(EnvConfig {
-        episode_length: c.episode_length as usize,
-        goal_ratio: c.goal_ratio,
-        reward_metric,
-        reward_scale: c.reward_scale,
-        rocks,
-        physics,
-        reference_heights: c.reference_heights != 0,
-        ..EnvConfig::default()
-    })
-}
-
-/// Writes the thesis's evaluation setting into `*out`.
-///
-/// # Safety
-/// `out` must be NULL or point at a writable `drystack_env_config`.
-#[no_mangle]
-pub unsafe extern "C" fn drystack_env_config_default(
-    out: *mut drystack_env_config,
-) -> drystack_status {
-    guard(|| {
-        if out.is_null() {
-            return Err(Failure::null("out"));
-        }
-        // SAFETY: non-NULL and writable by contract.
-        unsafe { out.write(default_config()) };
-        Ok(())
-    })
-}
-
 /// Creates an environment from `config` (NULL: the thesis's evaluation
-/// setting). Call `drystack_env_reset` before stepping; free with
-/// `drystack_env_free`.
+/// setting; the configuration is copied). Call `drystack_env_reset` before
+/// stepping; free with `drystack_env_free`.
 ///
 /// # Safety
-/// `config` must be NULL or a readable config; `out` writable storage for one pointer.
+/// `config` must be NULL or from `drystack_env_config_new`; `out` writable
+/// storage for one pointer.
 #[no_mangle]
 pub unsafe extern "C" fn drystack_env_new(
     config: *const drystack_env_config,
@@ -245,9 +89,9 @@ pub unsafe extern "C" fn drystack_env_new(
         if out.is_null() {
             return Err(Failure::null("out"));
         }
-        // SAFETY: NULL or readable by contract.
-        let c = unsafe { config_or_default(config) };
-        let env = StackEnv::new(to_config(&c)?).map_err(fail)?;
+        // SAFETY: NULL or a live configuration by contract.
+        let c = unsafe { env_config_or_default(config)? };
+        let env = StackEnv::new(c.env_config()?).map_err(fail)?;
         let boxed = hand_out(drystack_env { env, last: None }, Kind::Env);
         // SAFETY: non-NULL and writable by contract.
         unsafe { out.write(boxed) };
@@ -277,11 +121,11 @@ unsafe fn new_over(
     rocks: RockSet,
     out: *mut *mut drystack_env,
 ) -> Result<(), Failure> {
-    // SAFETY: NULL or readable by contract.
-    let c = unsafe { config_or_default(config) };
+    // SAFETY: NULL or a live configuration by contract.
+    let c = unsafe { env_config_or_default(config)? };
     let cfg = EnvConfig {
         rocks,
-        ..to_config(&c)?
+        ..c.env_config()?
     };
     let env = StackEnv::new(cfg).map_err(fail)?;
     let boxed = hand_out(drystack_env { env, last: None }, Kind::Env);
@@ -293,7 +137,7 @@ unsafe fn new_over(
 /// Creates an environment over the caller's own rocks: every `*.urdf` rock
 /// in folder `dir` with the OBJ mesh it names (as `drystack generate`
 /// writes them, or the original's files), sorted by name. `config`'s
-/// `rocks` field is ignored (NULL config: the thesis's evaluation setting).
+/// rocks are not used (NULL config: the thesis's evaluation setting).
 /// An unreadable folder or file is `DRYSTACK_ERR_IO`, a malformed one
 /// `DRYSTACK_ERR_PARSE`, and `drystack_last_error` names the file and, where
 /// there is one, the line. Free with `drystack_env_free`.
@@ -319,7 +163,7 @@ pub unsafe extern "C" fn drystack_env_new_from_dir(
 }
 
 /// Creates an environment over `n_rocks` rock handles (copied: the handles
-/// stay the caller's). `config`'s `rocks` field is ignored. Free with
+/// stay the caller's). `config`'s rocks are not used. Free with
 /// `drystack_env_free`.
 ///
 /// # Safety
@@ -339,7 +183,7 @@ pub unsafe extern "C" fn drystack_env_new_from_rocks(
             return Err(invalid("n_rocks must be at least 1"));
         }
         // SAFETY: n_rocks pointers by contract.
-        let handles = unsafe { super::physics::slice_arg(rocks, n_rocks, "rocks")? };
+        let handles = unsafe { super::guard::slice_arg(rocks, n_rocks, "rocks")? };
         let mut owned = Vec::with_capacity(n_rocks);
         for (k, &h) in handles.iter().enumerate() {
             // SAFETY: each NULL or a live rock by contract.

@@ -8,12 +8,15 @@ use std::panic::{catch_unwind, AssertUnwindSafe};
 /// Major version of the library.
 pub const DRYSTACK_VERSION_MAJOR: u32 = 0;
 /// Minor version of the library.
-pub const DRYSTACK_VERSION_MINOR: u32 = 1;
+pub const DRYSTACK_VERSION_MINOR: u32 = 2;
 /// Patch version of the library.
 pub const DRYSTACK_VERSION_PATCH: u32 = 0;
-/// Version of the C ABI. It changes whenever a signature or struct layout in
-/// this header changes incompatibly; compare it with `drystack_abi_version()`.
-pub const DRYSTACK_ABI_VERSION: u32 = 1;
+/// Version of the C ABI: the N of the shared library's soname
+/// `libdrystack.so.N`. It changes whenever a signature or struct layout in
+/// this header changes incompatibly; a new function (such as a new
+/// configuration setter) does not change it. Compare it with
+/// `drystack_abi_version()`.
+pub const DRYSTACK_ABI_VERSION: u32 = 2;
 
 /// Status of every drystack call. 0 is success; errors are negative. In C the
 /// type is `int32_t`, so unknown values from newer libraries stay representable.
@@ -236,6 +239,25 @@ pub extern "C" fn drystack_version() -> *const c_char {
 #[no_mangle]
 pub extern "C" fn drystack_abi_version() -> u32 {
     DRYSTACK_ABI_VERSION
+}
+
+/// Reads `n` items from a caller pointer, rejecting NULL when `n > 0`.
+///
+/// # Safety
+/// When non-NULL, `ptr` must point at `n` readable, initialised `T`.
+pub(crate) unsafe fn slice_arg<'a, T>(
+    ptr: *const T,
+    n: usize,
+    what: &str,
+) -> Result<&'a [T], Failure> {
+    if n == 0 {
+        return Ok(&[]);
+    }
+    if ptr.is_null() {
+        return Err(Failure::null(what));
+    }
+    // SAFETY: the caller guarantees `n` readable items at `ptr` (documented contract).
+    Ok(unsafe { std::slice::from_raw_parts(ptr, n) })
 }
 
 #[cfg(test)]

@@ -14,6 +14,8 @@ use std::sync::{Mutex, MutexGuard};
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub(crate) enum Kind {
     Env,
+    EnvConfig,
+    PlannerConfig,
     Policy,
     Rock,
     Scene,
@@ -23,6 +25,8 @@ impl Kind {
     fn name(self) -> &'static str {
         match self {
             Kind::Env => "drystack_env",
+            Kind::EnvConfig => "drystack_env_config",
+            Kind::PlannerConfig => "drystack_planner_config",
             Kind::Policy => "drystack_policy",
             Kind::Rock => "drystack_rock",
             Kind::Scene => "drystack_scene",

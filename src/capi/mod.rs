@@ -15,6 +15,7 @@
 mod alloc;
 #[doc(hidden)]
 pub mod bench;
+mod config;
 mod env;
 mod guard;
 mod handles;
@@ -25,11 +26,24 @@ mod scene;
 mod sensors;
 
 pub use alloc::{drystack_retain_freed_memory, retain_freed_memory};
+pub use config::{
+    drystack_env_config, drystack_env_config_free, drystack_env_config_new,
+    drystack_env_config_set_episode_length, drystack_env_config_set_goal_ratio,
+    drystack_env_config_set_physics, drystack_env_config_set_place_time_limit,
+    drystack_env_config_set_reference_heights, drystack_env_config_set_reward_metric,
+    drystack_env_config_set_reward_scale, drystack_env_config_set_rocks,
+    drystack_env_config_set_solver_iterations, drystack_env_config_set_time_step, drystack_metric,
+    drystack_physics, drystack_planner_config, drystack_planner_config_free,
+    drystack_planner_config_new, drystack_planner_config_set_candidates,
+    drystack_planner_config_set_choose_rock, drystack_planner_config_set_depth,
+    drystack_planner_config_set_proposer, drystack_planner_config_set_score,
+    drystack_planner_config_set_seed, drystack_planner_config_set_yaws, drystack_proposer,
+    drystack_rocks,
+};
 pub use env::{
-    drystack_env, drystack_env_config, drystack_env_config_default, drystack_env_dims,
-    drystack_env_free, drystack_env_maps, drystack_env_new, drystack_env_new_from_dir,
-    drystack_env_new_from_rocks, drystack_env_next_rock, drystack_env_reset, drystack_env_step,
-    drystack_env_step_many, drystack_env_step_yaw, drystack_metric, drystack_rocks,
+    drystack_env, drystack_env_dims, drystack_env_free, drystack_env_maps, drystack_env_new,
+    drystack_env_new_from_dir, drystack_env_new_from_rocks, drystack_env_next_rock,
+    drystack_env_reset, drystack_env_step, drystack_env_step_many, drystack_env_step_yaw,
     drystack_step_result,
 };
 pub use guard::{
@@ -39,8 +53,8 @@ pub use guard::{
 };
 pub use physics::{drystack_drop, drystack_drop_result, drystack_pose};
 pub use policy::{
-    drystack_plan, drystack_policy, drystack_policy_act, drystack_policy_free,
-    drystack_policy_load, drystack_policy_new,
+    drystack_policy, drystack_policy_act, drystack_policy_free, drystack_policy_load,
+    drystack_policy_new, drystack_policy_propose,
 };
 pub use rock::{
     drystack_rock, drystack_rock_counts, drystack_rock_free, drystack_rock_from_mesh,
@@ -48,8 +62,7 @@ pub use rock::{
     drystack_rock_standard, drystack_rock_write_obj, drystack_rock_write_urdf,
 };
 pub use scene::{
-    drystack_placement, drystack_planner_config, drystack_planner_config_default, drystack_scene,
-    drystack_scene_add_rock, drystack_scene_free, drystack_scene_new, drystack_scene_plan,
-    drystack_scene_rock_count, drystack_scene_set_goal,
+    drystack_placement, drystack_scene, drystack_scene_add_rock, drystack_scene_free,
+    drystack_scene_new, drystack_scene_plan, drystack_scene_rock_count, drystack_scene_set_goal,
 };
 pub use sensors::{drystack_elevation_map, drystack_empty_cells, drystack_object_map};

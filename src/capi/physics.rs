@@ -1,9 +1,10 @@
 //! C ABI for the physics core: one rock dropped on empty ground.
 
+use super::config::{drystack_env_config, env_config_or_default};
 use super::drystack_status;
 use super::guard::{guard, Failure};
-use crate::bullet::{PhysicsSettings, PlaceSettings, Pose};
-use crate::rock::{Rock, TriMesh};
+use super::rock::{drystack_rock, rock_ref};
+use crate::bullet::{PhysicsError, Pose};
 use crate::single_drop::drop_on_ground;
 
 /// A pose of a body's centre of mass: position (m) and unit quaternion (x, y, z, w).
@@ -41,55 +42,33 @@ pub struct drystack_drop_result {
     pub steps_free: u64,
     /// Contact points of the rock at rest.
     pub final_contacts: u32,
+    /// 1 when the simulation blew up or ran past the placing procedure's
+    /// time limit (the poses are then zero).
+    pub truncated: i32,
 }
 
-/// Reads `n` items from a caller pointer, rejecting NULL when `n > 0`.
+/// Places `rock` on empty ground with the thesis's placing procedure, its
+/// centre of mass at (`x`, `y`) (m) and identity orientation, in the
+/// physics of `config` (NULL: PyBullet's exact mode, time step 0.01 s; the
+/// configuration's episode, goal, reward and rocks are not used), and
+/// reports where it came to rest in `*out`.
+///
+/// - `z`: NULL to start the rock touching the ground, else the centre of
+///   mass's height, m.
+///
+/// A blow-up or a placement past the time limit is an outcome, not an
+/// error, as in `drystack_env_step`: `DRYSTACK_OK` with `truncated` 1 and
+/// the poses zero. A NULL or dead handle, NaN `x`, `y` or `*z` are errors,
+/// and `*out` is then left untouched.
 ///
 /// # Safety
-/// When non-NULL, `ptr` must point at `n` readable, initialised `T`.
-pub(crate) unsafe fn slice_arg<'a, T>(
-    ptr: *const T,
-    n: usize,
-    what: &str,
-) -> Result<&'a [T], Failure> {
-    if n == 0 {
-        return Ok(&[]);
-    }
-    if ptr.is_null() {
-        return Err(Failure::null(what));
-    }
-    // SAFETY: the caller guarantees `n` readable items at `ptr` (documented contract).
-    Ok(unsafe { std::slice::from_raw_parts(ptr, n) })
-}
-
-/// Places one rock on empty ground with the thesis's placing procedure, in
-/// PyBullet's exact physics mode (time step 0.01 s), and reports where it
-/// came to rest.
-///
-/// - `vertices`: `3 * n_vertices` doubles, x y z per vertex, m, mesh frame.
-/// - `triangles`: `3 * n_triangles` vertex indices (counter-clockwise from outside).
-/// - `mass` (kg, > 0), `com` (3 doubles, m, mesh frame), `friction` (>= 0, rocks 0.6).
-/// - `x`, `y`: where the centre of mass is placed, m.
-/// - `z`: NULL to start the rock touching the ground, else the centre-of-mass height, m.
-/// - `out`: receives the result.
-///
-/// Returns `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT` (NaN,
-/// non-positive mass, index out of range, fewer than 4 non-coplanar points),
-/// `DRYSTACK_ERR_PHYSICS` or `DRYSTACK_ERR_TIME_LIMIT` on failure; `*out` is
-/// then left untouched.
-///
-/// # Safety
-/// Each non-NULL pointer must point at the number of readable elements stated above,
-/// and `out` at one writable `drystack_drop_result`.
+/// `rock` NULL or a live rock; `config` NULL or from
+/// `drystack_env_config_new`; `z` NULL or one readable double; `out` NULL
+/// or one writable `drystack_drop_result`.
 #[no_mangle]
 pub unsafe extern "C" fn drystack_drop(
-    vertices: *const f64,
-    n_vertices: usize,
-    triangles: *const u32,
-    n_triangles: usize,
-    mass: f64,
-    com: *const f64,
-    friction: f64,
+    rock: *const drystack_rock,
+    config: *const drystack_env_config,
     x: f64,
     y: f64,
     z: *const f64,
@@ -99,40 +78,12 @@ pub unsafe extern "C" fn drystack_drop(
         if out.is_null() {
             return Err(Failure::null("out"));
         }
-        if vertices.is_null() {
-            return Err(Failure::null("vertices"));
-        }
-        if triangles.is_null() {
-            return Err(Failure::null("triangles"));
-        }
-        if com.is_null() {
-            return Err(Failure::null("com"));
-        }
-        let n_v3 = n_vertices.checked_mul(3).ok_or_else(|| {
-            Failure::new(
-                drystack_status::DRYSTACK_ERR_INVALID_ARGUMENT,
-                "n_vertices overflows",
-            )
-        })?;
-        let n_t3 = n_triangles.checked_mul(3).ok_or_else(|| {
-            Failure::new(
-                drystack_status::DRYSTACK_ERR_INVALID_ARGUMENT,
-                "n_triangles overflows",
-            )
-        })?;
-        // SAFETY: the caller guarantees the documented element counts.
-        let (v, t, c) = unsafe {
-            (
-                slice_arg(vertices, n_v3, "vertices")?,
-                slice_arg(triangles, n_t3, "triangles")?,
-                slice_arg(com, 3, "com")?,
-            )
-        };
-        let mesh = TriMesh {
-            vertices: v.chunks_exact(3).map(|p| [p[0], p[1], p[2]]).collect(),
-            triangles: t.chunks_exact(3).map(|p| [p[0], p[1], p[2]]).collect(),
-        };
-        // Triangle indices are checked by HullBody::from_mesh in drop_on_ground.
+        // SAFETY: NULL or a live rock by contract.
+        let rock = unsafe { rock_ref(rock)? };
+        // SAFETY: NULL or a live configuration by contract.
+        let c = unsafe { env_config_or_default(config)? };
+        let physics = c.physics_settings()?;
+        let place = c.env_config_place();
         if !x.is_finite() || !y.is_finite() {
             return Err(Failure::new(
                 drystack_status::DRYSTACK_ERR_INVALID_ARGUMENT,
@@ -151,22 +102,23 @@ pub unsafe extern "C" fn drystack_drop(
                 "z must be finite",
             ));
         }
-        let rock = Rock::with_mass("drop", mesh, mass, [c[0], c[1], c[2]], friction);
-        let r = drop_on_ground(
-            &rock,
-            x,
-            y,
-            z,
-            &PhysicsSettings::default(),
-            &PlaceSettings::default(),
-        )?;
-        let result = drystack_drop_result {
-            placing_pose: r.placement.requested.into(),
-            pose_after_controlled: r.placement.placed.into(),
-            final_pose: r.final_pose.into(),
-            steps_controlled: r.placement.steps_controlled,
-            steps_free: r.placement.steps_free,
-            final_contacts: u32::try_from(r.final_contacts).unwrap_or(u32::MAX),
+        let result = match drop_on_ground(rock, x, y, z, &physics, &place) {
+            Ok(r) => drystack_drop_result {
+                placing_pose: r.placement.requested.into(),
+                pose_after_controlled: r.placement.placed.into(),
+                final_pose: r.final_pose.into(),
+                steps_controlled: r.placement.steps_controlled,
+                steps_free: r.placement.steps_free,
+                final_contacts: u32::try_from(r.final_contacts).unwrap_or(u32::MAX),
+                truncated: 0,
+            },
+            Err(PhysicsError::BlowUp { .. } | PhysicsError::TimeLimit { .. }) => {
+                drystack_drop_result {
+                    truncated: 1,
+                    ..Default::default()
+                }
+            }
+            Err(e) => return Err(e.into()),
         };
         // SAFETY: `out` is non-NULL and the caller guarantees it is writable.
         unsafe { out.write(result) };

@@ -248,7 +248,8 @@ pub unsafe extern "C" fn drystack_policy_act(
     })
 }
 
-/// Plans a placement for a controller with its own depth camera: the policy
+/// Proposes a placement from a controller's own depth-camera maps, without
+/// simulating it (`drystack_scene_plan` simulates in a scene): the policy
 /// picks the action (i, j) on the maps (as `drystack_policy_act`), and
 /// `*pose` gets the placing pose of the rock's centre of mass by the
 /// thesis's placing formula with pixel side `pixel_size` (m):
@@ -263,7 +264,7 @@ pub unsafe extern "C" fn drystack_policy_act(
 /// As `drystack_policy_act`; `pose` writable; `action` NULL or writable.
 #[no_mangle]
 #[allow(clippy::too_many_arguments)]
-pub unsafe extern "C" fn drystack_plan(
+pub unsafe extern "C" fn drystack_policy_propose(
     policy: *mut drystack_policy,
     overhead: *const f32,
     rows: usize,

@@ -128,8 +128,8 @@ pub unsafe extern "C" fn drystack_rock_from_mesh(
         // SAFETY: non-NULL and holding the counts given, by contract.
         let (v, t) = unsafe {
             (
-                super::physics::slice_arg(vertices, n_v3, "vertices")?,
-                super::physics::slice_arg(triangles, n_t3, "triangles")?,
+                super::guard::slice_arg(vertices, n_v3, "vertices")?,
+                super::guard::slice_arg(triangles, n_t3, "triangles")?,
             )
         };
         let mesh = crate::rock::TriMesh {

@@ -5,45 +5,21 @@
 //! answers with a placing pose, as `drystack evaluate --policy lookahead`
 //! does in an episode.
 
+use super::config::{
+    drystack_env_config, drystack_planner_config, env_config_or_default, planner_config_or_default,
+};
 use super::drystack_status;
-use super::env::{config_or_default, drystack_env_config, fail, to_config};
+use super::env::fail;
+use super::guard::slice_arg;
 use super::guard::{guard, guard_free, Failure};
 use super::handles::{check, hand_out, take_back, Kind};
-use super::physics::{drystack_pose, slice_arg};
+use super::physics::drystack_pose;
 use crate::bullet::Pose;
 use crate::env::goal::Goal;
 use crate::env::observe::{ACTION_SIDE, OVERHEAD_PIXELS, PIXEL_SIZE};
 use crate::env::{EnvConfig, StackEnv};
-use crate::plan::{Lookahead, LookaheadConfig, PlanError};
+use crate::plan::{Lookahead, PlanError};
 use crate::rock::{Rock, RockSet};
-
-/// The planner's settings for `drystack_scene_plan`;
-/// `drystack_planner_config_default` fills in the library's defaults.
-#[repr(C)]
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct drystack_planner_config {
-    /// Proposals per yaw, k ≥ 1: the cross-correlation baseline's k best
-    /// local minima inside the goal.
-    pub candidates: u32,
-    /// Where the proposals come from: 0 the cross-correlation baseline, 1 the
-    /// shipped network (the learned policy).
-    pub proposer: i32,
-    /// Yaws per proposal position, n ≥ 1, evenly spaced over a full turn.
-    pub yaws: u32,
-    /// Rocks each simulation places after the proposal (the caller's next
-    /// rocks first, then stand-ins drawn from the scene's rocks).
-    pub depth: u32,
-    /// Nonzero: the planner may choose which of the given rocks to place.
-    pub choose_rock: i32,
-    /// Weight of IoU_t in the score of a simulated outcome.
-    pub iou_weight: f64,
-    /// Weight of DIoU_t.
-    pub diou_weight: f64,
-    /// Weight of AD_t.
-    pub ad_weight: f64,
-    /// Seed of the stand-in rocks.
-    pub seed: u64,
-}
 
 /// The answer of `drystack_scene_plan`.
 #[repr(C)]
@@ -69,6 +45,10 @@ pub struct drystack_placement {
     pub score: f64,
     /// Proposals simulated.
     pub proposals: u32,
+    /// 1 when the simulation of the chosen placement blew up or ran past
+    /// its time limit (every proposal's did): the predicted fields are then
+    /// zero.
+    pub truncated: i32,
 }
 
 /// An opaque scene: settings, a goal and the rocks built so far. Made by
@@ -111,48 +91,15 @@ unsafe fn scene_mut<'a>(scene: *mut drystack_scene) -> Result<&'a mut drystack_s
     unsafe { scene.as_mut() }.ok_or_else(|| Failure::null("scene"))
 }
 
-fn default_planner() -> drystack_planner_config {
-    let d = LookaheadConfig::default();
-    drystack_planner_config {
-        candidates: d.candidates as u32,
-        proposer: 0,
-        yaws: d.yaws as u32,
-        depth: d.depth as u32,
-        choose_rock: i32::from(d.choose_rock),
-        iou_weight: d.iou_weight,
-        diou_weight: d.diou_weight,
-        ad_weight: d.ad_weight,
-        seed: 0,
-    }
-}
-
-/// Writes the planner's default settings (those of `drystack evaluate
-/// --policy lookahead`) into `*out`.
-///
-/// # Safety
-/// `out` must be NULL or point at a writable `drystack_planner_config`.
-#[no_mangle]
-pub unsafe extern "C" fn drystack_planner_config_default(
-    out: *mut drystack_planner_config,
-) -> drystack_status {
-    guard(|| {
-        if out.is_null() {
-            return Err(Failure::null("out"));
-        }
-        // SAFETY: non-NULL and writable by contract.
-        unsafe { out.write(default_planner()) };
-        Ok(())
-    })
-}
-
 /// Creates an empty scene with the physics and placing settings of
-/// `config` (NULL: the thesis's; its episode, goal, reward and rocks
-/// fields are not used). The scene's frame is the environment's: the
+/// `config` (NULL: the thesis's; its episode length, goal, reward and
+/// rocks are not used; the configuration is copied). The scene's frame is the environment's: the
 /// ground is z = 0 and the map covers 0 ≤ x, y < 0.5 m. Set a goal with
 /// `drystack_scene_set_goal` before planning; free with `drystack_scene_free`.
 ///
 /// # Safety
-/// `config` must be NULL or readable; `out` writable storage for one pointer.
+/// `config` must be NULL or from `drystack_env_config_new`; `out` writable
+/// storage for one pointer.
 #[no_mangle]
 pub unsafe extern "C" fn drystack_scene_new(
     config: *const drystack_env_config,
@@ -162,10 +109,10 @@ pub unsafe extern "C" fn drystack_scene_new(
         if out.is_null() {
             return Err(Failure::null("out"));
         }
-        // SAFETY: NULL or readable by contract.
-        let c = unsafe { config_or_default(config) };
+        // SAFETY: NULL or a live configuration by contract.
+        let c = unsafe { env_config_or_default(config)? };
         let scene = drystack_scene {
-            config: to_config(&c)?,
+            config: c.env_config()?,
             goal: None,
             rocks: Vec::new(),
         };
@@ -264,12 +211,13 @@ pub unsafe extern "C" fn drystack_scene_add_rock(
 /// `scene` a live scene; `out` writable.
 #[no_mangle]
 pub unsafe extern "C" fn drystack_scene_rock_count(
-    scene: *mut drystack_scene,
+    scene: *const drystack_scene,
     out: *mut u32,
 ) -> drystack_status {
     guard(|| {
-        // SAFETY: by contract.
-        let s = unsafe { scene_mut(scene)? };
+        check(scene, Kind::Scene, "scene")?;
+        // SAFETY: a live scene (checked), used from one thread at a time by contract.
+        let s = unsafe { &*scene };
         if out.is_null() {
             return Err(Failure::null("out"));
         }
@@ -281,11 +229,14 @@ pub unsafe extern "C" fn drystack_scene_rock_count(
 
 /// Plans where to place `rocks[0]`, the rock in the gripper: `rocks[1..n]`
 /// are the next rocks the controller will place, if it knows them (its
-/// scanned pile), and with `config->choose_rock` the planner may pick any
-/// of the n instead. The planner proposes cross-correlation's best
-/// placements at `config->yaws` yaws, simulates each on a copy of the scene
-/// with `config->depth` further rocks placed after it, and answers with
-/// the best (`config` NULL: the defaults). The scene itself does not
+/// scanned pile), and with `drystack_planner_config_set_choose_rock` the
+/// planner may pick any of the n instead. The planner proposes its
+/// proposer's best placements at each of the configuration's yaws,
+/// simulates each on a copy of the scene with the configuration's depth of
+/// further rocks placed after it, and answers with the best (`config`
+/// NULL: the defaults). A placement whose simulation blew up is still an
+/// answer: `DRYSTACK_OK` with `truncated` 1 (the one rule for a blow-up,
+/// as in `drystack_env_step` and `drystack_drop`). The scene itself does not
 /// change: add the rock with its measured resting pose once it is placed.
 /// The simulations run on rayon's global pool (all cores, or
 /// `RAYON_NUM_THREADS`). A scene without a goal is `DRYSTACK_ERR_STATE`;
@@ -293,7 +244,7 @@ pub unsafe extern "C" fn drystack_scene_rock_count(
 ///
 /// # Safety
 /// `scene` a live scene; `rocks` `n_rocks` live rock pointers; `config`
-/// NULL or readable; `out` writable.
+/// NULL or from `drystack_planner_config_new`; `out` writable.
 #[no_mangle]
 pub unsafe extern "C" fn drystack_scene_plan(
     scene: *mut drystack_scene,
@@ -320,38 +271,15 @@ pub unsafe extern "C" fn drystack_scene_plan(
                 .map_err(|f| Failure::new(f.status, format!("rocks[{k}]: {}", f.message)))?;
             queue.push(r.clone());
         }
-        // SAFETY: NULL or readable by contract.
-        let p = unsafe { config.as_ref() }
-            .copied()
-            .unwrap_or_else(default_planner);
+        // SAFETY: NULL or a live planner configuration by contract.
+        let p = unsafe { planner_config_or_default(config)? };
         let goal = s.goal.ok_or_else(|| {
             Failure::new(
                 drystack_status::DRYSTACK_ERR_STATE,
                 "the scene has no goal: call drystack_scene_set_goal first",
             )
         })?;
-        let proposer = match p.proposer {
-            0 => crate::plan::Proposer::CrossCorrelation,
-            1 => crate::plan::Proposer::Learned,
-            other => {
-                return Err(invalid(format!(
-                    "proposer must be 0 (cross-correlation) or 1 (learned), got {other}"
-                )))
-            }
-        };
-        let planner = LookaheadConfig {
-            candidates: p.candidates as usize,
-            proposer,
-            yaws: p.yaws as usize,
-            depth: p.depth as usize,
-            visible_rocks: n_rocks,
-            choose_rock: p.choose_rock != 0,
-            iou_weight: p.iou_weight,
-            diou_weight: p.diou_weight,
-            ad_weight: p.ad_weight,
-            // The scene's own physics (its config's `physics`).
-            physics: None,
-        };
+        let planner = p.lookahead(n_rocks);
         let planner = Lookahead::new(planner, p.seed)?;
         let placement = plan_in(s, goal, queue, &planner)?;
         // SAFETY: non-NULL and writable by contract.
@@ -390,12 +318,6 @@ fn plan_in(
     let plan = planner.plan(&env)?;
     // The plan carries its step's simulation; only the placing pose is
     // still to compute (the placing formula, no physics).
-    let predicted = plan.prediction.ok_or_else(|| {
-        Failure::new(
-            drystack_status::DRYSTACK_ERR_PHYSICS,
-            "the chosen placement's simulation blew up",
-        )
-    })?;
     env.choose_next(plan.rock).map_err(fail)?;
     let placing = env
         .prepare_turned_step(plan.action, None, plan.yaw)
@@ -407,9 +329,12 @@ fn plan_in(
         pose: placing.into(),
         yaw: plan.yaw,
         action: (i * ACTION_SIDE + j) as u32,
-        predicted_rest: predicted.rest.into(),
-        predicted_iou: predicted.iou,
-        predicted_ad: predicted.ad,
+        predicted_rest: plan
+            .prediction
+            .map_or_else(Default::default, |p| p.rest.into()),
+        predicted_iou: plan.prediction.map_or(0.0, |p| p.iou),
+        predicted_ad: plan.prediction.map_or(0.0, |p| p.ad),
+        truncated: i32::from(plan.prediction.is_none()),
         score: plan.score,
         proposals: plan.proposals as u32,
     })

@@ -2,8 +2,8 @@
 //! scanned rock's mesh, and the elevation map of a point cloud.
 
 use super::drystack_status;
+use super::guard::slice_arg;
 use super::guard::{guard, Failure};
-use super::physics::slice_arg;
 use crate::env::sensors::{elevation_map, object_map, EmptyCells, MapError};
 
 /// What `drystack_elevation_map` puts in cells no point fell in.
@@ -55,7 +55,7 @@ unsafe fn write_map(map: &[f64], out: *mut f32, out_len: usize) -> Result<(), Fa
 /// m centred on the origin, rows along x. Each pixel holds h − z_bottom
 /// with h = side·pixel / 2, and 0 where the rock does not cover it. With
 /// pixel 1/256, side 32 and yaw 0 it is the environment's object map (give
-/// it to `drystack_policy_act` or `drystack_plan`). `out` receives
+/// it to `drystack_policy_act` or `drystack_policy_propose`). `out` receives
 /// side² floats (`out_len` ≥ side²).
 ///
 /// # Safety

@@ -285,7 +285,9 @@ fn installed_library_builds_with_pkg_config_shared_and_static() {
     );
     let lib = prefix.join("lib");
     let version = env!("CARGO_PKG_VERSION");
-    let major = env!("CARGO_PKG_VERSION_MAJOR");
+    // The soname's number is the C ABI version.
+    let major = drystack::capi::DRYSTACK_ABI_VERSION;
+    assert_eq!(major, 2);
     assert!(lib.join(format!("libdrystack.so.{version}")).is_file());
     assert_eq!(
         std::fs::read_link(lib.join(format!("libdrystack.so.{major}"))).unwrap(),
@@ -487,4 +489,96 @@ fn stepping_through_the_c_abi_gives_the_rust_results() {
     let (c, rust, same) = drystack::capi::bench::step_cost(1, 3).unwrap();
     assert!(same, "drystack_env_step and StackEnv::step disagree");
     assert!(c > 0.0 && rust > 0.0);
+}
+
+/// Functions added to the C ABI since ABI 2's header was frozen in
+/// `ffi-tests/abi2/drystack.h` (new options are new functions).
+const ADDED_SINCE_ABI2: &[&str] = &["drystack_env_config_set_place_time_limit"];
+
+/// `header` without the declarations (and their doc comments) of `names`.
+fn without_functions(header: &str, names: &[&str]) -> String {
+    let lines: Vec<&str> = header.lines().collect();
+    let mut drop = vec![false; lines.len()];
+    for name in names {
+        let call = format!(" {name}(");
+        let at = lines
+            .iter()
+            .position(|l| l.contains(&call))
+            .unwrap_or_else(|| panic!("{name} is not declared in the header"));
+        let mut start = at;
+        while start > 0 && lines[start - 1].starts_with("//") {
+            start -= 1;
+        }
+        let mut end = at;
+        while !lines[end].trim_end().ends_with(';') {
+            end += 1;
+        }
+        if lines.get(end + 1).is_some_and(|l| l.is_empty()) {
+            end += 1;
+        }
+        for d in &mut drop[start..=end] {
+            *d = true;
+        }
+    }
+    let mut out: String = lines
+        .iter()
+        .zip(&drop)
+        .filter(|(_, d)| !**d)
+        .map(|(l, _)| format!("{l}\n"))
+        .collect();
+    if !header.ends_with('\n') {
+        out.pop();
+    }
+    out
+}
+
+#[test]
+fn a_program_built_against_the_frozen_abi2_header_runs_against_this_library() {
+    let current = std::fs::read_to_string(root().join("include/drystack.h")).unwrap();
+    let frozen = std::fs::read_to_string(root().join("ffi-tests/abi2/drystack.h")).unwrap();
+    // The library has grown only by new functions: ABI 2's header is this
+    // one without them, word for word.
+    for name in ADDED_SINCE_ABI2 {
+        assert!(current.contains(name) && !frozen.contains(name), "{name}");
+    }
+    assert!(
+        without_functions(&current, ADDED_SINCE_ABI2) == frozen,
+        "include/drystack.h changed in more than new functions since ABI 2 was frozen"
+    );
+    // Built against the frozen header alone, linked and run against this library.
+    let lib = lib_dir();
+    let exe = out_dir().join("test_abi2");
+    let out = Command::new("cc")
+        .args(C_FLAGS)
+        .arg("-I")
+        .arg(root().join("ffi-tests/abi2"))
+        .arg(root().join("ffi-tests/test_abi2.c"))
+        .arg("-o")
+        .arg(&exe)
+        .arg(format!("-L{}", lib.display()))
+        .arg(format!("-Wl,-rpath,{}", lib.display()))
+        .args(["-ldrystack", "-lm", "-lpthread"])
+        .output()
+        .expect("cc");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let run = program(&exe).output().expect("run test_abi2");
+    let stdout = String::from_utf8_lossy(&run.stdout);
+    assert!(
+        run.status.success() && stdout.contains(", 0 failed"),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+}
+
+#[test]
+fn removing_a_function_from_the_header_drops_its_comment_and_declaration() {
+    let header = "// a\nint x;\n\n// Does b.\n// More.\ndrystack_status drystack_b(int a,\n                           int b);\n\n// c\nint y;\n";
+    assert_eq!(
+        without_functions(header, &["drystack_b"]),
+        "// a\nint x;\n\n// c\nint y;\n"
+    );
 }
