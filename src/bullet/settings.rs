@@ -101,9 +101,9 @@ pub struct SettingsError(pub String);
 /// `PhysicsSettings::default()` is the exact mode: every value equals what
 /// PyBullet's physics server uses, so drops end bit-for-bit as in PyBullet.
 /// [`PhysicsSettings::fast`] is the fast mode (the rigid engine and its
-/// settings), 3 times as fast per core with the thesis's statistics
-/// (docs/performance.md). Fewer `num_solver_iterations` in the exact mode is
-/// a milder speed-up (20: 1.7 times, single drops within 0.4 mm).
+/// settings), faster per core with the thesis's statistics. Fewer
+/// `num_solver_iterations` in the exact mode is a milder speed-up. Both are
+/// measured in `docs/performance.md`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct PhysicsSettings {
@@ -224,10 +224,9 @@ impl PhysicsSettings {
     /// contact pairs skip the narrowphase, with 5 mm broadphase padding
     /// instead of 20 mm, 20 solver iterations, and with friction scaled by 0.89
     /// (the mean reach of the rigid solver's friction square over the
-    /// multibody cone's is 1.12). Chosen by measurement (`drystack bench
-    /// physics-modes`, docs/performance.md): without the scale, rocks slid
-    /// less than in the exact mode and the cross-correlation baseline
-    /// gained 0.014 IoU_30.
+    /// multibody cone's is 1.12; unscaled, rocks slide less than in the exact
+    /// mode). Chosen by measurement: `drystack bench physics-modes`, with the
+    /// figures in `docs/performance.md`.
     pub fn fast() -> Self {
         PhysicsSettings {
             engine: Engine::Rigid,

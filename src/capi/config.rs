@@ -45,8 +45,8 @@ pub enum drystack_metric {
 pub enum drystack_physics {
     /// PyBullet's multibody world, bit for bit (the thesis's numbers).
     DRYSTACK_PHYSICS_EXACT = 0,
-    /// Plain rigid bodies, about 3 times as fast per core, with the
-    /// same statistics (docs/performance.md).
+    /// Plain rigid bodies: faster per core, with the same statistics
+    /// (measured in docs/performance.md).
     DRYSTACK_PHYSICS_FAST = 1,
 }
 

@@ -1,11 +1,14 @@
 //! The stacking environment: maps of the scene, the goal, the placing
 //! formula and the rewards.
 
+pub mod config;
+pub mod error;
 pub mod goal;
 pub mod metrics;
 pub mod observe;
 pub mod sensors;
 pub mod stack;
+pub mod step;
 pub mod tinyrender;
 pub mod vec;
 

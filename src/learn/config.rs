@@ -164,57 +164,17 @@ impl TrainConfig {
         }
     }
 
-    /// A schedule designed to learn within hours on a 2-core CPU.
-    ///
-    /// Levers, against the thesis's setting:
-    /// - half the resolution (pixel 1/128 m: 64² and 16² maps, 49² actions)
-    ///   and 8 filters: an update at B = 32 takes 0.53 s instead of about
-    ///   3.5 s (`drystack bench qnet --hw 64 --ow 16 --f 8`);
-    /// - demonstrations: 3 000 transitions of the cross-correlation baseline
-    ///   (on the coarse action grid) kept for the whole run, a quarter of
-    ///   each minibatch, DQfD's large-margin loss (ℓ = 0.8, λ = 1) and 300
-    ///   updates on them alone first;
-    /// - 3-step returns, a 50 000-state memory, target every 500 updates,
-    ///   ε 0.5 → 0.05 over 6 000 updates, learning rate 1e-4 (at 2.5e-4 the
-    ///   object branch's top block died within 500 updates);
-    /// - DIoU reward (the thesis's best run), 4 transitions per update from
-    ///   two collectors;
-    /// - inputs × 4 and the correlation × 1/256 (1 / object²): at the
-    ///   thesis's scale (metres, raw sums) the advantage map's spread at
-    ///   initialisation is 9 (in training-return units, episodes return
-    ///   about 10) and the object branch's top block died within 500
-    ///   updates in two runs (at learning rates 2.5e-4 and 1e-4, with the
-    ///   guard restoring it three times); scaled, the spread starts at 0.58.
-    ///
-    /// Each lever measured against the preset without it at equal wall time
-    /// (`drystack bench levers --minutes 10`: 10 minutes of training from
-    /// seed 1 on this 2-core machine, then 100 greedy episodes on the
-    /// held-out rocks, seed 1; standard error about 0.003 IoU_30 and 0.006
-    /// AD_30; random-goal 0.228 / 0.502, cross-correlation 0.267 / 0.766):
-    ///
-    /// | variant | updates | IoU_30 | AD_30 |
-    /// |---|---:|---:|---:|
-    /// | this preset | 736¹ | 0.257 | 0.652 |
-    /// | the thesis's pixel (128² maps) | 216 | 0.207 | 0.585 |
-    /// | the thesis's 16 filters, 256 dueling units | 360 | 0.091 | 0.551 |
-    /// | no demonstrations (nor margin loss, pre-training) | 776¹ | 0.256 | 0.531 |
-    /// | 1-step returns | 632¹ | 0.259 | 0.660 |
-    /// | inputs and correlation unscaled | 696 | 0.214 | 0.491 |
-    /// | the thesis's ε schedule (1 → 0.1 over 400 000) | 744 | 0.255 | 0.639 |
-    /// | (not kept) margin spares 2 px around the expert's | 688¹ | 0.252 | 0.620 |
-    ///
-    /// ¹ niced compiles shared the machine during these four runs (the others
-    /// had it to themselves), so they made fewer updates. The resolution,
-    /// the filters, the scaling and the demonstrations each pay for
-    /// themselves within 10 minutes; the shorter ε schedule gains 0.013
-    /// AD_30 (about 1.6 standard errors of the difference); 3-step returns
-    /// do not show a gain there (kept: the long run used them), nor does
-    /// sparing the expert's
-    /// neighbourhood in the margin (not adopted). The memory's size is not
-    /// measured this way: a 10-minute run stores fewer than 4 000 states, so
-    /// a 50 000- and a 400 000-state memory would hold the same; its gain is
-    /// memory (221 MB; the paper preset's 400 000 states of 128² maps take
-    /// 6 991 MB).
+    /// A schedule designed to learn within hours on a 2-core CPU. Against
+    /// the thesis's setting: half the resolution (pixel 1/128 m: 64² and 16²
+    /// maps, 49² actions) and 8 filters; 3 000 demonstrations of the
+    /// cross-correlation baseline kept for the whole run, a quarter of each
+    /// minibatch, DQfD's large-margin loss (ℓ = 0.8, λ = 1) and 300 updates
+    /// on them alone first; 3-step returns, a 50 000-state memory, target
+    /// every 500 updates, ε 0.5 → 0.05 over 6 000 updates, learning rate
+    /// 1e-4; the DIoU reward, 4 transitions per update from two collectors;
+    /// inputs × 4 and the correlation × 1/256 (1 / object²). Each lever is
+    /// measured against the preset without it in `docs/training.md`
+    /// ("The levers, one at a time").
     pub fn cpu() -> TrainConfig {
         let gamma = 1.0 - 1.0 / 30.0;
         TrainConfig {

@@ -146,6 +146,11 @@ pub fn run(o: &PlannerOptions) -> Result<(), String> {
             drystack::learn::write_json(&path, &points).map_err(|e| drystack::report(&e))?;
         }
     }
+    write_report(o, &points)
+}
+
+/// planner.md and planner.png of the settings `o` asks for.
+fn write_report(o: &PlannerOptions, points: &[Point]) -> Result<(), String> {
     let mine: Vec<&Point> = points
         .iter()
         .filter(|p| {

@@ -1,0 +1,339 @@
+//! `drystack bench ...`: benchmarks that print a table.
+
+//!
+//! Each subcommand fills one result that renders both its table and, with
+//! `--json`, its JSON line ([`Table`]).
+
+mod env;
+mod physics;
+mod policy;
+mod qnet;
+mod rocks;
+mod train;
+
+use clap::Subcommand;
+use drystack::bullet::PhysicsMode;
+use drystack::plan::LookaheadConfig;
+
+/// A bench's result: it prints its table, and its fields are its JSON.
+trait Table: serde::Serialize {
+    /// The table, as printed.
+    fn table(&self) -> String;
+
+    /// Prints the table and, with `json`, the result as one JSON line.
+    fn print(&self, json: bool) -> Result<(), String> {
+        print!("{}", self.table());
+        if json {
+            println!(
+                "{}",
+                serde_json::to_string(self).map_err(|e| e.to_string())?
+            );
+        }
+        Ok(())
+    }
+}
+
+#[derive(Subcommand)]
+pub enum BenchCommand {
+    /// The environment: observer, environment step, physics share, VecStackEnv throughput.
+    Env {
+        /// Physics of the environments. With fast, the table ends with the
+        /// environment step of both modes side by side (same episodes, one thread).
+        #[arg(long, default_value = "exact")]
+        physics: PhysicsMode,
+        /// Episodes per mode of the side-by-side timing.
+        #[arg(long, default_value_t = 4)]
+        side_by_side_episodes: usize,
+        /// Print one JSON object on the last line as well.
+        #[arg(long)]
+        json: bool,
+    },
+    /// The training loop of the cpu preset under each split of the cores:
+    /// 1 or 2 collector threads beside a learner on 1 or 2 threads (each
+    /// split a `drystack train` child with RAYON_NUM_THREADS set), timed
+    /// over the learning rounds only.
+    Train {
+        /// Updates per split (after a 200-transition warm-up, no demonstrations).
+        #[arg(long, default_value_t = 60)]
+        updates: u64,
+        /// Physics of the collectors.
+        #[arg(long, default_value = "exact")]
+        physics: PhysicsMode,
+        /// Print one JSON object on the last line as well.
+        #[arg(long)]
+        json: bool,
+    },
+    /// The cpu preset's levers: the preset and, one at a time, each lever
+    /// undone, trained for the same wall time (child `drystack train` runs
+    /// under OUT/NAME) and evaluated on the same held-out episodes. A
+    /// variant with a result in OUT is not run again.
+    Levers {
+        /// Training wall time per variant, min.
+        #[arg(long, default_value_t = 10.0)]
+        minutes: f64,
+        /// Evaluation episodes per variant.
+        #[arg(long, default_value_t = 100)]
+        episodes: usize,
+        /// Seed of the first evaluation episode.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Folder of the runs and the results (levers.md, levers.json).
+        #[arg(long, default_value = "runs/levers")]
+        out: std::path::PathBuf,
+        /// Only these variants, comma-separated (cpu, margin-radius-2, no-demonstrations,
+        /// one-step, thesis-filters, full-resolution, unscaled, thesis-epsilon).
+        #[arg(long)]
+        only: Option<String>,
+    },
+    /// How well a fork of the environment (StackEnv::fork, a world rebuilt from
+    /// the resting rocks) predicts a step: cross-correlation's placements, each
+    /// tried on a fork and then taken, the two outcomes compared.
+    Fork {
+        /// Episodes (in parallel).
+        #[arg(long, default_value_t = 10)]
+        episodes: usize,
+        /// Rocks per episode.
+        #[arg(long, default_value_t = 30)]
+        rocks: usize,
+        /// Seed of the first episode.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+    },
+    /// The lookahead planner's quality against its decision time over a grid
+    /// of k (proposals per yaw) and n (yaws), on the same held-out episodes,
+    /// one episode after another, each decision on all cores. Resumable: a
+    /// setting with a result in OUT/planner.json is not run again.
+    Planner {
+        /// Proposals per yaw, comma-separated.
+        #[arg(long, default_value = "1,4,16,64")]
+        candidates: String,
+        /// Yaws, comma-separated.
+        #[arg(long, default_value = "1,4,8")]
+        yaws: String,
+        /// Rocks placed after each proposal in its simulation.
+        #[arg(long, default_value_t = LookaheadConfig::default().depth)]
+        depth: usize,
+        /// Rocks of the episode the planner sees, M.
+        #[arg(long, default_value_t = LookaheadConfig::default().visible_rocks)]
+        visible_rocks: usize,
+        /// Weight of IoU_t in the score.
+        #[arg(long, default_value_t = LookaheadConfig::default().iou_weight)]
+        iou_weight: f64,
+        /// Weight of DIoU_t in the score.
+        #[arg(long, default_value_t = LookaheadConfig::default().diou_weight)]
+        diou_weight: f64,
+        /// Weight of AD_t in the score.
+        #[arg(long, default_value_t = LookaheadConfig::default().ad_weight)]
+        ad_weight: f64,
+        /// Physics of the planner's trial placements (default: the episodes'
+        /// exact physics). Settings measured in either mode are kept apart.
+        #[arg(long)]
+        planner_physics: Option<PhysicsMode>,
+        /// Episodes per setting.
+        #[arg(long, default_value_t = 10)]
+        episodes: usize,
+        /// Seed of the first episode.
+        #[arg(long, default_value_t = 1000)]
+        seed: u64,
+        /// Folder of the results (planner.json, planner.md, planner.png).
+        #[arg(long, default_value = "runs/planner")]
+        out: std::path::PathBuf,
+    },
+    /// The C ABI's cost: the same seeded episodes through drystack_env_step and StackEnv::step.
+    Capi {
+        /// Episodes (each stepped both ways).
+        #[arg(long, default_value_t = 20)]
+        episodes: usize,
+        /// Rocks per episode.
+        #[arg(long, default_value_t = 10)]
+        rocks: usize,
+    },
+    /// Decision time of each baseline policy on one core (observations of a 10-rock scene).
+    Policy {
+        /// Print one JSON object on the last line as well.
+        #[arg(long)]
+        json: bool,
+    },
+    /// The Q-network: forward at B = 1 and B = 32 and one double-DQN update at B = 32
+    /// (medians after a warm-up), beside the machine's sgemm ceiling.
+    Qnet {
+        /// Overhead map side, px.
+        #[arg(long, default_value_t = 128)]
+        hw: usize,
+        /// Object map side, px.
+        #[arg(long, default_value_t = 32)]
+        ow: usize,
+        /// Filters of the first U-Net level.
+        #[arg(long, default_value_t = 16)]
+        f: usize,
+        /// Timed repetitions (the forward at B = 1 runs 4× as many).
+        #[arg(long, default_value_t = 5)]
+        reps: usize,
+        /// Device: cpu, or cuda in a build with the `cuda` feature.
+        #[arg(long, default_value = "cpu")]
+        device: String,
+        /// Print one JSON object on the last line as well.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Time to generate the standard 5500-rock set, on one thread and on all cores.
+    Rocks {
+        /// Print one JSON object on the last line as well.
+        #[arg(long)]
+        json: bool,
+    },
+    /// The fast physics mode's changes one at a time against the exact mode,
+    /// timed in the same run (random-policy episodes, one thread), with the
+    /// single drops' distance from the exact mode's rest poses.
+    PhysicsModes {
+        /// Episodes per variant.
+        #[arg(long, default_value_t = 4)]
+        episodes: usize,
+        /// Rocks per episode.
+        #[arg(long, default_value_t = 30)]
+        rocks: usize,
+        /// Single drops of held-out rocks per variant.
+        #[arg(long, default_value_t = 24)]
+        drops: usize,
+        /// Only these variants (comma-separated) beside the exact mode.
+        #[arg(long)]
+        only: Option<String>,
+    },
+    /// Mean time of one physics step with 1, 10 and 30 resting rocks, beside PyBullet's.
+    Physics {
+        /// Steps timed per scene.
+        #[arg(long, default_value_t = 100)]
+        steps: usize,
+        /// Solver iterations (default: the mode's own, 50 exact, 20 fast).
+        #[arg(long)]
+        solver_iterations: Option<i32>,
+        /// Physics mode.
+        #[arg(long, default_value = "exact")]
+        physics: PhysicsMode,
+        /// Rocks to pile: a folder of URDF + OBJ rocks (e.g. the original's). Default: rock-like shapes made in code.
+        #[arg(long)]
+        rocks: Option<std::path::PathBuf>,
+        /// Print one JSON object on the last line as well.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+pub fn run(cmd: BenchCommand) -> Result<(), String> {
+    match cmd {
+        BenchCommand::Rocks { json } => rocks::run(json),
+        BenchCommand::Env {
+            physics,
+            side_by_side_episodes,
+            json,
+        } => env::run(physics, side_by_side_episodes, json),
+        BenchCommand::Policy { json } => policy::run(json),
+        BenchCommand::Train {
+            updates,
+            physics,
+            json,
+        } => train::run(updates, physics, json),
+        BenchCommand::Fork {
+            episodes,
+            rocks,
+            seed,
+        } => super::fork::run(episodes, rocks, seed),
+        BenchCommand::Levers {
+            minutes,
+            episodes,
+            seed,
+            out,
+            only,
+        } => super::levers::run(&super::levers::LeverOptions {
+            minutes,
+            episodes,
+            seed,
+            out,
+            only: only.map(|s| s.split(',').map(|x| x.trim().to_string()).collect()),
+        }),
+        BenchCommand::Planner {
+            candidates,
+            yaws,
+            depth,
+            visible_rocks,
+            iou_weight,
+            diou_weight,
+            ad_weight,
+            planner_physics,
+            episodes,
+            seed,
+            out,
+        } => {
+            let list = |s: &str, what: &str| -> Result<Vec<usize>, String> {
+                s.split(',')
+                    .map(|x| {
+                        x.trim()
+                            .parse::<usize>()
+                            .map_err(|_| format!("--{what}: not a list of counts: {s}"))
+                    })
+                    .collect()
+            };
+            super::planner::run(&super::planner::PlannerOptions {
+                candidates: list(&candidates, "candidates")?,
+                yaws: list(&yaws, "yaws")?,
+                base: LookaheadConfig {
+                    depth,
+                    visible_rocks,
+                    iou_weight,
+                    diou_weight,
+                    ad_weight,
+                    physics: planner_physics,
+                    ..LookaheadConfig::default()
+                },
+                episodes,
+                seed,
+                out,
+            })
+        }
+        BenchCommand::Capi { episodes, rocks } => {
+            if episodes == 0 || rocks == 0 {
+                return Err("--episodes and --rocks must be at least 1".into());
+            }
+            let (c, r, same) =
+                drystack::capi::bench::step_cost(episodes, rocks).map_err(crate::msg)?;
+            println!("drystack bench capi: {episodes} episodes of {rocks} rocks, each stepped through both");
+            println!("drystack_env_step   {:>8.2} ms per step", c * 1e3);
+            println!("StackEnv::step      {:>8.2} ms per step", r * 1e3);
+            println!(
+                "ratio               {:>8.3}   (results {})",
+                c / r,
+                if same { "identical" } else { "DIFFER" }
+            );
+            Ok(())
+        }
+        BenchCommand::Qnet {
+            hw,
+            ow,
+            f,
+            reps,
+            device,
+            json,
+        } => qnet::run(hw, ow, f, reps, &device, json),
+        BenchCommand::PhysicsModes {
+            episodes,
+            rocks,
+            drops,
+            only,
+        } => crate::modes::run(episodes, rocks, drops, only.as_deref()),
+        BenchCommand::Physics {
+            steps,
+            solver_iterations,
+            physics: mode,
+            rocks,
+            json,
+        } => physics::run(steps, mode, solver_iterations, rocks.as_deref(), json),
+    }
+}
+
+/// A rayon pool of `threads` threads, for timing at a chosen thread count.
+fn pool_of(threads: usize) -> Result<rayon::ThreadPool, String> {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|x| x.to_string())
+}

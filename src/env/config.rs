@@ -1,0 +1,62 @@
+//! The environment's settings: everything `StackEnv::new` takes.
+
+use crate::bullet::{PhysicsSettings, PlaceSettings};
+use crate::rock::RockSet;
+
+/// Where a new rock waits before it is placed: stackrl's spawn position
+/// (0, 0, max_z + 0.125) m with identity orientation, for the mesh frame.
+pub const SPAWN_POSITION: [f64; 3] = [0.0, 0.0, 0.5];
+
+/// Which metric the reward is the increment of.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub enum RewardMetric {
+    /// Intersection over union with the goal.
+    Iou,
+    /// Occupancy ratio of the goal.
+    Or,
+    /// Discounted IoU.
+    Diou,
+    /// Discounted occupancy ratio.
+    Dor,
+}
+
+/// Every parameter of the environment. `EnvConfig::default()` is the
+/// thesis's evaluation setting.
+#[derive(Clone, Debug)]
+pub struct EnvConfig {
+    /// Rocks per episode, T.
+    pub episode_length: usize,
+    /// Area of the goal over the map's area.
+    pub goal_ratio: f64,
+    /// The reward's metric.
+    pub reward_metric: RewardMetric,
+    /// Reward scale: 1 for evaluation, T for training.
+    pub reward_scale: f64,
+    /// The rocks episodes draw from (the thesis evaluates on the held-out standard rocks).
+    pub rocks: RockSet,
+    /// Engine settings (time step 0.01 s by default).
+    pub physics: PhysicsSettings,
+    /// Placing procedure settings.
+    pub place: PlaceSettings,
+    /// Compute the placing formula's heights as the original does, bit for
+    /// bit ([`super::tinyrender`]: PyBullet's TinyRenderer and stackrl's
+    /// float32 conversion, over the 32 × 32 window the action covers). Off:
+    /// the exact rasterised heights, which differ from the original's by up
+    /// to about 1e-4 m. Observations use the exact maps either way.
+    pub reference_heights: bool,
+}
+
+impl Default for EnvConfig {
+    fn default() -> Self {
+        EnvConfig {
+            episode_length: 30,
+            goal_ratio: 0.25,
+            reward_metric: RewardMetric::Iou,
+            reward_scale: 1.0,
+            rocks: RockSet::standard().test(),
+            physics: PhysicsSettings::default(),
+            place: PlaceSettings::default(),
+            reference_heights: true,
+        }
+    }
+}

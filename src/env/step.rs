@@ -1,0 +1,91 @@
+//! What an environment step takes and gives: the action, the observation,
+//! the step's result and its information.
+
+use super::observe::{ACTION_SIDE, MAX_Z};
+use crate::bullet::Pose;
+use ndarray::Array2;
+
+/// What the agent sees: the overhead map o, the goal map g (128 × 128) and
+/// the next rock's bottom view n (32 × 32), in metres, rows along x.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Observation {
+    /// Overhead elevation map, m.
+    pub overhead: Array2<f32>,
+    /// Goal map, m.
+    pub goal: Array2<f32>,
+    /// Object (bottom-view) map of the rock to place next, m; zeros after the last rock.
+    pub object: Array2<f32>,
+}
+
+impl Observation {
+    /// The maps as bytes: value · 255 / max(max_z, 0.125), clipped to [0, 255].
+    pub fn to_u8(&self) -> [Array2<u8>; 3] {
+        let s = 255.0 / MAX_Z.max(0.125) as f32;
+        let f = |a: &Array2<f32>| a.mapv(|v| (v * s).round().clamp(0.0, 255.0) as u8);
+        [f(&self.overhead), f(&self.goal), f(&self.object)]
+    }
+}
+
+/// An action: a flat index `i·97 + j` or its (i, j).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Action {
+    /// Flat index < 9409.
+    Flat(usize),
+    /// Row i and column j, each < 97.
+    Pixel(usize, usize),
+}
+
+impl Action {
+    /// (i, j) when in range.
+    pub fn pixel(self) -> Option<(usize, usize)> {
+        match self {
+            Action::Flat(a) if a < ACTION_SIDE * ACTION_SIDE => {
+                Some((a / ACTION_SIDE, a % ACTION_SIDE))
+            }
+            Action::Pixel(i, j) if i < ACTION_SIDE && j < ACTION_SIDE => Some((i, j)),
+            _ => None,
+        }
+    }
+}
+
+/// Metrics and bookkeeping after a step.
+#[derive(Clone, Debug, PartialEq, Default)]
+pub struct Info {
+    /// Steps taken in the episode, t.
+    pub t: usize,
+    /// IoU_t.
+    pub iou: f64,
+    /// AD_t.
+    pub ad: f64,
+    /// DIoU_t.
+    pub diou: f64,
+    /// The pose given to the pose reset (placing formula).
+    pub placing_pose: Option<Pose>,
+    /// The pose after the controlled descent.
+    pub placed_pose: Option<Pose>,
+    /// Controlled-phase steps of the last placement.
+    pub steps_controlled: u64,
+    /// Free-phase steps of the last placement.
+    pub steps_free: u64,
+    /// Rocks whose centre of mass is outside the 0.5 m map.
+    pub rocks_outside: usize,
+    /// Rocks whose centre of mass lies over the goal.
+    pub rocks_in_goal: usize,
+    /// Why the episode was truncated, when it was.
+    pub truncation: Option<String>,
+}
+
+/// The result of [`StackEnv::step`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct Step {
+    /// The next observation.
+    pub observation: Observation,
+    /// Increment of the reward metric, times the scale.
+    pub reward: f64,
+    /// The episode placed its T rocks.
+    pub terminated: bool,
+    /// The episode ended early (physics blow-up or time limit); see `info.truncation`.
+    pub truncated: bool,
+    /// Metrics.
+    pub info: Info,
+}
