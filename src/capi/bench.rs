@@ -12,6 +12,7 @@ use super::env::{
     drystack_env, drystack_env_free, drystack_env_new, drystack_env_reset, drystack_env_step,
     drystack_step_result,
 };
+use crate::env::observe::ACTION_SIDE;
 use crate::env::{Action, EnvConfig, EnvError, StackEnv};
 use std::time::Instant;
 
@@ -32,7 +33,7 @@ pub enum BenchError {
 /// (C ABI, Rust) mean seconds per step, and whether every result agreed.
 pub fn step_cost(episodes: usize, rocks: usize) -> Result<(f64, f64, bool), BenchError> {
     let actions: Vec<u32> = (0..rocks as u32)
-        .map(|t| 97 * (30 + 3 * (t % 12)) + 30 + 5 * (t % 9))
+        .map(|t| ACTION_SIDE as u32 * (30 + 3 * (t % 12)) + 30 + 5 * (t % 9))
         .collect();
     let (mut c_s, mut rust_s, mut steps, mut same) = (0.0, 0.0, 0usize, true);
     for e in 0..episodes {

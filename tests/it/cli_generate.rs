@@ -98,3 +98,43 @@ fn generate_rejects_bad_arguments_without_writing() {
     }
     assert!(!dir.exists(), "nothing is written for bad arguments");
 }
+
+/// `--irregularity` takes one value, a list or a range start:end:step.
+#[test]
+fn generate_takes_irregularity_lists_and_ranges() {
+    let dir = std::env::temp_dir().join(format!("drystack-gen-range-{}", std::process::id()));
+    let d = dir.to_str().unwrap();
+    for (spec, groups) in [("0.75", 1), ("0.5,1", 2), ("0.5:1.0:0.05", 11)] {
+        let out = drystack(&[
+            "generate",
+            "--irregularity",
+            spec,
+            "--count",
+            "1",
+            "--out",
+            d,
+        ]);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(out.status.success(), "{spec}: {err}");
+        assert!(
+            err.contains(&format!(
+                "wrote {groups} rocks ({groups} irregularities × 1)"
+            )),
+            "{spec}: {err}"
+        );
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+    for bad in ["0.5:0.4:0.1", "a"] {
+        let out = drystack(&[
+            "generate",
+            "--irregularity",
+            bad,
+            "--count",
+            "1",
+            "--out",
+            d,
+        ]);
+        assert!(!out.status.success(), "{bad}");
+    }
+    assert!(!dir.exists());
+}

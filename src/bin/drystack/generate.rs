@@ -131,22 +131,3 @@ pub fn run(a: GenerateArgs) -> Result<(), String> {
     );
     Ok(())
 }
-
-#[cfg(test)]
-mod tests {
-    use super::parse_irregularities;
-
-    #[test]
-    fn irregularity_lists_and_ranges() {
-        assert_eq!(parse_irregularities("0.75").unwrap(), vec![0.75]);
-        assert_eq!(parse_irregularities("0.5,1").unwrap(), vec![0.5, 1.0]);
-        let r = parse_irregularities("0.5:1.0:0.05").unwrap();
-        assert_eq!(r.len(), 11);
-        assert_eq!(r[1], 0.55);
-        assert_eq!(r[10], 1.0);
-        assert!(parse_irregularities("0").is_err());
-        assert!(parse_irregularities("1.2").is_err());
-        assert!(parse_irregularities("0.5:0.4:0.1").is_err());
-        assert!(parse_irregularities("a").is_err());
-    }
-}

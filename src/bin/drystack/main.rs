@@ -9,11 +9,7 @@ use std::process::ExitCode;
 
 mod bench;
 mod evaluate;
-mod fork;
 mod generate;
-mod levers;
-mod modes;
-mod planner;
 mod plots;
 mod render;
 mod train;

@@ -178,7 +178,7 @@ pub fn run(mode: PhysicsMode, side_by_side: usize, json: bool) -> Result<(), Str
     let free = (throughput(&cfg, 1, 8, true)?, throughput(&cfg, 2, 8, true)?);
     let versus = if mode != PhysicsMode::Exact && side_by_side > 0 {
         // The same seeded random-policy episodes on this one thread, interleaved.
-        let t = crate::modes::time_episodes(
+        let t = super::physics_modes::time_episodes(
             &[PhysicsMode::Exact.settings(), mode.settings()],
             side_by_side,
             cfg.episode_length,

@@ -5,7 +5,11 @@
 //! `--json`, its JSON line ([`Table`]).
 
 mod env;
+mod fork;
+mod levers;
 mod physics;
+mod physics_modes;
+mod planner;
 mod policy;
 mod qnet;
 mod rocks;
@@ -98,6 +102,9 @@ pub enum BenchCommand {
         /// Seed of the first episode.
         #[arg(long, default_value_t = 1)]
         seed: u64,
+        /// Print one JSON object on the last line as well.
+        #[arg(long)]
+        json: bool,
     },
     /// The lookahead planner's quality against its decision time over a grid
     /// of k (proposals per yaw) and n (yaws), on the same held-out episodes,
@@ -147,6 +154,9 @@ pub enum BenchCommand {
         /// Rocks per episode.
         #[arg(long, default_value_t = 10)]
         rocks: usize,
+        /// Print one JSON object on the last line as well.
+        #[arg(long)]
+        json: bool,
     },
     /// Decision time of each baseline policy on one core (observations of a 10-rock scene).
     Policy {
@@ -237,14 +247,15 @@ pub fn run(cmd: BenchCommand) -> Result<(), String> {
             episodes,
             rocks,
             seed,
-        } => super::fork::run(episodes, rocks, seed),
+            json,
+        } => fork::run(episodes, rocks, seed, json),
         BenchCommand::Levers {
             minutes,
             episodes,
             seed,
             out,
             only,
-        } => super::levers::run(&super::levers::LeverOptions {
+        } => levers::run(&levers::LeverOptions {
             minutes,
             episodes,
             seed,
@@ -273,7 +284,7 @@ pub fn run(cmd: BenchCommand) -> Result<(), String> {
                     })
                     .collect()
             };
-            super::planner::run(&super::planner::PlannerOptions {
+            planner::run(&planner::PlannerOptions {
                 candidates: list(&candidates, "candidates")?,
                 yaws: list(&yaws, "yaws")?,
                 base: LookaheadConfig {
@@ -290,22 +301,11 @@ pub fn run(cmd: BenchCommand) -> Result<(), String> {
                 out,
             })
         }
-        BenchCommand::Capi { episodes, rocks } => {
-            if episodes == 0 || rocks == 0 {
-                return Err("--episodes and --rocks must be at least 1".into());
-            }
-            let (c, r, same) =
-                drystack::capi::bench::step_cost(episodes, rocks).map_err(crate::msg)?;
-            println!("drystack bench capi: {episodes} episodes of {rocks} rocks, each stepped through both");
-            println!("drystack_env_step   {:>8.2} ms per step", c * 1e3);
-            println!("StackEnv::step      {:>8.2} ms per step", r * 1e3);
-            println!(
-                "ratio               {:>8.3}   (results {})",
-                c / r,
-                if same { "identical" } else { "DIFFER" }
-            );
-            Ok(())
-        }
+        BenchCommand::Capi {
+            episodes,
+            rocks,
+            json,
+        } => capi(episodes, rocks, json),
         BenchCommand::Qnet {
             hw,
             ow,
@@ -319,7 +319,7 @@ pub fn run(cmd: BenchCommand) -> Result<(), String> {
             rocks,
             drops,
             only,
-        } => crate::modes::run(episodes, rocks, drops, only.as_deref()),
+        } => physics_modes::run(episodes, rocks, drops, only.as_deref()),
         BenchCommand::Physics {
             steps,
             solver_iterations,
@@ -336,4 +336,47 @@ fn pool_of(threads: usize) -> Result<rayon::ThreadPool, String> {
         .num_threads(threads)
         .build()
         .map_err(|x| x.to_string())
+}
+
+/// What `bench capi` measures: seconds per step both ways.
+#[derive(serde::Serialize)]
+struct CapiBench {
+    episodes: usize,
+    rocks: usize,
+    capi_step_ms: f64,
+    rust_step_ms: f64,
+    ratio: f64,
+    identical: bool,
+}
+
+impl Table for CapiBench {
+    fn table(&self) -> String {
+        format!(
+            "drystack_env_step   {:>8.2} ms per step\nStackEnv::step      {:>8.2} ms per step\nratio               {:>8.3}   (results {})\n",
+            self.capi_step_ms,
+            self.rust_step_ms,
+            self.ratio,
+            if self.identical { "identical" } else { "DIFFER" }
+        )
+    }
+}
+
+/// `bench capi`: the same seeded episodes through the C ABI and through Rust.
+fn capi(episodes: usize, rocks: usize, json: bool) -> Result<(), String> {
+    if episodes == 0 || rocks == 0 {
+        return Err("--episodes and --rocks must be at least 1".into());
+    }
+    println!(
+        "drystack bench capi: {episodes} episodes of {rocks} rocks, each stepped through both"
+    );
+    let (c, r, same) = drystack::capi::bench::step_cost(episodes, rocks).map_err(crate::msg)?;
+    CapiBench {
+        episodes,
+        rocks,
+        capi_step_ms: c * 1e3,
+        rust_step_ms: r * 1e3,
+        ratio: c / r,
+        identical: same,
+    }
+    .print(json)
 }

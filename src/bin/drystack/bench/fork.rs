@@ -3,9 +3,11 @@
 //! a fork of the environment tries it first, then the environment takes it,
 //! and the two outcomes are compared.
 
+use super::Table;
 use drystack::env::{EnvConfig, StackEnv};
 use drystack::policy::{Baseline, BaselineKind, Policy};
 use rayon::prelude::*;
+use std::fmt::Write;
 use std::time::Instant;
 
 /// One step's prediction errors: the placed rock's position at rest and
@@ -63,8 +65,8 @@ fn episode(seed: u64, rocks: usize) -> Result<Vec<Miss>, String> {
 
 /// Runs `episodes` episodes of `rocks` rocks (seeds from `seed`) on the
 /// held-out rocks and prints the prediction errors' median, 95th percentile
-/// and maximum.
-pub fn run(episodes: usize, rocks: usize, seed: u64) -> Result<(), String> {
+/// and maximum (and, with `json`, one JSON line).
+pub fn run(episodes: usize, rocks: usize, seed: u64, json: bool) -> Result<(), String> {
     if episodes == 0 || rocks == 0 {
         return Err("--episodes and --rocks must be at least 1".into());
     }
@@ -80,40 +82,76 @@ pub fn run(episodes: usize, rocks: usize, seed: u64) -> Result<(), String> {
         return Err("no step placed a rock".into());
     }
     let column = |f: &dyn Fn(&Miss) -> f64| -> Vec<f64> { misses.iter().map(|m| f(m)).collect() };
-    println!(
-        "{:<34} {:>10} {:>10} {:>10}",
-        format!("over {} steps", misses.len()),
-        "median",
-        "95 %",
-        "max"
-    );
-    for (name, scale, v) in [
-        (
-            "placed rock's rest position, mm",
-            1e3,
-            column(&|m| m.position),
-        ),
-        ("end of its descent, mm", 1e3, column(&|m| m.descent)),
-        ("|IoU_t difference|", 1.0, column(&|m| m.iou)),
-        ("|AD_t difference|", 1.0, column(&|m| m.ad)),
-        ("making the fork, ms", 1e3, column(&|m| m.fork_s)),
-    ] {
-        let q = |p| drystack::plan::stats::quantile(&v, p);
-        let (a, b, c) = (q(0.5), q(0.95), q(1.0));
-        println!(
-            "{name:<34} {:>10.4} {:>10.4} {:>10.4}",
-            a * scale,
-            b * scale,
-            c * scale
-        );
-    }
+    let q = |v: &[f64], scale: f64| Quantiles {
+        median: drystack::plan::stats::quantile(v, 0.5) * scale,
+        p95: drystack::plan::stats::quantile(v, 0.95) * scale,
+        max: drystack::plan::stats::quantile(v, 1.0) * scale,
+    };
     let within = |mm: f64| {
         misses.iter().filter(|m| m.position * 1e3 <= mm).count() as f64 / misses.len() as f64
     };
-    println!(
-        "rests within 1 mm: {:.1} %, within 5 mm: {:.1} %",
-        100.0 * within(1.0),
-        100.0 * within(5.0)
-    );
-    Ok(())
+    ForkBench {
+        steps: misses.len(),
+        rest_mm: q(&column(&|m| m.position), 1e3),
+        descent_mm: q(&column(&|m| m.descent), 1e3),
+        iou_abs: q(&column(&|m| m.iou), 1.0),
+        ad_abs: q(&column(&|m| m.ad), 1.0),
+        fork_ms: q(&column(&|m| m.fork_s), 1e3),
+        within_1mm: within(1.0),
+        within_5mm: within(5.0),
+    }
+    .print(json)
+}
+
+/// Median, 95th percentile and maximum.
+#[derive(serde::Serialize)]
+struct Quantiles {
+    median: f64,
+    p95: f64,
+    max: f64,
+}
+
+/// What `bench fork` measures: each step's fork prediction against the step.
+#[derive(serde::Serialize)]
+struct ForkBench {
+    steps: usize,
+    rest_mm: Quantiles,
+    descent_mm: Quantiles,
+    iou_abs: Quantiles,
+    ad_abs: Quantiles,
+    fork_ms: Quantiles,
+    within_1mm: f64,
+    within_5mm: f64,
+}
+
+impl Table for ForkBench {
+    fn table(&self) -> String {
+        let mut t = format!(
+            "{:<34} {:>10} {:>10} {:>10}\n",
+            format!("over {} steps", self.steps),
+            "median",
+            "95 %",
+            "max"
+        );
+        for (name, q) in [
+            ("placed rock's rest position, mm", &self.rest_mm),
+            ("end of its descent, mm", &self.descent_mm),
+            ("|IoU_t difference|", &self.iou_abs),
+            ("|AD_t difference|", &self.ad_abs),
+            ("making the fork, ms", &self.fork_ms),
+        ] {
+            let _ = writeln!(
+                t,
+                "{name:<34} {:>10.4} {:>10.4} {:>10.4}",
+                q.median, q.p95, q.max
+            );
+        }
+        let _ = writeln!(
+            t,
+            "rests within 1 mm: {:.1} %, within 5 mm: {:.1} %",
+            100.0 * self.within_1mm,
+            100.0 * self.within_5mm
+        );
+        t
+    }
 }

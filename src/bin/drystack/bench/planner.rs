@@ -192,11 +192,11 @@ fn write_report(o: &PlannerOptions, points: &[Point]) -> Result<(), String> {
     drystack::rock::write_atomic(&o.out.join("planner.md"), md.as_bytes())
         .map_err(|e| e.to_string())?;
     print!("{md}");
-    let series: Vec<(String, Vec<super::plots::TradeoffPoint>)> = o
+    let series: Vec<(String, Vec<crate::plots::TradeoffPoint>)> = o
         .yaws
         .iter()
         .map(|&n| {
-            let mut pts: Vec<super::plots::TradeoffPoint> = mine
+            let mut pts: Vec<crate::plots::TradeoffPoint> = mine
                 .iter()
                 .filter(|p| p.planner.yaws == n)
                 .map(|p| (p.decision_median_s, p.iou, p.ad, p.planner.candidates))
@@ -205,7 +205,7 @@ fn write_report(o: &PlannerOptions, points: &[Point]) -> Result<(), String> {
             (format!("n = {n} yaws"), pts)
         })
         .collect();
-    super::plots::tradeoff_plot(&o.out.join("planner.png"), &series)?;
+    crate::plots::tradeoff_plot(&o.out.join("planner.png"), &series)?;
     println!(
         "wrote planner.json, planner.md and planner.png in {}",
         o.out.display()

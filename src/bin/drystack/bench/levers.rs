@@ -88,7 +88,7 @@ pub fn run(o: &LeverOptions) -> Result<(), String> {
         config.updates = 1_000_000;
         config.eval_episodes = 1;
         let cfg_path = dir.join("settings.json");
-        drystack::learn::write_json(&cfg_path, &config).map_err(super::msg)?;
+        drystack::learn::write_json(&cfg_path, &config).map_err(crate::msg)?;
         eprintln!("{name} ({differs}): training for {} min", o.minutes);
         let log = std::fs::File::create(dir.join("train.log"))
             .map_err(|e| format!("{}: {e}", dir.display()))?;
@@ -116,7 +116,7 @@ pub fn run(o: &LeverOptions) -> Result<(), String> {
         let eval = evaluate(&eval_env, o.episodes, o.seed, name, &|_| {
             Box::new(policy.clone())
         })
-        .map_err(super::msg)?;
+        .map_err(crate::msg)?;
         eprintln!(
             "{name}: {updates} updates in {:.1} min; IoU_30 {:.3}, AD_30 {:.3}",
             t0.elapsed().as_secs_f64() / 60.0,
@@ -130,7 +130,7 @@ pub fn run(o: &LeverOptions) -> Result<(), String> {
             updates,
             eval,
         };
-        drystack::learn::write_json(&result_path, &r).map_err(super::msg)?;
+        drystack::learn::write_json(&result_path, &r).map_err(crate::msg)?;
         results.push(r);
     }
     report(o, &baselines, &results)
@@ -158,10 +158,10 @@ fn baselines(
             evaluate(env, episodes, seed, kind.name(), &|s| {
                 Box::new(Baseline::new(kind, s))
             })
-            .map_err(super::msg)?,
+            .map_err(crate::msg)?,
         );
     }
-    drystack::learn::write_json(&path, &b).map_err(super::msg)?;
+    drystack::learn::write_json(&path, &b).map_err(crate::msg)?;
     Ok(b)
 }
 

@@ -2,12 +2,15 @@
 //! timed against the exact mode in the same run, with how far single drops
 //! end from where the exact mode puts them.
 
+use super::Table;
 use drystack::bullet::{Engine, PhysicsMode, PhysicsSettings, PlaceSettings};
+use drystack::env::observe::ACTION_SIDE;
 use drystack::env::{Action, EnvConfig, StackEnv};
 use drystack::plan::stats::quantile;
 use drystack::rock::RockSet;
 use drystack::single_drop::drop_on_ground;
 use rand::{Rng, SeedableRng};
+use std::fmt::Write;
 use std::time::Instant;
 
 /// One row of the ladder: a name, what it changes, its settings.
@@ -158,7 +161,7 @@ pub fn time_episodes(
                 let before = env.world().stepping_time();
                 let count = env.world().step_count();
                 let t0 = Instant::now();
-                let s = env.step(Action::Flat(rng.random_range(0..9409)));
+                let s = env.step(Action::Flat(rng.random_range(0..ACTION_SIDE * ACTION_SIDE)));
                 t.wall_s += t0.elapsed().as_secs_f64();
                 let s = match s {
                     Ok(s) => s,
@@ -246,61 +249,102 @@ pub fn run(episodes: usize, rocks: usize, drops: usize, only: Option<&str>) -> R
             }
         }
     }
-    println!(
-        "{:<31} {:>10} {:>9} {:>10} {:>11} {:>17} {:>15}  change",
-        "variant",
-        "env step",
-        "speed-up",
-        "steps/env",
-        "µs/physics",
-        "drops mm med/max",
-        "deg med/max"
-    );
     let base = tally[0].time.env_step_s();
-    let mut rows = Vec::new();
-    for (v, t) in list.iter().zip(&tally) {
-        let per_step = t.time.env_step_s();
-        let per_physics = t.time.stepping_s / t.time.physics_steps.max(1) as f64;
-        let steps_per_env = t.time.physics_steps as f64 / t.time.env_steps.max(1) as f64;
-        println!(
-            "{:<31} {:>7.1} ms {:>8.2}× {:>10.0} {:>11.0} {:>8.3}/{:<8.3} {:>7.2}/{:<7.2}  {}{}",
-            v.name,
-            per_step * 1e3,
-            base / per_step,
-            steps_per_env,
-            per_physics * 1e6,
-            median(&t.drop_mm),
-            max(&t.drop_mm),
-            median(&t.drop_deg),
-            max(&t.drop_deg),
-            v.change,
-            if t.failures > 0 {
-                format!(" ({} failures)", t.failures)
-            } else {
-                String::new()
+    let rows = list
+        .iter()
+        .zip(&tally)
+        .map(|(v, t)| {
+            let per_step = t.time.env_step_s();
+            Row {
+                variant: v.name,
+                change: v.change,
+                env_step_s: per_step,
+                speedup: base / per_step,
+                physics_steps_per_env_step: t.time.physics_steps as f64
+                    / t.time.env_steps.max(1) as f64,
+                physics_step_s: t.time.stepping_s / t.time.physics_steps.max(1) as f64,
+                drop_mm_median: median(&t.drop_mm),
+                drop_mm_max: max(&t.drop_mm),
+                drop_deg_median: median(&t.drop_deg),
+                drop_deg_max: max(&t.drop_deg),
+                failures: t.failures,
             }
-        );
-        rows.push(serde_json::json!({
-            "variant": v.name,
-            "change": v.change,
-            "env_step_s": per_step,
-            "speedup": base / per_step,
-            "physics_steps_per_env_step": steps_per_env,
-            "physics_step_s": per_physics,
-            "drop_mm_median": median(&t.drop_mm),
-            "drop_mm_max": max(&t.drop_mm),
-            "drop_deg_median": median(&t.drop_deg),
-            "drop_deg_max": max(&t.drop_deg),
-            "failures": t.failures,
-        }));
+        })
+        .collect();
+    // Its JSON line is printed whatever the flags: the ladder is always kept.
+    ModesBench {
+        bench: "physics-modes",
+        episodes,
+        rocks,
+        drops,
+        rows,
     }
-    println!(
-        "speed-up = the exact mode's mean environment step / this variant's (same seeds, same thread);\n\
-         drops: final pose of each single drop against the exact mode's (position mm, rotation degrees)."
-    );
-    println!(
-        "{}",
-        serde_json::json!({"bench": "physics-modes", "episodes": episodes, "rocks": rocks, "drops": drops, "rows": rows})
-    );
-    Ok(())
+    .print(true)
+}
+
+/// One variant's line of the ladder.
+#[derive(serde::Serialize)]
+struct Row {
+    variant: &'static str,
+    change: &'static str,
+    env_step_s: f64,
+    speedup: f64,
+    physics_steps_per_env_step: f64,
+    physics_step_s: f64,
+    drop_mm_median: f64,
+    drop_mm_max: f64,
+    drop_deg_median: f64,
+    drop_deg_max: f64,
+    failures: usize,
+}
+
+/// What `bench physics-modes` measures.
+#[derive(serde::Serialize)]
+struct ModesBench {
+    bench: &'static str,
+    episodes: usize,
+    rocks: usize,
+    drops: usize,
+    rows: Vec<Row>,
+}
+
+impl Table for ModesBench {
+    fn table(&self) -> String {
+        let mut t = format!(
+            "{:<31} {:>10} {:>9} {:>10} {:>11} {:>17} {:>15}  change\n",
+            "variant",
+            "env step",
+            "speed-up",
+            "steps/env",
+            "µs/physics",
+            "drops mm med/max",
+            "deg med/max"
+        );
+        for r in &self.rows {
+            let _ = writeln!(
+                t,
+                "{:<31} {:>7.1} ms {:>8.2}× {:>10.0} {:>11.0} {:>8.3}/{:<8.3} {:>7.2}/{:<7.2}  {}{}",
+                r.variant,
+                r.env_step_s * 1e3,
+                r.speedup,
+                r.physics_steps_per_env_step,
+                r.physics_step_s * 1e6,
+                r.drop_mm_median,
+                r.drop_mm_max,
+                r.drop_deg_median,
+                r.drop_deg_max,
+                r.change,
+                if r.failures > 0 {
+                    format!(" ({} failures)", r.failures)
+                } else {
+                    String::new()
+                }
+            );
+        }
+        t.push_str(
+            "speed-up = the exact mode's mean environment step / this variant's (same seeds, same thread);\n\
+             drops: final pose of each single drop against the exact mode's (position mm, rotation degrees).\n",
+        );
+        t
+    }
 }
