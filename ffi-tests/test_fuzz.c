@@ -517,11 +517,8 @@ int main(void) {
                 /* Plans: cheap settings (at most 2 proposals, no look-ahead) so
                  * that the accepted ones cost a few placements. */
                 drystack_planner_config* pc = random_planner_config();
-                const drystack_planner_config* use = pick(6) == 0 ? NULL : pick(8) == 0 ? bad_planners[pick(3)] : pc;
-                if (use == NULL) {
-                    /* NULL: the defaults, 48 proposals: too dear for thousands of calls. */
-                    use = pc;
-                }
+                /* Never NULL: the defaults' 48 proposals are too dear for thousands of calls. */
+                const drystack_planner_config* use = pick(8) == 0 ? bad_planners[pick(3)] : pc;
                 if (use != pc) stale_call = 1;
                 const drystack_rock* list[2];
                 size_t nr = pick(3);

@@ -148,7 +148,7 @@ int main(int argc, char** argv) {
     CHECK_STATUS(drystack_scene_plan(scene, in_hand, 1, wide, &pl), DRYSTACK_ERR_INVALID_ARGUMENT);
     drystack_planner_config_free(wide);
     CHECK(((unsigned char*)&pl)[sizeof pl - 1] == 0xA5 && ((unsigned char*)&pl)[0] == 0xA5);
-    /* The refused setters left pc as it was: the same plan as with a fresh copy of its values. */
+    /* The refused setters left pc usable, within the proposals it allowed before. */
     CHECK_STATUS(drystack_scene_plan(scene, in_hand, 1, pc, &pl), DRYSTACK_OK);
     CHECK(pl.proposals >= 1 && pl.proposals <= k_cand * n_yaws);
     /* Handles of another type, or freed. */

@@ -174,19 +174,16 @@ impl Rock {
         let n = mesh.vertices.len();
         let usable = mesh.triangles.iter().flatten().all(|&k| (k as usize) < n)
             && mesh.vertices.iter().flatten().all(|c| c.is_finite());
-        let unit_volume = if usable {
-            mass_properties(&mesh, 1.0).volume
-        } else {
-            0.0
-        };
-        let inertia = if unit_volume > 0.0 && mass.is_finite() {
-            let mp = mass_properties(&mesh, mass / unit_volume);
-            let d: [f64; 3] = std::array::from_fn(|k| com[k] - mp.com[k]);
+        // At unit density; the inertia scales with the density, the centroid not.
+        let unit = usable.then(|| mass_properties(&mesh, 1.0));
+        let inertia = if let Some(unit) = unit.filter(|u| u.volume > 0.0 && mass.is_finite()) {
+            let density = mass / unit.volume;
+            let d: [f64; 3] = std::array::from_fn(|k| com[k] - unit.com[k]);
             let d2 = d.iter().map(|x| x * x).sum::<f64>();
             std::array::from_fn(|r| {
                 std::array::from_fn(|c| {
                     let delta = if r == c { d2 } else { 0.0 };
-                    mp.inertia[r][c] + mass * (delta - d[r] * d[c])
+                    density * unit.inertia[r][c] + mass * (delta - d[r] * d[c])
                 })
             })
         } else {
