@@ -1,6 +1,7 @@
 /* Policies and planning through the C ABI: create by name, act on maps from
  * an environment, plan a placing pose that matches the environment's own,
  * and every error status (NULLs, wrong sizes, NaN, empty goal, short buffers). */
+#define _DEFAULT_SOURCE /* M_PI */
 #include "drystack.h"
 #include "check.h"
 
@@ -208,9 +209,55 @@ static void test_learned(void) {
     CHECK_STATUS(drystack_policy_load("models/cpu-v1.safetensors", NULL), DRYSTACK_ERR_NULL_POINTER);
 }
 
+/* A network that scores 4 yaws (ffi-tests/yawed-4.safetensors, a small
+ * untrained one): its decision carries a yaw, a multiple of a quarter turn,
+ * and the same action as drystack_policy_act; the baselines' yaw is 0. */
+static void test_yaw(void) {
+    drystack_env* env = NULL;
+    CHECK_STATUS(drystack_env_new(NULL, &env), DRYSTACK_OK);
+    drystack_policy* yawed = NULL;
+    CHECK_STATUS(drystack_policy_load("ffi-tests/yawed-4.safetensors", &yawed), DRYSTACK_OK);
+    drystack_policy* cc = NULL;
+    CHECK_STATUS(drystack_policy_new("cross-correlation", 0, &cc), DRYSTACK_OK);
+    int turned = 0;
+    for (uint64_t seed = 1; seed <= 6; ++seed) {
+        CHECK_STATUS(drystack_env_reset(env, seed), DRYSTACK_OK);
+        load_maps(env);
+        uint32_t a = 99999, b = 99999;
+        double yaw = -1.0;
+        CHECK_STATUS(drystack_policy_act_with_yaw(yawed, overhead, 128, 128, goal, object, 32, &a, &yaw),
+                     DRYSTACK_OK);
+        CHECK_STATUS(drystack_policy_act(yawed, overhead, 128, 128, goal, object, 32, &b, NULL, 0, NULL),
+                     DRYSTACK_OK);
+        CHECK(a == b && a < 9409);
+        double quarter = yaw / (M_PI / 2.0);
+        CHECK(yaw >= 0.0 && yaw < 2.0 * M_PI && fabs(quarter - floor(quarter + 0.5)) < 1e-12);
+        turned += yaw != 0.0;
+        /* The environment steps with it. */
+        drystack_step_result r;
+        CHECK_STATUS(drystack_env_step_yaw(env, a, yaw, &r), DRYSTACK_OK);
+        CHECK_STATUS(drystack_policy_act_with_yaw(cc, overhead, 128, 128, goal, object, 32, &a, &yaw),
+                     DRYSTACK_OK);
+        CHECK(yaw == 0.0);
+    }
+    printf("yawed network: %d of 6 decisions turned the rock\n", turned);
+    double yaw = 0.0;
+    uint32_t a = 0;
+    CHECK_STATUS(drystack_policy_act_with_yaw(yawed, overhead, 128, 128, goal, object, 32, &a, NULL),
+                 DRYSTACK_ERR_NULL_POINTER);
+    CHECK_STATUS(drystack_policy_act_with_yaw(yawed, overhead, 128, 128, goal, object, 32, NULL, &yaw),
+                 DRYSTACK_ERR_NULL_POINTER);
+    CHECK_STATUS(drystack_policy_act_with_yaw(NULL, overhead, 128, 128, goal, object, 32, &a, &yaw),
+                 DRYSTACK_ERR_NULL_POINTER);
+    drystack_policy_free(cc);
+    drystack_policy_free(yawed);
+    drystack_env_free(env);
+}
+
 int main(void) {
     test_act_and_plan();
     test_learned();
+    test_yaw();
     test_errors();
     return finish("test_policy");
 }

@@ -685,6 +685,26 @@ drystack_status drystack_policy_act(struct drystack_policy *policy,
                                     size_t values_len,
                                     int32_t *has_values);
 
+// `drystack_policy_act` with the decision's yaw: `*action` gets the flat
+// action i·97 + j and `*yaw` the yaw to place the rock at (rad,
+// counter-clockwise seen from above, about the vertical through its centre
+// of mass, as `drystack_env_step_yaw` takes it). Policies of the
+// thesis's unrotated action space (the baselines, a one-yaw network) give
+// 0. The decision needs only the maps: a network that scores several yaws
+// turns the object map itself.
+//
+// # Safety
+// As `drystack_policy_act`; `action` and `yaw` writable.
+drystack_status drystack_policy_act_with_yaw(struct drystack_policy *policy,
+                                             const float *overhead,
+                                             size_t rows,
+                                             size_t cols,
+                                             const float *goal,
+                                             const float *object,
+                                             size_t object_side,
+                                             uint32_t *action,
+                                             double *yaw);
+
 // Proposes a placement from a controller's own depth-camera maps, without
 // simulating it (`drystack_scene_plan` simulates in a scene): the policy
 // picks the action (i, j) on the maps (as `drystack_policy_act`), and

@@ -238,6 +238,12 @@ class Env {
         check(drystack_env_step(h_.get(), action, &r), "drystack_env_step");
         return r;
     }
+    // step() with the rock turned by `yaw` (rad, counter-clockwise seen from above).
+    drystack_step_result step_yaw(uint32_t action, double yaw) {
+        drystack_step_result r;
+        check(drystack_env_step_yaw(h_.get(), action, yaw, &r), "drystack_env_step_yaw");
+        return r;
+    }
     Maps maps() const {
         Maps m{std::vector<float>(kSide * kSide), std::vector<float>(kSide * kSide),
                std::vector<float>(kObjectSide * kObjectSide)};
@@ -268,6 +274,13 @@ struct Plan {
     drystack_pose pose;
 };
 
+// A policy's decision: the action (i·97 + j) and the yaw to place at (rad,
+// for Env::step_yaw; 0 for the policies of the unrotated action space).
+struct Decision {
+    uint32_t action;
+    double yaw;
+};
+
 // A policy: "learned", a baseline by name, or a network checkpoint file.
 class Policy {
    public:
@@ -280,6 +293,15 @@ class Policy {
         drystack_policy* p = nullptr;
         check(drystack_policy_load(path.c_str(), &p), "drystack_policy_load");
         return Policy(p);
+    }
+    // The decision for maps of kSide² (overhead, goal) and kObjectSide² (object).
+    Decision act(const std::vector<float>& overhead, const std::vector<float>& goal,
+                 const std::vector<float>& object) {
+        Decision out{};
+        check(drystack_policy_act_with_yaw(h_.get(), overhead.data(), kSide, kSide, goal.data(), object.data(),
+                                           kObjectSide, &out.action, &out.yaw),
+              "drystack_policy_act_with_yaw");
+        return out;
     }
     // The proposed placement, without simulation, for maps of kSide²
     // (overhead, goal) and kObjectSide² (object) at `pixel` m.

@@ -41,6 +41,13 @@ int main(int argc, char** argv) {
                         plan.pose.position[1], plan.pose.position[2], r.iou, r.ad);
             if (r.terminated || r.truncated) break;
         }
+        // A policy's decision carries the yaw to place at (0 for a policy of
+        // the unrotated action space), and the environment steps with it.
+        world.reset(2);
+        const drystack::Maps seen = world.maps();
+        const drystack::Decision d = policy.act(seen.overhead, seen.goal, seen.object);
+        const drystack_step_result r = world.step_yaw(d.action, d.yaw);
+        std::printf("decision: action %u at yaw %.4f rad, IoU_t %.4f\n", d.action, d.yaw, r.iou);
         // Errors are exceptions that carry the status and the message.
         try {
             world.step(99999);

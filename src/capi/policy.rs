@@ -248,6 +248,47 @@ pub unsafe extern "C" fn drystack_policy_act(
     })
 }
 
+/// `drystack_policy_act` with the decision's yaw: `*action` gets the flat
+/// action i·97 + j and `*yaw` the yaw to place the rock at (rad,
+/// counter-clockwise seen from above, about the vertical through its centre
+/// of mass, as `drystack_env_step_yaw` takes it). Policies of the
+/// thesis's unrotated action space (the baselines, a one-yaw network) give
+/// 0. The decision needs only the maps: a network that scores several yaws
+/// turns the object map itself.
+///
+/// # Safety
+/// As `drystack_policy_act`; `action` and `yaw` writable.
+#[no_mangle]
+#[allow(clippy::too_many_arguments)]
+pub unsafe extern "C" fn drystack_policy_act_with_yaw(
+    policy: *mut drystack_policy,
+    overhead: *const f32,
+    rows: usize,
+    cols: usize,
+    goal: *const f32,
+    object: *const f32,
+    object_side: usize,
+    action: *mut u32,
+    yaw: *mut f64,
+) -> drystack_status {
+    guard(|| {
+        if action.is_null() {
+            return Err(Failure::null("action"));
+        }
+        if yaw.is_null() {
+            return Err(Failure::null("yaw"));
+        }
+        // SAFETY: forwarded contract.
+        let (d, i, j) = unsafe { decide(policy, overhead, rows, cols, goal, object, object_side) }?;
+        // SAFETY: both non-NULL (checked above) and writable by contract.
+        unsafe {
+            action.write((i * ACTION_SIDE + j) as u32);
+            yaw.write(d.yaw);
+        }
+        Ok(())
+    })
+}
+
 /// Proposes a placement from a controller's own depth-camera maps, without
 /// simulating it (`drystack_scene_plan` simulates in a scene): the policy
 /// picks the action (i, j) on the maps (as `drystack_policy_act`), and

@@ -420,3 +420,87 @@ pub fn placing_position(overhead: &[f64], object: &[f64], i: usize, j: usize) ->
         ]
     })
 }
+
+/// An object map (m, `side × side` with side = [`OBJECT_PIXELS`], as in
+/// observations) turned by `yaw` (rad, counter-clockwise seen from above)
+/// about the vertical through `centre` (m, in the mesh frame: the centre of
+/// mass; the generator's rocks have theirs at the origin), made from the map
+/// alone: what [`crate::env::StackEnv::object_map_at`] makes from the mesh,
+/// for a controller that has only the map.
+///
+/// Each pixel's sample point is turned back by −yaw onto the given map. The
+/// pixel is covered when the nearest pixel there is, and takes the bilinear
+/// mean of the covered ones among the four around that point. Yaw 0 returns
+/// the map unchanged; other yaws differ from the mesh's map by the
+/// resampling (measured in `tests/it/turned_map.rs`).
+///
+/// # Panics
+/// When `map` does not hold [`OBJECT_PIXELS`]² values.
+pub fn turn_object_map(map: &[f32], yaw: f64, centre: [f64; 2]) -> Vec<f32> {
+    let n = OBJECT_PIXELS;
+    assert_eq!(map.len(), n * n, "an object map has {n} × {n} pixels");
+    if yaw == 0.0 {
+        return map.to_vec();
+    }
+    let (s, c) = yaw.sin_cos();
+    // Pixel k samples x = −half + (k + offset)·p; k as a function of x:
+    let index =
+        |x: f64, axis: usize| (x + OBJECT_HALF_SIZE) / PIXEL_SIZE - OBJECT_SAMPLE_OFFSET[axis];
+    let point = |k: usize, axis: usize| {
+        -OBJECT_HALF_SIZE + (k as f64 + OBJECT_SAMPLE_OFFSET[axis]) * PIXEL_SIZE
+    };
+    let covered = |a: i64, b: i64| {
+        (0..n as i64).contains(&a)
+            && (0..n as i64).contains(&b)
+            && map[a as usize * n + b as usize] as f64 > COVER_THRESHOLD
+    };
+    let mut out = vec![0.0f32; n * n];
+    for k in 0..n {
+        for l in 0..n {
+            let (x, y) = (point(k, 0) - centre[0], point(l, 1) - centre[1]);
+            // R(−yaw)·(x, y): where the turned rock's point came from.
+            let (xs, ys) = (centre[0] + c * x + s * y, centre[1] - s * x + c * y);
+            let (u, v) = (index(xs, 0), index(ys, 1));
+            if !covered(u.round() as i64, v.round() as i64) {
+                continue;
+            }
+            let (u0, v0) = (u.floor(), v.floor());
+            let (fu, fv) = (u - u0, v - v0);
+            let (mut sum, mut weight) = (0.0, 0.0);
+            for (du, wu) in [(0, 1.0 - fu), (1, fu)] {
+                for (dv, wv) in [(0, 1.0 - fv), (1, fv)] {
+                    let (a, b) = (u0 as i64 + du, v0 as i64 + dv);
+                    let w = wu * wv;
+                    if w > 0.0 && covered(a, b) {
+                        sum += w * map[a as usize * n + b as usize] as f64;
+                        weight += w;
+                    }
+                }
+            }
+            if weight > 0.0 {
+                out[k * n + l] = (sum / weight) as f32;
+            }
+        }
+    }
+    out
+}
+
+/// The centroid (m, mesh frame) of the pixels an object map covers: the
+/// centre of the rock's footprint seen from below.
+pub fn object_map_centroid(map: &[f32]) -> [f64; 2] {
+    let n = OBJECT_PIXELS;
+    let (mut sx, mut sy, mut count) = (0.0, 0.0, 0usize);
+    for k in 0..n {
+        for l in 0..n {
+            if map[k * n + l] as f64 > COVER_THRESHOLD {
+                sx += -OBJECT_HALF_SIZE + (k as f64 + OBJECT_SAMPLE_OFFSET[0]) * PIXEL_SIZE;
+                sy += -OBJECT_HALF_SIZE + (l as f64 + OBJECT_SAMPLE_OFFSET[1]) * PIXEL_SIZE;
+                count += 1;
+            }
+        }
+    }
+    if count == 0 {
+        return [0.0, 0.0];
+    }
+    [sx / count as f64, sy / count as f64]
+}

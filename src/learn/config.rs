@@ -191,6 +191,7 @@ impl TrainConfig {
                 dueling_units: 128,
                 input_scale: 4.0,
                 correlation_scale: 1.0 / 256.0,
+                yaws: 1,
             },
             dqn: DqnConfig {
                 learning_rate: 1e-4,

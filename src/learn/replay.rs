@@ -506,7 +506,7 @@ impl BatchParts {
 
 /// The goal map as its rectangle [u0, u1) × [v0, v1) and its height as a
 /// byte; an all-zero map is the empty rectangle.
-fn goal_rectangle(g: &Array2<f32>) -> Result<([u16; 4], u8), ReplayError> {
+pub(crate) fn goal_rectangle(g: &Array2<f32>) -> Result<([u16; 4], u8), ReplayError> {
     let (r, c) = g.dim();
     let (mut u0, mut v0, mut u1, mut v1) = (r, c, 0, 0);
     let mut value = None;

@@ -362,10 +362,11 @@ fn policy_episode(
     let (mut obs, _): (Observation, _) = env.reset(Some(seed))?;
     loop {
         let t0 = Instant::now();
-        let action = policy.act(&obs)?;
+        let (action, yaw) = policy.act_with_yaw(&obs)?;
         summary.decide_s += t0.elapsed().as_secs_f64();
         let t0 = Instant::now();
-        let step = env.step(action)?;
+        // Yaw 0 is step() bit for bit.
+        let step = env.step_with_yaw(action, yaw)?;
         summary.step_s += t0.elapsed().as_secs_f64();
         observer.step();
         if summary.record(&step) {

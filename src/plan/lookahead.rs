@@ -155,6 +155,26 @@ pub struct Plan {
     /// What the simulation predicts of the planned step itself (before any
     /// look-ahead): `None` when it blew up.
     pub prediction: Option<Prediction>,
+    /// Every proposal simulated, in the order proposed (rock, yaw, the
+    /// proposer's rank), with its outcome: what a network learns from.
+    pub candidates: Vec<Candidate>,
+}
+
+/// One simulated proposal of a [`Plan`] and its outcome.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Candidate {
+    /// The queued rock it places (as [`Plan::rock`]).
+    pub rock: usize,
+    /// Where.
+    pub action: Action,
+    /// At what yaw, rad.
+    pub yaw: f64,
+    /// Index of the yaw among the planner's n (yaw = 2π·index / n).
+    pub yaw_index: usize,
+    /// Its simulated outcome's score (−∞ when the simulation blew up).
+    pub score: f64,
+    /// What the simulation predicts of the step itself; `None` when it blew up.
+    pub prediction: Option<Prediction>,
 }
 
 /// The simulated outcome of a planned step, to compare with the step taken.
@@ -214,7 +234,7 @@ impl Lookahead {
         };
         let mut proposals: Vec<Proposal> = Vec::new();
         for rock in 0..choices {
-            for &yaw in &yaws {
+            for (yaw_index, &yaw) in yaws.iter().enumerate() {
                 let mut obs = base.clone();
                 obs.object = env
                     .queued_object_map(rock, yaw)?
@@ -224,6 +244,7 @@ impl Lookahead {
                         rock,
                         action: Action::Flat(a),
                         yaw,
+                        yaw_index,
                     });
                 }
             }
@@ -242,11 +263,20 @@ impl Lookahead {
             .map(|p| self.simulate(snapshot.fork()?, p, &stand_ins))
             .collect();
         let mut best: Option<(usize, f64, Option<Prediction>)> = None;
-        for (k, o) in outcomes.into_iter().enumerate() {
+        let mut candidates = Vec::with_capacity(proposals.len());
+        for (k, (o, p)) in outcomes.into_iter().zip(&proposals).enumerate() {
             let (s, prediction) = o?;
             if best.as_ref().is_none_or(|b| s > b.1) {
                 best = Some((k, s, prediction));
             }
+            candidates.push(Candidate {
+                rock: p.rock,
+                action: p.action,
+                yaw: p.yaw,
+                yaw_index: p.yaw_index,
+                score: s,
+                prediction,
+            });
         }
         let (k, score, prediction) = best.ok_or(PlanError::NothingToPlace)?;
         Ok(Plan {
@@ -256,6 +286,7 @@ impl Lookahead {
             score,
             proposals: proposals.len(),
             prediction,
+            candidates,
         })
     }
 
@@ -352,6 +383,7 @@ struct Proposal {
     rock: usize,
     action: Action,
     yaw: f64,
+    yaw_index: usize,
 }
 
 /// The rocks a fork places after the chosen one: the planner's list, except

@@ -19,7 +19,7 @@ pub use evaluate::{
     evaluate, EpisodeSummary, EvalObserver, EvalOptions, Evaluation, PolicySource, PredictionMiss,
     Report,
 };
-pub use lookahead::{Lookahead, LookaheadConfig, Plan, Prediction, Proposer};
+pub use lookahead::{Candidate, Lookahead, LookaheadConfig, Plan, Prediction, Proposer};
 pub use stats::Summary;
 
 use crate::env::EnvError;

@@ -169,6 +169,7 @@ impl Policy for Baseline {
         if self.kind == BaselineKind::Random {
             return Ok(Decision {
                 action: Action::Flat(self.rng.random_range(0..A * A)),
+                yaw: 0.0,
                 values: None,
             });
         }
@@ -187,6 +188,7 @@ impl Policy for Baseline {
             .collect();
         Ok(Decision {
             action: Action::Flat(k),
+            yaw: 0.0,
             values: Some(
                 Array2::from_shape_vec((A, A), shown)
                     .unwrap_or_else(|_| unreachable!("97 × 97 values")),

@@ -71,14 +71,18 @@ pub enum PolicyError {
     Planner(&'static str),
 }
 
-/// A decision: the action and, where the policy has one, its value map
-/// (97 × 97, higher is better), e.g. to draw it.
+/// A decision: the action, the yaw to place at, and, where the policy has
+/// one, its value map (97 × 97, higher is better), e.g. to draw it.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Decision {
     /// The chosen action.
     pub action: Action,
-    /// One value per action (rows i, columns j), higher is preferred; `None`
-    /// for policies without one.
+    /// The yaw to place the rock at (rad, counter-clockwise seen from above,
+    /// for [`crate::env::StackEnv::step_with_yaw`]); 0 for the policies of
+    /// the thesis's unrotated action space.
+    pub yaw: f64,
+    /// One value per action (rows i, columns j) at the chosen yaw, higher is
+    /// preferred; `None` for policies without one.
     pub values: Option<Array2<f32>>,
 }
 
@@ -90,9 +94,15 @@ pub trait Policy: Send {
     /// Picks an action, with the value map where there is one.
     fn decide(&mut self, observation: &Observation) -> Result<Decision, PolicyError>;
 
-    /// Picks an action.
+    /// Picks an action (ignoring the yaw: see [`Policy::act_with_yaw`]).
     fn act(&mut self, observation: &Observation) -> Result<Action, PolicyError> {
         Ok(self.decide(observation)?.action)
+    }
+
+    /// Picks an action and the yaw to place at (rad).
+    fn act_with_yaw(&mut self, observation: &Observation) -> Result<(Action, f64), PolicyError> {
+        let d = self.decide(observation)?;
+        Ok((d.action, d.yaw))
     }
 }
 

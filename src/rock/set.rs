@@ -113,6 +113,17 @@ impl RockSet {
         Ok(Self::from_entries(entries))
     }
 
+    /// The set a command line names: `standard`, `train`, `test` (the
+    /// held-out standard rocks) or a folder of OBJ + URDF rocks.
+    pub fn named(name: &str) -> Result<RockSet, RockError> {
+        Ok(match name {
+            "standard" => RockSet::standard(),
+            "train" => RockSet::standard().train(),
+            "test" => RockSet::standard().test(),
+            dir => RockSet::from_dir(Path::new(dir))?,
+        })
+    }
+
     /// Every `*.urdf` rock of a folder (with the OBJ it names), sorted by
     /// name; the stackrl originals load as they are. Meshes must be closed.
     pub fn from_dir(dir: impl AsRef<Path>) -> Result<RockSet, RockError> {

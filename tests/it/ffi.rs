@@ -493,7 +493,10 @@ fn stepping_through_the_c_abi_gives_the_rust_results() {
 
 /// Functions added to the C ABI since ABI 2's header was frozen in
 /// `ffi-tests/abi2/drystack.h` (new options are new functions).
-const ADDED_SINCE_ABI2: &[&str] = &["drystack_env_config_set_place_time_limit"];
+const ADDED_SINCE_ABI2: &[&str] = &[
+    "drystack_env_config_set_place_time_limit",
+    "drystack_policy_act_with_yaw",
+];
 
 /// `header` without the declarations (and their doc comments) of `names`.
 fn without_functions(header: &str, names: &[&str]) -> String {

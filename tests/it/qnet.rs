@@ -516,3 +516,117 @@ fn input_and_correlation_scales_act_where_they_say() {
         assert!(matches!(cfg.validate(), Err(QNetError::Config(_))), "{bad}");
     }
 }
+
+#[test]
+fn each_yaw_of_a_yawed_network_is_the_one_yaw_network_on_that_map() {
+    // (A one-yaw network runs the thesis's network's operations unchanged,
+    // so its outputs are today's bit for bit: `learned_scores_as_before`.)
+    let one = small();
+    let many = QNetConfig {
+        yaws: 4,
+        ..one.clone()
+    };
+    let dev = Device::Cpu;
+    // The weights do not depend on the yaw count: the same seed, the same net.
+    let a = QModel::new(&one, 7, &dev).unwrap();
+    let b = QModel::new(&many, 7, &dev).unwrap();
+    let (m, _) = inputs(&one, 2, 3);
+    let maps: Vec<Tensor> = (0..4).map(|k| inputs(&one, 2, 10 + k).1).collect();
+    let n = Tensor::cat(&maps, 1).unwrap(); // (2, 4, h, h)
+    let yawed = b.net.forward_parts(&m, &n).unwrap();
+    let s = one.action_side();
+    assert_eq!(yawed.q.dims(), &[2, 4 * s * s]);
+    assert_eq!(yawed.advantage.dims(), &[2, 4 * s, s]);
+    let bits = |t: &Tensor| -> Vec<u32> {
+        t.flatten_all()
+            .unwrap()
+            .to_vec1::<f32>()
+            .unwrap()
+            .iter()
+            .map(|x| x.to_bits())
+            .collect()
+    };
+    for (k, map) in maps.iter().enumerate() {
+        let single = a.net.forward_parts(&m, map).unwrap();
+        let slice = yawed.advantage.narrow(1, k * s, s).unwrap();
+        // The same numbers, summed in blocks that depend on the batch size.
+        let d = max_abs_diff(&slice, &single.advantage);
+        assert!(d < 1e-5, "yaw {k}'s advantage map differs by {d}");
+        assert_eq!(
+            bits(&yawed.value),
+            bits(&single.value),
+            "the value sees no object map"
+        );
+    }
+    // The value alone is the forward's value, and Q's mean over all yaws' actions is V.
+    assert_eq!(bits(&b.net.value(&m).unwrap()), bits(&yawed.value));
+    let mean = yawed.q.mean(1).unwrap();
+    let v = yawed.value.flatten_all().unwrap();
+    assert!(max_abs_diff(&mean, &v) < 1e-4);
+    // The wrong number of object maps is an error, not a silent broadcast.
+    assert!(b.net.forward(&m, &maps[0]).is_err());
+    assert!(QNetConfig {
+        yaws: 0,
+        ..one.clone()
+    }
+    .validate()
+    .is_err());
+}
+
+#[test]
+fn a_yawed_policy_decides_its_yaw_from_the_map_alone() {
+    let cfg = QNetConfig {
+        yaws: 8,
+        ..QNetConfig::default()
+    };
+    let model = QModel::new(&cfg, 3, &Device::Cpu).unwrap();
+    let mut policy = QPolicy::new(model.net.clone(), Device::Cpu);
+    let mut env = drystack::env::StackEnv::new(drystack::env::EnvConfig::default()).unwrap();
+    let (obs, _) = env.reset(Some(2)).unwrap();
+    let d = policy.decide(&obs).unwrap();
+    let k = (d.yaw / (std::f64::consts::TAU / 8.0)).round() as usize;
+    assert!(
+        k < 8 && (d.yaw - cfg.yaw(k)).abs() < 1e-12,
+        "yaw {} is one of the eight",
+        d.yaw
+    );
+    // Its values are the chosen yaw's map, the best of which is the action.
+    let (i, j) = d.action.pixel().unwrap();
+    let v = d.values.unwrap();
+    assert_eq!(
+        v[[i, j]],
+        v.iter().copied().fold(f32::NEG_INFINITY, f32::max)
+    );
+    // The same maps, the same decision: it needs nothing but the observation.
+    let again = QPolicy::new(model.net.clone(), Device::Cpu)
+        .decide(&obs)
+        .unwrap();
+    assert_eq!((again.action, again.yaw), (d.action, d.yaw));
+    assert!(env.step_with_yaw(d.action, d.yaw).is_ok());
+}
+
+#[test]
+fn learned_scores_as_before() {
+    // cpu-v1's decisions and value maps on the first steps of episode 5,
+    // recorded before the network learned yaws (the hashes of the maps'
+    // bits matched too on the recording machine; another CPU's kernels may
+    // round differently, hence the tolerance here).
+    let recorded = [
+        ((54, 30), 75816.602054596),
+        ((54, 62), 71140.420278549),
+        ((54, 18), 63366.836503506),
+    ];
+    let mut p = QPolicy::learned().unwrap();
+    let mut env = drystack::env::StackEnv::new(drystack::env::EnvConfig::default()).unwrap();
+    let (mut obs, _) = env.reset(Some(5)).unwrap();
+    for (t, (pixel, sum)) in recorded.into_iter().enumerate() {
+        let d = p.decide(&obs).unwrap();
+        assert_eq!((d.action.pixel(), d.yaw), (Some(pixel), 0.0), "step {t}");
+        let got: f64 = d.values.unwrap().iter().map(|&x| x as f64).sum();
+        assert!(
+            (got - sum).abs() < 1e-6 * sum,
+            "step {t}: {got} against {sum}"
+        );
+        obs = env.step(d.action).unwrap().observation;
+    }
+}

@@ -1,12 +1,13 @@
 //! `drystack evaluate`: run episodes of one or more policies and report
 //! IoU_30 and AD_30, as in the thesis's Table 1.
 
+use crate::planner_args::PlannerArgs;
 use clap::Args;
 use drystack::bullet::PhysicsMode;
 use drystack::env::{EnvConfig, StackEnv};
 use drystack::plan::{
-    evaluate, EpisodeSummary, EvalObserver, EvalOptions, Evaluation, LookaheadConfig, PlanError,
-    PolicySource, Proposer, Report,
+    evaluate, EpisodeSummary, EvalObserver, EvalOptions, Evaluation, LookaheadConfig, PolicySource,
+    Report,
 };
 use drystack::policy::qnet::QPolicy;
 use drystack::policy::{Policy, PolicyError, PolicyName};
@@ -43,34 +44,9 @@ pub struct EvaluateArgs {
     /// Also print one JSON object per policy, on the last lines.
     #[arg(long)]
     pub json: bool,
-    /// lookahead: proposals per yaw (the baseline's k best local minima).
-    #[arg(long, default_value_t = LookaheadConfig::default().candidates)]
-    pub candidates: usize,
-    /// lookahead: yaws per proposal, evenly spaced over a full turn.
-    #[arg(long, default_value_t = LookaheadConfig::default().yaws)]
-    pub yaws: usize,
-    /// lookahead: rocks placed after each proposal in its simulation.
-    #[arg(long, default_value_t = LookaheadConfig::default().depth)]
-    pub depth: usize,
-    /// lookahead: rocks of the episode the planner sees, M (1: only the rock to place).
-    #[arg(long, default_value_t = LookaheadConfig::default().visible_rocks)]
-    pub visible_rocks: usize,
-    /// lookahead: the policy whose value map proposes the placements
-    /// (cross-correlation or learned).
-    #[arg(long, default_value = "cross-correlation")]
-    pub proposer: String,
-    /// lookahead: also choose which of the visible rocks to place now.
-    #[arg(long)]
-    pub choose_rock: bool,
-    /// lookahead: weight of IoU_t in the score of a simulated outcome.
-    #[arg(long, default_value_t = LookaheadConfig::default().iou_weight)]
-    pub iou_weight: f64,
-    /// lookahead: weight of DIoU_t in the score.
-    #[arg(long, default_value_t = LookaheadConfig::default().diou_weight)]
-    pub diou_weight: f64,
-    /// lookahead: weight of AD_t in the score.
-    #[arg(long, default_value_t = LookaheadConfig::default().ad_weight)]
-    pub ad_weight: f64,
+    /// The planner's settings (with `--policy lookahead`).
+    #[command(flatten)]
+    pub planner: PlannerArgs,
     /// Physics: exact (PyBullet bit for bit) or fast (rigid bodies, the same statistics).
     #[arg(long, default_value = "exact")]
     pub physics: PhysicsMode,
@@ -78,9 +54,6 @@ pub struct EvaluateArgs {
     /// `PhysicsSettings`; those left out keep the exact mode's values).
     #[arg(long, conflicts_with = "physics")]
     pub physics_settings: Option<PathBuf>,
-    /// lookahead: physics of the planner's simulations (default: the same as --physics).
-    #[arg(long)]
-    pub planner_physics: Option<PhysicsMode>,
     /// Write steps.csv (per-step IoU_t and AD_t of every episode), iou.png and ad.png (mean IoU_t
     /// and AD_t over the episode, one curve per policy) and final_POLICY.png (episode 0's final
     /// structure) into this folder.
@@ -105,24 +78,6 @@ impl Candidate {
     }
 }
 
-/// The planner's settings from the command line.
-fn planner_config(args: &EvaluateArgs) -> Result<LookaheadConfig, PlanError> {
-    let c = LookaheadConfig {
-        candidates: args.candidates,
-        proposer: Proposer::from_name(&args.proposer)?,
-        yaws: args.yaws,
-        depth: args.depth,
-        visible_rocks: args.visible_rocks,
-        choose_rock: args.choose_rock,
-        iou_weight: args.iou_weight,
-        diou_weight: args.diou_weight,
-        ad_weight: args.ad_weight,
-        physics: args.planner_physics,
-    };
-    c.validate()?;
-    Ok(c)
-}
-
 /// The policies that `--policy` or `--checkpoint` name.
 fn candidates(args: &EvaluateArgs) -> Result<Vec<Candidate>, String> {
     if let Some(path) = &args.checkpoint {
@@ -138,7 +93,7 @@ fn candidates(args: &EvaluateArgs) -> Result<Vec<Candidate>, String> {
                     QPolicy::learned().map_err(|e| drystack::report(&e))?,
                 )),
                 PolicyName::Lookahead => {
-                    Candidate::Lookahead(planner_config(args).map_err(|e| drystack::report(&e))?)
+                    Candidate::Lookahead(args.planner.config().map_err(|e| drystack::report(&e))?)
                 }
                 other => Candidate::Named(other),
             })

@@ -10,6 +10,8 @@ use std::process::ExitCode;
 mod bench;
 mod evaluate;
 mod generate;
+mod label;
+mod planner_args;
 mod plots;
 mod render;
 mod train;
@@ -39,6 +41,8 @@ enum Command {
     Generate(generate::GenerateArgs),
     /// Train the DQN policy (replay, collectors, checkpoints, learning curve).
     Train(train::TrainArgs),
+    /// Label the states of episodes with the planner's choice and every candidate it simulated.
+    Label(label::LabelArgs),
     /// Benchmarks that print a table.
     Bench {
         #[command(subcommand)]
@@ -216,6 +220,7 @@ fn main() -> ExitCode {
         Command::Evaluate(a) => evaluate::run(&a),
         Command::Generate(a) => generate::run(a),
         Command::Train(a) => train::run(&a),
+        Command::Label(a) => label::run(&a),
         Command::Bench { what } => bench::run(what),
     };
     match result {

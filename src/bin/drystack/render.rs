@@ -9,7 +9,7 @@ use drystack::plan::{Lookahead, LookaheadConfig};
 use drystack::policy::PolicyName;
 use drystack::render::{map_image, overhead_picture, top_view};
 use drystack::rock::RockSet;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 /// Arguments of `drystack render`.
 #[derive(Args, Debug, Clone)]
@@ -40,12 +40,7 @@ pub struct RenderArgs {
 
 /// The rock set named on the command line.
 pub fn rock_set(name: &str) -> Result<RockSet, String> {
-    Ok(match name {
-        "standard" => RockSet::standard(),
-        "train" => RockSet::standard().train(),
-        "test" => RockSet::standard().test(),
-        dir => RockSet::from_dir(Path::new(dir)).map_err(|e| e.to_string())?,
-    })
+    RockSet::named(name).map_err(super::msg)
 }
 
 /// Runs the episode, prints its table and writes its pictures.
@@ -128,7 +123,7 @@ pub fn episode(args: &RenderArgs) -> Result<(f64, f64, usize), String> {
             &mut written,
         )?;
         let (action, yaw) = match &mut chooser {
-            Chooser::Policy(p) => (p.act(&obs).map_err(|e| e.to_string())?, 0.0),
+            Chooser::Policy(p) => p.act_with_yaw(&obs).map_err(super::msg)?,
             Chooser::Planner(l) => {
                 let plan = l.plan(&env).map_err(super::msg)?;
                 env.choose_next(plan.rock).map_err(|e| e.to_string())?;

@@ -2,9 +2,11 @@
 
 use super::model::QModel;
 use super::{QNet, QNetError};
+use crate::env::observe::{object_map_centroid, turn_object_map};
 use crate::env::Observation;
 use crate::policy::{check_map, resolution, Decision, Policy, PolicyError};
 use candle_core::{Device, Tensor};
+use ndarray::Array2;
 use std::path::Path;
 
 /// The bytes of `models/cpu-v1.safetensors`, the shipped network
@@ -75,6 +77,7 @@ impl Policy for QPolicy {
         check_map(&full.overhead, "overhead", (o * factor, o * factor))?;
         check_map(&full.goal, "goal", (o * factor, o * factor))?;
         check_map(&full.object, "object", (k * factor, k * factor))?;
+        let objects = yaw_objects(&full.object, cfg.yaws, factor);
         let coarse;
         let obs = if factor == 1 {
             full
@@ -82,12 +85,19 @@ impl Policy for QPolicy {
             coarse = resolution::downsample(full, factor);
             &coarse
         };
-        let (q, best) = self.q_values(obs).map_err(QNetError::from)?;
+        let (q, best) =
+            q_values_at(&self.net, obs, &objects, &self.device).map_err(QNetError::from)?;
         let s = cfg.action_side();
-        let (i, j) = (best / s, best % s);
+        let (yaw, cell) = (best / (s * s), best % (s * s));
+        let (i, j) = (cell / s, cell % s);
         Ok(Decision {
             action: resolution::to_env_action(i, j, factor),
-            values: Some(resolution::upsample_values(&q, s, factor)),
+            yaw: cfg.yaw(yaw),
+            values: Some(resolution::upsample_values(
+                &q[yaw * s * s..(yaw + 1) * s * s],
+                s,
+                factor,
+            )),
         })
     }
 }
@@ -102,10 +112,22 @@ impl QPolicy {
 }
 
 /// Q values of every action of `net`'s own grid for maps already at its
-/// resolution, and the index of the highest (ties go to the first).
+/// resolution (a network of one yaw), and the index of the highest (ties go
+/// to the first).
 pub fn q_values(
     net: &QNet,
     obs: &Observation,
+    device: &Device,
+) -> candle_core::Result<(Vec<f32>, usize)> {
+    q_values_at(net, obs, std::slice::from_ref(&obs.object), device)
+}
+
+/// [`q_values`] with the object map at each of the network's yaws
+/// (`objects`, as [`yaw_objects`] makes them); Q is yaw-major.
+pub fn q_values_at(
+    net: &QNet,
+    obs: &Observation,
+    objects: &[Array2<f32>],
     device: &Device,
 ) -> candle_core::Result<(Vec<f32>, usize)> {
     let cfg = net.config();
@@ -113,14 +135,30 @@ pub fn q_values(
     let mut m: Vec<f32> = obs.overhead.iter().copied().collect();
     m.extend(obs.goal.iter().copied());
     let m = Tensor::from_vec(m, (1, 2, o, o), device)?;
-    let n = Tensor::from_vec(
-        obs.object.iter().copied().collect::<Vec<f32>>(),
-        (1, 1, k, k),
-        device,
-    )?;
+    let n: Vec<f32> = objects.iter().flat_map(|x| x.iter().copied()).collect();
+    let n = Tensor::from_vec(n, (1, objects.len(), k, k), device)?;
     let q: Vec<f32> = net.forward(&m, &n)?.flatten_all()?.to_vec1()?;
     let best = argmax(&q);
     Ok((q, best))
+}
+
+/// The object map `full` (the environment's 32 × 32, m) at each of `yaws`
+/// yaws (2πk / yaws), turned from the map itself ([`turn_object_map`])
+/// about its footprint's centroid ([`object_map_centroid`]: the map alone
+/// does not give the centre of mass), each reduced to a network at `factor`
+/// ([`resolution::downsample_max`]). A controller with only the map gets
+/// the same inputs, hence the same decision.
+pub fn yaw_objects(full: &Array2<f32>, yaws: usize, factor: usize) -> Vec<Array2<f32>> {
+    let flat: Vec<f32> = full.iter().copied().collect();
+    let centre = object_map_centroid(&flat);
+    (0..yaws)
+        .map(|k| {
+            let yaw = std::f64::consts::TAU * k as f64 / yaws as f64;
+            let turned = Array2::from_shape_vec(full.dim(), turn_object_map(&flat, yaw, centre))
+                .unwrap_or_else(|_| unreachable!("the same shape"));
+            resolution::downsample_max(&turned, factor)
+        })
+        .collect()
 }
 
 /// Index of the largest value (the first among equals; 0 for an empty slice).

@@ -10,8 +10,13 @@
 //! - Their cross-correlation (summed over channels), `post_convs` 3×3 convs
 //!   of `post_filters` with ReLU and a 1×1 conv to one channel: the
 //!   advantage map A, one value per action.
+//! - Yaw: with `yaws` = n > 1 the object input holds the rock's map at n
+//!   yaws (evenly over a full turn from 0); the right branch runs on the n
+//!   maps as one batch and each is correlated with the same left-branch
+//!   features, so A holds n maps, one per yaw. n = 1 is the thesis's network.
 //! - Dueling: the global average of the left branch's bottom features, a
-//!   `dueling_units` FC + ReLU, then FC 1: V. Q = A − mean(A) + V.
+//!   `dueling_units` FC + ReLU, then FC 1: V. Q = A − mean(A) + V, the mean
+//!   over every action of every yaw.
 //!
 //! Tensor names (`vb.pp`) are those of the PyTorch yardstick in
 //! `shared/bench/torch_qnet.py` (`left.down0.c1.weight`, `left.up0.t.weight`,
@@ -22,7 +27,7 @@ mod greedy;
 mod layers;
 mod model;
 
-pub use greedy::{argmax, q_values, QPolicy, CPU_V1};
+pub use greedy::{argmax, q_values, q_values_at, yaw_objects, QPolicy, CPU_V1};
 pub use layers::{cross_correlate, max_pool2};
 pub use model::{QModel, CONFIG_KEY, FORMAT, FORMAT_KEY};
 
@@ -63,10 +68,20 @@ pub struct QNetConfig {
     /// advantage map of order 1 at initialisation.
     #[serde(default = "one")]
     pub correlation_scale: f32,
+    /// Yaws the network scores, n (evenly over a full turn from 0): the
+    /// object input is (B, n, object, object) and Q holds n × action_side²
+    /// values, yaw-major. 1 (the default, and every file without the key) is
+    /// the thesis's unrotated action space.
+    #[serde(default = "one_yaw")]
+    pub yaws: usize,
 }
 
 fn one() -> f32 {
     1.0
+}
+
+fn one_yaw() -> usize {
+    1
 }
 
 impl Default for QNetConfig {
@@ -83,6 +98,7 @@ impl Default for QNetConfig {
             dueling_units: 256,
             input_scale: 1.0,
             correlation_scale: 1.0,
+            yaws: 1,
         }
     }
 }
@@ -91,6 +107,16 @@ impl QNetConfig {
     /// Side of the action map, px: overhead − object + 1.
     pub fn action_side(&self) -> usize {
         self.overhead + 1 - self.object
+    }
+
+    /// Actions scored per state: yaws × action_side².
+    pub fn actions(&self) -> usize {
+        self.yaws * self.action_side() * self.action_side()
+    }
+
+    /// Yaw k of the network's n (rad): 2πk / n.
+    pub fn yaw(&self, k: usize) -> f64 {
+        std::f64::consts::TAU * k as f64 / self.yaws as f64
     }
 
     /// Floating-point operations of one forward pass at batch `b` (a
@@ -131,11 +157,10 @@ impl QNetConfig {
         post += conv(ch, 1, 1, a);
         let bottom = self.filters << (self.left_levels - 1);
         let fc = 2.0 * (bottom * self.dueling_units + self.dueling_units) as f64;
+        let n = self.yaws as f64;
         b as f64
             * (unet(2, self.left_levels, self.overhead)
-                + unet(1, self.right_levels, self.object)
-                + xcorr
-                + post
+                + n * (unet(1, self.right_levels, self.object) + xcorr + post)
                 + fc)
     }
 
@@ -150,6 +175,9 @@ impl QNetConfig {
             return bad(
                 "filters, correlation_channels, post_filters and dueling_units must be ≥ 1".into(),
             );
+        }
+        if self.yaws == 0 || self.yaws > 64 {
+            return bad(format!("yaws must be in 1..=64, not {}", self.yaws));
         }
         if self.left_levels == 0
             || self.right_levels == 0
@@ -241,9 +269,10 @@ pub struct QNet {
 /// What the network computes, for inspection.
 #[derive(Clone, Debug)]
 pub struct QOutput {
-    /// Q values, (B, A) with A = action_side².
+    /// Q values, (B, A) with A = yaws × action_side² (yaw-major).
     pub q: Tensor,
-    /// The advantage map, (B, action_side, action_side).
+    /// The advantage maps, (B, yaws × action_side, action_side): yaw k's
+    /// map is rows k·action_side.. (with one yaw, the thesis's map).
     pub advantage: Tensor,
     /// The state value, (B, 1).
     pub value: Tensor,
@@ -301,7 +330,7 @@ impl QNet {
     }
 
     /// Q, the advantage map and the value for `m` (B, 2, H, H: overhead and
-    /// goal, m) and `n` (B, 1, h, h: object map, m).
+    /// goal, m) and `n` (B, yaws, h, h: the object map at each yaw, m).
     pub fn forward_parts(&self, m: &Tensor, n: &Tensor) -> candle_core::Result<QOutput> {
         // On a rayon worker, the kernels' many small parallel loops are
         // work-stealing hand-offs; from any other thread each would wake the
@@ -332,33 +361,91 @@ impl QNet {
         x.affine(s as f64, 0.0)
     }
 
+    /// The object maps (B, n, h, h) as one batch of single maps (B·n, 1,
+    /// h, h), checked against the configuration's yaw count.
+    fn object_batch(&self, n: &Tensor) -> candle_core::Result<Tensor> {
+        let (b, y, h, w) = n.dims4()?;
+        if y != self.config.yaws {
+            candle_core::bail!(
+                "the object input has {y} maps, the network scores {} yaws",
+                self.config.yaws
+            );
+        }
+        if y == 1 {
+            return Ok(n.clone());
+        }
+        n.reshape((b * y, 1, h, w))
+    }
+
+    /// The left branch's features (B, C, H, W) repeated for each yaw (B·n,
+    /// C, H, W), so that each turned object map meets the same features.
+    fn per_yaw(&self, fm: Tensor) -> candle_core::Result<Tensor> {
+        let y = self.config.yaws;
+        if y == 1 {
+            return Ok(fm);
+        }
+        let (b, c, h, w) = fm.dims4()?;
+        fm.unsqueeze(1)?
+            .broadcast_as((b, y, c, h, w))?
+            .reshape((b * y, c, h, w))
+    }
+
+    /// The correlated, scaled features of both branches (B·n, 1, S, S).
+    fn correlate(&self, fm: Tensor, fk: &Tensor) -> candle_core::Result<Tensor> {
+        let fm = self.per_yaw(fm)?;
+        let fast = match self.kernels {
+            Kernels::Fast => super::kernels::cross_correlate_cpu(&fm, fk)?,
+            Kernels::Candle => None,
+        };
+        self.correlation_scaled(match fast {
+            Some(x) => x,
+            None => cross_correlate(&fm, fk)?,
+        })
+    }
+
     fn forward_parts_here(&self, m: &Tensor, n: &Tensor) -> candle_core::Result<QOutput> {
         let (m, n) = self.scaled(m, n)?;
+        let n = self.object_batch(&n)?;
         let k = self.kernels;
         let (fm, bottom) = self.left.forward(&m, k)?;
         let (fk, _) = self.right.forward(&n, k)?;
-        let fast = match k {
-            Kernels::Fast => super::kernels::cross_correlate_cpu(&fm, &fk)?,
-            Kernels::Candle => None,
-        };
-        let mut x = self.correlation_scaled(match fast {
-            Some(x) => x,
-            None => cross_correlate(&fm, &fk)?,
-        })?;
+        let mut x = self.correlate(fm, &fk)?;
         for c in &self.post {
             x = c.forward_act(&x, true, k)?;
         }
-        let a = self.post_out.forward_act(&x, false, k)?; // (B, 1, S, S)
-        let (b, _, s, _) = a.dims4()?;
-        let a = a.reshape((b, s * s))?;
+        let a = self.post_out.forward_act(&x, false, k)?; // (B·n, 1, S, S)
+        let (_, _, s, _) = a.dims4()?;
+        let b = bottom.dim(0)?;
+        let y = self.config.yaws;
+        let a = a.reshape((b, y * s * s))?;
         let v = bottom.mean(D::Minus1)?.mean(D::Minus1)?; // (B, C)
         let v = self.fc2.forward(&self.fc1.forward(&v)?.relu()?)?; // (B, 1)
         let q = a.broadcast_sub(&a.mean_keepdim(1)?)?.broadcast_add(&v)?;
         Ok(QOutput {
-            advantage: a.reshape((b, s, s))?,
+            advantage: a.reshape((b, y * s, s))?,
             q,
             value: v,
         })
+    }
+
+    /// The state value V (B, 1) alone: the left branch and the value
+    /// stream, which see only the overhead and goal maps (B, 2, H, H, m).
+    pub fn value(&self, m: &Tensor) -> candle_core::Result<Tensor> {
+        let run = || {
+            let s = self.config.input_scale;
+            let m = if s == 1.0 {
+                m.clone()
+            } else {
+                m.affine(s as f64, 0.0)?
+            };
+            let (_, bottom) = self.left.forward(&m, self.kernels)?;
+            let v = bottom.mean(D::Minus1)?.mean(D::Minus1)?;
+            self.fc2.forward(&self.fc1.forward(&v)?.relu()?)
+        };
+        if rayon::current_thread_index().is_none() {
+            return rayon::scope(|_| run());
+        }
+        run()
     }
 
     /// The share of positive outputs of every ReLU block over the batch
@@ -373,24 +460,21 @@ impl QNet {
     ) -> candle_core::Result<(Vec<(String, f32)>, f32)> {
         let mut rec = Vec::new();
         let (m, n) = self.scaled(m, n)?;
+        let n = self.object_batch(&n)?;
         let k = self.kernels;
         let (fm, bottom) = self.left.forward_recording(&m, k, "left", Some(&mut rec))?;
         let (fk, _) = self
             .right
             .forward_recording(&n, k, "right", Some(&mut rec))?;
-        let x = match k {
-            Kernels::Fast => super::kernels::cross_correlate_cpu(&fm, &fk)?,
-            Kernels::Candle => None,
-        }
-        .map_or_else(|| cross_correlate(&fm, &fk), Ok)?;
-        let mut x = self.correlation_scaled(x)?;
+        let mut x = self.correlate(fm, &fk)?;
         for (i, c) in self.post.iter().enumerate() {
             x = c.forward_act(&x, true, k)?;
             rec.push((format!("post.c{}", i + 1), active_share(&x)?));
         }
         let a = self.post_out.forward_act(&x, false, k)?;
-        let (b, _, s, _) = a.dims4()?;
-        let a = a.reshape((b, s * s))?;
+        let (_, _, s, _) = a.dims4()?;
+        let b = bottom.dim(0)?;
+        let a = a.reshape((b, self.config.yaws * s * s))?;
         let centred = a.broadcast_sub(&a.mean_keepdim(1)?)?;
         let spread = centred
             .sqr()?

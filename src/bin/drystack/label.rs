@@ -1,0 +1,144 @@
+//! `drystack label`: the planner labels the states of episodes, for a
+//! network to learn from (drystack::learn::labels).
+
+use crate::planner_args::PlannerArgs;
+use clap::Args;
+use drystack::bullet::PhysicsMode;
+use drystack::learn::labels::{self, LabelObserver, LabelSettings, MakeRollout, ShardHeader};
+use drystack::policy::qnet::QPolicy;
+use drystack::policy::{Policy, PolicyError};
+use indicatif::{ProgressBar, ProgressStyle};
+use std::path::PathBuf;
+
+/// Arguments of `drystack label`.
+#[derive(Args, Debug, Clone)]
+pub struct LabelArgs {
+    /// Folder of the shards and manifest.json; a run resumes into it.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Episodes to label (the folder's shards 0..N; those there are kept).
+    #[arg(long, default_value_t = 100)]
+    pub episodes: usize,
+    /// Seed of episode 0; episode e uses seed + e. Kept away from the
+    /// evaluations' seeds (1..) so that labels never come from them.
+    #[arg(long, default_value_t = 1_000_000)]
+    pub seed: u64,
+    /// Rock set: `train`, `test`, `standard` or a folder of OBJ + URDF rocks.
+    #[arg(long, default_value = "train")]
+    pub rocks: String,
+    /// Rocks per episode.
+    #[arg(long, default_value_t = 30)]
+    pub episode_length: usize,
+    /// Physics of the environment and, unless --planner-physics, of the planner.
+    #[arg(long, default_value = "exact")]
+    pub physics: PhysicsMode,
+    /// Who takes the steps: `teacher` (the planner), `learned` (the shipped
+    /// network) or a network's safetensors checkpoint; the teacher labels
+    /// every state visited either way.
+    #[arg(long, default_value = "teacher")]
+    pub rollout: String,
+    /// With a network's rollout, the share of steps the teacher takes (DAgger's β).
+    #[arg(long, default_value_t = 0.0)]
+    pub teacher_share: f64,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    pub jobs: Option<usize>,
+    /// The teacher's settings.
+    #[command(flatten)]
+    pub planner: PlannerArgs,
+}
+
+/// A progress bar over the states.
+struct Bar(ProgressBar);
+
+impl LabelObserver for Bar {
+    fn resumed(&self, shards: usize, states: usize) {
+        if shards > 0 {
+            self.0.println(format!(
+                "resuming: {shards} shards ({states} states) already labelled"
+            ));
+        }
+        self.0.inc(states as u64);
+        self.0.reset_eta();
+    }
+
+    fn state(&self) {
+        self.0.inc(1);
+    }
+
+    fn shard(&self, header: &ShardHeader) {
+        self.0.set_message(format!("episode {}", header.episode));
+    }
+}
+
+pub fn run(args: &LabelArgs) -> Result<(), String> {
+    let planner = args.planner.config().map_err(crate::msg)?;
+    let (rollout, share, make): (String, f64, Option<Box<MakeRollout>>) =
+        match args.rollout.as_str() {
+            "teacher" => ("teacher".into(), 1.0, None),
+            "learned" => {
+                let q = QPolicy::learned().map_err(crate::msg)?;
+                (
+                    "learned (shipped)".into(),
+                    args.teacher_share,
+                    Some(shared(q)),
+                )
+            }
+            path => {
+                let bytes = std::fs::read(path).map_err(|e| format!("{path}: cannot read: {e}"))?;
+                let q = QPolicy::load(std::path::Path::new(path)).map_err(crate::msg)?;
+                (
+                    format!("checkpoint {} (fnv1a {})", path, labels::checksum(&bytes)),
+                    args.teacher_share,
+                    Some(shared(q)),
+                )
+            }
+        };
+    let settings = LabelSettings {
+        rocks: args.rocks.clone(),
+        episode_length: args.episode_length,
+        physics: args.physics,
+        planner,
+        rollout,
+        teacher_share: share,
+        seed: args.seed,
+    };
+    let threads = args.jobs.unwrap_or_else(|| {
+        std::thread::available_parallelism().map_or(1, std::num::NonZeroUsize::get)
+    });
+    let bar = ProgressBar::new((args.episodes * args.episode_length) as u64).with_style(
+        ProgressStyle::with_template(
+            "{msg:>14} [{bar:30}] {pos}/{len} states, {per_sec}, {eta} left",
+        )
+        .map_err(|e| e.to_string())?
+        .progress_chars("=> "),
+    );
+    let summary = labels::label(
+        &args.out,
+        &settings,
+        args.episodes,
+        threads,
+        make.as_deref(),
+        &Bar(bar.clone()),
+    )
+    .map_err(crate::msg)?;
+    bar.finish_and_clear();
+    println!(
+        "{}: {} shards, {} states ({} made now in {:.0} s: {:.2} states/s on {threads} threads, \
+         physics {:?}); peak resident memory {:.0} MB",
+        args.out.display(),
+        summary.shards,
+        summary.states,
+        summary.made_states,
+        summary.wall_s,
+        summary.states_per_s(),
+        args.physics,
+        drystack::learn::log::peak_memory_mb()
+    );
+    Ok(())
+}
+
+/// Episode policies that share `q`'s weights.
+fn shared(q: QPolicy) -> Box<MakeRollout<'static>> {
+    Box::new(move |_seed| Ok::<Box<dyn Policy>, PolicyError>(Box::new(q.clone())))
+}
