@@ -119,47 +119,8 @@ fn file_err(path: &Path, m: impl std::fmt::Display) -> StoreError {
 impl Checkpoint {
     /// Writes the checkpoint atomically to `path`.
     pub fn save(&self, path: &Path) -> Result<(), StoreError> {
-        let mut owned: Vec<(String, Vec<usize>, Vec<u8>)> = Vec::new();
-        let mut put = |prefix: &str, map: &BTreeMap<String, Tensor>| -> Result<(), StoreError> {
-            for (k, t) in map {
-                let v: Vec<f32> = t
-                    .flatten_all()
-                    .and_then(|t| t.to_vec1())
-                    .map_err(|e| file_err(path, e))?;
-                owned.push((
-                    format!("{prefix}{k}"),
-                    t.dims().to_vec(),
-                    v.iter().flat_map(|x| x.to_le_bytes()).collect(),
-                ));
-            }
-            Ok(())
-        };
-        put("online.", &self.online)?;
-        put("target.", &self.target)?;
-        let m: BTreeMap<String, Tensor> = self
-            .optimizer
-            .moments
-            .iter()
-            .map(|(k, (m, _))| (k.clone(), m.clone()))
-            .collect();
-        let v: BTreeMap<String, Tensor> = self
-            .optimizer
-            .moments
-            .iter()
-            .map(|(k, (_, v))| (k.clone(), v.clone()))
-            .collect();
-        put("adam.m.", &m)?;
-        put("adam.v.", &v)?;
-        let views = owned
-            .iter()
-            .map(|(n, s, b)| {
-                safetensors::tensor::TensorView::new(safetensors::Dtype::F32, s.clone(), b)
-                    .map(|v| (n.clone(), v))
-                    .map_err(|e| file_err(path, e))
-            })
-            .collect::<Result<Vec<_>, _>>()?;
+        let (m, v) = self.optimizer.split();
         let meta = std::collections::HashMap::from([
-            (FORMAT_KEY.to_string(), FORMAT.to_string()),
             (
                 CONFIG_KEY.to_string(),
                 serde_json::to_string(&self.config).map_err(|e| file_err(path, e))?,
@@ -173,24 +134,29 @@ impl Checkpoint {
                 .map_err(|e| file_err(path, e))?,
             ),
         ]);
-        let bytes = safetensors::serialize(views, Some(meta)).map_err(|e| file_err(path, e))?;
-        crate::rock::write_atomic(path, &bytes).map_err(|e| StoreError::write(path, e))
+        write_groups(
+            path,
+            FORMAT,
+            &[
+                ("online.", &self.online),
+                ("target.", &self.target),
+                ("adam.m.", &m),
+                ("adam.v.", &v),
+            ],
+            meta,
+        )
     }
 
     /// Reads a checkpoint written by [`Checkpoint::save`]. A truncated,
     /// foreign or inconsistent file is an error naming it.
     pub fn load(path: &Path, device: &Device) -> Result<Checkpoint, StoreError> {
-        let buf = std::fs::read(path).map_err(|e| StoreError::read(path, e))?;
-        let st = safetensors::SafeTensors::deserialize(&buf)
-            .map_err(|e| file_err(path, format!("not a safetensors file (or truncated): {e}")))?;
-        let (_, header) = safetensors::SafeTensors::read_metadata(&buf)
-            .map_err(|e| file_err(path, format!("unreadable header: {e}")))?;
-        let meta = header.metadata().clone().unwrap_or_default();
-        match meta.get(FORMAT_KEY) {
-            Some(f) if f == FORMAT => {}
-            Some(f) => return Err(file_err(path, format!("format {f:?}, expected {FORMAT:?}"))),
-            None => return Err(file_err(path, "not a drystack training checkpoint")),
-        }
+        let (meta, groups) = read_groups(
+            path,
+            device,
+            FORMAT,
+            "a drystack training checkpoint",
+            &["online.", "target.", "adam.m.", "adam.v."],
+        )?;
         let config: TrainConfig = serde_json::from_str(
             meta.get(CONFIG_KEY)
                 .ok_or_else(|| file_err(path, "no training settings"))?,
@@ -206,40 +172,44 @@ impl Checkpoint {
         let adam_step = raw["adam_step"]
             .as_u64()
             .ok_or_else(|| file_err(path, "no optimiser step"))?;
-        let mut groups: [BTreeMap<String, Tensor>; 4] = Default::default();
-        let prefixes = ["online.", "target.", "adam.m.", "adam.v."];
-        for (name, view) in st.tensors() {
-            let Some(g) = prefixes.iter().position(|p| name.starts_with(p)) else {
-                return Err(file_err(path, format!("unexpected tensor {name}")));
-            };
-            if view.dtype() != safetensors::Dtype::F32 {
-                return Err(file_err(path, format!("tensor {name} is not F32")));
-            }
-            let values: Vec<f32> = view
-                .data()
-                .chunks_exact(4)
-                .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
-                .collect();
-            if values.iter().any(|v| !v.is_finite()) {
-                return Err(file_err(
-                    path,
-                    format!("tensor {name} holds a non-finite value"),
-                ));
-            }
-            let t =
-                Tensor::from_vec(values, view.shape(), device).map_err(|e| file_err(path, e))?;
-            groups[g].insert(name[prefixes[g].len()..].to_string(), t);
+        let [online, target, m, v]: [BTreeMap<String, Tensor>; 4] = groups
+            .try_into()
+            .map_err(|_| file_err(path, "incomplete"))?;
+        if online.len() != target.len() {
+            return Err(file_err(path, "incomplete: weights or target missing"));
         }
-        let [online, target, m, v] = groups;
-        if online.is_empty()
-            || online.len() != target.len()
-            || m.len() != online.len()
-            || v.len() != online.len()
-        {
-            return Err(file_err(
-                path,
-                "incomplete: weights, target or optimiser moments missing",
-            ));
+        Ok(Checkpoint {
+            config,
+            state,
+            online,
+            target,
+            optimizer: AdamState::join(path, adam_step, m, v)?,
+        })
+    }
+}
+
+impl AdamState {
+    /// The first and second moments as two maps by name.
+    pub(crate) fn split(&self) -> (BTreeMap<String, Tensor>, BTreeMap<String, Tensor>) {
+        let pick = |second: bool| {
+            self.moments
+                .iter()
+                .map(|(k, (m, v))| (k.clone(), if second { v.clone() } else { m.clone() }))
+                .collect()
+        };
+        (pick(false), pick(true))
+    }
+
+    /// The state of `step` from moments read off `path`; every first moment
+    /// needs its second.
+    pub(crate) fn join(
+        path: &Path,
+        step: u64,
+        m: BTreeMap<String, Tensor>,
+        v: BTreeMap<String, Tensor>,
+    ) -> Result<AdamState, StoreError> {
+        if m.len() != v.len() {
+            return Err(file_err(path, "incomplete: optimiser moments missing"));
         }
         let mut moments = BTreeMap::new();
         for (k, mt) in m {
@@ -248,17 +218,103 @@ impl Checkpoint {
                 .ok_or_else(|| file_err(path, format!("no second moment for {k}")))?;
             moments.insert(k, (mt, vt.clone()));
         }
-        Ok(Checkpoint {
-            config,
-            state,
-            online,
-            target,
-            optimizer: AdamState {
-                step: adam_step,
-                moments,
-            },
-        })
+        Ok(AdamState { step, moments })
     }
+}
+
+/// A file's metadata and its tensors, one map per prefix.
+pub(crate) type Groups = (
+    std::collections::HashMap<String, String>,
+    Vec<BTreeMap<String, Tensor>>,
+);
+
+/// Writes groups of F32 tensors (each name under its prefix) and `meta`
+/// (with the format named under [`FORMAT_KEY`]) as one safetensors file,
+/// atomically.
+pub(crate) fn write_groups(
+    path: &Path,
+    format: &str,
+    groups: &[(&str, &BTreeMap<String, Tensor>)],
+    mut meta: std::collections::HashMap<String, String>,
+) -> Result<(), StoreError> {
+    let mut owned: Vec<(String, Vec<usize>, Vec<u8>)> = Vec::new();
+    for (prefix, map) in groups {
+        for (k, t) in *map {
+            let v: Vec<f32> = t
+                .flatten_all()
+                .and_then(|t| t.to_vec1())
+                .map_err(|e| file_err(path, e))?;
+            owned.push((
+                format!("{prefix}{k}"),
+                t.dims().to_vec(),
+                v.iter().flat_map(|x| x.to_le_bytes()).collect(),
+            ));
+        }
+    }
+    let views = owned
+        .iter()
+        .map(|(n, s, b)| {
+            safetensors::tensor::TensorView::new(safetensors::Dtype::F32, s.clone(), b)
+                .map(|v| (n.clone(), v))
+                .map_err(|e| file_err(path, e))
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    meta.insert(FORMAT_KEY.to_string(), format.to_string());
+    let bytes = safetensors::serialize(views, Some(meta)).map_err(|e| file_err(path, e))?;
+    crate::rock::write_atomic(path, &bytes).map_err(|e| StoreError::write(path, e))
+}
+
+/// Reads a file of [`write_groups`]: its metadata and one map per prefix
+/// (none empty). A truncated file, another format (`what` names the one
+/// expected), a tensor under no prefix, or a non-finite value is an error
+/// naming the file.
+pub(crate) fn read_groups(
+    path: &Path,
+    device: &Device,
+    format: &str,
+    what: &str,
+    prefixes: &[&str],
+) -> Result<Groups, StoreError> {
+    let buf = std::fs::read(path).map_err(|e| StoreError::read(path, e))?;
+    let st = safetensors::SafeTensors::deserialize(&buf)
+        .map_err(|e| file_err(path, format!("not a safetensors file (or truncated): {e}")))?;
+    let (_, header) = safetensors::SafeTensors::read_metadata(&buf)
+        .map_err(|e| file_err(path, format!("unreadable header: {e}")))?;
+    let meta = header.metadata().clone().unwrap_or_default();
+    match meta.get(FORMAT_KEY) {
+        Some(f) if f == format => {}
+        Some(f) => return Err(file_err(path, format!("format {f:?}, expected {format:?}"))),
+        None => return Err(file_err(path, format!("not {what}"))),
+    }
+    let mut groups: Vec<BTreeMap<String, Tensor>> = vec![BTreeMap::new(); prefixes.len()];
+    for (name, view) in st.tensors() {
+        let Some(g) = prefixes.iter().position(|p| name.starts_with(p)) else {
+            return Err(file_err(path, format!("unexpected tensor {name}")));
+        };
+        if view.dtype() != safetensors::Dtype::F32 {
+            return Err(file_err(path, format!("tensor {name} is not F32")));
+        }
+        let values: Vec<f32> = view
+            .data()
+            .chunks_exact(4)
+            .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+            .collect();
+        if values.iter().any(|v| !v.is_finite()) {
+            return Err(file_err(
+                path,
+                format!("tensor {name} holds a non-finite value"),
+            ));
+        }
+        let t = Tensor::from_vec(values, view.shape(), device).map_err(|e| file_err(path, e))?;
+        groups[g].insert(name[prefixes[g].len()..].to_string(), t);
+    }
+    if groups.iter().any(BTreeMap::is_empty) {
+        return Err(file_err(
+            path,
+            "incomplete: weights, target or optimiser moments missing",
+        ));
+    }
+    Ok((meta, groups))
 }
 
 /// The checkpoint files in `dir` (named `ckpt-UPDATES.safetensors`), oldest first.

@@ -143,7 +143,7 @@ pub struct AdamState {
 }
 
 impl Adam {
-    fn new(model: &QModel, config: &DqnConfig) -> Result<Adam, QNetError> {
+    pub(crate) fn new(model: &QModel, config: &DqnConfig) -> Result<Adam, QNetError> {
         let data = model
             .varmap
             .data()
@@ -168,7 +168,7 @@ impl Adam {
         })
     }
 
-    fn backward_step(&mut self, loss: &Tensor) -> Result<(), QNetError> {
+    pub(crate) fn backward_step(&mut self, loss: &Tensor) -> Result<(), QNetError> {
         let grads = loss.backward()?;
         self.step += 1;
         let t = self.step.min(i32::MAX as u64) as i32;
@@ -236,6 +236,11 @@ pub struct DqnLearner {
     target_weights: BTreeMap<String, Tensor>,
     optimizer: Adam,
     updates: u64,
+}
+
+/// Copies of the variables of `model`, by name.
+pub(crate) fn weights_of(model: &QModel) -> Result<BTreeMap<String, Tensor>, QNetError> {
+    weights(model, true)
 }
 
 /// The variables of `model` as tensors: views sharing the storage the

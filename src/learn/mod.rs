@@ -6,6 +6,7 @@ pub mod collect;
 pub mod config;
 pub mod dqn;
 pub mod error;
+pub mod imitate;
 pub mod labels;
 pub mod log;
 pub mod replay;

@@ -11,6 +11,7 @@ mod env;
 mod fast_physics;
 mod ffi;
 mod header;
+mod imitate;
 mod kernels;
 mod labels;
 mod layers;

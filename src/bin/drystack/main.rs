@@ -10,6 +10,7 @@ use std::process::ExitCode;
 mod bench;
 mod evaluate;
 mod generate;
+mod imitate;
 mod label;
 mod planner_args;
 mod plots;
@@ -43,6 +44,8 @@ enum Command {
     Train(train::TrainArgs),
     /// Label the states of episodes with the planner's choice and every candidate it simulated.
     Label(label::LabelArgs),
+    /// Train a network on the planner's labels (imitation, DAgger rounds).
+    Imitate(imitate::ImitateArgs),
     /// Benchmarks that print a table.
     Bench {
         #[command(subcommand)]
@@ -221,6 +224,7 @@ fn main() -> ExitCode {
         Command::Generate(a) => generate::run(a),
         Command::Train(a) => train::run(&a),
         Command::Label(a) => label::run(&a),
+        Command::Imitate(a) => imitate::run(&a),
         Command::Bench { what } => bench::run(what),
     };
     match result {

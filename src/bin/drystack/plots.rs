@@ -116,12 +116,13 @@ pub fn line_plot(
 }
 
 /// The thesis's Figures 6 and 7: evaluation IoU_30 (left) and AD_30 (right)
-/// against updates, with the baselines as horizontal lines, in one PNG
+/// against updates (or `x_desc`), with the baselines as horizontal lines, in one PNG
 /// (1200 × 500 px) written through a temporary file and a rename.
 pub fn learning_curve(
     path: &Path,
     points: &[(f64, f64, f64)],
     baselines: &[(&str, f64, f64)],
+    x_desc: &str,
 ) -> Result<(), String> {
     register_fonts()?;
     let x_max = points.iter().map(|p| p.0).fold(1.0, f64::max);
@@ -144,7 +145,7 @@ pub fn learning_curve(
                 .build_cartesian_2d(0f64..x_max, 0f64..y_max)?;
             chart
                 .configure_mesh()
-                .x_desc("updates")
+                .x_desc(x_desc)
                 .y_desc(if k == 0 { "IoU_30" } else { "AD_30" })
                 .label_style(("sans-serif", 14))
                 .draw()?;

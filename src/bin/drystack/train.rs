@@ -136,7 +136,12 @@ pub fn run(a: &TrainArgs) -> Result<(), String> {
             .iter()
             .map(|b| (b.policy.as_str(), b.iou, b.ad))
             .collect();
-        super::plots::learning_curve(&ev.dir.join("learning_curve.png"), &points, &base)?;
+        super::plots::learning_curve(
+            &ev.dir.join("learning_curve.png"),
+            &points,
+            &base,
+            "updates",
+        )?;
         let t = ev.times;
         let timing = serde_json::json!({
             "updates_per_s": ev.rates.1,

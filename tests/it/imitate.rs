@@ -1,0 +1,251 @@
+//! Learning from the teacher's labels: a tiny labelled set is fitted (the
+//! greedy choice becomes the teacher's, the regressions go to zero), the
+//! n = 1 network learns from the unrotated candidates only, one DAgger round
+//! runs end to end, and a run killed with SIGKILL resumes to the weights of
+//! an unbroken one.
+
+use crate::common::small_qnet;
+use candle_core::Device;
+use drystack::bullet::PhysicsMode;
+use drystack::learn::imitate::{batch, imitate, loss, Examples, ImitateConfig, ImitateOptions};
+use drystack::learn::labels::{self, LabelSettings, MakeRollout};
+use drystack::plan::LookaheadConfig;
+use drystack::policy::qnet::{QModel, QNetConfig, QPolicy};
+use drystack::policy::{Policy, PolicyError};
+use std::path::{Path, PathBuf};
+
+fn dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("drystack-imitate-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+/// Labels of `episodes` 3-rock episodes (2 proposals × 2 yaws, fast physics).
+fn tiny_labels(d: &Path, episodes: usize, rollout: Option<(&str, &MakeRollout)>) {
+    let s = LabelSettings {
+        rocks: "train".into(),
+        episode_length: 3,
+        physics: PhysicsMode::Fast,
+        planner: LookaheadConfig {
+            candidates: 2,
+            yaws: 2,
+            ..LookaheadConfig::default()
+        },
+        rollout: rollout.map_or("teacher".into(), |r| r.0.into()),
+        teacher_share: if rollout.is_some() { 0.5 } else { 1.0 },
+        seed: 31,
+    };
+    labels::label(d, &s, episodes, 2, rollout.map(|r| r.1), &()).unwrap();
+}
+
+fn tiny_config(yaws: usize) -> ImitateConfig {
+    ImitateConfig {
+        net: QNetConfig {
+            yaws,
+            input_scale: 4.0,
+            ..small_qnet()
+        },
+        learning_rate: 1e-3,
+        batch: 6,
+        eval_every: 1_000_000,
+        eval_episodes: 1,
+        ..ImitateConfig::default()
+    }
+}
+
+fn options(out: &Path, labels: &[PathBuf], updates: u64) -> ImitateOptions {
+    ImitateOptions {
+        out: out.to_path_buf(),
+        labels: labels.to_vec(),
+        updates,
+        seconds: None,
+        resume: false,
+        init: None,
+        threads: Some(2),
+    }
+}
+
+#[test]
+fn a_tiny_labelled_set_is_fitted() {
+    let (labels_dir, out) = (dir("fit-labels"), dir("fit-run"));
+    tiny_labels(&labels_dir, 2, None);
+    let cfg = tiny_config(2);
+    let data =
+        Examples::read(std::slice::from_ref(&labels_dir), &cfg.net, cfg.temperature).unwrap();
+    assert_eq!((data.examples.len(), data.skipped), (6, 0));
+    let state = imitate(
+        &cfg,
+        &options(&out, std::slice::from_ref(&labels_dir), 600),
+        &(),
+    )
+    .unwrap();
+    assert_eq!(state.updates, 600);
+    let model = QModel::load(&out.join("last.safetensors"), Some(&cfg.net), &Device::Cpu).unwrap();
+    let all: Vec<_> = data.examples.iter().collect();
+    let b = batch(&all, &cfg.net, &Device::Cpu).unwrap();
+    let (_, l) = loss(&model.net, &cfg, &b).unwrap();
+    eprintln!("after 600 updates: {l:?}");
+    assert!(l.score < 1e-4 && l.value < 1e-3 && l.choice < 0.05, "{l:?}");
+    // The greedy action is a candidate, scored as well as the teacher's to
+    // within the fit (near-ties among candidates may go either way).
+    let q: Vec<Vec<f32>> = model.net.forward(&b.m, &b.n).unwrap().to_vec2().unwrap();
+    for (e, q) in data.examples.iter().zip(&q) {
+        let greedy = drystack::policy::qnet::argmax(q) as u32;
+        let c = e.candidates.iter().find(|c| c.0 == greedy);
+        assert!(
+            c.is_some_and(|c| c.1 > -0.02),
+            "greedy {greedy} of {:?}",
+            e.candidates
+        );
+    }
+    // The run logged its evaluation and kept the baselines for the curve.
+    let log = std::fs::read_to_string(out.join("log.csv")).unwrap();
+    assert_eq!(log.lines().count(), 2, "{log}");
+    assert!(out.join("baselines.json").exists() && out.join("best.safetensors").exists());
+    // Its policy acts with a yaw from the network's two.
+    let mut p = QPolicy::load(&out.join("best.safetensors")).unwrap();
+    let mut env = drystack::env::StackEnv::new(drystack::env::EnvConfig::default()).unwrap();
+    let (obs, _) = env.reset(Some(3)).unwrap();
+    let (_, yaw) = p.act_with_yaw(&obs).unwrap();
+    assert!(yaw == 0.0 || (yaw - std::f64::consts::PI).abs() < 1e-12);
+    // A network of one yaw learns from the unrotated candidates only.
+    let one = Examples::read(std::slice::from_ref(&labels_dir), &tiny_config(1).net, 0.02).unwrap();
+    assert_eq!(one.examples.len(), 6);
+    let s = 25; // a 32/8 network's action side
+    for e1 in &one.examples {
+        let b = batch(&[e1], &tiny_config(1).net, &Device::Cpu).unwrap();
+        let choice: Vec<u32> = b.choice.to_vec1().unwrap();
+        assert!((choice[0] as usize) < s * s, "yaw 0's actions only");
+    }
+    let _ = std::fs::remove_dir_all(&out);
+    let _ = std::fs::remove_dir_all(&labels_dir);
+}
+
+#[test]
+fn one_dagger_round_on_a_tiny_task() {
+    let (round0, run0, round1, run1) = (dir("d-l0"), dir("d-r0"), dir("d-l1"), dir("d-r1"));
+    tiny_labels(&round0, 2, None);
+    let cfg = tiny_config(2);
+    imitate(
+        &cfg,
+        &options(&run0, std::slice::from_ref(&round0), 30),
+        &(),
+    )
+    .unwrap();
+    // The student rolls out (half the steps), the teacher labels its states.
+    let student = QPolicy::load(&run0.join("best.safetensors")).unwrap();
+    let make: &MakeRollout =
+        &move |_| Ok::<Box<dyn Policy>, PolicyError>(Box::new(student.clone()));
+    tiny_labels(&round1, 2, Some(("round-0 student", make)));
+    let (_, shards) = labels::read_all(&round1).unwrap();
+    assert_eq!(shards.iter().map(|s| s.states.len()).sum::<usize>(), 6);
+    // The next round learns from both rounds, starting from the last weights.
+    let mut opts = options(&run1, &[round0.clone(), round1.clone()], 30);
+    opts.init = Some(run0.join("best.safetensors"));
+    let data = Examples::read(&opts.labels, &cfg.net, cfg.temperature).unwrap();
+    assert_eq!(data.examples.len(), 12);
+    let state = imitate(&cfg, &opts, &()).unwrap();
+    assert_eq!(state.updates, 30);
+    for d in [round0, run0, round1, run1] {
+        let _ = std::fs::remove_dir_all(d);
+    }
+}
+
+#[test]
+fn a_killed_imitation_run_resumes_to_the_weights_of_an_unbroken_one() {
+    let labels_dir = dir("kill-labels");
+    tiny_labels(&labels_dir, 2, None);
+    let config = dir("kill-config");
+    std::fs::create_dir_all(&config).unwrap();
+    let cfg_path = config.join("config.json");
+    let cfg = ImitateConfig {
+        eval_every: 10,
+        keep_checkpoints: 10,
+        ..tiny_config(2)
+    };
+    std::fs::write(&cfg_path, serde_json::to_string(&cfg).unwrap()).unwrap();
+    let args = |out: &Path, resume: bool| -> Vec<String> {
+        let mut a: Vec<String> = ["imitate", "--updates", "60", "--jobs", "2", "--labels"]
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
+        a.push(labels_dir.display().to_string());
+        a.push("--out".into());
+        a.push(out.display().to_string());
+        if resume {
+            a.push("--resume".into());
+        } else {
+            a.push("--config".into());
+            a.push(cfg_path.display().to_string());
+        }
+        a
+    };
+    let run = |a: Vec<String>| {
+        let out = crate::common::drystack(&a.iter().map(String::as_str).collect::<Vec<_>>());
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    };
+    let whole = dir("kill-whole");
+    run(args(&whole, false));
+    let killed = dir("kill-killed");
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_drystack"))
+        .args(args(&killed, false))
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let second = drystack::learn::imitate::checkpoint_path(&killed, 20);
+    let t0 = std::time::Instant::now();
+    while !second.exists() && t0.elapsed().as_secs() < 300 {
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    child.kill().unwrap(); // SIGKILL
+    child.wait().unwrap();
+    assert!(
+        !drystack::learn::imitate::checkpoint_path(&killed, 60).exists(),
+        "the run ended before it was killed"
+    );
+    run(args(&killed, true));
+    // The same weights, bit for bit (the files' metadata may list its keys
+    // in another order: safetensors writes them from a hash map).
+    let weights = |d: &Path| -> Vec<(String, Vec<u32>)> {
+        let m = QModel::load(&d.join("last.safetensors"), None, &Device::Cpu).unwrap();
+        let data = m.varmap.data().lock().unwrap();
+        let mut names: Vec<&String> = data.keys().collect();
+        names.sort();
+        names
+            .into_iter()
+            .map(|n| {
+                let v: Vec<f32> = data[n]
+                    .as_tensor()
+                    .flatten_all()
+                    .unwrap()
+                    .to_vec1()
+                    .unwrap();
+                (n.clone(), v.iter().map(|x| x.to_bits()).collect())
+            })
+            .collect()
+    };
+    assert!(
+        weights(&whole) == weights(&killed),
+        "the resumed run's weights differ"
+    );
+    let log = |d: &Path| -> Vec<String> {
+        std::fs::read_to_string(d.join("log.csv"))
+            .unwrap()
+            .lines()
+            .map(|l| {
+                let f: Vec<&str> = l.split(',').collect();
+                [&f[..1], &f[2..f.len() - 1]].concat().join(",")
+            })
+            .collect()
+    };
+    // The same rows, but for the wall and decision times.
+    assert_eq!(log(&whole), log(&killed));
+    for d in [labels_dir, config, whole, killed] {
+        let _ = std::fs::remove_dir_all(d);
+    }
+}
