@@ -459,6 +459,7 @@ impl drystack_planner_config {
             iou_weight: self.iou_weight,
             diou_weight: self.diou_weight,
             ad_weight: self.ad_weight,
+            value_weight: 0.0,
             // The scene's own physics (its environment configuration's).
             physics: None,
         }

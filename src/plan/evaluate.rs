@@ -34,13 +34,23 @@ pub enum PolicySource<'a> {
     },
     /// The look-ahead planner with these settings, seeded per episode.
     Planner(LookaheadConfig),
+    /// The planner with this network proposing and valuing (as its
+    /// settings ask) instead of the shipped one, under `name`.
+    NetworkPlanner {
+        /// The name tables print.
+        name: String,
+        /// The planner's settings.
+        config: LookaheadConfig,
+        /// Its network.
+        network: Box<crate::policy::qnet::QPolicy>,
+    },
 }
 
 impl PolicySource<'_> {
     /// The name tables print.
     pub fn name(&self) -> &str {
         match self {
-            PolicySource::Policy { name, .. } => name,
+            PolicySource::Policy { name, .. } | PolicySource::NetworkPlanner { name, .. } => name,
             PolicySource::Planner(_) => "lookahead",
         }
     }
@@ -299,7 +309,12 @@ pub fn evaluate(
     let wall = Instant::now();
     let run = || match source {
         PolicySource::Policy { make, .. } => policy_episodes(config, make, opts, observer),
-        PolicySource::Planner(planner) => planner_episodes(config, planner, opts, observer),
+        PolicySource::Planner(planner) => planner_episodes(config, planner, None, opts, observer),
+        PolicySource::NetworkPlanner {
+            config: planner,
+            network,
+            ..
+        } => planner_episodes(config, planner, Some(network), opts, observer),
     };
     let episodes = match opts.threads {
         None => run()?,
@@ -312,7 +327,9 @@ pub fn evaluate(
     Ok(Evaluation {
         policy: source.name().to_string(),
         planner: match source {
-            PolicySource::Planner(p) => Some(p.clone()),
+            PolicySource::Planner(p) | PolicySource::NetworkPlanner { config: p, .. } => {
+                Some(p.clone())
+            }
             PolicySource::Policy { .. } => None,
         },
         episodes,
@@ -380,6 +397,7 @@ fn policy_episode(
 fn planner_episodes(
     config: &EnvConfig,
     planner: &LookaheadConfig,
+    network: Option<&crate::policy::qnet::QPolicy>,
     opts: EvalOptions,
     observer: &dyn EvalObserver,
 ) -> Result<Vec<EpisodeSummary>, PlanError> {
@@ -387,7 +405,10 @@ fn planner_episodes(
     let mut out = Vec::with_capacity(opts.episodes);
     for e in 0..opts.episodes {
         let seed = opts.seed.wrapping_add(e as u64);
-        let la = Lookahead::new(planner.clone(), seed)?;
+        let la = match network {
+            Some(q) => Lookahead::with_network(planner.clone(), seed, q.clone())?,
+            None => Lookahead::new(planner.clone(), seed)?,
+        };
         let summary = planner_episode(&mut env, &la, e, seed, observer)?;
         observer.episode_end(&summary, &env);
         out.push(summary);

@@ -84,6 +84,12 @@ pub struct LookaheadConfig {
     pub diou_weight: f64,
     /// Weight of AD_t (the placed rocks' stability).
     pub ad_weight: f64,
+    /// Weight of the network's value V of the state a simulated candidate
+    /// leaves (after its look-ahead), added to the score: what the myopic
+    /// score misses of the rocks still to come (expert iteration). 0: no
+    /// network value.
+    #[serde(default)]
+    pub value_weight: f64,
     /// Physics of the simulations: `None` simulates with the environment's
     /// own settings, so that in the exact mode each plan predicts its step
     /// closely; `Some(PhysicsMode::Fast)` trades that closeness for speed
@@ -107,6 +113,7 @@ impl Default for LookaheadConfig {
             iou_weight: 1.0,
             diou_weight: 0.0,
             ad_weight: 0.5,
+            value_weight: 0.0,
             physics: None,
         }
     }
@@ -122,9 +129,14 @@ impl LookaheadConfig {
         if self.candidates * self.yaws > 4096 || self.depth > 64 {
             return bad("at most 4096 proposals and a depth of 64");
         }
-        if ![self.iou_weight, self.diou_weight, self.ad_weight]
-            .iter()
-            .all(|w| w.is_finite())
+        if ![
+            self.iou_weight,
+            self.diou_weight,
+            self.ad_weight,
+            self.value_weight,
+        ]
+        .iter()
+        .all(|w| w.is_finite())
         {
             return bad("the score's weights must be finite");
         }
@@ -193,22 +205,40 @@ pub struct Prediction {
 pub struct Lookahead {
     config: LookaheadConfig,
     seed: u64,
-    /// The shipped network, for [`Proposer::Learned`].
+    /// The network, for [`Proposer::Learned`] and the value.
     network: Option<QPolicy>,
 }
 
 impl Lookahead {
-    /// A planner with `config` and `seed` (for the stand-in rocks).
+    /// A planner with `config` and `seed` (for the stand-in rocks); the
+    /// shipped network ([`QPolicy::learned`]) proposes or values where the
+    /// settings ask for a network.
     pub fn new(config: LookaheadConfig, seed: u64) -> Result<Lookahead, PlanError> {
         config.validate()?;
-        let network = match config.proposer {
-            Proposer::CrossCorrelation => None,
-            Proposer::Learned => Some(QPolicy::learned().map_err(|e| PlanError::Policy(e.into()))?),
+        let network = if config.proposer == Proposer::Learned || config.value_weight != 0.0 {
+            Some(QPolicy::learned().map_err(|e| PlanError::Policy(e.into()))?)
+        } else {
+            None
         };
         Ok(Lookahead {
             config,
             seed,
             network,
+        })
+    }
+
+    /// [`Lookahead::new`] with `network` as the one that proposes (with
+    /// [`Proposer::Learned`]) and values (with a `value_weight`).
+    pub fn with_network(
+        config: LookaheadConfig,
+        seed: u64,
+        network: QPolicy,
+    ) -> Result<Lookahead, PlanError> {
+        config.validate()?;
+        Ok(Lookahead {
+            config,
+            seed,
+            network: Some(network),
         })
     }
 
@@ -234,12 +264,27 @@ impl Lookahead {
         };
         let mut proposals: Vec<Proposal> = Vec::new();
         for rock in 0..choices {
+            // A network of several yaws scores them all in one pass.
+            let maps = match &self.network {
+                Some(q) if c.proposer == Proposer::Learned && q.net().config().yaws > 1 => {
+                    let mut obs = base.clone();
+                    obs.object = env
+                        .queued_object_map(rock, 0.0)?
+                        .ok_or(PlanError::NothingToPlace)?;
+                    q.value_maps(&obs)?
+                }
+                _ => Vec::new(),
+            };
             for (yaw_index, &yaw) in yaws.iter().enumerate() {
                 let mut obs = base.clone();
                 obs.object = env
                     .queued_object_map(rock, yaw)?
                     .ok_or(PlanError::NothingToPlace)?;
-                for a in self.propose(&obs)? {
+                // The network's own map of this yaw, where it scores it.
+                let own = (yaw_index * maps.len() % c.yaws == 0)
+                    .then(|| maps.get(yaw_index * maps.len() / c.yaws))
+                    .flatten();
+                for a in self.propose(&obs, own)? {
                     proposals.push(Proposal {
                         rock,
                         action: Action::Flat(a),
@@ -305,11 +350,28 @@ impl Lookahead {
         Ok(env.step_with_yaw(plan.action, plan.yaw)?)
     }
 
-    /// The proposer's placements for `obs` (flat actions, best first).
-    fn propose(&self, obs: &Observation) -> Result<Vec<usize>, PlanError> {
-        match &self.network {
-            None => Ok(cross_correlation_proposals(obs, self.config.candidates)?),
-            Some(q) => {
+    /// The proposer's placements for `obs` (flat actions, best first);
+    /// `own`: the network's value map of this yaw, when it scores the yaw.
+    fn propose(
+        &self,
+        obs: &Observation,
+        own: Option<&ndarray::Array2<f32>>,
+    ) -> Result<Vec<usize>, PlanError> {
+        match (&self.network, self.config.proposer) {
+            (None, _) | (_, Proposer::CrossCorrelation) => {
+                Ok(cross_correlation_proposals(obs, self.config.candidates)?)
+            }
+            (Some(_), Proposer::Learned) if own.is_some() => {
+                let values: Vec<f32> = own.into_iter().flatten().copied().collect();
+                let first = crate::policy::qnet::argmax(&values);
+                Ok(value_proposals(
+                    obs,
+                    &values,
+                    first,
+                    self.config.candidates,
+                )?)
+            }
+            (Some(q), Proposer::Learned) => {
                 // decide() needs the policy mutably; a clone shares the weights.
                 let d = q.clone().decide(obs)?;
                 let (i, j) = d.action.pixel().ok_or(PlanError::NoValues)?;
@@ -374,7 +436,13 @@ impl Lookahead {
             // The simulation blew up or ran out of time: the worst outcome.
             return Ok((f64::NEG_INFINITY, prediction));
         }
-        Ok((self.config.score(&step.info), prediction))
+        let mut score = self.config.score(&step.info);
+        if self.config.value_weight != 0.0 {
+            if let Some(q) = &self.network {
+                score += self.config.value_weight * q.state_value(&step.observation)? as f64;
+            }
+        }
+        Ok((score, prediction))
     }
 }
 

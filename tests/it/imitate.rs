@@ -34,8 +34,9 @@ fn tiny_labels(d: &Path, episodes: usize, rollout: Option<(&str, &MakeRollout)>)
         rollout: rollout.map_or("teacher".into(), |r| r.0.into()),
         teacher_share: if rollout.is_some() { 0.5 } else { 1.0 },
         seed: 31,
+        teacher_network: None,
     };
-    labels::label(d, &s, episodes, 2, rollout.map(|r| r.1), &()).unwrap();
+    labels::label(d, &s, episodes, 2, rollout.map(|r| r.1), None, &()).unwrap();
 }
 
 fn tiny_config(yaws: usize) -> ImitateConfig {

@@ -23,6 +23,7 @@ fn settings(rollout: &str, share: f64) -> LabelSettings {
         rollout: rollout.into(),
         teacher_share: share,
         seed: 77,
+        teacher_network: None,
     }
 }
 
@@ -45,7 +46,7 @@ fn names(d: &Path) -> Vec<String> {
 fn shards_round_trip_and_label_the_teachers_choice() {
     let d = dir("round-trip");
     let s = settings("teacher", 1.0);
-    let first = labels::label(&d, &s, 2, 2, None, &()).unwrap();
+    let first = labels::label(&d, &s, 2, 2, None, None, &()).unwrap();
     assert_eq!((first.shards, first.made, first.states), (2, 2, 6));
     let (manifest, shards) = labels::read_all(&d).unwrap();
     assert_eq!(manifest.settings, s);
@@ -78,14 +79,14 @@ fn shards_round_trip_and_label_the_teachers_choice() {
         assert_eq!(shard.to_bytes(), std::fs::read(&path).unwrap());
     }
     // A second run finds everything done.
-    let again = labels::label(&d, &s, 2, 1, None, &()).unwrap();
+    let again = labels::label(&d, &s, 2, 1, None, None, &()).unwrap();
     assert_eq!((again.shards, again.made, again.states), (2, 0, 6));
     // Other settings in the same folder are refused, naming the shard.
     let other = LabelSettings {
         seed: 78,
         ..s.clone()
     };
-    let err = labels::label(&d, &other, 2, 1, None, &()).unwrap_err();
+    let err = labels::label(&d, &other, 2, 1, None, None, &()).unwrap_err();
     assert!(
         matches!(&err, LabelRunError::OtherSettings { path, .. } if path.ends_with("shard-000000.dsl"))
     );
@@ -96,7 +97,7 @@ fn shards_round_trip_and_label_the_teachers_choice() {
 fn corrupt_foreign_and_truncated_shards_are_refused_naming_the_file() {
     let d = dir("corrupt");
     let s = settings("teacher", 1.0);
-    labels::label(&d, &s, 1, 1, None, &()).unwrap();
+    labels::label(&d, &s, 1, 1, None, None, &()).unwrap();
     let path = labels::shard_path(&d, 0);
     let good = std::fs::read(&path).unwrap();
     let refused = |bytes: &[u8], says: &str| {
@@ -109,7 +110,7 @@ fn corrupt_foreign_and_truncated_shards_are_refused_naming_the_file() {
             "{text}"
         );
         // A run resuming into the folder stops on it too, and keeps it.
-        let run = labels::label(&d, &s, 1, 1, None, &()).unwrap_err();
+        let run = labels::label(&d, &s, 1, 1, None, None, &()).unwrap_err();
         assert!(drystack::report(&run).contains("shard-000000.dsl"));
         assert_eq!(std::fs::read(&path).unwrap(), bytes);
     };
@@ -137,7 +138,7 @@ fn a_mixed_rollout_takes_the_students_steps_and_the_teacher_labels_them() {
     let make: &MakeRollout = &|seed| {
         Ok::<Box<dyn Policy>, PolicyError>(Box::new(Baseline::new(BaselineKind::RandomGoal, seed)))
     };
-    labels::label(&d, &s, 2, 2, Some(make), &()).unwrap();
+    labels::label(&d, &s, 2, 2, Some(make), None, &()).unwrap();
     let (_, shards) = labels::read_all(&d).unwrap();
     let states: Vec<_> = shards.iter().flat_map(|s| &s.states).collect();
     assert_eq!(states.len(), 6);
@@ -149,9 +150,9 @@ fn a_mixed_rollout_takes_the_students_steps_and_the_teacher_labels_them() {
         .count();
     assert!(teachers < 3, "{teachers} of 6 steps were the teacher's");
     // A rollout named without its policy, or the teacher given one, is an error.
-    assert!(labels::label(&d, &s, 2, 1, None, &()).is_err());
+    assert!(labels::label(&d, &s, 2, 1, None, None, &()).is_err());
     let t = settings("teacher", 1.0);
-    assert!(labels::label(&dir("mixed-2"), &t, 1, 1, Some(make), &()).is_err());
+    assert!(labels::label(&dir("mixed-2"), &t, 1, 1, Some(make), None, &()).is_err());
     let _ = std::fs::remove_dir_all(&d);
 }
 

@@ -287,3 +287,76 @@ fn the_planner_can_simulate_with_the_fast_mode() {
         );
     }
 }
+
+/// A small network of 8 yaws whose value stream gives `v` for every state
+/// (its last layer's weights zeroed, its bias `v`).
+fn constant_value_network(v: f32) -> drystack::policy::qnet::QPolicy {
+    use candle_core::{Device, Tensor};
+    let cfg = drystack::policy::qnet::QNetConfig {
+        yaws: 8,
+        ..crate::common::small_qnet()
+    };
+    let model = drystack::policy::qnet::QModel::new(&cfg, 5, &Device::Cpu).unwrap();
+    {
+        let data = model.varmap.data().lock().unwrap();
+        let w = &data["value.fc2.weight"];
+        w.set(&w.zeros_like().unwrap()).unwrap();
+        data["value.fc2.bias"]
+            .set(&Tensor::new(&[v], &Device::Cpu).unwrap())
+            .unwrap();
+    }
+    drystack::policy::qnet::QPolicy::new(model.net, Device::Cpu)
+}
+
+#[test]
+fn a_network_valued_zero_leaves_the_plan_and_a_network_proposes_at_its_yaws() {
+    let base = LookaheadConfig {
+        candidates: 2,
+        yaws: 4,
+        ..LookaheadConfig::default()
+    };
+    let plain = Lookahead::new(base.clone(), 9).unwrap();
+    let valued = LookaheadConfig {
+        value_weight: 1.0,
+        ..base.clone()
+    };
+    let zero = Lookahead::with_network(valued.clone(), 9, constant_value_network(0.0)).unwrap();
+    let half = Lookahead::with_network(valued, 9, constant_value_network(0.5)).unwrap();
+    let mut e = env(3, 12);
+    for _ in 0..3 {
+        let (a, b, c) = (
+            plain.plan(&e).unwrap(),
+            zero.plan(&e).unwrap(),
+            half.plan(&e).unwrap(),
+        );
+        assert_eq!(a, b, "a value of 0 changes nothing");
+        // A constant value shifts every score alike: the same choice, 0.5 higher.
+        assert_eq!((c.action, c.yaw), (a.action, a.yaw));
+        assert!((c.score - a.score - 0.5).abs() < 1e-6);
+        Lookahead::execute(&a, &mut e).unwrap();
+    }
+    // The network proposes: k per yaw from one pass over its 8 yaws, at the
+    // planner's 4 (each one of the network's), each candidate at its yaw.
+    let proposing = Lookahead::with_network(
+        LookaheadConfig {
+            proposer: Proposer::Learned,
+            ..base
+        },
+        9,
+        constant_value_network(0.0),
+    )
+    .unwrap();
+    let e = env(3, 12);
+    let plan = proposing.plan(&e).unwrap();
+    assert!(
+        plan.proposals >= 4 && plan.proposals <= 8,
+        "{}",
+        plan.proposals
+    );
+    for (k, yaw) in (0..4).map(|k| (k, std::f64::consts::TAU * k as f64 / 4.0)) {
+        assert!(plan
+            .candidates
+            .iter()
+            .any(|c| c.yaw_index == k && c.yaw == yaw));
+    }
+}

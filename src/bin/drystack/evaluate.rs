@@ -166,7 +166,14 @@ fn evaluate_one(
                 "lookahead: trial placements simulated with {} physics",
                 planner.physics.unwrap_or(args.physics)
             );
-            PolicySource::Planner(planner.clone())
+            match &args.planner.planner_network {
+                Some(path) => PolicySource::NetworkPlanner {
+                    name: format!("lookahead ({})", path.display()),
+                    config: planner.clone(),
+                    network: Box::new(QPolicy::load(path).map_err(super::msg)?),
+                },
+                None => PolicySource::Planner(planner.clone()),
+            }
         }
         _ => PolicySource::Policy {
             name: kind.name(),

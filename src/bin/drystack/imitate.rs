@@ -67,15 +67,19 @@ struct Progress {
 
 impl ImitateObserver for Progress {
     fn examples(&self, n: usize, skipped: usize) {
-        self.bar.println(format!(
+        say(
+            &self.bar,
+            format!(
             "{n} labelled states ({skipped} without a candidate at the network's yaws left out)"
-        ));
+        ),
+        );
     }
 
     fn measuring(&self, name: &str) {
-        self.bar.println(format!(
-            "measuring {name} on the evaluation episodes (once per run)"
-        ));
+        say(
+            &self.bar,
+            format!("measuring {name} on the evaluation episodes (once per run)"),
+        );
     }
 
     fn update(&self, updates: u64, l: &Losses) {
@@ -89,13 +93,13 @@ impl ImitateObserver for Progress {
     }
 
     fn row(&self, r: &ImitateRow) {
-        self.bar.println(format!(
+        say(&self.bar, format!(
             "update {:>6}  {:>7.0} s  choice {:.3} score {:.4} value {:.4} agree {:.2}  IoU_30 {:.3} AD_30 {:.3}  {:.1} ms/decision",
             r.update, r.wall_s, r.losses.choice, r.losses.score, r.losses.value, r.losses.agreement,
             r.eval_iou, r.eval_ad, 1000.0 * r.decision_s
         ));
         if let Err(e) = curve(&self.out) {
-            self.bar.println(format!("learning curve: {e}"));
+            say(&self.bar, format!("learning curve: {e}"));
         }
     }
 }
@@ -192,4 +196,14 @@ pub fn run(args: &ImitateArgs) -> Result<(), String> {
         drystack::learn::log::peak_memory_mb()
     );
     Ok(())
+}
+
+/// A line above the progress bar, or on stdout when the bar is hidden
+/// (not a terminal: a log file under nohup), where indicatif drops it.
+fn say(bar: &ProgressBar, line: String) {
+    if bar.is_hidden() {
+        println!("{line}");
+    } else {
+        bar.println(line);
+    }
 }

@@ -54,9 +54,10 @@ struct Bar(ProgressBar);
 impl LabelObserver for Bar {
     fn resumed(&self, shards: usize, states: usize) {
         if shards > 0 {
-            self.0.println(format!(
-                "resuming: {shards} shards ({states} states) already labelled"
-            ));
+            say(
+                &self.0,
+                format!("resuming: {shards} shards ({states} states) already labelled"),
+            );
         }
         self.0.inc(states as u64);
         self.0.reset_eta();
@@ -67,6 +68,16 @@ impl LabelObserver for Bar {
     }
 
     fn shard(&self, header: &ShardHeader) {
+        if self.0.is_hidden() {
+            // A log file gets a line per shard instead of the bar.
+            println!(
+                "episode {} labelled ({} states, {}/{} states in all)",
+                header.episode,
+                header.states,
+                self.0.position(),
+                self.0.length().unwrap_or(0)
+            );
+        }
         self.0.set_message(format!("episode {}", header.episode));
     }
 }
@@ -94,7 +105,24 @@ pub fn run(args: &LabelArgs) -> Result<(), String> {
                 )
             }
         };
+    let (teacher_network, teacher) = match &args.planner.planner_network {
+        Some(path) => {
+            let bytes =
+                std::fs::read(path).map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
+            let q = QPolicy::load(path).map_err(crate::msg)?;
+            (
+                Some(format!(
+                    "{} (fnv1a {})",
+                    path.display(),
+                    labels::checksum(&bytes)
+                )),
+                Some(q),
+            )
+        }
+        None => (None, None),
+    };
     let settings = LabelSettings {
+        teacher_network,
         rocks: args.rocks.clone(),
         episode_length: args.episode_length,
         physics: args.physics,
@@ -119,6 +147,7 @@ pub fn run(args: &LabelArgs) -> Result<(), String> {
         args.episodes,
         threads,
         make.as_deref(),
+        teacher.as_ref(),
         &Bar(bar.clone()),
     )
     .map_err(crate::msg)?;
@@ -141,4 +170,14 @@ pub fn run(args: &LabelArgs) -> Result<(), String> {
 /// Episode policies that share `q`'s weights.
 fn shared(q: QPolicy) -> Box<MakeRollout<'static>> {
     Box::new(move |_seed| Ok::<Box<dyn Policy>, PolicyError>(Box::new(q.clone())))
+}
+
+/// A line above the progress bar, or on stdout when the bar is hidden
+/// (not a terminal: a log file under nohup), where indicatif drops it.
+fn say(bar: &ProgressBar, line: String) {
+    if bar.is_hidden() {
+        println!("{line}");
+    } else {
+        bar.println(line);
+    }
 }

@@ -38,6 +38,15 @@ pub struct PlannerArgs {
     /// The planner: physics of the planner's simulations (default: the same as --physics).
     #[arg(long)]
     pub planner_physics: Option<PhysicsMode>,
+    /// The planner: weight of the network's value of the state each simulated
+    /// candidate leaves, added to its score (0: none).
+    #[arg(long, default_value_t = LookaheadConfig::default().value_weight)]
+    pub value_weight: f64,
+    /// The planner: the network (safetensors) that proposes (with
+    /// --proposer learned) and values (with --value-weight), instead of the
+    /// shipped one.
+    #[arg(long)]
+    pub planner_network: Option<std::path::PathBuf>,
 }
 
 impl PlannerArgs {
@@ -53,6 +62,7 @@ impl PlannerArgs {
             iou_weight: self.iou_weight,
             diou_weight: self.diou_weight,
             ad_weight: self.ad_weight,
+            value_weight: self.value_weight,
             physics: self.planner_physics,
         };
         c.validate()?;

@@ -23,6 +23,7 @@ use crate::env::observe::ACTION_SIDE;
 use crate::env::{EnvConfig, EnvError, StackEnv};
 use crate::learn::StoreError;
 use crate::plan::{Lookahead, LookaheadConfig, PlanError};
+use crate::policy::qnet::QPolicy;
 use crate::policy::{Policy, PolicyError};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -44,6 +45,12 @@ pub struct LabelSettings {
     pub physics: PhysicsMode,
     /// The teacher.
     pub planner: LookaheadConfig,
+    /// The network the teacher proposes with or values by (expert
+    /// iteration), described (its file and checksum); `None`: the shipped
+    /// one where the teacher's settings ask for a network (and left out of
+    /// the JSON, as in the runs made before there was a choice).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub teacher_network: Option<String>,
     /// Who takes the steps: `teacher`, or a policy's description (its name
     /// or its checkpoint and that file's checksum).
     pub rollout: String,
@@ -178,12 +185,14 @@ pub fn shard_path(dir: &Path, e: usize) -> PathBuf {
 /// shards not there yet, on `threads` workers (each planner decision also
 /// spreads its simulations over them). `rollout` makes the policy that takes
 /// the steps when `settings.rollout` is not `teacher`.
+/// `teacher_network` is the network of `settings.teacher_network`.
 pub fn label(
     dir: &Path,
     settings: &LabelSettings,
     episodes: usize,
     threads: usize,
     rollout: Option<&MakeRollout<'_>>,
+    teacher_network: Option<&QPolicy>,
     observer: &dyn LabelObserver,
 ) -> Result<LabelSummary, LabelRunError> {
     if threads == 0 {
@@ -192,6 +201,11 @@ pub fn label(
     if !(0.0..=1.0).contains(&settings.teacher_share) {
         return Err(LabelRunError::Config(
             "the teacher's share must be in [0, 1]",
+        ));
+    }
+    if settings.teacher_network.is_some() != teacher_network.is_some() {
+        return Err(LabelRunError::Config(
+            "a teacher network is described in the settings and given, or neither",
         ));
     }
     if (settings.rollout == "teacher") != rollout.is_none() {
@@ -240,6 +254,7 @@ pub fn label(
         todo: &todo,
         next: AtomicUsize::new(0),
         rollout,
+        teacher_network,
         observer,
         made: Mutex::new((0, 0)),
         entries: Mutex::new(entries),
@@ -285,6 +300,7 @@ struct Jobs<'a> {
     todo: &'a [usize],
     next: AtomicUsize,
     rollout: Option<&'a MakeRollout<'a>>,
+    teacher_network: Option<&'a QPolicy>,
     observer: &'a dyn LabelObserver,
     /// Shards and states made.
     made: Mutex<(usize, usize)>,
@@ -308,6 +324,7 @@ impl Jobs<'_> {
                 self.ours,
                 e,
                 self.rollout,
+                self.teacher_network,
                 self.observer,
             )?;
             let bytes = shard.to_bytes();
@@ -336,10 +353,14 @@ pub fn label_episode(
     ours: &serde_json::Value,
     e: usize,
     rollout: Option<&MakeRollout<'_>>,
+    teacher_network: Option<&QPolicy>,
     observer: &dyn LabelObserver,
 ) -> Result<Shard, LabelRunError> {
     let seed = settings.seed.wrapping_add(e as u64);
-    let teacher = Lookahead::new(settings.planner.clone(), seed)?;
+    let teacher = match teacher_network {
+        Some(q) => Lookahead::with_network(settings.planner.clone(), seed, q.clone())?,
+        None => Lookahead::new(settings.planner.clone(), seed)?,
+    };
     let mut student = rollout.map(|make| make(seed)).transpose()?;
     // Which steps the teacher takes in a mixed rollout: a stream of its own,
     // so that the labels do not depend on the student's draws.

@@ -72,6 +72,28 @@ impl Policy for QPolicy {
 
     fn decide(&mut self, full: &Observation) -> Result<Decision, PolicyError> {
         let cfg = self.net.config();
+        let (q, factor) = self.full_q(full)?;
+        let best = argmax(&q);
+        let s = cfg.action_side();
+        let (yaw, cell) = (best / (s * s), best % (s * s));
+        let (i, j) = (cell / s, cell % s);
+        Ok(Decision {
+            action: resolution::to_env_action(i, j, factor),
+            yaw: cfg.yaw(yaw),
+            values: Some(resolution::upsample_values(
+                &q[yaw * s * s..(yaw + 1) * s * s],
+                s,
+                factor,
+            )),
+        })
+    }
+}
+
+impl QPolicy {
+    /// The checked observation's Q values (yaw-major, on the network's own
+    /// grid) and the factor it observes at.
+    fn full_q(&self, full: &Observation) -> Result<(Vec<f32>, usize), PolicyError> {
+        let cfg = self.net.config();
         let (o, k) = (cfg.overhead, cfg.object);
         let factor = resolution::factor_for(o, k)?;
         check_map(&full.overhead, "overhead", (o * factor, o * factor))?;
@@ -85,20 +107,41 @@ impl Policy for QPolicy {
             coarse = resolution::downsample(full, factor);
             &coarse
         };
-        let (q, best) =
+        let (q, _) =
             q_values_at(&self.net, obs, &objects, &self.device).map_err(QNetError::from)?;
-        let s = cfg.action_side();
-        let (yaw, cell) = (best / (s * s), best % (s * s));
-        let (i, j) = (cell / s, cell % s);
-        Ok(Decision {
-            action: resolution::to_env_action(i, j, factor),
-            yaw: cfg.yaw(yaw),
-            values: Some(resolution::upsample_values(
-                &q[yaw * s * s..(yaw + 1) * s * s],
-                s,
-                factor,
-            )),
-        })
+        Ok((q, factor))
+    }
+
+    /// The value map of every yaw the network scores (97 × 97 each, as
+    /// [`Decision::values`]; yaw k is 2πk / yaws), from one forward pass.
+    pub fn value_maps(&self, full: &Observation) -> Result<Vec<Array2<f32>>, PolicyError> {
+        let (q, factor) = self.full_q(full)?;
+        let s = self.net.config().action_side();
+        Ok(q.chunks_exact(s * s)
+            .map(|m| resolution::upsample_values(m, s, factor))
+            .collect())
+    }
+
+    /// The network's value V of a state: its overhead and goal maps
+    /// (checked, the environment's sizes) through the left branch and the
+    /// value stream; the object map is not used.
+    pub fn state_value(&self, full: &Observation) -> Result<f32, PolicyError> {
+        let cfg = self.net.config();
+        let o = cfg.overhead;
+        let factor = resolution::factor_for(o, cfg.object)?;
+        check_map(&full.overhead, "overhead", (o * factor, o * factor))?;
+        check_map(&full.goal, "goal", (o * factor, o * factor))?;
+        let (overhead, goal) = (
+            resolution::downsample_max(&full.overhead, factor),
+            resolution::downsample_max(&full.goal, factor),
+        );
+        let mut m: Vec<f32> = overhead.iter().copied().collect();
+        m.extend(goal.iter().copied());
+        let v = Tensor::from_vec(m, (1, 2, o, o), &self.device)
+            .and_then(|m| self.net.value(&m))
+            .and_then(|v| v.flatten_all()?.to_vec1::<f32>())
+            .map_err(QNetError::from)?;
+        Ok(v[0])
     }
 }
 
