@@ -140,6 +140,20 @@ int main(int argc, char** argv) {
     CHECK(strstr(drystack_last_error(), "proposer") != NULL);
     CHECK_STATUS(drystack_planner_config_set_score(pc, 1.0, 0.0, NAN), DRYSTACK_ERR_INVALID_ARGUMENT);
     CHECK_STATUS(drystack_planner_config_set_score(NULL, 1.0, 0.0, 0.5), DRYSTACK_ERR_NULL_POINTER);
+    CHECK_STATUS(drystack_planner_config_set_value_weight(pc, INFINITY), DRYSTACK_ERR_INVALID_ARGUMENT);
+    CHECK(strstr(drystack_last_error(), "value") != NULL);
+    CHECK_STATUS(drystack_planner_config_set_value_weight(NULL, 1.0), DRYSTACK_ERR_NULL_POINTER);
+    /* A planner that adds the shipped network's value of each outcome plans
+     * a placement like any other. */
+    drystack_planner_config* valued = NULL;
+    CHECK_STATUS(drystack_planner_config_new(&valued), DRYSTACK_OK);
+    CHECK_STATUS(drystack_planner_config_set_candidates(valued, 2), DRYSTACK_OK);
+    CHECK_STATUS(drystack_planner_config_set_yaws(valued, 2), DRYSTACK_OK);
+    CHECK_STATUS(drystack_planner_config_set_value_weight(valued, 1.0), DRYSTACK_OK);
+    drystack_placement vp;
+    CHECK_STATUS(drystack_scene_plan(scene, in_hand, 1, valued, &vp), DRYSTACK_OK);
+    CHECK(vp.proposals >= 1 && vp.proposals <= 4);
+    drystack_planner_config_free(valued);
     /* Too many proposals in all (k · n > 4096) is refused when planning. */
     drystack_planner_config* wide = NULL;
     CHECK_STATUS(drystack_planner_config_new(&wide), DRYSTACK_OK);

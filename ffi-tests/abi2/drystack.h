@@ -847,8 +847,9 @@ drystack_status drystack_scene_rock_count(const struct drystack_scene *scene, ui
 // scanned pile), and with `drystack_planner_config_set_choose_rock` the
 // planner may pick any of the n instead. The planner proposes its
 // proposer's best placements at each of the configuration's yaws,
-// simulates each on a copy of the scene with the configuration's depth of
-// further rocks placed after it, and answers with the best (`config`
+// simulates each on a copy of the scene with the other known rocks
+// (`rocks[1..n]`) placed after it, then stand-ins up to the configuration's
+// depth, and answers with the best (`config`
 // NULL: the defaults). A placement whose simulation blew up is still an
 // answer: `DRYSTACK_OK` with `truncated` 1 (the one rule for a blow-up,
 // as in `drystack_env_step` and `drystack_drop`). The scene itself does not

@@ -426,6 +426,7 @@ pub struct drystack_planner_config {
     pub(crate) iou_weight: f64,
     pub(crate) diou_weight: f64,
     pub(crate) ad_weight: f64,
+    pub(crate) value_weight: f64,
     pub(crate) seed: u64,
 }
 
@@ -441,6 +442,7 @@ impl Default for drystack_planner_config {
             iou_weight: d.iou_weight,
             diou_weight: d.diou_weight,
             ad_weight: d.ad_weight,
+            value_weight: d.value_weight,
             seed: 0,
         }
     }
@@ -459,7 +461,7 @@ impl drystack_planner_config {
             iou_weight: self.iou_weight,
             diou_weight: self.diou_weight,
             ad_weight: self.ad_weight,
-            value_weight: 0.0,
+            value_weight: self.value_weight,
             // The scene's own physics (its environment configuration's).
             physics: None,
         }
@@ -660,6 +662,31 @@ pub unsafe extern "C" fn drystack_planner_config_set_score(
                 return Err(invalid("the score's weights must be finite"));
             }
             (c.iou_weight, c.diou_weight, c.ad_weight) = (iou_weight, diou_weight, ad_weight);
+            Ok(())
+        })
+    }
+}
+
+/// The weight of the shipped network's value of the state each simulated
+/// placement leaves, added to its score (finite; 0 by default: no network).
+/// Added after ABI 2 was frozen (`ffi-tests/abi2/`).
+///
+/// # Safety
+/// `config` must be NULL or from `drystack_planner_config_new`.
+#[no_mangle]
+pub unsafe extern "C" fn drystack_planner_config_set_value_weight(
+    config: *mut drystack_planner_config,
+    weight: f64,
+) -> drystack_status {
+    // SAFETY: forwarded contract.
+    unsafe {
+        set_planner(config, |c| {
+            if !weight.is_finite() {
+                return Err(invalid(format!(
+                    "the value's weight must be finite, got {weight}"
+                )));
+            }
+            c.value_weight = weight;
             Ok(())
         })
     }

@@ -66,11 +66,13 @@ pub struct LookaheadConfig {
     /// Yaws per proposal position, n, evenly spaced over a full turn from 0
     /// (1: the thesis's unrotated rocks only).
     pub yaws: usize,
-    /// Rocks placed after the proposal in its simulation, by the baseline.
+    /// Rocks placed after the proposal in its simulation, by the baseline
+    /// (at least the M − 1 visible ones: [`LookaheadConfig::simulated_after`]).
     pub depth: usize,
     /// Rocks of the episode the planner may see, M: the rock to place and
-    /// the next M − 1 (1: the thesis's setting). The simulation places
-    /// stand-ins drawn from the rock set for the rocks it may not see.
+    /// the next M − 1 (1: the thesis's setting). Each simulation places the
+    /// M − 1 after its proposal, then stand-ins drawn from the rock set for
+    /// the rocks it may not see, up to `depth`.
     pub visible_rocks: usize,
     /// Whether the planner also chooses which of the M visible rocks to
     /// place now (the thesis's future work): each visible rock's proposals
@@ -126,8 +128,8 @@ impl LookaheadConfig {
         if self.candidates == 0 || self.yaws == 0 || self.visible_rocks == 0 {
             return bad("candidates, yaws and visible_rocks must be at least 1");
         }
-        if self.candidates * self.yaws > 4096 || self.depth > 64 {
-            return bad("at most 4096 proposals and a depth of 64");
+        if self.candidates * self.yaws > 4096 || self.simulated_after() > 64 {
+            return bad("at most 4096 proposals and 64 rocks simulated after each");
         }
         if ![
             self.iou_weight,
@@ -141,6 +143,13 @@ impl LookaheadConfig {
             return bad("the score's weights must be finite");
         }
         Ok(())
+    }
+
+    /// Rocks each simulation places after the proposal: `depth`, and at
+    /// least the M − 1 visible rocks that follow, so that seeing them is
+    /// using them.
+    pub fn simulated_after(&self) -> usize {
+        self.depth.max(self.visible_rocks.saturating_sub(1))
     }
 
     /// The score of a simulated outcome.
@@ -388,10 +397,14 @@ impl Lookahead {
     }
 
     /// Rocks for the simulated steps after the proposal: the episode's own
-    /// for the M − 1 the planner may see, stand-ins after those.
+    /// for the M − 1 the planner may see, stand-ins after those, up to
+    /// [`LookaheadConfig::simulated_after`] in all.
     fn stand_ins(&self, env: &StackEnv, t: usize) -> Vec<usize> {
         let episode = env.episode_rocks();
-        let left = episode.len().saturating_sub(t + 1).min(self.config.depth);
+        let left = episode
+            .len()
+            .saturating_sub(t + 1)
+            .min(self.config.simulated_after());
         let mut rng = ChaCha8Rng::seed_from_u64(self.seed ^ (t as u64).wrapping_mul(0x9E37_79B9));
         let n = env.config().rocks.len();
         (0..left)

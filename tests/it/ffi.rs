@@ -496,6 +496,7 @@ fn stepping_through_the_c_abi_gives_the_rust_results() {
 const ADDED_SINCE_ABI2: &[&str] = &[
     "drystack_env_config_set_place_time_limit",
     "drystack_policy_act_with_yaw",
+    "drystack_planner_config_set_value_weight",
 ];
 
 /// `header` without the declarations (and their doc comments) of `names`.

@@ -360,3 +360,33 @@ fn a_network_valued_zero_leaves_the_plan_and_a_network_proposes_at_its_yaws() {
             .any(|c| c.yaw_index == k && c.yaw == yaw));
     }
 }
+
+#[test]
+fn seeing_the_next_rock_places_it_in_every_simulation() {
+    let seeing = |depth| {
+        Lookahead::new(
+            LookaheadConfig {
+                candidates: 2,
+                yaws: 2,
+                visible_rocks: 2,
+                depth,
+                ..LookaheadConfig::default()
+            },
+            4,
+        )
+        .unwrap()
+    };
+    let e = env(4, 21);
+    // M = 2 alone simulates the visible next rock after each proposal, as
+    // depth 1 does; M = 1 simulates the proposal only.
+    assert_eq!(seeing(0).plan(&e).unwrap(), seeing(1).plan(&e).unwrap());
+    assert_eq!(
+        LookaheadConfig {
+            visible_rocks: 3,
+            ..LookaheadConfig::default()
+        }
+        .simulated_after(),
+        2
+    );
+    assert_eq!(LookaheadConfig::default().simulated_after(), 0);
+}

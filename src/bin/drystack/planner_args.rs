@@ -13,10 +13,11 @@ pub struct PlannerArgs {
     /// The planner: yaws per proposal, evenly spaced over a full turn.
     #[arg(long, default_value_t = LookaheadConfig::default().yaws)]
     pub yaws: usize,
-    /// The planner: rocks placed after each proposal in its simulation.
+    /// The planner: rocks placed after each proposal in its simulation (at least the M − 1 visible ones).
     #[arg(long, default_value_t = LookaheadConfig::default().depth)]
     pub depth: usize,
-    /// The planner: rocks of the episode the planner sees, M (1: only the rock to place).
+    /// The planner: rocks of the episode the planner sees, M (1: only the rock to place); each
+    /// simulation places the M − 1 that follow after its proposal.
     #[arg(long, default_value_t = LookaheadConfig::default().visible_rocks)]
     pub visible_rocks: usize,
     /// The planner: the policy whose value map proposes the placements
