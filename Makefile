@@ -3,7 +3,7 @@ SHELL := /bin/bash
 export PATH := $(HOME)/.cargo/bin:$(PATH)
 CARGO ?= cargo
 
-.PHONY: all deps demo test build fmt clippy header bench eval train levers install clean
+.PHONY: all deps demo test build fmt clippy header bench eval train train-v2 v2-snapshot levers install clean
 
 all: build
 
@@ -60,6 +60,15 @@ train: deps
 	else \
 		$(CARGO) run --release --quiet -- train --preset cpu --out $(TRAIN_DIR) --save-replay --hours $(TRAIN_HOURS); \
 	fi
+
+## make train-v2: from an empty folder to models/cpu-v2.safetensors (planner labels,
+## imitation, a DAgger round), resuming every stage where it stopped and, on a
+## fresh checkout, from models/v2-run/ (docs/imitation.md). `make v2-snapshot`
+## copies the small state (manifests, logs, latest checkpoints) there for committing.
+train-v2: build
+	./scripts/train-v2.sh
+v2-snapshot:
+	./scripts/train-v2.sh snapshot
 
 ## make levers: the cpu preset against itself with one lever undone at a time,
 ## LEVER_MINUTES (10) of training each, 100 held-out episodes each (about 90 min

@@ -234,7 +234,10 @@ pub fn label(
         }
         let bytes = std::fs::read(&path).map_err(|err| StoreError::read(&path, err))?;
         let shard = Shard::from_bytes(&path, &bytes)?;
-        if shard.header.settings != ours {
+        // Compared as settings, not as JSON: a field added since the shard
+        // was made reads as its default.
+        let theirs: Option<LabelSettings> = serde_json::from_value(shard.header.settings.clone()).ok();
+        if theirs.as_ref() != Some(settings) {
             return Err(LabelRunError::OtherSettings {
                 path,
                 ours: ours.to_string(),

@@ -1,0 +1,92 @@
+#!/usr/bin/env bash
+# make train-v2: from an empty folder to models/cpu-v2.safetensors, labels
+# included. Every stage resumes where it stopped (label shards, imitation
+# checkpoints), so the command may be stopped and run again any number of
+# times; on a fresh checkout it continues from the state committed in
+# models/v2-run/ (manifests, logs and the latest checkpoint of each round).
+#
+# Stages (docs/imitation.md):
+#   1. labels/    the planner (lookahead defaults) labels its own episodes
+#   2. round0/    a network of 8 yaws learns them
+#   3. dagger1/   the round-0 network rolls out half the steps, the planner labels every state
+#   4. round1/    it learns both label sets, from round 0's weights
+#   5. models/cpu-v2.safetensors is round 1's best network
+#
+# Sizes (environment variables) and their defaults:
+#   V2_LABEL_EPISODES (700), V2_UPDATES0 (8000), V2_DAGGER_EPISODES (150),
+#   V2_UPDATES1 (4000), V2_DIR (runs/v2), DRYSTACK (target/release/drystack).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+D=${DRYSTACK:-target/release/drystack}
+RUN=${V2_DIR:-runs/v2}
+SAVED=models/v2-run
+LABEL_EPISODES=${V2_LABEL_EPISODES:-700}
+UPDATES0=${V2_UPDATES0:-8000}
+DAGGER_EPISODES=${V2_DAGGER_EPISODES:-150}
+UPDATES1=${V2_UPDATES1:-4000}
+
+mkdir -p "$RUN"
+stamp() { echo "[$(date -u +%H:%M:%S)] $*"; }
+
+# scripts/train-v2.sh snapshot: copies what a fresh checkout needs to go on
+# (small files only: no label shards) into models/v2-run/ for committing.
+if [ "${1:-}" = snapshot ]; then
+    for labels in labels dagger1; do
+        if [ -f "$RUN/$labels/manifest.json" ]; then
+            mkdir -p "$SAVED/$labels"
+            cp "$RUN/$labels/manifest.json" "$SAVED/$labels/"
+        fi
+    done
+    for round in round0 round1; do
+        [ -d "$RUN/$round/checkpoints" ] || continue
+        rm -rf "${SAVED:?}/$round"
+        mkdir -p "$SAVED/$round/checkpoints"
+        for f in config.json baselines.json log.csv learning_curve.png best.safetensors; do
+            [ -f "$RUN/$round/$f" ] && cp "$RUN/$round/$f" "$SAVED/$round/"
+        done
+        latest=$(ls "$RUN/$round"/checkpoints/ckpt-*.safetensors 2>/dev/null | tail -1)
+        [ -n "$latest" ] && cp "$latest" "$SAVED/$round/checkpoints/"
+    done
+    stamp "snapshot of $RUN in $SAVED"
+    exit 0
+fi
+
+# A round's folder starts from its committed state when there is one.
+restore() {
+    local round=$1
+    if [ ! -d "$RUN/$round/checkpoints" ] && [ -d "$SAVED/$round/checkpoints" ]; then
+        stamp "restoring $round from $SAVED/$round"
+        mkdir -p "$RUN/$round"
+        cp -r "$SAVED/$round/." "$RUN/$round/"
+    fi
+}
+
+# imitate ROUND UPDATES LABELS [INIT]: trains to UPDATES, resuming if it can.
+imitate() {
+    local round=$1 updates=$2 labels=$3 init=${4:-}
+    restore "$round"
+    if ls "$RUN/$round"/checkpoints/ckpt-*.safetensors >/dev/null 2>&1; then
+        "$D" imitate --labels "$labels" --out "$RUN/$round" --updates "$updates" --resume
+    elif [ -n "$init" ]; then
+        "$D" imitate --labels "$labels" --out "$RUN/$round" --updates "$updates" --init "$init"
+    else
+        "$D" imitate --labels "$labels" --out "$RUN/$round" --updates "$updates"
+    fi
+}
+
+stamp "1/5 labels: $LABEL_EPISODES teacher episodes into $RUN/labels"
+"$D" label --out "$RUN/labels" --episodes "$LABEL_EPISODES"
+
+stamp "2/5 round 0: $UPDATES0 updates on the teacher's labels"
+imitate round0 "$UPDATES0" "$RUN/labels"
+
+stamp "3/5 DAgger labels: $DAGGER_EPISODES episodes rolled out half by round 0's network"
+"$D" label --out "$RUN/dagger1" --episodes "$DAGGER_EPISODES" --seed 2000000 \
+    --rollout "$RUN/round0/best.safetensors" --teacher-share 0.5
+
+stamp "4/5 round 1: $UPDATES1 updates on both label sets, from round 0's weights"
+imitate round1 "$UPDATES1" "$RUN/labels,$RUN/dagger1" "$RUN/round0/best.safetensors"
+
+stamp "5/5 shipping round 1's best network as models/cpu-v2.safetensors"
+cp "$RUN/round1/best.safetensors" models/cpu-v2.safetensors
+stamp "done: evaluate it with  $D evaluate --checkpoint models/cpu-v2.safetensors"
