@@ -559,6 +559,7 @@ pub fn imitate(
     let wall0 = state.wall_s;
     let mut sums = Losses::default();
     let mut since = 0usize;
+    let mut saved_at = state.updates;
     while state.updates < opts.updates {
         if opts
             .seconds
@@ -619,11 +620,27 @@ pub fn imitate(
                 &state,
             )?;
             prune(&ckpt_dir, config.keep_checkpoints);
+            saved_at = state.updates;
             sums = Losses::default();
             since = 0;
         }
     }
     state.wall_s = wall0 + session.elapsed().as_secs_f64();
+    if state.updates != saved_at {
+        // Out of time between evaluations: keep the updates since the last
+        // checkpoint (a resumed run goes on from here; the next row's mean
+        // losses then cover only the updates after it).
+        model.save(&opts.out.join("last.safetensors"))?;
+        state.rng = RngState::new(rng.get_seed(), rng.get_word_pos());
+        save_checkpoint(
+            &checkpoint_path(&opts.out, state.updates),
+            &config,
+            &model,
+            &adam.state()?,
+            &state,
+        )?;
+        prune(&ckpt_dir, config.keep_checkpoints);
+    }
     Ok(state)
 }
 
