@@ -93,7 +93,7 @@ impl Default for ImitateConfig {
                 ..super::TrainConfig::cpu().net
             },
             learning_rate: 3e-4,
-            batch: 32,
+            batch: 16,
             choice_weight: 1.0,
             temperature: 0.02,
             score_weight: 1.0,
@@ -418,7 +418,7 @@ pub struct ImitateRow {
     pub eval_iou: f64,
     /// Its AD_30.
     pub eval_ad: f64,
-    /// Its mean decision time, s.
+    /// Its median decision time, s.
     pub decision_s: f64,
 }
 
@@ -687,7 +687,7 @@ fn baselines(
     Ok(results)
 }
 
-/// The greedy policy's IoU_30, AD_30 and mean decision time (s) on the
+/// The greedy policy's IoU_30, AD_30 and median decision time (s) on the
 /// run's evaluation episodes.
 fn evaluate(
     model: &QModel,
@@ -713,7 +713,8 @@ fn evaluate(
         &(),
     )?;
     let r = e.report();
-    Ok((r.iou.mean, r.ad.mean, r.ms_per_decision / 1000.0))
+    let median = r.decision_s.map_or(0.0, |d| d.median);
+    Ok((r.iou.mean, r.ad.mean, median))
 }
 
 /// Copies every weight of `from` into `to` (networks of the same sizes).

@@ -107,7 +107,7 @@ pub struct EpisodeSummary {
     pub decide_s: f64,
     /// Why the episode was cut short, when it was.
     pub truncation: Option<String>,
-    /// Each decision's wall time, s (the planner's; empty for policies).
+    /// Each decision's wall time, s.
     pub decisions: Vec<f64>,
     /// Proposals each decision simulated (the planner's).
     pub proposals: Vec<usize>,
@@ -204,7 +204,8 @@ pub struct Report {
     pub truncated_episodes: usize,
     /// Wall time, s.
     pub wall_s: f64,
-    /// The planner's decision times, s.
+    /// The decision times, s (median and 95th percentile for the tables);
+    /// `None` without a decision.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub decision_s: Option<Summary>,
     /// The planner's predictions against the steps taken.
@@ -284,10 +285,9 @@ impl Evaluation {
                 .filter(|r| r.truncation.is_some())
                 .count(),
             wall_s: self.wall_s,
-            decision_s: self
-                .planner
-                .as_ref()
-                .map(|_| Summary::of(&self.decisions())),
+            decision_s: Some(self.decisions())
+                .filter(|d| !d.is_empty())
+                .map(|d| Summary::of(&d)),
             prediction: self.planner.as_ref().map(|_| PredictionReport {
                 steps: predictions.len(),
                 rest_mm: col(|p| p.rest_m * 1e3),
@@ -380,7 +380,9 @@ fn policy_episode(
     loop {
         let t0 = Instant::now();
         let (action, yaw) = policy.act_with_yaw(&obs)?;
-        summary.decide_s += t0.elapsed().as_secs_f64();
+        let dt = t0.elapsed().as_secs_f64();
+        summary.decide_s += dt;
+        summary.decisions.push(dt);
         let t0 = Instant::now();
         // Yaw 0 is step() bit for bit.
         let step = env.step_with_yaw(action, yaw)?;

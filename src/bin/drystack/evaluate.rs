@@ -197,8 +197,8 @@ fn evaluate_one(
     Ok(evaluation)
 }
 
-/// The planner's decision times and predictions, as printed.
-fn print_planner_lines(r: &Report) {
+/// The decision times, and the planner's predictions, as printed.
+fn print_decision_lines(r: &Report) {
     if let Some(d) = &r.decision_s {
         println!(
             "{}: decision time median {:.3} s, 95th percentile {:.3} s, over {} decisions",
@@ -271,7 +271,7 @@ pub fn run(args: &EvaluateArgs) -> Result<(), String> {
     for kind in &kinds {
         let evaluation = evaluate_one(kind, &config, args, jobs)?;
         let report = evaluation.report();
-        print_planner_lines(&report);
+        print_decision_lines(&report);
         for (e, r) in evaluation.episodes.iter().enumerate() {
             for (t, (i, a)) in r.iou.iter().zip(&r.ad).enumerate() {
                 csv.push_str(&format!("{},{},{},{},{}\n", kind.name(), e, t + 1, i, a));

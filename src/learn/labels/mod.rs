@@ -236,7 +236,8 @@ pub fn label(
         let shard = Shard::from_bytes(&path, &bytes)?;
         // Compared as settings, not as JSON: a field added since the shard
         // was made reads as its default.
-        let theirs: Option<LabelSettings> = serde_json::from_value(shard.header.settings.clone()).ok();
+        let theirs: Option<LabelSettings> =
+            serde_json::from_value(shard.header.settings.clone()).ok();
         if theirs.as_ref() != Some(settings) {
             return Err(LabelRunError::OtherSettings {
                 path,

@@ -6,6 +6,7 @@
 
 mod env;
 mod fork;
+mod imitate;
 mod levers;
 mod physics;
 mod physics_modes;
@@ -88,6 +89,25 @@ pub enum BenchCommand {
         /// one-step, thesis-filters, full-resolution, unscaled, thesis-epsilon).
         #[arg(long)]
         only: Option<String>,
+    },
+    /// The cost of learning from labels and of deciding, per network yaw
+    /// count and batch size (drystack imitate's update; a greedy decision).
+    Imitate {
+        /// A label folder (drystack label --out).
+        #[arg(long)]
+        labels: std::path::PathBuf,
+        /// Yaw counts, comma-separated.
+        #[arg(long, default_value = "1,8")]
+        yaws: String,
+        /// Batch sizes, comma-separated.
+        #[arg(long, default_value = "16,32")]
+        batches: String,
+        /// Timed updates per setting.
+        #[arg(long, default_value_t = 5)]
+        updates: usize,
+        /// Print one JSON object on the last line as well.
+        #[arg(long)]
+        json: bool,
     },
     /// How well a fork of the environment (StackEnv::fork, a world rebuilt from
     /// the resting rocks) predicts a step: cross-correlation's placements, each
@@ -249,6 +269,30 @@ pub fn run(cmd: BenchCommand) -> Result<(), String> {
             seed,
             json,
         } => fork::run(episodes, rocks, seed, json),
+        BenchCommand::Imitate {
+            labels,
+            yaws,
+            batches,
+            updates,
+            json,
+        } => {
+            let list = |s: &str| -> Result<Vec<usize>, String> {
+                s.split(',')
+                    .map(|x| {
+                        x.trim()
+                            .parse()
+                            .map_err(|_| format!("{x:?} is not a count"))
+                    })
+                    .collect()
+            };
+            imitate::run(
+                &labels,
+                &list(&yaws)?,
+                &list(&batches)?,
+                updates.max(1),
+                json,
+            )
+        }
         BenchCommand::Levers {
             minutes,
             episodes,
