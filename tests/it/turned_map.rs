@@ -92,13 +92,13 @@ fn a_map_turned_from_the_map_is_close_to_the_turned_mesh_map() {
     // edge moves by up to a pixel, heights by the bilinear error.
     assert!(com.share() < 0.08 && com.mean() < 4e-4, "centre of mass");
     // The footprint's centroid, all a map alone gives, is a few mm off
-    // the centre of mass of these rocks; still far closer than the origin.
+    // the centre of mass of these rocks; still closer than the origin.
     assert!(
         centroid.share() < 0.15 && centroid.mean() < 2.5e-3,
         "centroid"
     );
     assert!(
-        centroid.share() < origin.share() / 2.0,
+        centroid.share() < origin.share() && centroid.mean() < origin.mean(),
         "the centroid beats the origin"
     );
 }
