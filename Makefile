@@ -3,7 +3,7 @@ SHELL := /bin/bash
 export PATH := $(HOME)/.cargo/bin:$(PATH)
 CARGO ?= cargo
 
-.PHONY: all deps demo test build fmt clippy header bench eval train train-v2 v2-snapshot levers install clean
+.PHONY: all deps demo test build fmt clippy header bench eval train train-v2 v2-snapshot imitation-levers levers install clean
 
 all: build
 
@@ -69,6 +69,12 @@ train-v2: build
 	./scripts/train-v2.sh
 v2-snapshot:
 	./scripts/train-v2.sh snapshot
+
+## make imitation-levers: imitation against itself with one lever undone at a time,
+## IMITATION_MINUTES (20) of training each on runs/v2/labels, 100 held-out episodes each.
+IMITATION_MINUTES ?= 20
+imitation-levers: build
+	$(CARGO) run --release --quiet -- bench imitation-levers --labels runs/v2/labels --minutes $(IMITATION_MINUTES) --out runs/imitation-levers
 
 ## make levers: the cpu preset against itself with one lever undone at a time,
 ## LEVER_MINUTES (10) of training each, 100 held-out episodes each (about 90 min

@@ -27,15 +27,15 @@ pub struct LeverOptions {
 /// One variant's outcome, kept in `OUT/NAME/result.json` so that an
 /// interrupted study goes on where it stopped.
 #[derive(serde::Serialize, serde::Deserialize)]
-struct LeverResult {
-    name: String,
-    differs: String,
-    minutes: f64,
-    updates: u64,
-    eval: EvalResult,
+pub(super) struct LeverResult {
+    pub(super) name: String,
+    pub(super) differs: String,
+    pub(super) minutes: f64,
+    pub(super) updates: u64,
+    pub(super) eval: EvalResult,
 }
 
-fn stderr_of(e: &EvalResult) -> (f64, f64) {
+pub(super) fn stderr_of(e: &EvalResult) -> (f64, f64) {
     let n = (e.episodes.max(2) - 1) as f64;
     (e.iou_std / n.sqrt(), e.ad_std / n.sqrt())
 }
@@ -133,11 +133,16 @@ pub fn run(o: &LeverOptions) -> Result<(), String> {
         drystack::learn::write_json(&result_path, &r).map_err(crate::msg)?;
         results.push(r);
     }
-    report(o, &baselines, &results)
+    let title = format!(
+        "Levers of the `cpu` preset: each variant trained {} min (seed 1), then its network \
+         evaluated greedily on {} held-out episodes (seed {}); ± is one standard error.",
+        o.minutes, o.episodes, o.seed
+    );
+    report(&o.out, "levers", &title, &baselines, &results)
 }
 
 /// Random-goal and cross-correlation on the study's episodes, measured once.
-fn baselines(
+pub(super) fn baselines(
     out: &Path,
     env: &EnvConfig,
     episodes: usize,
@@ -165,16 +170,16 @@ fn baselines(
     Ok(b)
 }
 
-fn report(
-    o: &LeverOptions,
+/// Prints the study's table under `title` and writes `OUT/STEM.md` and `OUT/STEM.json`.
+pub(super) fn report(
+    out: &Path,
+    stem: &str,
+    title: &str,
     baselines: &[EvalResult],
     results: &[LeverResult],
 ) -> Result<(), String> {
     let mut md = format!(
-        "Levers of the `cpu` preset: each variant trained {} min (seed 1), then its network \
-         evaluated greedily on {} held-out episodes (seed {}); ± is one standard error.\n\n\
-         | variant | differs from the preset | updates | IoU_30 | AD_30 |\n|---|---|---:|---:|---:|\n",
-        o.minutes, o.episodes, o.seed
+        "{title}\n\n| variant | differs | updates | IoU_30 | AD_30 |\n|---|---|---:|---:|---:|\n"
     );
     for b in baselines {
         let (si, sa) = stderr_of(b);
@@ -191,8 +196,12 @@ fn report(
         ));
     }
     println!("{md}");
-    drystack::rock::write_atomic(&o.out.join("levers.md"), md.as_bytes()).map_err(|e| e.message)?;
+    drystack::rock::write_atomic(&out.join(format!("{stem}.md")), md.as_bytes())
+        .map_err(|e| e.message)?;
     let json = serde_json::json!({"baselines": baselines, "variants": results});
-    drystack::rock::write_atomic(&o.out.join("levers.json"), json.to_string().as_bytes())
-        .map_err(|e| e.message)
+    drystack::rock::write_atomic(
+        &out.join(format!("{stem}.json")),
+        json.to_string().as_bytes(),
+    )
+    .map_err(|e| e.message)
 }

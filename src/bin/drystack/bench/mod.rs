@@ -7,6 +7,7 @@
 mod env;
 mod fork;
 mod imitate;
+mod imitation_levers;
 mod levers;
 mod physics;
 mod physics_modes;
@@ -108,6 +109,26 @@ pub enum BenchCommand {
         /// Print one JSON object on the last line as well.
         #[arg(long)]
         json: bool,
+    },
+    /// Imitation against itself with one lever undone at a time (a target
+    /// left out, one yaw, half the labels), the same minutes of training
+    /// each, then held-out episodes.
+    ImitationLevers {
+        /// A label folder (drystack label --out).
+        #[arg(long)]
+        labels: std::path::PathBuf,
+        /// Training wall time per variant, min.
+        #[arg(long, default_value_t = 20.0)]
+        minutes: f64,
+        /// Evaluation episodes per variant.
+        #[arg(long, default_value_t = 100)]
+        episodes: usize,
+        /// Seed of the first evaluation episode.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Folder of the runs and the results (imitation-levers.md, .json).
+        #[arg(long, default_value = "runs/imitation-levers")]
+        out: std::path::PathBuf,
     },
     /// How well a fork of the environment (StackEnv::fork, a world rebuilt from
     /// the resting rocks) predicts a step: cross-correlation's placements, each
@@ -293,6 +314,13 @@ pub fn run(cmd: BenchCommand) -> Result<(), String> {
                 json,
             )
         }
+        BenchCommand::ImitationLevers {
+            labels,
+            minutes,
+            episodes,
+            seed,
+            out,
+        } => imitation_levers::run(&labels, minutes, episodes, seed, &out),
         BenchCommand::Levers {
             minutes,
             episodes,
