@@ -610,16 +610,8 @@ pub fn imitate(
                 state.best_score = Some(score);
                 model.save(&opts.out.join("best.safetensors"))?;
             }
-            model.save(&opts.out.join("last.safetensors"))?;
             state.rng = RngState::new(rng.get_seed(), rng.get_word_pos());
-            save_checkpoint(
-                &checkpoint_path(&opts.out, state.updates),
-                &config,
-                &model,
-                &adam.state()?,
-                &state,
-            )?;
-            prune(&ckpt_dir, config.keep_checkpoints);
+            keep(&opts.out, &config, &model, &adam, &state)?;
             saved_at = state.updates;
             sums = Losses::default();
             since = 0;
@@ -630,18 +622,31 @@ pub fn imitate(
         // Out of time between evaluations: keep the updates since the last
         // checkpoint (a resumed run goes on from here; the next row's mean
         // losses then cover only the updates after it).
-        model.save(&opts.out.join("last.safetensors"))?;
         state.rng = RngState::new(rng.get_seed(), rng.get_word_pos());
-        save_checkpoint(
-            &checkpoint_path(&opts.out, state.updates),
-            &config,
-            &model,
-            &adam.state()?,
-            &state,
-        )?;
-        prune(&ckpt_dir, config.keep_checkpoints);
+        keep(&opts.out, &config, &model, &adam, &state)?;
     }
     Ok(state)
+}
+
+/// Writes `last.safetensors` and the checkpoint of `state`, and removes
+/// the checkpoints beyond the newest `keep_checkpoints`.
+fn keep(
+    out: &Path,
+    config: &ImitateConfig,
+    model: &QModel,
+    adam: &Adam,
+    state: &ImitateState,
+) -> Result<(), TrainError> {
+    model.save(&out.join("last.safetensors"))?;
+    save_checkpoint(
+        &checkpoint_path(out, state.updates),
+        config,
+        model,
+        &adam.state()?,
+        state,
+    )?;
+    prune(&out.join("checkpoints"), config.keep_checkpoints);
+    Ok(())
 }
 
 /// The teacher's and cross-correlation's IoU_30 and AD_30 on the run's

@@ -223,24 +223,22 @@ impl Shard {
     }
 
     /// [`Shard::read`] from bytes; the error says what is wrong.
-    fn parse(buf: &[u8]) -> Result<Shard, String> {
+    fn parse(buf: &[u8]) -> Result<Shard, ShardFormatError> {
         if buf.len() < 28 || &buf[..8] != SHARD_MAGIC {
-            return Err("not a drystack label shard".into());
+            return Err(ShardFormatError::Foreign);
         }
         let (body, tail) = buf.split_at(buf.len() - 8);
         let version = u32::from_le_bytes(body[8..12].try_into().unwrap_or([0; 4]));
         if version != SHARD_VERSION {
-            return Err(format!(
-                "label shard format {version}, this build reads format {SHARD_VERSION}"
-            ));
+            return Err(ShardFormatError::Version(version));
         }
         if fnv1a(body).to_le_bytes() != tail {
-            return Err("checksum mismatch: the shard is corrupt or truncated".into());
+            return Err(ShardFormatError::Checksum);
         }
         let mut r = Reader { buf: body, at: 12 };
         let hl = r.u64()? as usize;
         let header: ShardHeader =
-            serde_json::from_slice(r.take(hl)?).map_err(|e| format!("bad header: {e}"))?;
+            serde_json::from_slice(r.take(hl)?).map_err(ShardFormatError::Header)?;
         let (o, k) = (OVERHEAD_PIXELS, OBJECT_PIXELS);
         let mut states = Vec::with_capacity(header.states.min(1 << 16));
         for _ in 0..header.states {
@@ -271,7 +269,7 @@ impl Shard {
                 || goal[2] as usize > o
                 || goal[3] as usize > o
             {
-                return Err(format!("state {} is inconsistent", states.len()));
+                return Err(ShardFormatError::Inconsistent(states.len()));
             }
             states.push(LabeledState {
                 overhead,
@@ -288,10 +286,30 @@ impl Shard {
             });
         }
         if r.at != body.len() {
-            return Err("trailing bytes after the last state".into());
+            return Err(ShardFormatError::Trailing);
         }
         Ok(Shard { header, states })
     }
+}
+
+/// What is wrong with a shard's bytes (reported with the file's name as
+/// [`StoreError::Invalid`]).
+#[derive(Debug, thiserror::Error)]
+enum ShardFormatError {
+    #[error("not a drystack label shard")]
+    Foreign,
+    #[error("label shard format {0}, this build reads format {SHARD_VERSION}")]
+    Version(u32),
+    #[error("checksum mismatch: the shard is corrupt or truncated")]
+    Checksum,
+    #[error("bad header: {0}")]
+    Header(serde_json::Error),
+    #[error("state {0} is inconsistent")]
+    Inconsistent(usize),
+    #[error("trailing bytes after the last state")]
+    Trailing,
+    #[error("truncated label shard")]
+    Truncated,
 }
 
 /// Reads little-endian fields off a byte slice.
@@ -301,33 +319,33 @@ struct Reader<'a> {
 }
 
 impl Reader<'_> {
-    fn take(&mut self, n: usize) -> Result<&[u8], String> {
+    fn take(&mut self, n: usize) -> Result<&[u8], ShardFormatError> {
         let s = self
             .buf
             .get(self.at..self.at + n)
-            .ok_or("truncated label shard")?;
+            .ok_or(ShardFormatError::Truncated)?;
         self.at += n;
         Ok(s)
     }
 
-    fn array<const N: usize>(&mut self) -> Result<[u8; N], String> {
+    fn array<const N: usize>(&mut self) -> Result<[u8; N], ShardFormatError> {
         let s = self.take(N)?;
         Ok(s.try_into().unwrap_or([0; N]))
     }
 
-    fn u16(&mut self) -> Result<u16, String> {
+    fn u16(&mut self) -> Result<u16, ShardFormatError> {
         Ok(u16::from_le_bytes(self.array()?))
     }
 
-    fn u32(&mut self) -> Result<u32, String> {
+    fn u32(&mut self) -> Result<u32, ShardFormatError> {
         Ok(u32::from_le_bytes(self.array()?))
     }
 
-    fn u64(&mut self) -> Result<u64, String> {
+    fn u64(&mut self) -> Result<u64, ShardFormatError> {
         Ok(u64::from_le_bytes(self.array()?))
     }
 
-    fn f32(&mut self) -> Result<f32, String> {
+    fn f32(&mut self) -> Result<f32, ShardFormatError> {
         Ok(f32::from_le_bytes(self.array()?))
     }
 }
