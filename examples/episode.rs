@@ -26,8 +26,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         "t", "action", "reward", "IoU_t", "AD_t", "in goal"
     );
     loop {
-        let action = policy.act(&obs)?;
-        let step = env.step(action)?;
+        // A network of several yaws decides the yaw too (0 for the baselines).
+        let (action, yaw) = policy.act_with_yaw(&obs)?;
+        let step = env.step_with_yaw(action, yaw)?;
         let (i, j) = action.pixel().unwrap_or_default();
         let info = &step.info;
         println!(

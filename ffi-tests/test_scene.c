@@ -154,6 +154,26 @@ int main(int argc, char** argv) {
     CHECK_STATUS(drystack_scene_plan(scene, in_hand, 1, valued, &vp), DRYSTACK_OK);
     CHECK(vp.proposals >= 1 && vp.proposals <= 4);
     drystack_planner_config_free(valued);
+    /* The planner presets by name: lookahead-learned plans like any other
+     * configuration; a policy over maps or an unknown name is refused,
+     * naming the planners. */
+    drystack_planner_config* preset = NULL;
+    CHECK_STATUS(drystack_planner_config_new_preset("lookahead-learned", &preset), DRYSTACK_OK);
+    CHECK_STATUS(drystack_planner_config_set_candidates(preset, 1), DRYSTACK_OK);
+    CHECK_STATUS(drystack_planner_config_set_yaws(preset, 2), DRYSTACK_OK);
+    CHECK_STATUS(drystack_scene_plan(scene, in_hand, 1, preset, &vp), DRYSTACK_OK);
+    CHECK(vp.proposals >= 1 && vp.proposals <= 2);
+    drystack_planner_config_free(preset);
+    preset = NULL;
+    CHECK_STATUS(drystack_planner_config_new_preset("lookahead", &preset), DRYSTACK_OK);
+    drystack_planner_config_free(preset);
+    preset = NULL;
+    CHECK_STATUS(drystack_planner_config_new_preset("cross-correlation", &preset), DRYSTACK_ERR_INVALID_ARGUMENT);
+    CHECK(strstr(drystack_last_error(), "lookahead-learned") != NULL);
+    CHECK(preset == NULL);
+    CHECK_STATUS(drystack_planner_config_new_preset("no-such-planner", &preset), DRYSTACK_ERR_INVALID_ARGUMENT);
+    CHECK_STATUS(drystack_planner_config_new_preset(NULL, &preset), DRYSTACK_ERR_NULL_POINTER);
+    CHECK_STATUS(drystack_planner_config_new_preset("lookahead", NULL), DRYSTACK_ERR_NULL_POINTER);
     /* Too many proposals in all (k · n > 4096) is refused when planning. */
     drystack_planner_config* wide = NULL;
     CHECK_STATUS(drystack_planner_config_new(&wide), DRYSTACK_OK);

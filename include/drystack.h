@@ -398,6 +398,21 @@ drystack_status drystack_env_config_set_physics(struct drystack_env_config *conf
 // `out` must be NULL or writable storage for one pointer.
 drystack_status drystack_planner_config_new(struct drystack_planner_config **out);
 
+// Makes a planner configuration with the settings of the planner named
+// `name`, as `drystack evaluate --policy` names them: `"lookahead"` (the
+// defaults, as `drystack_planner_config_new`) or `"lookahead-learned"`
+// (the shipped network proposing and valuing; its settings are in
+// `docs/imitation.md`). The setters then change it as any other. Another
+// name is `DRYSTACK_ERR_INVALID_ARGUMENT`, naming the planners. Added
+// after ABI 2 was frozen (`ffi-tests/abi2/`). Free it with
+// `drystack_planner_config_free`.
+//
+// # Safety
+// `name` must be NULL or a NUL-terminated string; `out` NULL or writable
+// storage for one pointer.
+drystack_status drystack_planner_config_new_preset(const char *name,
+                                                   struct drystack_planner_config **out);
+
 // Frees a planner configuration. NULL, and a pointer that is not a live
 // planner configuration, are accepted and ignored.
 //

@@ -114,12 +114,19 @@ class EnvConfig {
     detail::Handle<drystack_env_config, drystack_env_config_free> h_;
 };
 
-// The planner's settings for Scene::plan (the library's defaults until a setter changes them).
+// The planner's settings for Scene::plan (the library's defaults, or a named
+// planner's, until a setter changes them).
 class PlannerConfig {
    public:
     PlannerConfig() {
         drystack_planner_config* c = nullptr;
         check(drystack_planner_config_new(&c), "drystack_planner_config_new");
+        h_.reset(c);
+    }
+    // The settings of a planner by name: "lookahead" or "lookahead-learned".
+    explicit PlannerConfig(const char* preset) {
+        drystack_planner_config* c = nullptr;
+        check(drystack_planner_config_new_preset(preset, &c), "drystack_planner_config_new_preset");
         h_.reset(c);
     }
     PlannerConfig& candidates(uint32_t k) {
@@ -145,6 +152,10 @@ class PlannerConfig {
     PlannerConfig& score(double iou_weight, double diou_weight, double ad_weight) {
         check(drystack_planner_config_set_score(h_.get(), iou_weight, diou_weight, ad_weight),
               "drystack_planner_config_set_score");
+        return *this;
+    }
+    PlannerConfig& value_weight(double weight) {
+        check(drystack_planner_config_set_value_weight(h_.get(), weight), "drystack_planner_config_set_value_weight");
         return *this;
     }
     PlannerConfig& seed(uint64_t seed) {

@@ -2,7 +2,7 @@
 // (C++17, include/drystack.hpp): it asks where the rock in its gripper
 // should go (position and yaw, physics-checked), "places" it, and adds the
 // rock at the resting pose it measures (here: the one the plan predicts).
-// Usage: scene_planner [ROCKS]
+// Usage: scene_planner [ROCKS [PLANNER]]   PLANNER: lookahead (default) or lookahead-learned
 #include <cstdio>
 #include <cstdlib>
 #include <vector>
@@ -14,7 +14,7 @@ int main(int argc, char** argv) {
     try {
         drystack::Scene scene;
         scene.set_goal(0.15, 0.10, 0.30, 0.35);  // m, on the ground
-        const drystack::PlannerConfig config;  // the library's defaults
+        const drystack::PlannerConfig config(argc > 2 ? argv[2] : "lookahead");
         std::printf("%3s %8s %8s %8s %7s %7s %7s %10s\n", "t", "x", "y", "z", "yaw", "IoU_t", "AD_t", "proposals");
         for (int t = 0; t < rocks; ++t) {
             drystack::Rock rock = drystack::Rock::standard(5000 + 37 * t);  // the scanned rock in the gripper

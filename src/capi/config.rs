@@ -6,12 +6,14 @@
 //! unchanged against a newer library (`docs/c-api.md`, "Compatibility").
 
 use super::drystack_status;
-use super::guard::{guard, guard_free, Failure};
+use super::guard::{guard, guard_free, str_arg, Failure};
 use super::handles::{check, hand_out, take_back, Kind};
 use crate::bullet::{PhysicsMode, PhysicsSettings};
 use crate::env::{EnvConfig, RewardMetric};
 use crate::plan::{LookaheadConfig, Proposer};
+use crate::policy::PolicyName;
 use crate::rock::RockSet;
+use std::ffi::c_char;
 
 /// Rocks an environment draws from.
 #[repr(i32)]
@@ -432,7 +434,13 @@ pub struct drystack_planner_config {
 
 impl Default for drystack_planner_config {
     fn default() -> Self {
-        let d = LookaheadConfig::default();
+        drystack_planner_config::from_preset(&LookaheadConfig::default())
+    }
+}
+
+impl drystack_planner_config {
+    /// A configuration holding the settings of `d` (seed 0).
+    fn from_preset(d: &LookaheadConfig) -> Self {
         drystack_planner_config {
             candidates: d.candidates as u32,
             proposer: d.proposer,
@@ -446,9 +454,7 @@ impl Default for drystack_planner_config {
             seed: 0,
         }
     }
-}
 
-impl drystack_planner_config {
     /// The planner's settings for a scene with `visible_rocks` rocks given.
     pub(crate) fn lookahead(&self, visible_rocks: usize) -> LookaheadConfig {
         LookaheadConfig {
@@ -522,6 +528,47 @@ pub unsafe extern "C" fn drystack_planner_config_new(
             return Err(Failure::null("out"));
         }
         let c = hand_out(drystack_planner_config::default(), Kind::PlannerConfig);
+        // SAFETY: non-NULL and writable by contract.
+        unsafe { out.write(c) };
+        Ok(())
+    })
+}
+
+/// Makes a planner configuration with the settings of the planner named
+/// `name`, as `drystack evaluate --policy` names them: `"lookahead"` (the
+/// defaults, as `drystack_planner_config_new`) or `"lookahead-learned"`
+/// (the shipped network proposing and valuing; its settings are in
+/// `docs/imitation.md`). The setters then change it as any other. Another
+/// name is `DRYSTACK_ERR_INVALID_ARGUMENT`, naming the planners. Added
+/// after ABI 2 was frozen (`ffi-tests/abi2/`). Free it with
+/// `drystack_planner_config_free`.
+///
+/// # Safety
+/// `name` must be NULL or a NUL-terminated string; `out` NULL or writable
+/// storage for one pointer.
+#[no_mangle]
+pub unsafe extern "C" fn drystack_planner_config_new_preset(
+    name: *const c_char,
+    out: *mut *mut drystack_planner_config,
+) -> drystack_status {
+    guard(|| {
+        if out.is_null() {
+            return Err(Failure::null("out"));
+        }
+        // SAFETY: NULL or NUL-terminated by contract.
+        let name = unsafe { str_arg(name, "name")? };
+        let preset = PolicyName::parse(name)
+            .ok()
+            .and_then(LookaheadConfig::preset)
+            .ok_or_else(|| {
+                invalid(format!(
+                    "{name:?} is not a planner (planners: lookahead, lookahead-learned)"
+                ))
+            })?;
+        let c = hand_out(
+            drystack_planner_config::from_preset(&preset),
+            Kind::PlannerConfig,
+        );
         // SAFETY: non-NULL and writable by contract.
         unsafe { out.write(c) };
         Ok(())

@@ -130,6 +130,25 @@ impl Failure {
     }
 }
 
+/// The NUL-terminated UTF-8 string `ptr`, the argument called `what`.
+///
+/// # Safety
+/// `ptr` must be NULL or a NUL-terminated string that outlives the borrow.
+pub(crate) unsafe fn str_arg<'a>(ptr: *const c_char, what: &str) -> Result<&'a str, Failure> {
+    if ptr.is_null() {
+        return Err(Failure::null(what));
+    }
+    // SAFETY: non-NULL and NUL-terminated by contract.
+    unsafe { std::ffi::CStr::from_ptr(ptr) }
+        .to_str()
+        .map_err(|_| {
+            Failure::new(
+                drystack_status::DRYSTACK_ERR_INVALID_ARGUMENT,
+                format!("{what} is not UTF-8"),
+            )
+        })
+}
+
 impl From<crate::bullet::PhysicsError> for Failure {
     fn from(e: crate::bullet::PhysicsError) -> Self {
         use crate::bullet::PhysicsError as P;

@@ -3,7 +3,7 @@
 //! without the simulator.
 
 use super::drystack_status;
-use super::guard::{guard, guard_free, Failure};
+use super::guard::{guard, guard_free, str_arg, Failure};
 use super::handles::{check, hand_out, take_back, Kind};
 use super::physics::drystack_pose;
 use crate::env::observe::{ACTION_SIDE, COVER_THRESHOLD, OBJECT_PIXELS, OVERHEAD_PIXELS};
@@ -43,16 +43,11 @@ pub unsafe extern "C" fn drystack_policy_new(
     out: *mut *mut drystack_policy,
 ) -> drystack_status {
     guard(|| {
-        if name.is_null() {
-            return Err(Failure::null("name"));
-        }
+        // SAFETY: NULL or NUL-terminated by contract.
+        let name = unsafe { str_arg(name, "name")? };
         if out.is_null() {
             return Err(Failure::null("out"));
         }
-        // SAFETY: non-NULL and NUL-terminated by contract.
-        let name = unsafe { CStr::from_ptr(name) }
-            .to_str()
-            .map_err(|_| invalid("name is not UTF-8"))?;
         let p = drystack_policy {
             policy: crate::policy::by_name(name, seed)?,
         };

@@ -2,10 +2,10 @@
 //! mesh and mass properties, write its files, free it.
 
 use super::drystack_status;
-use super::guard::{guard, guard_free, Failure};
+use super::guard::{guard, guard_free, str_arg, Failure};
 use super::handles::{check, hand_out as hand_out_handle, take_back, Kind};
 use crate::rock::{write_atomic, Rock, RockParams, RockSet};
-use std::ffi::{c_char, CStr};
+use std::ffi::c_char;
 use std::sync::OnceLock;
 
 /// An opaque rock. Made by `drystack_rock_generate` or `drystack_rock_standard`;
@@ -48,15 +48,8 @@ pub(crate) unsafe fn path_arg(
     path: *const c_char,
     what: &str,
 ) -> Result<std::path::PathBuf, Failure> {
-    if path.is_null() {
-        return Err(Failure::null(what));
-    }
-    // SAFETY: non-NULL and NUL-terminated by contract.
-    let s = unsafe { CStr::from_ptr(path) };
-    let s = s
-        .to_str()
-        .map_err(|_| invalid(format!("{what} is not UTF-8")))?;
-    Ok(std::path::PathBuf::from(s))
+    // SAFETY: forwarded contract.
+    Ok(std::path::PathBuf::from(unsafe { str_arg(path, what)? }))
 }
 
 /// Generates one rock with the thesis's method: irregularity in (0, 1],

@@ -68,8 +68,19 @@ pub struct ImitateConfig {
     pub temperature: f64,
     /// Weight of the candidates' regression (0: off).
     pub score_weight: f64,
+    /// Weight of the cross-entropy of softmax(Q / τ) over the candidates
+    /// alone against the teacher's preference (0: off): how the network
+    /// ranks the placements the teacher simulated, which is what a policy
+    /// choosing among proposals ([`QPolicy::among_proposals`]) asks of it.
+    #[serde(default)]
+    pub rank_weight: f64,
     /// Weight of the value's regression (0: off).
     pub value_weight: f64,
+    /// The evaluations' policy: the greedy choice among cross-correlation's
+    /// k best positions at each yaw ([`QPolicy::among_proposals`]), or over
+    /// every action (`None`).
+    #[serde(default)]
+    pub among_proposals: Option<usize>,
     /// Updates between evaluations (and checkpoints).
     pub eval_every: u64,
     /// Episodes of each evaluation (held-out rocks, exact physics).
@@ -97,7 +108,9 @@ impl Default for ImitateConfig {
             choice_weight: 1.0,
             temperature: 0.02,
             score_weight: 1.0,
+            rank_weight: 0.0,
             value_weight: 1.0,
+            among_proposals: None,
             eval_every: 500,
             eval_episodes: 20,
             eval_seed: 1000,
@@ -116,7 +129,12 @@ impl ImitateConfig {
         if self.batch == 0 || self.eval_every == 0 || self.eval_episodes == 0 {
             return bad("batch, eval_every and eval_episodes must be at least 1");
         }
-        let w = [self.choice_weight, self.score_weight, self.value_weight];
+        let w = [
+            self.choice_weight,
+            self.score_weight,
+            self.rank_weight,
+            self.value_weight,
+        ];
         if w.iter().any(|x| !x.is_finite() || *x < 0.0) || w.iter().all(|x| *x == 0.0) {
             return bad("the loss weights must be finite, ≥ 0 and not all 0");
         }
@@ -346,6 +364,9 @@ pub struct Losses {
     pub choice: f64,
     /// Mean squared error of the candidates' Q less the teacher's.
     pub score: f64,
+    /// KL divergence of the network's softmax(Q / τ) over the candidates
+    /// alone from the teacher's preference.
+    pub rank: f64,
     /// Mean squared error of V.
     pub value: f64,
     /// Share of the batch whose greedy action is the teacher's choice.
@@ -373,12 +394,20 @@ pub fn loss(
         .q
         .gather(&batch.cand_actions, D::Minus1)?
         .broadcast_sub(&q_t)?;
+    // The candidates' own softmax: padding masked out of it.
+    let masked =
+        (q_c.affine(1.0 / cfg.temperature, 0.0)? + (&batch.cand_mask - 1.0)?.affine(1e9, 0.0)?)?;
+    let rank = (candle_nn::ops::log_softmax(&masked, D::Minus1)? * &batch.cand_probs)?
+        .sum_all()?
+        .affine(-1.0 / b, 0.0)?;
     let count = batch.cand_mask.sum_all()?.to_scalar::<f32>()?.max(1.0) as f64;
     let score = ((q_c - &batch.cand_targets)?.sqr()? * &batch.cand_mask)?
         .sum_all()?
         .affine(1.0 / count, 0.0)?;
     let value = (&out.value - &batch.value)?.sqr()?.mean_all()?;
-    let total = ((ce.affine(cfg.choice_weight, 0.0)? + score.affine(cfg.score_weight, 0.0)?)?
+    let total = (((ce.affine(cfg.choice_weight, 0.0)?
+        + score.affine(cfg.score_weight, 0.0)?)?
+        + rank.affine(cfg.rank_weight, 0.0)?)?
         + value.affine(cfg.value_weight, 0.0)?)?;
     let greedy: Vec<u32> = out.q.argmax(D::Minus1)?.to_vec1()?;
     let wanted: Vec<u32> = batch.choice.to_vec1()?;
@@ -386,6 +415,7 @@ pub fn loss(
     let parts = Losses {
         choice: ce.to_scalar::<f32>()? as f64 - batch.entropy,
         score: score.to_scalar::<f32>()? as f64,
+        rank: rank.to_scalar::<f32>()? as f64 - batch.entropy,
         value: value.to_scalar::<f32>()? as f64,
         agreement: agree as f64 / wanted.len().max(1) as f64,
     };
@@ -425,11 +455,11 @@ pub struct ImitateRow {
 impl ImitateRow {
     /// The CSV header.
     pub const HEADER: &'static str =
-        "update,wall_s,choice_loss,score_loss,value_loss,agreement,eval_iou,eval_ad,decision_s";
+        "update,wall_s,choice_loss,score_loss,value_loss,agreement,eval_iou,eval_ad,decision_s,rank_loss";
 
     fn csv(&self) -> String {
         format!(
-            "{},{:.1},{:.5},{:.6},{:.6},{:.4},{:.4},{:.4},{:.5}",
+            "{},{:.1},{:.5},{:.6},{:.6},{:.4},{:.4},{:.4},{:.5},{:.5}",
             self.update,
             self.wall_s,
             self.losses.choice,
@@ -438,7 +468,8 @@ impl ImitateRow {
             self.losses.agreement,
             self.eval_iou,
             self.eval_ad,
-            self.decision_s
+            self.decision_s,
+            self.losses.rank
         )
     }
 }
@@ -582,6 +613,7 @@ pub fn imitate(
         observer.update(state.updates, &parts);
         sums.choice += parts.choice;
         sums.score += parts.score;
+        sums.rank += parts.rank;
         sums.value += parts.value;
         sums.agreement += parts.agreement;
         since += 1;
@@ -591,6 +623,7 @@ pub fn imitate(
             let mean = Losses {
                 choice: sums.choice / n,
                 score: sums.score / n,
+                rank: sums.rank / n,
                 value: sums.value / n,
                 agreement: sums.agreement / n,
             };
@@ -701,7 +734,7 @@ fn evaluate(
     threads: Option<usize>,
 ) -> Result<(f64, f64, f64), TrainError> {
     let net = super::dqn::net_over(&config.net, &weights_of(model)?, &Device::Cpu)?;
-    let policy = QPolicy::new(net, Device::Cpu);
+    let policy = QPolicy::new(net, Device::Cpu).among_proposals(config.among_proposals);
     let make = |_s: u64| Ok(Box::new(policy.clone()) as Box<dyn Policy>);
     let source = PolicySource::Policy {
         name: "imitation".into(),

@@ -54,6 +54,13 @@ impl Proposer {
     }
 }
 
+/// `lookahead-learned`'s proposer ([`LookaheadConfig::learned`]): the
+/// network's k best positions at each yaw, the physics choosing among them.
+const LEARNED_PRESET_PROPOSER: Proposer = Proposer::Learned;
+/// `lookahead-learned`'s weight of the network's value: none yet, as no
+/// weight measured so far improved on the plain score (`docs/imitation.md`).
+const LEARNED_PRESET_VALUE_WEIGHT: f64 = 0.0;
+
 /// The planner's settings.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct LookaheadConfig {
@@ -122,6 +129,28 @@ impl Default for LookaheadConfig {
 }
 
 impl LookaheadConfig {
+    /// The settings of `--policy lookahead-learned` (C:
+    /// `drystack_planner_config_new_preset`): the defaults with the shipped
+    /// network proposing and valuing, by measurement on tuning episodes
+    /// (`docs/imitation.md`, "The planner with the network").
+    pub fn learned() -> Self {
+        LookaheadConfig {
+            proposer: LEARNED_PRESET_PROPOSER,
+            value_weight: LEARNED_PRESET_VALUE_WEIGHT,
+            ..LookaheadConfig::default()
+        }
+    }
+
+    /// The settings of a planner's policy name: `lookahead` and
+    /// `lookahead-learned`; `None` for the policies over maps.
+    pub fn preset(name: PolicyName) -> Option<LookaheadConfig> {
+        match name {
+            PolicyName::Lookahead => Some(LookaheadConfig::default()),
+            PolicyName::LookaheadLearned => Some(LookaheadConfig::learned()),
+            _ => None,
+        }
+    }
+
     /// Checks the settings.
     pub fn validate(&self) -> Result<(), PlanError> {
         let bad = |m: &'static str| Err(PlanError::Config(m));

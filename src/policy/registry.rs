@@ -13,15 +13,18 @@ pub enum PolicyName {
     Learned,
     /// The physics-checked planner.
     Lookahead,
+    /// The planner with the shipped network proposing and valuing.
+    LookaheadLearned,
     /// One of the thesis's baselines, or an extra one.
     Baseline(BaselineKind),
 }
 
 impl PolicyName {
     /// Every name, in the order the help texts list them.
-    pub const ALL: [PolicyName; 7] = [
+    pub const ALL: [PolicyName; 8] = [
         PolicyName::Learned,
         PolicyName::Lookahead,
+        PolicyName::LookaheadLearned,
         PolicyName::Baseline(BaselineKind::Random),
         PolicyName::Baseline(BaselineKind::RandomGoal),
         PolicyName::Baseline(BaselineKind::CrossCorrelation),
@@ -34,6 +37,7 @@ impl PolicyName {
         match self {
             PolicyName::Learned => "learned",
             PolicyName::Lookahead => "lookahead",
+            PolicyName::LookaheadLearned => "lookahead-learned",
             PolicyName::Baseline(k) => k.name(),
         }
     }
@@ -52,11 +56,14 @@ impl PolicyName {
     }
 
     /// A policy over maps of this name, seeded with `seed` where it draws at
-    /// random; [`PolicyError::Planner`] for the planner.
+    /// random; [`PolicyError::Planner`] for the planners (they need the
+    /// scene: `crate::plan::LookaheadConfig::preset`).
     pub fn make(self, seed: u64) -> Result<Box<dyn Policy>, PolicyError> {
         match self {
             PolicyName::Learned => Ok(Box::new(QPolicy::learned()?)),
-            PolicyName::Lookahead => Err(PolicyError::Planner(self.name())),
+            PolicyName::Lookahead | PolicyName::LookaheadLearned => {
+                Err(PolicyError::Planner(self.name()))
+            }
             PolicyName::Baseline(k) => Ok(Box::new(Baseline::new(k, seed))),
         }
     }

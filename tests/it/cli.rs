@@ -185,8 +185,9 @@ fn demo_runs_an_episode_prints_its_table_and_writes_its_pictures() {
         String::from_utf8_lossy(&out.stderr)
     );
     let s = String::from_utf8_lossy(&out.stdout);
-    // Two episodes of ten table rows (learned, then cross-correlation),
-    // each row with an IoU and AD column, their pictures, and a summary.
+    // Three episodes of ten table rows (learned, cross-correlation, the
+    // planner), each row with an IoU and AD column, their pictures, and a
+    // summary.
     let rows: Vec<&str> = s
         .lines()
         .filter(|l| {
@@ -195,14 +196,18 @@ fn demo_runs_an_episode_prints_its_table_and_writes_its_pictures() {
                 .is_some_and(|t| t.parse::<usize>().is_ok())
         })
         .collect();
-    assert_eq!(rows.len(), 20, "{s}");
+    assert_eq!(rows.len(), 30, "{s}");
     assert!(s.contains("IoU_t") && s.contains("AD_t"), "{s}");
-    assert_eq!(s.matches("wrote 30 pictures").count(), 2, "{s}");
+    assert_eq!(s.matches("wrote 30 pictures").count(), 3, "{s}");
     let summary: Vec<&str> = s
         .lines()
-        .filter(|l| l.starts_with("learned ") || l.starts_with("cross-correlation "))
+        .filter(|l| {
+            ["learned ", "cross-correlation ", "lookahead "]
+                .iter()
+                .any(|p| l.starts_with(p))
+        })
         .collect();
-    assert_eq!(summary.len(), 2, "{s}");
+    assert_eq!(summary.len(), 3, "{s}");
     for line in summary {
         let f: Vec<f64> = line
             .split_whitespace()
@@ -215,7 +220,7 @@ fn demo_runs_an_episode_prints_its_table_and_writes_its_pictures() {
             "{line}"
         );
     }
-    for policy in ["learned", "cross-correlation"] {
+    for policy in ["learned", "cross-correlation", "lookahead"] {
         for t in 1..=10 {
             assert_eq!(
                 png_size(&dir.join(format!("demo-out/{policy}/{t:02}_overhead.png"))),

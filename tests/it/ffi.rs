@@ -193,7 +193,10 @@ fn cpp_controller_example_runs_through_the_raii_wrapper() {
 fn cpp_scene_planner_example_builds_a_wall_by_simulation() {
     let exe = out_dir().join("scene_planner_cpp");
     build_only("c++", CXX_FLAGS, "examples/cpp/scene_planner.cpp", &exe);
-    let run = program(&exe).arg("3").output().expect("run");
+    let run = program(&exe)
+        .args(["3", "lookahead-learned"])
+        .output()
+        .expect("run");
     let out = String::from_utf8_lossy(&run.stdout);
     assert!(
         run.status.success(),
@@ -497,6 +500,7 @@ const ADDED_SINCE_ABI2: &[&str] = &[
     "drystack_env_config_set_place_time_limit",
     "drystack_policy_act_with_yaw",
     "drystack_planner_config_set_value_weight",
+    "drystack_planner_config_new_preset",
 ];
 
 /// `header` without the declarations (and their doc comments) of `names`.

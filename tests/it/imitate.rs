@@ -87,6 +87,9 @@ fn a_tiny_labelled_set_is_fitted() {
     let (_, l) = loss(&model.net, &cfg, &b).unwrap();
     eprintln!("after 600 updates: {l:?}");
     assert!(l.score < 1e-4 && l.value < 1e-3 && l.choice < 0.05, "{l:?}");
+    // Matched over every action, the preference is matched over the
+    // candidates alone too (the ranking's KL, renormalised on them).
+    assert!(l.rank >= -1e-4 && l.rank < 0.05, "{l:?}");
     // The greedy action is a candidate, scored as well as the teacher's to
     // within the fit (near-ties among candidates may go either way).
     let q: Vec<Vec<f32>> = model.net.forward(&b.m, &b.n).unwrap().to_vec2().unwrap();
@@ -239,8 +242,9 @@ fn a_killed_imitation_run_resumes_to_the_weights_of_an_unbroken_one() {
             .unwrap()
             .lines()
             .map(|l| {
+                // Columns 1 and 8: wall_s and decision_s.
                 let f: Vec<&str> = l.split(',').collect();
-                [&f[..1], &f[2..f.len() - 1]].concat().join(",")
+                [&f[..1], &f[2..8], &f[9..]].concat().join(",")
             })
             .collect()
     };

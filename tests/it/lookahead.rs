@@ -390,3 +390,34 @@ fn seeing_the_next_rock_places_it_in_every_simulation() {
     );
     assert_eq!(LookaheadConfig::default().simulated_after(), 0);
 }
+
+/// The planners are named like the policies but are not policies over
+/// maps; each name has its settings, and `lookahead-learned`'s planner
+/// holds a network and plans.
+#[test]
+fn the_planners_by_name_have_their_presets_and_are_not_map_policies() {
+    use drystack::policy::{PolicyError, PolicyName};
+    for name in ["lookahead", "lookahead-learned"] {
+        let p = PolicyName::parse(name).unwrap();
+        assert_eq!(p.name(), name);
+        assert!(matches!(
+            p.make(0).err(),
+            Some(PolicyError::Planner(n)) if n == name
+        ));
+    }
+    assert_eq!(
+        LookaheadConfig::preset(PolicyName::Lookahead),
+        Some(LookaheadConfig::default())
+    );
+    let learned = LookaheadConfig::preset(PolicyName::LookaheadLearned).unwrap();
+    assert_eq!(learned, LookaheadConfig::learned());
+    assert!(learned.proposer == Proposer::Learned || learned.value_weight != 0.0);
+    assert_eq!(LookaheadConfig::preset(PolicyName::Learned), None);
+    let small = LookaheadConfig {
+        candidates: 1,
+        yaws: 2,
+        ..learned
+    };
+    let plan = Lookahead::new(small, 0).unwrap().plan(&env(2, 4)).unwrap();
+    assert!(plan.proposals >= 1 && plan.proposals <= 2);
+}

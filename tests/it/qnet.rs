@@ -630,3 +630,54 @@ fn learned_scores_as_before() {
         obs = env.step(d.action).unwrap().observation;
     }
 }
+
+/// Choosing among proposals: with one yaw and one proposal it is the
+/// cross-correlation baseline's own choice whatever the weights; with more,
+/// it is one of the baseline's proposals at the chosen yaw (on the object
+/// map turned as the network sees it), the one of highest Q.
+#[test]
+fn a_network_among_proposals_picks_one_of_the_baselines_proposals() {
+    use drystack::env::observe::{object_map_centroid, turn_object_map};
+    use drystack::policy::baselines::cross_correlation_proposals;
+    use drystack::policy::{Baseline, BaselineKind};
+    let mut env = drystack::env::StackEnv::new(drystack::env::EnvConfig::default()).unwrap();
+    let (obs, _) = env.reset(Some(4)).unwrap();
+    let one = QModel::new(&QNetConfig::default(), 5, &Device::Cpu).unwrap();
+    let mut p = QPolicy::new(one.net.clone(), Device::Cpu).among_proposals(Some(1));
+    assert_eq!(p.proposals(), Some(1));
+    let cc = Baseline::new(BaselineKind::CrossCorrelation, 0)
+        .decide(&obs)
+        .unwrap();
+    let d = p.decide(&obs).unwrap();
+    assert_eq!((d.action.pixel(), d.yaw), (cc.action.pixel(), 0.0));
+
+    let cfg = QNetConfig {
+        yaws: 4,
+        ..QNetConfig::default()
+    };
+    let model = QModel::new(&cfg, 6, &Device::Cpu).unwrap();
+    let mut p = QPolicy::new(model.net.clone(), Device::Cpu).among_proposals(Some(3));
+    let d = p.decide(&obs).unwrap();
+    let k = (d.yaw / (std::f64::consts::TAU / 4.0)).round() as usize;
+    assert!(k < 4 && (d.yaw - cfg.yaw(k)).abs() < 1e-12);
+    let flat: Vec<f32> = obs.object.iter().copied().collect();
+    let centre = object_map_centroid(&flat);
+    let values = d.values.as_ref().unwrap();
+    let maps = p.value_maps(&obs).unwrap();
+    let mut best = f32::NEG_INFINITY;
+    let mut chosen_is_a_proposal = false;
+    for (y, map) in maps.iter().enumerate() {
+        let mut turned = obs.clone();
+        turned.object =
+            ndarray::Array2::from_shape_vec((32, 32), turn_object_map(&flat, cfg.yaw(y), centre))
+                .unwrap();
+        for a in cross_correlation_proposals(&turned, 3).unwrap() {
+            best = best.max(map[[a / 97, a % 97]]);
+            chosen_is_a_proposal |= y == k && d.action.pixel() == Some((a / 97, a % 97));
+        }
+    }
+    assert!(chosen_is_a_proposal, "{:?} at yaw {k}", d.action);
+    let (i, j) = d.action.pixel().unwrap();
+    assert_eq!(values[[i, j]], best);
+    assert!(env.step_with_yaw(d.action, d.yaw).is_ok());
+}

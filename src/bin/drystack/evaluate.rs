@@ -19,7 +19,8 @@ use std::sync::Mutex;
 #[derive(Args, Debug, Clone)]
 pub struct EvaluateArgs {
     /// Policies, comma-separated: learned (the shipped network), lookahead (the
-    /// physics-checked planner), random, random-goal, cross-correlation, height, difference.
+    /// physics-checked planner), lookahead-learned (the planner with the shipped network
+    /// proposing and valuing), random, random-goal, cross-correlation, height, difference.
     #[arg(
         long,
         default_value = "random,random-goal,cross-correlation",
@@ -29,6 +30,10 @@ pub struct EvaluateArgs {
     /// Evaluate the greedy policy of a Q-network saved as safetensors instead.
     #[arg(long)]
     pub checkpoint: Option<PathBuf>,
+    /// A network (learned or --checkpoint) chooses among cross-correlation's K best positions
+    /// at each of its yaws instead of over every action.
+    #[arg(long)]
+    pub among_proposals: Option<usize>,
     /// Episodes per policy.
     #[arg(long, default_value_t = 100)]
     pub episodes: usize,
@@ -44,7 +49,7 @@ pub struct EvaluateArgs {
     /// Also print one JSON object per policy, on the last lines.
     #[arg(long)]
     pub json: bool,
-    /// The planner's settings (with `--policy lookahead`).
+    /// The planner's settings (with `--policy lookahead` or `lookahead-learned`).
     #[command(flatten)]
     pub planner: PlannerArgs,
     /// Physics: exact (PyBullet bit for bit) or fast (rigid bodies, the same statistics).
@@ -61,11 +66,12 @@ pub struct EvaluateArgs {
     pub out: Option<PathBuf>,
 }
 
-/// A policy to evaluate: one by name, a network's greedy policy, or the planner.
+/// A policy to evaluate: one by name, a network's greedy policy, or a
+/// planner (`lookahead` or `lookahead-learned`) with its settings.
 enum Candidate {
     Named(PolicyName),
     Network(Box<QPolicy>),
-    Lookahead(LookaheadConfig),
+    Planner(PolicyName, LookaheadConfig),
 }
 
 impl Candidate {
@@ -73,7 +79,7 @@ impl Candidate {
         match self {
             Candidate::Named(n) => n.name().to_string(),
             Candidate::Network(q) => q.name().to_string(),
-            Candidate::Lookahead(_) => PolicyName::Lookahead.name().to_string(),
+            Candidate::Planner(n, _) => n.name().to_string(),
         }
     }
 }
@@ -82,7 +88,9 @@ impl Candidate {
 fn candidates(args: &EvaluateArgs) -> Result<Vec<Candidate>, String> {
     if let Some(path) = &args.checkpoint {
         let q = QPolicy::load(path).map_err(|e| drystack::report(&e))?;
-        return Ok(vec![Candidate::Network(Box::new(q))]);
+        return Ok(vec![Candidate::Network(Box::new(
+            q.among_proposals(args.among_proposals),
+        ))]);
     }
     args.policy
         .split(',')
@@ -90,12 +98,19 @@ fn candidates(args: &EvaluateArgs) -> Result<Vec<Candidate>, String> {
             let name = PolicyName::parse(p.trim()).map_err(|e| drystack::report(&e))?;
             Ok(match name {
                 PolicyName::Learned => Candidate::Network(Box::new(
-                    QPolicy::learned().map_err(|e| drystack::report(&e))?,
+                    QPolicy::learned()
+                        .map_err(|e| drystack::report(&e))?
+                        .among_proposals(args.among_proposals),
                 )),
-                PolicyName::Lookahead => {
-                    Candidate::Lookahead(args.planner.config().map_err(|e| drystack::report(&e))?)
-                }
-                other => Candidate::Named(other),
+                other => match LookaheadConfig::preset(other) {
+                    Some(preset) => Candidate::Planner(
+                        other,
+                        args.planner
+                            .config_from(preset)
+                            .map_err(|e| drystack::report(&e))?,
+                    ),
+                    None => Candidate::Named(other),
+                },
             })
         })
         .collect()
@@ -157,22 +172,27 @@ fn evaluate_one(
         match kind {
             Candidate::Named(n) => n.make(seed),
             Candidate::Network(q) => Ok(Box::new((**q).clone())),
-            Candidate::Lookahead(_) => Err(PolicyError::Planner(PolicyName::Lookahead.name())),
+            Candidate::Planner(n, _) => Err(PolicyError::Planner(n.name())),
         }
     };
     let source = match kind {
-        Candidate::Lookahead(planner) => {
+        Candidate::Planner(name, planner) => {
             println!(
-                "lookahead: trial placements simulated with {} physics",
+                "{name}: trial placements simulated with {} physics",
                 planner.physics.unwrap_or(args.physics)
             );
             match &args.planner.planner_network {
                 Some(path) => PolicySource::NetworkPlanner {
-                    name: format!("lookahead ({})", path.display()),
+                    name: format!("{name} ({})", path.display()),
                     config: planner.clone(),
                     network: Box::new(QPolicy::load(path).map_err(super::msg)?),
                 },
-                None => PolicySource::Planner(planner.clone()),
+                None if *name == PolicyName::Lookahead => PolicySource::Planner(planner.clone()),
+                None => PolicySource::NetworkPlanner {
+                    name: name.name().to_string(),
+                    config: planner.clone(),
+                    network: Box::new(QPolicy::learned().map_err(super::msg)?),
+                },
             }
         }
         _ => PolicySource::Policy {

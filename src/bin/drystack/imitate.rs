@@ -43,9 +43,16 @@ pub struct ImitateArgs {
     /// Weight of the regression on the simulated candidates' scores.
     #[arg(long)]
     pub score_weight: Option<f64>,
+    /// Weight of the cross-entropy over the simulated candidates alone (their ranking).
+    #[arg(long)]
+    pub rank_weight: Option<f64>,
     /// Weight of the regression on the state's value.
     #[arg(long)]
     pub value_weight: Option<f64>,
+    /// The evaluations' policy chooses among cross-correlation's K best positions at each yaw
+    /// (0: over every action).
+    #[arg(long)]
+    pub among_proposals: Option<usize>,
     /// Updates between evaluations and checkpoints.
     #[arg(long)]
     pub eval_every: Option<u64>,
@@ -94,8 +101,8 @@ impl ImitateObserver for Progress {
 
     fn row(&self, r: &ImitateRow) {
         say(&self.bar, format!(
-            "update {:>6}  {:>7.0} s  choice {:.3} score {:.4} value {:.4} agree {:.2}  IoU_30 {:.3} AD_30 {:.3}  {:.1} ms/decision",
-            r.update, r.wall_s, r.losses.choice, r.losses.score, r.losses.value, r.losses.agreement,
+            "update {:>6}  {:>7.0} s  choice {:.3} rank {:.3} score {:.5} value {:.4} agree {:.2}  IoU_30 {:.3} AD_30 {:.3}  {:.1} ms/decision",
+            r.update, r.wall_s, r.losses.choice, r.losses.rank, r.losses.score, r.losses.value, r.losses.agreement,
             r.eval_iou, r.eval_ad, 1000.0 * r.decision_s
         ));
         if let Err(e) = curve(&self.out) {
@@ -152,7 +159,11 @@ pub fn run(args: &ImitateArgs) -> Result<(), String> {
     };
     set(args.choice_weight, &mut config.choice_weight);
     set(args.score_weight, &mut config.score_weight);
+    set(args.rank_weight, &mut config.rank_weight);
     set(args.value_weight, &mut config.value_weight);
+    if let Some(k) = args.among_proposals {
+        config.among_proposals = (k > 0).then_some(k);
+    }
     if let Some(e) = args.eval_every {
         config.eval_every = e;
     }

@@ -175,12 +175,12 @@ fn run_drop(a: DropArgs) -> Result<(), String> {
 fn run_demo() -> Result<(), String> {
     println!(
         "drystack {} demo: the same episode of the thesis's environment (held-out standard rocks, \
-         exact PyBullet-mode physics, seed 1, 10 rocks) built by the shipped learned policy and \
-         by the cross-correlation baseline\n",
+         exact PyBullet-mode physics, seed 1, 10 rocks) built by the shipped learned policy, \
+         by the cross-correlation baseline and by the physics-checked planner\n",
         drystack::VERSION
     );
     let mut rows = Vec::new();
-    for policy in ["learned", "cross-correlation"] {
+    for policy in ["learned", "cross-correlation", "lookahead"] {
         println!("--- {policy}");
         let r = render::episode(&render::RenderArgs {
             seed: 1,
@@ -201,7 +201,7 @@ fn run_demo() -> Result<(), String> {
     for (p, (iou, ad, t)) in rows {
         println!("{p:<18} {t:>6} {iou:>8.4} {ad:>8.4}");
     }
-    println!("one episode, not a statistic: `drystack evaluate --policy learned,random-goal,cross-correlation` measures 100");
+    println!("one episode, not a statistic: `drystack evaluate --policy learned,cross-correlation,lookahead` measures 100");
     Ok(())
 }
 

@@ -4,45 +4,48 @@ use clap::Args;
 use drystack::bullet::PhysicsMode;
 use drystack::plan::{LookaheadConfig, PlanError, Proposer};
 
-/// The look-ahead planner's options.
+/// The look-ahead planner's options. Each left out keeps the value of the
+/// planner's preset: `lookahead` ([`LookaheadConfig::default`]) or
+/// `lookahead-learned` ([`LookaheadConfig::learned`]).
 #[derive(Args, Clone, Debug)]
 pub struct PlannerArgs {
-    /// The planner: proposals per yaw (the baseline's k best local minima).
-    #[arg(long, default_value_t = LookaheadConfig::default().candidates)]
-    pub candidates: usize,
-    /// The planner: yaws per proposal, evenly spaced over a full turn.
-    #[arg(long, default_value_t = LookaheadConfig::default().yaws)]
-    pub yaws: usize,
-    /// The planner: rocks placed after each proposal in its simulation (at least the M − 1 visible ones).
-    #[arg(long, default_value_t = LookaheadConfig::default().depth)]
-    pub depth: usize,
+    /// The planner: proposals per yaw, k (the proposer's k best local optima) [lookahead: 6].
+    #[arg(long)]
+    pub candidates: Option<usize>,
+    /// The planner: yaws per proposal, evenly spaced over a full turn [lookahead: 8].
+    #[arg(long)]
+    pub yaws: Option<usize>,
+    /// The planner: rocks placed after each proposal in its simulation (at least the M − 1 visible
+    /// ones) [lookahead: 0].
+    #[arg(long)]
+    pub depth: Option<usize>,
     /// The planner: rocks of the episode the planner sees, M (1: only the rock to place); each
-    /// simulation places the M − 1 that follow after its proposal.
-    #[arg(long, default_value_t = LookaheadConfig::default().visible_rocks)]
-    pub visible_rocks: usize,
+    /// simulation places the M − 1 that follow after its proposal [lookahead: 1].
+    #[arg(long)]
+    pub visible_rocks: Option<usize>,
     /// The planner: the policy whose value map proposes the placements
-    /// (cross-correlation or learned).
-    #[arg(long, default_value = "cross-correlation")]
-    pub proposer: String,
+    /// (cross-correlation or learned) [lookahead: cross-correlation].
+    #[arg(long)]
+    pub proposer: Option<String>,
     /// The planner: also choose which of the visible rocks to place now.
     #[arg(long)]
     pub choose_rock: bool,
-    /// The planner: weight of IoU_t in the score of a simulated outcome.
-    #[arg(long, default_value_t = LookaheadConfig::default().iou_weight)]
-    pub iou_weight: f64,
-    /// The planner: weight of DIoU_t in the score.
-    #[arg(long, default_value_t = LookaheadConfig::default().diou_weight)]
-    pub diou_weight: f64,
-    /// The planner: weight of AD_t in the score.
-    #[arg(long, default_value_t = LookaheadConfig::default().ad_weight)]
-    pub ad_weight: f64,
+    /// The planner: weight of IoU_t in the score of a simulated outcome [lookahead: 1].
+    #[arg(long)]
+    pub iou_weight: Option<f64>,
+    /// The planner: weight of DIoU_t in the score [lookahead: 0].
+    #[arg(long)]
+    pub diou_weight: Option<f64>,
+    /// The planner: weight of AD_t in the score [lookahead: 0.5].
+    #[arg(long)]
+    pub ad_weight: Option<f64>,
     /// The planner: physics of the planner's simulations (default: the same as --physics).
     #[arg(long)]
     pub planner_physics: Option<PhysicsMode>,
     /// The planner: weight of the network's value of the state each simulated
-    /// candidate leaves, added to its score (0: none).
-    #[arg(long, default_value_t = LookaheadConfig::default().value_weight)]
-    pub value_weight: f64,
+    /// candidate leaves, added to its score (0: none) [lookahead: 0].
+    #[arg(long)]
+    pub value_weight: Option<f64>,
     /// The planner: the network (safetensors) that proposes (with
     /// --proposer learned) and values (with --value-weight), instead of the
     /// shipped one.
@@ -51,22 +54,30 @@ pub struct PlannerArgs {
 }
 
 impl PlannerArgs {
-    /// The planner's settings, checked.
-    pub fn config(&self) -> Result<LookaheadConfig, PlanError> {
+    /// The planner's settings: `preset` with the options given, checked.
+    pub fn config_from(&self, preset: LookaheadConfig) -> Result<LookaheadConfig, PlanError> {
         let c = LookaheadConfig {
-            candidates: self.candidates,
-            proposer: Proposer::from_name(&self.proposer)?,
-            yaws: self.yaws,
-            depth: self.depth,
-            visible_rocks: self.visible_rocks,
-            choose_rock: self.choose_rock,
-            iou_weight: self.iou_weight,
-            diou_weight: self.diou_weight,
-            ad_weight: self.ad_weight,
-            value_weight: self.value_weight,
-            physics: self.planner_physics,
+            candidates: self.candidates.unwrap_or(preset.candidates),
+            proposer: match &self.proposer {
+                Some(name) => Proposer::from_name(name)?,
+                None => preset.proposer,
+            },
+            yaws: self.yaws.unwrap_or(preset.yaws),
+            depth: self.depth.unwrap_or(preset.depth),
+            visible_rocks: self.visible_rocks.unwrap_or(preset.visible_rocks),
+            choose_rock: self.choose_rock || preset.choose_rock,
+            iou_weight: self.iou_weight.unwrap_or(preset.iou_weight),
+            diou_weight: self.diou_weight.unwrap_or(preset.diou_weight),
+            ad_weight: self.ad_weight.unwrap_or(preset.ad_weight),
+            value_weight: self.value_weight.unwrap_or(preset.value_weight),
+            physics: self.planner_physics.or(preset.physics),
         };
         c.validate()?;
         Ok(c)
+    }
+
+    /// The settings of `lookahead`: [`PlannerArgs::config_from`] the defaults.
+    pub fn config(&self) -> Result<LookaheadConfig, PlanError> {
+        self.config_from(LookaheadConfig::default())
     }
 }

@@ -30,7 +30,8 @@ pub struct RenderArgs {
     #[arg(long, default_value_t = 4)]
     pub scale: usize,
     /// The policy that picks the actions: learned, lookahead (the physics-checked planner,
-    /// default settings), random, random-goal, cross-correlation, height, difference.
+    /// default settings), lookahead-learned (the planner with the shipped network), random,
+    /// random-goal, cross-correlation, height, difference.
     #[arg(long, default_value = "random")]
     pub policy: String,
     /// Physics: exact (PyBullet bit for bit) or fast (rigid bodies, the same statistics).
@@ -63,11 +64,12 @@ pub fn episode(args: &RenderArgs) -> Result<(f64, f64, usize), String> {
         return Err("--scale must be between 1 and 16".into());
     }
     // The planner needs the scene, not only the maps: it is not a Policy.
-    let mut chooser = match PolicyName::parse(&args.policy).map_err(super::msg)? {
-        PolicyName::Lookahead => Chooser::Planner(Box::new(
-            Lookahead::new(LookaheadConfig::default(), args.seed).map_err(super::msg)?,
+    let name = PolicyName::parse(&args.policy).map_err(super::msg)?;
+    let mut chooser = match LookaheadConfig::preset(name) {
+        Some(preset) => Chooser::Planner(Box::new(
+            Lookahead::new(preset, args.seed).map_err(super::msg)?,
         )),
-        name => Chooser::Policy(name.make(args.seed).map_err(super::msg)?),
+        None => Chooser::Policy(name.make(args.seed).map_err(super::msg)?),
     };
     let config = EnvConfig {
         rocks: rock_set(&args.rocks)?,

@@ -2,8 +2,9 @@
 
 use super::model::QModel;
 use super::{QNet, QNetError};
-use crate::env::observe::{object_map_centroid, turn_object_map};
+use crate::env::observe::{object_map_centroid, turn_object_map, ACTION_SIDE};
 use crate::env::Observation;
+use crate::policy::baselines::cross_correlation_proposals;
 use crate::policy::{check_map, resolution, Decision, Policy, PolicyError};
 use candle_core::{Device, Tensor};
 use ndarray::Array2;
@@ -20,6 +21,9 @@ pub struct QPolicy {
     net: QNet,
     device: Device,
     name: String,
+    /// Choose among cross-correlation's k best positions at each yaw
+    /// instead of over every action ([`QPolicy::among_proposals`]).
+    among: Option<usize>,
 }
 
 impl QPolicy {
@@ -29,7 +33,25 @@ impl QPolicy {
             net,
             device,
             name: "q-network".into(),
+            among: None,
         }
+    }
+
+    /// The same network choosing the action of highest Q among the
+    /// cross-correlation baseline's `k` best positions at each of its yaws
+    /// (on the object map turned as the network sees it), instead of over
+    /// every (yaw, i, j); `None`: over every action. The planner's labels
+    /// are such proposals, so there the network's Q was taught most.
+    pub fn among_proposals(self, k: Option<usize>) -> QPolicy {
+        QPolicy {
+            among: k.map(|k| k.max(1)),
+            ..self
+        }
+    }
+
+    /// Proposals per yaw the policy chooses among (`None`: every action).
+    pub fn proposals(&self) -> Option<usize> {
+        self.among
     }
 
     /// The same policy under another name (as tables print it).
@@ -73,8 +95,20 @@ impl Policy for QPolicy {
     fn decide(&mut self, full: &Observation) -> Result<Decision, PolicyError> {
         let cfg = self.net.config();
         let (q, factor) = self.full_q(full)?;
-        let best = argmax(&q);
         let s = cfg.action_side();
+        if let Some(k) = self.among {
+            let (yaw, a) = self.best_proposal(full, &q, factor, k)?;
+            return Ok(Decision {
+                action: crate::env::Action::Flat(a),
+                yaw: cfg.yaw(yaw),
+                values: Some(resolution::upsample_values(
+                    &q[yaw * s * s..(yaw + 1) * s * s],
+                    s,
+                    factor,
+                )),
+            });
+        }
+        let best = argmax(&q);
         let (yaw, cell) = (best / (s * s), best % (s * s));
         let (i, j) = (cell / s, cell % s);
         Ok(Decision {
@@ -110,6 +144,43 @@ impl QPolicy {
         let (q, _) =
             q_values_at(&self.net, obs, &objects, &self.device).map_err(QNetError::from)?;
         Ok((q, factor))
+    }
+
+    /// The (yaw index, flat environment action) of highest Q among
+    /// cross-correlation's `k` best positions at each yaw (the first among
+    /// equals), `q` being the network's Q on its own grid at `factor`.
+    fn best_proposal(
+        &self,
+        full: &Observation,
+        q: &[f32],
+        factor: usize,
+        k: usize,
+    ) -> Result<(usize, usize), PolicyError> {
+        let cfg = self.net.config();
+        let s = cfg.action_side();
+        let flat: Vec<f32> = full.object.iter().copied().collect();
+        let centre = object_map_centroid(&flat);
+        let mut best: Option<(f32, usize, usize)> = None;
+        for y in 0..cfg.yaws {
+            let mut turned = full.clone();
+            if y > 0 {
+                turned.object = Array2::from_shape_vec(
+                    full.object.dim(),
+                    turn_object_map(&flat, cfg.yaw(y), centre),
+                )
+                .unwrap_or_else(|_| unreachable!("the same shape"));
+            }
+            for a in cross_correlation_proposals(&turned, k)? {
+                let (i, j) = (a / ACTION_SIDE, a % ACTION_SIDE);
+                let cell = (i / factor).min(s - 1) * s + (j / factor).min(s - 1);
+                let v = q[y * s * s + cell];
+                if best.is_none_or(|b| v > b.0) {
+                    best = Some((v, y, a));
+                }
+            }
+        }
+        let (_, y, a) = best.ok_or(PolicyError::NoGoal)?;
+        Ok((y, a))
     }
 
     /// The value map of every yaw the network scores (97 × 97 each, as
