@@ -219,9 +219,34 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         Ok((total, s, r, m))
     };
     // Validation: regret of the critic's argmax; of cc's own first (yaw 0 rank 0); of the best-of-yaw-0.
+    let yaw_firsts = |cs: &[(usize, usize, f32)]| -> Vec<usize> {
+        (0..cs.len())
+            .filter(|&q| cs[..q].iter().all(|c| c.0 != cs[q].0))
+            .collect()
+    };
+    // Among the first proposal of each yaw only (choosing the yaw): the
+    // regret against the best of those, of a chooser, of a random yaw, and
+    // of yaw 0; and what keeping only those costs the teacher.
+    let yaw_regrets = |cs: &[(usize, usize, f32)], scores: &[f32]| -> [f64; 4] {
+        let f = yaw_firsts(cs);
+        let best = f.iter().map(|&q| cs[q].2).fold(f32::NEG_INFINITY, f32::max) as f64;
+        let all = cs.iter().map(|c| c.2).fold(f32::NEG_INFINITY, f32::max) as f64;
+        let pick = *f
+            .iter()
+            .max_by(|&&a, &&b| scores[a].total_cmp(&scores[b]))
+            .unwrap_or(&0);
+        let mean = f.iter().map(|&q| cs[q].2 as f64).sum::<f64>() / f.len().max(1) as f64;
+        [
+            best - cs[pick].2 as f64,
+            best - mean,
+            best - cs[0].2 as f64,
+            all - best,
+        ]
+    };
     let evaluate = |upd: usize| -> candle_core::Result<()> {
         let (mut reg, mut reg_cc, mut reg_rand, mut n) = (0f64, 0f64, 0f64, 0usize);
         let (mut rk, mut ms) = (0f64, 0f64);
+        let mut yr = [0f64; 4];
         for chunk in val.chunks(16) {
             let refs: Vec<&LabeledState> = chunk.iter().collect();
             let (x, tgt, mask, probs) = batch_of(&refs)?;
@@ -238,6 +263,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 reg += best - cs[pick].2 as f64;
                 reg_cc += best - st.candidates[0].score.max(-1.0) as f64;
                 reg_rand += best - cs.iter().map(|c| c.2 as f64).sum::<f64>() / cs.len() as f64;
+                for (t, r) in yr.iter_mut().zip(yaw_regrets(&cs, s)) {
+                    *t += r;
+                }
                 n += 1;
             }
         }
@@ -246,11 +274,15 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             "update {upd:>6}: val rank KL-ish {:.4} mse {:.6} | regret critic {:.5} cc-first {:.5} mean-candidate {:.5}",
             rk / n, ms / n, reg / n, reg_cc / n, reg_rand / n
         );
+        println!(
+            "              choosing the yaw: regret critic {:.5} random yaw {:.5} yaw 0 {:.5} (the teacher loses {:.5} keeping one proposal per yaw)",
+            yr[0] / n, yr[1] / n, yr[2] / n, yr[3] / n
+        );
         Ok(())
     };
     if let Some(q) = args.get(4) {
         let q = drystack::policy::qnet::QPolicy::load(std::path::Path::new(q))?;
-        let (mut reg, mut n) = (0f64, 0usize);
+        let (mut reg, mut yreg, mut n) = (0f64, 0f64, 0usize);
         for st in &val {
             let maps = q.value_maps(&st.observation())?;
             let cs = valid(st);
@@ -263,9 +295,15 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 .max_by(|&a, &b| v[a].total_cmp(&v[b]))
                 .unwrap();
             reg += best - cs[pick].2 as f64;
+            yreg += yaw_regrets(&cs, &v)[0];
             n += 1;
         }
-        println!("U-Net {}: val regret {:.5}", args[4], reg / n as f64);
+        println!(
+            "U-Net {}: val regret {:.5}, choosing the yaw {:.5}",
+            args[4],
+            reg / n as f64,
+            yreg / n as f64
+        );
     }
     evaluate(0)?;
     let t0 = std::time::Instant::now();
