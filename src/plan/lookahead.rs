@@ -30,17 +30,23 @@ pub enum Proposer {
     /// The shipped network's Q values (its greedy choice and the k − 1
     /// highest other local maxima in the goal mask).
     Learned,
+    /// Both: cross-correlation's k and the network's k, each placement
+    /// once (cross-correlation's first). The network's proposals fill the
+    /// goal better, the baseline's settle better (`docs/imitation.md`).
+    Both,
 }
 
 impl Proposer {
-    /// The proposer of this policy name ([`PolicyName`]); the policies
-    /// without a value map over the goal are [`PlanError::Proposer`].
+    /// The proposer of this policy name ([`PolicyName`]), or of `both`;
+    /// the policies without a value map over the goal are
+    /// [`PlanError::Proposer`].
     pub fn from_name(name: &str) -> Result<Proposer, PlanError> {
         match PolicyName::parse(name) {
             Ok(PolicyName::Baseline(BaselineKind::CrossCorrelation)) => {
                 Ok(Proposer::CrossCorrelation)
             }
             Ok(PolicyName::Learned) => Ok(Proposer::Learned),
+            _ if name == BOTH => Ok(Proposer::Both),
             _ => Err(PlanError::Proposer(name.to_string())),
         }
     }
@@ -50,9 +56,13 @@ impl Proposer {
         match self {
             Proposer::CrossCorrelation => BaselineKind::CrossCorrelation.name(),
             Proposer::Learned => PolicyName::Learned.name(),
+            Proposer::Both => BOTH,
         }
     }
 }
+
+/// The name of [`Proposer::Both`] on the command line.
+const BOTH: &str = "both";
 
 /// `lookahead-learned`'s proposer ([`LookaheadConfig::learned`]): the
 /// network's k best positions at each yaw, the physics choosing among them.
@@ -253,7 +263,8 @@ impl Lookahead {
     /// settings ask for a network.
     pub fn new(config: LookaheadConfig, seed: u64) -> Result<Lookahead, PlanError> {
         config.validate()?;
-        let network = if config.proposer == Proposer::Learned || config.value_weight != 0.0 {
+        let network = if config.proposer != Proposer::CrossCorrelation || config.value_weight != 0.0
+        {
             Some(QPolicy::learned().map_err(|e| PlanError::Policy(e.into()))?)
         } else {
             None
@@ -304,7 +315,9 @@ impl Lookahead {
         for rock in 0..choices {
             // A network of several yaws scores them all in one pass.
             let maps = match &self.network {
-                Some(q) if c.proposer == Proposer::Learned && q.net().config().yaws > 1 => {
+                Some(q)
+                    if c.proposer != Proposer::CrossCorrelation && q.net().config().yaws > 1 =>
+                {
                     let mut obs = base.clone();
                     obs.object = env
                         .queued_object_map(rock, 0.0)?
@@ -395,8 +408,29 @@ impl Lookahead {
         obs: &Observation,
         own: Option<&ndarray::Array2<f32>>,
     ) -> Result<Vec<usize>, PlanError> {
-        match (&self.network, self.config.proposer) {
-            (None, _) | (_, Proposer::CrossCorrelation) => {
+        if self.config.proposer == Proposer::Both {
+            let mut all = cross_correlation_proposals(obs, self.config.candidates)?;
+            if self.network.is_some() {
+                for a in self.propose_with(Proposer::Learned, obs, own)? {
+                    if !all.contains(&a) {
+                        all.push(a);
+                    }
+                }
+            }
+            return Ok(all);
+        }
+        self.propose_with(self.config.proposer, obs, own)
+    }
+
+    /// The proposals of one proposer (not [`Proposer::Both`]).
+    fn propose_with(
+        &self,
+        proposer: Proposer,
+        obs: &Observation,
+        own: Option<&ndarray::Array2<f32>>,
+    ) -> Result<Vec<usize>, PlanError> {
+        match (&self.network, proposer) {
+            (None, _) | (_, Proposer::CrossCorrelation | Proposer::Both) => {
                 Ok(cross_correlation_proposals(obs, self.config.candidates)?)
             }
             (Some(_), Proposer::Learned) if own.is_some() => {

@@ -421,3 +421,50 @@ fn the_planners_by_name_have_their_presets_and_are_not_map_policies() {
     let plan = Lookahead::new(small, 0).unwrap().plan(&env(2, 4)).unwrap();
     assert!(plan.proposals >= 1 && plan.proposals <= 2);
 }
+
+/// Both proposers: every placement cross-correlation proposes is simulated,
+/// then the network's that it did not propose, each once; with no more than
+/// k of each per yaw.
+#[test]
+fn both_proposers_simulate_the_baselines_placements_and_the_networks() {
+    let (k, n) = (2, 4);
+    let cc = LookaheadConfig {
+        candidates: k,
+        yaws: n,
+        ..LookaheadConfig::default()
+    };
+    let both = LookaheadConfig {
+        proposer: Proposer::Both,
+        ..cc.clone()
+    };
+    assert_eq!(Proposer::from_name("both").unwrap(), Proposer::Both);
+    assert_eq!(Proposer::Both.name(), "both");
+    let e = env(2, 7);
+    let plain = Lookahead::new(cc, 3).unwrap().plan(&e).unwrap();
+    let net = constant_value_network(0.0);
+    let mixed = Lookahead::with_network(both, 3, net)
+        .unwrap()
+        .plan(&e)
+        .unwrap();
+    let key = |c: &drystack::plan::Candidate| (c.yaw_index, c.action.pixel());
+    for c in &plain.candidates {
+        let m = mixed.candidates.iter().find(|m| key(m) == key(c));
+        assert_eq!(m.map(|m| m.score), Some(c.score), "{c:?}");
+    }
+    for y in 0..n {
+        let of_yaw: Vec<_> = mixed
+            .candidates
+            .iter()
+            .filter(|c| c.yaw_index == y)
+            .collect();
+        assert!(of_yaw.len() <= 2 * k, "yaw {y}: {}", of_yaw.len());
+        for (a, c) in of_yaw.iter().enumerate() {
+            assert!(
+                of_yaw[..a].iter().all(|d| key(d) != key(c)),
+                "a placement twice"
+            );
+        }
+    }
+    assert!(mixed.proposals >= plain.proposals);
+    assert!(mixed.score >= plain.score);
+}

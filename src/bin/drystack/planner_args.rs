@@ -24,7 +24,7 @@ pub struct PlannerArgs {
     #[arg(long)]
     pub visible_rocks: Option<usize>,
     /// The planner: the policy whose value map proposes the placements
-    /// (cross-correlation or learned) [lookahead: cross-correlation].
+    /// (cross-correlation, learned, or both: each one's k) [lookahead: cross-correlation].
     #[arg(long)]
     pub proposer: Option<String>,
     /// The planner: also choose which of the visible rocks to place now.
