@@ -94,25 +94,24 @@ impl Policy for QPolicy {
 
     fn decide(&mut self, full: &Observation) -> Result<Decision, PolicyError> {
         let cfg = self.net.config();
-        let (q, factor) = self.full_q(full)?;
+        let (q, factor, turned) = self.full_q(full)?;
         let s = cfg.action_side();
-        if let Some(k) = self.among {
-            let (yaw, a) = self.best_proposal(full, &q, factor, k)?;
-            return Ok(Decision {
-                action: crate::env::Action::Flat(a),
-                yaw: cfg.yaw(yaw),
-                values: Some(resolution::upsample_values(
-                    &q[yaw * s * s..(yaw + 1) * s * s],
-                    s,
-                    factor,
-                )),
-            });
-        }
-        let best = argmax(&q);
-        let (yaw, cell) = (best / (s * s), best % (s * s));
-        let (i, j) = (cell / s, cell % s);
+        let (yaw, action) = match self.among {
+            Some(k) => {
+                let (yaw, a) = self.best_proposal(full, &turned, &q, factor, k)?;
+                (yaw, crate::env::Action::Flat(a))
+            }
+            None => {
+                let best = argmax(&q);
+                let cell = best % (s * s);
+                (
+                    best / (s * s),
+                    resolution::to_env_action(cell / s, cell % s, factor),
+                )
+            }
+        };
         Ok(Decision {
-            action: resolution::to_env_action(i, j, factor),
+            action,
             yaw: cfg.yaw(yaw),
             values: Some(resolution::upsample_values(
                 &q[yaw * s * s..(yaw + 1) * s * s],
@@ -125,15 +124,23 @@ impl Policy for QPolicy {
 
 impl QPolicy {
     /// The checked observation's Q values (yaw-major, on the network's own
-    /// grid) and the factor it observes at.
-    fn full_q(&self, full: &Observation) -> Result<(Vec<f32>, usize), PolicyError> {
+    /// grid), the factor it observes at, and the object map turned to each
+    /// of its yaws at the environment's resolution ([`turned_objects`]).
+    fn full_q(
+        &self,
+        full: &Observation,
+    ) -> Result<(Vec<f32>, usize, Vec<Array2<f32>>), PolicyError> {
         let cfg = self.net.config();
         let (o, k) = (cfg.overhead, cfg.object);
         let factor = resolution::factor_for(o, k)?;
         check_map(&full.overhead, "overhead", (o * factor, o * factor))?;
         check_map(&full.goal, "goal", (o * factor, o * factor))?;
         check_map(&full.object, "object", (k * factor, k * factor))?;
-        let objects = yaw_objects(&full.object, cfg.yaws, factor);
+        let turned = turned_objects(&full.object, cfg.yaws);
+        let objects: Vec<Array2<f32>> = turned
+            .iter()
+            .map(|m| resolution::downsample_max(m, factor))
+            .collect();
         let coarse;
         let obs = if factor == 1 {
             full
@@ -143,34 +150,27 @@ impl QPolicy {
         };
         let (q, _) =
             q_values_at(&self.net, obs, &objects, &self.device).map_err(QNetError::from)?;
-        Ok((q, factor))
+        Ok((q, factor, turned))
     }
 
     /// The (yaw index, flat environment action) of highest Q among
     /// cross-correlation's `k` best positions at each yaw (the first among
-    /// equals), `q` being the network's Q on its own grid at `factor`.
+    /// equals), on `turned` (the object map at each yaw), `q` being the
+    /// network's Q on its own grid at `factor`.
     fn best_proposal(
         &self,
         full: &Observation,
+        turned: &[Array2<f32>],
         q: &[f32],
         factor: usize,
         k: usize,
     ) -> Result<(usize, usize), PolicyError> {
-        let cfg = self.net.config();
-        let s = cfg.action_side();
-        let flat: Vec<f32> = full.object.iter().copied().collect();
-        let centre = object_map_centroid(&flat);
+        let s = self.net.config().action_side();
+        let mut at_yaw = full.clone();
         let mut best: Option<(f32, usize, usize)> = None;
-        for y in 0..cfg.yaws {
-            let mut turned = full.clone();
-            if y > 0 {
-                turned.object = Array2::from_shape_vec(
-                    full.object.dim(),
-                    turn_object_map(&flat, cfg.yaw(y), centre),
-                )
-                .unwrap_or_else(|_| unreachable!("the same shape"));
-            }
-            for a in cross_correlation_proposals(&turned, k)? {
+        for (y, object) in turned.iter().enumerate() {
+            at_yaw.object.assign(object);
+            for a in cross_correlation_proposals(&at_yaw, k)? {
                 let (i, j) = (a / ACTION_SIDE, a % ACTION_SIDE);
                 let cell = (i / factor).min(s - 1) * s + (j / factor).min(s - 1);
                 let v = q[y * s * s + cell];
@@ -186,7 +186,7 @@ impl QPolicy {
     /// The value map of every yaw the network scores (97 × 97 each, as
     /// [`Decision::values`]; yaw k is 2πk / yaws), from one forward pass.
     pub fn value_maps(&self, full: &Observation) -> Result<Vec<Array2<f32>>, PolicyError> {
-        let (q, factor) = self.full_q(full)?;
+        let (q, factor, _) = self.full_q(full)?;
         let s = self.net.config().action_side();
         Ok(q.chunks_exact(s * s)
             .map(|m| resolution::upsample_values(m, s, factor))
@@ -263,14 +263,23 @@ pub fn q_values_at(
 /// ([`resolution::downsample_max`]). A controller with only the map gets
 /// the same inputs, hence the same decision.
 pub fn yaw_objects(full: &Array2<f32>, yaws: usize, factor: usize) -> Vec<Array2<f32>> {
+    turned_objects(full, yaws)
+        .iter()
+        .map(|m| resolution::downsample_max(m, factor))
+        .collect()
+}
+
+/// The object map `full` at each of `yaws` yaws (2πk / yaws), turned from
+/// the map about its footprint's centroid, at its own resolution: what
+/// [`yaw_objects`] reduces for the network.
+pub fn turned_objects(full: &Array2<f32>, yaws: usize) -> Vec<Array2<f32>> {
     let flat: Vec<f32> = full.iter().copied().collect();
     let centre = object_map_centroid(&flat);
     (0..yaws)
         .map(|k| {
             let yaw = std::f64::consts::TAU * k as f64 / yaws as f64;
-            let turned = Array2::from_shape_vec(full.dim(), turn_object_map(&flat, yaw, centre))
-                .unwrap_or_else(|_| unreachable!("the same shape"));
-            resolution::downsample_max(&turned, factor)
+            Array2::from_shape_vec(full.dim(), turn_object_map(&flat, yaw, centre))
+                .unwrap_or_else(|_| unreachable!("the same shape"))
         })
         .collect()
 }
