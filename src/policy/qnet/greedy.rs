@@ -94,7 +94,7 @@ impl Policy for QPolicy {
 
     fn decide(&mut self, full: &Observation) -> Result<Decision, PolicyError> {
         let cfg = self.net.config();
-        let (q, factor, turned) = self.full_q(full)?;
+        let FullQ { q, factor, turned } = self.full_q(full)?;
         let s = cfg.action_side();
         let (yaw, action) = match self.among {
             Some(k) => {
@@ -122,14 +122,22 @@ impl Policy for QPolicy {
     }
 }
 
+/// A forward pass over an observation at the environment's resolution.
+struct FullQ {
+    /// Q, yaw-major, on the network's own grid.
+    q: Vec<f32>,
+    /// The factor the network observes at.
+    factor: usize,
+    /// The object map at each of the network's yaws, at the environment's
+    /// resolution ([`turned_objects`]).
+    turned: Vec<Array2<f32>>,
+}
+
 impl QPolicy {
     /// The checked observation's Q values (yaw-major, on the network's own
     /// grid), the factor it observes at, and the object map turned to each
     /// of its yaws at the environment's resolution ([`turned_objects`]).
-    fn full_q(
-        &self,
-        full: &Observation,
-    ) -> Result<(Vec<f32>, usize, Vec<Array2<f32>>), PolicyError> {
+    fn full_q(&self, full: &Observation) -> Result<FullQ, PolicyError> {
         let cfg = self.net.config();
         let (o, k) = (cfg.overhead, cfg.object);
         let factor = resolution::factor_for(o, k)?;
@@ -150,7 +158,7 @@ impl QPolicy {
         };
         let (q, _) =
             q_values_at(&self.net, obs, &objects, &self.device).map_err(QNetError::from)?;
-        Ok((q, factor, turned))
+        Ok(FullQ { q, factor, turned })
     }
 
     /// The (yaw index, flat environment action) of highest Q among
@@ -186,7 +194,7 @@ impl QPolicy {
     /// The value map of every yaw the network scores (97 × 97 each, as
     /// [`Decision::values`]; yaw k is 2πk / yaws), from one forward pass.
     pub fn value_maps(&self, full: &Observation) -> Result<Vec<Array2<f32>>, PolicyError> {
-        let (q, factor, _) = self.full_q(full)?;
+        let FullQ { q, factor, .. } = self.full_q(full)?;
         let s = self.net.config().action_side();
         Ok(q.chunks_exact(s * s)
             .map(|m| resolution::upsample_values(m, s, factor))
