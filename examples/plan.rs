@@ -8,7 +8,7 @@
 //! Here the "scan" is a made-up structure: a row of three boxes inside a
 //! goal rectangle, and a standard rock.
 
-use drystack::env::observe::{placing_position, ACTION_SIDE, PIXEL_SIZE};
+use drystack::env::observe::{placing_position, turn_object_map, ACTION_SIDE, PIXEL_SIZE};
 use drystack::env::sensors::{elevation_map, object_map, EmptyCells};
 use drystack::env::Observation;
 use drystack::policy::by_name;
@@ -49,14 +49,22 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         object: f32s(&object, 32),
     };
     let mut policy = by_name(&name, 1)?;
-    let (i, j) = policy
-        .act(&obs)?
-        .pixel()
-        .ok_or("the policy gave no pixel")?;
-    let pose = placing_position(&overhead, &object, i, j).ok_or("the rock covers no pixel")?;
+    let d = policy.decide(&obs)?;
+    let (i, j) = d.action.pixel().ok_or("the policy gave no pixel")?;
+    // The rock goes down turned by the decision's yaw (the learned network
+    // turns rocks): the placing formula needs the turned footprint.
+    let turned: Vec<f64> = turn_object_map(
+        &obs.object.iter().copied().collect::<Vec<_>>(),
+        d.yaw,
+        [0.0, 0.0],
+    )
+    .into_iter()
+    .map(f64::from)
+    .collect();
+    let pose = placing_position(&overhead, &turned, i, j).ok_or("the rock covers no pixel")?;
     println!(
-        "{name}: place rock {} at action ({i}, {j}) of {ACTION_SIDE} × {ACTION_SIDE}: centre of mass at ({:.4}, {:.4}, {:.4}) m, unrotated",
-        rock.name, pose[0], pose[1], pose[2]
+        "{name}: place rock {} at action ({i}, {j}) of {ACTION_SIDE} × {ACTION_SIDE}, turned {:.4} rad: centre of mass at ({:.4}, {:.4}, {:.4}) m",
+        rock.name, d.yaw, pose[0], pose[1], pose[2]
     );
     Ok(())
 }

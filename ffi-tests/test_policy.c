@@ -174,13 +174,57 @@ static void test_learned(void) {
     /* It observes at half the resolution: its actions lie on the even grid. */
     CHECK((a / 97) % 2 == 0 && (a % 97) % 2 == 0);
     for (int k = 0; k < 97 * 97; ++k) CHECK(values[k] <= values[a]);
+    /* It places with yaw: one of its 8, a multiple of an eighth of a turn. */
+    uint32_t c = 99999;
+    double yaw = -1.0, yaw_loaded = -2.0;
+    CHECK_STATUS(drystack_policy_act_with_yaw(learned, overhead, 128, 128, goal, object, 32, &c, &yaw),
+                 DRYSTACK_OK);
+    CHECK(c == a);
+    CHECK(yaw != 0.0); /* here it turns the rock (3π/4 when recorded), so the propose check below sees a yaw */
+    double eighths = yaw / (2.0 * 3.14159265358979323846 / 8.0);
+    CHECK(yaw >= 0.0 && yaw < 6.3 && fabs(eighths - floor(eighths + 0.5)) < 1e-9);
     /* The same network from its file acts the same. */
     drystack_policy* loaded = NULL;
-    CHECK_STATUS(drystack_policy_load("models/cpu-v1.safetensors", &loaded), DRYSTACK_OK);
-    CHECK_STATUS(drystack_policy_act(loaded, overhead, 128, 128, goal, object, 32, &b, NULL, 0, NULL),
+    CHECK_STATUS(drystack_policy_load("models/cpu-v2.safetensors", &loaded), DRYSTACK_OK);
+    CHECK_STATUS(drystack_policy_act_with_yaw(loaded, overhead, 128, 128, goal, object, 32, &b, &yaw_loaded),
                  DRYSTACK_OK);
-    CHECK(a == b);
+    CHECK(a == b && yaw == yaw_loaded);
     drystack_policy_free(loaded);
+    /* Its proposal goes down at that yaw: the pose's orientation is the turn about the vertical. */
+    drystack_pose pose;
+    uint32_t proposed = 99999;
+    CHECK_STATUS(drystack_policy_propose_yaw(learned, overhead, 128, 128, goal, object, 32, 1.0 / 256.0, &pose,
+                                             &proposed),
+                 DRYSTACK_OK);
+    CHECK(proposed == a);
+    CHECK(pose.orientation_xyzw[0] == 0.0 && pose.orientation_xyzw[1] == 0.0);
+    CHECK(fabs(pose.orientation_xyzw[2] - sin(yaw / 2.0)) < 1e-15 && fabs(pose.orientation_xyzw[3] - cos(yaw / 2.0)) < 1e-15);
+    CHECK(pose.position[0] == (a / 97) / 256.0 + 0.0625 && pose.position[1] == (a % 97) / 256.0 + 0.0625);
+    CHECK(pose.position[2] > -0.0625 && pose.position[2] < 0.5);
+    /* drystack_policy_propose keeps ABI 2's unrotated pose: the same action, identity orientation. */
+    drystack_pose flat;
+    CHECK_STATUS(drystack_policy_propose(learned, overhead, 128, 128, goal, object, 32, 1.0 / 256.0, &flat, &proposed),
+                 DRYSTACK_OK);
+    CHECK(proposed == a && flat.orientation_xyzw[2] == 0.0 && flat.orientation_xyzw[3] == 1.0);
+    CHECK(flat.position[0] == pose.position[0] && flat.position[1] == pose.position[1]);
+    /* A baseline's yaw is 0: both proposals are the same pose. */
+    drystack_policy* base = NULL;
+    CHECK_STATUS(drystack_policy_new("cross-correlation", 0, &base), DRYSTACK_OK);
+    drystack_pose p0, p1;
+    CHECK_STATUS(drystack_policy_propose(base, overhead, 128, 128, goal, object, 32, 1.0 / 256.0, &p0, NULL), DRYSTACK_OK);
+    CHECK_STATUS(drystack_policy_propose_yaw(base, overhead, 128, 128, goal, object, 32, 1.0 / 256.0, &p1, NULL),
+                 DRYSTACK_OK);
+    CHECK(memcmp(&p0, &p1, sizeof p0) == 0);
+    CHECK_STATUS(drystack_policy_propose_yaw(base, overhead, 128, 128, goal, object, 32, 1.0 / 256.0, NULL, NULL),
+                 DRYSTACK_ERR_NULL_POINTER);
+    drystack_policy_free(base);
+    /* Its predecessor, no longer embedded, still loads from its file. */
+    drystack_policy* v1 = NULL;
+    CHECK_STATUS(drystack_policy_load("models/cpu-v1.safetensors", &v1), DRYSTACK_OK);
+    CHECK_STATUS(drystack_policy_act_with_yaw(v1, overhead, 128, 128, goal, object, 32, &b, &yaw_loaded),
+                 DRYSTACK_OK);
+    CHECK(b < 9409 && yaw_loaded == 0.0);
+    drystack_policy_free(v1);
     drystack_policy_free(learned);
     drystack_env_free(env);
 

@@ -754,6 +754,28 @@ drystack_status drystack_policy_propose(struct drystack_policy *policy,
                                         struct drystack_pose *pose,
                                         uint32_t *action);
 
+// `drystack_policy_propose` with the decision's yaw: the rock goes down
+// turned by it, as `drystack_env_step_yaw` places it. `*pose` gets the
+// placing pose by the same formula on the object map turned by the yaw
+// (about the vertical through the rock's origin, resampled from the map as
+// the networks turn it), with the orientation that yaw about the vertical
+// (quaternion (0, 0, sin(yaw/2), cos(yaw/2))); `*action` (if not NULL) the
+// flat action. For policies of the unrotated action space (the baselines,
+// a one-yaw network) the yaw is 0 and this is `drystack_policy_propose`.
+//
+// # Safety
+// As `drystack_policy_propose`.
+drystack_status drystack_policy_propose_yaw(struct drystack_policy *policy,
+                                            const float *overhead,
+                                            size_t rows,
+                                            size_t cols,
+                                            const float *goal,
+                                            const float *object,
+                                            size_t object_side,
+                                            double pixel_size,
+                                            struct drystack_pose *pose,
+                                            uint32_t *action);
+
 // Generates one rock with the thesis's method: irregularity in (0, 1],
 // `subdivisions` (the thesis: 3, at most 6), bounding radius `radius` (m, the
 // thesis: 0.0625) and `seed`. The same arguments give the same rock.

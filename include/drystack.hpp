@@ -7,6 +7,7 @@
 #ifndef DRYSTACK_HPP
 #define DRYSTACK_HPP
 
+#include <cmath>
 #include <cstdint>
 #include <memory>
 #include <stdexcept>
@@ -283,6 +284,9 @@ class Env {
 struct Plan {
     uint32_t action;
     drystack_pose pose;
+    // The yaw to place at (rad, for Env::step_yaw): the pose's turn about
+    // the vertical (0 for the policies of the unrotated action space).
+    double yaw() const { return 2.0 * std::atan2(pose.orientation_xyzw[2], pose.orientation_xyzw[3]); }
 };
 
 // A policy's decision: the action (i·97 + j) and the yaw to place at (rad,
@@ -319,9 +323,9 @@ class Policy {
     Plan propose(const std::vector<float>& overhead, const std::vector<float>& goal,
                  const std::vector<float>& object, double pixel = kPixel) {
         Plan out{};
-        check(drystack_policy_propose(h_.get(), overhead.data(), kSide, kSide, goal.data(), object.data(),
-                                      kObjectSide, pixel, &out.pose, &out.action),
-              "drystack_policy_propose");
+        check(drystack_policy_propose_yaw(h_.get(), overhead.data(), kSide, kSide, goal.data(), object.data(),
+                                          kObjectSide, pixel, &out.pose, &out.action),
+              "drystack_policy_propose_yaw");
         return out;
     }
 

@@ -8,6 +8,7 @@
  *
  * (or, after `make install`: cc examples/c/controller.c $(pkg-config --cflags --libs drystack))
  */
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 
@@ -76,9 +77,11 @@ int main(int argc, char** argv) {
         /* Plan, then place. */
         drystack_pose pose;
         uint32_t action = 0;
-        TRY("propose", drystack_policy_propose(policy, overhead, SIDE, SIDE, goal, object, OBJ, pixel, &pose, &action));
+        TRY("propose", drystack_policy_propose_yaw(policy, overhead, SIDE, SIDE, goal, object, OBJ, pixel, &pose, &action));
         drystack_step_result r;
-        TRY("place", drystack_env_step(world, action, &r));
+        /* The pose carries the policy's yaw (the learned network turns rocks). */
+        const double yaw = 2.0 * atan2(pose.orientation_xyzw[2], pose.orientation_xyzw[3]);
+        TRY("place", drystack_env_step_yaw(world, action, yaw, &r));
         printf("%3u %8u (%8.4f, %8.4f, %8.4f) %8.4f %8.4f\n", t, action, pose.position[0], pose.position[1],
                pose.position[2], r.iou, r.ad);
         if (r.terminated || r.truncated) break;

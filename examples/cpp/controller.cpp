@@ -36,7 +36,7 @@ int main(int argc, char** argv) {
                                                           drystack::kSide, DRYSTACK_EMPTY_FILL_LOWEST);
             const auto object = drystack::object_map(world.next_rock().mesh());  // the scanner
             const drystack::Plan plan = policy.propose(overhead, seen.goal, object);
-            const drystack_step_result r = world.step(plan.action);
+            const drystack_step_result r = world.step_yaw(plan.action, plan.yaw());
             std::printf("%3u %8u (%8.4f, %8.4f, %8.4f) %8.4f %8.4f\n", t, plan.action, plan.pose.position[0],
                         plan.pose.position[1], plan.pose.position[2], r.iou, r.ad);
             if (r.terminated || r.truncated) break;

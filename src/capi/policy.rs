@@ -6,7 +6,9 @@ use super::drystack_status;
 use super::guard::{guard, guard_free, str_arg, Failure};
 use super::handles::{check, hand_out, take_back, Kind};
 use super::physics::drystack_pose;
-use crate::env::observe::{ACTION_SIDE, COVER_THRESHOLD, OBJECT_PIXELS, OVERHEAD_PIXELS};
+use crate::env::observe::{
+    turn_object_map, ACTION_SIDE, COVER_THRESHOLD, OBJECT_PIXELS, OVERHEAD_PIXELS,
+};
 use crate::env::Observation;
 use crate::policy::{Decision, Policy, PolicyError};
 use ndarray::Array2;
@@ -312,51 +314,142 @@ pub unsafe extern "C" fn drystack_policy_propose(
     pose: *mut drystack_pose,
     action: *mut u32,
 ) -> drystack_status {
-    guard(|| {
-        if pose.is_null() {
-            return Err(Failure::null("pose"));
-        }
-        if !(pixel_size.is_finite() && pixel_size > 0.0) {
-            return Err(invalid(format!(
-                "pixel_size must be a positive length in metres, got {pixel_size}"
-            )));
-        }
-        // SAFETY: forwarded contract.
-        let (_, i, j) = unsafe { decide(policy, overhead, rows, cols, goal, object, object_side) }?;
-        // The maps passed the checks in decide(); read them again as slices.
-        // SAFETY: non-NULL (checked in decide) and of the stated sizes by contract.
-        let (o, n) = unsafe {
-            (
-                std::slice::from_raw_parts(overhead, rows * cols),
-                std::slice::from_raw_parts(object, object_side * object_side),
-            )
-        };
-        let half = object_side as f64 * pixel_size / 2.0;
-        let mut top: Option<f64> = None;
-        for a in 0..object_side {
-            for b in 0..object_side {
-                let depth = f64::from(n[a * object_side + b]);
-                if depth > COVER_THRESHOLD {
-                    let h = f64::from(o[(i + a) * cols + j + b]) + depth;
-                    top = Some(top.map_or(h, |t| t.max(h)));
-                }
+    let maps = PlacingMaps {
+        overhead,
+        rows,
+        cols,
+        goal,
+        object,
+        object_side,
+        pixel_size,
+    };
+    // SAFETY: forwarded contract.
+    guard(|| unsafe { propose(policy, maps, false, pose, action) })
+}
+
+/// `drystack_policy_propose` with the decision's yaw: the rock goes down
+/// turned by it, as `drystack_env_step_yaw` places it. `*pose` gets the
+/// placing pose by the same formula on the object map turned by the yaw
+/// (about the vertical through the rock's origin, resampled from the map as
+/// the networks turn it), with the orientation that yaw about the vertical
+/// (quaternion (0, 0, sin(yaw/2), cos(yaw/2))); `*action` (if not NULL) the
+/// flat action. For policies of the unrotated action space (the baselines,
+/// a one-yaw network) the yaw is 0 and this is `drystack_policy_propose`.
+///
+/// # Safety
+/// As `drystack_policy_propose`.
+#[no_mangle]
+#[allow(clippy::too_many_arguments)]
+pub unsafe extern "C" fn drystack_policy_propose_yaw(
+    policy: *mut drystack_policy,
+    overhead: *const f32,
+    rows: usize,
+    cols: usize,
+    goal: *const f32,
+    object: *const f32,
+    object_side: usize,
+    pixel_size: f64,
+    pose: *mut drystack_pose,
+    action: *mut u32,
+) -> drystack_status {
+    let maps = PlacingMaps {
+        overhead,
+        rows,
+        cols,
+        goal,
+        object,
+        object_side,
+        pixel_size,
+    };
+    // SAFETY: forwarded contract.
+    guard(|| unsafe { propose(policy, maps, true, pose, action) })
+}
+
+/// The caller's maps and pixel side of a proposal.
+#[derive(Clone, Copy)]
+struct PlacingMaps {
+    overhead: *const f32,
+    rows: usize,
+    cols: usize,
+    goal: *const f32,
+    object: *const f32,
+    object_side: usize,
+    pixel_size: f64,
+}
+
+/// The proposals' body: the decision, then the placing formula, on the
+/// object map turned by the decision's yaw when `turn`.
+///
+/// # Safety
+/// As `drystack_policy_propose`.
+unsafe fn propose(
+    policy: *mut drystack_policy,
+    m: PlacingMaps,
+    turn: bool,
+    pose: *mut drystack_pose,
+    action: *mut u32,
+) -> Result<(), Failure> {
+    let PlacingMaps {
+        overhead,
+        rows,
+        cols,
+        goal,
+        object,
+        object_side,
+        pixel_size,
+    } = m;
+    if pose.is_null() {
+        return Err(Failure::null("pose"));
+    }
+    if !(pixel_size.is_finite() && pixel_size > 0.0) {
+        return Err(invalid(format!(
+            "pixel_size must be a positive length in metres, got {pixel_size}"
+        )));
+    }
+    // SAFETY: forwarded contract.
+    let (d, i, j) = unsafe { decide(policy, overhead, rows, cols, goal, object, object_side) }?;
+    // The maps passed the checks in decide(); read them again as slices.
+    // SAFETY: non-NULL (checked in decide) and of the stated sizes by contract.
+    let (o, n) = unsafe {
+        (
+            std::slice::from_raw_parts(overhead, rows * cols),
+            std::slice::from_raw_parts(object, object_side * object_side),
+        )
+    };
+    let yaw = if turn { d.yaw } else { 0.0 };
+    // decide() checked the object map's side, as turn_object_map needs it.
+    let turned;
+    let n = if yaw == 0.0 {
+        n
+    } else {
+        turned = turn_object_map(n, yaw, [0.0, 0.0]);
+        &turned[..]
+    };
+    let half = object_side as f64 * pixel_size / 2.0;
+    let mut top: Option<f64> = None;
+    for a in 0..object_side {
+        for b in 0..object_side {
+            let depth = f64::from(n[a * object_side + b]);
+            if depth > COVER_THRESHOLD {
+                let h = f64::from(o[(i + a) * cols + j + b]) + depth;
+                top = Some(top.map_or(h, |t| t.max(h)));
             }
         }
-        let z = top.ok_or_else(|| invalid("the object map covers no pixel (all ≤ 1e-4 m)"))?;
-        let planned = drystack_pose {
-            position: [
-                i as f64 * pixel_size + half,
-                j as f64 * pixel_size + half,
-                z - half,
-            ],
-            orientation_xyzw: [0.0, 0.0, 0.0, 1.0],
-        };
+    }
+    let z = top.ok_or_else(|| invalid("the object map covers no pixel (all ≤ 1e-4 m)"))?;
+    let planned = drystack_pose {
+        position: [
+            i as f64 * pixel_size + half,
+            j as f64 * pixel_size + half,
+            z - half,
+        ],
+        orientation_xyzw: [0.0, 0.0, (yaw / 2.0).sin(), (yaw / 2.0).cos()],
+    };
+    // SAFETY: non-NULL and writable by contract.
+    unsafe { pose.write(planned) };
+    if !action.is_null() {
         // SAFETY: non-NULL and writable by contract.
-        unsafe { pose.write(planned) };
-        if !action.is_null() {
-            // SAFETY: non-NULL and writable by contract.
-            unsafe { action.write((i * ACTION_SIDE + j) as u32) };
-        }
-        Ok(())
-    })
+        unsafe { action.write((i * ACTION_SIDE + j) as u32) };
+    }
+    Ok(())
 }

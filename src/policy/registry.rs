@@ -9,7 +9,7 @@ use super::{Baseline, BaselineKind, Policy, PolicyError};
 /// (`drystack::plan::Lookahead`), so [`by_name`] refuses it.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum PolicyName {
-    /// The shipped network's greedy policy (`models/cpu-v1.safetensors`).
+    /// The shipped network's greedy policy (`models/cpu-v2.safetensors`).
     Learned,
     /// The physics-checked planner.
     Lookahead,

@@ -501,6 +501,7 @@ const ADDED_SINCE_ABI2: &[&str] = &[
     "drystack_policy_act_with_yaw",
     "drystack_planner_config_set_value_weight",
     "drystack_planner_config_new_preset",
+    "drystack_policy_propose_yaw",
 ];
 
 /// `header` without the declarations (and their doc comments) of `names`.

@@ -217,24 +217,43 @@ fn a_plan_predicts_the_step_it_proposes() {
 
 #[test]
 fn the_learned_policy_can_propose_and_alone_it_is_that_policy() {
-    let la = Lookahead::new(
-        LookaheadConfig {
-            candidates: 1,
-            yaws: 1,
-            depth: 0,
-            proposer: Proposer::Learned,
-            ..LookaheadConfig::default()
-        },
-        1,
-    )
-    .unwrap();
+    let one = |yaws| {
+        Lookahead::new(
+            LookaheadConfig {
+                candidates: 1,
+                yaws,
+                depth: 0,
+                proposer: Proposer::Learned,
+                ..LookaheadConfig::default()
+            },
+            1,
+        )
+        .unwrap()
+    };
+    let (at_zero, at_every_yaw) = (one(1), one(8));
     let mut e = env(3, 5);
-    let mut q = drystack::policy::by_name("learned", 5).unwrap();
+    let q = drystack::policy::qnet::QPolicy::learned().unwrap();
+    assert_eq!(q.net().config().yaws, 8);
     for _ in 0..3 {
-        let plan = la.plan(&e).unwrap();
+        let obs = e.observation().unwrap();
+        // One yaw, one proposal: the network's best action at yaw 0.
+        let plan = at_zero.plan(&e).unwrap();
         assert_eq!(plan.proposals, 1);
-        let a = q.act(&e.observation().unwrap()).unwrap();
-        assert_eq!(plan.action.pixel(), a.pixel());
+        let map0 = &q.value_maps(&obs).unwrap()[0];
+        let best = drystack::policy::qnet::argmax(&map0.iter().copied().collect::<Vec<_>>());
+        assert_eq!(plan.action.pixel(), Some((best / 97, best % 97)));
+        // Its yaws, one proposal each: the network's own decision is one of them.
+        let d = q.clone().decide(&obs).unwrap();
+        let plan = at_every_yaw.plan(&e).unwrap();
+        assert_eq!(plan.proposals, 8);
+        assert!(
+            plan.candidates
+                .iter()
+                .any(|c| (c.action.pixel(), c.yaw) == (d.action.pixel(), d.yaw)),
+            "{:?} at {} not proposed",
+            d.action,
+            d.yaw
+        );
         e.step_with_yaw(plan.action, plan.yaw).unwrap();
     }
     // More proposals: the network's own choice and other maxima in the goal.

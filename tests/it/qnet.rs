@@ -608,7 +608,8 @@ fn a_yawed_policy_decides_its_yaw_from_the_map_alone() {
 #[test]
 fn learned_scores_as_before() {
     // cpu-v1's decisions and value maps on the first steps of episode 5,
-    // recorded before the network learned yaws (the hashes of the maps'
+    // recorded before the network learned yaws and while cpu-v1 was the
+    // shipped network; it now loads from its file (the hashes of the maps'
     // bits matched too on the recording machine; another CPU's kernels may
     // round differently, hence the tolerance here).
     let recorded = [
@@ -616,7 +617,8 @@ fn learned_scores_as_before() {
         ((54, 62), 71140.420278549),
         ((54, 18), 63366.836503506),
     ];
-    let mut p = QPolicy::learned().unwrap();
+    let cpu_v1 = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("models/cpu-v1.safetensors");
+    let mut p = QPolicy::load(&cpu_v1).unwrap();
     let mut env = drystack::env::StackEnv::new(drystack::env::EnvConfig::default()).unwrap();
     let (mut obs, _) = env.reset(Some(5)).unwrap();
     for (t, (pixel, sum)) in recorded.into_iter().enumerate() {

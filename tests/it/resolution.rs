@@ -2,7 +2,7 @@
 //! demonstrator on the coarse grid, and the shipped learned policy.
 
 use drystack::env::{Action, EnvConfig, StackEnv};
-use drystack::policy::qnet::QPolicy;
+use drystack::policy::qnet::{q_values_at, yaw_objects, QPolicy};
 use drystack::policy::resolution::{
     action_side, downsample, downsample_max, factor_for, to_env_action,
 };
@@ -66,6 +66,8 @@ fn the_shipped_learned_policy_acts_on_full_resolution_maps() {
         ..EnvConfig::default()
     })
     .unwrap();
+    let yaws = policy.net().config().yaws;
+    assert_eq!(yaws, 8, "the shipped network places with yaw");
     let (mut obs, _) = env.reset(Some(2)).unwrap();
     for _ in 0..3 {
         let d = policy.decide(&obs).unwrap();
@@ -74,16 +76,21 @@ fn the_shipped_learned_policy_acts_on_full_resolution_maps() {
             i % 2 == 0 && j % 2 == 0,
             "({i}, {j}) is off the policy's grid"
         );
+        // The values are those of the chosen yaw, and the action is their maximum.
         let values = d.values.unwrap();
         assert_eq!(values.dim(), (97, 97));
         assert!(values.iter().all(|&v| v <= values[(i, j)]));
         // The coarse observation decides: the same maps give the same action.
-        let again = policy.act(&obs).unwrap();
-        assert_eq!(again, d.action);
+        let again = policy.decide(&obs).unwrap();
+        assert_eq!((again.action, again.yaw), (d.action, d.yaw));
         let coarse = downsample(&obs, 2);
-        let (_, best) = policy.q_values(&coarse).unwrap();
-        assert_eq!((best / 49 * 2, best % 49 * 2), (i, j));
-        let step = env.step(d.action).unwrap();
+        let objects = yaw_objects(&obs.object, yaws, 2);
+        let (_, best) =
+            q_values_at(policy.net(), &coarse, &objects, &candle_core::Device::Cpu).unwrap();
+        let (yaw, cell) = (best / (49 * 49), best % (49 * 49));
+        assert_eq!((cell / 49 * 2, cell % 49 * 2), (i, j));
+        assert_eq!(policy.net().config().yaw(yaw), d.yaw);
+        let step = env.step_with_yaw(d.action, d.yaw).unwrap();
         obs = step.observation;
     }
     // Wrong map sizes are refused, not guessed.

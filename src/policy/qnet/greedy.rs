@@ -10,9 +10,11 @@ use candle_core::{Device, Tensor};
 use ndarray::Array2;
 use std::path::Path;
 
-/// The bytes of `models/cpu-v1.safetensors`, the shipped network
-/// ([`QPolicy::learned`]; `models/README.md` has its training log).
-pub const CPU_V1: &[u8] = include_bytes!("../../../models/cpu-v1.safetensors");
+/// The bytes of `models/cpu-v2.safetensors`, the shipped network
+/// ([`QPolicy::learned`]; `models/README.md` says how it was trained). Its
+/// predecessor, `models/cpu-v1.safetensors`, is not embedded: it loads from
+/// its file ([`QPolicy::load`]).
+pub const CPU_V2: &[u8] = include_bytes!("../../../models/cpu-v2.safetensors");
 
 /// The greedy policy of a Q-network: the action of highest Q. Cloning
 /// shares the weights.
@@ -62,13 +64,14 @@ impl QPolicy {
         }
     }
 
-    /// The shipped learned policy (`models/cpu-v1.safetensors`, embedded
-    /// in the library): the `cpu` preset's best network. Named "learned".
+    /// The shipped learned policy (`models/cpu-v2.safetensors`, embedded
+    /// in the library): a network of 8 yaws taught by the planner
+    /// (`drystack imitate`), so its decisions carry a yaw. Named "learned".
     pub fn learned() -> Result<QPolicy, QNetError> {
         let device = Device::Cpu;
         let model = QModel::from_bytes(
-            CPU_V1,
-            Path::new("<embedded models/cpu-v1.safetensors>"),
+            CPU_V2,
+            Path::new("<embedded models/cpu-v2.safetensors>"),
             None,
             &device,
         )?;
