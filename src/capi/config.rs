@@ -470,6 +470,7 @@ impl drystack_planner_config {
             value_weight: self.value_weight,
             // The scene's own physics (its environment configuration's).
             physics: None,
+            jitter: 0,
         }
     }
 }

@@ -115,6 +115,32 @@ pub struct LookaheadConfig {
     /// (measured in `docs/performance.md`, "The planner").
     #[serde(default)]
     pub physics: Option<PhysicsMode>,
+    /// Perturbed copies of each proposal simulated beside it, 0 to
+    /// [`MAX_JITTER`]: the placement moved by one action pixel in +i, +j, −i,
+    /// −j, then turned by +3° and −3°, in that order. A proposal's score is
+    /// the mean over itself and its copies: a placement whose outcome holds
+    /// when it is placed a little off, as a robot places, rather than the one
+    /// the deterministic simulation happens to favour. 0: the proposal alone.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub jitter: usize,
+}
+
+/// The most perturbed copies of a proposal ([`LookaheadConfig::jitter`]).
+pub const MAX_JITTER: usize = 6;
+
+/// The perturbations of [`LookaheadConfig::jitter`]: (Δi, Δj) in action
+/// pixels and Δyaw in degrees.
+const JITTER: [(i64, i64, f64); MAX_JITTER] = [
+    (1, 0, 0.0),
+    (0, 1, 0.0),
+    (-1, 0, 0.0),
+    (0, -1, 0.0),
+    (0, 0, 3.0),
+    (0, 0, -3.0),
+];
+
+fn is_zero(n: &usize) -> bool {
+    *n == 0
 }
 
 impl Default for LookaheadConfig {
@@ -134,6 +160,7 @@ impl Default for LookaheadConfig {
             ad_weight: 0.5,
             value_weight: 0.0,
             physics: None,
+            jitter: 0,
         }
     }
 }
@@ -169,6 +196,9 @@ impl LookaheadConfig {
         }
         if self.candidates * self.yaws > 4096 || self.simulated_after() > 64 {
             return bad("at most 4096 proposals and 64 rocks simulated after each");
+        }
+        if self.jitter > MAX_JITTER {
+            return bad("jitter must be 0 to 6 perturbed copies of each proposal");
         }
         if ![
             self.iou_weight,
@@ -356,7 +386,7 @@ impl Lookahead {
         }
         let outcomes: Vec<Result<(f64, Option<Prediction>), PlanError>> = proposals
             .par_iter()
-            .map(|p| self.simulate(snapshot.fork()?, p, &stand_ins))
+            .map(|p| self.robust_outcome(&snapshot, p, &stand_ins))
             .collect();
         let mut best: Option<(usize, f64, Option<Prediction>)> = None;
         let mut candidates = Vec::with_capacity(proposals.len());
@@ -481,6 +511,37 @@ impl Lookahead {
             .collect()
     }
 
+    /// The proposal's simulated score and prediction, the score averaged
+    /// with its [`LookaheadConfig::jitter`] perturbed copies' (the
+    /// prediction is the proposal's own).
+    fn robust_outcome(
+        &self,
+        snapshot: &crate::env::Snapshot,
+        p: &Proposal,
+        stand_ins: &[usize],
+    ) -> Result<(f64, Option<Prediction>), PlanError> {
+        let (own, prediction) = self.simulate(snapshot.fork()?, p, stand_ins)?;
+        if self.config.jitter == 0 {
+            return Ok((own, prediction));
+        }
+        let Action::Flat(a) = p.action else {
+            unreachable!("proposals are flat actions")
+        };
+        let last = ACTION_SIDE as i64 - 1;
+        let (i, j) = ((a / ACTION_SIDE) as i64, (a % ACTION_SIDE) as i64);
+        let mut sum = own;
+        for &(di, dj, dyaw) in &JITTER[..self.config.jitter] {
+            let (ni, nj) = ((i + di).clamp(0, last), (j + dj).clamp(0, last));
+            let moved = Proposal {
+                action: Action::Flat(ni as usize * ACTION_SIDE + nj as usize),
+                yaw: p.yaw + dyaw.to_radians(),
+                ..*p
+            };
+            sum += self.simulate(snapshot.fork()?, &moved, stand_ins)?.0;
+        }
+        Ok((sum / (1 + self.config.jitter) as f64, prediction))
+    }
+
     fn simulate(
         &self,
         mut fork: StackEnv,
@@ -523,6 +584,7 @@ impl Lookahead {
 }
 
 /// One proposal: which queued rock, where, at what yaw.
+#[derive(Clone, Copy)]
 struct Proposal {
     rock: usize,
     action: Action,

@@ -487,3 +487,41 @@ fn both_proposers_simulate_the_baselines_placements_and_the_networks() {
     assert!(mixed.proposals >= plain.proposals);
     assert!(mixed.score >= plain.score);
 }
+
+/// A jittered planner scores each proposal by the mean of its own outcome
+/// and its perturbed copies' (one pixel in +i, then +j), each simulated on
+/// its own fork; the prediction stays the proposal's own; more than 6
+/// copies are refused.
+#[test]
+fn a_jittered_proposal_scores_the_mean_of_its_perturbed_copies() {
+    let cfg = |jitter| LookaheadConfig {
+        candidates: 1,
+        yaws: 1,
+        jitter,
+        ..LookaheadConfig::default()
+    };
+    let e = env(3, 9);
+    let plain = Lookahead::new(cfg(0), 1).unwrap().plan(&e).unwrap();
+    let jittered = Lookahead::new(cfg(2), 1).unwrap().plan(&e).unwrap();
+    assert_eq!(jittered.action, plain.action);
+    assert_eq!(jittered.prediction, plain.prediction);
+    let Action::Flat(a) = plain.action else {
+        panic!("a flat action expected")
+    };
+    let (i, j) = (a / 97, a % 97);
+    let outcome = |action: usize| {
+        let mut fork = e.snapshot().unwrap().fork().unwrap();
+        let step = fork.step_with_yaw(Action::Flat(action), 0.0).unwrap();
+        cfg(0).score(&step.info)
+    };
+    let own = outcome(a);
+    assert_eq!(own, plain.score);
+    let mean = (own + outcome((i + 1) * 97 + j) + outcome(i * 97 + j + 1)) / 3.0;
+    assert!(
+        (jittered.score - mean).abs() < 1e-12,
+        "{} against {mean}",
+        jittered.score
+    );
+    assert!(jittered.score != own, "the copies changed nothing");
+    assert!(Lookahead::new(cfg(7), 1).is_err());
+}

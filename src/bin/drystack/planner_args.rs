@@ -51,6 +51,10 @@ pub struct PlannerArgs {
     /// shipped one.
     #[arg(long)]
     pub planner_network: Option<std::path::PathBuf>,
+    /// The planner: perturbed copies of each proposal simulated beside it (±1 action pixel in i
+    /// and j, ±3° of yaw; 0 to 6), the proposal scored by their mean [lookahead: 0].
+    #[arg(long)]
+    pub jitter: Option<usize>,
 }
 
 impl PlannerArgs {
@@ -71,6 +75,7 @@ impl PlannerArgs {
             ad_weight: self.ad_weight.unwrap_or(preset.ad_weight),
             value_weight: self.value_weight.unwrap_or(preset.value_weight),
             physics: self.planner_physics.or(preset.physics),
+            jitter: self.jitter.unwrap_or(preset.jitter),
         };
         c.validate()?;
         Ok(c)
