@@ -314,17 +314,22 @@ pub unsafe extern "C" fn drystack_policy_propose(
     pose: *mut drystack_pose,
     action: *mut u32,
 ) -> drystack_status {
-    let maps = PlacingMaps {
-        overhead,
-        rows,
-        cols,
-        goal,
-        object,
-        object_side,
-        pixel_size,
-    };
     // SAFETY: forwarded contract.
-    guard(|| unsafe { propose(policy, maps, false, pose, action) })
+    guard(|| unsafe {
+        propose(
+            policy,
+            overhead,
+            rows,
+            cols,
+            goal,
+            object,
+            object_side,
+            pixel_size,
+            false,
+            pose,
+            action,
+        )
+    })
 }
 
 /// `drystack_policy_propose` with the decision's yaw: the rock goes down
@@ -352,29 +357,22 @@ pub unsafe extern "C" fn drystack_policy_propose_yaw(
     pose: *mut drystack_pose,
     action: *mut u32,
 ) -> drystack_status {
-    let maps = PlacingMaps {
-        overhead,
-        rows,
-        cols,
-        goal,
-        object,
-        object_side,
-        pixel_size,
-    };
     // SAFETY: forwarded contract.
-    guard(|| unsafe { propose(policy, maps, true, pose, action) })
-}
-
-/// The caller's maps and pixel side of a proposal.
-#[derive(Clone, Copy)]
-struct PlacingMaps {
-    overhead: *const f32,
-    rows: usize,
-    cols: usize,
-    goal: *const f32,
-    object: *const f32,
-    object_side: usize,
-    pixel_size: f64,
+    guard(|| unsafe {
+        propose(
+            policy,
+            overhead,
+            rows,
+            cols,
+            goal,
+            object,
+            object_side,
+            pixel_size,
+            true,
+            pose,
+            action,
+        )
+    })
 }
 
 /// The proposals' body: the decision, then the placing formula, on the
@@ -382,22 +380,20 @@ struct PlacingMaps {
 ///
 /// # Safety
 /// As `drystack_policy_propose`.
+#[allow(clippy::too_many_arguments)]
 unsafe fn propose(
     policy: *mut drystack_policy,
-    m: PlacingMaps,
+    overhead: *const f32,
+    rows: usize,
+    cols: usize,
+    goal: *const f32,
+    object: *const f32,
+    object_side: usize,
+    pixel_size: f64,
     turn: bool,
     pose: *mut drystack_pose,
     action: *mut u32,
 ) -> Result<(), Failure> {
-    let PlacingMaps {
-        overhead,
-        rows,
-        cols,
-        goal,
-        object,
-        object_side,
-        pixel_size,
-    } = m;
     if pose.is_null() {
         return Err(Failure::null("pose"));
     }
