@@ -5,6 +5,9 @@
 #include "check.h"
 
 #include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
 #include <unistd.h>
 
 static void test_generate_and_read(void) {
@@ -161,8 +164,52 @@ static void test_from_mesh(void) {
     CHECK(bad == NULL);
 }
 
+/* A real scan (IBOIS/EPFL, MIT) as its scanner wrote it: binary PLY, in
+ * millimetres, 0.73 m from its frame's origin. Read in its own units, it
+ * weighs what trimesh computes (9.8016 kg at 2 700 kg/m^3), its centre of
+ * mass in the scan's frame is at (0.72598, 0.38637, 0.32569) m, and the
+ * wrong units, an open scan and a missing file are refused. */
+static void test_from_file(void) {
+    const char* root = getenv("DRYSTACK_FIXTURES");
+    char path[1024];
+    snprintf(path, sizeof path, "%s/scanned/stone_E34_mm.ply", root ? root : "../shared/fixtures");
+    FILE* f = fopen(path, "rb");
+    if (!f) {
+        printf("SKIPPED test_from_file: %s not found\n", path);
+        return;
+    }
+    fclose(f);
+    drystack_rock* r = NULL;
+    CHECK_STATUS(drystack_rock_from_file(path, "mm", 2700.0, 0.6, &r), DRYSTACK_OK);
+    double mass = 0, com[3], inertia[9], offset[3];
+    CHECK_STATUS(drystack_rock_mass_properties(r, &mass, com, inertia), DRYSTACK_OK);
+    CHECK(fabs(mass - 9.8016) < 1e-3);
+    CHECK_STATUS(drystack_rock_source_offset(r, offset), DRYSTACK_OK);
+    const double want[3] = {0.72598, 0.38637, 0.32569};
+    for (int k = 0; k < 3; ++k) CHECK(fabs(com[k] + offset[k] - want[k]) < 1e-5);
+    CHECK_STATUS(drystack_rock_source_offset(r, NULL), DRYSTACK_ERR_NULL_POINTER);
+    drystack_rock_free(r);
+    /* NULL units: decided from the size (mm here). */
+    CHECK_STATUS(drystack_rock_from_file(path, NULL, 2700.0, 0.6, &r), DRYSTACK_OK);
+    drystack_rock_free(r);
+
+    drystack_rock* bad = NULL;
+    CHECK_STATUS(drystack_rock_from_file(path, "m", 2700.0, 0.6, &bad), DRYSTACK_ERR_INVALID_ARGUMENT);
+    CHECK(strstr(drystack_last_error(), "units mm") != NULL);
+    CHECK_STATUS(drystack_rock_from_file(path, "inches", 2700.0, 0.6, &bad), DRYSTACK_ERR_INVALID_ARGUMENT);
+    CHECK_STATUS(drystack_rock_from_file(path, "mm", 0.0, 0.6, &bad), DRYSTACK_ERR_INVALID_ARGUMENT);
+    snprintf(path, sizeof path, "%s/scanned/stone_A13_mm_open.ply", root ? root : "../shared/fixtures");
+    CHECK_STATUS(drystack_rock_from_file(path, "auto", 2700.0, 0.6, &bad), DRYSTACK_ERR_INVALID_ARGUMENT);
+    CHECK(strstr(drystack_last_error(), "not closed") != NULL);
+    CHECK_STATUS(drystack_rock_from_file("no/such/stone.ply", "auto", 2700.0, 0.6, &bad), DRYSTACK_ERR_IO);
+    CHECK_STATUS(drystack_rock_from_file(NULL, "auto", 2700.0, 0.6, &bad), DRYSTACK_ERR_NULL_POINTER);
+    CHECK_STATUS(drystack_rock_from_file(path, "auto", 2700.0, 0.6, NULL), DRYSTACK_ERR_NULL_POINTER);
+    CHECK(bad == NULL);
+}
+
 int main(void) {
     test_from_mesh();
+    test_from_file();
     test_generate_and_read();
     test_errors_and_standard();
     return finish("test_rock");

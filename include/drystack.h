@@ -810,6 +810,42 @@ drystack_status drystack_rock_from_mesh(const double *vertices,
                                         double friction,
                                         struct drystack_rock **out);
 
+// A rock from a scan file: PLY (ASCII or binary), OBJ or STL, by the
+// file's extension, as scanners and mesh tools write it. `units` is `"m"`,
+// `"mm"` or `"auto"` (NULL: `"auto"`, which reads metres when the largest
+// extent is 0.01 to 5 and millimetres when it is 10 to 5 000); `density`
+// in kg/m³ (300 to 8 000; granite about 2 700); `friction` the lateral
+// friction coefficient (0.6 for the standard rocks). The rock's frame is
+// put at the centre of the scan's bounding box, in metres, with the scan's
+// axes; `drystack_rock_source_offset` says where that is in the scan, so
+// that a pose of the rock gives back the pose of the scan. Mass properties
+// are computed about that centre, exact wherever the scan lies.
+// An unreadable file is `DRYSTACK_ERR_IO`; a malformed one
+// `DRYSTACK_ERR_PARSE`; units that cannot be decided, a stone outside
+// 1 cm to 5 m, an open or non-manifold mesh (the message counts its bad
+// edges), an inside-out one or a bad material `DRYSTACK_ERR_INVALID_ARGUMENT`.
+// Free it with `drystack_rock_free`.
+//
+// # Safety
+// `path` must be a NUL-terminated UTF-8 string, `units` NULL or one;
+// `out` writable.
+drystack_status drystack_rock_from_file(const char *path,
+                                        const char *units,
+                                        double density,
+                                        double friction,
+                                        struct drystack_rock **out);
+
+// Where the rock frame's origin lies in the frame of the file it was read
+// from (3 doubles, m, that frame's axes): a vertex at p in the rock frame is
+// at p + offset in the scan. Zero for generated rocks and caller meshes.
+// A rock whose centre of mass rests at position c with orientation q (as
+// every pose drystack reports) has its scan's frame at
+// c − q·(com + offset), with the same orientation q.
+//
+// # Safety
+// `rock` must be a live rock; `offset` 3 writable doubles.
+drystack_status drystack_rock_source_offset(const struct drystack_rock *rock, double *offset);
+
 // Rock `index` (0 ≤ index < 5500) of the standard set: 500 rocks for each
 // irregularity 0.50, 0.55, …, 1.00, in that order. The last 50 of each
 // group are the held-out evaluation rocks. Free it with `drystack_rock_free`.

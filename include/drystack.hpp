@@ -7,6 +7,7 @@
 #ifndef DRYSTACK_HPP
 #define DRYSTACK_HPP
 
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <memory>
@@ -183,7 +184,50 @@ class Rock {
         check(drystack_rock_standard(index, &r), "drystack_rock_standard");
         return Rock(r);
     }
+    // A caller's closed mesh (vertices in m, triangles counter-clockwise from
+    // outside) at a uniform density (kg/m³); see drystack_rock_from_mesh.
+    static Rock from_mesh(const Mesh& m, double density, double friction = 0.6) {
+        drystack_rock* r = nullptr;
+        check(drystack_rock_from_mesh(m.vertices.data(), m.vertices.size() / 3, m.triangles.data(),
+                                      m.triangles.size() / 3, density, friction, &r),
+              "drystack_rock_from_mesh");
+        return Rock(r);
+    }
+    // A scan file (PLY, OBJ or STL) in "m", "mm" or "auto" units; see
+    // drystack_rock_from_file.
+    static Rock from_file(const std::string& path, const std::string& units = "auto",
+                          double density = 2700.0, double friction = 0.6) {
+        drystack_rock* r = nullptr;
+        check(drystack_rock_from_file(path.c_str(), units.c_str(), density, friction, &r),
+              "drystack_rock_from_file");
+        return Rock(r);
+    }
     explicit Rock(drystack_rock* owned) : h_(owned) {}
+    // Mass (kg), centre of mass (m, rock frame) and inertia about it (kg·m², row-major).
+    struct MassProperties {
+        double mass;
+        std::array<double, 3> com;
+        std::array<double, 9> inertia;
+    };
+    MassProperties mass_properties() const {
+        MassProperties p{};
+        check(drystack_rock_mass_properties(h_.get(), &p.mass, p.com.data(), p.inertia.data()),
+              "drystack_rock_mass_properties");
+        return p;
+    }
+    // The rock frame's origin in the scan's frame, m (zero unless read from a file).
+    std::array<double, 3> source_offset() const {
+        std::array<double, 3> o{};
+        check(drystack_rock_source_offset(h_.get(), o.data()), "drystack_rock_source_offset");
+        return o;
+    }
+    void write_obj(const std::string& path) const {
+        check(drystack_rock_write_obj(h_.get(), path.c_str()), "drystack_rock_write_obj");
+    }
+    void write_urdf(const std::string& path, const std::string& mesh_filename) const {
+        check(drystack_rock_write_urdf(h_.get(), path.c_str(), mesh_filename.c_str()),
+              "drystack_rock_write_urdf");
+    }
     Mesh mesh() const {
         size_t nv = 0, nt = 0;
         check(drystack_rock_counts(h_.get(), &nv, &nt), "drystack_rock_counts");

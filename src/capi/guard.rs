@@ -226,7 +226,7 @@ fn injected_panic_due() -> bool {
             .and_then(|v| v.trim().parse().ok())
             .unwrap_or(0)
     });
-    every > 0 && (CALLS.fetch_add(1, Ordering::Relaxed) + 1) % every == 0
+    every > 0 && (CALLS.fetch_add(1, Ordering::Relaxed) + 1).is_multiple_of(every)
 }
 
 /// The message of the most recent failed call on this thread, or "" if none

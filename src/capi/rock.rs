@@ -4,7 +4,7 @@
 use super::drystack_status;
 use super::guard::{guard, guard_free, str_arg, Failure};
 use super::handles::{check, hand_out as hand_out_handle, take_back, Kind};
-use crate::rock::{write_atomic, Rock, RockParams, RockSet};
+use crate::rock::{write_atomic, Rock, RockParams, RockSet, ScanError, ScanOptions, Units};
 use std::ffi::c_char;
 use std::sync::OnceLock;
 
@@ -133,6 +133,94 @@ pub unsafe extern "C" fn drystack_rock_from_mesh(
             .map_err(|e| invalid(e.to_string()))?;
         // SAFETY: `out` is non-NULL and writable by contract.
         unsafe { hand_out(out, rock) }
+    })
+}
+
+/// A rock from a scan file: PLY (ASCII or binary), OBJ or STL, by the
+/// file's extension, as scanners and mesh tools write it. `units` is `"m"`,
+/// `"mm"` or `"auto"` (NULL: `"auto"`, which reads metres when the largest
+/// extent is 0.01 to 5 and millimetres when it is 10 to 5 000); `density`
+/// in kg/m³ (300 to 8 000; granite about 2 700); `friction` the lateral
+/// friction coefficient (0.6 for the standard rocks). The rock's frame is
+/// put at the centre of the scan's bounding box, in metres, with the scan's
+/// axes; `drystack_rock_source_offset` says where that is in the scan, so
+/// that a pose of the rock gives back the pose of the scan. Mass properties
+/// are computed about that centre, exact wherever the scan lies.
+/// An unreadable file is `DRYSTACK_ERR_IO`; a malformed one
+/// `DRYSTACK_ERR_PARSE`; units that cannot be decided, a stone outside
+/// 1 cm to 5 m, an open or non-manifold mesh (the message counts its bad
+/// edges), an inside-out one or a bad material `DRYSTACK_ERR_INVALID_ARGUMENT`.
+/// Free it with `drystack_rock_free`.
+///
+/// # Safety
+/// `path` must be a NUL-terminated UTF-8 string, `units` NULL or one;
+/// `out` writable.
+#[no_mangle]
+pub unsafe extern "C" fn drystack_rock_from_file(
+    path: *const c_char,
+    units: *const c_char,
+    density: f64,
+    friction: f64,
+    out: *mut *mut drystack_rock,
+) -> drystack_status {
+    guard(|| {
+        if out.is_null() {
+            return Err(Failure::null("out"));
+        }
+        // SAFETY: NUL-terminated strings or NULL, by contract.
+        let path = unsafe { path_arg(path, "path")? };
+        let units = if units.is_null() {
+            Units::Auto
+        } else {
+            // SAFETY: non-NULL and NUL-terminated by contract.
+            let u = unsafe { str_arg(units, "units")? };
+            Units::parse(u).ok_or_else(|| {
+                invalid(format!(
+                    "units must be \"m\", \"mm\" or \"auto\", not {u:?}"
+                ))
+            })?
+        };
+        let opts = ScanOptions {
+            units,
+            density,
+            friction,
+        };
+        let rock = Rock::from_scan(&path, &opts).map_err(|e| {
+            let status = match &e {
+                ScanError::File(f) if f.io.is_some() => drystack_status::DRYSTACK_ERR_IO,
+                ScanError::File(_) => drystack_status::DRYSTACK_ERR_PARSE,
+                _ => drystack_status::DRYSTACK_ERR_INVALID_ARGUMENT,
+            };
+            Failure::new(status, e.to_string())
+        })?;
+        // SAFETY: `out` is non-NULL and writable by contract.
+        unsafe { hand_out(out, rock) }
+    })
+}
+
+/// Where the rock frame's origin lies in the frame of the file it was read
+/// from (3 doubles, m, that frame's axes): a vertex at p in the rock frame is
+/// at p + offset in the scan. Zero for generated rocks and caller meshes.
+/// A rock whose centre of mass rests at position c with orientation q (as
+/// every pose drystack reports) has its scan's frame at
+/// c − q·(com + offset), with the same orientation q.
+///
+/// # Safety
+/// `rock` must be a live rock; `offset` 3 writable doubles.
+#[no_mangle]
+pub unsafe extern "C" fn drystack_rock_source_offset(
+    rock: *const drystack_rock,
+    offset: *mut f64,
+) -> drystack_status {
+    guard(|| {
+        // SAFETY: NULL or a live rock by contract.
+        let r = unsafe { rock_ref(rock)? };
+        if offset.is_null() {
+            return Err(Failure::null("offset"));
+        }
+        // SAFETY: non-NULL and 3 doubles long by contract.
+        unsafe { std::slice::from_raw_parts_mut(offset, 3).copy_from_slice(&r.source_offset) };
+        Ok(())
     })
 }
 

@@ -225,7 +225,7 @@ impl Examples {
             let mut usable = BTreeMap::<u32, f32>::new();
             for c in st.candidates.iter().filter(|c| c.score.is_finite()) {
                 let k = c.yaw_index as usize * cfg.yaws;
-                if k % teacher_yaws != 0 {
+                if !k.is_multiple_of(teacher_yaws) {
                     continue;
                 }
                 let (i, j) = (c.action as usize / 97, c.action as usize % 97);

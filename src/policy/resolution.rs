@@ -23,9 +23,9 @@ use ndarray::Array2;
 pub fn factor_for(overhead: usize, object: usize) -> Result<usize, PolicyError> {
     let ok = overhead > 0
         && object > 0
-        && OVERHEAD_PIXELS % overhead == 0
+        && OVERHEAD_PIXELS.is_multiple_of(overhead)
         && OVERHEAD_PIXELS / overhead == OBJECT_PIXELS / object.max(1)
-        && OBJECT_PIXELS % object == 0;
+        && OBJECT_PIXELS.is_multiple_of(object);
     if !ok {
         return Err(PolicyError::Resolution { overhead, object });
     }

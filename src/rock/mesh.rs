@@ -10,6 +10,22 @@ pub struct TriMesh {
     pub triangles: Vec<[u32; 3]>,
 }
 
+/// Edges that keep a mesh from being closed ([`TriMesh::edge_defects`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+pub struct EdgeDefects {
+    /// Edges of a single triangle.
+    pub boundary: usize,
+    /// Edges of more than two triangles, or of two running the same way.
+    pub non_manifold: usize,
+}
+
+impl EdgeDefects {
+    /// Both counts together.
+    pub fn total(&self) -> usize {
+        self.boundary + self.non_manifold
+    }
+}
+
 impl TriMesh {
     /// A box with half extents `h` (m), centred at the origin: 8 vertices,
     /// 12 outward triangles.
@@ -82,6 +98,70 @@ impl TriMesh {
             && count
                 .iter()
                 .all(|(&(a, b), &n)| n == 1 && count.get(&(b, a)) == Some(&1))
+    }
+
+    /// The edges that keep the mesh from being closed: how many bound a
+    /// single triangle (holes' rims), and how many are shared by more than
+    /// two triangles or run the same way in two (non-manifold, or faces
+    /// turned inside out). Both are 0 exactly when [`TriMesh::is_closed`].
+    pub fn edge_defects(&self) -> EdgeDefects {
+        use std::collections::HashMap;
+        let mut count: HashMap<(u32, u32), u32> = HashMap::new();
+        for t in &self.triangles {
+            for (a, b) in [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])] {
+                *count.entry((a, b)).or_insert(0) += 1;
+            }
+        }
+        let mut d = EdgeDefects::default();
+        for (&(a, b), &n) in &count {
+            let back = count.get(&(b, a)).copied().unwrap_or(0);
+            // Each undirected edge once: from its smaller end, or alone.
+            if back > 0 && a > b {
+                continue;
+            }
+            if n == 1 && back == 1 {
+                continue;
+            }
+            if n + back == 1 {
+                d.boundary += 1;
+            } else {
+                d.non_manifold += 1;
+            }
+        }
+        d
+    }
+
+    /// The mesh with vertices of identical coordinates joined into one (the
+    /// first of them), triangles renumbered, and vertices no triangle uses
+    /// left out: scanners and mesh tools often repeat a vertex along a seam.
+    pub fn welded(&self) -> TriMesh {
+        use std::collections::HashMap;
+        let mut first: HashMap<[u64; 3], u32> = HashMap::new();
+        let mut vertices = Vec::new();
+        let mut map = vec![u32::MAX; self.vertices.len()];
+        for t in &self.triangles {
+            for &i in t {
+                let i = i as usize;
+                if map[i] != u32::MAX {
+                    continue;
+                }
+                let v = self.vertices[i];
+                // +0.0 and −0.0 are one place.
+                let key = v.map(|c| (c + 0.0).to_bits());
+                map[i] = *first.entry(key).or_insert_with(|| {
+                    vertices.push(v);
+                    (vertices.len() - 1) as u32
+                });
+            }
+        }
+        TriMesh {
+            vertices,
+            triangles: self
+                .triangles
+                .iter()
+                .map(|t| t.map(|i| map[i as usize]))
+                .collect(),
+        }
     }
 
     /// Signed volume, m³ (positive for outward triangles).

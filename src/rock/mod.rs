@@ -1,5 +1,8 @@
 //! Rocks: triangle meshes with mass properties, and their OBJ / URDF files.
 //!
+//! Scans (PLY, OBJ, STL, in metres or millimetres, anywhere in their
+//! scanner's frame) become rocks through [`Rock::from_scan`].
+//!
 //! Readers accept the stackrl originals as they are (trimesh-written OBJ,
 //! URDF with a relative mesh path, `<inertial>` and `<lateral_friction>`).
 
@@ -11,7 +14,10 @@ mod mesh;
 mod model;
 mod obb;
 mod obj;
+mod ply;
+mod scan;
 mod set;
+mod stl;
 mod urdf;
 
 pub use error::FileError;
@@ -19,13 +25,19 @@ pub use generate::{
     generate, subdivide, GenerateError, Generated, RockParams, DENSITY_RANGE, ROCK_FRICTION,
 };
 pub use hull::{convex_hull, HullError, HULL_TOLERANCE};
-pub use mass::{mass_properties, MassProperties};
-pub use mesh::TriMesh;
+pub use mass::{mass_properties, mass_properties_about, principal_inertia, MassProperties};
+pub use mesh::{EdgeDefects, TriMesh};
 pub use model::{write_atomic, Rock, RockError, ShapeStats};
 pub use obb::{oriented_bounding_box, trimesh_obb, Obb};
 pub use obj::{parse_obj, read_obj};
+pub use ply::{parse_ply, read_ply};
+pub use scan::{
+    inspect, read_mesh, MeshFormat, ScanError, ScanOptions, ScanReport, SolidReport, Units,
+    STONE_DENSITY, STONE_SIZE,
+};
 pub use set::{
     group_of, index_digits, rock_seed, standard_irregularities, RockSet, HELD_OUT_PER_500,
     STANDARD_GROUP_SIZE, STANDARD_SEED,
 };
+pub use stl::{parse_stl, read_stl};
 pub use urdf::{parse_urdf, read_urdf, UrdfRock};

@@ -2,7 +2,7 @@
 
 use super::error::FileError;
 use super::generate::{generate, GenerateError, RockParams, ROCK_FRICTION};
-use super::mass::mass_properties;
+use super::mass::{mass_properties, mass_properties_about, MassProperties};
 use super::mesh::TriMesh;
 use super::obb::{oriented_bounding_box, trimesh_obb, Obb};
 use super::urdf::read_urdf;
@@ -27,6 +27,11 @@ pub struct Rock {
     pub friction: f64,
     /// How it was generated, for generated rocks.
     pub params: Option<RockParams>,
+    /// Where the mesh frame's origin lies in the frame of the file the rock
+    /// was read from, m (that frame's axes): a vertex at p in the mesh frame
+    /// is at p + `source_offset` in the file. Non-zero for scans, whose
+    /// frame is moved to the stone ([`Rock::from_scan`]); zero otherwise.
+    pub source_offset: [f64; 3],
 }
 
 /// Shape statistics of a rock, as the thesis reports them.
@@ -89,6 +94,7 @@ impl Rock {
             inertia: mp.inertia,
             friction: ROCK_FRICTION,
             params: Some(*params),
+            source_offset: [0.0; 3],
         })
     }
 
@@ -139,14 +145,29 @@ impl Rock {
         if !mesh.is_closed() {
             return bad("the mesh is not closed (every edge must join exactly two faces)".into());
         }
-        let mp = mass_properties(&mesh, density);
+        // About the mesh's own centre: a scan far from its frame's origin
+        // would otherwise lose its inertia to cancellation.
+        let (lo, hi) = mesh.bounds();
+        let centre = std::array::from_fn(|k| 0.5 * (lo[k] + hi[k]));
+        let mp = mass_properties_about(&mesh, density, centre);
         if !(mp.mass.is_finite() && mp.mass > 0.0) {
             return bad(format!(
                 "the mesh encloses no volume (mass {} kg): are its triangles counter-clockwise from outside?",
                 mp.mass
             ));
         }
-        Ok(Rock {
+        Ok(Rock::with_properties(name, mesh, &mp, friction))
+    }
+
+    /// A rock of `mesh` (m) with the mass properties computed from it, in
+    /// the mesh frame.
+    pub(crate) fn with_properties(
+        name: impl Into<String>,
+        mesh: TriMesh,
+        mp: &MassProperties,
+        friction: f64,
+    ) -> Rock {
+        Rock {
             name: name.into(),
             mesh,
             mass: mp.mass,
@@ -154,7 +175,26 @@ impl Rock {
             inertia: mp.inertia,
             friction,
             params: None,
-        })
+            source_offset: [0.0; 3],
+        }
+    }
+
+    /// The pose of the source file's frame (the scan's, in metres) when the
+    /// rock's centre of mass is at `com_pose`, as the physics and the
+    /// environment report it: what a robot that scanned the stone needs to
+    /// place it. For a rock not read from a scan, the mesh frame's pose.
+    pub fn source_pose(&self, com_pose: &crate::bullet::Pose) -> crate::bullet::Pose {
+        let [x, y, z, w] = com_pose.orientation_xyzw;
+        let q = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, x, y, z));
+        // The file's origin, in the body frame, is −(com + offset).
+        let back = nalgebra::Vector3::from(std::array::from_fn::<f64, 3, _>(|k| {
+            -(self.com[k] + self.source_offset[k])
+        }));
+        let p = nalgebra::Vector3::from(com_pose.position) + q * back;
+        crate::bullet::Pose {
+            position: p.into(),
+            orientation_xyzw: com_pose.orientation_xyzw,
+        }
     }
 
     /// A rock whose mass (kg), centre of mass (m, mesh frame) and friction
@@ -197,6 +237,7 @@ impl Rock {
             inertia,
             friction,
             params: None,
+            source_offset: [0.0; 3],
         }
     }
 
@@ -231,6 +272,7 @@ impl Rock {
             inertia: [[i[0], i[1], i[2]], [i[1], i[3], i[4]], [i[2], i[4], i[5]]],
             friction: u.friction,
             params: None,
+            source_offset: [0.0; 3],
         })
     }
 

@@ -128,7 +128,35 @@ fn drop_errors_name_the_problem_and_exit_non_zero() {
         "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nf 1 2 3\nf 2 4 3\n",
     )
     .unwrap();
-    let (bad, flat) = (bad.display(), flat.display());
+    // A closed 2 × 2 × 2 cm box, and the same inside out.
+    let b = drystack::rock::Rock::from_mesh(
+        "box",
+        drystack::rock::TriMesh::cuboid([0.01; 3]),
+        2500.0,
+        0.6,
+    )
+    .unwrap();
+    let boxed = dir.join("box.obj");
+    std::fs::write(&boxed, b.obj_text()).unwrap();
+    let inside_out = dir.join("inside_out.obj");
+    let text: String = b
+        .obj_text()
+        .lines()
+        .map(|l| match l.strip_prefix("f ") {
+            Some(f) => {
+                let v: Vec<&str> = f.split_whitespace().collect();
+                format!("f {} {} {}\n", v[0], v[2], v[1])
+            }
+            None => format!("{l}\n"),
+        })
+        .collect();
+    std::fs::write(&inside_out, text).unwrap();
+    let (bad, flat, boxed, inside_out) = (
+        bad.display(),
+        flat.display(),
+        boxed.display(),
+        inside_out.display(),
+    );
     let cases = [
         (
             "drop --urdf /nonexistent/rock.urdf --x 0.25 --y 0.25".to_string(),
@@ -140,7 +168,15 @@ fn drop_errors_name_the_problem_and_exit_non_zero() {
         ),
         (
             format!("drop --obj {flat} --mass 1 --com 0,0,0 --x 0 --y 0 --z 0.1"),
-            "degenerate",
+            "not closed (4 boundary edges",
+        ),
+        (
+            format!("drop --obj {inside_out} --mass 1 --com 0,0,0 --x 0 --y 0"),
+            "no volume",
+        ),
+        (
+            format!("drop --obj {boxed} --mass 0.02 --com 0,0,0.5 --x 0 --y 0"),
+            "outside the mesh's bounding box",
         ),
         (
             format!("drop --obj {flat} --mass 1 --com 0,0 --x 0 --y 0"),
@@ -148,11 +184,11 @@ fn drop_errors_name_the_problem_and_exit_non_zero() {
         ),
         (format!("drop --obj {flat} --x 0 --y 0"), "--mass"),
         (
-            format!("drop --obj {flat} --mass -2 --com 0,0,0 --x 0 --y 0 --z 0.1"),
-            "mass",
+            format!("drop --obj {boxed} --mass -2 --com 0,0,0 --x 0 --y 0 --z 0.1"),
+            "--mass must be positive",
         ),
         (
-            format!("drop --obj {flat} --mass 1 --com 0,0,0 --x nan --y 0"),
+            format!("drop --obj {boxed} --mass 1 --com 0,0,0 --x nan --y 0"),
             "finite",
         ),
     ];
@@ -161,6 +197,58 @@ fn drop_errors_name_the_problem_and_exit_non_zero() {
         assert!(!ok, "{line} should fail");
         assert!(err.contains(expected), "{line}: {err}");
     }
+}
+
+#[test]
+fn inspect_and_drop_take_scans_in_their_own_units() {
+    let Some(dir) = fixtures_dir() else { return };
+    let dir = dir.join("scanned");
+    let e34 = dir.join("stone_E34_mm.ply");
+    let open = dir.join("stone_A13_mm_open.ply");
+    let out = drystack(&[
+        "inspect",
+        e34.to_str().unwrap(),
+        open.to_str().unwrap(),
+        "--json",
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = String::from_utf8(out.stdout).unwrap();
+    let rows: Vec<serde_json::Value> = text
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(rows.len(), 2);
+    assert_eq!(rows[0]["units"], "mm");
+    // trimesh: 9.8016 kg at 2 700 kg/m³, volume over hull volume 0.803.
+    let mass = rows[0]["solid"]["mass"].as_f64().unwrap();
+    assert!((mass - 9.8016).abs() < 1e-3, "{mass}");
+    let ratio = rows[0]["solid"]["hull_ratio"].as_f64().unwrap();
+    assert!((ratio - 0.803).abs() < 1e-3, "{ratio}");
+    assert!(rows[1]["solid"].is_null());
+    assert!(rows[1]["defects"]["non_manifold"].as_u64().unwrap() > 0);
+    // Text, and the wrong units refused with the fix.
+    let (ok, err) = run_line(&format!("inspect {} --units m", e34.display()));
+    assert!(!ok && err.contains("units mm"), "{err}");
+    let (ok, err) = run_line(&format!("inspect {} --units inch", e34.display()));
+    assert!(!ok && err.contains("m, mm or auto"), "{err}");
+
+    let out = drystack(&[
+        "drop",
+        "--mesh",
+        e34.to_str().unwrap(),
+        "--x",
+        "0",
+        "--y",
+        "0",
+        "--json",
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let z = v["final_pose"]["position"][2].as_f64().unwrap();
+    // The centre of mass rests above the ground, below the stone's largest extent.
+    assert!(z > 0.0 && z < 0.31, "{z}");
+    let (ok, err) = run_line(&format!("drop --mesh {} --x 0 --y 0", open.display()));
+    assert!(!ok && err.contains("not closed"), "{err}");
 }
 
 fn png_size(path: &std::path::Path) -> (u32, u32) {

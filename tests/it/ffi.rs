@@ -235,6 +235,10 @@ fn c_example_controller_runs() {
 fn c_rocks_generate_read_write_and_errors() {
     let out = build_and_run("cc", C_FLAGS, "ffi-tests/test_rock.c");
     assert!(out.contains(", 0 failed"), "{out}");
+    // The scan test reads the fixtures where the Rust tests find them.
+    if crate::common::fixtures_dir().is_some() {
+        assert!(!out.contains("SKIPPED"), "{out}");
+    }
 }
 
 #[test]
@@ -502,6 +506,8 @@ const ADDED_SINCE_ABI2: &[&str] = &[
     "drystack_planner_config_set_value_weight",
     "drystack_planner_config_new_preset",
     "drystack_policy_propose_yaw",
+    "drystack_rock_from_file",
+    "drystack_rock_source_offset",
 ];
 
 /// `header` without the declarations (and their doc comments) of `names`.

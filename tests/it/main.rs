@@ -26,5 +26,6 @@ mod qnet;
 mod resolution;
 mod rock_stats;
 mod rocks;
+mod scanned;
 mod sensors;
 mod turned_map;

@@ -91,7 +91,7 @@ impl ImitateObserver for Progress {
 
     fn update(&self, updates: u64, l: &Losses) {
         self.bar.set_position(updates);
-        if updates % 20 == 0 {
+        if updates.is_multiple_of(20) {
             self.bar.set_message(format!(
                 "choice {:.3} score {:.4} value {:.4} agree {:.2}",
                 l.choice, l.score, l.value, l.agreement

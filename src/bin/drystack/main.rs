@@ -11,6 +11,7 @@ mod bench;
 mod evaluate;
 mod generate;
 mod imitate;
+mod inspect;
 mod label;
 mod planner_args;
 mod plots;
@@ -46,6 +47,8 @@ enum Command {
     Label(label::LabelArgs),
     /// Train a network on the planner's labels (imitation, DAgger rounds).
     Imitate(imitate::ImitateArgs),
+    /// What the library makes of scans (PLY, OBJ, STL): size, closedness, volume, mass properties.
+    Inspect(inspect::InspectArgs),
     /// Benchmarks that print a table.
     Bench {
         #[command(subcommand)]
@@ -55,8 +58,19 @@ enum Command {
 
 #[derive(Args)]
 struct DropArgs {
-    /// The rock's mesh (OBJ); needs --mass and --com.
-    #[arg(long, conflicts_with = "urdf", required_unless_present = "urdf")]
+    /// The rock's mesh (PLY, OBJ or STL, e.g. a scan), its mass properties computed at
+    /// --density; it must be closed.
+    #[arg(long, conflicts_with_all = ["urdf", "obj"])]
+    mesh: Option<PathBuf>,
+    /// Length units of --mesh: m, mm, or auto (metres when the largest extent is 0.01–5,
+    /// millimetres when it is 10–5000).
+    #[arg(long, requires = "mesh", default_value = "auto", value_parser = inspect::parse_units)]
+    units: drystack::rock::Units,
+    /// Density of --mesh, kg/m³.
+    #[arg(long, requires = "mesh", default_value_t = 2700.0)]
+    density: f64,
+    /// The rock's mesh (OBJ) with its mass properties given by hand: needs --mass and --com.
+    #[arg(long, conflicts_with = "urdf", required_unless_present_any = ["urdf", "mesh"])]
     obj: Option<PathBuf>,
     /// A rock in the reference's URDF format (mass, centre of mass, friction and mesh from the file).
     #[arg(long)]
@@ -109,21 +123,66 @@ fn pose_json(p: &Pose) -> serde_json::Value {
     serde_json::json!({ "position": p.position, "orientation_xyzw": p.orientation_xyzw })
 }
 
+/// The checks `drystack_rock_from_mesh` makes, for a mesh whose mass and
+/// centre of mass are typed by hand: a closed, outward surface, and the centre
+/// of mass inside its bounding box.
+fn check_given(rock: &Rock, path: &std::path::Path) -> Result<(), String> {
+    let d = rock.mesh.edge_defects();
+    if d.total() > 0 {
+        return Err(format!(
+            "{}: the mesh is not closed ({} boundary edges, {} non-manifold)",
+            path.display(),
+            d.boundary,
+            d.non_manifold
+        ));
+    }
+    let volume = rock.mesh.signed_volume();
+    if volume.is_nan() || volume <= 0.0 {
+        return Err(format!(
+            "{}: the mesh encloses no volume: are its triangles counter-clockwise seen from outside?",
+            path.display()
+        ));
+    }
+    if !(rock.mass.is_finite() && rock.mass > 0.0) {
+        return Err(format!("--mass must be positive, got {}", rock.mass));
+    }
+    let (lo, hi) = rock.mesh.bounds();
+    if (0..3).any(|k| !(rock.com[k] >= lo[k] && rock.com[k] <= hi[k])) {
+        return Err(format!(
+            "--com {:?} is outside the mesh's bounding box {lo:?} to {hi:?}",
+            rock.com
+        ));
+    }
+    Ok(())
+}
+
 fn run_drop(a: DropArgs) -> Result<(), String> {
-    let rock = if let Some(urdf) = &a.urdf {
+    let rock = if let Some(mesh) = &a.mesh {
+        let opts = drystack::rock::ScanOptions {
+            units: a.units,
+            density: a.density,
+            friction: a.friction.unwrap_or(drystack::rock::ROCK_FRICTION),
+        };
+        Rock::from_scan(mesh, &opts).map_err(|e| e.to_string())?
+    } else if let Some(urdf) = &a.urdf {
         let r = read_urdf(urdf).map_err(|e| e.to_string())?;
         let friction = a.friction.unwrap_or(r.friction);
         Rock::with_mass("drop", r.mesh, r.mass, r.com, friction)
     } else {
-        let obj = a.obj.as_ref().ok_or("give --obj FILE or --urdf FILE")?;
+        let obj = a
+            .obj
+            .as_ref()
+            .ok_or("give --mesh FILE, --obj FILE or --urdf FILE")?;
         let mesh = read_obj(obj).map_err(|e| e.to_string())?;
-        Rock::with_mass(
+        let rock = Rock::with_mass(
             "drop",
             mesh,
             a.mass.ok_or("--obj needs --mass KG")?,
             a.com.ok_or("--obj needs --com X,Y,Z")?,
             a.friction.unwrap_or(0.6),
-        )
+        );
+        check_given(&rock, obj)?;
+        rock
     };
     for (name, v) in [("--x", a.x), ("--y", a.y), ("--z", a.z.unwrap_or(0.0))] {
         if !v.is_finite() {
@@ -225,6 +284,7 @@ fn main() -> ExitCode {
         Command::Train(a) => train::run(&a),
         Command::Label(a) => label::run(&a),
         Command::Imitate(a) => imitate::run(&a),
+        Command::Inspect(a) => inspect::run(&a),
         Command::Bench { what } => bench::run(what),
     };
     match result {

@@ -171,7 +171,7 @@ fn channel_groups(tasks: usize, channels: usize, min_per_block: usize) -> usize 
     let want = 2 * rayon::current_num_threads();
     let mut groups = 1;
     while tasks * groups < want
-        && channels % (groups * 2) == 0
+        && channels.is_multiple_of(groups * 2)
         && channels / (groups * 2) >= min_per_block
     {
         groups *= 2;

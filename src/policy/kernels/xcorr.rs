@@ -45,7 +45,7 @@ impl XDims {
         // Enough tasks for every thread, in blocks that divide the rows.
         let want = (2 * rayon::current_num_threads()).div_ceil(b.max(1));
         let mut splits = 1;
-        while splits * 2 <= want && hh % (splits * 2) == 0 {
+        while splits * 2 <= want && hh.is_multiple_of(splits * 2) {
             splits *= 2;
         }
         XDims {

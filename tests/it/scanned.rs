@@ -1,0 +1,224 @@
+//! Real scanned stones (`../shared/fixtures/scanned/`, IBOIS/EPFL, MIT):
+//! read as their scanners wrote them, in their own units and frames, and
+//! checked against trimesh's figures (`tests/data/scanned-trimesh.json`,
+//! made by `scripts/scanned-reference.py`).
+
+use crate::common::fixtures_dir;
+use drystack::bullet::Pose;
+use drystack::rock::{inspect, Rock, ScanError, ScanOptions, TriMesh, Units};
+use std::path::{Path, PathBuf};
+
+fn scanned() -> Option<PathBuf> {
+    Some(fixtures_dir()?.join("scanned"))
+}
+
+fn reference() -> serde_json::Value {
+    let text = include_str!("../data/scanned-trimesh.json");
+    serde_json::from_str(text).unwrap()
+}
+
+fn rel(a: f64, b: f64) -> f64 {
+    (a - b).abs() / b.abs()
+}
+
+fn opts(units: Units) -> ScanOptions {
+    ScanOptions {
+        units,
+        ..ScanOptions::default()
+    }
+}
+
+#[test]
+fn every_closed_scan_has_trimesh_s_mass_properties_in_any_units() {
+    let Some(dir) = scanned() else { return };
+    let r = reference();
+    assert_eq!(r["density"], 2700.0);
+    for (name, want) in r["stones"].as_object().unwrap() {
+        let path = dir.join(name);
+        let given = if want["metres_per_unit"] == 1.0 {
+            Units::M
+        } else {
+            Units::Mm
+        };
+        for units in [given, Units::Auto] {
+            let rep = inspect(&path, &opts(units)).unwrap();
+            assert_eq!(rep.units, given, "{name}: {units}");
+            assert_eq!(rep.defects.total(), 0, "{name}");
+            let s = rep.solid.expect("closed");
+            let f = |k: &str| want[k].as_f64().unwrap();
+            let v = |k: &str, i: usize| want[k][i].as_f64().unwrap();
+            assert!(rel(s.mass, f("mass")) < 5e-3, "{name}: {} kg", s.mass);
+            assert!(rel(s.volume, f("volume")) < 5e-3, "{name}");
+            assert!(
+                (s.hull_ratio - f("hull_ratio")).abs() < 5e-3,
+                "{name}: {}",
+                s.hull_ratio
+            );
+            let size = (0..3).map(|i| v("extents", i)).fold(0.0, f64::max);
+            for i in 0..3 {
+                assert!(rel(rep.extents[i], v("extents", i)) < 5e-3, "{name}");
+                // The centre of mass in the file's own frame, to 0.5 % of the stone's size.
+                assert!(
+                    (s.com[i] - v("com", i)).abs() < 5e-3 * size,
+                    "{name}: {:?}",
+                    s.com
+                );
+                assert!(
+                    rel(s.principal_inertia[i], v("principal_inertia", i)) < 5e-3,
+                    "{name}: {:?}",
+                    s.principal_inertia
+                );
+            }
+            let rock = Rock::from_scan(&path, &opts(units)).unwrap();
+            assert!(rel(rock.mass, f("mass")) < 5e-3);
+            for i in 0..3 {
+                assert!((rock.com[i] + rock.source_offset[i] - s.com[i]).abs() < 1e-12);
+            }
+        }
+    }
+}
+
+/// An ASCII PLY of `mesh` in double precision.
+fn write_ply(path: &Path, mesh: &TriMesh) {
+    let mut s = format!(
+        "ply\nformat ascii 1.0\nelement vertex {}\nproperty double x\nproperty double y\n\
+property double z\nelement face {}\nproperty list uchar int vertex_indices\nend_header\n",
+        mesh.vertices.len(),
+        mesh.triangles.len()
+    );
+    for v in &mesh.vertices {
+        s += &format!("{:?} {:?} {:?}\n", v[0], v[1], v[2]);
+    }
+    for t in &mesh.triangles {
+        s += &format!("3 {} {} {}\n", t[0], t[1], t[2]);
+    }
+    std::fs::write(path, s).unwrap();
+}
+
+#[test]
+fn a_scan_a_kilometre_away_is_the_same_stone() {
+    let Some(dir) = scanned() else { return };
+    let home = Rock::from_scan(dir.join("stone_0.ply"), &opts(Units::M)).unwrap();
+    let far_mesh = drystack::rock::read_ply(dir.join("stone_0.ply"))
+        .unwrap()
+        .translated([1000.0, -700.0, 300.0]);
+    let tmp = std::env::temp_dir().join(format!("drystack-far-{}.ply", std::process::id()));
+    write_ply(&tmp, &far_mesh);
+    let far = Rock::from_scan(&tmp, &opts(Units::Auto));
+    std::fs::remove_file(&tmp).ok();
+    let far = far.unwrap();
+    assert!(
+        rel(far.mass, home.mass) < 1e-9,
+        "{} {}",
+        far.mass,
+        home.mass
+    );
+    for k in 0..3 {
+        let off = [1000.0, -700.0, 300.0][k];
+        let moved = far.com[k] + far.source_offset[k] - off;
+        assert!((moved - (home.com[k] + home.source_offset[k])).abs() < 1e-9);
+        for l in 0..3 {
+            let scale = home.inertia[k][k].abs();
+            assert!(
+                (far.inertia[k][l] - home.inertia[k][l]).abs() < 1e-6 * scale,
+                "{:?} {:?}",
+                far.inertia,
+                home.inertia
+            );
+        }
+    }
+    // The C API's path (a caller's mesh in its own frame) is exact too.
+    let caller = Rock::from_mesh("far", far_mesh, 2700.0, 0.6).unwrap();
+    assert!(rel(caller.mass, home.mass) < 1e-9);
+    for k in 0..3 {
+        assert!(
+            (caller.inertia[k][k] - home.inertia[k][k]).abs() < 1e-6 * home.inertia[k][k],
+            "{:?}",
+            caller.inertia
+        );
+    }
+}
+
+#[test]
+fn wrong_units_open_meshes_and_bad_materials_are_refused_with_the_fix() {
+    let Some(dir) = scanned() else { return };
+    let mm = dir.join("stone_E34_mm.ply");
+    let e = Rock::from_scan(&mm, &opts(Units::M)).unwrap_err();
+    assert!(
+        matches!(
+            e,
+            ScanError::Size {
+                units: Units::M,
+                ..
+            }
+        ),
+        "{e:?}"
+    );
+    let msg = e.to_string();
+    assert!(
+        msg.contains("stone_E34_mm.ply") && msg.contains("units mm"),
+        "{msg}"
+    );
+    let e = Rock::from_scan(dir.join("stone_0.ply"), &opts(Units::Mm)).unwrap_err();
+    assert!(e.to_string().contains("units m)"), "{e}");
+
+    let open = dir.join("stone_A13_mm_open.ply");
+    let e = Rock::from_scan(&open, &opts(Units::Auto)).unwrap_err();
+    let ScanError::Open { defects, .. } = &e else {
+        panic!("{e:?}")
+    };
+    assert!(defects.total() > 0);
+    assert!(e.to_string().contains("not closed"), "{e}");
+    // Inspected, the open scan is described, not refused.
+    let rep = inspect(&open, &opts(Units::Auto)).unwrap();
+    assert_eq!(rep.defects, *defects);
+    assert_eq!((rep.units, rep.solid), (Units::Mm, None));
+
+    let mut o = opts(Units::Auto);
+    o.density = f64::NAN;
+    let e = Rock::from_scan(dir.join("stone_0.ply"), &o).unwrap_err();
+    assert!(matches!(e, ScanError::Material { .. }), "{e:?}");
+    let e = Rock::from_scan(dir.join("README.md"), &opts(Units::Auto)).unwrap_err();
+    assert!(matches!(e, ScanError::Format(_)), "{e:?}");
+    let e = Rock::from_scan(dir.join("missing.ply"), &opts(Units::Auto)).unwrap_err();
+    assert!(e.to_string().contains("missing.ply"), "{e}");
+}
+
+#[test]
+fn the_scan_s_frame_comes_back_from_any_pose() {
+    let Some(dir) = scanned() else { return };
+    let rock = Rock::from_scan(dir.join("stone_AAA.ply"), &opts(Units::Auto)).unwrap();
+    let file = drystack::rock::read_ply(dir.join("stone_AAA.ply")).unwrap();
+    // A pose of the centre of mass: turned about a tilted axis and moved.
+    let q = nalgebra::UnitQuaternion::from_axis_angle(
+        &nalgebra::Unit::new_normalize(nalgebra::Vector3::new(0.3, -0.5, 0.8)),
+        1.1,
+    );
+    let com_pose = Pose {
+        position: [0.2, -0.1, 0.05],
+        orientation_xyzw: [q.i, q.j, q.k, q.w],
+    };
+    let scan = rock.source_pose(&com_pose);
+    let sq = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+        scan.orientation_xyzw[3],
+        scan.orientation_xyzw[0],
+        scan.orientation_xyzw[1],
+        scan.orientation_xyzw[2],
+    ));
+    // Each vertex: where the body pose puts the rock's mesh vertex, and where
+    // the scan's pose puts the file's vertex, agree.
+    // Welding renumbers the vertices; the triangles keep their order.
+    let corners = |m: &TriMesh| -> Vec<[f64; 3]> {
+        m.triangles
+            .iter()
+            .flatten()
+            .map(|&i| m.vertices[i as usize])
+            .collect()
+    };
+    for (local, raw) in corners(&rock.mesh).iter().zip(&corners(&file)) {
+        let body = nalgebra::Vector3::from(com_pose.position)
+            + q * (nalgebra::Vector3::from(*local) - nalgebra::Vector3::from(rock.com));
+        let via_scan = nalgebra::Vector3::from(scan.position) + sq * nalgebra::Vector3::from(*raw);
+        assert!((body - via_scan).norm() < 1e-9, "{body} {via_scan}");
+    }
+}
