@@ -211,7 +211,11 @@ fn inspect_and_drop_take_scans_in_their_own_units() {
         open.to_str().unwrap(),
         "--json",
     ]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let text = String::from_utf8(out.stdout).unwrap();
     let rows: Vec<serde_json::Value> = text
         .lines()
@@ -242,7 +246,11 @@ fn inspect_and_drop_take_scans_in_their_own_units() {
         "0",
         "--json",
     ]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let z = v["final_pose"]["position"][2].as_f64().unwrap();
     // The centre of mass rests above the ground, below the stone's largest extent.
