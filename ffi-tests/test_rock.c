@@ -188,6 +188,17 @@ static void test_from_file(void) {
     const double want[3] = {0.72598, 0.38637, 0.32569};
     for (int k = 0; k < 3; ++k) CHECK(fabs(com[k] + offset[k] - want[k]) < 1e-5);
     CHECK_STATUS(drystack_rock_source_offset(r, NULL), DRYSTACK_ERR_NULL_POINTER);
+    /* 0.80 of its hull's volume: simulated as convex pieces. */
+    size_t pieces = 0;
+    CHECK_STATUS(drystack_rock_convex_pieces(r, &pieces), DRYSTACK_OK);
+    CHECK(pieces > 1 && pieces <= 16);
+    CHECK_STATUS(drystack_rock_convex_pieces(r, NULL), DRYSTACK_ERR_NULL_POINTER);
+    CHECK_STATUS(drystack_rock_convex_pieces(NULL, &pieces), DRYSTACK_ERR_NULL_POINTER);
+    drystack_rock_free(r);
+    /* A generated rock is convex: one piece, its hull. */
+    CHECK_STATUS(drystack_rock_generate(0.5, 3, 0.0625, 7, &r), DRYSTACK_OK);
+    CHECK_STATUS(drystack_rock_convex_pieces(r, &pieces), DRYSTACK_OK);
+    CHECK(pieces == 1);
     drystack_rock_free(r);
     /* NULL units: decided from the size (mm here). */
     CHECK_STATUS(drystack_rock_from_file(path, NULL, 2700.0, 0.6, &r), DRYSTACK_OK);

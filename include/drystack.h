@@ -819,7 +819,8 @@ drystack_status drystack_rock_from_mesh(const double *vertices,
 // put at the centre of the scan's bounding box, in metres, with the scan's
 // axes; `drystack_rock_source_offset` says where that is in the scan, so
 // that a pose of the rock gives back the pose of the scan. Mass properties
-// are computed about that centre, exact wherever the scan lies.
+// are computed about that centre, exact wherever the scan lies. A concave
+// stone is simulated as convex pieces (`drystack_rock_convex_pieces`).
 // An unreadable file is `DRYSTACK_ERR_IO`; a malformed one
 // `DRYSTACK_ERR_PARSE`; units that cannot be decided, a stone outside
 // 1 cm to 5 m, an open or non-manifold mesh (the message counts its bad
@@ -845,6 +846,17 @@ drystack_status drystack_rock_from_file(const char *path,
 // # Safety
 // `rock` must be a live rock; `offset` 3 writable doubles.
 drystack_status drystack_rock_source_offset(const struct drystack_rock *rock, double *offset);
+
+// How many convex pieces the physics simulates the rock as: 1 for a rock
+// simulated as its convex hull (every generated rock), more for a concave
+// stone (volume below 0.95 of its hull's) read by `drystack_rock_from_file`
+// or made by `drystack_rock_from_mesh`, which split it into convex pieces
+// (V-HACD) that the physics and the maps share. Its mass properties stay
+// those of its mesh.
+//
+// # Safety
+// `rock` must be a live rock; `n_pieces` writable.
+drystack_status drystack_rock_convex_pieces(const struct drystack_rock *rock, size_t *n_pieces);
 
 // Rock `index` (0 ≤ index < 5500) of the standard set: 500 rocks for each
 // irregularity 0.50, 0.55, …, 1.00, in that order. The last 50 of each

@@ -221,6 +221,12 @@ class Rock {
         check(drystack_rock_source_offset(h_.get(), o.data()), "drystack_rock_source_offset");
         return o;
     }
+    // Convex pieces the physics simulates it as: 1 for its hull, more when concave.
+    size_t convex_pieces() const {
+        size_t n = 0;
+        check(drystack_rock_convex_pieces(h_.get(), &n), "drystack_rock_convex_pieces");
+        return n;
+    }
     void write_obj(const std::string& path) const {
         check(drystack_rock_write_obj(h_.get(), path.c_str()), "drystack_rock_write_obj");
     }

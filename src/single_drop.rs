@@ -11,7 +11,7 @@ use crate::rock::Rock;
 /// origin, so the lowest point touches the ground only when the centre of
 /// mass is at the mesh origin's height; see [`object_map`].
 pub fn resting_height(rock: &Rock) -> Option<f64> {
-    placing_height_on_ground(&object_map(&rock.mesh))
+    placing_height_on_ground(&object_map(rock.shape()))
 }
 
 /// Result of [`drop_on_ground`].

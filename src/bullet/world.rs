@@ -206,6 +206,11 @@ pub struct HullBody {
     pub com: [f64; 3],
     /// Lateral friction coefficient (rocks: 0.6). Contacts use the product with the other body's.
     pub friction: f64,
+    /// Empty: one convex hull of all of `points`. Otherwise the body is a
+    /// compound of convex pieces (a concave stone): piece k is the hull of
+    /// `points[piece_ends[k - 1]..piece_ends[k]]` (from 0 for k = 0); the
+    /// ends rise strictly, by at least 4, and the last is `points.len()`.
+    pub piece_ends: Vec<usize>,
 }
 
 impl HullBody {
@@ -238,7 +243,31 @@ impl HullBody {
             mass,
             com,
             friction,
+            piece_ends: Vec::new(),
         })
+    }
+
+    /// A compound of convex pieces, each given by its points in the mesh
+    /// frame (m): a concave stone's decomposition.
+    pub fn from_pieces(
+        pieces: &[&[[f64; 3]]],
+        mass: f64,
+        com: [f64; 3],
+        friction: f64,
+    ) -> HullBody {
+        let mut points = Vec::new();
+        let mut piece_ends = Vec::with_capacity(pieces.len());
+        for p in pieces {
+            points.extend_from_slice(p);
+            piece_ends.push(points.len());
+        }
+        HullBody {
+            points,
+            mass,
+            com,
+            friction,
+            piece_ends,
+        }
     }
 
     /// Checks the body description: finite values, positive mass, a 3-D hull.
@@ -258,7 +287,33 @@ impl HullBody {
         if !self.friction.is_finite() || self.friction < 0.0 {
             return Err(PhysicsError::BadFriction(self.friction));
         }
-        check_spans_3d(&self.points)
+        if self.piece_ends.is_empty() {
+            return check_spans_3d(&self.points);
+        }
+        if self.piece_ends.last() != Some(&self.points.len()) {
+            return Err(PhysicsError::DegenerateHull(format!(
+                "the last piece ends at point {:?}, not at the last of {} points",
+                self.piece_ends.last(),
+                self.points.len()
+            )));
+        }
+        let mut start = 0;
+        for (k, &end) in self.piece_ends.iter().enumerate() {
+            if end < start + 4 {
+                return Err(PhysicsError::DegenerateHull(format!(
+                    "piece {k} holds {} points, at least 4 are needed",
+                    end.saturating_sub(start)
+                )));
+            }
+            check_spans_3d(&self.points[start..end]).map_err(|e| match e {
+                PhysicsError::DegenerateHull(m) => {
+                    PhysicsError::DegenerateHull(format!("piece {k}: {m}"))
+                }
+                other => other,
+            })?;
+            start = end;
+        }
+        Ok(())
     }
 }
 
@@ -459,7 +514,7 @@ impl World {
         }
     }
 
-    /// Adds a convex rock. `spawn` is the pose of its mesh frame (PyBullet's
+    /// Adds a convex rock, or a compound of convex pieces. `spawn` is the pose of its mesh frame (PyBullet's
     /// `loadURDF` base position), so its centre of mass starts at
     /// `spawn.position + R·com`. Rocks are usually moved with
     /// [`reset_pose`](World::reset_pose) or [`place`](World::place) next.
@@ -474,10 +529,14 @@ impl World {
             friction: hull.friction,
             margin: ROCK_MARGIN,
             spawn: spawn.to_ffi(),
+            piece_ends: hull.piece_ends.as_ptr(),
+            n_pieces: hull.piece_ends.len(),
         };
         let mut id = -1;
         // SAFETY: `desc.points` points at `hull.points`, which holds exactly
-        // 3 * n_points contiguous f64 ([f64; 3] has no padding) and outlives the call.
+        // 3 * n_points contiguous f64 ([f64; 3] has no padding), and
+        // `desc.piece_ends` at the n_pieces usize (= size_t) of
+        // `hull.piece_ends`; both outlive the call, which only reads them.
         let st = unsafe { ffi::dsb_world_add_hull(self.raw.as_ptr(), &desc, &mut id) };
         status(st, "adding a hull")?;
         let body = Body {

@@ -57,10 +57,10 @@ pub use policy::{
     drystack_policy_new, drystack_policy_propose,
 };
 pub use rock::{
-    drystack_rock, drystack_rock_counts, drystack_rock_free, drystack_rock_from_file,
-    drystack_rock_from_mesh, drystack_rock_generate, drystack_rock_mass_properties,
-    drystack_rock_mesh, drystack_rock_source_offset, drystack_rock_standard,
-    drystack_rock_write_obj, drystack_rock_write_urdf,
+    drystack_rock, drystack_rock_convex_pieces, drystack_rock_counts, drystack_rock_free,
+    drystack_rock_from_file, drystack_rock_from_mesh, drystack_rock_generate,
+    drystack_rock_mass_properties, drystack_rock_mesh, drystack_rock_source_offset,
+    drystack_rock_standard, drystack_rock_write_obj, drystack_rock_write_urdf,
 };
 pub use scene::{
     drystack_placement, drystack_scene, drystack_scene_add_rock, drystack_scene_free,

@@ -145,7 +145,8 @@ pub unsafe extern "C" fn drystack_rock_from_mesh(
 /// put at the centre of the scan's bounding box, in metres, with the scan's
 /// axes; `drystack_rock_source_offset` says where that is in the scan, so
 /// that a pose of the rock gives back the pose of the scan. Mass properties
-/// are computed about that centre, exact wherever the scan lies.
+/// are computed about that centre, exact wherever the scan lies. A concave
+/// stone is simulated as convex pieces (`drystack_rock_convex_pieces`).
 /// An unreadable file is `DRYSTACK_ERR_IO`; a malformed one
 /// `DRYSTACK_ERR_PARSE`; units that cannot be decided, a stone outside
 /// 1 cm to 5 m, an open or non-manifold mesh (the message counts its bad
@@ -184,6 +185,7 @@ pub unsafe extern "C" fn drystack_rock_from_file(
             units,
             density,
             friction,
+            ..ScanOptions::default()
         };
         let rock = Rock::from_scan(&path, &opts).map_err(|e| {
             let status = match &e {
@@ -220,6 +222,32 @@ pub unsafe extern "C" fn drystack_rock_source_offset(
         }
         // SAFETY: non-NULL and 3 doubles long by contract.
         unsafe { std::slice::from_raw_parts_mut(offset, 3).copy_from_slice(&r.source_offset) };
+        Ok(())
+    })
+}
+
+/// How many convex pieces the physics simulates the rock as: 1 for a rock
+/// simulated as its convex hull (every generated rock), more for a concave
+/// stone (volume below 0.95 of its hull's) read by `drystack_rock_from_file`
+/// or made by `drystack_rock_from_mesh`, which split it into convex pieces
+/// (V-HACD) that the physics and the maps share. Its mass properties stay
+/// those of its mesh.
+///
+/// # Safety
+/// `rock` must be a live rock; `n_pieces` writable.
+#[no_mangle]
+pub unsafe extern "C" fn drystack_rock_convex_pieces(
+    rock: *const drystack_rock,
+    n_pieces: *mut usize,
+) -> drystack_status {
+    guard(|| {
+        // SAFETY: NULL or a live rock by contract.
+        let r = unsafe { rock_ref(rock)? };
+        if n_pieces.is_null() {
+            return Err(Failure::null("n_pieces"));
+        }
+        // SAFETY: non-NULL and writable by contract.
+        unsafe { n_pieces.write(r.pieces.as_ref().map_or(1, |p| p.len())) };
         Ok(())
     })
 }

@@ -240,7 +240,7 @@ impl<'a> PlacedMesh<'a> {
             .iter()
             .zip(poses)
             .map(|(r, p)| PlacedMesh {
-                mesh: &r.mesh,
+                mesh: r.shape(),
                 com: r.com,
                 pose: *p,
             })

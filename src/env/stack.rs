@@ -406,7 +406,7 @@ impl StackEnv {
                 .unwrap_or_else(|_| unreachable!("map sizes are fixed"))
         };
         let object = match self.next_rock()? {
-            Some(r) => object_map(&r.mesh),
+            Some(r) => object_map(r.shape()),
             None => vec![0.0; OBJECT_PIXELS * OBJECT_PIXELS],
         };
         Ok(Observation {
@@ -676,12 +676,12 @@ impl StackEnv {
 /// of mass). Yaw 0 borrows the mesh unchanged.
 fn turned(rock: &Rock, yaw: f64) -> std::borrow::Cow<'_, crate::rock::TriMesh> {
     if yaw == 0.0 {
-        return std::borrow::Cow::Borrowed(&rock.mesh);
+        return std::borrow::Cow::Borrowed(rock.shape());
     }
+    let shape = rock.shape();
     let (s, c) = yaw.sin_cos();
     let [cx, cy, _] = rock.com;
-    let vertices = rock
-        .mesh
+    let vertices = shape
         .vertices
         .iter()
         .map(|v| {
@@ -691,7 +691,7 @@ fn turned(rock: &Rock, yaw: f64) -> std::borrow::Cow<'_, crate::rock::TriMesh> {
         .collect();
     std::borrow::Cow::Owned(crate::rock::TriMesh {
         vertices,
-        triangles: rock.mesh.triangles.clone(),
+        triangles: shape.triangles.clone(),
     })
 }
 

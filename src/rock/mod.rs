@@ -14,6 +14,7 @@ mod mesh;
 mod model;
 mod obb;
 mod obj;
+mod pieces;
 mod ply;
 mod scan;
 mod set;
@@ -30,6 +31,7 @@ pub use mesh::{EdgeDefects, TriMesh};
 pub use model::{write_atomic, Rock, RockError, ShapeStats};
 pub use obb::{oriented_bounding_box, trimesh_obb, Obb};
 pub use obj::{parse_obj, read_obj};
+pub use pieces::{decompose, ConvexPieces, Decomposition};
 pub use ply::{parse_ply, read_ply};
 pub use scan::{
     inspect, read_mesh, MeshFormat, ScanError, ScanOptions, ScanReport, SolidReport, Units,

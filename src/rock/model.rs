@@ -1,16 +1,18 @@
-//! The `Rock` type: a convex mesh with mass properties, and its files.
+//! The `Rock` type: a mesh with mass properties, and its files.
 
 use super::error::FileError;
 use super::generate::{generate, GenerateError, RockParams, ROCK_FRICTION};
 use super::mass::{mass_properties, mass_properties_about, MassProperties};
 use super::mesh::TriMesh;
 use super::obb::{oriented_bounding_box, trimesh_obb, Obb};
+use super::pieces::{decompose, ConvexPieces, Decomposition};
 use super::urdf::read_urdf;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
-/// A rock: a closed convex triangle mesh (m) in its own frame, with mass,
-/// centre of mass, inertia and friction.
+/// A rock: a closed triangle mesh (m) in its own frame, with mass, centre
+/// of mass, inertia and friction. The physics simulates it as its convex
+/// hull or, when it is concave and decomposed, as its convex pieces.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Rock {
     /// Name, e.g. `75_012` (irregularity group and index).
@@ -32,6 +34,10 @@ pub struct Rock {
     /// is at p + `source_offset` in the file. Non-zero for scans, whose
     /// frame is moved to the stone ([`Rock::from_scan`]); zero otherwise.
     pub source_offset: [f64; 3],
+    /// The convex pieces the physics and the maps use for a concave rock
+    /// ([`Rock::decomposed`]); `None` for a rock simulated as its convex
+    /// hull, as every generated rock is.
+    pub pieces: Option<ConvexPieces>,
 }
 
 /// Shape statistics of a rock, as the thesis reports them.
@@ -95,6 +101,7 @@ impl Rock {
             friction: ROCK_FRICTION,
             params: Some(*params),
             source_offset: [0.0; 3],
+            pieces: None,
         })
     }
 
@@ -102,7 +109,8 @@ impl Rock {
     /// a gripper; a closed triangle mesh, its triangles counter-clockwise
     /// seen from outside), of uniform `density` (kg/m³) and lateral
     /// `friction`: its mass, centre of mass and inertia are computed from the
-    /// mesh. The physics uses the mesh's convex hull, as for every rock.
+    /// mesh. The physics uses the mesh's convex hull, or convex pieces for a
+    /// concave mesh ([`Decomposition::default`], [`Rock::decomposed`]).
     pub fn from_mesh(
         name: impl Into<String>,
         mesh: TriMesh,
@@ -156,7 +164,7 @@ impl Rock {
                 mp.mass
             ));
         }
-        Ok(Rock::with_properties(name, mesh, &mp, friction))
+        Rock::with_properties(name, mesh, &mp, friction).decomposed(&Decomposition::default())
     }
 
     /// A rock of `mesh` (m) with the mass properties computed from it, in
@@ -176,6 +184,7 @@ impl Rock {
             friction,
             params: None,
             source_offset: [0.0; 3],
+            pieces: None,
         }
     }
 
@@ -238,6 +247,7 @@ impl Rock {
             friction,
             params: None,
             source_offset: [0.0; 3],
+            pieces: None,
         }
     }
 
@@ -273,6 +283,7 @@ impl Rock {
             friction: u.friction,
             params: None,
             source_offset: [0.0; 3],
+            pieces: None,
         })
     }
 
@@ -321,8 +332,45 @@ impl Rock {
         }
     }
 
-    /// The physics body of this rock.
+    /// The rock as the physics and the maps see it, m, mesh frame: the
+    /// convex pieces' hulls for a decomposed rock, else the mesh (whose
+    /// convex hull the physics uses).
+    pub fn shape(&self) -> &TriMesh {
+        self.pieces.as_ref().map_or(&self.mesh, |p| &p.mesh)
+    }
+
+    /// Volume over the convex hull's volume: 1 for a convex rock, below for
+    /// a concave one. NaN when the hull cannot be built.
+    pub fn hull_ratio(&self) -> f64 {
+        super::hull::convex_hull(&self.mesh.vertices)
+            .map_or(f64::NAN, |h| self.mesh.signed_volume() / h.signed_volume())
+    }
+
+    /// The rock split into convex pieces ([`ConvexPieces`]) when its
+    /// volume is below `d.below_hull_ratio` of its hull's; unchanged
+    /// otherwise, and when the decomposition finds a single piece. The mass
+    /// properties stay the mesh's.
+    pub fn decomposed(mut self, d: &Decomposition) -> Result<Rock, RockError> {
+        d.validate().map_err(RockError::Invalid)?;
+        self.pieces = None;
+        if d.below_hull_ratio > 0.0 && self.hull_ratio() < d.below_hull_ratio {
+            self.pieces = decompose(&self.mesh, d).filter(|p| p.len() > 1);
+        }
+        Ok(self)
+    }
+
+    /// The physics body of this rock: its convex hull, or the compound of
+    /// its convex pieces.
     pub fn hull_body(&self) -> Result<crate::bullet::HullBody, crate::bullet::PhysicsError> {
+        if let Some(p) = &self.pieces {
+            let pieces: Vec<&[[f64; 3]]> = (0..p.len()).map(|k| p.piece(k)).collect();
+            return Ok(crate::bullet::HullBody::from_pieces(
+                &pieces,
+                self.mass,
+                self.com,
+                self.friction,
+            ));
+        }
         crate::bullet::HullBody::from_mesh(
             &self.mesh.vertices,
             &self.mesh.triangles,

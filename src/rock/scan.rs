@@ -16,6 +16,7 @@ use super::mass::{mass_properties, principal_inertia};
 use super::mesh::{EdgeDefects, TriMesh};
 use super::model::Rock;
 use super::obj::read_obj;
+use super::pieces::Decomposition;
 use super::ply::read_ply;
 use super::stl::read_stl;
 use std::fmt;
@@ -94,6 +95,8 @@ pub struct ScanOptions {
     pub density: f64,
     /// Lateral friction coefficient.
     pub friction: f64,
+    /// When a concave stone is split into convex pieces.
+    pub decomposition: Decomposition,
 }
 
 impl Default for ScanOptions {
@@ -104,6 +107,7 @@ impl Default for ScanOptions {
             units: Units::Auto,
             density: 2700.0,
             friction: super::generate::ROCK_FRICTION,
+            decomposition: Decomposition::default(),
         }
     }
 }
@@ -194,6 +198,14 @@ pub enum ScanError {
         /// Signed volume, m³.
         volume: f64,
     },
+    /// Decomposition settings out of range.
+    #[error("{}: {message}", path.display())]
+    Decomposition {
+        /// The file.
+        path: PathBuf,
+        /// What is out of range.
+        message: String,
+    },
     /// A density or friction a stone cannot have.
     #[error("{}: {what} {value} is outside {lo} to {hi}", path.display())]
     Material {
@@ -270,6 +282,12 @@ pub struct SolidReport {
     pub com: [f64; 3],
     /// Principal moments of inertia about the centre of mass, ascending, kg·m².
     pub principal_inertia: [f64; 3],
+    /// Convex pieces the physics uses: 1 for a stone simulated as its hull.
+    pub pieces: usize,
+    /// The pieces' volumes summed (overlaps twice), over the stone's
+    /// volume: how much the physics' shape adds (1 = none). The hull's is
+    /// `1 / hull_ratio`.
+    pub pieces_volume_ratio: f64,
 }
 
 /// A mesh read, welded and in metres, about its bounding box's centre.
@@ -336,7 +354,12 @@ fn check_material(path: &Path, opts: &ScanOptions) -> Result<(), ScanError> {
     if !(opts.friction >= 0.0 && opts.friction <= 10.0) {
         return Err(bad("friction", opts.friction, (0.0, 10.0)));
     }
-    Ok(())
+    opts.decomposition
+        .validate()
+        .map_err(|message| ScanError::Decomposition {
+            path: path.to_path_buf(),
+            message,
+        })
 }
 
 /// Reports what a mesh file is ([`ScanReport`]); an open mesh is reported,
@@ -350,12 +373,25 @@ pub fn inspect(path: impl AsRef<Path>, opts: &ScanOptions) -> Result<ScanReport,
         let mp = mass_properties(&mesh, opts.density);
         if mp.volume > 0.0 {
             let hull = convex_hull(&mesh.vertices).map(|h| h.signed_volume());
+            let hull_ratio = hull.map_or(f64::NAN, |h| mp.volume / h);
+            let rock = Rock::with_properties("scan", mesh, &mp, opts.friction)
+                .decomposed(&opts.decomposition)
+                .map_err(|e| ScanError::Decomposition {
+                    path: path.to_path_buf(),
+                    message: e.to_string(),
+                })?;
+            let (pieces, pieces_volume) = rock
+                .pieces
+                .as_ref()
+                .map_or((1, 1.0 / hull_ratio), |p| (p.len(), p.volume() / mp.volume));
             report.solid = Some(SolidReport {
                 volume: mp.volume,
-                hull_ratio: hull.map_or(f64::NAN, |h| mp.volume / h),
+                hull_ratio,
                 mass: mp.mass,
                 com: std::array::from_fn(|k| mp.com[k] + report.centre[k]),
                 principal_inertia: principal_inertia(&mp.inertia).0,
+                pieces,
+                pieces_volume_ratio: pieces_volume,
             });
         }
     }
@@ -389,7 +425,12 @@ impl Rock {
         let name = path
             .file_stem()
             .map_or_else(|| "scan".into(), |s| s.to_string_lossy().into_owned());
-        let mut rock = Rock::with_properties(name, mesh, &mp, opts.friction);
+        let mut rock = Rock::with_properties(name, mesh, &mp, opts.friction)
+            .decomposed(&opts.decomposition)
+            .map_err(|e| ScanError::Decomposition {
+                path: path.to_path_buf(),
+                message: e.to_string(),
+            })?;
         rock.source_offset = report.centre;
         Ok(rock)
     }

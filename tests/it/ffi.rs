@@ -508,6 +508,7 @@ const ADDED_SINCE_ABI2: &[&str] = &[
     "drystack_policy_propose_yaw",
     "drystack_rock_from_file",
     "drystack_rock_source_offset",
+    "drystack_rock_convex_pieces",
 ];
 
 /// `header` without the declarations (and their doc comments) of `names`.

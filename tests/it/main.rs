@@ -6,6 +6,7 @@ mod common;
 
 mod cli;
 mod cli_generate;
+mod concave;
 mod dqn;
 mod env;
 mod fast_physics;

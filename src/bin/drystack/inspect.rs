@@ -1,7 +1,7 @@
 //! `drystack inspect`: what the library makes of a scan.
 
 use clap::Args;
-use drystack::rock::{inspect, ScanOptions, ScanReport, Units};
+use drystack::rock::{inspect, Decomposition, ScanOptions, ScanReport, Units};
 use std::path::PathBuf;
 
 #[derive(Args)]
@@ -16,6 +16,10 @@ pub struct InspectArgs {
     /// Uniform density, kg/m³.
     #[arg(long, default_value_t = 2700.0)]
     density: f64,
+    /// Split a stone into convex pieces when its volume is below this fraction of
+    /// its convex hull's (0: simulate every stone as its hull).
+    #[arg(long, default_value_t = 0.95)]
+    decompose_below: f64,
     /// Print one JSON object per file instead of text.
     #[arg(long)]
     json: bool,
@@ -29,6 +33,10 @@ pub fn run(a: &InspectArgs) -> Result<(), String> {
     let opts = ScanOptions {
         units: a.units,
         density: a.density,
+        decomposition: Decomposition {
+            below_hull_ratio: a.decompose_below,
+            ..Decomposition::default()
+        },
         ..ScanOptions::default()
     };
     let mut failed = 0;
@@ -80,6 +88,17 @@ fn print_report(r: &ScanReport, density: f64) {
                 "  volume       {:.4e} m³ ({:.3} of its convex hull's)",
                 s.volume, s.hull_ratio
             );
+            if s.pieces > 1 {
+                println!(
+                    "  physics      {} convex pieces, {:.3} of its volume",
+                    s.pieces, s.pieces_volume_ratio
+                );
+            } else {
+                println!(
+                    "  physics      its convex hull, {:.3} of its volume",
+                    s.pieces_volume_ratio
+                );
+            }
             println!("  mass         {:.4} kg at {density} kg/m³", s.mass);
             println!("  com          {} m, in the file's frame", v3(s.com, 5));
             println!(

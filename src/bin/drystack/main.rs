@@ -69,6 +69,10 @@ struct DropArgs {
     /// Density of --mesh, kg/m³.
     #[arg(long, requires = "mesh", default_value_t = 2700.0)]
     density: f64,
+    /// Split --mesh into convex pieces when its volume is below this fraction of its
+    /// convex hull's (0: simulate it as its hull).
+    #[arg(long, requires = "mesh", default_value_t = 0.95)]
+    decompose_below: f64,
     /// The rock's mesh (OBJ) with its mass properties given by hand: needs --mass and --com.
     #[arg(long, conflicts_with = "urdf", required_unless_present_any = ["urdf", "mesh"])]
     obj: Option<PathBuf>,
@@ -162,6 +166,10 @@ fn run_drop(a: DropArgs) -> Result<(), String> {
             units: a.units,
             density: a.density,
             friction: a.friction.unwrap_or(drystack::rock::ROCK_FRICTION),
+            decomposition: drystack::rock::Decomposition {
+                below_hull_ratio: a.decompose_below,
+                ..Default::default()
+            },
         };
         Rock::from_scan(mesh, &opts).map_err(|e| e.to_string())?
     } else if let Some(urdf) = &a.urdf {

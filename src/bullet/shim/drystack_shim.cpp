@@ -35,7 +35,8 @@ static_assert(sizeof(dsb_pose) == 7 * sizeof(double), "dsb_pose layout");
 static_assert(sizeof(dsb_state) == 13 * sizeof(double), "dsb_state layout");
 static_assert(sizeof(dsb_settings) == 23 * sizeof(double) + 6 * sizeof(int32_t), "dsb_settings layout");
 static_assert(sizeof(dsb_contact) == 2 * sizeof(int32_t) + 11 * sizeof(double), "dsb_contact layout");
-static_assert(sizeof(dsb_hull_desc) == sizeof(void*) + sizeof(size_t) + 13 * sizeof(double), "dsb_hull_desc layout");
+static_assert(sizeof(dsb_hull_desc) == 2 * sizeof(void*) + 2 * sizeof(size_t) + 13 * sizeof(double),
+              "dsb_hull_desc layout");
 
 namespace {
 
@@ -51,7 +52,8 @@ struct Body {
     // Shapes owned by this body; the ground uses only `outer` and `box`.
     btCompoundShape* outer = nullptr;
     btCompoundShape* inner = nullptr;
-    btConvexHullShape* hull = nullptr;
+    // One hull per convex piece; a convex rock has one.
+    std::vector<btConvexHullShape*> hulls;
     btBoxShape* box = nullptr;
     bool dynamic = false;
 
@@ -107,7 +109,7 @@ void free_body(btDiscreteDynamicsWorld* world, btMultiBodyDynamicsWorld* mb_worl
     delete b.mb;
     delete b.outer;
     delete b.inner;
-    delete b.hull;
+    for (btConvexHullShape* h : b.hulls) delete h;
     delete b.box;
     b = Body();
 }
@@ -466,29 +468,44 @@ void dsb_world_free(dsb_world* world) {
 // Mirrors loadURDF of a stackrl rock: link compound (margin) -> child at -com
 // -> mesh compound (margin) -> btConvexHullShape of the face corners.
 dsb_status dsb_world_add_hull(dsb_world* w, const dsb_hull_desc* d, int32_t* out_id) {
-    if (!w || !d || !out_id || (!d->points && d->n_points > 0)) return DSB_ERR_NULL;
+    if (!w || !d || !out_id || (!d->points && d->n_points > 0) || (!d->piece_ends && d->n_pieces > 0))
+        return DSB_ERR_NULL;
     if (d->n_points < 4 || !(d->mass > 0) || !std::isfinite(d->mass) || !finite3(d->com) ||
         !std::isfinite(d->friction) || !std::isfinite(d->margin) || !finite_pose(d->spawn))
         return DSB_ERR_BAD_ARGUMENT;
     for (size_t i = 0; i < 3 * d->n_points; ++i)
         if (!std::isfinite(d->points[i])) return DSB_ERR_BAD_ARGUMENT;
+    for (size_t k = 0; k < d->n_pieces; ++k) {
+        size_t start = k == 0 ? 0 : d->piece_ends[k - 1];
+        if (d->piece_ends[k] < start + 4) return DSB_ERR_BAD_ARGUMENT;
+    }
+    if (d->n_pieces > 0 && d->piece_ends[d->n_pieces - 1] != d->n_points) return DSB_ERR_BAD_ARGUMENT;
     DSB_GUARD_BEGIN
     Body b;
     b.dynamic = true;
-    b.hull = new btConvexHullShape();
-    b.hull->setMargin(d->margin);
-    for (size_t i = 0; i < d->n_points; ++i) {
-        btVector3 pt(d->points[3 * i], d->points[3 * i + 1], d->points[3 * i + 2]);
-        b.hull->addPoint(pt * btVector3(1, 1, 1), false);
+    // A convex rock is one piece of all the points.
+    const size_t n_pieces = d->n_pieces > 0 ? d->n_pieces : 1;
+    for (size_t k = 0; k < n_pieces; ++k) {
+        size_t start = k == 0 ? 0 : d->piece_ends[k - 1];
+        size_t end = d->n_pieces > 0 ? d->piece_ends[k] : d->n_points;
+        btConvexHullShape* hull = new btConvexHullShape();
+        b.hulls.push_back(hull);
+        hull->setMargin(d->margin);
+        for (size_t i = start; i < end; ++i) {
+            btVector3 pt(d->points[3 * i], d->points[3 * i + 1], d->points[3 * i + 2]);
+            hull->addPoint(pt * btVector3(1, 1, 1), false);
+        }
+        hull->recalcLocalAabb();
+        hull->optimizeConvexHull();
     }
-    b.hull->recalcLocalAabb();
-    b.hull->optimizeConvexHull();
 
+    // As PyBullet builds a mesh of several shapes: every hull a child of one
+    // compound at the mesh frame's identity.
     btTransform identity;
     identity.setIdentity();
     b.inner = new btCompoundShape();
     b.inner->setMargin(d->margin);
-    b.inner->addChildShape(identity, b.hull);
+    for (btConvexHullShape* hull : b.hulls) b.inner->addChildShape(identity, hull);
 
     btTransform inertial;
     inertial.setIdentity();
@@ -503,20 +520,32 @@ dsb_status dsb_world_add_hull(dsb_world* w, const dsb_hull_desc* d, int32_t* out
     if (w->rigid()) {
         btCollisionShape* shape = b.outer;
         if (w->settings.bare_shapes) {
-            // The same hull with its points in the centre-of-mass frame; the
-            // inertia above stays PyBullet's (the compound's AABB-box rule).
-            btConvexHullShape* bare = new btConvexHullShape();
-            bare->setMargin(d->margin);
+            // The same hulls with their points in the centre-of-mass frame; the
+            // inertia above stays PyBullet's (the compound's AABB-box rule). A
+            // convex rock is its hull alone; pieces share one plain compound.
             btVector3 com(d->com[0], d->com[1], d->com[2]);
-            for (int i = 0; i < b.hull->getNumPoints(); ++i) bare->addPoint(b.hull->getUnscaledPoints()[i] - com, false);
-            bare->recalcLocalAabb();
+            std::vector<btConvexHullShape*> bare;
+            for (btConvexHullShape* hull : b.hulls) {
+                btConvexHullShape* h = new btConvexHullShape();
+                bare.push_back(h);
+                h->setMargin(d->margin);
+                for (int i = 0; i < hull->getNumPoints(); ++i) h->addPoint(hull->getUnscaledPoints()[i] - com, false);
+                h->recalcLocalAabb();
+            }
             delete b.outer;
             delete b.inner;
-            delete b.hull;
+            for (btConvexHullShape* h : b.hulls) delete h;
             b.outer = nullptr;
             b.inner = nullptr;
-            b.hull = bare;
-            shape = bare;
+            b.hulls = bare;
+            if (bare.size() == 1) {
+                shape = bare[0];
+            } else {
+                b.inner = new btCompoundShape();
+                b.inner->setMargin(d->margin);
+                for (btConvexHullShape* h : bare) b.inner->addChildShape(identity, h);
+                shape = b.inner;
+            }
         }
         btTransform root;
         root.setIdentity();

@@ -95,6 +95,12 @@ typedef struct dsb_hull_desc {
     double friction;        /* lateral friction coefficient */
     double margin;          /* collision margin, m */
     dsb_pose spawn;         /* pose of the mesh (link) frame at creation */
+    /* 0: one convex hull of all the points (every rock until concave stones).
+     * n > 0: a compound of n convex hulls; hull k holds the points from
+     * piece_ends[k - 1] (0 for k = 0) up to piece_ends[k], which rise
+     * strictly, and piece_ends[n - 1] == n_points. */
+    const size_t* piece_ends;
+    size_t n_pieces;
 } dsb_hull_desc;
 
 /* One contact point, as PyBullet's getContactPoints reports it. */
@@ -124,7 +130,8 @@ dsb_status dsb_world_new(const dsb_settings* settings, dsb_world** out);
 /* Frees the world and every body in it. NULL is accepted. */
 void dsb_world_free(dsb_world* world);
 
-/* Adds a dynamic convex hull; *out_id receives its body index (>= 1). */
+/* Adds a dynamic convex hull, or a compound of hulls; *out_id receives its
+ * body index (>= 1). */
 dsb_status dsb_world_add_hull(dsb_world* world, const dsb_hull_desc* desc, int32_t* out_id);
 dsb_status dsb_world_remove_body(dsb_world* world, int32_t id);
 

@@ -73,7 +73,7 @@ fn observer_times(cfg: &EnvConfig) -> Result<(f64, f64, f64), String> {
     let t0 = Instant::now();
     for _ in 0..reps {
         std::hint::black_box(overhead_map(std::hint::black_box(&scene)));
-        std::hint::black_box(object_map(&next.mesh));
+        std::hint::black_box(object_map(next.shape()));
     }
     let observer = t0.elapsed().as_secs_f64() / reps as f64;
     drop(scene);

@@ -56,6 +56,7 @@ fn bench_rock(rng: &mut Rng) -> HullBody {
         mass: 2400.0 * volume,
         com: sum,
         friction: 0.6,
+        piece_ends: Vec::new(),
     }
 }
 
