@@ -66,6 +66,7 @@ int main(int argc, char** argv) {
 
     /* Build a small wall: plan, then add the rock where the plan says it rests. */
     double last_iou = 0.0;
+    drystack_pose first_rest;
     for (int k = 0; k < n_rocks; ++k) {
         const drystack_rock* hand[1] = {rocks[k]};
         CHECK_STATUS(drystack_scene_plan(scene, hand, 1, pc, &pl), DRYSTACK_OK);
@@ -92,7 +93,14 @@ int main(int argc, char** argv) {
         CHECK_STATUS(drystack_scene_rock_count(scene, &count), DRYSTACK_OK);
         CHECK(count == (uint32_t)k);
         CHECK_STATUS(drystack_scene_add_rock(scene, rocks[k], &pl.predicted_rest), DRYSTACK_OK);
+        if (k == 0) first_rest = pl.predicted_rest;
     }
+    /* The scene gives back each rock's pose as added. */
+    drystack_pose back;
+    CHECK_STATUS(drystack_scene_rock_pose(scene, 0, &back), DRYSTACK_OK);
+    CHECK(memcmp(&back, &first_rest, sizeof back) == 0);
+    CHECK_STATUS(drystack_scene_rock_pose(scene, (uint32_t)n_rocks, &back), DRYSTACK_ERR_OUT_OF_RANGE);
+    CHECK_STATUS(drystack_scene_rock_pose(scene, 0, NULL), DRYSTACK_ERR_NULL_POINTER);
     printf("scene: %d rocks built, IoU %.4f\n", n_rocks, last_iou);
 
     /* Choosing among the scanned rocks: the answer names one of them. */
@@ -122,6 +130,21 @@ int main(int argc, char** argv) {
     CHECK_STATUS(drystack_scene_add_rock(scene, rocks[1], NULL), DRYSTACK_ERR_NULL_POINTER);
     CHECK_STATUS(drystack_scene_add_rock(scene, NULL, &bad), DRYSTACK_ERR_NULL_POINTER);
     CHECK_STATUS(drystack_scene_add_rock(NULL, rocks[1], &bad), DRYSTACK_ERR_NULL_POINTER);
+    /* What cannot be: off the map, under the ground, inside a rock already there. */
+    drystack_pose off = {{0.9, 0.2, 0.05}, {0.0, 0.0, 0.0, 1.0}};
+    CHECK_STATUS(drystack_scene_add_rock(scene, rocks[1], &off), DRYSTACK_ERR_INVALID_ARGUMENT);
+    CHECK(strstr(drystack_last_error(), "outside the workspace") != NULL);
+    drystack_pose under = {{0.1, 0.1, -0.5}, {0.0, 0.0, 0.0, 1.0}};
+    CHECK_STATUS(drystack_scene_add_rock(scene, rocks[1], &under), DRYSTACK_ERR_INVALID_ARGUMENT);
+    CHECK(strstr(drystack_last_error(), "below the ground") != NULL);
+    drystack_pose twin = first_rest; /* rock 0 again, 3 mm above itself */
+    twin.position[2] += 0.003;
+    CHECK_STATUS(drystack_scene_add_rock(scene, rocks[0], &twin), DRYSTACK_ERR_INVALID_ARGUMENT);
+    CHECK(strstr(drystack_last_error(), "inside rock 0") != NULL);
+    printf("scene: refused: %s\n", drystack_last_error());
+    CHECK_STATUS(drystack_scene_set_tolerance(scene, NAN), DRYSTACK_ERR_INVALID_ARGUMENT);
+    CHECK_STATUS(drystack_scene_set_tolerance(scene, -0.001), DRYSTACK_ERR_INVALID_ARGUMENT);
+    CHECK_STATUS(drystack_scene_set_tolerance(NULL, 0.01), DRYSTACK_ERR_NULL_POINTER);
     uint32_t count = 0;
     CHECK_STATUS(drystack_scene_rock_count(scene, &count), DRYSTACK_OK);
     CHECK(count == (uint32_t)n_rocks);

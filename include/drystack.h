@@ -952,13 +952,36 @@ drystack_status drystack_scene_set_goal(struct drystack_scene *scene,
 // (as `drystack_rock_mass_properties` gives the centre of mass in the
 // mesh frame). A pose that is not finite or whose quaternion is not of
 // unit length (to 1e-6) is `DRYSTACK_ERR_INVALID_ARGUMENT` and the scene
-// stays as it was.
+// stays as it was; so is a rock that reaches below the ground (z = 0),
+// outside the workspace (0 ≤ x, y ≤ 0.5 m) or into a rock already in the
+// scene by more than the scene's tolerance (5 mm,
+// `drystack_scene_set_tolerance`): the message names the rock (numbered
+// from 0 in the order added) and the depth.
 //
 // # Safety
 // `scene` a live scene; `rock` a live rock; `pose` NULL or readable.
 drystack_status drystack_scene_add_rock(struct drystack_scene *scene,
                                         const struct drystack_rock *rock,
                                         const struct drystack_pose *pose);
+
+// Sets how far a rock may reach below the ground, outside the workspace or
+// into another before `drystack_scene_add_rock` refuses it, m (default
+// 0.005). Rocks already added are not checked again. NaN or a negative
+// value is `DRYSTACK_ERR_INVALID_ARGUMENT`.
+//
+// # Safety
+// `scene` a live scene.
+drystack_status drystack_scene_set_tolerance(struct drystack_scene *scene, double metres);
+
+// The resting pose (centre of mass) of the scene's rock `index`, numbered
+// from 0 in the order added. An index past the last is
+// `DRYSTACK_ERR_OUT_OF_RANGE`.
+//
+// # Safety
+// `scene` a live scene; `pose` writable.
+drystack_status drystack_scene_rock_pose(const struct drystack_scene *scene,
+                                         uint32_t index,
+                                         struct drystack_pose *pose);
 
 // The number of rocks in the scene.
 //

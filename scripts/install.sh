@@ -2,7 +2,10 @@
 # Installs the built library in cargo-c's layout:
 #   PREFIX/lib/libdrystack.so.X.Y.Z (soname libdrystack.so.N, N the C ABI version) and its two links,
 #   PREFIX/lib/libdrystack.a, PREFIX/include/drystack.h and drystack.hpp (C++17 RAII wrapper),
-#   PREFIX/lib/pkgconfig/drystack.pc (Libs.private and Requires.private for a static link).
+#   PREFIX/lib/pkgconfig/drystack.pc (the shared library) and drystack-static.pc (the
+#   archive and everything it needs: `pkg-config --static --libs drystack-static`).
+# The libraries are installed without their debug info (cargo's release profile keeps
+# it: 79 MB and 222 MB); DRYSTACK_KEEP_DEBUG=1 keeps it.
 # Usage: scripts/install.sh PREFIX [LIBDIR]   (LIBDIR: where cargo put the libraries,
 # default target/release). `make install PREFIX=...` builds and calls it.
 set -euo pipefail
@@ -24,6 +27,12 @@ install -m 0755 "$libdir_in/libdrystack.so" "$lib/libdrystack.so.$version"
 ln -sf "libdrystack.so.$version" "$lib/libdrystack.so.$abi"
 ln -sf "libdrystack.so.$abi" "$lib/libdrystack.so"
 install -m 0644 "$libdir_in/libdrystack.a" "$lib/libdrystack.a"
+if [ "${DRYSTACK_KEEP_DEBUG:-0}" != 1 ]; then
+    command -v strip > /dev/null || { echo "install: strip not found (Debian package binutils)" >&2; exit 1; }
+    # Debug sections only: the shared library keeps its dynamic symbols and
+    # the archive its symbol table, which linking needs.
+    strip --strip-debug "$lib/libdrystack.so.$version" "$lib/libdrystack.a"
+fi
 install -m 0644 include/drystack.h include/drystack.hpp "$dest$prefix/include/"
 cat > "$lib/pkgconfig/drystack.pc" <<PC
 prefix=$prefix
@@ -39,4 +48,20 @@ Libs: -L\${libdir} -ldrystack
 Libs.private: -lstdc++ -lgcc_s -lutil -lrt -lpthread -lm -ldl -lc
 Cflags: -I\${includedir}
 PC
-echo "installed drystack $version into $dest$prefix (lib, include, lib/pkgconfig/drystack.pc)"
+# pkg-config cannot turn -ldrystack into the archive when the shared library
+# lies beside it (the linker prefers the .so), so a static link has its own
+# module naming the archive itself.
+cat > "$lib/pkgconfig/drystack-static.pc" <<PC
+prefix=$prefix
+exec_prefix=\${prefix}
+libdir=\${exec_prefix}/lib
+includedir=\${prefix}/include
+
+Name: drystack-static
+Description: Learn and plan dry-stone walls from irregular rocks (C ABI, static archive)
+Version: $version
+Requires: bullet-float64
+Libs: \${libdir}/libdrystack.a -lstdc++ -lgcc_s -lutil -lrt -lpthread -lm -ldl -lc
+Cflags: -I\${includedir}
+PC
+echo "installed drystack $version into $dest$prefix (lib, include, lib/pkgconfig/drystack.pc and drystack-static.pc)"

@@ -9,17 +9,13 @@ use super::config::{
     drystack_env_config, drystack_planner_config, env_config_or_default, planner_config_or_default,
 };
 use super::drystack_status;
-use super::env::fail;
 use super::guard::slice_arg;
 use super::guard::{guard, guard_free, Failure};
 use super::handles::{check, hand_out, take_back, Kind};
 use super::physics::drystack_pose;
 use crate::bullet::Pose;
-use crate::env::goal::Goal;
-use crate::env::observe::{ACTION_SIDE, OVERHEAD_PIXELS, PIXEL_SIZE};
-use crate::env::{EnvConfig, StackEnv};
-use crate::plan::{Lookahead, PlanError};
-use crate::rock::{Rock, RockSet};
+use crate::env::observe::ACTION_SIDE;
+use crate::plan::{Lookahead, PlanError, Scene, ScenePlacement};
 
 /// The answer of `drystack_scene_plan`.
 #[repr(C)]
@@ -55,9 +51,7 @@ pub struct drystack_placement {
 /// `drystack_scene_new`, freed by `drystack_scene_free`. Use each from one
 /// thread at a time.
 pub struct drystack_scene {
-    config: EnvConfig,
-    goal: Option<Goal>,
-    rocks: Vec<(Rock, Pose)>,
+    scene: Scene,
 }
 
 fn invalid(msg: impl Into<String>) -> Failure {
@@ -68,7 +62,7 @@ impl From<PlanError> for Failure {
     fn from(e: PlanError) -> Self {
         let status = match &e {
             PlanError::Env(inner) => return fail_ref(inner, &e),
-            PlanError::NothingToPlace => drystack_status::DRYSTACK_ERR_STATE,
+            PlanError::NothingToPlace | PlanError::NoGoal => drystack_status::DRYSTACK_ERR_STATE,
             PlanError::NoValues | PlanError::Threads(_) => drystack_status::DRYSTACK_ERR_INTERNAL,
             PlanError::Config(_) | PlanError::Proposer(_) | PlanError::Policy(_) => {
                 drystack_status::DRYSTACK_ERR_INVALID_ARGUMENT
@@ -112,9 +106,7 @@ pub unsafe extern "C" fn drystack_scene_new(
         // SAFETY: NULL or a live configuration by contract.
         let c = unsafe { env_config_or_default(config)? };
         let scene = drystack_scene {
-            config: c.env_config()?,
-            goal: None,
-            rocks: Vec::new(),
+            scene: Scene::new(c.env_config()?),
         };
         // SAFETY: non-NULL and writable by contract.
         unsafe { out.write(hand_out(scene, Kind::Scene)) };
@@ -140,31 +132,9 @@ pub unsafe extern "C" fn drystack_scene_set_goal(
     guard(|| {
         // SAFETY: by contract.
         let s = unsafe { scene_mut(scene)? };
-        let side = OVERHEAD_PIXELS as f64 * PIXEL_SIZE;
-        let px = |x: f64, what: &str| {
-            if x.is_finite() && (0.0..=side).contains(&x) {
-                Ok((x / PIXEL_SIZE).round() as usize)
-            } else {
-                Err(invalid(format!(
-                    "{what} must lie in [0, {side}] m, got {x}"
-                )))
-            }
-        };
-        let (u0, u1) = (px(x_min, "x_min")?, px(x_max, "x_max")?);
-        let (v0, v1) = (px(y_min, "y_min")?, px(y_max, "y_max")?);
-        if u1 <= u0 || v1 <= v0 {
-            return Err(invalid(format!(
-                "the goal [{x_min}, {x_max}) × [{y_min}, {y_max}) m is less than one pixel wide"
-            )));
-        }
-        s.goal = Some(Goal {
-            u0,
-            v0,
-            u1,
-            v1,
-            rows: OVERHEAD_PIXELS,
-            cols: OVERHEAD_PIXELS,
-        });
+        s.scene
+            .set_goal(x_min, y_min, x_max, y_max)
+            .map_err(|e| invalid(e.to_string()))?;
         Ok(())
     })
 }
@@ -174,7 +144,11 @@ pub unsafe extern "C" fn drystack_scene_set_goal(
 /// (as `drystack_rock_mass_properties` gives the centre of mass in the
 /// mesh frame). A pose that is not finite or whose quaternion is not of
 /// unit length (to 1e-6) is `DRYSTACK_ERR_INVALID_ARGUMENT` and the scene
-/// stays as it was.
+/// stays as it was; so is a rock that reaches below the ground (z = 0),
+/// outside the workspace (0 ≤ x, y ≤ 0.5 m) or into a rock already in the
+/// scene by more than the scene's tolerance (5 mm,
+/// `drystack_scene_set_tolerance`): the message names the rock (numbered
+/// from 0 in the order added) and the depth.
 ///
 /// # Safety
 /// `scene` a live scene; `rock` a live rock; `pose` NULL or readable.
@@ -195,12 +169,59 @@ pub unsafe extern "C" fn drystack_scene_add_rock(
             position: p.position,
             orientation_xyzw: p.orientation_xyzw,
         };
-        if !p.is_finite_unit() {
-            return Err(invalid(format!(
-                "pose must be a finite position and a unit quaternion, got {p:?}"
-            )));
+        s.scene.add_rock(r, p).map_err(|e| invalid(e.to_string()))
+    })
+}
+
+/// Sets how far a rock may reach below the ground, outside the workspace or
+/// into another before `drystack_scene_add_rock` refuses it, m (default
+/// 0.005). Rocks already added are not checked again. NaN or a negative
+/// value is `DRYSTACK_ERR_INVALID_ARGUMENT`.
+///
+/// # Safety
+/// `scene` a live scene.
+#[no_mangle]
+pub unsafe extern "C" fn drystack_scene_set_tolerance(
+    scene: *mut drystack_scene,
+    metres: f64,
+) -> drystack_status {
+    guard(|| {
+        // SAFETY: by contract.
+        let s = unsafe { scene_mut(scene)? };
+        s.scene
+            .set_tolerance(metres)
+            .map_err(|e| invalid(e.to_string()))
+    })
+}
+
+/// The resting pose (centre of mass) of the scene's rock `index`, numbered
+/// from 0 in the order added. An index past the last is
+/// `DRYSTACK_ERR_OUT_OF_RANGE`.
+///
+/// # Safety
+/// `scene` a live scene; `pose` writable.
+#[no_mangle]
+pub unsafe extern "C" fn drystack_scene_rock_pose(
+    scene: *const drystack_scene,
+    index: u32,
+    pose: *mut drystack_pose,
+) -> drystack_status {
+    guard(|| {
+        check(scene, Kind::Scene, "scene")?;
+        // SAFETY: a live scene (checked), used from one thread at a time by contract.
+        let s = unsafe { &*scene };
+        if pose.is_null() {
+            return Err(Failure::null("pose"));
         }
-        s.rocks.push((r.clone(), p));
+        let n = s.scene.rocks().len();
+        let (_, p) = s.scene.rocks().nth(index as usize).ok_or_else(|| {
+            Failure::new(
+                drystack_status::DRYSTACK_ERR_OUT_OF_RANGE,
+                format!("rock {index} is not in the scene (it holds {n})"),
+            )
+        })?;
+        // SAFETY: non-NULL and writable by contract.
+        unsafe { pose.write(p.into()) };
         Ok(())
     })
 }
@@ -222,7 +243,7 @@ pub unsafe extern "C" fn drystack_scene_rock_count(
             return Err(Failure::null("out"));
         }
         // SAFETY: non-NULL and writable by contract.
-        unsafe { out.write(s.rocks.len() as u32) };
+        unsafe { out.write(s.scene.rocks().len() as u32) };
         Ok(())
     })
 }
@@ -274,71 +295,38 @@ pub unsafe extern "C" fn drystack_scene_plan(
         }
         // SAFETY: NULL or a live planner configuration by contract.
         let p = unsafe { planner_config_or_default(config)? };
-        let goal = s.goal.ok_or_else(|| {
-            Failure::new(
+        if s.scene.goal().is_none() {
+            return Err(Failure::new(
                 drystack_status::DRYSTACK_ERR_STATE,
                 "the scene has no goal: call drystack_scene_set_goal first",
-            )
-        })?;
+            ));
+        }
         let planner = p.lookahead(n_rocks);
         let planner = Lookahead::new(planner, p.seed)?;
-        let placement = plan_in(s, goal, queue, &planner)?;
+        let placement = placement_of(&s.scene.plan(queue, &planner)?);
         // SAFETY: non-NULL and writable by contract.
         unsafe { out.write(placement) };
         Ok(())
     })
 }
 
-/// The scene as an episode (its rocks placed, then the queue, then room
-/// for the look-ahead's stand-ins), the plan, and the chosen placement
-/// simulated alone for its predicted outcome.
-fn plan_in(
-    s: &drystack_scene,
-    goal: Goal,
-    queue: Vec<Rock>,
-    planner: &Lookahead,
-) -> Result<drystack_placement, Failure> {
-    let built = s.rocks.len();
-    let given = queue.len();
-    let mut all: Vec<Rock> = s.rocks.iter().map(|(r, _)| r.clone()).collect();
-    all.extend(queue);
-    // Slots past the queue are only ever filled by the planner's stand-ins
-    // (drawn from all the scene's rocks); the gripper's rock marks them.
-    let room = planner.config().depth.saturating_sub(given - 1);
-    let mut episode: Vec<usize> = (0..built + given).collect();
-    episode.extend(std::iter::repeat_n(built, room));
-    let config = EnvConfig {
-        rocks: RockSet::from_rocks(all),
-        episode_length: episode.len(),
-        ..s.config.clone()
-    };
-    let mut env = StackEnv::new(config).map_err(fail)?;
-    let resting: Vec<Pose> = s.rocks.iter().map(|(_, p)| *p).collect();
-    env.reset_with_scene(episode, goal, &resting)
-        .map_err(fail)?;
-    let plan = planner.plan(&env)?;
-    // The plan carries its step's simulation; only the placing pose is
-    // still to compute (the placing formula, no physics).
-    env.choose_next(plan.rock).map_err(fail)?;
-    let placing = env
-        .prepare_turned_step(plan.action, None, plan.yaw)
-        .map_err(fail)?
-        .pose();
-    let (i, j) = plan.action.pixel().unwrap_or((0, 0));
-    Ok(drystack_placement {
-        rock: plan.rock as u32,
-        pose: placing.into(),
-        yaw: plan.yaw,
+/// The C form of a plan's answer.
+fn placement_of(p: &ScenePlacement) -> drystack_placement {
+    let (i, j) = p.pixel;
+    drystack_placement {
+        rock: p.rock as u32,
+        pose: p.pose.into(),
+        yaw: p.yaw,
         action: (i * ACTION_SIDE + j) as u32,
-        predicted_rest: plan
+        predicted_rest: p
             .prediction
             .map_or_else(Default::default, |p| p.rest.into()),
-        predicted_iou: plan.prediction.map_or(0.0, |p| p.iou),
-        predicted_ad: plan.prediction.map_or(0.0, |p| p.ad),
-        truncated: i32::from(plan.prediction.is_none()),
-        score: plan.score,
-        proposals: plan.proposals as u32,
-    })
+        predicted_iou: p.prediction.map_or(0.0, |p| p.iou),
+        predicted_ad: p.prediction.map_or(0.0, |p| p.ad),
+        truncated: i32::from(p.prediction.is_none()),
+        score: p.score,
+        proposals: p.proposals as u32,
+    }
 }
 
 /// Frees a scene. NULL, and a pointer that is not a live scene (freed

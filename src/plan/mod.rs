@@ -6,6 +6,8 @@
 //! - [`evaluate`]: one evaluation of a policy or the planner over episodes,
 //!   streaming (as many environments as threads, reused), with the Table 1
 //!   summary that the command line, training and the benches print.
+//! - [`scene`]: a controller's own scene (its built rocks at measured poses,
+//!   checked, and its goal), planned in by the look-ahead planner.
 //! - [`stats`]: means, standard deviations, standard errors and quantiles.
 //!
 //! This layer sits above [`crate::env`] and [`crate::policy`] and below
@@ -13,6 +15,7 @@
 
 pub mod evaluate;
 pub mod lookahead;
+pub mod scene;
 pub mod stats;
 
 pub use evaluate::{
@@ -20,6 +23,7 @@ pub use evaluate::{
     Report,
 };
 pub use lookahead::{Candidate, Lookahead, LookaheadConfig, Plan, Prediction, Proposer};
+pub use scene::{Scene, SceneError, ScenePlacement, SCENE_TOLERANCE};
 pub use stats::Summary;
 
 use crate::env::EnvError;
@@ -41,6 +45,9 @@ pub enum PlanError {
     /// The episode has no rock left to plan for.
     #[error("the episode has no rock left to place")]
     NothingToPlace,
+    /// A scene was asked for a plan before it had a goal.
+    #[error("the scene has no goal to plan for")]
+    NoGoal,
     /// The environment refused a step, a fork or a reset.
     #[error(transparent)]
     Env(#[from] EnvError),

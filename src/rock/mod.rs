@@ -16,6 +16,7 @@ mod obb;
 mod obj;
 mod pieces;
 mod ply;
+mod poses;
 mod scan;
 mod set;
 mod stl;
@@ -33,6 +34,7 @@ pub use obb::{oriented_bounding_box, trimesh_obb, Obb};
 pub use obj::{parse_obj, read_obj};
 pub use pieces::{decompose, ConvexPieces, Decomposition};
 pub use ply::{parse_ply, read_ply};
+pub use poses::{stable_poses, StablePose};
 pub use scan::{
     inspect, read_mesh, MeshFormat, ScanError, ScanOptions, ScanReport, SolidReport, Units,
     STONE_DENSITY, STONE_SIZE,

@@ -359,6 +359,12 @@ impl Rock {
         Ok(self)
     }
 
+    /// The rock's stable resting orientations on a plane, most probable
+    /// first ([`stable_poses`](super::stable_poses)).
+    pub fn stable_poses(&self) -> Vec<super::poses::StablePose> {
+        super::poses::stable_poses(&self.mesh, self.com)
+    }
+
     /// The physics body of this rock: its convex hull, or the compound of
     /// its convex pieces.
     pub fn hull_body(&self) -> Result<crate::bullet::HullBody, crate::bullet::PhysicsError> {

@@ -319,11 +319,21 @@ fn installed_library_builds_with_pkg_config_shared_and_static() {
         lib.join("pkgconfig").display(),
         std::env::var("PKG_CONFIG_PATH").unwrap_or_default()
     );
-    let flags = |extra: &[&str]| -> Vec<String> {
+    // Installed without debug info: far smaller, and still linkable.
+    let sections = Command::new("readelf")
+        .arg("-S")
+        .arg(lib.join(format!("libdrystack.so.{version}")))
+        .output()
+        .expect("readelf (binutils)");
+    assert!(
+        !String::from_utf8_lossy(&sections.stdout).contains(".debug_info"),
+        "the installed shared library keeps its debug info"
+    );
+    let flags = |extra: &[&str], module: &str| -> Vec<String> {
         let out = Command::new("pkg-config")
             .env("PKG_CONFIG_PATH", &pc_path)
             .args(extra)
-            .args(["--cflags", "--libs", "drystack"])
+            .args(["--cflags", "--libs", module])
             .output()
             .expect("pkg-config");
         assert!(
@@ -345,16 +355,10 @@ fn installed_library_builds_with_pkg_config_shared_and_static() {
         let mut cmd = Command::new(compiler);
         cmd.arg(root().join(source)).arg("-o").arg(&exe);
         if link == "static" {
-            // The archive, then what it needs (Libs.private, Bullet's Requires.private).
-            let f = flags(&["--static"]);
-            cmd.args(f.iter().filter(|a| a.as_str() != "-ldrystack"))
-                .arg(lib.join("libdrystack.a"));
-            cmd.args(
-                f.iter()
-                    .filter(|a| a.starts_with("-l") && a.as_str() != "-ldrystack"),
-            );
+            // The link line as pkg-config gives it, nothing filtered.
+            cmd.args(flags(&["--static"], "drystack-static"));
         } else {
-            cmd.args(flags(&[]))
+            cmd.args(flags(&[], "drystack"))
                 .arg(format!("-Wl,-rpath,{}", lib.display()));
         }
         let out = cmd.output().expect("compile");
@@ -369,6 +373,15 @@ fn installed_library_builds_with_pkg_config_shared_and_static() {
             "{source} ({link}) failed: {}{}",
             String::from_utf8_lossy(&run.stdout),
             String::from_utf8_lossy(&run.stderr)
+        );
+        // The static program really holds the library; the shared one loads it.
+        let ldd = Command::new("ldd").arg(&exe).output().expect("ldd");
+        let needs = String::from_utf8_lossy(&ldd.stdout).contains("libdrystack.so");
+        assert_eq!(
+            needs,
+            link == "shared",
+            "{link}: {}",
+            String::from_utf8_lossy(&ldd.stdout)
         );
     }
     let _ = std::fs::remove_dir_all(&prefix);
@@ -509,6 +522,8 @@ const ADDED_SINCE_ABI2: &[&str] = &[
     "drystack_rock_from_file",
     "drystack_rock_source_offset",
     "drystack_rock_convex_pieces",
+    "drystack_scene_set_tolerance",
+    "drystack_scene_rock_pose",
 ];
 
 /// `header` without the declarations (and their doc comments) of `names`.
@@ -553,12 +568,19 @@ fn a_program_built_against_the_frozen_abi2_header_runs_against_this_library() {
     let current = std::fs::read_to_string(root().join("include/drystack.h")).unwrap();
     let frozen = std::fs::read_to_string(root().join("ffi-tests/abi2/drystack.h")).unwrap();
     // The library has grown only by new functions: ABI 2's header is this
-    // one without them, word for word.
+    // one without them, declaration for declaration (doc comments may say
+    // more, e.g. of a refusal added since).
     for name in ADDED_SINCE_ABI2 {
         assert!(current.contains(name) && !frozen.contains(name), "{name}");
     }
+    let code = |h: &str| -> Vec<String> {
+        h.lines()
+            .filter(|l| !l.trim_start().starts_with("//"))
+            .map(str::to_owned)
+            .collect()
+    };
     assert!(
-        without_functions(&current, ADDED_SINCE_ABI2) == frozen,
+        code(&without_functions(&current, ADDED_SINCE_ABI2)) == code(&frozen),
         "include/drystack.h changed in more than new functions since ABI 2 was frozen"
     );
     // Built against the frozen header alone, linked and run against this library.

@@ -28,5 +28,6 @@ mod resolution;
 mod rock_stats;
 mod rocks;
 mod scanned;
+mod scene;
 mod sensors;
 mod turned_map;

@@ -1,7 +1,8 @@
 //! Real scanned stones (`../shared/fixtures/scanned/`, IBOIS/EPFL, MIT):
 //! read as their scanners wrote them, in their own units and frames, and
 //! checked against trimesh's figures (`tests/data/scanned-trimesh.json`,
-//! made by `scripts/scanned-reference.py`).
+//! made by `scripts/scanned-reference.py`; stable poses in
+//! `tests/data/stable-poses-trimesh.json`, `scripts/stable-poses-reference.py`).
 
 use crate::common::fixtures_dir;
 use drystack::bullet::Pose;
@@ -220,5 +221,44 @@ fn the_scan_s_frame_comes_back_from_any_pose() {
             + q * (nalgebra::Vector3::from(*local) - nalgebra::Vector3::from(rock.com));
         let via_scan = nalgebra::Vector3::from(scan.position) + sq * nalgebra::Vector3::from(*raw);
         assert!((body - via_scan).norm() < 1e-9, "{body} {via_scan}");
+    }
+}
+
+#[test]
+fn stable_poses_are_trimesh_s_in_any_frame() {
+    let Some(dir) = scanned() else { return };
+    let text = include_str!("../data/stable-poses-trimesh.json");
+    let r: serde_json::Value = serde_json::from_str(text).unwrap();
+    for (name, want) in r["stones"].as_object().unwrap() {
+        let rock = Rock::from_scan(dir.join(name), &ScanOptions::default()).unwrap();
+        let mine = rock.stable_poses();
+        let sum: f64 = mine.iter().map(|p| p.probability).sum();
+        assert!((sum - 1.0).abs() < 1e-9, "{name}: {sum}");
+        let angle = |a: [f64; 3], b: &serde_json::Value| {
+            let b: Vec<f64> = (0..3).map(|k| b[k].as_f64().unwrap()).collect();
+            let dot: f64 = (0..3).map(|k| a[k] * b[k]).sum();
+            dot.clamp(-1.0, 1.0).acos()
+        };
+        let want = want.as_array().unwrap();
+        assert_eq!(mine.len(), want.len(), "{name}: {mine:?}");
+        assert!(mine
+            .windows(2)
+            .all(|w| w[0].probability >= w[1].probability));
+        for (k, w) in want.iter().enumerate() {
+            let p = w["probability"].as_f64().unwrap();
+            let best = mine
+                .iter()
+                .min_by(|a, b| {
+                    angle(a.normal, &w["normal"]).total_cmp(&angle(b.normal, &w["normal"]))
+                })
+                .unwrap();
+            let off = angle(best.normal, &w["normal"]);
+            assert!(off < 1e-6, "{name} pose {k}: normal {off} rad off");
+            assert!(
+                (best.probability - p).abs() < 1e-4,
+                "{name} pose {k}: {} against trimesh's {p}",
+                best.probability
+            );
+        }
     }
 }

@@ -1,0 +1,145 @@
+//! A controller's scene refuses what cannot be: rocks below the ground,
+//! outside the workspace, or inside one another, each named with its depth.
+
+use drystack::bullet::Pose;
+use drystack::env::EnvConfig;
+use drystack::plan::{Scene, SceneError, SCENE_TOLERANCE};
+use drystack::rock::{Decomposition, Rock, ScanOptions, TriMesh};
+
+/// A 40 mm cube of granite, its centre of mass at its centre.
+fn cube() -> Rock {
+    Rock::from_mesh("cube", TriMesh::cuboid([0.02; 3]), 2700.0, 0.6).unwrap()
+}
+
+fn scene() -> Scene {
+    Scene::new(EnvConfig::default())
+}
+
+#[test]
+fn rocks_below_the_ground_outside_the_workspace_or_inside_another_are_refused() {
+    let mut s = scene();
+    assert_eq!(s.tolerance(), SCENE_TOLERANCE);
+    // Sunk 20 mm into the ground.
+    let e = s.add_rock(&cube(), Pose::at([0.2, 0.2, 0.0])).unwrap_err();
+    match e {
+        SceneError::BelowGround { rock, depth, .. } => {
+            assert_eq!(rock, 0);
+            assert!((depth - 0.02).abs() < 1e-9, "{depth}");
+        }
+        other => panic!("{other:?}"),
+    }
+    assert!(
+        e.to_string()
+            .contains("rock 0 reaches 0.0200 m below the ground"),
+        "{e}"
+    );
+    // Off the map, as a user tried: x = 0.9 m.
+    let e = s.add_rock(&cube(), Pose::at([0.9, 0.2, 0.02])).unwrap_err();
+    match e {
+        SceneError::OutsideWorkspace { rock, distance, .. } => {
+            assert_eq!(rock, 0);
+            assert!((distance - 0.42).abs() < 1e-9, "{distance}");
+        }
+        other => panic!("{other:?}"),
+    }
+    // Nothing was added.
+    assert_eq!(s.rocks().len(), 0);
+
+    // On the ground; 3 mm into it is within the tolerance.
+    s.add_rock(&cube(), Pose::at([0.2, 0.2, 0.02])).unwrap();
+    s.add_rock(&cube(), Pose::at([0.3, 0.2, 0.017])).unwrap();
+    // A cube 10 mm above the first is 30 mm inside it.
+    let e = s.add_rock(&cube(), Pose::at([0.2, 0.2, 0.03])).unwrap_err();
+    match e {
+        SceneError::Overlap {
+            rock, other, depth, ..
+        } => {
+            assert_eq!((rock, other), (2, 0));
+            assert!((depth - 0.03).abs() < 1e-6, "{depth}");
+        }
+        other => panic!("{other:?}"),
+    }
+    assert!(e.to_string().contains("inside rock 0"), "{e}");
+    // Stacked on it, touching, is fine; so is one beside it.
+    s.add_rock(&cube(), Pose::at([0.2, 0.2, 0.06])).unwrap();
+    s.add_rock(&cube(), Pose::at([0.2, 0.24, 0.02])).unwrap();
+    assert_eq!(s.rocks().len(), 4);
+    assert_eq!(s.rocks().nth(2).unwrap().1, Pose::at([0.2, 0.2, 0.06]));
+
+    // The tolerance is the caller's.
+    assert!(matches!(
+        s.set_tolerance(f64::NAN),
+        Err(SceneError::Tolerance(_))
+    ));
+    assert!(s.set_tolerance(-1.0).is_err());
+    s.set_tolerance(0.0).unwrap();
+    assert!(matches!(
+        s.add_rock(&cube(), Pose::at([0.4, 0.4, 0.0199])),
+        Err(SceneError::BelowGround { .. })
+    ));
+    s.set_tolerance(0.01).unwrap();
+    s.add_rock(&cube(), Pose::at([0.4, 0.4, 0.012])).unwrap();
+    // A bad pose names the rock it would have been.
+    let mut bad = Pose::at([0.1, 0.1, 0.1]);
+    bad.orientation_xyzw[3] = 0.9;
+    assert!(matches!(
+        s.add_rock(&cube(), bad),
+        Err(SceneError::BadPose { rock: 5, .. })
+    ));
+}
+
+#[test]
+fn a_rock_in_a_concave_stone_s_pit_is_no_overlap_but_in_its_hull_it_is() {
+    let pit = |decomposition| {
+        let opts = ScanOptions {
+            decomposition,
+            ..ScanOptions::default()
+        };
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/pit_stone.ply");
+        Rock::from_scan(path, &opts).unwrap()
+    };
+    // The block standing on the ground at the workspace's middle.
+    for (stone, inside) in [
+        (pit(Decomposition::default()), false),
+        (pit(Decomposition::NEVER), true),
+    ] {
+        let mut s = scene();
+        s.add_rock(&stone, Pose::at([0.25, 0.25, stone.com[2] + 0.04]))
+            .unwrap();
+        // The cube on the pit's floor (20 mm up), its centre 20 mm above that.
+        let r = s.add_rock(&cube(), Pose::at([0.25, 0.25, 0.0405]));
+        assert_eq!(
+            matches!(
+                r,
+                Err(SceneError::Overlap {
+                    rock: 1,
+                    other: 0,
+                    ..
+                })
+            ),
+            inside,
+            "{r:?}"
+        );
+    }
+}
+
+#[test]
+fn a_goal_off_the_map_or_under_a_pixel_is_refused_and_the_old_one_kept() {
+    let mut s = scene();
+    assert!(s.goal().is_none());
+    s.set_goal(0.1, 0.1, 0.3, 0.2).unwrap();
+    let g = s.goal().unwrap();
+    assert_eq!((g.u0, g.v0, g.u1, g.v1), (26, 26, 77, 51));
+    for bad in [
+        (0.1, 0.1, 0.6, 0.2),
+        (f64::NAN, 0.1, 0.3, 0.2),
+        (0.3, 0.1, 0.1, 0.2),
+        (0.1, 0.1, 0.1, 0.2),
+    ] {
+        assert!(matches!(
+            s.set_goal(bad.0, bad.1, bad.2, bad.3),
+            Err(SceneError::Goal(_))
+        ));
+    }
+    assert_eq!(s.goal(), Some(g));
+}
