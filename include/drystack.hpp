@@ -37,6 +37,20 @@ inline void check(drystack_status st, const char* what) {
     if (st != DRYSTACK_OK) throw Error(st, what);
 }
 
+// The library's version, "MAJOR.MINOR.PATCH".
+inline std::string version() { return drystack_version(); }
+
+// The C ABI version of the library loaded (DRYSTACK_ABI_VERSION of its header).
+inline uint32_t abi_version() { return drystack_abi_version(); }
+
+// Keeps freed memory for reuse (see drystack_retain_freed_memory); true
+// where the C library has such settings (glibc).
+inline bool retain_freed_memory() {
+    int32_t applied = 0;
+    check(drystack_retain_freed_memory(&applied), "drystack_retain_freed_memory");
+    return applied != 0;
+}
+
 namespace detail {
 template <typename T, void (*Free)(T*)>
 struct Deleter {
@@ -294,6 +308,36 @@ class Env {
               "drystack_env_new_from_dir");
         return Env(e);
     }
+    // Over the caller's rocks (copied).
+    static Env from_rocks(const std::vector<const Rock*>& rocks, const EnvConfig* config = nullptr) {
+        std::vector<const drystack_rock*> handles;
+        for (const Rock* r : rocks) handles.push_back(r ? r->get() : nullptr);
+        drystack_env* e = nullptr;
+        check(drystack_env_new_from_rocks(config ? config->get() : nullptr, handles.data(), handles.size(), &e),
+              "drystack_env_new_from_rocks");
+        return Env(e);
+    }
+    // Steps each of `envs` (distinct) with its action, in parallel; all or none move.
+    static std::vector<drystack_step_result> step_many(const std::vector<Env*>& envs,
+                                                       const std::vector<uint32_t>& actions) {
+        if (envs.size() != actions.size())
+            throw std::invalid_argument("drystack::Env::step_many: one action per environment");
+        std::vector<drystack_env*> handles;
+        for (Env* e : envs) handles.push_back(e ? e->h_.get() : nullptr);
+        std::vector<drystack_step_result> out(envs.size());
+        check(drystack_env_step_many(handles.data(), handles.size(), actions.data(), out.data()),
+              "drystack_env_step_many");
+        return out;
+    }
+    // Map sides (overhead, object) and the number of actions.
+    struct Dims {
+        size_t overhead_side, object_side, n_actions;
+    };
+    Dims dims() const {
+        Dims d{};
+        check(drystack_env_dims(h_.get(), &d.overhead_side, &d.object_side, &d.n_actions), "drystack_env_dims");
+        return d;
+    }
     void reset(uint64_t seed) { check(drystack_env_reset(h_.get(), seed), "drystack_env_reset"); }
     drystack_step_result step(uint32_t action) {
         drystack_step_result r;
@@ -359,6 +403,29 @@ class Policy {
         check(drystack_policy_load(path.c_str(), &p), "drystack_policy_load");
         return Policy(p);
     }
+    // The action (i·97 + j) of the unrotated action space, and the value map
+    // (97·97, higher preferred) where the policy has one (else empty).
+    std::pair<uint32_t, std::vector<float>> act_values(const std::vector<float>& overhead,
+                                                       const std::vector<float>& goal,
+                                                       const std::vector<float>& object) {
+        uint32_t action = 0;
+        std::vector<float> values(97 * 97);
+        int32_t has = 0;
+        check(drystack_policy_act(h_.get(), overhead.data(), kSide, kSide, goal.data(), object.data(), kObjectSide,
+                                  &action, values.data(), values.size(), &has),
+              "drystack_policy_act");
+        if (!has) values.clear();
+        return {action, values};
+    }
+    // The unrotated proposal (identity orientation), without simulation.
+    Plan propose_unrotated(const std::vector<float>& overhead, const std::vector<float>& goal,
+                           const std::vector<float>& object, double pixel = kPixel) {
+        Plan out{};
+        check(drystack_policy_propose(h_.get(), overhead.data(), kSide, kSide, goal.data(), object.data(),
+                                      kObjectSide, pixel, &out.pose, &out.action),
+              "drystack_policy_propose");
+        return out;
+    }
     // The decision for maps of kSide² (overhead, goal) and kObjectSide² (object).
     Decision act(const std::vector<float>& overhead, const std::vector<float>& goal,
                  const std::vector<float>& object) {
@@ -402,6 +469,16 @@ class Scene {
         uint32_t n = 0;
         check(drystack_scene_rock_count(h_.get(), &n), "drystack_scene_rock_count");
         return n;
+    }
+    // The resting pose of rock `index`, as added.
+    drystack_pose rock_pose(uint32_t index) const {
+        drystack_pose p{};
+        check(drystack_scene_rock_pose(h_.get(), index, &p), "drystack_scene_rock_pose");
+        return p;
+    }
+    // How far a rock may reach below the ground, off the map or into another, m.
+    void set_tolerance(double metres) {
+        check(drystack_scene_set_tolerance(h_.get(), metres), "drystack_scene_set_tolerance");
     }
     // Where to place rocks[0] (rocks[1..]: the next ones, if known).
     drystack_placement plan(const std::vector<const Rock*>& rocks, const PlannerConfig& config = PlannerConfig()) {

@@ -26,6 +26,13 @@ int main(int argc, char** argv) {
                         p.proposals);
         }
         std::printf("scene holds %u rocks\n", scene.rock_count());
+        // The scene refuses what cannot be: the first rock again, where it already is.
+        drystack_pose first = scene.rock_pose(0);
+        try {
+            scene.add_rock(drystack::Rock::standard(5000), first);
+        } catch (const drystack::Error& e) {
+            std::printf("a rock inside another is refused: %s\n", e.what());
+        }
         // A scene without a goal cannot plan: the error carries the status.
         drystack::Scene empty;
         drystack::Rock rock = drystack::Rock::standard(1);

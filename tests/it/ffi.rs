@@ -204,6 +204,10 @@ fn cpp_scene_planner_example_builds_a_wall_by_simulation() {
         String::from_utf8_lossy(&run.stderr)
     );
     assert!(out.contains("scene holds 3 rocks"), "{out}");
+    assert!(
+        out.contains("is refused: ") && out.contains("inside rock 0"),
+        "{out}"
+    );
     // IoU_t grows with each rock placed.
     let ious: Vec<f64> = out
         .lines()

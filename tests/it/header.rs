@@ -84,3 +84,42 @@ fn every_drystack_name_in_the_header_is_declared_in_it() {
         used.len()
     );
 }
+
+/// The functions `include/drystack.h` declares: each `drystack_*` name
+/// followed by `(` at the start of a declaration (after its return type).
+fn declared_functions(header: &str) -> std::collections::BTreeSet<String> {
+    header
+        .lines()
+        .filter(|l| !l.trim_start().starts_with("//") && !l.starts_with(' '))
+        .filter_map(|l| {
+            let open = l.find('(')?;
+            let name = l[..open].rsplit([' ', '*']).next()?;
+            name.starts_with("drystack_").then(|| name.to_string())
+        })
+        .collect()
+}
+
+/// The C++ wrapper reaches every C function (a call, or a deleter for the
+/// `_free` functions), so that a C++ controller never needs the C API
+/// beside it. Fails naming each function a new C call left unwrapped.
+#[test]
+fn the_cpp_wrapper_reaches_every_c_function() {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let header = std::fs::read_to_string(root.join("include/drystack.h")).expect("read the header");
+    let wrapper =
+        std::fs::read_to_string(root.join("include/drystack.hpp")).expect("read the wrapper");
+    let functions = declared_functions(&header);
+    assert!(functions.len() >= 60, "{functions:?}");
+    assert!(functions.contains("drystack_scene_plan") && functions.contains("drystack_version"));
+    let named = |name: &str| {
+        wrapper.match_indices(name).any(|(at, _)| {
+            let next = wrapper.as_bytes().get(at + name.len()).copied();
+            !next.is_some_and(|c| c.is_ascii_alphanumeric() || c == b'_')
+        })
+    };
+    let missing: Vec<&String> = functions.iter().filter(|f| !named(f)).collect();
+    assert!(
+        missing.is_empty(),
+        "include/drystack.hpp does not wrap {missing:?}"
+    );
+}
