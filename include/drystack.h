@@ -126,8 +126,10 @@ enum drystack_empty_cells
  {
   // The ground: 0.
   DRYSTACK_EMPTY_GROUND = 0,
-  // The lowest filled neighbouring cell, spreading inwards (holes in a
-  // scan never become obstacles); cells no data reaches stay 0.
+  // The lowest filled neighbouring cell, spreading until every empty
+  // cell connected to data is filled (holes in a scan never become
+  // obstacles). For a cloud that sees the ground: a cloud of the stones
+  // alone floods the whole map.
   DRYSTACK_EMPTY_FILL_LOWEST = 1,
 };
 #ifndef __cplusplus
@@ -1050,7 +1052,8 @@ drystack_status drystack_object_map(const double *vertices,
 // (i+1)·pixel) × [origin_y + j·pixel, origin_y + (j+1)·pixel), rows along x,
 // row-major. Each cell holds the highest z that fell in it, clipped to
 // [0, 0.375] m; cells with no point as `empty` says (a
-// `drystack_empty_cells` value). Points outside the map are ignored. The
+// `drystack_empty_cells` value). Points outside the map are ignored. Move
+// a scanner's cloud into this frame first: z is height above the ground. The
 // environment's camera samples pixel (i, j) at ((i+1)·p, j·p): a cloud
 // of its scene gives its overhead map with origin (p/2, −p/2), p = 1/256.
 // `out` receives rows·cols floats.

@@ -79,9 +79,10 @@ pub enum EmptyCells {
     /// The ground: 0.
     Ground,
     /// The lowest of the filled neighbouring cells (8-neighbourhood),
-    /// spreading inwards until every hole touching data is filled; cells
-    /// that no data reaches stay 0. The lowest, so that a hole in the scan
-    /// never becomes an obstacle.
+    /// spreading until every empty cell connected to data is filled (only a
+    /// map with no point at all stays 0). The lowest, so that a hole in the
+    /// scan never becomes an obstacle. Meant for a cloud that sees the
+    /// ground: a cloud of the stones alone floods the whole map.
     FillLowest,
 }
 

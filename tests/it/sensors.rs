@@ -153,3 +153,94 @@ fn empty_cells_are_ground_or_filled_from_their_lowest_neighbour() {
     assert!(elevation_map(&pts, [0.0, 0.0], -1.0, 2, 2, EmptyCells::Ground).is_err());
     assert!(elevation_map(&pts, [0.0, 0.0], 1.0, 0, 2, EmptyCells::Ground).is_err());
 }
+
+/// A real site scan (IBOIS's `landscape_a.ply`, in the scanner's frame) as
+/// a depth camera's cloud: its vertices, moved so that the map's corner is
+/// the scan's (x, y) minimum and the ground (z = 0) its lowest point. The
+/// elevation map holds the scanned surface in the documented frame (rows
+/// along x, cell (i, j) over [i·p, (i+1)·p) × [j·p, (j+1)·p)), and the fill
+/// rules do what the docs say, flooding included.
+#[test]
+fn a_scanned_site_s_cloud_gives_its_surface_in_the_documented_frame() {
+    let Some(dir) = crate::common::fixtures_dir() else {
+        return;
+    };
+    let (mesh, _) = drystack::rock::read_mesh(dir.join("scanned/landscape_a.ply")).unwrap();
+    let (lo, hi) = mesh.bounds();
+    let cloud: Vec<[f64; 3]> = mesh
+        .vertices
+        .iter()
+        .map(|v| [v[0] - lo[0], v[1] - lo[1], v[2] - lo[2]])
+        .collect();
+    let p = 0.02;
+    let (rows, cols) = (
+        ((hi[0] - lo[0]) / p).ceil() as usize,
+        ((hi[1] - lo[1]) / p).ceil() as usize,
+    );
+    assert_eq!((rows, cols), (83, 37));
+    let map = elevation_map(&cloud, [0.0, 0.0], p, rows, cols, EmptyCells::FillLowest).unwrap();
+    // The scanned surface itself, at each cell's centre.
+    let grid = drystack::env::observe::Grid {
+        origin: [0.0, 0.0],
+        pixel: p,
+        rows,
+        cols,
+        offset: [0.5, 0.5],
+    };
+    let surface = rasterize(&cloud, &mesh.triangles, &grid, Surface::Top);
+    let errors = |flip: bool| -> Vec<f64> {
+        let mut e: Vec<f64> = (0..rows * cols)
+            .filter_map(|k| {
+                let (i, j) = (k / cols, k % cols);
+                let s = surface[k].filter(|&z| z < 0.375)?;
+                let m = if flip {
+                    map[(rows - 1 - i) * cols + j]
+                } else {
+                    map[k]
+                };
+                Some((m - s).abs())
+            })
+            .collect();
+        e.sort_by(f64::total_cmp);
+        e
+    };
+    let (e, flipped) = (errors(false), errors(true));
+    let q = |e: &[f64], f: f64| e[((e.len() - 1) as f64 * f) as usize];
+    eprintln!(
+        "MEASURE {} cells: median {:.4} m, 90 % {:.4} m; x flipped: median {:.4} m",
+        e.len(),
+        q(&e, 0.5),
+        q(&e, 0.9),
+        q(&flipped, 0.5)
+    );
+    assert!(e.len() > rows * cols / 2);
+    // The site rises 0.46 m; the map follows its surface to a few mm
+    // (measured: median 3.6 mm, 90 % 19 mm; flipped along x, median 31 mm).
+    assert!(q(&e, 0.5) < 0.01 && q(&e, 0.9) < 0.03, "{}", q(&e, 0.5));
+    assert!(q(&flipped, 0.5) > 3.0 * q(&e, 0.5));
+    // Heights above 0.375 m are clipped.
+    assert_eq!(map.iter().copied().fold(0.0, f64::max), 0.375);
+
+    // Only the stones (points 5 cm above the ground): `Ground` leaves the
+    // rest at 0, `FillLowest` floods every cell that the data reaches,
+    // which here is all of them.
+    let stones: Vec<[f64; 3]> = cloud.iter().copied().filter(|v| v[2] > 0.05).collect();
+    let count = |m: &[f64]| m.iter().filter(|&&z| z > 0.005).count();
+    let ground = elevation_map(&stones, [0.0, 0.0], p, rows, cols, EmptyCells::Ground).unwrap();
+    let flooded =
+        elevation_map(&stones, [0.0, 0.0], p, rows, cols, EmptyCells::FillLowest).unwrap();
+    eprintln!(
+        "MEASURE stones only: {} of {} cells above 5 mm (Ground), {} (FillLowest)",
+        count(&ground),
+        rows * cols,
+        count(&flooded)
+    );
+    let holding: std::collections::BTreeSet<(usize, usize)> = stones
+        .iter()
+        .map(|v| ((v[0] / p) as usize, (v[1] / p) as usize))
+        .filter(|&(i, j)| i < rows && j < cols)
+        .collect();
+    assert_eq!(count(&ground), holding.len());
+    assert!(holding.len() < rows * cols);
+    assert_eq!(count(&flooded), rows * cols);
+}
