@@ -194,6 +194,39 @@ static void test_from_file(void) {
     CHECK(pieces > 1 && pieces <= 16);
     CHECK_STATUS(drystack_rock_convex_pieces(r, NULL), DRYSTACK_ERR_NULL_POINTER);
     CHECK_STATUS(drystack_rock_convex_pieces(NULL, &pieces), DRYSTACK_ERR_NULL_POINTER);
+    /* Its resting faces, most probable first (trimesh: 8, from 0.417). */
+    double probs[16];
+    size_t n_poses = 0;
+    CHECK_STATUS(drystack_rock_stable_poses(r, probs, 16, &n_poses), DRYSTACK_OK);
+    CHECK(n_poses == 8);
+    double total = 0;
+    for (size_t k = 0; k < n_poses; ++k) {
+        total += probs[k];
+        if (k > 0) CHECK(probs[k] <= probs[k - 1]);
+    }
+    CHECK(fabs(total - 1.0) < 1e-9 && fabs(probs[0] - 0.4173) < 1e-3);
+    CHECK_STATUS(drystack_rock_stable_poses(r, NULL, 0, &n_poses), DRYSTACK_OK);
+    CHECK_STATUS(drystack_rock_stable_poses(r, probs, 16, NULL), DRYSTACK_ERR_NULL_POINTER);
+    /* Turned onto its second face: the same stone, and its scan's pose back. */
+    drystack_rock* side = NULL;
+    CHECK_STATUS(drystack_rock_resting(r, 1, &side), DRYSTACK_OK);
+    double side_mass = 0, side_com[3], side_inertia[9];
+    CHECK_STATUS(drystack_rock_mass_properties(side, &side_mass, side_com, side_inertia), DRYSTACK_OK);
+    CHECK(side_mass == mass);
+    drystack_pose at = {{0.2, 0.3, 0.1}, {0.0, 0.0, 0.0, 1.0}}, scan;
+    CHECK_STATUS(drystack_rock_source_pose(side, &at, &scan), DRYSTACK_OK);
+    /* The scan's frame is turned: its quaternion is not the identity. */
+    CHECK(fabs(scan.orientation_xyzw[3]) < 1.0 - 1e-6);
+    CHECK_STATUS(drystack_rock_source_pose(r, &at, &scan), DRYSTACK_OK);
+    CHECK(scan.orientation_xyzw[3] == 1.0);
+    for (int k = 0; k < 3; ++k) CHECK(fabs(scan.position[k] - (at.position[k] - com[k] - offset[k])) < 1e-12);
+    at.orientation_xyzw[3] = 2.0;
+    CHECK_STATUS(drystack_rock_source_pose(r, &at, &scan), DRYSTACK_ERR_INVALID_ARGUMENT);
+    CHECK_STATUS(drystack_rock_source_pose(r, NULL, &scan), DRYSTACK_ERR_NULL_POINTER);
+    drystack_rock* none = NULL;
+    CHECK_STATUS(drystack_rock_resting(r, 8, &none), DRYSTACK_ERR_OUT_OF_RANGE);
+    CHECK(none == NULL);
+    drystack_rock_free(side);
     drystack_rock_free(r);
     /* A generated rock is convex: one piece, its hull. */
     CHECK_STATUS(drystack_rock_generate(0.5, 3, 0.0625, 7, &r), DRYSTACK_OK);

@@ -656,6 +656,19 @@ drystack_status drystack_drop(const struct drystack_rock *rock,
                               const double *z,
                               struct drystack_drop_result *out);
 
+// The pose of the rock's source file's frame (the scan's, m) when its
+// centre of mass rests at `com_pose` (as drystack reports every pose):
+// the transform a robot that scanned the stone applies to its scan. It
+// accounts for `drystack_rock_source_offset` and for a turn onto a
+// resting face (`drystack_rock_resting`). A pose that is not finite is
+// `DRYSTACK_ERR_INVALID_ARGUMENT`.
+//
+// # Safety
+// `rock` a live rock; `com_pose` readable; `source_pose` writable.
+drystack_status drystack_rock_source_pose(const struct drystack_rock *rock,
+                                          const struct drystack_pose *com_pose,
+                                          struct drystack_pose *source_pose);
+
 // Creates the policy `name`: "learned" (the shipped network's greedy
 // policy, embedded in the library) or a baseline ("random", "random-goal",
 // "cross-correlation", "height" or "difference"); `seed` seeds the random
@@ -859,6 +872,33 @@ drystack_status drystack_rock_source_offset(const struct drystack_rock *rock, do
 // # Safety
 // `rock` must be a live rock; `n_pieces` writable.
 drystack_status drystack_rock_convex_pieces(const struct drystack_rock *rock, size_t *n_pieces);
+
+// The rock's stable resting orientations on a plane, most probable first
+// (the quasi-static model of trimesh's `compute_stable_poses`; see
+// docs/scans.md): `*n_poses` gets their number, and `probabilities` (NULL,
+// or `len` doubles) the first `len` probabilities, which sum to 1 over all
+// of them. `drystack_rock_resting` turns the rock onto pose k.
+//
+// # Safety
+// `rock` a live rock; `probabilities` NULL or `len` writable doubles;
+// `n_poses` writable.
+drystack_status drystack_rock_stable_poses(const struct drystack_rock *rock,
+                                           double *probabilities,
+                                           size_t len,
+                                           size_t *n_poses);
+
+// A new rock: `rock` turned so that it rests on its stable pose `k`
+// (`drystack_rock_stable_poses`, 0 = most probable), its mesh, centre of
+// mass and inertia rotated about its frame's origin. Placed unrotated or
+// at any yaw it lies on that face; `drystack_rock_source_pose` still gives
+// the pose of the original scan. `k` past the last pose is
+// `DRYSTACK_ERR_OUT_OF_RANGE`. Free it with `drystack_rock_free`.
+//
+// # Safety
+// `rock` a live rock; `out` writable storage for one pointer.
+drystack_status drystack_rock_resting(const struct drystack_rock *rock,
+                                      size_t k,
+                                      struct drystack_rock **out);
 
 // Rock `index` (0 ≤ index < 5500) of the standard set: 500 rocks for each
 // irregularity 0.50, 0.55, …, 1.00, in that order. The last 50 of each

@@ -235,6 +235,26 @@ class Rock {
         check(drystack_rock_source_offset(h_.get(), o.data()), "drystack_rock_source_offset");
         return o;
     }
+    // The probabilities of its stable resting poses, most probable first.
+    std::vector<double> stable_poses() const {
+        size_t n = 0;
+        check(drystack_rock_stable_poses(h_.get(), nullptr, 0, &n), "drystack_rock_stable_poses");
+        std::vector<double> p(n);
+        check(drystack_rock_stable_poses(h_.get(), p.data(), p.size(), &n), "drystack_rock_stable_poses");
+        return p;
+    }
+    // A copy turned onto its stable pose k (0: the most probable).
+    Rock resting(size_t k) const {
+        drystack_rock* r = nullptr;
+        check(drystack_rock_resting(h_.get(), k, &r), "drystack_rock_resting");
+        return Rock(r);
+    }
+    // The pose of the rock's scan when its centre of mass rests at `com_pose`.
+    drystack_pose source_pose(const drystack_pose& com_pose) const {
+        drystack_pose p{};
+        check(drystack_rock_source_pose(h_.get(), &com_pose, &p), "drystack_rock_source_pose");
+        return p;
+    }
     // Convex pieces the physics simulates it as: 1 for its hull, more when concave.
     size_t convex_pieces() const {
         size_t n = 0;

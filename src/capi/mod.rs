@@ -51,7 +51,7 @@ pub use guard::{
     drystack_version, DRYSTACK_ABI_VERSION, DRYSTACK_VERSION_MAJOR, DRYSTACK_VERSION_MINOR,
     DRYSTACK_VERSION_PATCH,
 };
-pub use physics::{drystack_drop, drystack_drop_result, drystack_pose};
+pub use physics::{drystack_drop, drystack_drop_result, drystack_pose, drystack_rock_source_pose};
 pub use policy::{
     drystack_policy, drystack_policy_act, drystack_policy_free, drystack_policy_load,
     drystack_policy_new, drystack_policy_propose,
@@ -59,8 +59,9 @@ pub use policy::{
 pub use rock::{
     drystack_rock, drystack_rock_convex_pieces, drystack_rock_counts, drystack_rock_free,
     drystack_rock_from_file, drystack_rock_from_mesh, drystack_rock_generate,
-    drystack_rock_mass_properties, drystack_rock_mesh, drystack_rock_source_offset,
-    drystack_rock_standard, drystack_rock_write_obj, drystack_rock_write_urdf,
+    drystack_rock_mass_properties, drystack_rock_mesh, drystack_rock_resting,
+    drystack_rock_source_offset, drystack_rock_stable_poses, drystack_rock_standard,
+    drystack_rock_write_obj, drystack_rock_write_urdf,
 };
 pub use scene::{
     drystack_placement, drystack_scene, drystack_scene_add_rock, drystack_scene_free,

@@ -125,3 +125,42 @@ pub unsafe extern "C" fn drystack_drop(
         Ok(())
     })
 }
+
+/// The pose of the rock's source file's frame (the scan's, m) when its
+/// centre of mass rests at `com_pose` (as drystack reports every pose):
+/// the transform a robot that scanned the stone applies to its scan. It
+/// accounts for `drystack_rock_source_offset` and for a turn onto a
+/// resting face (`drystack_rock_resting`). A pose that is not finite is
+/// `DRYSTACK_ERR_INVALID_ARGUMENT`.
+///
+/// # Safety
+/// `rock` a live rock; `com_pose` readable; `source_pose` writable.
+#[no_mangle]
+pub unsafe extern "C" fn drystack_rock_source_pose(
+    rock: *const drystack_rock,
+    com_pose: *const drystack_pose,
+    source_pose: *mut drystack_pose,
+) -> drystack_status {
+    guard(|| {
+        // SAFETY: NULL or a live rock by contract.
+        let r = unsafe { rock_ref(rock)? };
+        // SAFETY: NULL or readable by contract.
+        let p = unsafe { com_pose.as_ref() }.ok_or_else(|| Failure::null("com_pose"))?;
+        if source_pose.is_null() {
+            return Err(Failure::null("source_pose"));
+        }
+        let p = crate::bullet::Pose {
+            position: p.position,
+            orientation_xyzw: p.orientation_xyzw,
+        };
+        if !p.is_finite_unit() {
+            return Err(Failure::new(
+                drystack_status::DRYSTACK_ERR_INVALID_ARGUMENT,
+                format!("com_pose must be a finite position and a unit quaternion, got {p:?}"),
+            ));
+        }
+        // SAFETY: non-NULL and writable by contract.
+        unsafe { source_pose.write(r.source_pose(&p).into()) };
+        Ok(())
+    })
+}

@@ -252,6 +252,79 @@ pub unsafe extern "C" fn drystack_rock_convex_pieces(
     })
 }
 
+/// The rock's stable resting orientations on a plane, most probable first
+/// (the quasi-static model of trimesh's `compute_stable_poses`; see
+/// docs/scans.md): `*n_poses` gets their number, and `probabilities` (NULL,
+/// or `len` doubles) the first `len` probabilities, which sum to 1 over all
+/// of them. `drystack_rock_resting` turns the rock onto pose k.
+///
+/// # Safety
+/// `rock` a live rock; `probabilities` NULL or `len` writable doubles;
+/// `n_poses` writable.
+#[no_mangle]
+pub unsafe extern "C" fn drystack_rock_stable_poses(
+    rock: *const drystack_rock,
+    probabilities: *mut f64,
+    len: usize,
+    n_poses: *mut usize,
+) -> drystack_status {
+    guard(|| {
+        // SAFETY: NULL or a live rock by contract.
+        let r = unsafe { rock_ref(rock)? };
+        if n_poses.is_null() {
+            return Err(Failure::null("n_poses"));
+        }
+        let poses = r.stable_poses();
+        if !probabilities.is_null() {
+            // SAFETY: `len` writable doubles by contract.
+            let out = unsafe { std::slice::from_raw_parts_mut(probabilities, len) };
+            for (o, p) in out.iter_mut().zip(&poses) {
+                *o = p.probability;
+            }
+        }
+        // SAFETY: non-NULL and writable by contract.
+        unsafe { n_poses.write(poses.len()) };
+        Ok(())
+    })
+}
+
+/// A new rock: `rock` turned so that it rests on its stable pose `k`
+/// (`drystack_rock_stable_poses`, 0 = most probable), its mesh, centre of
+/// mass and inertia rotated about its frame's origin. Placed unrotated or
+/// at any yaw it lies on that face; `drystack_rock_source_pose` still gives
+/// the pose of the original scan. `k` past the last pose is
+/// `DRYSTACK_ERR_OUT_OF_RANGE`. Free it with `drystack_rock_free`.
+///
+/// # Safety
+/// `rock` a live rock; `out` writable storage for one pointer.
+#[no_mangle]
+pub unsafe extern "C" fn drystack_rock_resting(
+    rock: *const drystack_rock,
+    k: usize,
+    out: *mut *mut drystack_rock,
+) -> drystack_status {
+    guard(|| {
+        // SAFETY: NULL or a live rock by contract.
+        let r = unsafe { rock_ref(rock)? };
+        if out.is_null() {
+            return Err(Failure::null("out"));
+        }
+        let poses = r.stable_poses();
+        let pose = poses.get(k).ok_or_else(|| {
+            Failure::new(
+                drystack_status::DRYSTACK_ERR_OUT_OF_RANGE,
+                format!(
+                    "stable pose {k} of {}: the rock has {}",
+                    r.name,
+                    poses.len()
+                ),
+            )
+        })?;
+        // SAFETY: non-NULL and writable by contract.
+        unsafe { hand_out(out, r.resting_on(pose)) }
+    })
+}
+
 /// Rock `index` (0 ≤ index < 5500) of the standard set: 500 rocks for each
 /// irregularity 0.50, 0.55, …, 1.00, in that order. The last 50 of each
 /// group are the held-out evaluation rocks. Free it with `drystack_rock_free`.

@@ -7,6 +7,7 @@ use super::mesh::TriMesh;
 use super::obb::{oriented_bounding_box, trimesh_obb, Obb};
 use super::pieces::{decompose, ConvexPieces, Decomposition};
 use super::urdf::read_urdf;
+use nalgebra::{UnitQuaternion, Vector3};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
@@ -34,6 +35,11 @@ pub struct Rock {
     /// is at p + `source_offset` in the file. Non-zero for scans, whose
     /// frame is moved to the stone ([`Rock::from_scan`]); zero otherwise.
     pub source_offset: [f64; 3],
+    /// The rotation (x, y, z, w) from the source file's axes to the mesh
+    /// frame's: a file point f (m) is at R·(f − `source_offset`) in the mesh
+    /// frame. Identity unless the rock was turned onto one of its resting
+    /// faces ([`Rock::resting_on`]).
+    pub source_rotation: [f64; 4],
     /// The convex pieces the physics and the maps use for a concave rock
     /// ([`Rock::decomposed`]); `None` for a rock simulated as its convex
     /// hull, as every generated rock is.
@@ -101,6 +107,7 @@ impl Rock {
             friction: ROCK_FRICTION,
             params: Some(*params),
             source_offset: [0.0; 3],
+            source_rotation: [0.0, 0.0, 0.0, 1.0],
             pieces: None,
         })
     }
@@ -184,6 +191,7 @@ impl Rock {
             friction,
             params: None,
             source_offset: [0.0; 3],
+            source_rotation: [0.0, 0.0, 0.0, 1.0],
             pieces: None,
         }
     }
@@ -193,16 +201,54 @@ impl Rock {
     /// environment report it: what a robot that scanned the stone needs to
     /// place it. For a rock not read from a scan, the mesh frame's pose.
     pub fn source_pose(&self, com_pose: &crate::bullet::Pose) -> crate::bullet::Pose {
-        let [x, y, z, w] = com_pose.orientation_xyzw;
-        let q = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, x, y, z));
-        // The file's origin, in the body frame, is −(com + offset).
-        let back = nalgebra::Vector3::from(std::array::from_fn::<f64, 3, _>(|k| {
-            -(self.com[k] + self.source_offset[k])
-        }));
-        let p = nalgebra::Vector3::from(com_pose.position) + q * back;
+        let quat = |[x, y, z, w]: [f64; 4]| {
+            UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, x, y, z))
+        };
+        let (q, r) = (quat(com_pose.orientation_xyzw), quat(self.source_rotation));
+        // A file point f is at p + q·(R·(f − offset) − com) in the world.
+        let back = -(Vector3::from(self.com) + r * Vector3::from(self.source_offset));
+        let p = Vector3::from(com_pose.position) + q * back;
+        let o = (q * r).into_inner();
         crate::bullet::Pose {
             position: p.into(),
-            orientation_xyzw: com_pose.orientation_xyzw,
+            orientation_xyzw: [o.i, o.j, o.k, o.w],
+        }
+    }
+
+    /// The rock turned so that it rests on the face of `pose` (one of
+    /// [`Rock::stable_poses`]): its mesh, pieces, centre of mass and inertia
+    /// rotated by `pose.rotation_xyzw` about the mesh frame's origin, and
+    /// the rotation kept in [`Rock::source_rotation`], so that
+    /// [`Rock::source_pose`] still gives the scan's pose. Placed unrotated
+    /// (or at any yaw), the turned rock lies on that face.
+    pub fn resting_on(&self, pose: &super::poses::StablePose) -> Rock {
+        let [x, y, z, w] = pose.rotation_xyzw;
+        let s = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, x, y, z));
+        let turn = |v: &[f64; 3]| -> [f64; 3] { (s * Vector3::from(*v)).into() };
+        let turn_mesh = |m: &TriMesh| TriMesh {
+            vertices: m.vertices.iter().map(turn).collect(),
+            triangles: m.triangles.clone(),
+        };
+        let m = s.to_rotation_matrix().into_inner();
+        let i = nalgebra::Matrix3::from_fn(|r, c| self.inertia[r][c]);
+        let i = m * i * m.transpose();
+        let [rx, ry, rz, rw] = self.source_rotation;
+        let r = s * UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(rw, rx, ry, rz));
+        let r = r.into_inner();
+        Rock {
+            name: self.name.clone(),
+            mesh: turn_mesh(&self.mesh),
+            mass: self.mass,
+            com: turn(&self.com),
+            inertia: std::array::from_fn(|a| std::array::from_fn(|b| i[(a, b)])),
+            friction: self.friction,
+            params: self.params,
+            source_offset: self.source_offset,
+            source_rotation: [r.i, r.j, r.k, r.w],
+            pieces: self.pieces.as_ref().map(|p| ConvexPieces {
+                mesh: turn_mesh(&p.mesh),
+                ends: p.ends.clone(),
+            }),
         }
     }
 
@@ -247,6 +293,7 @@ impl Rock {
             friction,
             params: None,
             source_offset: [0.0; 3],
+            source_rotation: [0.0, 0.0, 0.0, 1.0],
             pieces: None,
         }
     }
@@ -283,6 +330,7 @@ impl Rock {
             friction: u.friction,
             params: None,
             source_offset: [0.0; 3],
+            source_rotation: [0.0, 0.0, 0.0, 1.0],
             pieces: None,
         })
     }

@@ -528,6 +528,9 @@ const ADDED_SINCE_ABI2: &[&str] = &[
     "drystack_rock_convex_pieces",
     "drystack_scene_set_tolerance",
     "drystack_scene_rock_pose",
+    "drystack_rock_stable_poses",
+    "drystack_rock_resting",
+    "drystack_rock_source_pose",
 ];
 
 /// `header` without the declarations (and their doc comments) of `names`.

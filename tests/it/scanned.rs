@@ -262,3 +262,80 @@ fn stable_poses_are_trimesh_s_in_any_frame() {
         }
     }
 }
+
+#[test]
+fn a_stone_turned_onto_a_resting_face_rests_there_and_still_gives_its_scan_s_pose() {
+    let Some(dir) = scanned() else { return };
+    let rock = Rock::from_scan(dir.join("stone_0.ply"), &ScanOptions::default()).unwrap();
+    let poses = rock.stable_poses();
+    let at = Pose {
+        position: [0.21, 0.27, 0.08],
+        orientation_xyzw: {
+            let (s, c) = (0.35f64).sin_cos();
+            [0.0, 0.0, s, c]
+        },
+    };
+    let world = |r: &Rock, k: usize| -> nalgebra::Vector3<f64> {
+        let [x, y, z, w] = at.orientation_xyzw;
+        let q = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, x, y, z));
+        let v = nalgebra::Vector3::from(r.mesh.vertices[k]) - nalgebra::Vector3::from(r.com);
+        nalgebra::Vector3::from(at.position) + q * v
+    };
+    for pose in &poses[..3] {
+        let turned = rock.resting_on(pose);
+        // Its face now looks straight down, as likely as before.
+        let again = turned.stable_poses();
+        let down = again
+            .iter()
+            .find(|p| p.normal[2] < -1.0 + 1e-9)
+            .expect("a pose on the face turned down");
+        assert!((down.probability - pose.probability).abs() < 1e-9);
+        assert_eq!(turned.mass, rock.mass);
+        let (a, b) = (
+            drystack::rock::principal_inertia(&turned.inertia).0,
+            drystack::rock::principal_inertia(&rock.inertia).0,
+        );
+        assert!(
+            (0..3).all(|k| (a[k] - b[k]).abs() < 1e-12 * b[2]),
+            "{a:?} {b:?}"
+        );
+        // Every vertex of the scan lands where the turned rock's does: the
+        // scan's pose for this centre-of-mass pose is exact.
+        let scan = turned.source_pose(&at);
+        let [x, y, z, w] = scan.orientation_xyzw;
+        let q = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, x, y, z));
+        for k in [0, 17, 100] {
+            // The file's coordinates of vertex k (the untouched rock's frame plus its offset).
+            let f = nalgebra::Vector3::from(rock.mesh.vertices[k])
+                + nalgebra::Vector3::from(rock.source_offset);
+            let via_scan = nalgebra::Vector3::from(scan.position) + q * f;
+            assert!((via_scan - world(&turned, k)).norm() < 1e-9, "vertex {k}");
+        }
+    }
+}
+
+#[test]
+fn a_box_turned_onto_its_side_stands_on_it_when_dropped() {
+    use drystack::bullet::{PhysicsSettings, PlaceSettings};
+    let rock = Rock::from_mesh("box", TriMesh::cuboid([0.04, 0.025, 0.01]), 2500.0, 0.6).unwrap();
+    let poses = rock.stable_poses();
+    assert_eq!(poses.len(), 6);
+    // The third and fourth poses stand on the 0.08 × 0.02 m sides (±y).
+    assert!(poses[2].normal[1].abs() > 1.0 - 1e-12, "{poses:?}");
+    let standing = rock.resting_on(&poses[2]);
+    let out = drystack::single_drop::drop_on_ground(
+        &standing,
+        0.25,
+        0.25,
+        None,
+        &PhysicsSettings::default(),
+        &PlaceSettings::default(),
+    )
+    .unwrap();
+    let z = out.final_pose.position[2];
+    // Its centre of mass 25 mm up (half its 50 mm width), not 10 mm as flat.
+    assert!((z - 0.025).abs() < 0.003, "rests at {z}");
+    // Still upright: its face still looks down.
+    let [x, y, qz, w] = out.final_pose.orientation_xyzw;
+    assert!(x.abs() < 0.01 && y.abs() < 0.01, "{:?}", (x, y, qz, w));
+}

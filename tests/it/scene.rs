@@ -143,3 +143,53 @@ fn a_goal_off_the_map_or_under_a_pixel_is_refused_and_the_old_one_kept() {
     }
     assert_eq!(s.goal(), Some(g));
 }
+
+#[test]
+fn the_planner_chooses_the_face_a_rock_rests_on() {
+    use drystack::plan::{Lookahead, LookaheadConfig};
+    // A 80 × 50 × 20 mm box offered flat, on its long side and on its end.
+    let rock = Rock::from_mesh("box", TriMesh::cuboid([0.04, 0.025, 0.01]), 2500.0, 0.6).unwrap();
+    let poses = rock.stable_poses();
+    let faces: Vec<Rock> = [0, 2, 4]
+        .iter()
+        .map(|&k| rock.resting_on(&poses[k]))
+        .collect();
+    let heights = [0.01, 0.025, 0.04];
+    let mut s = scene();
+    s.set_goal(0.2, 0.2, 0.3, 0.3).unwrap();
+    let config = LookaheadConfig {
+        candidates: 2,
+        yaws: 2,
+        depth: 0,
+        visible_rocks: 3,
+        choose_rock: true,
+        ..LookaheadConfig::default()
+    };
+    let planner = Lookahead::new(config, 1).unwrap();
+    let plan = s.plan(faces.clone(), &planner).unwrap();
+    assert!(plan.rock < 3);
+    assert_eq!(plan.proposals, 3 * 2 * 2);
+    // The rock rests on the face chosen: its centre of mass at that face's height.
+    let rest = plan.prediction.expect("a simulated rest").rest;
+    assert!(
+        (rest.position[2] - heights[plan.rock]).abs() < 0.003,
+        "face {}: rests at {:?}",
+        plan.rock,
+        rest.position
+    );
+    // The scan's (here: the box's own frame's) 6-DoF pose: the face's turn,
+    // then the yaw.
+    let full = faces[plan.rock].source_pose(&plan.pose);
+    let [x, y, z, w] = full.orientation_xyzw;
+    let tilt = 2.0 * (x * x + y * y).sqrt().atan2((z * z + w * w).sqrt());
+    let want = [
+        0.0,
+        std::f64::consts::FRAC_PI_2,
+        std::f64::consts::FRAC_PI_2,
+    ][plan.rock];
+    assert!(
+        (tilt - want).abs() < 1e-9,
+        "tilt {tilt} for face {}",
+        plan.rock
+    );
+}

@@ -15,6 +15,7 @@ mod planner;
 mod policy;
 mod qnet;
 mod rocks;
+mod scans;
 mod train;
 
 use clap::Subcommand;
@@ -233,6 +234,19 @@ pub enum BenchCommand {
         #[arg(long)]
         json: bool,
     },
+    /// Scanned stones: load time, triangles the maps rasterise and a scene
+    /// plan's time, each stone as its convex hull and as convex pieces.
+    Scans {
+        /// Closed scans (PLY, OBJ, STL; units decided from the size).
+        #[arg(required = true)]
+        files: Vec<std::path::PathBuf>,
+        /// Plans per stone and shape (the median is reported).
+        #[arg(long, default_value_t = 5)]
+        plans: usize,
+        /// Print one JSON object on the last line as well.
+        #[arg(long)]
+        json: bool,
+    },
     /// The fast physics mode's changes one at a time against the exact mode,
     /// timed in the same run (random-policy episodes, one thread), with the
     /// single drops' distance from the exact mode's rest poses.
@@ -273,6 +287,7 @@ pub enum BenchCommand {
 pub fn run(cmd: BenchCommand) -> Result<(), String> {
     match cmd {
         BenchCommand::Rocks { json } => rocks::run(json),
+        BenchCommand::Scans { files, plans, json } => scans::run(&files, plans, json),
         BenchCommand::Env {
             physics,
             side_by_side_episodes,
