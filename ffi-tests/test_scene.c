@@ -142,12 +142,23 @@ int main(int argc, char** argv) {
     CHECK_STATUS(drystack_scene_add_rock(scene, rocks[0], &twin), DRYSTACK_ERR_INVALID_ARGUMENT);
     CHECK(strstr(drystack_last_error(), "inside rock 0") != NULL);
     printf("scene: refused: %s\n", drystack_last_error());
+    /* Settled by simulation instead: the twin, released 10 cm above rock 0, comes to rest. */
+    drystack_pose drop_pose = first_rest, rest;
+    drop_pose.position[2] += 0.1;
+    CHECK_STATUS(drystack_scene_settle_rock(scene, rocks[0], &drop_pose, &rest), DRYSTACK_OK);
+    CHECK(rest.position[2] > 0.0 && rest.position[2] < drop_pose.position[2]);
+    uint32_t settled_count = 0;
+    CHECK_STATUS(drystack_scene_rock_count(scene, &settled_count), DRYSTACK_OK);
+    CHECK(settled_count == (uint32_t)n_rocks + 1);
+    CHECK_STATUS(drystack_scene_settle_rock(scene, rocks[0], &off, &rest), DRYSTACK_ERR_INVALID_ARGUMENT);
+    CHECK_STATUS(drystack_scene_settle_rock(scene, rocks[0], NULL, &rest), DRYSTACK_ERR_NULL_POINTER);
+    CHECK_STATUS(drystack_scene_settle_rock(scene, rocks[0], &drop_pose, NULL), DRYSTACK_ERR_NULL_POINTER);
     CHECK_STATUS(drystack_scene_set_tolerance(scene, NAN), DRYSTACK_ERR_INVALID_ARGUMENT);
     CHECK_STATUS(drystack_scene_set_tolerance(scene, -0.001), DRYSTACK_ERR_INVALID_ARGUMENT);
     CHECK_STATUS(drystack_scene_set_tolerance(NULL, 0.01), DRYSTACK_ERR_NULL_POINTER);
     uint32_t count = 0;
     CHECK_STATUS(drystack_scene_rock_count(scene, &count), DRYSTACK_OK);
-    CHECK(count == (uint32_t)n_rocks);
+    CHECK(count == (uint32_t)n_rocks + 1); /* the settled twin */
     CHECK_STATUS(drystack_scene_rock_count(scene, NULL), DRYSTACK_ERR_NULL_POINTER);
     CHECK_STATUS(drystack_scene_plan(scene, in_hand, 0, pc, &pl), DRYSTACK_ERR_INVALID_ARGUMENT);
     CHECK_STATUS(drystack_scene_plan(scene, NULL, 1, pc, &pl), DRYSTACK_ERR_NULL_POINTER);

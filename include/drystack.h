@@ -1006,6 +1006,21 @@ drystack_status drystack_scene_add_rock(struct drystack_scene *scene,
                                         const struct drystack_rock *rock,
                                         const struct drystack_pose *pose);
 
+// Adds a rock by simulation instead of trusting its pose: released with
+// its centre of mass at `pose`, lowered until it touches and let go among
+// the scene's rocks until all rest; the scene then holds every rock at its
+// rest pose (the others may have moved), and `*rest` gets the new rock's.
+// A pose that is not finite and unit or lies outside the workspace is
+// `DRYSTACK_ERR_INVALID_ARGUMENT`; a blow-up or the time limit
+// `DRYSTACK_ERR_PHYSICS`; either way the scene stays as it was.
+//
+// # Safety
+// `scene` a live scene; `rock` a live rock; `pose` readable; `rest` writable.
+drystack_status drystack_scene_settle_rock(struct drystack_scene *scene,
+                                           const struct drystack_rock *rock,
+                                           const struct drystack_pose *pose,
+                                           struct drystack_pose *rest);
+
 // Sets how far a rock may reach below the ground, outside the workspace or
 // into another before `drystack_scene_add_rock` refuses it, m (default
 // 0.005). Rocks already added are not checked again. NaN or a negative

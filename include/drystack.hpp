@@ -496,6 +496,12 @@ class Scene {
         check(drystack_scene_rock_pose(h_.get(), index, &p), "drystack_scene_rock_pose");
         return p;
     }
+    // Adds a rock by simulation from its release pose; returns where it rests.
+    drystack_pose settle_rock(const Rock& rock, const drystack_pose& release) {
+        drystack_pose rest{};
+        check(drystack_scene_settle_rock(h_.get(), rock.get(), &release, &rest), "drystack_scene_settle_rock");
+        return rest;
+    }
     // How far a rock may reach below the ground, off the map or into another, m.
     void set_tolerance(double metres) {
         check(drystack_scene_set_tolerance(h_.get(), metres), "drystack_scene_set_tolerance");

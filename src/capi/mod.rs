@@ -66,6 +66,6 @@ pub use rock::{
 pub use scene::{
     drystack_placement, drystack_scene, drystack_scene_add_rock, drystack_scene_free,
     drystack_scene_new, drystack_scene_plan, drystack_scene_rock_count, drystack_scene_rock_pose,
-    drystack_scene_set_goal, drystack_scene_set_tolerance,
+    drystack_scene_set_goal, drystack_scene_set_tolerance, drystack_scene_settle_rock,
 };
 pub use sensors::{drystack_elevation_map, drystack_empty_cells, drystack_object_map};

@@ -15,7 +15,7 @@ use super::handles::{check, hand_out, take_back, Kind};
 use super::physics::drystack_pose;
 use crate::bullet::Pose;
 use crate::env::observe::ACTION_SIDE;
-use crate::plan::{Lookahead, PlanError, Scene, ScenePlacement};
+use crate::plan::{Lookahead, PlanError, Scene, SceneError, ScenePlacement};
 
 /// The answer of `drystack_scene_plan`.
 #[repr(C)]
@@ -170,6 +170,51 @@ pub unsafe extern "C" fn drystack_scene_add_rock(
             orientation_xyzw: p.orientation_xyzw,
         };
         s.scene.add_rock(r, p).map_err(|e| invalid(e.to_string()))
+    })
+}
+
+/// Adds a rock by simulation instead of trusting its pose: released with
+/// its centre of mass at `pose`, lowered until it touches and let go among
+/// the scene's rocks until all rest; the scene then holds every rock at its
+/// rest pose (the others may have moved), and `*rest` gets the new rock's.
+/// A pose that is not finite and unit or lies outside the workspace is
+/// `DRYSTACK_ERR_INVALID_ARGUMENT`; a blow-up or the time limit
+/// `DRYSTACK_ERR_PHYSICS`; either way the scene stays as it was.
+///
+/// # Safety
+/// `scene` a live scene; `rock` a live rock; `pose` readable; `rest` writable.
+#[no_mangle]
+pub unsafe extern "C" fn drystack_scene_settle_rock(
+    scene: *mut drystack_scene,
+    rock: *const super::rock::drystack_rock,
+    pose: *const drystack_pose,
+    rest: *mut drystack_pose,
+) -> drystack_status {
+    guard(|| {
+        // SAFETY: by contract.
+        let s = unsafe { scene_mut(scene)? };
+        // SAFETY: NULL or a live rock by contract.
+        let r = unsafe { super::rock::rock_ref(rock)? };
+        // SAFETY: NULL or readable by contract.
+        let p = unsafe { pose.as_ref() }.ok_or_else(|| Failure::null("pose"))?;
+        if rest.is_null() {
+            return Err(Failure::null("rest"));
+        }
+        let p = Pose {
+            position: p.position,
+            orientation_xyzw: p.orientation_xyzw,
+        };
+        let settled = s.scene.settle_rock(r, p).map_err(|e| {
+            let status = match &e {
+                SceneError::Settle { .. } => drystack_status::DRYSTACK_ERR_PHYSICS,
+                SceneError::Env { source, .. } => super::env::status_of(source),
+                _ => drystack_status::DRYSTACK_ERR_INVALID_ARGUMENT,
+            };
+            Failure::new(status, crate::report(&e))
+        })?;
+        // SAFETY: non-NULL and writable by contract.
+        unsafe { rest.write(settled.into()) };
+        Ok(())
     })
 }
 

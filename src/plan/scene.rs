@@ -82,6 +82,24 @@ pub enum SceneError {
     /// A tolerance that is not finite and ≥ 0.
     #[error("the tolerance must be finite and ≥ 0 m, got {0}")]
     Tolerance(f64),
+    /// The settling simulation blew up or ran past its time limit; the
+    /// scene stays as it was.
+    #[error("rock {rock} could not settle: {why}")]
+    Settle {
+        /// The rock's number.
+        rock: usize,
+        /// What stopped the simulation.
+        why: String,
+    },
+    /// The environment the settling runs in refused it.
+    #[error("rock {rock} could not settle")]
+    Env {
+        /// The rock's number.
+        rock: usize,
+        /// The environment's error.
+        #[source]
+        source: EnvError,
+    },
 }
 
 /// A rock of the scene with its convex pieces in world coordinates (m), to
@@ -238,13 +256,7 @@ impl Scene {
                 tolerance,
             });
         }
-        let pieces: Vec<ConvexPolyhedron> = world
-            .iter()
-            .filter_map(|pts| {
-                let v: Vec<Vector> = pts.iter().map(|p| Vector::new(p[0], p[1], p[2])).collect();
-                ConvexPolyhedron::from_convex_hull(&v)
-            })
-            .collect();
+        let pieces = polyhedra(&world);
         for (k, other) in self.rocks.iter().enumerate() {
             let depth = penetration(&pieces, &other.pieces, tolerance);
             if depth > tolerance {
@@ -262,6 +274,94 @@ impl Scene {
             pieces,
         });
         Ok(())
+    }
+
+    /// Adds a rock by simulation instead of trusting its pose: released
+    /// with its centre of mass at `pose`, lowered until it touches (the
+    /// placing procedure's controlled descent) and let go among the scene's
+    /// rocks until all rest. The scene then holds every rock at its rest
+    /// pose (the others may have moved), and the new rock's is returned.
+    /// Only a pose that is not finite and unit, or one outside the
+    /// workspace, is refused before simulating; a blow-up or the time
+    /// limit leaves the scene as it was.
+    pub fn settle_rock(&mut self, rock: &Rock, pose: Pose) -> Result<Pose, SceneError> {
+        let n = self.rocks.len();
+        if !pose.is_finite_unit() {
+            return Err(SceneError::BadPose { rock: n, pose });
+        }
+        let side = Scene::side();
+        let out = [
+            -pose.position[0],
+            pose.position[0] - side,
+            -pose.position[1],
+            pose.position[1] - side,
+        ]
+        .into_iter()
+        .fold(0.0, f64::max);
+        if out > self.tolerance {
+            return Err(SceneError::OutsideWorkspace {
+                rock: n,
+                distance: out,
+                side,
+                tolerance: self.tolerance,
+            });
+        }
+        let env_err = |source| SceneError::Env { rock: n, source };
+        let mut all: Vec<Rock> = self.rocks.iter().map(|p| p.rock.clone()).collect();
+        all.push(rock.clone());
+        let config = EnvConfig {
+            rocks: RockSet::from_rocks(all),
+            episode_length: n + 1,
+            ..self.config.clone()
+        };
+        let mut env = StackEnv::new(config).map_err(env_err)?;
+        let resting: Vec<Pose> = self.rocks.iter().map(|p| p.pose).collect();
+        // The goal only scores the step; any goal on the map will do.
+        let goal = self.goal.unwrap_or(Goal {
+            u0: 0,
+            v0: 0,
+            u1: OVERHEAD_PIXELS,
+            v1: OVERHEAD_PIXELS,
+            rows: OVERHEAD_PIXELS,
+            cols: OVERHEAD_PIXELS,
+        });
+        env.reset_with_scene((0..=n).collect(), goal, &resting)
+            .map_err(env_err)?;
+        let step = env
+            .step_with_pose(crate::env::Action::Pixel(0, 0), Some(pose))
+            .map_err(env_err)?;
+        if step.truncated {
+            return Err(SceneError::Settle {
+                rock: n,
+                why: step
+                    .info
+                    .truncation
+                    .unwrap_or_else(|| "the simulation stopped".into()),
+            });
+        }
+        let poses = env.poses().map_err(env_err)?;
+        if poses.len() != n + 1 {
+            return Err(SceneError::Settle {
+                rock: n,
+                why: format!("{} rocks came back from {}", poses.len(), n + 1),
+            });
+        }
+        let mut placed: Vec<Placed> = Vec::with_capacity(n + 1);
+        for (k, p) in poses.into_iter().enumerate() {
+            let r = if k < n {
+                self.rocks[k].rock.clone()
+            } else {
+                rock.clone()
+            };
+            let pieces = convex_polyhedra(&r, p);
+            placed.push(Placed {
+                rock: r,
+                pose: p,
+                pieces,
+            });
+        }
+        self.rocks = placed;
+        Ok(self.rocks[n].pose)
     }
 
     /// Plans where to place `queue[0]`, the rock in the gripper; the rest of
@@ -331,6 +431,21 @@ fn world_pieces(rock: &Rock, pose: Pose) -> Vec<Vec<[f64; 3]>> {
         Some(p) => (0..p.len()).map(|k| world(p.piece(k))).collect(),
         None => vec![world(&rock.mesh.vertices)],
     }
+}
+
+/// The rock's convex pieces at `pose`, for overlap queries.
+fn convex_polyhedra(rock: &Rock, pose: Pose) -> Vec<ConvexPolyhedron> {
+    polyhedra(&world_pieces(rock, pose))
+}
+
+fn polyhedra(world: &[Vec<[f64; 3]>]) -> Vec<ConvexPolyhedron> {
+    world
+        .iter()
+        .filter_map(|pts| {
+            let v: Vec<Vector> = pts.iter().map(|p| Vector::new(p[0], p[1], p[2])).collect();
+            ConvexPolyhedron::from_convex_hull(&v)
+        })
+        .collect()
 }
 
 /// The deepest penetration between any piece of `a` and any of `b`, m (0

@@ -531,6 +531,7 @@ const ADDED_SINCE_ABI2: &[&str] = &[
     "drystack_rock_stable_poses",
     "drystack_rock_resting",
     "drystack_rock_source_pose",
+    "drystack_scene_settle_rock",
 ];
 
 /// `header` without the declarations (and their doc comments) of `names`.

@@ -193,3 +193,31 @@ fn the_planner_chooses_the_face_a_rock_rests_on() {
         plan.rock
     );
 }
+
+#[test]
+fn a_rock_settled_by_simulation_comes_to_rest_on_what_is_below_it() {
+    let mut s = scene();
+    s.add_rock(&cube(), Pose::at([0.2, 0.2, 0.02])).unwrap();
+    // Released 3 cm inside the first cube's top, which add_rock refuses...
+    let release = Pose::at([0.2, 0.205, 0.03]);
+    assert!(matches!(
+        s.add_rock(&cube(), release),
+        Err(SceneError::Overlap { .. })
+    ));
+    // ...a release 5 cm above it settles onto it.
+    let rest = s
+        .settle_rock(&cube(), Pose::at([0.2, 0.205, 0.11]))
+        .unwrap();
+    assert_eq!(s.rocks().len(), 2);
+    assert!((rest.position[2] - 0.06).abs() < 0.003, "{rest:?}");
+    assert_eq!(s.rocks().nth(1).unwrap().1, rest);
+    // The first cube is still where it stood, within a millimetre.
+    let first = s.rocks().next().unwrap().1;
+    assert!((first.position[2] - 0.02).abs() < 0.001, "{first:?}");
+    // Off the map is refused before simulating.
+    assert!(matches!(
+        s.settle_rock(&cube(), Pose::at([0.9, 0.2, 0.1])),
+        Err(SceneError::OutsideWorkspace { rock: 2, .. })
+    ));
+    assert_eq!(s.rocks().len(), 2);
+}
