@@ -4,8 +4,8 @@
 #   PREFIX/lib/libdrystack.a, PREFIX/include/drystack.h and drystack.hpp (C++17 RAII wrapper),
 #   PREFIX/lib/pkgconfig/drystack.pc (the shared library) and drystack-static.pc (the
 #   archive and everything it needs: `pkg-config --static --libs drystack-static`).
-# The libraries are installed without their debug info (cargo's release profile keeps
-# it: 79 MB and 222 MB); DRYSTACK_KEEP_DEBUG=1 keeps it.
+# The libraries are installed without their debug info, which cargo's release profile
+# keeps and which is most of their size (docs/c-api.md); DRYSTACK_KEEP_DEBUG=1 keeps it.
 # Usage: scripts/install.sh PREFIX [LIBDIR]   (LIBDIR: where cargo put the libraries,
 # default target/release). `make install PREFIX=...` builds and calls it.
 set -euo pipefail

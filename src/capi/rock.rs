@@ -247,7 +247,7 @@ pub unsafe extern "C" fn drystack_rock_convex_pieces(
             return Err(Failure::null("n_pieces"));
         }
         // SAFETY: non-NULL and writable by contract.
-        unsafe { n_pieces.write(r.pieces.as_ref().map_or(1, |p| p.len())) };
+        unsafe { n_pieces.write(r.piece_count()) };
         Ok(())
     })
 }

@@ -10,7 +10,7 @@
 use super::{Lookahead, PlanError};
 use crate::bullet::Pose;
 use crate::env::goal::Goal;
-use crate::env::observe::{OVERHEAD_PIXELS, PIXEL_SIZE};
+use crate::env::observe::{PlacedMesh, OVERHEAD_PIXELS, PIXEL_SIZE};
 use crate::env::{EnvConfig, EnvError, StackEnv};
 use crate::rock::{Rock, RockSet};
 use parry3d_f64::math::{Pose as ParryPose, Vector};
@@ -244,18 +244,7 @@ impl Scene {
                 tolerance,
             });
         }
-        let side = Scene::side();
-        let out = points()
-            .flat_map(|p| [-p[0], p[0] - side, -p[1], p[1] - side])
-            .fold(0.0, f64::max);
-        if out > tolerance {
-            return Err(SceneError::OutsideWorkspace {
-                rock: n,
-                distance: out,
-                side,
-                tolerance,
-            });
-        }
+        self.check_inside(n, points())?;
         let pieces = polyhedra(&world);
         for (k, other) in self.rocks.iter().enumerate() {
             let depth = penetration(&pieces, &other.pieces, tolerance);
@@ -276,6 +265,29 @@ impl Scene {
         Ok(())
     }
 
+    /// Refuses rock `rock` when the farthest of `points` (m) lies more than
+    /// the tolerance outside the workspace.
+    fn check_inside<'p>(
+        &self,
+        rock: usize,
+        points: impl IntoIterator<Item = &'p [f64; 3]>,
+    ) -> Result<(), SceneError> {
+        let side = Scene::side();
+        let distance = points
+            .into_iter()
+            .flat_map(|p| [-p[0], p[0] - side, -p[1], p[1] - side])
+            .fold(0.0, f64::max);
+        if distance > self.tolerance {
+            return Err(SceneError::OutsideWorkspace {
+                rock,
+                distance,
+                side,
+                tolerance: self.tolerance,
+            });
+        }
+        Ok(())
+    }
+
     /// Adds a rock by simulation instead of trusting its pose: released
     /// with its centre of mass at `pose`, lowered until it touches (the
     /// placing procedure's controlled descent) and let go among the scene's
@@ -289,23 +301,7 @@ impl Scene {
         if !pose.is_finite_unit() {
             return Err(SceneError::BadPose { rock: n, pose });
         }
-        let side = Scene::side();
-        let out = [
-            -pose.position[0],
-            pose.position[0] - side,
-            -pose.position[1],
-            pose.position[1] - side,
-        ]
-        .into_iter()
-        .fold(0.0, f64::max);
-        if out > self.tolerance {
-            return Err(SceneError::OutsideWorkspace {
-                rock: n,
-                distance: out,
-                side,
-                tolerance: self.tolerance,
-            });
-        }
+        self.check_inside(n, [&pose.position])?;
         let env_err = |source| SceneError::Env { rock: n, source };
         let mut all: Vec<Rock> = self.rocks.iter().map(|p| p.rock.clone()).collect();
         all.push(rock.clone());
@@ -414,22 +410,21 @@ impl Scene {
 /// Each convex piece's points of `rock` (its hull's: all of its shape) with
 /// its centre of mass at `pose`, in world coordinates, m.
 fn world_pieces(rock: &Rock, pose: Pose) -> Vec<Vec<[f64; 3]>> {
-    let iso = pose.to_isometry();
-    let world = |pts: &[[f64; 3]]| -> Vec<[f64; 3]> {
-        pts.iter()
-            .map(|v| {
-                let local = nalgebra::Point3::new(
-                    v[0] - rock.com[0],
-                    v[1] - rock.com[1],
-                    v[2] - rock.com[2],
-                );
-                (iso * local).coords.into()
-            })
-            .collect()
-    };
+    let world = PlacedMesh {
+        mesh: rock.shape(),
+        com: rock.com,
+        pose,
+    }
+    .world_vertices();
     match &rock.pieces {
-        Some(p) => (0..p.len()).map(|k| world(p.piece(k))).collect(),
-        None => vec![world(&rock.mesh.vertices)],
+        Some(p) => {
+            let starts = std::iter::once(0).chain(p.ends.iter().copied());
+            starts
+                .zip(&p.ends)
+                .map(|(a, &b)| world[a..b].to_vec())
+                .collect()
+        }
+        None => vec![world],
     }
 }
 

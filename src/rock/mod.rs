@@ -32,7 +32,7 @@ pub use mesh::{EdgeDefects, TriMesh};
 pub use model::{write_atomic, Rock, RockError, ShapeStats};
 pub use obb::{oriented_bounding_box, trimesh_obb, Obb};
 pub use obj::{parse_obj, read_obj};
-pub use pieces::{decompose, ConvexPieces, Decomposition};
+pub use pieces::{decompose, ConvexPieces, Decomposition, DecompositionError};
 pub use ply::{parse_ply, read_ply};
 pub use poses::{stable_poses, StablePose};
 pub use scan::{

@@ -5,7 +5,7 @@ use super::generate::{generate, GenerateError, RockParams, ROCK_FRICTION};
 use super::mass::{mass_properties, mass_properties_about, MassProperties};
 use super::mesh::TriMesh;
 use super::obb::{oriented_bounding_box, trimesh_obb, Obb};
-use super::pieces::{decompose, ConvexPieces, Decomposition};
+use super::pieces::{decompose, ConvexPieces, Decomposition, DecompositionError};
 use super::urdf::read_urdf;
 use nalgebra::{UnitQuaternion, Vector3};
 use std::io::Write;
@@ -72,6 +72,9 @@ pub enum RockError {
     /// Generation failed.
     #[error("{0}")]
     Generate(#[from] GenerateError),
+    /// Decomposition settings out of range.
+    #[error("{0}")]
+    Decomposition(#[from] DecompositionError),
     /// An index past the end of a rock set.
     #[error("rock index {index} is out of range (the set has {len} rocks)")]
     Index {
@@ -171,7 +174,10 @@ impl Rock {
                 mp.mass
             ));
         }
-        Rock::with_properties(name, mesh, &mp, friction).decomposed(&Decomposition::default())
+        Ok(
+            Rock::with_properties(name, mesh, &mp, friction)
+                .decomposed(&Decomposition::default())?,
+        )
     }
 
     /// A rock of `mesh` (m) with the mass properties computed from it, in
@@ -398,13 +404,30 @@ impl Rock {
     /// volume is below `d.below_hull_ratio` of its hull's; unchanged
     /// otherwise, and when the decomposition finds a single piece. The mass
     /// properties stay the mesh's.
-    pub fn decomposed(mut self, d: &Decomposition) -> Result<Rock, RockError> {
-        d.validate().map_err(RockError::Invalid)?;
+    pub fn decomposed(self, d: &Decomposition) -> Result<Rock, DecompositionError> {
+        let ratio = self.hull_ratio();
+        self.decomposed_at(d, ratio)
+    }
+
+    /// [`Rock::decomposed`] for a rock whose [`Rock::hull_ratio`] is
+    /// already known.
+    pub(crate) fn decomposed_at(
+        mut self,
+        d: &Decomposition,
+        hull_ratio: f64,
+    ) -> Result<Rock, DecompositionError> {
+        d.validate()?;
         self.pieces = None;
-        if d.below_hull_ratio > 0.0 && self.hull_ratio() < d.below_hull_ratio {
+        if d.below_hull_ratio > 0.0 && hull_ratio < d.below_hull_ratio {
             self.pieces = decompose(&self.mesh, d).filter(|p| p.len() > 1);
         }
         Ok(self)
+    }
+
+    /// How many convex pieces the physics simulates the rock as: 1 for its
+    /// convex hull.
+    pub fn piece_count(&self) -> usize {
+        self.pieces.as_ref().map_or(1, ConvexPieces::len)
     }
 
     /// The rock's stable resting orientations on a plane, most probable

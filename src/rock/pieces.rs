@@ -52,33 +52,38 @@ impl Decomposition {
     };
 
     /// Checks the settings' ranges.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), DecompositionError> {
         if !(0.0..=1.0).contains(&self.below_hull_ratio) {
-            return Err(format!(
-                "the hull-volume ratio to decompose below must be in [0, 1], got {}",
-                self.below_hull_ratio
-            ));
+            return Err(DecompositionError::HullRatio(self.below_hull_ratio));
         }
         if !(8..=256).contains(&self.resolution) {
-            return Err(format!(
-                "the decomposition's resolution must be 8 to 256 voxels, got {}",
-                self.resolution
-            ));
+            return Err(DecompositionError::Resolution(self.resolution));
         }
         if !(self.concavity.is_finite() && self.concavity > 0.0 && self.concavity < 1.0) {
-            return Err(format!(
-                "the decomposition's concavity must be in (0, 1), got {}",
-                self.concavity
-            ));
+            return Err(DecompositionError::Concavity(self.concavity));
         }
         if !(1..=64).contains(&self.max_pieces) {
-            return Err(format!(
-                "the decomposition's piece count must be 1 to 64, got {}",
-                self.max_pieces
-            ));
+            return Err(DecompositionError::MaxPieces(self.max_pieces));
         }
         Ok(())
     }
+}
+
+/// A [`Decomposition`] setting out of its range.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+pub enum DecompositionError {
+    /// `below_hull_ratio` outside [0, 1].
+    #[error("the hull-volume ratio to decompose below must be in [0, 1], got {0}")]
+    HullRatio(f64),
+    /// `resolution` outside 8 to 256.
+    #[error("the decomposition's resolution must be 8 to 256 voxels, got {0}")]
+    Resolution(u32),
+    /// `concavity` outside (0, 1).
+    #[error("the decomposition's concavity must be in (0, 1), got {0}")]
+    Concavity(f64),
+    /// `max_pieces` outside 1 to 64.
+    #[error("the decomposition's piece count must be 1 to 64, got {0}")]
+    MaxPieces(u32),
 }
 
 /// The convex pieces of a concave rock, in the rock's mesh frame (m): each

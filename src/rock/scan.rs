@@ -16,7 +16,7 @@ use super::mass::{mass_properties, principal_inertia};
 use super::mesh::{EdgeDefects, TriMesh};
 use super::model::Rock;
 use super::obj::read_obj;
-use super::pieces::Decomposition;
+use super::pieces::{Decomposition, DecompositionError};
 use super::ply::read_ply;
 use super::stl::read_stl;
 use std::fmt;
@@ -199,12 +199,13 @@ pub enum ScanError {
         volume: f64,
     },
     /// Decomposition settings out of range.
-    #[error("{}: {message}", path.display())]
+    #[error("{}: {source}", path.display())]
     Decomposition {
         /// The file.
         path: PathBuf,
         /// What is out of range.
-        message: String,
+        #[source]
+        source: DecompositionError,
     },
     /// A density or friction a stone cannot have.
     #[error("{}: {what} {value} is outside {lo} to {hi}", path.display())]
@@ -356,9 +357,9 @@ fn check_material(path: &Path, opts: &ScanOptions) -> Result<(), ScanError> {
     }
     opts.decomposition
         .validate()
-        .map_err(|message| ScanError::Decomposition {
+        .map_err(|source| ScanError::Decomposition {
             path: path.to_path_buf(),
-            message,
+            source,
         })
 }
 
@@ -375,10 +376,10 @@ pub fn inspect(path: impl AsRef<Path>, opts: &ScanOptions) -> Result<ScanReport,
             let hull = convex_hull(&mesh.vertices).map(|h| h.signed_volume());
             let hull_ratio = hull.map_or(f64::NAN, |h| mp.volume / h);
             let rock = Rock::with_properties("scan", mesh, &mp, opts.friction)
-                .decomposed(&opts.decomposition)
-                .map_err(|e| ScanError::Decomposition {
+                .decomposed_at(&opts.decomposition, hull_ratio)
+                .map_err(|source| ScanError::Decomposition {
                     path: path.to_path_buf(),
-                    message: e.to_string(),
+                    source,
                 })?;
             let (pieces, pieces_volume) = rock
                 .pieces
@@ -427,9 +428,9 @@ impl Rock {
             .map_or_else(|| "scan".into(), |s| s.to_string_lossy().into_owned());
         let mut rock = Rock::with_properties(name, mesh, &mp, opts.friction)
             .decomposed(&opts.decomposition)
-            .map_err(|e| ScanError::Decomposition {
+            .map_err(|source| ScanError::Decomposition {
                 path: path.to_path_buf(),
-                message: e.to_string(),
+                source,
             })?;
         rock.source_offset = report.centre;
         Ok(rock)

@@ -116,7 +116,7 @@ pub fn run(files: &[PathBuf], plans: usize, json: bool) -> Result<(), String> {
                 shape,
                 mesh_triangles: rock.mesh.triangles.len(),
                 map_triangles: rock.shape().triangles.len(),
-                pieces: rock.pieces.as_ref().map_or(1, |p| p.len()),
+                pieces: rock.piece_count(),
                 load_s,
                 plan_median_s: times[times.len() / 2],
                 predicted_z,
