@@ -47,6 +47,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         overhead: f32s(&overhead, 128),
         goal: f32s(&goal, 128),
         object: f32s(&object, 32),
+        site: drystack::env::Site::THESIS,
     };
     let mut policy = by_name(&name, 1)?;
     let d = policy.decide(&obs)?;

@@ -6,7 +6,8 @@
 //! x downwards and y to the right, the way the arrays print.
 
 use crate::env::goal::Goal;
-use crate::env::observe::{raise_to_top, Grid, PlacedMesh, MAX_Z, OVERHEAD_PIXELS, PIXEL_SIZE};
+use crate::env::observe::{raise_to_top, Grid, PlacedMesh, OVERHEAD_PIXELS};
+use crate::env::Site;
 use crate::rock::FileError;
 use std::path::Path;
 
@@ -145,6 +146,14 @@ pub fn overhead_picture(overhead: &[f64], goal: &Goal, scale: usize) -> Image {
     img
 }
 
+/// [`overhead_picture`] of a map of `site` (rows × cols), coloured from 0 to
+/// the site's object-map side (the thesis's [`PICTURE_MAX_Z`]).
+pub fn overhead_picture_on(site: &Site, overhead: &[f64], goal: &Goal, scale: usize) -> Image {
+    let mut img = map_image(overhead, site.rows, site.cols, site.object_side(), scale);
+    draw_goal_outline(&mut img, goal, scale);
+    img
+}
+
 /// Palette of rock tints for the top view: warm and cool greys, so
 /// neighbouring rocks can be told apart.
 const ROCK_TINTS: [[f64; 3]; 6] = [
@@ -161,19 +170,31 @@ const ROCK_TINTS: [[f64; 3]; 6] = [
 /// the north-west (Lambert shading of the surface's slope), the ground a
 /// flat green-grey, and the goal outlined. Row 0 is x = 0, as in the maps.
 pub fn top_view(scene: &[PlacedMesh], goal: &Goal, px: usize) -> Image {
-    let side = OVERHEAD_PIXELS as f64 * PIXEL_SIZE;
-    let pixel = side / px as f64;
+    top_view_on(
+        &Site::THESIS,
+        scene,
+        goal,
+        px as f64 / OVERHEAD_PIXELS as f64,
+    )
+}
+
+/// [`top_view`] of `site`: `scale` picture pixels per map pixel (the
+/// picture is ⌈rows·scale⌉ × ⌈cols·scale⌉, at least 1 × 1).
+pub fn top_view_on(site: &Site, scene: &[PlacedMesh], goal: &Goal, scale: f64) -> Image {
+    let rows = ((site.rows as f64 * scale).round() as usize).max(1);
+    let cols = ((site.cols as f64 * scale).round() as usize).max(1);
+    let pixel = site.width() / rows as f64;
     let grid = Grid {
         origin: [0.0, 0.0],
         pixel,
-        rows: px,
-        cols: px,
+        rows,
+        cols,
         offset: [0.5, 0.5],
     };
     // The height of the highest surface and which rock it belongs to.
-    let mut height = vec![0.0f64; px * px];
-    let mut owner = vec![usize::MAX; px * px];
-    let mut layer = vec![0.0f64; px * px];
+    let mut height = vec![0.0f64; rows * cols];
+    let mut owner = vec![usize::MAX; rows * cols];
+    let mut layer = vec![0.0f64; rows * cols];
     for (k, rock) in scene.iter().enumerate() {
         layer.iter_mut().for_each(|z| *z = 0.0);
         raise_to_top(
@@ -191,11 +212,11 @@ pub fn top_view(scene: &[PlacedMesh], goal: &Goal, px: usize) -> Image {
         }
     }
     let light = nalgebra::Vector3::new(-0.5, -0.4, 0.77).normalize();
-    let mut img = Image::filled(px, px, [0, 0, 0]);
-    let at = |i: usize, j: usize| height[i.min(px - 1) * px + j.min(px - 1)];
-    for i in 0..px {
-        for j in 0..px {
-            let k = owner[i * px + j];
+    let mut img = Image::filled(cols, rows, [0, 0, 0]);
+    let at = |i: usize, j: usize| height[i.min(rows - 1) * cols + j.min(cols - 1)];
+    for i in 0..rows {
+        for j in 0..cols {
+            let k = owner[i * cols + j];
             let colour = if k == usize::MAX {
                 [0.55, 0.60, 0.52]
             } else {
@@ -204,7 +225,7 @@ pub fn top_view(scene: &[PlacedMesh], goal: &Goal, px: usize) -> Image {
                 let n = nalgebra::Vector3::new(-dzdx, -dzdy, 1.0).normalize();
                 let lit = 0.35 + 0.65 * n.dot(&light).max(0.0);
                 // Higher rocks slightly brighter, so layers separate.
-                let lift = 0.85 + 0.15 * (height[i * px + j] / MAX_Z).min(1.0);
+                let lift = 0.85 + 0.15 * (height[i * cols + j] / site.max_z).min(1.0);
                 ROCK_TINTS[k % ROCK_TINTS.len()].map(|c| c * lit * lift)
             };
             img.set(
@@ -215,7 +236,7 @@ pub fn top_view(scene: &[PlacedMesh], goal: &Goal, px: usize) -> Image {
         }
     }
     // The goal outline, scaled from map pixels.
-    outline(&mut img, goal, px as f64 / OVERHEAD_PIXELS as f64, 2);
+    outline(&mut img, goal, rows as f64 / site.rows as f64, 2);
     img
 }
 

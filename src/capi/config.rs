@@ -80,6 +80,7 @@ pub struct drystack_env_config {
     pub(crate) reference_heights: bool,
     pub(crate) physics: PhysicsMode,
     pub(crate) place_time_limit: f64,
+    pub(crate) site: crate::env::Site,
 }
 
 impl Default for drystack_env_config {
@@ -96,6 +97,7 @@ impl Default for drystack_env_config {
             reference_heights: d.reference_heights,
             physics: PhysicsMode::Exact,
             place_time_limit: d.place.max_time,
+            site: d.site,
         }
     }
 }
@@ -136,6 +138,7 @@ impl drystack_env_config {
             rocks,
             physics: self.physics_settings()?,
             place: self.env_config_place(),
+            site: self.site,
             reference_heights: self.reference_heights,
         })
     }

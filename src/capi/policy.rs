@@ -175,6 +175,7 @@ unsafe fn decide(
             overhead: map("overhead", overhead, rows, cols).read(big)?,
             goal: map("goal", goal, rows, cols).read(big)?,
             object: map("object", object, object_side, object_side).read(small)?,
+            site: crate::env::Site::THESIS,
         }
     };
     let d = p.policy.decide(&obs)?;

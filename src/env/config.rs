@@ -1,10 +1,12 @@
 //! The environment's settings: everything `StackEnv::new` takes.
 
+use super::site::Site;
 use crate::bullet::{PhysicsSettings, PlaceSettings};
 use crate::rock::RockSet;
 
-/// Where a new rock waits before it is placed: stackrl's spawn position
-/// (0, 0, max_z + 0.125) m with identity orientation, for the mesh frame.
+/// Where a new rock waits before it is placed at the thesis's site:
+/// stackrl's spawn position (0, 0, max_z + 0.125) m with identity
+/// orientation, for the mesh frame ([`Site::spawn_position`] elsewhere).
 pub const SPAWN_POSITION: [f64; 3] = [0.0, 0.0, 0.5];
 
 /// Which metric the reward is the increment of.
@@ -38,11 +40,17 @@ pub struct EnvConfig {
     pub physics: PhysicsSettings,
     /// Placing procedure settings.
     pub place: PlaceSettings,
+    /// The site's scale: the maps' pixel size and extent, the object map's
+    /// side and the highest height ([`Site::THESIS`] by default). The goal,
+    /// spawn height and AD metric scale with it.
+    pub site: Site,
     /// Compute the placing formula's heights as the original does, bit for
     /// bit ([`super::tinyrender`]: PyBullet's TinyRenderer and stackrl's
     /// float32 conversion, over the 32 × 32 window the action covers). Off:
     /// the exact rasterised heights, which differ from the original's by up
-    /// to about 1e-4 m. Observations use the exact maps either way.
+    /// to about 1e-4 m. Observations use the exact maps either way. The
+    /// original's renderer exists only at the thesis's site: at any other
+    /// site the exact heights are used whatever this says.
     pub reference_heights: bool,
 }
 
@@ -56,6 +64,7 @@ impl Default for EnvConfig {
             rocks: RockSet::standard().test(),
             physics: PhysicsSettings::default(),
             place: PlaceSettings::default(),
+            site: Site::THESIS,
             reference_heights: true,
         }
     }

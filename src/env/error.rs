@@ -8,8 +8,14 @@ use crate::rock::RockError;
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum EnvError {
     /// The action is not a placement on the map.
-    #[error("action out of range: {0:?} (flat < 9409, or i, j < 97)")]
+    #[error(
+        "action out of range: {0:?} (off the site's action grid; the thesis's takes flat < 9409, \
+         or i, j < 97)"
+    )]
     Action(Action),
+    /// The configured site cannot be observed.
+    #[error("the site")]
+    Site(#[from] crate::env::site::SiteError),
     /// `step` before `reset` or after the episode ended.
     #[error("the episode is over (or was never started); call reset")]
     EpisodeOver,

@@ -32,12 +32,18 @@ impl Goal {
         u >= self.u0 as i64 && v >= self.v0 as i64 && u < self.u1 as i64 && v < self.v1 as i64
     }
 
-    /// The goal map: [`GOAL_Z`] inside, 0 outside; row-major, m.
+    /// The goal map at the thesis's height: [`GOAL_Z`] inside, 0 outside; row-major, m.
     pub fn map(&self) -> Vec<f64> {
+        self.map_at(GOAL_Z)
+    }
+
+    /// The goal map filled to `z` (m; a site's [`crate::env::Site::goal_z`])
+    /// inside, 0 outside; row-major.
+    pub fn map_at(&self, z: f64) -> Vec<f64> {
         let mut m = vec![0.0; self.rows * self.cols];
         for u in self.u0..self.u1 {
             for v in self.v0..self.v1 {
-                m[u * self.cols + v] = GOAL_Z;
+                m[u * self.cols + v] = z;
             }
         }
         m
@@ -53,28 +59,42 @@ impl Goal {
     /// b ∈ {1, 3} uniformly; height h = ⌊h_min + Beta(b, 4 − b)·(h_max − h_min)⌋;
     /// width w = clamp(⌊area/h⌋, object, size); offsets uniform in the margin rule.
     pub fn sample(rng: &mut impl Rng, size: usize, object: usize, ratio: f64) -> Goal {
-        let area = (ratio * (size * size) as f64) as usize;
-        let h_min = object.max(area / size);
-        let h_max = size.min(area / object.max(1));
+        Goal::sample_on(rng, size, size, object, ratio)
+    }
+
+    /// [`Goal::sample`] on a `rows × cols` map: area ⌊ratio·rows·cols⌋,
+    /// height (rows) between max(object, ⌊area/cols⌋) and min(rows,
+    /// ⌊area/object⌋), width (columns) clamp(⌊area/h⌋, object, cols). A square
+    /// map draws exactly what [`Goal::sample`] draws.
+    pub fn sample_on(
+        rng: &mut impl Rng,
+        rows: usize,
+        cols: usize,
+        object: usize,
+        ratio: f64,
+    ) -> Goal {
+        let area = (ratio * (rows * cols) as f64) as usize;
+        let h_min = object.max(area / cols).min(rows);
+        let h_max = rows.min(area / object.max(1)).max(h_min);
         let b = if rng.random_bool(0.5) { 1.0 } else { 3.0 };
         let beta = Beta::new(b, 4.0 - b).unwrap_or_else(|_| unreachable!("valid Beta parameters"));
         let x: f64 = beta.sample(rng);
-        let h = ((h_min as f64 + x * (h_max - h_min) as f64) as usize).clamp(1, size);
-        let w = (area / h).clamp(object, size);
+        let h = ((h_min as f64 + x * (h_max - h_min) as f64) as usize).clamp(1, rows);
+        let w = (area / h).clamp(object.min(cols), cols);
         let offset = |rng: &mut dyn rand::RngCore, max: usize| {
             let lo = max / MARGIN_FACTOR;
             let hi = (MARGIN_FACTOR - 1) * max / MARGIN_FACTOR;
             rng.random_range(lo..=hi)
         };
-        let u = offset(rng, size - h);
-        let v = offset(rng, size - w);
+        let u = offset(rng, rows - h);
+        let v = offset(rng, cols - w);
         Goal {
             u0: u,
             v0: v,
             u1: u + h,
             v1: v + w,
-            rows: size,
-            cols: size,
+            rows,
+            cols,
         }
     }
 }

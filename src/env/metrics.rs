@@ -3,10 +3,11 @@
 //! goal.
 
 use super::goal::Goal;
-use super::observe::PIXEL_SIZE;
+use super::site::Site;
 use crate::bullet::Pose;
 
-/// Translation scale of the discount, m: the object map's side.
+/// Translation scale of the discount at the thesis's site, m: the object
+/// map's side ([`Site::object_side`] at any site).
 pub const DISCOUNT_DISTANCE: f64 = 0.125;
 /// Exponent of both discount factors (the thesis's c_x = c_θ = 2).
 pub const DISCOUNT_EXPONENT: i32 = 2;
@@ -49,16 +50,22 @@ pub fn relative_w(a: &Pose, b: &Pose) -> f64 {
 }
 
 /// The discount μ = max(0, 1 − (Δx/0.125)²) · max(0, 1 − (Δθ/π)²) of a rock
-/// that moved by `dx` (m) and turned by `dtheta` (rad) since it was placed.
+/// that moved by `dx` (m) and turned by `dtheta` (rad) since it was placed,
+/// at the thesis's site.
 pub fn discount(dx: f64, dtheta: f64) -> f64 {
-    (1.0 - (dx / DISCOUNT_DISTANCE).powi(DISCOUNT_EXPONENT)).max(0.0)
+    discount_over(dx, dtheta, DISCOUNT_DISTANCE)
+}
+
+/// [`discount`] with translation scale `distance` (m; a site's object-map side).
+pub fn discount_over(dx: f64, dtheta: f64, distance: f64) -> f64 {
+    (1.0 - (dx / distance).powi(DISCOUNT_EXPONENT)).max(0.0)
         * (1.0 - (dtheta / std::f64::consts::PI).powi(DISCOUNT_EXPONENT)).max(0.0)
 }
 
 /// IoU = Σ min(o, g) / Σ max(o, g) over all pixels of the overhead map `o`
-/// and the goal map (m).
-pub fn iou(overhead: &[f64], goal: &Goal) -> f64 {
-    let g = goal.map();
+/// and the goal map (m), the goal filled to the site's [`Site::goal_z`].
+pub fn iou(overhead: &[f64], goal: &Goal, site: &Site) -> f64 {
+    let g = goal.map_at(site.goal_z());
     let inter: f64 = overhead.iter().zip(&g).map(|(o, g)| o.min(*g)).sum();
     let union: f64 = overhead.iter().zip(&g).map(|(o, g)| o.max(*g)).sum();
     if union > 0.0 {
@@ -69,31 +76,31 @@ pub fn iou(overhead: &[f64], goal: &Goal) -> f64 {
 }
 
 /// OR = Σ min(o, g) / Σ g: the share of the goal volume that is filled.
-pub fn occupancy_ratio(overhead: &[f64], goal: &Goal) -> f64 {
-    let g = goal.map();
+pub fn occupancy_ratio(overhead: &[f64], goal: &Goal, site: &Site) -> f64 {
+    let g = goal.map_at(site.goal_z());
     let inter: f64 = overhead.iter().zip(&g).map(|(o, g)| o.min(*g)).sum();
     inter / g.iter().sum::<f64>()
 }
 
 /// Per-rock terms of the discounted metrics: b (centre of mass over the goal)
 /// and μ, from each rock's placing pose and current pose.
-pub fn rock_terms(placed: &[Pose], current: &[Pose], goal: &Goal) -> Vec<(bool, f64)> {
+pub fn rock_terms(placed: &[Pose], current: &[Pose], goal: &Goal, site: &Site) -> Vec<(bool, f64)> {
     placed
         .iter()
         .zip(current)
         .map(|(p, c)| {
             let (dx, dt) = pose_distance(p, c);
-            let (u, v) = (
-                (c.position[0] / PIXEL_SIZE).floor() as i64,
-                (c.position[1] / PIXEL_SIZE).floor() as i64,
-            );
-            (goal.contains(u, v), discount(dx, dt))
+            let (u, v) = site.pixel_of(c.position[0], c.position[1]);
+            (
+                goal.contains(u, v),
+                discount_over(dx, dt, site.object_side()),
+            )
         })
         .collect()
 }
 
 /// AD_t = (1/t)·Σ μ over the t placed rocks (0 with none).
-pub fn average_discount(placed: &[Pose], current: &[Pose]) -> f64 {
+pub fn average_discount(placed: &[Pose], current: &[Pose], site: &Site) -> f64 {
     if placed.is_empty() {
         return 0.0;
     }
@@ -102,15 +109,15 @@ pub fn average_discount(placed: &[Pose], current: &[Pose]) -> f64 {
         .zip(current)
         .map(|(p, c)| {
             let (dx, dt) = pose_distance(p, c);
-            discount(dx, dt)
+            discount_over(dx, dt, site.object_side())
         })
         .sum::<f64>()
         / placed.len() as f64
 }
 
 /// Σ b·μ over the rocks over the goal, and the number of rocks off it.
-fn goal_terms(placed: &[Pose], current: &[Pose], goal: &Goal) -> (f64, usize) {
-    rock_terms(placed, current, goal)
+fn goal_terms(placed: &[Pose], current: &[Pose], goal: &Goal, site: &Site) -> (f64, usize) {
+    rock_terms(placed, current, goal, site)
         .into_iter()
         .fold(
             (0.0, 0),
@@ -124,8 +131,9 @@ pub fn discounted_iou(
     current: &[Pose],
     goal: &Goal,
     episode_length: usize,
+    site: &Site,
 ) -> f64 {
-    let (inside, outside) = goal_terms(placed, current, goal);
+    let (inside, outside) = goal_terms(placed, current, goal, site);
     inside / (episode_length + outside) as f64
 }
 
@@ -135,8 +143,9 @@ pub fn discounted_occupancy(
     current: &[Pose],
     goal: &Goal,
     episode_length: usize,
+    site: &Site,
 ) -> f64 {
-    goal_terms(placed, current, goal).0 / episode_length as f64
+    goal_terms(placed, current, goal, site).0 / episode_length as f64
 }
 
 #[cfg(test)]

@@ -7,11 +7,13 @@ pub mod goal;
 pub mod metrics;
 pub mod observe;
 pub mod sensors;
+pub mod site;
 pub mod stack;
 pub mod step;
 pub mod tinyrender;
 pub mod vec;
 
+pub use site::{Site, SiteError};
 pub use stack::{
     Action, EnvConfig, EnvError, Info, Observation, RewardMetric, Snapshot, StackEnv, Step,
     SPAWN_POSITION,

@@ -185,16 +185,27 @@ fn raster_core(
 /// of mass, so a rock whose centre of mass is off the mesh origin is placed
 /// off by that offset: this is the reference's behaviour, kept for parity.
 pub fn object_map(mesh: &TriMesh) -> Vec<f64> {
-    let grid = Grid {
-        origin: [-OBJECT_HALF_SIZE, -OBJECT_HALF_SIZE],
-        pixel: PIXEL_SIZE,
-        rows: OBJECT_PIXELS,
-        cols: OBJECT_PIXELS,
-        offset: OBJECT_SAMPLE_OFFSET,
-    };
-    rasterize(&mesh.vertices, &mesh.triangles, &grid, Surface::Bottom)
+    object_map_in(mesh, &OBJECT_GRID)
+}
+
+/// The thesis's object-map grid: 32 × 32 px of [`PIXEL_SIZE`] centred on
+/// the mesh frame's origin, sampled at [`OBJECT_SAMPLE_OFFSET`].
+pub const OBJECT_GRID: Grid = Grid {
+    origin: [-OBJECT_HALF_SIZE, -OBJECT_HALF_SIZE],
+    pixel: PIXEL_SIZE,
+    rows: OBJECT_PIXELS,
+    cols: OBJECT_PIXELS,
+    offset: OBJECT_SAMPLE_OFFSET,
+};
+
+/// [`object_map`] on `grid`, a square grid centred on the mesh frame's
+/// origin: pixel (k, l) holds `half − z_bottom` m with half = −origin, 0
+/// where uncovered.
+pub fn object_map_in(mesh: &TriMesh, grid: &Grid) -> Vec<f64> {
+    let half = -grid.origin[0];
+    rasterize(&mesh.vertices, &mesh.triangles, grid, Surface::Bottom)
         .into_iter()
-        .map(|z| z.map_or(0.0, |z| (OBJECT_HALF_SIZE - z).max(0.0)))
+        .map(|z| z.map_or(0.0, |z| (half - z).max(0.0)))
         .collect()
 }
 
@@ -202,12 +213,17 @@ pub fn object_map(mesh: &TriMesh) -> Vec<f64> {
 /// object map `object` on empty ground: the placing formula `max(o + n) − 0.0625` over covered
 /// pixels, with o = 0 (m). `None` when no pixel is covered.
 pub fn placing_height_on_ground(object: &[f64]) -> Option<f64> {
+    placing_height_in(object, OBJECT_HALF_SIZE)
+}
+
+/// [`placing_height_on_ground`] for an object map of half side `half`, m.
+pub fn placing_height_in(object: &[f64], half: f64) -> Option<f64> {
     object
         .iter()
         .copied()
         .filter(|&n| n > COVER_THRESHOLD)
         .reduce(f64::max)
-        .map(|n| n - OBJECT_HALF_SIZE)
+        .map(|n| n - half)
 }
 
 /// Side of the overhead map, px.
@@ -294,8 +310,7 @@ struct Patch {
 }
 
 impl Patch {
-    fn new(rock: &PlacedMesh) -> Patch {
-        let g = &OVERHEAD_GRID;
+    fn new(rock: &PlacedMesh, g: &Grid, max_z: f64) -> Patch {
         let v = rock.world_vertices();
         let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
         for p in &v {
@@ -320,7 +335,7 @@ impl Patch {
                 let (i, j) = (k / g.cols, k % g.cols);
                 if rows.contains(&i) && cols.contains(&j) {
                     let cell = &mut heights[(i - rows.start) * width + j - cols.start];
-                    *cell = cell.max(z.min(MAX_Z));
+                    *cell = cell.max(z.min(max_z));
                 }
             });
         }
@@ -339,13 +354,32 @@ impl Patch {
 /// bodies to sleep and their poses stop changing, so a step usually
 /// re-rasterises the new rock and the few it disturbed. The map equals
 /// [`overhead_map`] of the same scene exactly.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug)]
 pub struct OverheadRaster {
+    grid: Grid,
+    max_z: f64,
     patches: Vec<Patch>,
     redrawn: usize,
 }
 
+impl Default for OverheadRaster {
+    fn default() -> Self {
+        OverheadRaster::new(OVERHEAD_GRID, MAX_Z)
+    }
+}
+
 impl OverheadRaster {
+    /// An empty raster of the overhead map over `grid`, heights clipped to
+    /// `max_z` (m); the default is the thesis's.
+    pub fn new(grid: Grid, max_z: f64) -> OverheadRaster {
+        OverheadRaster {
+            grid,
+            max_z,
+            patches: Vec::new(),
+            redrawn: 0,
+        }
+    }
+
     /// Forgets every patch (a new scene).
     pub fn clear(&mut self) {
         self.patches.clear();
@@ -362,11 +396,12 @@ impl OverheadRaster {
     pub fn map(&mut self, rocks: &[PlacedMesh]) -> Vec<f64> {
         self.patches.truncate(rocks.len());
         self.redrawn = 0;
+        let grid = self.grid;
         for (k, rock) in rocks.iter().enumerate() {
             match self.patches.get(k) {
                 Some(p) if p.pose == rock.pose => {}
                 _ => {
-                    let patch = Patch::new(rock);
+                    let patch = Patch::new(rock, &grid, self.max_z);
                     self.redrawn += 1;
                     if k < self.patches.len() {
                         self.patches[k] = patch;
@@ -376,8 +411,8 @@ impl OverheadRaster {
                 }
             }
         }
-        let n = OVERHEAD_GRID.cols;
-        let mut map = vec![0.0f64; OVERHEAD_GRID.rows * n];
+        let n = grid.cols;
+        let mut map = vec![0.0f64; grid.rows * n];
         for p in &self.patches {
             let w = p.cols.len();
             for (r, i) in p.rows.clone().enumerate() {
@@ -399,26 +434,37 @@ pub const ACTION_SIDE: usize = OVERHEAD_PIXELS - OBJECT_PIXELS + 1;
 /// z = max over {n > 1e-4} of (o + n) − 0.0625 (m). `None` when (i, j) is out
 /// of range or the object map covers no pixel.
 pub fn placing_position(overhead: &[f64], object: &[f64], i: usize, j: usize) -> Option<[f64; 3]> {
-    if i >= ACTION_SIDE || j >= ACTION_SIDE {
+    placing_position_in(&OVERHEAD_GRID, overhead, object, OBJECT_PIXELS, i, j)
+}
+
+/// [`placing_position`] on an overhead map over `grid` (rows × cols, m)
+/// with an `n × n` object map: x = i·p + half, y = j·p + half, z = max over
+/// covered pixels of (o + n) − half, half = n·p/2 (m); `None` when (i, j)
+/// is off the (rows − n + 1) × (cols − n + 1) action grid or nothing is covered.
+pub fn placing_position_in(
+    grid: &Grid,
+    overhead: &[f64],
+    object: &[f64],
+    n: usize,
+    i: usize,
+    j: usize,
+) -> Option<[f64; 3]> {
+    if n > grid.rows || n > grid.cols || i > grid.rows - n || j > grid.cols - n {
         return None;
     }
+    let (cols, pixel) = (grid.cols, grid.pixel);
+    let half = n as f64 * pixel / 2.0;
     let mut z: Option<f64> = None;
-    for k in 0..OBJECT_PIXELS {
-        for l in 0..OBJECT_PIXELS {
-            let n = object[k * OBJECT_PIXELS + l];
-            if n > COVER_THRESHOLD {
-                let h = overhead[(i + k) * OVERHEAD_PIXELS + j + l] + n;
+    for k in 0..n {
+        for l in 0..n {
+            let o = object[k * n + l];
+            if o > COVER_THRESHOLD {
+                let h = overhead[(i + k) * cols + j + l] + o;
                 z = Some(z.map_or(h, |z| z.max(h)));
             }
         }
     }
-    z.map(|z| {
-        [
-            i as f64 * PIXEL_SIZE + OBJECT_HALF_SIZE,
-            j as f64 * PIXEL_SIZE + OBJECT_HALF_SIZE,
-            z - OBJECT_HALF_SIZE,
-        ]
-    })
+    z.map(|z| [i as f64 * pixel + half, j as f64 * pixel + half, z - half])
 }
 
 /// An object map (m, `side × side` with side = [`OBJECT_PIXELS`], as in

@@ -4,10 +4,8 @@ use super::goal::Goal;
 use super::metrics::{
     average_discount, discounted_iou, discounted_occupancy, iou, occupancy_ratio,
 };
-use super::observe::{
-    object_map, placing_position, OverheadRaster, PlacedMesh, OBJECT_PIXELS, OVERHEAD_PIXELS,
-    PIXEL_SIZE,
-};
+use super::observe::{OverheadRaster, PlacedMesh};
+use super::site::Site;
 use super::tinyrender::{reference_object_map, reference_placing_position};
 use crate::bullet::{PhysicsError, PhysicsSettings, Placement, PlacementTask, Pose, World};
 use crate::rock::{Rock, RockError};
@@ -48,6 +46,11 @@ pub struct Snapshot {
 }
 
 impl Snapshot {
+    /// The site's scale.
+    pub fn site(&self) -> &Site {
+        &self.state.config.site
+    }
+
     /// Makes the forks run with other physics settings (e.g. the fast mode's
     /// for a planner's trial placements). The placed rocks keep their poses.
     pub fn set_physics(&mut self, physics: PhysicsSettings) {
@@ -69,7 +72,7 @@ impl Snapshot {
             state: self.state.clone(),
             world,
             bodies,
-            raster: Default::default(),
+            raster: std::cell::RefCell::new(self.state.config.site.raster()),
             pending: None,
         })
     }
@@ -105,6 +108,8 @@ impl StackEnv {
         if config.rocks.is_empty() {
             return Err(EnvError::NoRocks);
         }
+        config.site.check()?;
+        let site = config.site;
         let world = World::new(config.physics.clone())?;
         Ok(StackEnv {
             state: EpisodeState {
@@ -115,8 +120,8 @@ impl StackEnv {
                     v0: 0,
                     u1: 0,
                     v1: 0,
-                    rows: OVERHEAD_PIXELS,
-                    cols: OVERHEAD_PIXELS,
+                    rows: site.rows,
+                    cols: site.cols,
                 },
                 episode: Vec::new(),
                 placed_rocks: Vec::new(),
@@ -128,7 +133,7 @@ impl StackEnv {
             },
             world,
             bodies: Vec::new(),
-            raster: Default::default(),
+            raster: std::cell::RefCell::new(site.raster()),
             pending: None,
         })
     }
@@ -136,6 +141,11 @@ impl StackEnv {
     /// The configuration.
     pub fn config(&self) -> &EnvConfig {
         &self.state.config
+    }
+
+    /// The site's scale ([`EnvConfig::site`]).
+    pub fn site(&self) -> &Site {
+        &self.state.config.site
     }
 
     /// The physics world (for tools and benchmarks).
@@ -202,10 +212,12 @@ impl StackEnv {
         } else {
             (0..t).map(|_| self.state.rng.random_range(0..n)).collect()
         };
-        let goal = Goal::sample(
+        let site = self.state.config.site;
+        let goal = Goal::sample_on(
             &mut self.state.rng,
-            OVERHEAD_PIXELS,
-            OBJECT_PIXELS,
+            site.rows,
+            site.cols,
+            site.object_pixels,
             self.state.config.goal_ratio,
         );
         self.start(episode, goal)
@@ -247,7 +259,13 @@ impl StackEnv {
                 rocks.len()
             )));
         }
-        if goal.u0 >= goal.u1 || goal.v0 >= goal.v1 || goal.u1 > goal.rows || goal.v1 > goal.cols {
+        let site = self.state.config.site;
+        if goal.u0 >= goal.u1
+            || goal.v0 >= goal.v1
+            || goal.u1 > goal.rows
+            || goal.v1 > goal.cols
+            || (goal.rows, goal.cols) != (site.rows, site.cols)
+        {
             return Err(EnvError::Scene(format!(
                 "the goal {goal:?} is empty or off the map"
             )));
@@ -275,8 +293,14 @@ impl StackEnv {
         self.state.metric = self.reward_metric_value(
             &overhead,
             &current,
-            iou(&overhead, &self.state.goal),
-            discounted_iou(&self.state.placed_poses, &current, &self.state.goal, t_len),
+            iou(&overhead, &self.state.goal, &site),
+            discounted_iou(
+                &self.state.placed_poses,
+                &current,
+                &self.state.goal,
+                t_len,
+                &site,
+            ),
         );
         let observation = self.observation_with(&overhead)?;
         self.state.overhead_cache = Some(overhead);
@@ -306,6 +330,44 @@ impl StackEnv {
         }
         self.state.episode.swap(self.state.t, self.state.t + offset);
         Ok(())
+    }
+
+    /// Makes the next step place rock `rock` of the rock set (an index into
+    /// [`EnvConfig::rocks`]) instead of the one queued: a planner trying
+    /// another form of the same stone (one of its resting faces). The rest
+    /// of the episode stays as it is.
+    pub fn replace_next(&mut self, rock: usize) -> Result<(), EnvError> {
+        if self.state.over {
+            return Err(EnvError::EpisodeOver);
+        }
+        if self.pending.is_some() {
+            return Err(EnvError::Pending);
+        }
+        let len = self.state.config.rocks.len();
+        if rock >= len {
+            return Err(EnvError::Rock(RockError::Index { index: rock, len }));
+        }
+        self.state.episode[self.state.t] = rock;
+        Ok(())
+    }
+
+    /// The object map (m, as in observations) of rock `rock` of the rock set
+    /// turned by `yaw` (rad) about the vertical through its centre of mass,
+    /// as it would look placed next.
+    pub fn object_map_of(&self, rock: usize, yaw: f64) -> Result<Array2<f32>, EnvError> {
+        if !yaw.is_finite() {
+            return Err(EnvError::Yaw(yaw));
+        }
+        let rock = self.state.config.rocks.get(rock)?;
+        Ok(self.object_array(rock, yaw))
+    }
+
+    fn object_array(&self, rock: &Rock, yaw: f64) -> Array2<f32> {
+        let site = &self.state.config.site;
+        let map = site.object_map(&turned(rock, yaw));
+        let n = site.object_pixels;
+        Array2::from_shape_vec((n, n), map.into_iter().map(|x| x as f32).collect())
+            .unwrap_or_else(|_| unreachable!("map sizes are the site's"))
     }
 
     fn start(&mut self, episode: Vec<usize>, goal: Goal) -> Result<(Observation, Info), EnvError> {
@@ -401,18 +463,22 @@ impl StackEnv {
 
     /// The observation of a scene whose overhead map is `overhead`.
     fn observation_with(&self, overhead: &[f64]) -> Result<Observation, EnvError> {
-        let to2 = |v: Vec<f64>, n: usize| {
-            Array2::from_shape_vec((n, n), v.into_iter().map(|x| x as f32).collect())
-                .unwrap_or_else(|_| unreachable!("map sizes are fixed"))
+        let site = &self.state.config.site;
+        let to2 = |v: Vec<f64>, shape: (usize, usize)| {
+            Array2::from_shape_vec(shape, v.into_iter().map(|x| x as f32).collect())
+                .unwrap_or_else(|_| unreachable!("map sizes are the site's"))
         };
+        let n = site.object_pixels;
         let object = match self.next_rock()? {
-            Some(r) => object_map(r.shape()),
-            None => vec![0.0; OBJECT_PIXELS * OBJECT_PIXELS],
+            Some(r) => site.object_map(r.shape()),
+            None => vec![0.0; n * n],
         };
+        let big = (site.rows, site.cols);
         Ok(Observation {
-            overhead: to2(overhead.to_vec(), OVERHEAD_PIXELS),
-            goal: to2(self.state.goal.map(), OVERHEAD_PIXELS),
-            object: to2(object, OBJECT_PIXELS),
+            overhead: to2(overhead.to_vec(), big),
+            goal: to2(self.state.goal.map_at(site.goal_z()), big),
+            object: to2(object, (n, n)),
+            site: *site,
         })
     }
 
@@ -461,14 +527,7 @@ impl StackEnv {
         let Some(rock) = self.queued_rock(offset)? else {
             return Ok(None);
         };
-        let map = object_map(&turned(rock, yaw));
-        Ok(Some(
-            Array2::from_shape_vec(
-                (OBJECT_PIXELS, OBJECT_PIXELS),
-                map.into_iter().map(|x| x as f32).collect(),
-            )
-            .unwrap_or_else(|_| unreachable!("map sizes are fixed")),
-        ))
+        Ok(Some(self.object_array(rock, yaw)))
     }
 
     /// [`StackEnv::step`], optionally forcing the placing pose (e.g. a
@@ -516,7 +575,8 @@ impl StackEnv {
         if self.state.over {
             return Err(EnvError::EpisodeOver);
         }
-        let (i, j) = action.pixel().ok_or(EnvError::Action(action))?;
+        let site = &self.state.config.site;
+        let (i, j) = site.action_pixel(action).ok_or(EnvError::Action(action))?;
         let rock = self.next_rock()?.ok_or(EnvError::EpisodeOver)?;
         let mesh = turned(rock, yaw);
         let at = |p: [f64; 3]| {
@@ -532,7 +592,7 @@ impl StackEnv {
         };
         let pose = match forced {
             Some(p) => p,
-            None if self.state.config.reference_heights => {
+            None if self.state.config.reference_heights && *site == Site::THESIS => {
                 let scene = self.placed_meshes(&self.current_poses()?);
                 let n = reference_object_map(&mesh, rock.com);
                 let p =
@@ -549,8 +609,10 @@ impl StackEnv {
                         &computed
                     }
                 };
-                let n = object_map(&mesh);
-                let p = placing_position(o, &n, i, j).ok_or(EnvError::Action(action))?;
+                let n = site.object_map(&mesh);
+                let p = site
+                    .placing_position(o, &n, i, j)
+                    .ok_or(EnvError::Action(action))?;
                 at(p)
             }
         };
@@ -562,7 +624,8 @@ impl StackEnv {
         let rock = self.next_rock()?.ok_or(EnvError::EpisodeOver)?.clone();
         let pose = prepared.pose;
         let hull = rock.hull_body()?;
-        let body = self.world.add_hull(&hull, Pose::at(SPAWN_POSITION))?;
+        let spawn = self.state.config.site.spawn_position();
+        let body = self.world.add_hull(&hull, Pose::at(spawn))?;
         let task = self.world.begin_place(body, pose, &self.state.config.place);
         self.state.placed_rocks.push(rock);
         self.bodies.push(body);
@@ -576,13 +639,18 @@ impl StackEnv {
     /// `current` poses, given its IoU_t and DIoU_t (computed already).
     fn reward_metric_value(&self, overhead: &[f64], current: &[Pose], iou: f64, diou: f64) -> f64 {
         let t_len = self.state.config.episode_length;
+        let site = &self.state.config.site;
         match self.state.config.reward_metric {
             RewardMetric::Iou => iou,
-            RewardMetric::Or => occupancy_ratio(overhead, &self.state.goal),
+            RewardMetric::Or => occupancy_ratio(overhead, &self.state.goal, site),
             RewardMetric::Diou => diou,
-            RewardMetric::Dor => {
-                discounted_occupancy(&self.state.placed_poses, current, &self.state.goal, t_len)
-            }
+            RewardMetric::Dor => discounted_occupancy(
+                &self.state.placed_poses,
+                current,
+                &self.state.goal,
+                t_len,
+                site,
+            ),
         }
     }
 
@@ -616,10 +684,12 @@ impl StackEnv {
                 self.state.over = true;
                 self.state.placed_poses.push(pose);
                 info.truncation = Some(e.to_string());
+                let site = self.state.config.site;
                 let observation = self.observation().unwrap_or_else(|_| Observation {
-                    overhead: Array2::zeros((OVERHEAD_PIXELS, OVERHEAD_PIXELS)),
-                    goal: Array2::zeros((OVERHEAD_PIXELS, OVERHEAD_PIXELS)),
-                    object: Array2::zeros((OBJECT_PIXELS, OBJECT_PIXELS)),
+                    overhead: Array2::zeros((site.rows, site.cols)),
+                    goal: Array2::zeros((site.rows, site.cols)),
+                    object: Array2::zeros((site.object_pixels, site.object_pixels)),
+                    site,
                 });
                 return Ok(Some(Step {
                     observation,
@@ -638,19 +708,25 @@ impl StackEnv {
         let current = self.current_poses()?;
         let overhead = self.overhead(&current);
         let t_len = self.state.config.episode_length;
-        info.iou = iou(&overhead, &self.state.goal);
-        info.ad = average_discount(&self.state.placed_poses, &current);
-        info.diou = discounted_iou(&self.state.placed_poses, &current, &self.state.goal, t_len);
+        let site = self.state.config.site;
+        info.iou = iou(&overhead, &self.state.goal, &site);
+        info.ad = average_discount(&self.state.placed_poses, &current, &site);
+        info.diou = discounted_iou(
+            &self.state.placed_poses,
+            &current,
+            &self.state.goal,
+            t_len,
+            &site,
+        );
         for p in &current {
             let [x, y, _] = p.position;
-            let size = OVERHEAD_PIXELS as f64 * PIXEL_SIZE;
-            if !(0.0..size).contains(&x) || !(0.0..size).contains(&y) {
+            if !site.contains(x, y) {
                 info.rocks_outside += 1;
-            } else if self.state.goal.contains(
-                (x / PIXEL_SIZE).floor() as i64,
-                (y / PIXEL_SIZE).floor() as i64,
-            ) {
-                info.rocks_in_goal += 1;
+            } else {
+                let (u, v) = site.pixel_of(x, y);
+                if self.state.goal.contains(u, v) {
+                    info.rocks_in_goal += 1;
+                }
             }
         }
         let metric = self.reward_metric_value(&overhead, &current, info.iou, info.diou);

@@ -2,11 +2,14 @@
 //! the step's result and its information.
 
 use super::observe::{ACTION_SIDE, MAX_Z};
+use super::site::Site;
 use crate::bullet::Pose;
 use ndarray::Array2;
 
-/// What the agent sees: the overhead map o, the goal map g (128 × 128) and
-/// the next rock's bottom view n (32 × 32), in metres, rows along x.
+/// What the agent sees: the overhead map o, the goal map g (128 × 128 at
+/// the thesis's site, rows × cols at another) and the next rock's bottom
+/// view n (32 × 32, object_pixels² at another site), in metres, rows along
+/// x, and the site they were made at.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Observation {
     /// Overhead elevation map, m.
@@ -15,10 +18,14 @@ pub struct Observation {
     pub goal: Array2<f32>,
     /// Object (bottom-view) map of the rock to place next, m; zeros after the last rock.
     pub object: Array2<f32>,
+    /// The site the maps were made at: their pixel size (m) and extent. A
+    /// policy trained at one site refuses maps of another.
+    pub site: Site,
 }
 
 impl Observation {
-    /// The maps as bytes: value · 255 / max(max_z, 0.125), clipped to [0, 255].
+    /// The maps as bytes: value · 255 / max(max_z, 0.125), clipped to [0,
+    /// 255], with the thesis's max_z (what the replay and the labels store).
     pub fn to_u8(&self) -> [Array2<u8>; 3] {
         let s = 255.0 / MAX_Z.max(0.125) as f32;
         let f = |a: &Array2<f32>| a.mapv(|v| (v * s).round().clamp(0.0, 255.0) as u8);
@@ -26,7 +33,9 @@ impl Observation {
     }
 }
 
-/// An action: a flat index `i·97 + j` or its (i, j).
+/// An action: a flat index `i·97 + j` or its (i, j) on the thesis's 97 × 97
+/// action grid; at another site, a flat index is `i · action columns + j`
+/// ([`Site::action_pixel`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Action {
     /// Flat index < 9409.
@@ -36,13 +45,26 @@ pub enum Action {
 }
 
 impl Action {
-    /// (i, j) when in range.
+    /// (i, j) when in range of the thesis's action grid ([`Site::action_pixel`] for another).
     pub fn pixel(self) -> Option<(usize, usize)> {
         match self {
             Action::Flat(a) if a < ACTION_SIDE * ACTION_SIDE => {
                 Some((a / ACTION_SIDE, a % ACTION_SIDE))
             }
             Action::Pixel(i, j) if i < ACTION_SIDE && j < ACTION_SIDE => Some((i, j)),
+            _ => None,
+        }
+    }
+}
+
+impl Site {
+    /// (i, j) of `action` on this site's action grid, when in range; a flat
+    /// index is i · action columns + j.
+    pub fn action_pixel(&self, action: Action) -> Option<(usize, usize)> {
+        let (r, c) = (self.action_rows(), self.action_cols());
+        match action {
+            Action::Flat(a) if a < r * c => Some((a / c, a % c)),
+            Action::Pixel(i, j) if i < r && j < c => Some((i, j)),
             _ => None,
         }
     }

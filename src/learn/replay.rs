@@ -388,6 +388,7 @@ impl ReplayMemory {
             overhead,
             goal,
             object,
+            site: crate::env::Site::THESIS,
         })
     }
 

@@ -10,7 +10,6 @@
 
 use super::PlanError;
 use crate::bullet::{PhysicsMode, Pose};
-use crate::env::observe::ACTION_SIDE;
 use crate::env::{Action, Info, Observation, StackEnv, Step};
 use crate::policy::baselines::{cross_correlation_proposals, value_proposals};
 use crate::policy::qnet::QPolicy;
@@ -234,6 +233,12 @@ pub struct Plan {
     /// rock; more only with [`LookaheadConfig::choose_rock`]), for
     /// [`StackEnv::choose_next`] before the step.
     pub rock: usize,
+    /// Which of the faces given to [`Lookahead::plan_faces`] the rock goes
+    /// down on (its index in that list; 0 for [`Lookahead::plan`]), for
+    /// [`StackEnv::replace_next`] before the step.
+    pub face: usize,
+    /// That face's rock-set index; `None` for [`Lookahead::plan`].
+    pub face_rock: Option<usize>,
     /// Where to place it.
     pub action: Action,
     /// At what yaw, rad (for [`StackEnv::step_with_yaw`]).
@@ -255,6 +260,8 @@ pub struct Plan {
 pub struct Candidate {
     /// The queued rock it places (as [`Plan::rock`]).
     pub rock: usize,
+    /// The face it places the rock on (as [`Plan::face`]).
+    pub face: usize,
     /// Where.
     pub action: Action,
     /// At what yaw, rad.
@@ -329,6 +336,32 @@ impl Lookahead {
     /// The best proposal for the rock `env` places next, by simulation on
     /// forks of `env` (all cores), which itself is left as it is.
     pub fn plan(&self, env: &StackEnv) -> Result<Plan, PlanError> {
+        self.plan_among(env, &[])
+    }
+
+    /// [`Lookahead::plan`] for a rock that may go down on any of several
+    /// faces: `faces` are rock-set indices of the next rock's turned copies
+    /// ([`crate::rock::Rock::resting_on`] its stable poses), each proposed
+    /// at every yaw; [`Plan::face`] says which won. The queue's next rock
+    /// is not placed itself unless it is among them. An empty list is
+    /// [`Lookahead::plan`]. Refused with [`LookaheadConfig::choose_rock`]
+    /// (a choice of rock and of face at once is not offered).
+    pub fn plan_faces(&self, env: &StackEnv, faces: &[usize]) -> Result<Plan, PlanError> {
+        if !faces.is_empty() && self.config.choose_rock {
+            return Err(PlanError::Config(
+                "faces and choose_rock cannot be combined: choose the rock first",
+            ));
+        }
+        let n = env.config().rocks.len();
+        if let Some(&bad) = faces.iter().find(|&&f| f >= n) {
+            return Err(PlanError::Env(crate::env::EnvError::Rock(
+                crate::rock::RockError::Index { index: bad, len: n },
+            )));
+        }
+        self.plan_among(env, faces)
+    }
+
+    fn plan_among(&self, env: &StackEnv, faces: &[usize]) -> Result<Plan, PlanError> {
         let c = &self.config;
         let t = env.placed();
         let yaws: Vec<f64> = (0..c.yaws)
@@ -341,26 +374,37 @@ impl Lookahead {
         } else {
             1
         };
+        if env.next_rock()?.is_none() {
+            return Err(PlanError::NothingToPlace);
+        }
+        // (queued rock, face): the faces of the next rock, or each queued rock as it is.
+        let forms: Vec<(usize, Option<usize>)> = if faces.is_empty() {
+            (0..choices).map(|r| (r, None)).collect()
+        } else {
+            (0..faces.len()).map(|f| (0, Some(f))).collect()
+        };
+        let object_map = |rock: usize, face: Option<usize>, yaw: f64| match face {
+            Some(f) => Ok(env.object_map_of(faces[f], yaw)?),
+            None => env
+                .queued_object_map(rock, yaw)?
+                .ok_or(PlanError::NothingToPlace),
+        };
         let mut proposals: Vec<Proposal> = Vec::new();
-        for rock in 0..choices {
+        for &(rock, face) in &forms {
             // A network of several yaws scores them all in one pass.
             let maps = match &self.network {
                 Some(q)
                     if c.proposer != Proposer::CrossCorrelation && q.net().config().yaws > 1 =>
                 {
                     let mut obs = base.clone();
-                    obs.object = env
-                        .queued_object_map(rock, 0.0)?
-                        .ok_or(PlanError::NothingToPlace)?;
+                    obs.object = object_map(rock, face, 0.0)?;
                     q.value_maps(&obs)?
                 }
                 _ => Vec::new(),
             };
             for (yaw_index, &yaw) in yaws.iter().enumerate() {
                 let mut obs = base.clone();
-                obs.object = env
-                    .queued_object_map(rock, yaw)?
-                    .ok_or(PlanError::NothingToPlace)?;
+                obs.object = object_map(rock, face, yaw)?;
                 // The network's own map of this yaw, where it scores it.
                 let own = (yaw_index * maps.len() % c.yaws == 0)
                     .then(|| maps.get(yaw_index * maps.len() / c.yaws))
@@ -368,6 +412,8 @@ impl Lookahead {
                 for a in self.propose(&obs, own)? {
                     proposals.push(Proposal {
                         rock,
+                        face: face.map(|f| faces[f]),
+                        face_index: face.unwrap_or(0),
                         action: Action::Flat(a),
                         yaw,
                         yaw_index,
@@ -397,6 +443,7 @@ impl Lookahead {
             }
             candidates.push(Candidate {
                 rock: p.rock,
+                face: p.face_index,
                 action: p.action,
                 yaw: p.yaw,
                 yaw_index: p.yaw_index,
@@ -407,6 +454,8 @@ impl Lookahead {
         let (k, score, prediction) = best.ok_or(PlanError::NothingToPlace)?;
         Ok(Plan {
             rock: proposals[k].rock,
+            face: proposals[k].face_index,
+            face_rock: proposals[k].face,
             action: proposals[k].action,
             yaw: proposals[k].yaw,
             score,
@@ -428,6 +477,9 @@ impl Lookahead {
     /// queue, placed at its action and yaw.
     pub fn execute(plan: &Plan, env: &mut StackEnv) -> Result<Step, PlanError> {
         env.choose_next(plan.rock)?;
+        if let Some(face) = plan.face_rock {
+            env.replace_next(face)?;
+        }
         Ok(env.step_with_yaw(plan.action, plan.yaw)?)
     }
 
@@ -476,13 +528,13 @@ impl Lookahead {
             (Some(q), Proposer::Learned) => {
                 // decide() needs the policy mutably; a clone shares the weights.
                 let d = q.clone().decide(obs)?;
-                let (i, j) = d.action.pixel().ok_or(PlanError::NoValues)?;
+                let (i, j) = obs.site.action_pixel(d.action).ok_or(PlanError::NoValues)?;
                 let values = d.values.ok_or(PlanError::NoValues)?;
                 let values: Vec<f32> = values.iter().copied().collect();
                 Ok(value_proposals(
                     obs,
                     &values,
-                    i * ACTION_SIDE + j,
+                    obs.site.flat(i, j),
                     self.config.candidates,
                 )?)
             }
@@ -527,13 +579,14 @@ impl Lookahead {
         let Action::Flat(a) = p.action else {
             unreachable!("proposals are flat actions")
         };
-        let last = ACTION_SIDE as i64 - 1;
-        let (i, j) = ((a / ACTION_SIDE) as i64, (a % ACTION_SIDE) as i64);
+        let site = snapshot.site();
+        let (rows, cols) = (site.action_rows() as i64, site.action_cols() as i64);
+        let (i, j) = (a as i64 / cols, a as i64 % cols);
         let mut sum = own;
         for &(di, dj, dyaw) in &JITTER[..self.config.jitter] {
-            let (ni, nj) = ((i + di).clamp(0, last), (j + dj).clamp(0, last));
+            let (ni, nj) = ((i + di).clamp(0, rows - 1), (j + dj).clamp(0, cols - 1));
             let moved = Proposal {
-                action: Action::Flat(ni as usize * ACTION_SIDE + nj as usize),
+                action: Action::Flat(site.flat(ni as usize, nj as usize)),
                 yaw: p.yaw + dyaw.to_radians(),
                 ..*p
             };
@@ -551,6 +604,9 @@ impl Lookahead {
         // The chosen rock goes first; the queue's others follow in the
         // order they were seen (the swap puts the next rock in its place).
         fork.choose_next(p.rock)?;
+        if let Some(face) = p.face {
+            fork.replace_next(face)?;
+        }
         fork.set_upcoming(&upcoming_after(&fork, p.rock, upcoming))?;
         let mut step = fork.step_with_yaw(p.action, p.yaw)?;
         let prediction = match (step.truncated, fork.poses()?.last()) {
@@ -587,6 +643,10 @@ impl Lookahead {
 #[derive(Clone, Copy)]
 struct Proposal {
     rock: usize,
+    /// The rock-set index of the face placed instead of the queued rock.
+    face: Option<usize>,
+    /// Its index in the planner's list of faces (0 without faces).
+    face_index: usize,
     action: Action,
     yaw: f64,
     yaw_index: usize,

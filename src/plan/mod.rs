@@ -9,6 +9,7 @@
 //! - [`scene`]: a controller's own scene (its built rocks at measured poses,
 //!   checked, and its goal), planned in by the look-ahead planner.
 //! - [`stats`]: means, standard deviations, standard errors and quantiles.
+//! - [`wall`]: a wall of given stones (scans), planned and placed one by one.
 //!
 //! This layer sits above [`crate::env`] and [`crate::policy`] and below
 //! [`crate::learn`], which evaluates its networks here.
@@ -17,6 +18,7 @@ pub mod evaluate;
 pub mod lookahead;
 pub mod scene;
 pub mod stats;
+pub mod wall;
 
 pub use evaluate::{
     evaluate, EpisodeSummary, EvalObserver, EvalOptions, Evaluation, PolicySource, PredictionMiss,
@@ -25,6 +27,7 @@ pub use evaluate::{
 pub use lookahead::{Candidate, Lookahead, LookaheadConfig, Plan, Prediction, Proposer};
 pub use scene::{Scene, SceneError, ScenePlacement, SCENE_TOLERANCE};
 pub use stats::Summary;
+pub use wall::{build_wall, WallError, WallOptions, WallStone};
 
 use crate::env::EnvError;
 use crate::policy::PolicyError;

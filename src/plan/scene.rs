@@ -10,8 +10,8 @@
 use super::{Lookahead, PlanError};
 use crate::bullet::Pose;
 use crate::env::goal::Goal;
-use crate::env::observe::{PlacedMesh, OVERHEAD_PIXELS, PIXEL_SIZE};
-use crate::env::{EnvConfig, EnvError, StackEnv};
+use crate::env::observe::PlacedMesh;
+use crate::env::{EnvConfig, EnvError, Site, StackEnv};
 use crate::rock::{Rock, RockSet};
 use parry3d_f64::math::{Pose as ParryPose, Vector};
 use parry3d_f64::query;
@@ -48,16 +48,18 @@ pub enum SceneError {
     },
     /// Part of the rock lies outside the workspace.
     #[error(
-        "rock {rock} reaches {distance:.4} m outside the workspace (0 ≤ x, y ≤ {side} m), \
-         more than the {tolerance} m allowed"
+        "rock {rock} reaches {distance:.4} m outside the workspace (0 ≤ x ≤ {width} m, \
+         0 ≤ y ≤ {depth} m), more than the {tolerance} m allowed"
     )]
     OutsideWorkspace {
         /// The rock's number.
         rock: usize,
         /// How far its farthest point lies outside, m.
         distance: f64,
-        /// The workspace's side, m.
-        side: f64,
+        /// The workspace's extent along x, m.
+        width: f64,
+        /// The workspace's extent along y, m.
+        depth: f64,
         /// The tolerance, m.
         tolerance: f64,
     },
@@ -126,14 +128,24 @@ pub struct Scene {
 pub struct ScenePlacement {
     /// Which of the given rocks to place (0 unless the planner chooses).
     pub rock: usize,
-    /// The placing pose of its centre of mass.
+    /// The placing pose of its centre of mass, for the rock as given (its
+    /// own mesh frame): what [`Scene::add_rock`] takes once it rests there.
     pub pose: Pose,
+    /// The same placing pose as the transform of the rock's source file's
+    /// frame ([`Rock::source_pose`]): for a scan, where the scanned stone's
+    /// frame goes, in 6 DoF, face and yaw included.
+    pub source_pose: Pose,
+    /// For [`Scene::plan_faces`]: which of the rock's stable poses
+    /// ([`Rock::stable_poses`], most probable first) it goes down on;
+    /// `None` for [`Scene::plan`].
+    pub face: Option<usize>,
     /// The yaw, rad, counter-clockwise seen from above.
     pub yaw: f64,
-    /// The placement as the thesis's action pixel (i, j).
+    /// The placement as an action pixel (i, j) of the site's action grid.
     pub pixel: (usize, usize),
-    /// The chosen placement's simulation alone: its rest, IoU_t and AD_t;
-    /// `None` when it blew up or ran past its time limit.
+    /// The chosen placement's simulation alone: its rest (the rock as given's
+    /// centre-of-mass pose, as `pose`), IoU_t and AD_t; `None` when it blew
+    /// up or ran past its time limit.
     pub prediction: Option<super::Prediction>,
     /// The winning proposal's score (with its look-ahead).
     pub score: f64,
@@ -142,9 +154,12 @@ pub struct ScenePlacement {
 }
 
 impl Scene {
-    /// An empty scene with the physics and placing settings of `config`
-    /// (its episode length, goal, reward and rocks are not used). The
-    /// ground is z = 0 and the workspace 0 ≤ x, y ≤ 0.5 m.
+    /// An empty scene with the physics, placing and site settings of
+    /// `config` (its episode length, goal, reward and rocks are not used).
+    /// The ground is z = 0 and the workspace the site: 0 ≤ x ≤
+    /// [`Site::width`], 0 ≤ y ≤ [`Site::depth`] (0.5 m square by default).
+    /// A site that cannot be observed ([`Site::check`]) makes planning and
+    /// settling fail with [`EnvError::Site`].
     pub fn new(config: EnvConfig) -> Scene {
         Scene {
             config,
@@ -154,9 +169,9 @@ impl Scene {
         }
     }
 
-    /// The workspace's side, m.
-    pub fn side() -> f64 {
-        OVERHEAD_PIXELS as f64 * PIXEL_SIZE
+    /// The site's scale (the configuration's).
+    pub fn site(&self) -> &Site {
+        &self.config.site
     }
 
     /// Sets how far a rock may reach below the ground, outside the
@@ -176,8 +191,9 @@ impl Scene {
     }
 
     /// Sets the goal: the rectangle x_min ≤ x < x_max, y_min ≤ y < y_max (m)
-    /// of the workspace, filled up to 0.25 m, rounded to whole pixels of
-    /// 1/256 m. On error the goal stays as it was.
+    /// of the workspace, filled up to the site's [`Site::goal_z`] (0.25 m
+    /// by default), rounded to whole pixels of the site (1/256 m by
+    /// default). On error the goal stays as it was.
     pub fn set_goal(
         &mut self,
         x_min: f64,
@@ -185,18 +201,19 @@ impl Scene {
         x_max: f64,
         y_max: f64,
     ) -> Result<(), SceneError> {
-        let side = Scene::side();
-        let px = |x: f64, what: &str| {
+        let site = self.config.site;
+        let px = |x: f64, side: f64, what: &str| {
             if x.is_finite() && (0.0..=side).contains(&x) {
-                Ok((x / PIXEL_SIZE).round() as usize)
+                Ok((x / site.pixel).round() as usize)
             } else {
                 Err(SceneError::Goal(format!(
                     "{what} must lie in [0, {side}] m, got {x}"
                 )))
             }
         };
-        let (u0, u1) = (px(x_min, "x_min")?, px(x_max, "x_max")?);
-        let (v0, v1) = (px(y_min, "y_min")?, px(y_max, "y_max")?);
+        let (w, d) = (site.width(), site.depth());
+        let (u0, u1) = (px(x_min, w, "x_min")?, px(x_max, w, "x_max")?);
+        let (v0, v1) = (px(y_min, d, "y_min")?, px(y_max, d, "y_max")?);
         if u1 <= u0 || v1 <= v0 {
             return Err(SceneError::Goal(format!(
                 "the goal [{x_min}, {x_max}) × [{y_min}, {y_max}) m is less than one pixel wide"
@@ -207,8 +224,8 @@ impl Scene {
             v0,
             u1,
             v1,
-            rows: OVERHEAD_PIXELS,
-            cols: OVERHEAD_PIXELS,
+            rows: site.rows,
+            cols: site.cols,
         });
         Ok(())
     }
@@ -216,6 +233,32 @@ impl Scene {
     /// The goal, once set.
     pub fn goal(&self) -> Option<Goal> {
         self.goal
+    }
+
+    /// The overhead map of the rocks built so far on the site (rows × cols,
+    /// m, row-major, rows along x; see [`Site::overhead_map`]).
+    pub fn overhead_map(&self) -> Vec<f64> {
+        let meshes: Vec<PlacedMesh> = self
+            .rocks
+            .iter()
+            .map(|p| PlacedMesh {
+                mesh: p.rock.shape(),
+                com: p.rock.com,
+                pose: p.pose,
+            })
+            .collect();
+        self.config.site.overhead_map(&meshes)
+    }
+
+    /// IoU of the rocks built so far with the goal (the thesis's
+    /// metric); `None` without a goal.
+    pub fn iou(&self) -> Option<f64> {
+        let goal = self.goal?;
+        Some(crate::env::metrics::iou(
+            &self.overhead_map(),
+            &goal,
+            &self.config.site,
+        ))
     }
 
     /// The rocks built so far and their resting poses, in the order added.
@@ -272,16 +315,17 @@ impl Scene {
         rock: usize,
         points: impl IntoIterator<Item = &'p [f64; 3]>,
     ) -> Result<(), SceneError> {
-        let side = Scene::side();
+        let (width, depth) = (self.config.site.width(), self.config.site.depth());
         let distance = points
             .into_iter()
-            .flat_map(|p| [-p[0], p[0] - side, -p[1], p[1] - side])
+            .flat_map(|p| [-p[0], p[0] - width, -p[1], p[1] - depth])
             .fold(0.0, f64::max);
         if distance > self.tolerance {
             return Err(SceneError::OutsideWorkspace {
                 rock,
                 distance,
-                side,
+                width,
+                depth,
                 tolerance: self.tolerance,
             });
         }
@@ -313,13 +357,14 @@ impl Scene {
         let mut env = StackEnv::new(config).map_err(env_err)?;
         let resting: Vec<Pose> = self.rocks.iter().map(|p| p.pose).collect();
         // The goal only scores the step; any goal on the map will do.
+        let site = self.config.site;
         let goal = self.goal.unwrap_or(Goal {
             u0: 0,
             v0: 0,
-            u1: OVERHEAD_PIXELS,
-            v1: OVERHEAD_PIXELS,
-            rows: OVERHEAD_PIXELS,
-            cols: OVERHEAD_PIXELS,
+            u1: site.rows,
+            v1: site.cols,
+            rows: site.rows,
+            cols: site.cols,
         });
         env.reset_with_scene((0..=n).collect(), goal, &resting)
             .map_err(env_err)?;
@@ -365,6 +410,42 @@ impl Scene {
     /// not change. See [`Lookahead::plan`]; a scene without a goal is
     /// [`PlanError::NoGoal`].
     pub fn plan(&self, queue: Vec<Rock>, planner: &Lookahead) -> Result<ScenePlacement, PlanError> {
+        self.plan_turned(queue, &[], planner)
+    }
+
+    /// [`Scene::plan`] for a rock whose faces the planner chooses: a scan,
+    /// whose frame is the scanner's, so that placing it unturned would put
+    /// an arbitrary face down. The planner tries the rock on each of its
+    /// `faces` most probable stable poses ([`Rock::stable_poses`]) at every
+    /// yaw, and answers with [`ScenePlacement::face`] and the full 6-DoF
+    /// pose. `next` are the rocks to come, if known (placed unturned in the
+    /// look-ahead). The scene does not change.
+    pub fn plan_faces(
+        &self,
+        rock: &Rock,
+        faces: usize,
+        next: Vec<Rock>,
+        planner: &Lookahead,
+    ) -> Result<ScenePlacement, PlanError> {
+        let turns: Vec<(usize, [f64; 4], Rock)> = rock
+            .stable_poses()
+            .iter()
+            .take(faces.max(1))
+            .enumerate()
+            .map(|(k, p)| (k, p.rotation_xyzw, rock.resting_on(p)))
+            .collect();
+        let mut queue = vec![rock.clone()];
+        queue.extend(next);
+        self.plan_turned(queue, &turns, planner)
+    }
+
+    /// Plans `queue[0]` (on one of `turns`, when given: (face, rotation, turned copy)).
+    fn plan_turned(
+        &self,
+        queue: Vec<Rock>,
+        turns: &[(usize, [f64; 4], Rock)],
+        planner: &Lookahead,
+    ) -> Result<ScenePlacement, PlanError> {
         let goal = self.goal.ok_or(PlanError::NoGoal)?;
         if queue.is_empty() {
             return Err(PlanError::NothingToPlace);
@@ -373,6 +454,8 @@ impl Scene {
         let given = queue.len();
         let mut all: Vec<Rock> = self.rocks.iter().map(|p| p.rock.clone()).collect();
         all.extend(queue);
+        let faces: Vec<usize> = (all.len()..all.len() + turns.len()).collect();
+        all.extend(turns.iter().map(|t| t.2.clone()));
         // Slots past the queue are only ever filled by the planner's stand-ins
         // (drawn from all the scene's rocks); the gripper's rock marks them.
         let room = planner.config().depth.saturating_sub(given - 1);
@@ -386,25 +469,66 @@ impl Scene {
         let mut env = StackEnv::new(config)?;
         let resting: Vec<Pose> = self.rocks.iter().map(|p| p.pose).collect();
         env.reset_with_scene(episode, goal, &resting)?;
-        let plan = planner.plan(&env)?;
+        let plan = planner.plan_faces(&env, &faces)?;
         // The plan carries its step's simulation; only the placing pose is
         // still to compute (the placing formula, no physics).
         env.choose_next(plan.rock)?;
-        let pose = env.prepare_turned_step(plan.action, None, plan.yaw)?.pose();
-        let pixel = plan
-            .action
-            .pixel()
+        if let Some(face) = plan.face_rock {
+            env.replace_next(face)?;
+        }
+        let placed = env.prepare_turned_step(plan.action, None, plan.yaw)?.pose();
+        let pixel = env
+            .site()
+            .action_pixel(plan.action)
             .ok_or(PlanError::Env(EnvError::Action(plan.action)))?;
+        let given_rock = env
+            .config()
+            .rocks
+            .get(built + plan.rock)
+            .map_err(EnvError::from)?
+            .clone();
+        // A turned copy's pose q is the given rock's q·s: the copy is the
+        // rock turned by s about its mesh origin, and both poses are of the
+        // same physical centre of mass.
+        let (face, back) = match plan.face_rock.map(|_| &turns[plan.face]) {
+            Some((k, s, _)) => (Some(*k), Some(*s)),
+            None => (None, None),
+        };
+        let as_given = |p: Pose| match back {
+            Some(s) => Pose {
+                position: p.position,
+                orientation_xyzw: quat_mul(p.orientation_xyzw, s),
+            },
+            None => p,
+        };
+        let pose = as_given(placed);
         Ok(ScenePlacement {
             rock: plan.rock,
             pose,
+            source_pose: given_rock.source_pose(&pose),
+            face,
             yaw: plan.yaw,
             pixel,
-            prediction: plan.prediction,
+            prediction: plan.prediction.map(|p| super::Prediction {
+                rest: as_given(p.rest),
+                ..p
+            }),
             score: plan.score,
             proposals: plan.proposals,
         })
     }
+}
+
+/// The Hamilton product a·b of quaternions (x, y, z, w): b first, then a.
+fn quat_mul(a: [f64; 4], b: [f64; 4]) -> [f64; 4] {
+    let [ax, ay, az, aw] = a;
+    let [bx, by, bz, bw] = b;
+    [
+        aw * bx + ax * bw + ay * bz - az * by,
+        aw * by - ax * bz + ay * bw + az * bx,
+        aw * bz + ax * by - ay * bx + az * bw,
+        aw * bw - ax * bx - ay * by - az * bz,
+    ]
 }
 
 /// Each convex piece's points of `rock` (its hull's: all of its shape) with

@@ -9,10 +9,13 @@
 //! mask. Maps are divided by the goal height g_max first, as the original
 //! does. The value map a [`Decision`] returns is −C inside the mask and
 //! −(max of C in the mask + 0.001) outside, the original's convention.
+//!
+//! The baselines act at any site ([`Observation::site`]): the maps' sizes
+//! come from it, and a decision's flat index is on that site's action grid.
 
 use super::{check_map, Decision, Policy, PolicyError};
-use crate::env::observe::{ACTION_SIDE, OBJECT_PIXELS, OVERHEAD_PIXELS};
-use crate::env::{Action, Observation};
+use crate::env::observe::ACTION_SIDE;
+use crate::env::{Action, Observation, Site};
 use ndarray::Array2;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -95,6 +98,7 @@ impl Baseline {
     /// mask, for a checked, full-resolution observation of a baseline other
     /// than `Random`.
     fn values_and_mask(&mut self, obs: &Observation) -> Result<(Vec<f32>, Vec<bool>), PolicyError> {
+        let d = Dims::of(&obs.site);
         let g_max = obs.goal.iter().copied().fold(0.0f32, f32::max);
         if g_max <= 0.0 {
             return Err(PolicyError::NoGoal);
@@ -104,19 +108,21 @@ impl Baseline {
         let g: Vec<f32> = obs.goal.iter().map(|&v| v / g_max).collect();
         let values = match self.kind {
             BaselineKind::Random => unreachable!("handled above"),
-            BaselineKind::RandomGoal => (0..A * A).map(|_| self.rng.random::<f32>()).collect(),
+            BaselineKind::RandomGoal => {
+                (0..d.actions()).map(|_| self.rng.random::<f32>()).collect()
+            }
             BaselineKind::CrossCorrelation => {
                 let s: f32 = n.iter().sum();
-                let mut c = correlate_valid(&o, O, &n, N);
+                let mut c = correlate_valid_rect(&o, d.rows, d.cols, &n, d.n);
                 if s > 0.0 {
                     c.iter_mut().for_each(|v| *v /= s);
                 }
                 c
             }
-            BaselineKind::Height => height_map(&o, &n),
-            BaselineKind::Difference => difference_map(&o, &n),
+            BaselineKind::Height => height_map(&o, &n, &d),
+            BaselineKind::Difference => difference_map(&o, &n, &d),
         };
-        let mask = goal_mask(&o, &g, &n);
+        let mask = goal_mask_on(&o, &g, &n, &d);
         Ok((values, mask))
     }
 
@@ -129,9 +135,7 @@ impl Baseline {
         obs: &Observation,
         factor: usize,
     ) -> Result<(usize, usize), PolicyError> {
-        check_map(&obs.overhead, "overhead", (O, O))?;
-        check_map(&obs.goal, "goal", (O, O))?;
-        check_map(&obs.object, "object", (N, N))?;
+        check_site(obs, &Site::THESIS)?;
         let side = (A - 1) / factor.max(1) + 1;
         if self.kind == BaselineKind::Random {
             let k = self.rng.random_range(0..side * side);
@@ -154,8 +158,53 @@ impl Baseline {
 }
 
 const A: usize = ACTION_SIDE;
-const O: usize = OVERHEAD_PIXELS;
-const N: usize = OBJECT_PIXELS;
+
+/// The map and action-grid sizes of a site, px.
+struct Dims {
+    rows: usize,
+    cols: usize,
+    n: usize,
+    ar: usize,
+    ac: usize,
+}
+
+impl Dims {
+    fn of(site: &Site) -> Dims {
+        Dims {
+            rows: site.rows,
+            cols: site.cols,
+            n: site.object_pixels,
+            ar: site.action_rows(),
+            ac: site.action_cols(),
+        }
+    }
+
+    fn actions(&self) -> usize {
+        self.ar * self.ac
+    }
+}
+
+/// Checks that the observation's maps have its site's sizes (and that the
+/// site is observable), and returns them.
+fn check_dims(obs: &Observation) -> Result<Dims, PolicyError> {
+    obs.site.check().map_err(PolicyError::Site)?;
+    let d = Dims::of(&obs.site);
+    check_map(&obs.overhead, "overhead", (d.rows, d.cols))?;
+    check_map(&obs.goal, "goal", (d.rows, d.cols))?;
+    check_map(&obs.object, "object", (d.n, d.n))?;
+    Ok(d)
+}
+
+/// Checks that the observation was made at `site`, with maps of its sizes.
+pub(crate) fn check_site(obs: &Observation, site: &Site) -> Result<(), PolicyError> {
+    if obs.site != *site {
+        return Err(PolicyError::OtherSite {
+            trained: Box::new(*site),
+            got: Box::new(obs.site),
+        });
+    }
+    check_dims(obs).map(|_| ())
+}
 
 impl Policy for Baseline {
     fn name(&self) -> &str {
@@ -163,18 +212,16 @@ impl Policy for Baseline {
     }
 
     fn decide(&mut self, obs: &Observation) -> Result<Decision, PolicyError> {
-        check_map(&obs.overhead, "overhead", (O, O))?;
-        check_map(&obs.goal, "goal", (O, O))?;
-        check_map(&obs.object, "object", (N, N))?;
+        let d = check_dims(obs)?;
         if self.kind == BaselineKind::Random {
             return Ok(Decision {
-                action: Action::Flat(self.rng.random_range(0..A * A)),
+                action: Action::Flat(self.rng.random_range(0..d.actions())),
                 yaw: 0.0,
                 values: None,
             });
         }
         let (values, mask) = self.values_and_mask(obs)?;
-        let k = select(&values, &mask);
+        let k = select_rect(&values, &mask, d.ar, d.ac);
         let in_mask_max = values
             .iter()
             .zip(&mask)
@@ -190,8 +237,8 @@ impl Policy for Baseline {
             action: Action::Flat(k),
             yaw: 0.0,
             values: Some(
-                Array2::from_shape_vec((A, A), shown)
-                    .unwrap_or_else(|_| unreachable!("97 × 97 values")),
+                Array2::from_shape_vec((d.ar, d.ac), shown)
+                    .unwrap_or_else(|_| unreachable!("one value per action")),
             ),
         })
     }
@@ -205,18 +252,23 @@ impl Policy for Baseline {
 /// loop runs over contiguous memory and vectorises, and zero kernel entries
 /// (the pixels the rock does not cover) cost nothing.
 pub fn correlate_valid(o: &[f32], side: usize, n: &[f32], k: usize) -> Vec<f32> {
-    assert!(k <= side && o.len() == side * side && n.len() == k * k);
-    let m = side - k + 1;
-    let mut out = vec![0.0f32; m * m];
+    correlate_valid_rect(o, side, side, n, k)
+}
+
+/// [`correlate_valid`] of a `rows × cols` map: (rows − k + 1) × (cols − k + 1) values.
+pub fn correlate_valid_rect(o: &[f32], rows: usize, cols: usize, n: &[f32], k: usize) -> Vec<f32> {
+    assert!(k <= rows && k <= cols && o.len() == rows * cols && n.len() == k * k);
+    let (mr, mc) = (rows - k + 1, cols - k + 1);
+    let mut out = vec![0.0f32; mr * mc];
     for a in 0..k {
         for b in 0..k {
             let w = n[a * k + b];
             if w == 0.0 {
                 continue;
             }
-            for i in 0..m {
-                let src = &o[(i + a) * side + b..(i + a) * side + b + m];
-                let dst = &mut out[i * m..(i + 1) * m];
+            for i in 0..mr {
+                let src = &o[(i + a) * cols + b..(i + a) * cols + b + mc];
+                let dst = &mut out[i * mc..(i + 1) * mc];
                 for (d, &s) in dst.iter_mut().zip(src) {
                     *d += w * s;
                 }
@@ -230,6 +282,11 @@ pub fn correlate_valid(o: &[f32], side: usize, n: &[f32], k: usize) -> Vec<f32> 
 /// least [`GOAL_MASK_THRESHOLD`] of the most not-yet-filled goal pixels
 /// (o < g) any placement covers. All placements when no goal pixel is left.
 pub fn goal_mask(o: &[f32], g: &[f32], n: &[f32]) -> Vec<bool> {
+    goal_mask_on(o, g, n, &Dims::of(&Site::THESIS))
+}
+
+/// [`goal_mask`] on maps of the sizes `d` names.
+fn goal_mask_on(o: &[f32], g: &[f32], n: &[f32], d: &Dims) -> Vec<bool> {
     let open: Vec<f32> = o
         .iter()
         .zip(g)
@@ -237,7 +294,7 @@ pub fn goal_mask(o: &[f32], g: &[f32], n: &[f32]) -> Vec<bool> {
         .collect();
     let foot: Vec<f32> = n.iter().map(|&v| if v > 0.0 { 1.0 } else { 0.0 }).collect();
     // Counts of 0/1 products are exact integers in f32 (≤ 1024).
-    let count = correlate_valid(&open, O, &foot, N);
+    let count = correlate_valid_rect(&open, d.rows, d.cols, &foot, d.n);
     let best = count.iter().copied().fold(0.0f32, f32::max);
     let need = GOAL_MASK_THRESHOLD as f32 * best;
     count.iter().map(|&c| c >= need).collect()
@@ -258,19 +315,17 @@ pub fn select(values: &[f32], mask: &[bool]) -> usize {
 /// those (and where there is none, the baseline's fallback choice alone).
 /// Flat action indices.
 pub fn cross_correlation_proposals(obs: &Observation, k: usize) -> Result<Vec<usize>, PolicyError> {
-    check_map(&obs.overhead, "overhead", (O, O))?;
-    check_map(&obs.goal, "goal", (O, O))?;
-    check_map(&obs.object, "object", (N, N))?;
+    let d = check_dims(obs)?;
     let mut cc = Baseline::new(BaselineKind::CrossCorrelation, 0);
     let (values, mask) = cc.values_and_mask(obs)?;
-    let mut minima: Vec<usize> = (0..A * A)
-        .filter(|&q| mask[q] && is_local_min(&values, A, q / A, q % A))
+    let mut minima: Vec<usize> = (0..d.actions())
+        .filter(|&q| mask[q] && is_local_min(&values, d.ar, d.ac, q / d.ac, q % d.ac))
         .collect();
     // Stable: ties keep row-major order, as select's do.
     minima.sort_by(|&a, &b| values[a].total_cmp(&values[b]));
     minima.truncate(k.max(1));
     if minima.is_empty() {
-        minima.push(select(&values, &mask));
+        minima.push(select_rect(&values, &mask, d.ar, d.ac));
     }
     Ok(minima)
 }
@@ -285,10 +340,9 @@ pub fn value_proposals(
     first: usize,
     k: usize,
 ) -> Result<Vec<usize>, PolicyError> {
-    check_map(&obs.overhead, "overhead", (O, O))?;
-    check_map(&obs.goal, "goal", (O, O))?;
-    check_map(&obs.object, "object", (N, N))?;
-    if values.len() != A * A || first >= A * A {
+    let d = check_dims(obs)?;
+    let (ar, ac) = (d.ar, d.ac);
+    if values.len() != d.actions() || first >= d.actions() {
         return Err(PolicyError::ValueMap {
             len: values.len(),
             first,
@@ -299,25 +353,26 @@ pub fn value_proposals(
         return Err(PolicyError::NoGoal);
     }
     let scaled = |m: &Array2<f32>| m.iter().map(|&v| v / g_max).collect::<Vec<f32>>();
-    let mask = goal_mask(
+    let mask = goal_mask_on(
         &scaled(&obs.overhead),
         &scaled(&obs.goal),
         &scaled(&obs.object),
+        &d,
     );
     // A local maximum over the neighbours that exist (no padding: values
     // of any sign).
     let is_max = |q: usize| {
-        let (i, j) = ((q / A) as i64, (q % A) as i64);
+        let (i, j) = ((q / ac) as i64, (q % ac) as i64);
         (-1i64..=1).all(|di| {
             (-1i64..=1).all(|dj| {
                 let (a, b) = (i + di, j + dj);
-                !(0..A as i64).contains(&a)
-                    || !(0..A as i64).contains(&b)
-                    || values[a as usize * A + b as usize] <= values[q]
+                !(0..ar as i64).contains(&a)
+                    || !(0..ac as i64).contains(&b)
+                    || values[a as usize * ac + b as usize] <= values[q]
             })
         })
     };
-    let mut maxima: Vec<usize> = (0..A * A)
+    let mut maxima: Vec<usize> = (0..d.actions())
         .filter(|&q| q != first && mask[q] && is_max(q))
         .collect();
     maxima.sort_by(|&a, &b| values[b].total_cmp(&values[a]));
@@ -328,13 +383,13 @@ pub fn value_proposals(
 
 /// True when `values[i, j]` is the minimum of its 3 × 3 neighbourhood, the
 /// border padded with 0 (the baselines' local minimum).
-fn is_local_min(values: &[f32], side: usize, i: usize, j: usize) -> bool {
-    let v = values[i * side + j];
+fn is_local_min(values: &[f32], rows: usize, cols: usize, i: usize, j: usize) -> bool {
+    let v = values[i * cols + j];
     for di in -1i64..=1 {
         for dj in -1i64..=1 {
             let (a, b) = (i as i64 + di, j as i64 + dj);
-            let u = if (0..side as i64).contains(&a) && (0..side as i64).contains(&b) {
-                values[a as usize * side + b as usize]
+            let u = if (0..rows as i64).contains(&a) && (0..cols as i64).contains(&b) {
+                values[a as usize * cols + b as usize]
             } else {
                 0.0
             };
@@ -348,7 +403,12 @@ fn is_local_min(values: &[f32], side: usize, i: usize, j: usize) -> bool {
 
 /// [`select`] on a `side × side` grid of values.
 pub fn select_on(values: &[f32], mask: &[bool], side: usize) -> usize {
-    let is_min = |i: usize, j: usize| is_local_min(values, side, i, j);
+    select_rect(values, mask, side, side)
+}
+
+/// [`select`] on a `rows × cols` grid of values.
+pub fn select_rect(values: &[f32], mask: &[bool], rows: usize, cols: usize) -> usize {
+    let is_min = |i: usize, j: usize| is_local_min(values, rows, cols, i, j);
     let argmin = |keep: &dyn Fn(usize) -> bool| {
         let mut best: Option<(usize, f32)> = None;
         for (k, &v) in values.iter().enumerate() {
@@ -358,30 +418,30 @@ pub fn select_on(values: &[f32], mask: &[bool], side: usize) -> usize {
         }
         best.map(|(k, _)| k)
     };
-    argmin(&|k| mask[k] && is_min(k / side, k % side))
+    argmin(&|k| mask[k] && is_min(k / cols, k % cols))
         .or_else(|| argmin(&|k| mask[k]))
         .or_else(|| argmin(&|_| true))
         .unwrap_or(0)
 }
 
 /// The rock's footprint: (row, column, depth) of every covered object pixel.
-fn footprint(n: &[f32]) -> Vec<(usize, usize, f32)> {
+fn footprint(n: &[f32], side: usize) -> Vec<(usize, usize, f32)> {
     n.iter()
         .enumerate()
         .filter(|(_, &v)| v > 0.0)
-        .map(|(k, &v)| (k / N, k % N, v))
+        .map(|(k, &v)| (k / side, k % side, v))
         .collect()
 }
 
 /// max over the footprint of (o + n) at each placement; 0 with no footprint.
-fn height_map(o: &[f32], n: &[f32]) -> Vec<f32> {
-    let fp = footprint(n);
-    let mut out = vec![0.0f32; A * A];
-    for i in 0..A {
-        for j in 0..A {
-            out[i * A + j] = fp
+fn height_map(o: &[f32], n: &[f32], d: &Dims) -> Vec<f32> {
+    let fp = footprint(n, d.n);
+    let mut out = vec![0.0f32; d.actions()];
+    for i in 0..d.ar {
+        for j in 0..d.ac {
+            out[i * d.ac + j] = fp
                 .iter()
-                .map(|&(a, b, v)| o[(i + a) * O + j + b] + v)
+                .map(|&(a, b, v)| o[(i + a) * d.cols + j + b] + v)
                 .fold(0.0, f32::max);
         }
     }
@@ -391,9 +451,9 @@ fn height_map(o: &[f32], n: &[f32]) -> Vec<f32> {
 /// Σ w·(h0 − h)² with h = o + n over the object window, h0 its max over the
 /// footprint, and w ∝ (distance from the window's centre)² on the footprint,
 /// normalised to sum 1 (the original's exponents 2 and 2).
-fn difference_map(o: &[f32], n: &[f32]) -> Vec<f32> {
-    let fp = footprint(n);
-    let c = N as f32 / 2.0;
+fn difference_map(o: &[f32], n: &[f32], d: &Dims) -> Vec<f32> {
+    let fp = footprint(n, d.n);
+    let c = d.n as f32 / 2.0;
     let mut w: Vec<f32> = fp
         .iter()
         .map(|&(a, b, _)| (a as f32 - c).powi(2) + (b as f32 - c).powi(2))
@@ -402,15 +462,15 @@ fn difference_map(o: &[f32], n: &[f32]) -> Vec<f32> {
     if total > 0.0 {
         w.iter_mut().for_each(|x| *x /= total);
     }
-    let mut out = vec![0.0f32; A * A];
+    let mut out = vec![0.0f32; d.actions()];
     let mut h = vec![0.0f32; fp.len()];
-    for i in 0..A {
-        for j in 0..A {
+    for i in 0..d.ar {
+        for j in 0..d.ac {
             for (hk, &(a, b, v)) in h.iter_mut().zip(&fp) {
-                *hk = o[(i + a) * O + j + b] + v;
+                *hk = o[(i + a) * d.cols + j + b] + v;
             }
             let h0 = h.iter().copied().fold(0.0, f32::max);
-            out[i * A + j] = h
+            out[i * d.ac + j] = h
                 .iter()
                 .zip(&w)
                 .map(|(&x, &wk)| wk * (h0 - x).powi(2))
@@ -423,6 +483,7 @@ fn difference_map(o: &[f32], n: &[f32]) -> Vec<f32> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::env::observe::{OBJECT_PIXELS as N, OVERHEAD_PIXELS as O};
 
     fn lcg(seed: &mut u64) -> f32 {
         *seed = seed

@@ -36,6 +36,24 @@ pub enum PolicyError {
         /// Column of the first bad value.
         col: usize,
     },
+    /// The observation's site cannot be observed.
+    #[error("the observation's site")]
+    Site(#[source] crate::env::SiteError),
+    /// The observation was made at another site than the one the policy
+    /// works at (a network's maps are of one pixel size and height range).
+    #[error(
+        "this policy works at the site of {} m pixels, {} × {} px, {} px object maps and heights \
+         to {} m; the observation is of {} m pixels, {} × {} px, {} px object maps and heights \
+         to {} m: act at the policy's site, or use a baseline or the planner, which act at any",
+        trained.pixel, trained.rows, trained.cols, trained.object_pixels, trained.max_z,
+        got.pixel, got.rows, got.cols, got.object_pixels, got.max_z
+    )]
+    OtherSite {
+        /// The site the policy works at.
+        trained: Box<crate::env::Site>,
+        /// The observation's site.
+        got: Box<crate::env::Site>,
+    },
     /// The goal map is empty (all zero): there is nothing to aim at.
     #[error("the goal map is all zero")]
     NoGoal,

@@ -56,10 +56,18 @@ pub fn downsample_max(map: &Array2<f32>, factor: usize) -> Array2<f32> {
 
 /// The observation as a policy at `factor` sees it.
 pub fn downsample(obs: &Observation, factor: usize) -> Observation {
+    let s = obs.site;
     Observation {
         overhead: downsample_max(&obs.overhead, factor),
         goal: downsample_max(&obs.goal, factor),
         object: downsample_max(&obs.object, factor),
+        site: crate::env::Site {
+            pixel: s.pixel * factor as f64,
+            rows: s.rows / factor,
+            cols: s.cols / factor,
+            object_pixels: s.object_pixels / factor,
+            max_z: s.max_z,
+        },
     }
 }
 

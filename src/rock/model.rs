@@ -258,6 +258,34 @@ impl Rock {
         }
     }
 
+    /// The rock with every length times `factor` (> 0) about the mesh
+    /// frame's origin, at the same density: mesh, pieces, centre of mass and
+    /// source offset × factor, mass × factor³, inertia × factor⁵. Vertices
+    /// are scaled in double precision (a generated rock's no longer hold
+    /// single-precision values). For sites at another scale ([`crate::env::Site::scaled`]).
+    pub fn scaled(&self, factor: f64) -> Rock {
+        let scale = |v: &[f64; 3]| v.map(|x| x * factor);
+        let scale_mesh = |m: &TriMesh| TriMesh {
+            vertices: m.vertices.iter().map(scale).collect(),
+            triangles: m.triangles.clone(),
+        };
+        Rock {
+            name: self.name.clone(),
+            mesh: scale_mesh(&self.mesh),
+            mass: self.mass * factor.powi(3),
+            com: scale(&self.com),
+            inertia: self.inertia.map(|row| row.map(|x| x * factor.powi(5))),
+            friction: self.friction,
+            params: self.params,
+            source_offset: scale(&self.source_offset),
+            source_rotation: self.source_rotation,
+            pieces: self.pieces.as_ref().map(|p| ConvexPieces {
+                mesh: scale_mesh(&p.mesh),
+                ends: p.ends.clone(),
+            }),
+        }
+    }
+
     /// A rock whose mass (kg), centre of mass (m, mesh frame) and friction
     /// are given rather than computed: a recording's, or a URDF's. Nothing
     /// is checked here; the physics checks them when it builds the body

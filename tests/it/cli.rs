@@ -843,3 +843,75 @@ fn evaluation_memory_does_not_grow_with_episodes() {
     eprintln!("peak resident memory: 20 episodes {small:.0} MB, 1000 episodes {large:.0} MB");
     assert!(large <= 1.5 * small, "{large} MB against {small} MB");
 }
+
+#[test]
+fn wall_places_scans_and_writes_their_transforms() {
+    let Some(dir) = fixtures_dir() else { return };
+    let dir = dir.join("scanned");
+    let out_dir = std::env::temp_dir().join(format!("drystack-wall-{}", std::process::id()));
+    let stone_0 = dir.join("stone_0.ply");
+    let out = drystack(&[
+        "wall",
+        "--rocks",
+        stone_0.to_str().unwrap(),
+        dir.join("stone_E34_mm.ply").to_str().unwrap(),
+        "--site",
+        "1.0,0.6",
+        "--faces",
+        "2",
+        "--candidates",
+        "2",
+        "--yaws",
+        "2",
+        "--out",
+        out_dir.to_str().unwrap(),
+        "--json",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8(out.stdout).unwrap();
+    let lines: Vec<serde_json::Value> = text
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(lines.len(), 3, "{text}");
+    assert_eq!(lines[0]["name"], "stone_0");
+    let summary = &lines[2];
+    assert_eq!(summary["stones"], 2);
+    assert!(summary["iou"].as_f64().unwrap() > 0.0);
+    let doc: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out_dir.join("wall.json")).unwrap()).unwrap();
+    let m = &doc["stones"][1]["scan_to_world"];
+    assert_eq!(m[3], serde_json::json!([0.0, 0.0, 0.0, 1.0]));
+    // The mm scan's transform is a rotation (unit rows) and puts it on the site.
+    for i in 0..3 {
+        let row: Vec<f64> = (0..3).map(|j| m[i][j].as_f64().unwrap()).collect();
+        let n = row.iter().map(|x| x * x).sum::<f64>();
+        assert!((n - 1.0).abs() < 1e-9, "{m}");
+    }
+    for f in ["top.png", "overhead.png"] {
+        assert!(
+            std::fs::metadata(out_dir.join(f)).unwrap().len() > 1000,
+            "{f}"
+        );
+    }
+    // A named file that is not a closed stone is refused, naming it.
+    let open = dir.join("stone_A13_mm_open.ply");
+    let out = drystack(&["wall", "--rocks", open.to_str().unwrap()]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("stone_A13_mm_open.ply"), "{err}");
+    let out = drystack(&[
+        "wall",
+        "--rocks",
+        stone_0.to_str().unwrap(),
+        "--height",
+        "-1",
+    ]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--height"));
+    let _ = std::fs::remove_dir_all(&out_dir);
+}

@@ -66,6 +66,7 @@ fn state(patch: std::ops::Range<usize>, level: f32) -> Observation {
         overhead,
         goal,
         object,
+        site: drystack::env::Site::THESIS,
     }
 }
 

@@ -30,4 +30,6 @@ mod rocks;
 mod scanned;
 mod scene;
 mod sensors;
+mod site;
 mod turned_map;
+mod wall;

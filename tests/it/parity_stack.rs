@@ -85,6 +85,7 @@ fn placing_poses_and_reward_increments_match_the_recording() {
     use drystack::env::metrics::{average_discount, iou, pose_distance};
     use drystack::env::observe::{object_map, overhead_map, placing_position, PlacedMesh};
     use drystack::env::tinyrender::{reference_object_map, reference_placing_position};
+    use drystack::env::Site;
     use drystack::rock::Rock;
 
     let Some(seqs) = load_json("stack_sequence.json") else {
@@ -146,10 +147,14 @@ fn placing_poses_and_reward_increments_match_the_recording() {
                 let d = f64s(d);
                 worst_dist = worst_dist.max((dx - d[0]).abs()).max((dt - d[1]).abs());
             }
-            let ad = average_discount(&placed, &current);
+            let ad = average_discount(&placed, &current, &Site::THESIS);
             worst_ad = worst_ad.max((ad - prev_ad - step["info"]["AD"].as_f64().unwrap()).abs());
             prev_ad = ad;
-            let i = iou(&overhead_map(&PlacedMesh::scene(&rocks, &current)), &goal);
+            let i = iou(
+                &overhead_map(&PlacedMesh::scene(&rocks, &current)),
+                &goal,
+                &Site::THESIS,
+            );
             worst_iou = worst_iou.max((i - prev_iou - step["info"]["IoU"].as_f64().unwrap()).abs());
             prev_iou = i;
         }

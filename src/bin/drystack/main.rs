@@ -17,6 +17,7 @@ mod planner_args;
 mod plots;
 mod render;
 mod train;
+mod wall;
 
 #[derive(Parser)]
 #[command(
@@ -49,6 +50,9 @@ enum Command {
     Imitate(imitate::ImitateArgs),
     /// What the library makes of scans (PLY, OBJ, STL): size, closedness, volume, mass properties.
     Inspect(inspect::InspectArgs),
+    /// Plan and place scanned stones one by one on a simulated site: each stone's face,
+    /// yaw and rest as a transform of its scan, the wall's IoU and AD, and pictures.
+    Wall(wall::WallArgs),
     /// Benchmarks that print a table.
     Bench {
         #[command(subcommand)]
@@ -293,6 +297,7 @@ fn main() -> ExitCode {
         Command::Label(a) => label::run(&a),
         Command::Imitate(a) => imitate::run(&a),
         Command::Inspect(a) => inspect::run(&a),
+        Command::Wall(a) => wall::run(&a),
         Command::Bench { what } => bench::run(what),
     };
     match result {

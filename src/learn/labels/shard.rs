@@ -142,6 +142,7 @@ impl LabeledState {
                 }
             }),
             object: Array2::from_shape_fn((k, k), |(i, j)| from_byte(self.object[i * k + j])),
+            site: crate::env::Site::THESIS,
         }
     }
 

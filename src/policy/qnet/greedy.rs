@@ -144,6 +144,8 @@ impl QPolicy {
         let cfg = self.net.config();
         let (o, k) = (cfg.overhead, cfg.object);
         let factor = resolution::factor_for(o, k)?;
+        // The network learnt the thesis's pixel size and height range.
+        crate::policy::baselines::check_site(full, &crate::env::Site::THESIS)?;
         check_map(&full.overhead, "overhead", (o * factor, o * factor))?;
         check_map(&full.goal, "goal", (o * factor, o * factor))?;
         check_map(&full.object, "object", (k * factor, k * factor))?;

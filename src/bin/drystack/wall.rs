@@ -1,0 +1,295 @@
+//! `drystack wall`: plan and place scanned stones one by one on a simulated
+//! site, and report where each came to rest as a transform of its scan.
+
+use clap::Args;
+use drystack::bullet::{PhysicsMode, Pose};
+use drystack::env::{EnvConfig, Site};
+use drystack::plan::wall::{stone_size, wall_ad};
+use drystack::plan::{build_wall, Scene, WallOptions, WallStone};
+use drystack::rock::{Decomposition, Rock, ScanOptions, Units};
+use std::path::{Path, PathBuf};
+
+#[derive(Args)]
+pub struct WallArgs {
+    /// The stones: mesh files (PLY, OBJ, STL), or folders whose mesh files are all
+    /// tried (a file that is not a closed stone is skipped with a warning there, but
+    /// refused when named). Placed in the order given, a folder's files sorted by name.
+    #[arg(long, required = true, num_args = 1..)]
+    rocks: Vec<PathBuf>,
+    /// Length units of the files: m, mm, or auto (metres when the largest extent is
+    /// 0.01–5, millimetres when it is 10–5000).
+    #[arg(long, default_value = "auto", value_parser = crate::inspect::parse_units)]
+    units: Units,
+    /// Uniform density of the stones, kg/m³.
+    #[arg(long, default_value_t = 2700.0)]
+    density: f64,
+    /// The site's extent, m, as W,D (along x, along y); its corner is the origin.
+    #[arg(long, default_value = "1.7,0.8", value_parser = parse_pair)]
+    site: [f64; 2],
+    /// The goal rectangle, m, as x0,y0,x1,y1. Default: the site's middle half
+    /// across and 90 % along (a wall along x).
+    #[arg(long, value_parser = parse_rect, allow_hyphen_values = true)]
+    goal: Option<[f64; 4]>,
+    /// Height of the goal, m: the wall's height (heights are observed up to it plus
+    /// one stone size).
+    #[arg(long, default_value_t = 0.25, allow_hyphen_values = true)]
+    height: f64,
+    /// Place the list of stones this many times over (a quarry's delivery of
+    /// similar stones), each time in the order given.
+    #[arg(long, default_value_t = 1)]
+    repeat: usize,
+    /// Pixels across the object map (the largest stone at any face and yaw fits in it;
+    /// the site's pixel size follows).
+    #[arg(long, default_value_t = 48)]
+    object_pixels: usize,
+    /// Resting faces tried per stone (its most probable stable poses).
+    #[arg(long, default_value_t = 3)]
+    faces: usize,
+    /// Proposals per yaw and face.
+    #[arg(long, default_value_t = 3)]
+    candidates: usize,
+    /// Yaws per proposal, evenly over a full turn.
+    #[arg(long, default_value_t = 4)]
+    yaws: usize,
+    /// Physics of the planner's trial placements (the placing itself is exact).
+    #[arg(long, default_value = "fast")]
+    plan_physics: PhysicsMode,
+    /// The planner's seed.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Write wall.json, top.png and overhead.png here.
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Print JSON (one object per stone, then the summary) instead of the table.
+    #[arg(long)]
+    json: bool,
+}
+
+fn parse_floats<const N: usize>(s: &str) -> Result<[f64; N], String> {
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|p| p.trim().parse::<f64>().map_err(|e| format!("{p:?}: {e}")))
+        .collect::<Result<_, _>>()?;
+    v.try_into()
+        .map_err(|v: Vec<f64>| format!("{N} numbers separated by commas, got {}", v.len()))
+}
+
+fn parse_pair(s: &str) -> Result<[f64; 2], String> {
+    parse_floats::<2>(s)
+}
+
+fn parse_rect(s: &str) -> Result<[f64; 4], String> {
+    parse_floats::<4>(s)
+}
+
+/// The mesh files of `arg`: itself, or a folder's PLY, OBJ and STL files sorted.
+fn mesh_files(arg: &Path) -> Result<Vec<(PathBuf, bool)>, String> {
+    if !arg.is_dir() {
+        return Ok(vec![(arg.to_path_buf(), true)]);
+    }
+    let mut files: Vec<PathBuf> = std::fs::read_dir(arg)
+        .map_err(|e| format!("{}: {e}", arg.display()))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| {
+            p.extension()
+                .and_then(|x| x.to_str())
+                .is_some_and(|x| ["ply", "obj", "stl"].contains(&x.to_ascii_lowercase().as_str()))
+        })
+        .collect();
+    files.sort();
+    Ok(files.into_iter().map(|f| (f, false)).collect())
+}
+
+pub fn run(a: &WallArgs) -> Result<(), String> {
+    let opts = ScanOptions {
+        units: a.units,
+        density: a.density,
+        decomposition: Decomposition::default(),
+        ..ScanOptions::default()
+    };
+    let mut stones = Vec::new();
+    for arg in &a.rocks {
+        for (file, named) in mesh_files(arg)? {
+            match Rock::from_scan(&file, &opts) {
+                Ok(r) => stones.push(r),
+                Err(e) if named => {
+                    return Err(format!("{}: {}", file.display(), drystack::report(&e)))
+                }
+                Err(e) => eprintln!(
+                    "drystack wall: skipped {}: {}",
+                    file.display(),
+                    drystack::report(&e)
+                ),
+            }
+        }
+    }
+    if stones.is_empty() {
+        return Err("no stone to build with".into());
+    }
+    let size = stone_size(&stones);
+    let stones: Vec<Rock> = (0..a.repeat.max(1))
+        .flat_map(|_| stones.iter().cloned())
+        .collect();
+    let [w, d] = a.site;
+    if !(a.height.is_finite() && a.height > 0.0) {
+        return Err(format!("--height must be > 0 m, got {}", a.height));
+    }
+    let mut site =
+        Site::for_stones(w, d, size, a.object_pixels).map_err(|e| drystack::report(&e))?;
+    site.max_z = a.height + site.object_side();
+    let goal = a.goal.unwrap_or([0.05 * w, 0.25 * d, 0.95 * w, 0.75 * d]);
+    let mut scene = Scene::new(EnvConfig {
+        site,
+        ..EnvConfig::default()
+    });
+    scene
+        .set_goal(goal[0], goal[1], goal[2], goal[3])
+        .map_err(|e| drystack::report(&e))?;
+    let options = WallOptions {
+        faces: a.faces,
+        planner: drystack::plan::LookaheadConfig {
+            candidates: a.candidates,
+            yaws: a.yaws,
+            physics: Some(a.plan_physics),
+            ..WallOptions::default().planner
+        },
+        seed: a.seed,
+    };
+    if !a.json {
+        println!(
+            "drystack wall: {} stones on a {w} × {d} m site ({} × {} px of {:.1} mm; stones up \
+             to {size:.3} m across), goal [{:.3}, {:.3}] × [{:.3}, {:.3}] m up to {:.3} m",
+            stones.len(),
+            site.rows,
+            site.cols,
+            site.pixel * 1000.0,
+            goal[0],
+            goal[2],
+            goal[1],
+            goal[3],
+            site.goal_z()
+        );
+        println!(
+            "{:>3} {:<22} {:>4} {:>6} {:>8} {:>24} {:>9} {:>8} {:>6}",
+            "#", "stone", "face", "yaw °", "plan s", "rest x, y, z m", "err mm", "err °", "IoU"
+        );
+    }
+    let mut k = 0;
+    let built = build_wall(&mut scene, &stones, &options, |s| {
+        k += 1;
+        if a.json {
+            println!("{}", serde_json::to_string(s).unwrap_or_default());
+        } else {
+            print_stone(k, s);
+        }
+    })
+    .map_err(|e| drystack::report(&e))?;
+    let ad = wall_ad(&scene, &built);
+    let iou = scene.iou().unwrap_or(0.0);
+    let mut times: Vec<f64> = built.iter().map(|s| s.decision_s).collect();
+    times.sort_by(f64::total_cmp);
+    let median = times[times.len() / 2];
+    let errors: Vec<f64> = built.iter().filter_map(|s| s.position_error).collect();
+    let mean_error = errors.iter().sum::<f64>() / errors.len().max(1) as f64;
+    let summary = serde_json::json!({
+        "stones": built.len(),
+        "site": site,
+        "goal": goal,
+        "iou": iou,
+        "ad": ad,
+        "decision_median_s": median,
+        "decision_max_s": times[times.len() - 1],
+        "mean_position_error_m": mean_error,
+    });
+    if a.json {
+        println!("{summary}");
+    } else {
+        println!(
+            "{} stones placed: IoU {iou:.3}, AD {ad:.3}; decision median {median:.2} s (max {:.2} s); \
+             prediction error {:.1} mm on average",
+            built.len(),
+            times[times.len() - 1],
+            mean_error * 1000.0
+        );
+    }
+    if let Some(dir) = &a.out {
+        write_outputs(dir, &scene, &built, &summary)?;
+        if !a.json {
+            println!(
+                "wrote wall.json, top.png and overhead.png to {}",
+                dir.display()
+            );
+        }
+    }
+    Ok(())
+}
+
+fn print_stone(k: usize, s: &WallStone) {
+    let p = s.rest.position;
+    let err = |e: Option<f64>, f: f64| e.map_or("-".into(), |e| format!("{:.1}", e * f));
+    println!(
+        "{:>3} {:<22} {:>4} {:>6.1} {:>8.2} {:>24} {:>9} {:>8} {:>6.3}",
+        k,
+        s.name,
+        s.face.map_or("-".into(), |f| f.to_string()),
+        s.yaw.to_degrees(),
+        s.decision_s,
+        format!("{:.3}, {:.3}, {:.3}", p[0], p[1], p[2]),
+        err(s.position_error, 1000.0),
+        err(s.angle_error, 180.0 / std::f64::consts::PI),
+        s.iou
+    );
+}
+
+/// The 4 × 4 row-major homogeneous transform of a pose.
+fn matrix(p: &Pose) -> [[f64; 4]; 4] {
+    let r = p.to_isometry().rotation.to_rotation_matrix().into_inner();
+    let t = p.position;
+    std::array::from_fn(|i| {
+        if i < 3 {
+            [r[(i, 0)], r[(i, 1)], r[(i, 2)], t[i]]
+        } else {
+            [0.0, 0.0, 0.0, 1.0]
+        }
+    })
+}
+
+fn write_outputs(
+    dir: &Path,
+    scene: &Scene,
+    built: &[WallStone],
+    summary: &serde_json::Value,
+) -> Result<(), String> {
+    std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    let stones: Vec<serde_json::Value> = built
+        .iter()
+        .map(|s| {
+            let mut v = serde_json::to_value(s).unwrap_or_default();
+            v["scan_to_world"] = serde_json::json!(matrix(&s.source_rest));
+            v
+        })
+        .collect();
+    let doc = serde_json::json!({ "summary": summary, "stones": stones });
+    let text = serde_json::to_string_pretty(&doc).map_err(|e| e.to_string())?;
+    drystack::rock::write_atomic(&dir.join("wall.json"), text.as_bytes())
+        .map_err(|e| drystack::report(&e))?;
+    let site = scene.site();
+    let goal = scene.goal().ok_or("the scene has no goal")?;
+    let rocks: Vec<(Rock, Pose)> = scene.rocks().map(|(r, p)| (r.clone(), p)).collect();
+    let meshes: Vec<drystack::env::observe::PlacedMesh> = rocks
+        .iter()
+        .map(|(r, p)| drystack::env::observe::PlacedMesh {
+            mesh: r.shape(),
+            com: r.com,
+            pose: *p,
+        })
+        .collect();
+    let scale = (1024.0 / site.rows.max(site.cols) as f64).max(1.0);
+    drystack::render::top_view_on(site, &meshes, &goal, scale)
+        .write_png(&dir.join("top.png"))
+        .map_err(|e| drystack::report(&e))?;
+    drystack::render::overhead_picture_on(site, &scene.overhead_map(), &goal, scale as usize)
+        .write_png(&dir.join("overhead.png"))
+        .map_err(|e| drystack::report(&e))?;
+    Ok(())
+}

@@ -1,0 +1,186 @@
+//! A wall of given stones, planned and placed one after another in a
+//! simulated scene: what a robot team does with its own scans (the
+//! `drystack wall` command).
+//!
+//! Each stone in turn is planned with [`Scene::plan_faces`] (the planner
+//! chooses the face it rests on and the yaw), then placed by simulation
+//! ([`Scene::settle_rock`]) from the planned placing pose, so that the
+//! scene holds it, and every rock it moved, at rest. The plan's own
+//! simulation predicted that rest; the difference is the prediction error.
+
+use super::{Lookahead, LookaheadConfig, PlanError, Scene, SceneError};
+use crate::bullet::Pose;
+use crate::env::metrics::{average_discount, pose_distance};
+use crate::rock::Rock;
+use std::time::Instant;
+
+/// How the wall is planned.
+#[derive(Clone, Debug)]
+pub struct WallOptions {
+    /// Resting faces tried for each stone: its most probable stable poses.
+    pub faces: usize,
+    /// The planner's settings (its proposals are tried on every face).
+    pub planner: LookaheadConfig,
+    /// The planner's seed.
+    pub seed: u64,
+}
+
+impl Default for WallOptions {
+    /// Three faces, three proposals at each of four yaws, each simulated in
+    /// the fast physics: 36 simulations a stone.
+    fn default() -> Self {
+        WallOptions {
+            faces: 3,
+            planner: LookaheadConfig {
+                candidates: 3,
+                yaws: 4,
+                physics: Some(crate::bullet::PhysicsMode::Fast),
+                ..LookaheadConfig::default()
+            },
+            seed: 1,
+        }
+    }
+}
+
+/// One stone of the wall: where the planner put it and where it came to rest.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct WallStone {
+    /// The stone's name (its file's stem for a scan).
+    pub name: String,
+    /// Which stable pose it went down on (0: the most probable).
+    pub face: Option<usize>,
+    /// Its yaw, rad.
+    pub yaw: f64,
+    /// The planned placing pose of its centre of mass (m, unit quaternion x, y, z, w).
+    pub placing: Pose,
+    /// Its centre-of-mass pose at rest once placed.
+    pub rest: Pose,
+    /// The pose of its source file's frame at rest: the transform that takes
+    /// the scan's points to where the stone lies.
+    pub source_rest: Pose,
+    /// The rest the plan's simulation predicted, when it did not blow up.
+    pub predicted: Option<Pose>,
+    /// Distance between the predicted and the actual centre-of-mass rest, m.
+    pub position_error: Option<f64>,
+    /// Angle between the predicted and the actual rest orientation, rad.
+    pub angle_error: Option<f64>,
+    /// Wall time of the decision (the plan alone), s.
+    pub decision_s: f64,
+    /// Proposals the planner simulated.
+    pub proposals: usize,
+    /// The wall's IoU with the goal once this stone rests.
+    pub iou: f64,
+}
+
+/// Why a wall could not be built.
+#[derive(Debug, thiserror::Error)]
+pub enum WallError {
+    /// The planner refused its settings.
+    #[error("the planner")]
+    Planner(#[source] PlanError),
+    /// Planning a stone failed.
+    #[error("stone {index} ({name}): the plan failed")]
+    Plan {
+        /// Its place in the list.
+        index: usize,
+        /// Its name.
+        name: String,
+        /// What failed.
+        #[source]
+        source: PlanError,
+    },
+    /// Placing a stone at its planned pose failed.
+    #[error("stone {index} ({name}): placing it failed")]
+    Place {
+        /// Its place in the list.
+        index: usize,
+        /// Its name.
+        name: String,
+        /// What failed.
+        #[source]
+        source: SceneError,
+    },
+}
+
+/// Plans and places `stones` in order onto `scene` (which must have a
+/// goal), calling `progress` after each. On error the scene holds the
+/// stones placed before the one that failed.
+pub fn build_wall(
+    scene: &mut Scene,
+    stones: &[Rock],
+    options: &WallOptions,
+    mut progress: impl FnMut(&WallStone),
+) -> Result<Vec<WallStone>, WallError> {
+    let planner =
+        Lookahead::new(options.planner.clone(), options.seed).map_err(WallError::Planner)?;
+    let mut out = Vec::with_capacity(stones.len());
+    for (index, stone) in stones.iter().enumerate() {
+        let t0 = Instant::now();
+        let plan = scene
+            .plan_faces(stone, options.faces, Vec::new(), &planner)
+            .map_err(|source| WallError::Plan {
+                index,
+                name: stone.name.clone(),
+                source,
+            })?;
+        let decision_s = t0.elapsed().as_secs_f64();
+        let rest = scene
+            .settle_rock(stone, plan.pose)
+            .map_err(|source| WallError::Place {
+                index,
+                name: stone.name.clone(),
+                source,
+            })?;
+        let predicted = plan.prediction.map(|p| p.rest);
+        let errors = predicted.map(|p| pose_distance(&p, &rest));
+        let placed = WallStone {
+            name: stone.name.clone(),
+            face: plan.face,
+            yaw: plan.yaw,
+            placing: plan.pose,
+            rest,
+            source_rest: stone.source_pose(&rest),
+            predicted,
+            position_error: errors.map(|e| e.0),
+            angle_error: errors.map(|e| e.1),
+            decision_s,
+            proposals: plan.proposals,
+            iou: scene.iou().unwrap_or(0.0),
+        };
+        progress(&placed);
+        out.push(placed);
+    }
+    Ok(out)
+}
+
+/// The wall's average discount AD (the thesis's stability metric): each
+/// stone's displacement from its rest when it was placed (`stones`, in
+/// order) to its pose in `scene` now, the scene's site setting the scale.
+pub fn wall_ad(scene: &Scene, stones: &[WallStone]) -> f64 {
+    let placed: Vec<Pose> = stones.iter().map(|s| s.rest).collect();
+    let now: Vec<Pose> = scene.rocks().map(|(_, p)| p).collect();
+    // The scene's first rocks may predate the wall.
+    let offset = now.len().saturating_sub(placed.len());
+    average_discount(&placed, &now[offset..], scene.site())
+}
+
+/// The object-map side (m) that sees every one of `stones` whole at any
+/// face and yaw: twice the largest distance of a vertex from its centre of
+/// mass, plus the distance of that centre from the mesh frame's origin (the
+/// object map is centred on the origin and turns about the centre of mass).
+pub fn stone_size(stones: &[Rock]) -> f64 {
+    stones
+        .iter()
+        .map(|r| {
+            let c = r.com;
+            let norm = |v: [f64; 3]| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+            let reach = r
+                .shape()
+                .vertices
+                .iter()
+                .map(|v| norm([v[0] - c[0], v[1] - c[1], v[2] - c[2]]))
+                .fold(0.0, f64::max);
+            2.0 * (reach + norm(c))
+        })
+        .fold(0.0, f64::max)
+}
