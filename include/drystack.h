@@ -277,7 +277,8 @@ typedef struct drystack_placement {
   struct drystack_pose pose;
   // The yaw, rad, counter-clockwise seen from above.
   double yaw;
-  // The placement as the thesis's flat action, i·97 + j (pixels).
+  // The placement as a flat action of the scene's site, i · action
+  // columns + j (i·97 + j at the thesis's site).
   uint32_t action;
   // Where the simulation of this placement alone lets the rock rest.
   struct drystack_pose predicted_rest;
@@ -494,6 +495,44 @@ drystack_status drystack_planner_config_set_seed(struct drystack_planner_config 
 drystack_status drystack_env_config_set_place_time_limit(struct drystack_env_config *config,
                                                          double seconds);
 
+// The site's scale: every map's pixel side (m, > 0), the overhead map's
+// `rows` (along x) and `cols` (along y), the object map's side in pixels
+// (1 ≤ object_pixels ≤ rows, cols) and the highest observable height
+// (m, positive). The site is `rows · pixel` × `cols · pixel` m with its corner at
+// the origin; the goal's height is max_z − object_pixels · pixel. The
+// default is the thesis's: 1/256 m, 128 × 128, 32, 0.375 m. An environment
+// made at another site acts on its own grid ((rows − object_pixels + 1) ×
+// (cols − object_pixels + 1) actions, flat index i · columns + j). A site
+// that cannot be observed is `DRYSTACK_ERR_INVALID_ARGUMENT`, and the
+// configuration stays as it was.
+//
+// # Safety
+// `config` must be NULL or from `drystack_env_config_new`.
+drystack_status drystack_env_config_set_site(struct drystack_env_config *config,
+                                             double pixel,
+                                             size_t rows,
+                                             size_t cols,
+                                             size_t object_pixels,
+                                             double max_z);
+
+// The site of `width` × `depth` m (x × y) whose object map of
+// `object_pixels` px sees stones up to `stone` m across (pixel = stone /
+// object_pixels, the extent rounded up to whole pixels, heights to three
+// stone sizes), for `drystack_env_config_set_site`. Lengths that are not
+// finite and positive, or a site too small for its object map, are
+// `DRYSTACK_ERR_INVALID_ARGUMENT`.
+//
+// # Safety
+// The five outputs must be writable.
+drystack_status drystack_site_for_stones(double width,
+                                         double depth,
+                                         double stone,
+                                         size_t object_pixels,
+                                         double *pixel,
+                                         size_t *rows,
+                                         size_t *cols,
+                                         double *max_z);
+
 // Creates an environment from `config` (NULL: the thesis's evaluation
 // setting; the configuration is copied). Call `drystack_env_reset` before
 // stepping; free with `drystack_env_free`.
@@ -592,7 +631,10 @@ drystack_status drystack_env_step_many(struct drystack_env *const *envs,
                                        const uint32_t *actions,
                                        struct drystack_step_result *results);
 
-// Map sides and the action count: 128, 32 and 9409 for the thesis.
+// Map sides and the action count: 128, 32 and 9409 for the thesis; at
+// another site the overhead side, object side and its action count. A site
+// that is not square is `DRYSTACK_ERR_INVALID_ARGUMENT`: ask
+// `drystack_env_site` for its rows and columns.
 //
 // # Safety
 // `env` must be a live environment; the three outputs writable.
@@ -601,8 +643,22 @@ drystack_status drystack_env_dims(const struct drystack_env *env,
                                   size_t *object_side,
                                   size_t *n_actions);
 
+// The environment's site: pixel side (m), overhead rows (along x) and
+// columns (along y), object-map side (px) and highest height (m); see
+// `drystack_env_config_set_site`. Any output may be NULL to skip it.
+//
+// # Safety
+// `env` must be a live environment; each non-NULL output writable.
+drystack_status drystack_env_site(const struct drystack_env *env,
+                                  double *pixel,
+                                  size_t *rows,
+                                  size_t *cols,
+                                  size_t *object_pixels,
+                                  double *max_z);
+
 // Copies the latest observation's maps (m, row-major, rows = x) into caller
-// buffers: overhead and goal 128·128 floats each, object 32·32. Any of the
+// buffers: overhead and goal 128·128 floats each, object 32·32 (at another
+// site rows·cols and object_pixels²). Any of the
 // three may be NULL to skip it; a short buffer is
 // `DRYSTACK_ERR_BUFFER_TOO_SMALL`; before the first reset `DRYSTACK_ERR_STATE`.
 //
@@ -967,7 +1023,8 @@ drystack_status drystack_rock_write_urdf(const struct drystack_rock *rock,
 // Creates an empty scene with the physics and placing settings of
 // `config` (NULL: the thesis's; its episode length, goal, reward and
 // rocks are not used; the configuration is copied). The scene's frame is the environment's: the
-// ground is z = 0 and the map covers 0 ≤ x, y < 0.5 m. Set a goal with
+// ground is z = 0 and the map covers the configuration's site (0 ≤ x, y <
+// 0.5 m by default; `drystack_env_config_set_site`). Set a goal with
 // `drystack_scene_set_goal` before planning; free with `drystack_scene_free`.
 //
 // # Safety
@@ -1070,6 +1127,51 @@ drystack_status drystack_scene_plan(struct drystack_scene *scene,
                                     size_t n_rocks,
                                     const struct drystack_planner_config *config,
                                     struct drystack_placement *out);
+
+// Plans where, and on which face, to place `rock`, a scan whose frame is
+// the scanner's: the planner tries it on each of its `faces` most probable
+// stable poses (`drystack_rock_stable_poses`) at every yaw and simulates
+// each proposal as `drystack_scene_plan` does (`config` NULL: the
+// defaults; `choose_rock` is refused here). `*out` is the answer for the
+// rock as given: its `pose` is the centre of mass's placing pose, face
+// turn and yaw included, for `drystack_scene_add_rock(scene, rock, ...)`
+// once it rests; `*face` (may be NULL) which stable pose it goes down on,
+// 0 the most probable; `*source_pose` (may be NULL) the same pose as the
+// 6-DoF pose of the scan's frame (`drystack_rock_source_pose`). A scene
+// without a goal is `DRYSTACK_ERR_STATE`; `faces` 0 or bad settings
+// `DRYSTACK_ERR_INVALID_ARGUMENT`.
+//
+// # Safety
+// `scene` a live scene; `rock` a live rock; `config` NULL or from
+// `drystack_planner_config_new`; `out` writable; `face` and `source_pose`
+// NULL or writable.
+drystack_status drystack_scene_plan_faces(struct drystack_scene *scene,
+                                          const struct drystack_rock *rock,
+                                          uint32_t faces,
+                                          const struct drystack_planner_config *config,
+                                          struct drystack_placement *out,
+                                          uint32_t *face,
+                                          struct drystack_pose *source_pose);
+
+// The scene's site (`drystack_env_config_set_site`): pixel side (m),
+// overhead rows and columns, object-map side (px) and highest height (m).
+// Any output may be NULL to skip it.
+//
+// # Safety
+// `scene` a live scene; each non-NULL output writable.
+drystack_status drystack_scene_site(struct drystack_scene *scene,
+                                    double *pixel,
+                                    size_t *rows,
+                                    size_t *cols,
+                                    size_t *object_pixels,
+                                    double *max_z);
+
+// IoU of the rocks in the scene with its goal (the thesis's metric, at the
+// scene's site). A scene without a goal is `DRYSTACK_ERR_STATE`.
+//
+// # Safety
+// `scene` a live scene; `out` writable.
+drystack_status drystack_scene_iou(struct drystack_scene *scene, double *out);
 
 // Frees a scene. NULL, and a pointer that is not a live scene (freed
 // already), are accepted and ignored.

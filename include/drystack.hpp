@@ -71,6 +71,22 @@ struct Mesh {
     std::vector<uint32_t> triangles;
 };
 
+// A site's scale (drystack_env_config_set_site): pixel side (m), overhead
+// rows (x) and columns (y), object-map side (px), highest height (m).
+struct Site {
+    double pixel = 1.0 / 256.0;
+    size_t rows = 128, cols = 128, object_pixels = 32;
+    double max_z = 0.375;
+    // The site of width × depth m seeing stones up to `stone` m across.
+    static Site for_stones(double width, double depth, double stone, size_t object_pixels = 32) {
+        Site s;
+        s.object_pixels = object_pixels;
+        check(drystack_site_for_stones(width, depth, stone, object_pixels, &s.pixel, &s.rows, &s.cols, &s.max_z),
+              "drystack_site_for_stones");
+        return s;
+    }
+};
+
 // An environment configuration (the thesis's evaluation setting until a
 // setter changes it); the environments and scenes made from it copy it.
 // Setters return *this, so they chain: EnvConfig().episode_length(10).physics(DRYSTACK_PHYSICS_FAST).
@@ -122,6 +138,11 @@ class EnvConfig {
     EnvConfig& place_time_limit(double seconds) {
         check(drystack_env_config_set_place_time_limit(h_.get(), seconds),
               "drystack_env_config_set_place_time_limit");
+        return *this;
+    }
+    EnvConfig& site(const Site& s) {
+        check(drystack_env_config_set_site(h_.get(), s.pixel, s.rows, s.cols, s.object_pixels, s.max_z),
+              "drystack_env_config_set_site");
         return *this;
     }
     const drystack_env_config* get() const noexcept { return h_.get(); }
@@ -358,6 +379,12 @@ class Env {
         check(drystack_env_dims(h_.get(), &d.overhead_side, &d.object_side, &d.n_actions), "drystack_env_dims");
         return d;
     }
+    Site site() const {
+        Site s;
+        check(drystack_env_site(h_.get(), &s.pixel, &s.rows, &s.cols, &s.object_pixels, &s.max_z),
+              "drystack_env_site");
+        return s;
+    }
     void reset(uint64_t seed) { check(drystack_env_reset(h_.get(), seed), "drystack_env_reset"); }
     drystack_step_result step(uint32_t action) {
         drystack_step_result r;
@@ -371,8 +398,9 @@ class Env {
         return r;
     }
     Maps maps() const {
-        Maps m{std::vector<float>(kSide * kSide), std::vector<float>(kSide * kSide),
-               std::vector<float>(kObjectSide * kObjectSide)};
+        const Site s = site();
+        Maps m{std::vector<float>(s.rows * s.cols), std::vector<float>(s.rows * s.cols),
+               std::vector<float>(s.object_pixels * s.object_pixels)};
         check(drystack_env_maps(h_.get(), m.overhead.data(), m.overhead.size(), m.goal.data(), m.goal.size(),
                                 m.object.data(), m.object.size()),
               "drystack_env_maps");
@@ -514,6 +542,32 @@ class Scene {
         check(drystack_scene_plan(h_.get(), handles.data(), handles.size(), config.get(), &out),
               "drystack_scene_plan");
         return out;
+    }
+    // plan_faces's answer: the placement, the stable pose chosen, the scan's 6-DoF pose.
+    struct FacePlacement {
+        drystack_placement placement;
+        uint32_t face;
+        drystack_pose source_pose;
+    };
+    // Where and on which of its `faces` most probable stable poses to place `rock`.
+    FacePlacement plan_faces(const Rock& rock, uint32_t faces, const PlannerConfig& config = PlannerConfig()) {
+        FacePlacement out{};
+        check(drystack_scene_plan_faces(h_.get(), rock.get(), faces, config.get(), &out.placement, &out.face,
+                                        &out.source_pose),
+              "drystack_scene_plan_faces");
+        return out;
+    }
+    Site site() const {
+        Site s;
+        check(drystack_scene_site(h_.get(), &s.pixel, &s.rows, &s.cols, &s.object_pixels, &s.max_z),
+              "drystack_scene_site");
+        return s;
+    }
+    // IoU of the scene's rocks with its goal.
+    double iou() const {
+        double v = 0.0;
+        check(drystack_scene_iou(h_.get(), &v), "drystack_scene_iou");
+        return v;
     }
 
    private:

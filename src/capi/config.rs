@@ -786,3 +786,111 @@ pub unsafe extern "C" fn drystack_env_config_set_place_time_limit(
         })
     }
 }
+
+/// The site's scale: every map's pixel side (m, > 0), the overhead map's
+/// `rows` (along x) and `cols` (along y), the object map's side in pixels
+/// (1 ≤ object_pixels ≤ rows, cols) and the highest observable height
+/// (m, positive). The site is `rows · pixel` × `cols · pixel` m with its corner at
+/// the origin; the goal's height is max_z − object_pixels · pixel. The
+/// default is the thesis's: 1/256 m, 128 × 128, 32, 0.375 m. An environment
+/// made at another site acts on its own grid ((rows − object_pixels + 1) ×
+/// (cols − object_pixels + 1) actions, flat index i · columns + j). A site
+/// that cannot be observed is `DRYSTACK_ERR_INVALID_ARGUMENT`, and the
+/// configuration stays as it was.
+///
+/// # Safety
+/// `config` must be NULL or from `drystack_env_config_new`.
+#[no_mangle]
+pub unsafe extern "C" fn drystack_env_config_set_site(
+    config: *mut drystack_env_config,
+    pixel: f64,
+    rows: usize,
+    cols: usize,
+    object_pixels: usize,
+    max_z: f64,
+) -> drystack_status {
+    let site = crate::env::Site {
+        pixel,
+        rows,
+        cols,
+        object_pixels,
+        max_z,
+    };
+    // SAFETY: forwarded contract.
+    unsafe {
+        set_env(config, |c| {
+            site.check().map_err(|e| invalid(crate::report(&e)))?;
+            c.site = site;
+            Ok(())
+        })
+    }
+}
+
+/// The site of `width` × `depth` m (x × y) whose object map of
+/// `object_pixels` px sees stones up to `stone` m across (pixel = stone /
+/// object_pixels, the extent rounded up to whole pixels, heights to three
+/// stone sizes), for `drystack_env_config_set_site`. Lengths that are not
+/// finite and positive, or a site too small for its object map, are
+/// `DRYSTACK_ERR_INVALID_ARGUMENT`.
+///
+/// # Safety
+/// The five outputs must be writable.
+#[no_mangle]
+pub unsafe extern "C" fn drystack_site_for_stones(
+    width: f64,
+    depth: f64,
+    stone: f64,
+    object_pixels: usize,
+    pixel: *mut f64,
+    rows: *mut usize,
+    cols: *mut usize,
+    max_z: *mut f64,
+) -> drystack_status {
+    guard(|| {
+        if pixel.is_null() || rows.is_null() || cols.is_null() || max_z.is_null() {
+            return Err(Failure::null("outputs"));
+        }
+        let s = crate::env::Site::for_stones(width, depth, stone, object_pixels)
+            .map_err(|e| invalid(crate::report(&e)))?;
+        // SAFETY: all non-NULL and writable by contract.
+        unsafe {
+            pixel.write(s.pixel);
+            rows.write(s.rows);
+            cols.write(s.cols);
+            max_z.write(s.max_z);
+        }
+        Ok(())
+    })
+}
+
+/// Writes `site`'s five values to the outputs, any of which may be NULL.
+///
+/// # Safety
+/// Each non-NULL output must be writable.
+pub(crate) unsafe fn write_site(
+    site: &crate::env::Site,
+    pixel: *mut f64,
+    rows: *mut usize,
+    cols: *mut usize,
+    object_pixels: *mut usize,
+    max_z: *mut f64,
+) {
+    // SAFETY: each non-NULL output is writable by contract.
+    unsafe {
+        if !pixel.is_null() {
+            pixel.write(site.pixel);
+        }
+        if !rows.is_null() {
+            rows.write(site.rows);
+        }
+        if !cols.is_null() {
+            cols.write(site.cols);
+        }
+        if !object_pixels.is_null() {
+            object_pixels.write(site.object_pixels);
+        }
+        if !max_z.is_null() {
+            max_z.write(site.max_z);
+        }
+    }
+}

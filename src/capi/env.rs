@@ -6,7 +6,6 @@ use super::drystack_status;
 use super::guard::{guard, guard_free, Failure};
 use super::handles::{check, hand_out, take_back, Kind};
 use super::physics::drystack_pose;
-use crate::env::observe::{ACTION_SIDE, OBJECT_PIXELS, OVERHEAD_PIXELS};
 use crate::env::{Action, EnvConfig, EnvError, Observation, StackEnv, Step};
 use crate::rock::RockSet;
 use rayon::prelude::*;
@@ -422,7 +421,10 @@ pub unsafe extern "C" fn drystack_env_step_many(
     })
 }
 
-/// Map sides and the action count: 128, 32 and 9409 for the thesis.
+/// Map sides and the action count: 128, 32 and 9409 for the thesis; at
+/// another site the overhead side, object side and its action count. A site
+/// that is not square is `DRYSTACK_ERR_INVALID_ARGUMENT`: ask
+/// `drystack_env_site` for its rows and columns.
 ///
 /// # Safety
 /// `env` must be a live environment; the three outputs writable.
@@ -438,18 +440,53 @@ pub unsafe extern "C" fn drystack_env_dims(
         if overhead_side.is_null() || object_side.is_null() || n_actions.is_null() {
             return Err(Failure::null("outputs"));
         }
+        // SAFETY: a live environment (checked), not changed elsewhere during the call by contract.
+        let e = unsafe { env.as_ref() }.ok_or_else(|| Failure::null("env"))?;
+        let site = *e.env.site();
+        if site.rows != site.cols {
+            return Err(invalid(format!(
+                "the site is {} × {} px, not square: use drystack_env_site",
+                site.rows, site.cols
+            )));
+        }
         // SAFETY: all non-NULL and writable by contract.
         unsafe {
-            overhead_side.write(OVERHEAD_PIXELS);
-            object_side.write(OBJECT_PIXELS);
-            n_actions.write(ACTION_SIDE * ACTION_SIDE);
+            overhead_side.write(site.rows);
+            object_side.write(site.object_pixels);
+            n_actions.write(site.actions());
         }
         Ok(())
     })
 }
 
+/// The environment's site: pixel side (m), overhead rows (along x) and
+/// columns (along y), object-map side (px) and highest height (m); see
+/// `drystack_env_config_set_site`. Any output may be NULL to skip it.
+///
+/// # Safety
+/// `env` must be a live environment; each non-NULL output writable.
+#[no_mangle]
+pub unsafe extern "C" fn drystack_env_site(
+    env: *const drystack_env,
+    pixel: *mut f64,
+    rows: *mut usize,
+    cols: *mut usize,
+    object_pixels: *mut usize,
+    max_z: *mut f64,
+) -> drystack_status {
+    guard(|| {
+        check(env, Kind::Env, "env")?;
+        // SAFETY: a live environment (checked), not changed elsewhere during the call by contract.
+        let e = unsafe { env.as_ref() }.ok_or_else(|| Failure::null("env"))?;
+        // SAFETY: each non-NULL output writable by contract.
+        unsafe { super::config::write_site(e.env.site(), pixel, rows, cols, object_pixels, max_z) };
+        Ok(())
+    })
+}
+
 /// Copies the latest observation's maps (m, row-major, rows = x) into caller
-/// buffers: overhead and goal 128·128 floats each, object 32·32. Any of the
+/// buffers: overhead and goal 128·128 floats each, object 32·32 (at another
+/// site rows·cols and object_pixels²). Any of the
 /// three may be NULL to skip it; a short buffer is
 /// `DRYSTACK_ERR_BUFFER_TOO_SMALL`; before the first reset `DRYSTACK_ERR_STATE`.
 ///

@@ -14,7 +14,6 @@ use super::guard::{guard, guard_free, Failure};
 use super::handles::{check, hand_out, take_back, Kind};
 use super::physics::drystack_pose;
 use crate::bullet::Pose;
-use crate::env::observe::ACTION_SIDE;
 use crate::plan::{Lookahead, PlanError, Scene, SceneError, ScenePlacement};
 
 /// The answer of `drystack_scene_plan`.
@@ -29,7 +28,8 @@ pub struct drystack_placement {
     pub pose: drystack_pose,
     /// The yaw, rad, counter-clockwise seen from above.
     pub yaw: f64,
-    /// The placement as the thesis's flat action, i·97 + j (pixels).
+    /// The placement as a flat action of the scene's site, i · action
+    /// columns + j (i·97 + j at the thesis's site).
     pub action: u32,
     /// Where the simulation of this placement alone lets the rock rest.
     pub predicted_rest: drystack_pose,
@@ -88,7 +88,8 @@ unsafe fn scene_mut<'a>(scene: *mut drystack_scene) -> Result<&'a mut drystack_s
 /// Creates an empty scene with the physics and placing settings of
 /// `config` (NULL: the thesis's; its episode length, goal, reward and
 /// rocks are not used; the configuration is copied). The scene's frame is the environment's: the
-/// ground is z = 0 and the map covers 0 ≤ x, y < 0.5 m. Set a goal with
+/// ground is z = 0 and the map covers the configuration's site (0 ≤ x, y <
+/// 0.5 m by default; `drystack_env_config_set_site`). Set a goal with
 /// `drystack_scene_set_goal` before planning; free with `drystack_scene_free`.
 ///
 /// # Safety
@@ -348,21 +349,140 @@ pub unsafe extern "C" fn drystack_scene_plan(
         }
         let planner = p.lookahead(n_rocks);
         let planner = Lookahead::new(planner, p.seed)?;
-        let placement = placement_of(&s.scene.plan(queue, &planner)?);
+        let placement = placement_of(&s.scene.plan(queue, &planner)?, s.scene.site());
         // SAFETY: non-NULL and writable by contract.
         unsafe { out.write(placement) };
         Ok(())
     })
 }
 
+/// Plans where, and on which face, to place `rock`, a scan whose frame is
+/// the scanner's: the planner tries it on each of its `faces` most probable
+/// stable poses (`drystack_rock_stable_poses`) at every yaw and simulates
+/// each proposal as `drystack_scene_plan` does (`config` NULL: the
+/// defaults; `choose_rock` is refused here). `*out` is the answer for the
+/// rock as given: its `pose` is the centre of mass's placing pose, face
+/// turn and yaw included, for `drystack_scene_add_rock(scene, rock, ...)`
+/// once it rests; `*face` (may be NULL) which stable pose it goes down on,
+/// 0 the most probable; `*source_pose` (may be NULL) the same pose as the
+/// 6-DoF pose of the scan's frame (`drystack_rock_source_pose`). A scene
+/// without a goal is `DRYSTACK_ERR_STATE`; `faces` 0 or bad settings
+/// `DRYSTACK_ERR_INVALID_ARGUMENT`.
+///
+/// # Safety
+/// `scene` a live scene; `rock` a live rock; `config` NULL or from
+/// `drystack_planner_config_new`; `out` writable; `face` and `source_pose`
+/// NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn drystack_scene_plan_faces(
+    scene: *mut drystack_scene,
+    rock: *const super::rock::drystack_rock,
+    faces: u32,
+    config: *const drystack_planner_config,
+    out: *mut drystack_placement,
+    face: *mut u32,
+    source_pose: *mut drystack_pose,
+) -> drystack_status {
+    guard(|| {
+        // SAFETY: by contract.
+        let s = unsafe { scene_mut(scene)? };
+        if out.is_null() {
+            return Err(Failure::null("out"));
+        }
+        if faces == 0 {
+            return Err(invalid("faces must be at least 1"));
+        }
+        // SAFETY: a live rock by contract.
+        let r = unsafe { super::rock::rock_ref(rock)? }.clone();
+        // SAFETY: NULL or a live planner configuration by contract.
+        let p = unsafe { planner_config_or_default(config)? };
+        if s.scene.goal().is_none() {
+            return Err(Failure::new(
+                drystack_status::DRYSTACK_ERR_STATE,
+                "the scene has no goal: call drystack_scene_set_goal first",
+            ));
+        }
+        let planner = Lookahead::new(p.lookahead(1), p.seed)?;
+        let plan = s
+            .scene
+            .plan_faces(&r, faces as usize, Vec::new(), &planner)?;
+        let placement = placement_of(&plan, s.scene.site());
+        // SAFETY: out non-NULL and writable, face and source_pose NULL or writable, by contract.
+        unsafe {
+            out.write(placement);
+            if !face.is_null() {
+                face.write(plan.face.unwrap_or(0) as u32);
+            }
+            if !source_pose.is_null() {
+                source_pose.write(plan.source_pose.into());
+            }
+        }
+        Ok(())
+    })
+}
+
+/// The scene's site (`drystack_env_config_set_site`): pixel side (m),
+/// overhead rows and columns, object-map side (px) and highest height (m).
+/// Any output may be NULL to skip it.
+///
+/// # Safety
+/// `scene` a live scene; each non-NULL output writable.
+#[no_mangle]
+pub unsafe extern "C" fn drystack_scene_site(
+    scene: *mut drystack_scene,
+    pixel: *mut f64,
+    rows: *mut usize,
+    cols: *mut usize,
+    object_pixels: *mut usize,
+    max_z: *mut f64,
+) -> drystack_status {
+    guard(|| {
+        // SAFETY: by contract.
+        let s = unsafe { scene_mut(scene)? };
+        // SAFETY: each non-NULL output writable by contract.
+        unsafe {
+            super::config::write_site(s.scene.site(), pixel, rows, cols, object_pixels, max_z)
+        };
+        Ok(())
+    })
+}
+
+/// IoU of the rocks in the scene with its goal (the thesis's metric, at the
+/// scene's site). A scene without a goal is `DRYSTACK_ERR_STATE`.
+///
+/// # Safety
+/// `scene` a live scene; `out` writable.
+#[no_mangle]
+pub unsafe extern "C" fn drystack_scene_iou(
+    scene: *mut drystack_scene,
+    out: *mut f64,
+) -> drystack_status {
+    guard(|| {
+        // SAFETY: by contract.
+        let s = unsafe { scene_mut(scene)? };
+        if out.is_null() {
+            return Err(Failure::null("out"));
+        }
+        let iou = s.scene.iou().ok_or_else(|| {
+            Failure::new(
+                drystack_status::DRYSTACK_ERR_STATE,
+                "the scene has no goal: call drystack_scene_set_goal first",
+            )
+        })?;
+        // SAFETY: non-NULL and writable by contract.
+        unsafe { out.write(iou) };
+        Ok(())
+    })
+}
+
 /// The C form of a plan's answer.
-fn placement_of(p: &ScenePlacement) -> drystack_placement {
+fn placement_of(p: &ScenePlacement, site: &crate::env::Site) -> drystack_placement {
     let (i, j) = p.pixel;
     drystack_placement {
         rock: p.rock as u32,
         pose: p.pose.into(),
         yaw: p.yaw,
-        action: (i * ACTION_SIDE + j) as u32,
+        action: site.flat(i, j) as u32,
         predicted_rest: p
             .prediction
             .map_or_else(Default::default, |p| p.rest.into()),

@@ -269,6 +269,48 @@ fn c_environment_over_the_callers_own_rocks() {
     assert!(out.contains(", 0 failed"), "{out}");
 }
 
+/// The scanned stones' folder, or `None` (the test skips) outside CI.
+fn scanned_dir() -> Option<PathBuf> {
+    crate::common::fixtures_dir().map(|d| d.join("scanned"))
+}
+
+#[test]
+fn c_wall_of_the_scans_in_their_own_units_and_frames() {
+    let Some(dir) = scanned_dir() else { return };
+    let lib = lib_dir();
+    let exe = out_dir().join("test_wall");
+    let out = Command::new("cc")
+        .args(C_FLAGS)
+        .arg("-I")
+        .arg(root().join("include"))
+        .arg("-I")
+        .arg(root().join("ffi-tests"))
+        .arg(root().join("ffi-tests/test_wall.c"))
+        .arg("-o")
+        .arg(&exe)
+        .arg(format!("-L{}", lib.display()))
+        .arg(format!("-Wl,-rpath,{}", lib.display()))
+        .args(["-ldrystack", "-lm", "-lpthread"])
+        .output()
+        .expect("run cc");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let run = program(&exe).arg(&dir).output().expect("run test_wall");
+    let stdout = String::from_utf8_lossy(&run.stdout).to_string();
+    assert!(
+        run.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    assert!(
+        stdout.contains(", 0 failed") && stdout.contains("slab_A0_mm.ply: face"),
+        "{stdout}"
+    );
+}
+
 #[test]
 fn c_controller_plans_in_its_own_scene() {
     let out = build_and_run("cc", C_FLAGS, "ffi-tests/test_scene.c");
@@ -466,6 +508,15 @@ fn c_programs_are_memcheck_clean() {
         ("ffi-tests/test_scene.c", vec!["quick"]),
         ("examples/c/controller.c", vec!["learned", "2"]),
     ];
+    let scanned = scanned_dir().map(|d| d.display().to_string());
+    let programs: Vec<(&str, Vec<&str>)> = programs
+        .into_iter()
+        .chain(
+            scanned
+                .as_deref()
+                .map(|d| ("ffi-tests/test_wall.c", vec![d, "quick"])),
+        )
+        .collect();
     let failures: Vec<String> = std::thread::scope(|s| {
         let handles: Vec<_> = programs
             .iter()
@@ -532,6 +583,12 @@ const ADDED_SINCE_ABI2: &[&str] = &[
     "drystack_rock_resting",
     "drystack_rock_source_pose",
     "drystack_scene_settle_rock",
+    "drystack_env_config_set_site",
+    "drystack_site_for_stones",
+    "drystack_env_site",
+    "drystack_scene_plan_faces",
+    "drystack_scene_site",
+    "drystack_scene_iou",
 ];
 
 /// `header` without the declarations (and their doc comments) of `names`.
