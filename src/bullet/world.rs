@@ -547,6 +547,31 @@ impl World {
         Ok(body)
     }
 
+    /// Adds a static triangle mesh (world frame, m; e.g. a scanned ground
+    /// surface, open or closed) with the ground's friction. It stays until
+    /// [`World::reset`], which leaves only the flat ground.
+    pub fn add_static_mesh(
+        &mut self,
+        vertices: &[[f64; 3]],
+        triangles: &[[u32; 3]],
+    ) -> Result<(), PhysicsError> {
+        let mut id = -1;
+        // SAFETY: `vertices` holds 3 * len contiguous f64 and `triangles` 3 *
+        // len contiguous u32 ([T; 3] has no padding); the shim copies both
+        // during the call and checks every value and index.
+        let st = unsafe {
+            ffi::dsb_world_add_static_mesh(
+                self.raw.as_ptr(),
+                vertices.as_ptr().cast::<f64>(),
+                vertices.len(),
+                triangles.as_ptr().cast::<u32>(),
+                triangles.len(),
+                &mut id,
+            )
+        };
+        status(st, "adding a static mesh")
+    }
+
     /// Removes a dynamic body and frees it. Its handle becomes invalid.
     pub fn remove(&mut self, body: Body) -> Result<(), PhysicsError> {
         let i = self.check(body)?;

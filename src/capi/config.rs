@@ -139,6 +139,7 @@ impl drystack_env_config {
             physics: self.physics_settings()?,
             place: self.env_config_place(),
             site: self.site,
+            ground: None,
             reference_heights: self.reference_heights,
         })
     }

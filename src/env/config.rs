@@ -44,6 +44,10 @@ pub struct EnvConfig {
     /// side and the highest height ([`Site::THESIS`] by default). The goal,
     /// spawn height and AD metric scale with it.
     pub site: Site,
+    /// A scanned ground (world frame, m; [`super::ground`]): a static mesh
+    /// under the stones, in the physics and the maps; `None`: the flat
+    /// ground alone, as in the thesis.
+    pub ground: Option<std::sync::Arc<crate::rock::TriMesh>>,
     /// Compute the placing formula's heights as the original does, bit for
     /// bit ([`super::tinyrender`]: PyBullet's TinyRenderer and stackrl's
     /// float32 conversion, over the 32 × 32 window the action covers). Off:
@@ -65,6 +69,7 @@ impl Default for EnvConfig {
             physics: PhysicsSettings::default(),
             place: PlaceSettings::default(),
             site: Site::THESIS,
+            ground: None,
             reference_heights: true,
         }
     }

@@ -4,6 +4,7 @@
 pub mod config;
 pub mod error;
 pub mod goal;
+pub mod ground;
 pub mod metrics;
 pub mod observe;
 pub mod sensors;

@@ -146,6 +146,12 @@ impl Site {
                 cols: self.cols,
             });
         }
+        if self.max_z <= self.object_side() {
+            return Err(SiteError::Length {
+                what: "max_z minus the object map's side (the goal's height)",
+                value: self.goal_z(),
+            });
+        }
         if self.rows.saturating_mul(self.cols) > MAX_SITE_PIXELS {
             return Err(SiteError::TooLarge {
                 rows: self.rows,

@@ -34,6 +34,16 @@ struct EpisodeState {
     /// Overhead map of the scene as the last reset or step left it; `None`
     /// after anything else may have moved the rocks.
     overhead_cache: Option<Vec<f64>>,
+    /// The scanned ground's heights over the overhead grid, when there is one.
+    ground_base: Option<std::sync::Arc<Vec<f64>>>,
+}
+
+/// Adds the configuration's scanned ground, if any, to a fresh `world`.
+fn add_ground(world: &mut World, config: &EnvConfig) -> Result<(), EnvError> {
+    if let Some(g) = &config.ground {
+        world.add_static_mesh(&g.vertices, &g.triangles)?;
+    }
+    Ok(())
 }
 
 /// An environment's state without its physics world ([`StackEnv::snapshot`]):
@@ -61,6 +71,7 @@ impl Snapshot {
     /// world holding the placed rocks at their poses, at rest.
     pub fn fork(&self) -> Result<StackEnv, EnvError> {
         let mut world = World::new(self.state.config.physics.clone())?;
+        add_ground(&mut world, &self.state.config)?;
         let bodies = self
             .state
             .placed_rocks
@@ -110,7 +121,12 @@ impl StackEnv {
         }
         config.site.check()?;
         let site = config.site;
-        let world = World::new(config.physics.clone())?;
+        let mut world = World::new(config.physics.clone())?;
+        add_ground(&mut world, &config)?;
+        let ground_base = config
+            .ground
+            .as_ref()
+            .map(|g| std::sync::Arc::new(super::ground::ground_heights(g, &site)));
         Ok(StackEnv {
             state: EpisodeState {
                 config,
@@ -130,6 +146,7 @@ impl StackEnv {
                 t: 0,
                 over: true,
                 overhead_cache: None,
+                ground_base,
             },
             world,
             bodies: Vec::new(),
@@ -293,7 +310,7 @@ impl StackEnv {
         self.state.metric = self.reward_metric_value(
             &overhead,
             &current,
-            iou(&overhead, &self.state.goal, &site),
+            iou(&self.built(&overhead), &self.state.goal, &site),
             discounted_iou(
                 &self.state.placed_poses,
                 &current,
@@ -372,6 +389,7 @@ impl StackEnv {
 
     fn start(&mut self, episode: Vec<usize>, goal: Goal) -> Result<(Observation, Info), EnvError> {
         self.world.reset()?;
+        add_ground(&mut self.world, &self.state.config)?;
         self.state.goal = goal;
         self.state.episode = episode;
         self.state.placed_rocks.clear();
@@ -417,7 +435,28 @@ impl StackEnv {
     }
 
     fn overhead(&self, poses: &[Pose]) -> Vec<f64> {
-        self.raster.borrow_mut().map(&self.placed_meshes(poses))
+        let mut map = self.raster.borrow_mut().map(&self.placed_meshes(poses));
+        if let Some(base) = &self.state.ground_base {
+            for (o, b) in map.iter_mut().zip(base.iter()) {
+                *o = o.max(*b);
+            }
+        }
+        map
+    }
+
+    /// What the metrics compare with the goal: the overhead map's heights
+    /// above the scanned ground (the map itself on flat ground).
+    fn built<'o>(&self, overhead: &'o [f64]) -> std::borrow::Cow<'o, [f64]> {
+        match &self.state.ground_base {
+            Some(base) => std::borrow::Cow::Owned(super::ground::above(overhead, base)),
+            None => std::borrow::Cow::Borrowed(overhead),
+        }
+    }
+
+    /// The scanned ground's heights over the overhead grid (m, row-major),
+    /// when the configuration has a ground.
+    pub fn ground_heights(&self) -> Option<&[f64]> {
+        self.state.ground_base.as_deref().map(Vec::as_slice)
     }
 
     /// The episode's rocks: indices into the configuration's rock set, in placing order.
@@ -474,9 +513,18 @@ impl StackEnv {
             None => vec![0.0; n * n],
         };
         let big = (site.rows, site.cols);
+        let mut goal = self.state.goal.map_at(site.goal_z());
+        if let Some(base) = &self.state.ground_base {
+            // The goal is given over the ground.
+            for (g, b) in goal.iter_mut().zip(base.iter()) {
+                if *g > 0.0 {
+                    *g += b;
+                }
+            }
+        }
         Ok(Observation {
             overhead: to2(overhead.to_vec(), big),
-            goal: to2(self.state.goal.map_at(site.goal_z()), big),
+            goal: to2(goal, big),
             object: to2(object, (n, n)),
             site: *site,
         })
@@ -592,7 +640,10 @@ impl StackEnv {
         };
         let pose = match forced {
             Some(p) => p,
-            None if self.state.config.reference_heights && *site == Site::THESIS => {
+            None if self.state.config.reference_heights
+                && *site == Site::THESIS
+                && self.state.ground_base.is_none() =>
+            {
                 let scene = self.placed_meshes(&self.current_poses()?);
                 let n = reference_object_map(&mesh, rock.com);
                 let p =
@@ -642,7 +693,7 @@ impl StackEnv {
         let site = &self.state.config.site;
         match self.state.config.reward_metric {
             RewardMetric::Iou => iou,
-            RewardMetric::Or => occupancy_ratio(overhead, &self.state.goal, site),
+            RewardMetric::Or => occupancy_ratio(&self.built(overhead), &self.state.goal, site),
             RewardMetric::Diou => diou,
             RewardMetric::Dor => discounted_occupancy(
                 &self.state.placed_poses,
@@ -709,7 +760,7 @@ impl StackEnv {
         let overhead = self.overhead(&current);
         let t_len = self.state.config.episode_length;
         let site = self.state.config.site;
-        info.iou = iou(&overhead, &self.state.goal, &site);
+        info.iou = iou(&self.built(&overhead), &self.state.goal, &site);
         info.ad = average_discount(&self.state.placed_poses, &current, &site);
         info.diou = discounted_iou(
             &self.state.placed_poses,

@@ -236,8 +236,25 @@ impl Scene {
     }
 
     /// The overhead map of the rocks built so far on the site (rows × cols,
-    /// m, row-major, rows along x; see [`Site::overhead_map`]).
+    /// m, row-major, rows along x; see [`Site::overhead_map`]), over the
+    /// scanned ground when the configuration has one.
     pub fn overhead_map(&self) -> Vec<f64> {
+        let mut map = self.rocks_map();
+        if let Some(base) = self.ground_heights() {
+            for (o, b) in map.iter_mut().zip(&base) {
+                *o = o.max(*b);
+            }
+        }
+        map
+    }
+
+    /// The scanned ground's heights over the site's grid (m), if any.
+    pub fn ground_heights(&self) -> Option<Vec<f64>> {
+        let g = self.config.ground.as_ref()?;
+        Some(crate::env::ground::ground_heights(g, &self.config.site))
+    }
+
+    fn rocks_map(&self) -> Vec<f64> {
         let meshes: Vec<PlacedMesh> = self
             .rocks
             .iter()
@@ -254,11 +271,12 @@ impl Scene {
     /// metric); `None` without a goal.
     pub fn iou(&self) -> Option<f64> {
         let goal = self.goal?;
-        Some(crate::env::metrics::iou(
-            &self.overhead_map(),
-            &goal,
-            &self.config.site,
-        ))
+        let map = self.overhead_map();
+        let built = match self.ground_heights() {
+            Some(base) => crate::env::ground::above(&map, &base),
+            None => map,
+        };
+        Some(crate::env::metrics::iou(&built, &goal, &self.config.site))
     }
 
     /// The rocks built so far and their resting poses, in the order added.

@@ -131,6 +131,56 @@ impl TriMesh {
         d
     }
 
+    /// The mesh simplified by vertex clustering: the vertices in each cube
+    /// of side `cell` (m, > 0; cubes aligned on the origin) merged into
+    /// their mean, triangles that collapse to an edge or a point dropped,
+    /// and repeated ones kept once. Cheap and predictable (every point moves
+    /// by less than the cube's diagonal, √3·cell), but a closed mesh may
+    /// come back with defects where a thin part collapses: use it on
+    /// surfaces (a scanned ground) and on point sets that are hulled
+    /// afterwards ([`crate::rock::Rock::simplified`]).
+    pub fn clustered(&self, cell: f64) -> TriMesh {
+        use std::collections::HashMap;
+        assert!(cell > 0.0 && cell.is_finite(), "the cell must be > 0 m");
+        let mut index: HashMap<[i64; 3], u32> = HashMap::new();
+        let mut sums: Vec<([f64; 3], f64)> = Vec::new();
+        let map: Vec<u32> = self
+            .vertices
+            .iter()
+            .map(|v| {
+                let key = v.map(|c| (c / cell).floor() as i64);
+                let k = *index.entry(key).or_insert_with(|| {
+                    sums.push(([0.0; 3], 0.0));
+                    (sums.len() - 1) as u32
+                });
+                let (sum, n) = &mut sums[k as usize];
+                for (s, c) in sum.iter_mut().zip(v) {
+                    *s += c;
+                }
+                *n += 1.0;
+                k
+            })
+            .collect();
+        let vertices: Vec<[f64; 3]> = sums.iter().map(|(s, n)| s.map(|c| c / n)).collect();
+        let mut seen = std::collections::HashSet::new();
+        let triangles: Vec<[u32; 3]> = self
+            .triangles
+            .iter()
+            .map(|t| t.map(|i| map[i as usize]))
+            .filter(|t| t[0] != t[1] && t[1] != t[2] && t[0] != t[2])
+            .filter(|t| {
+                let mut key = *t;
+                key.sort_unstable();
+                seen.insert(key)
+            })
+            .collect();
+        TriMesh {
+            vertices,
+            triangles,
+        }
+        .welded()
+    }
+
     /// The mesh with vertices of identical coordinates joined into one (the
     /// first of them), triangles renumbered, and vertices no triangle uses
     /// left out: scanners and mesh tools often repeat a vertex along a seam.

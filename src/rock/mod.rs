@@ -36,8 +36,8 @@ pub use pieces::{decompose, ConvexPieces, Decomposition, DecompositionError};
 pub use ply::{parse_ply, read_ply};
 pub use poses::{stable_poses, StablePose};
 pub use scan::{
-    inspect, read_mesh, MeshFormat, ScanError, ScanOptions, ScanReport, SolidReport, Units,
-    STONE_DENSITY, STONE_SIZE,
+    inspect, read_mesh, read_surface, MeshFormat, ScanError, ScanOptions, ScanReport, SolidReport,
+    Units, STONE_DENSITY, STONE_SIZE,
 };
 pub use set::{
     group_of, index_digits, rock_seed, standard_irregularities, RockSet, HELD_OUT_PER_500,

@@ -243,6 +243,26 @@ pub fn read_mesh(path: impl AsRef<Path>) -> Result<(TriMesh, MeshFormat), ScanEr
     Ok((mesh, format))
 }
 
+/// A surface scan (a site's ground: open meshes are fine) read in `units`
+/// (`Auto`: metres when its largest extent is 0.01–5, else millimetres when
+/// 10–5000), welded, in metres in the file's frame.
+pub fn read_surface(path: impl AsRef<Path>, units: Units) -> Result<TriMesh, ScanError> {
+    let path = path.as_ref();
+    let (raw, _) = read_mesh(path)?;
+    let welded = raw.welded();
+    let (lo, hi) = welded.bounds();
+    let extent = (0..3).map(|k| hi[k] - lo[k]).fold(0.0, f64::max);
+    let units = units.resolve(extent).ok_or(ScanError::Units {
+        path: path.to_path_buf(),
+        extent,
+    })?;
+    let s = units.metres().expect("resolved units have a scale");
+    Ok(TriMesh {
+        vertices: welded.vertices.iter().map(|v| v.map(|x| x * s)).collect(),
+        triangles: welded.triangles,
+    })
+}
+
 /// What the library makes of a mesh file: its geometry, whether it is a
 /// solid, and the solid's mass properties. Lengths in metres, positions in
 /// the file's frame (its axes and origin, converted to metres).

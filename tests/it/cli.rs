@@ -898,6 +898,31 @@ fn wall_places_scans_and_writes_their_transforms() {
             "{f}"
         );
     }
+    // On the scanned site as the ground: the stone rests on the landscape,
+    // well above the flat ground.
+    let out = drystack(&[
+        "wall",
+        "--rocks",
+        dir.join("stone_E34_mm.ply").to_str().unwrap(),
+        "--ground",
+        dir.join("landscape_a.ply").to_str().unwrap(),
+        "--faces",
+        "1",
+        "--candidates",
+        "1",
+        "--yaws",
+        "1",
+        "--json",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8(out.stdout).unwrap();
+    let stone: serde_json::Value = serde_json::from_str(text.lines().next().unwrap()).unwrap();
+    let z = stone["rest"]["position"][2].as_f64().unwrap();
+    assert!(z > 0.1, "rests at z = {z} m: {text}");
     // A named file that is not a closed stone is refused, naming it.
     let open = dir.join("stone_A13_mm_open.ply");
     let out = drystack(&["wall", "--rocks", open.to_str().unwrap()]);

@@ -137,3 +137,139 @@ fn a_wall_of_the_data_scans_on_a_site_of_their_scale_places_every_stone() {
     let ad = wall_ad(&scene, &built);
     assert!(ad > 0.8 && ad <= 1.0, "{ad}");
 }
+
+/// A 0.3 m square platform 50 mm high over x, y ∈ [0.1, 0.4] m: an open
+/// surface, as a scan of a site is.
+fn platform() -> TriMesh {
+    let z = 0.05;
+    TriMesh {
+        vertices: vec![[0.1, 0.1, z], [0.4, 0.1, z], [0.4, 0.4, z], [0.1, 0.4, z]],
+        triangles: vec![[0, 1, 2], [0, 2, 3]],
+    }
+}
+
+#[test]
+fn a_scanned_ground_carries_the_stones_and_the_maps_and_the_goal_stand_on_it() {
+    use drystack::bullet::PhysicsMode;
+    use drystack::env::StackEnv;
+    use std::sync::Arc;
+    let ground = Some(Arc::new(platform()));
+    let config = EnvConfig {
+        ground: ground.clone(),
+        episode_length: 1,
+        ..EnvConfig::default()
+    };
+    let mut env = StackEnv::new(config.clone()).unwrap();
+    let (obs, _) = env
+        .reset_with(
+            vec![0],
+            drystack::env::goal::Goal {
+                u0: 10,
+                v0: 10,
+                u1: 96,
+                v1: 96,
+                rows: 128,
+                cols: 128,
+            },
+        )
+        .unwrap();
+    // The maps see the platform (pixel 64 samples x = 65/256 m) and nothing beyond it.
+    assert_eq!(obs.overhead[(64, 64)], 0.05);
+    assert_eq!(obs.overhead[(10, 10)], 0.0);
+    // The goal is given over the ground: 0.25 m above it.
+    assert!((obs.goal[(64, 64)] - 0.30).abs() < 1e-6);
+    assert!(
+        (obs.goal[(12, 12)] - 0.25).abs() < 1e-6,
+        "{}",
+        obs.goal[(12, 12)]
+    );
+    assert!((env.ground_heights().unwrap()[64 * 128 + 64] - 0.05).abs() < 1e-12);
+    for mode in [PhysicsMode::Exact, PhysicsMode::Fast] {
+        let mut scene = Scene::new(EnvConfig {
+            physics: mode.settings(),
+            ..config.clone()
+        });
+        scene.set_goal(0.1, 0.1, 0.4, 0.4).unwrap();
+        // Nothing built yet: the ground does not count as filling the goal.
+        assert_eq!(scene.iou(), Some(0.0));
+        let cube = Rock::from_mesh("cube", TriMesh::cuboid([0.02; 3]), 2700.0, 0.6).unwrap();
+        let rest = scene
+            .settle_rock(&cube, Pose::at([0.25, 0.25, 0.2]))
+            .unwrap();
+        assert!(
+            (rest.position[2] - 0.07).abs() < 0.003,
+            "{mode:?}: the cube rests at {:?}, not on the platform",
+            rest.position
+        );
+        // Off the platform it lands on the flat ground below.
+        let rest = scene
+            .settle_rock(&cube, Pose::at([0.46, 0.46, 0.2]))
+            .unwrap();
+        assert!(
+            (rest.position[2] - 0.02).abs() < 0.003,
+            "{mode:?}: {rest:?}"
+        );
+        let iou = scene.iou().unwrap();
+        assert!(iou > 0.0 && iou < 0.05, "{iou}");
+        // The overhead map is the ground's where no rock stands.
+        let map = scene.overhead_map();
+        assert!((map[40 * 128 + 40] - 0.05).abs() < 1e-12);
+    }
+}
+
+#[test]
+fn simplified_shapes_keep_inside_the_originals_and_the_mass_properties() {
+    let Some(dir) = fixtures_dir().map(|d| d.join("scanned")) else {
+        return;
+    };
+    let rock = Rock::from_scan(dir.join("stone_AAA.ply"), &ScanOptions::default()).unwrap();
+    let before = rock.shape().vertices.len();
+    let simple = rock.simplified(0.01);
+    let after = simple.shape().vertices.len();
+    assert!(after < before / 2, "{before} → {after} points");
+    assert_eq!(simple.piece_count(), rock.piece_count());
+    // Means of clustered points lie inside each original piece: the
+    // simplified pieces are inside them, and lose little at 10 mm.
+    let full = rock.shape().signed_volume();
+    simple.hull_body().unwrap();
+    let v = simple.shape().signed_volume();
+    assert!(
+        v <= full * (1.0 + 1e-9) && v > 0.8 * full,
+        "{v} of {full} m³"
+    );
+    assert_eq!(
+        (simple.mass, simple.com, simple.inertia),
+        (rock.mass, rock.com, rock.inertia)
+    );
+    assert_eq!(simple.mesh, rock.mesh);
+    // Deterministic: the same copy twice.
+    assert_eq!(rock.simplified(0.01), simple);
+
+    // A 0.4 m square surface of 5 mm cells clustered at 20 mm: fewer
+    // triangles, the same plane.
+    let n = 81;
+    let vertices: Vec<[f64; 3]> = (0..n * n)
+        .map(|k| [(k / n) as f64 * 0.005, (k % n) as f64 * 0.005, 0.1])
+        .collect();
+    let mut triangles = Vec::new();
+    for i in 0..n - 1 {
+        for j in 0..n - 1 {
+            let a = (i * n + j) as u32;
+            let (b, c, d) = (a + 1, a + n as u32, a + n as u32 + 1);
+            triangles.push([a, c, b]);
+            triangles.push([b, c, d]);
+        }
+    }
+    let surface = TriMesh {
+        vertices,
+        triangles,
+    };
+    let coarse = surface.clustered(0.02);
+    assert!(
+        coarse.triangles.len() * 10 < surface.triangles.len(),
+        "{} → {}",
+        surface.triangles.len(),
+        coarse.triangles.len()
+    );
+    assert!(coarse.vertices.iter().all(|v| (v[2] - 0.1).abs() < 1e-12));
+}

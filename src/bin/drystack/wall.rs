@@ -26,6 +26,20 @@ pub struct WallArgs {
     /// The site's extent, m, as W,D (along x, along y); its corner is the origin.
     #[arg(long, default_value = "1.7,0.8", value_parser = parse_pair)]
     site: [f64; 2],
+    /// A scanned ground (PLY, OBJ, STL; an open surface such as a site scan) under the
+    /// stones instead of the flat ground: laid with its lowest point at z = 0 and its
+    /// bounding box's low corner at the site's origin (a scan in a z-up sensor frame).
+    #[arg(long)]
+    ground: Option<PathBuf>,
+    /// Simplify the stones' physics and map shapes (each convex piece re-hulled
+    /// from its points clustered in cubes of this side) and the ground (vertex
+    /// clustering), mm; 0 keeps every mesh as read. Mass properties stay the
+    /// true meshes'.
+    #[arg(long, default_value_t = 0.0)]
+    simplify_mm: f64,
+    /// Length units of --ground: m, mm or auto.
+    #[arg(long, default_value = "auto", value_parser = crate::inspect::parse_units)]
+    ground_units: Units,
     /// The goal rectangle, m, as x0,y0,x1,y1. Default: the site's middle half
     /// across and 90 % along (a wall along x).
     #[arg(long, value_parser = parse_rect, allow_hyphen_values = true)]
@@ -107,7 +121,7 @@ pub fn run(a: &WallArgs) -> Result<(), String> {
         decomposition: Decomposition::default(),
         ..ScanOptions::default()
     };
-    let mut stones = Vec::new();
+    let mut stones: Vec<Rock> = Vec::new();
     for arg in &a.rocks {
         for (file, named) in mesh_files(arg)? {
             match Rock::from_scan(&file, &opts) {
@@ -126,6 +140,23 @@ pub fn run(a: &WallArgs) -> Result<(), String> {
     if stones.is_empty() {
         return Err("no stone to build with".into());
     }
+    if !(a.simplify_mm.is_finite() && a.simplify_mm >= 0.0) {
+        return Err(format!("--simplify-mm must be ≥ 0, got {}", a.simplify_mm));
+    }
+    let cell = a.simplify_mm / 1000.0;
+    if cell > 0.0 {
+        let t0 = std::time::Instant::now();
+        let before: usize = stones.iter().map(|r| r.shape().vertices.len()).sum();
+        stones = stones.iter().map(|r| r.simplified(cell)).collect();
+        let after: usize = stones.iter().map(|r| r.shape().vertices.len()).sum();
+        if !a.json {
+            println!(
+                "simplified the stones' shapes at {} mm: {before} → {after} hull points in {:.3} s",
+                a.simplify_mm,
+                t0.elapsed().as_secs_f64()
+            );
+        }
+    }
     let size = stone_size(&stones);
     let stones: Vec<Rock> = (0..a.repeat.max(1))
         .flat_map(|_| stones.iter().cloned())
@@ -137,9 +168,73 @@ pub fn run(a: &WallArgs) -> Result<(), String> {
     let mut site =
         Site::for_stones(w, d, size, a.object_pixels).map_err(|e| drystack::report(&e))?;
     site.max_z = a.height + site.object_side();
+    let ground = match &a.ground {
+        Some(path) => {
+            let surface = drystack::rock::read_surface(path, a.ground_units)
+                .map_err(|e| format!("{}: {}", path.display(), drystack::report(&e)))?;
+            let (mut laid, shift) = drystack::env::ground::level(&surface, [0.0, 0.0]);
+            if cell > 0.0 {
+                let t0 = std::time::Instant::now();
+                let simple = laid.clustered(cell);
+                let (full, coarse) = (
+                    drystack::env::ground::ground_heights(&laid, &site),
+                    drystack::env::ground::ground_heights(&simple, &site),
+                );
+                // Where both cover a pixel, and how many pixels gained or lost cover.
+                let diffs: Vec<f64> = full
+                    .iter()
+                    .zip(&coarse)
+                    .filter(|(f, c)| **f > 0.0 && **c > 0.0)
+                    .map(|(f, c)| (f - c).abs())
+                    .collect();
+                let changed = full
+                    .iter()
+                    .zip(&coarse)
+                    .filter(|(f, c)| (**f > 0.0) != (**c > 0.0))
+                    .count();
+                let mean = diffs.iter().sum::<f64>() / diffs.len().max(1) as f64;
+                let max = diffs.iter().copied().fold(0.0, f64::max);
+                if !a.json {
+                    println!(
+                        "simplified the ground at {} mm: {} → {} triangles in {:.3} s; its \
+                         height map moved {:.1} mm on average, {:.1} mm at most, and {changed} \
+                         of {} pixels changed cover",
+                        a.simplify_mm,
+                        laid.triangles.len(),
+                        simple.triangles.len(),
+                        t0.elapsed().as_secs_f64(),
+                        mean * 1000.0,
+                        max * 1000.0,
+                        full.len()
+                    );
+                }
+                laid = simple;
+            }
+            let (_, hi) = laid.bounds();
+            // Heights are observed up to the ground's top plus the wall.
+            site.max_z += hi[2];
+            if !a.json {
+                println!(
+                    "ground: {} ({} triangles), {:.3} × {:.3} m, up to {:.3} m, moved by \
+                     ({:.4}, {:.4}, {:.4}) m from its file's frame",
+                    path.display(),
+                    laid.triangles.len(),
+                    hi[0],
+                    hi[1],
+                    hi[2],
+                    shift[0],
+                    shift[1],
+                    shift[2]
+                );
+            }
+            Some(std::sync::Arc::new(laid))
+        }
+        None => None,
+    };
     let goal = a.goal.unwrap_or([0.05 * w, 0.25 * d, 0.95 * w, 0.75 * d]);
     let mut scene = Scene::new(EnvConfig {
         site,
+        ground,
         ..EnvConfig::default()
     });
     scene

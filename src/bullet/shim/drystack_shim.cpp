@@ -55,6 +55,11 @@ struct Body {
     // One hull per convex piece; a convex rock has one.
     std::vector<btConvexHullShape*> hulls;
     btBoxShape* box = nullptr;
+    // A static triangle mesh (a scanned ground) and the data it indexes.
+    btBvhTriangleMeshShape* mesh = nullptr;
+    btTriangleIndexVertexArray* mesh_array = nullptr;
+    std::vector<double> mesh_vertices;
+    std::vector<int> mesh_indices;
     bool dynamic = false;
 
     bool live() const { return mb || rb; }
@@ -111,6 +116,8 @@ void free_body(btDiscreteDynamicsWorld* world, btMultiBodyDynamicsWorld* mb_worl
     delete b.inner;
     for (btConvexHullShape* h : b.hulls) delete h;
     delete b.box;
+    delete b.mesh;
+    delete b.mesh_array;
     b = Body();
 }
 
@@ -580,6 +587,52 @@ dsb_status dsb_world_add_hull(dsb_world* w, const dsb_hull_desc* d, int32_t* out
     // (which decides Bullet's internal ordering) is what the caller did.
     w->bodies.push_back(b);
     *out_id = static_cast<int32_t>(w->bodies.size() - 1);
+    return DSB_OK;
+    DSB_GUARD_END
+}
+
+dsb_status dsb_world_add_static_mesh(dsb_world* w, const double* vertices, size_t n_vertices,
+                                     const uint32_t* triangles, size_t n_triangles, int32_t* out_id) {
+    if (!w || !vertices || !triangles || !out_id) return DSB_ERR_NULL;
+    if (n_vertices < 3 || n_triangles < 1 || n_vertices > size_t(INT32_MAX) || n_triangles > size_t(INT32_MAX) / 3)
+        return DSB_ERR_BAD_ARGUMENT;
+    for (size_t k = 0; k < 3 * n_vertices; ++k)
+        if (!std::isfinite(vertices[k])) return DSB_ERR_BAD_ARGUMENT;
+    for (size_t k = 0; k < 3 * n_triangles; ++k)
+        if (triangles[k] >= n_vertices) return DSB_ERR_BAD_ARGUMENT;
+    DSB_GUARD_BEGIN
+    Body b;
+    b.mesh_vertices.assign(vertices, vertices + 3 * n_vertices);
+    b.mesh_indices.assign(triangles, triangles + 3 * n_triangles);
+    btIndexedMesh part;
+    part.m_numTriangles = int(n_triangles);
+    part.m_triangleIndexBase = reinterpret_cast<const unsigned char*>(b.mesh_indices.data());
+    part.m_triangleIndexStride = 3 * sizeof(int);
+    part.m_numVertices = int(n_vertices);
+    part.m_vertexBase = reinterpret_cast<const unsigned char*>(b.mesh_vertices.data());
+    part.m_vertexStride = 3 * sizeof(double);
+    part.m_indexType = PHY_INTEGER;
+    part.m_vertexType = PHY_DOUBLE;
+    b.mesh_array = new btTriangleIndexVertexArray();
+    b.mesh_array->addIndexedMesh(part, PHY_INTEGER);
+    b.mesh = new btBvhTriangleMeshShape(b.mesh_array, true, true);
+    b.mesh->setMargin(w->settings.ground_margin);
+    btTransform frame;
+    frame.setIdentity();
+    b.rb = new_rigid_body(w, 0, b.mesh, btVector3(0, 0, 0), frame, w->settings.ground_friction);
+    b.rb->setCollisionFlags(b.rb->getCollisionFlags() | btCollisionObject::CF_STATIC_OBJECT);
+    int group = int(btBroadphaseProxy::StaticFilter);
+    int mask = int(btBroadphaseProxy::AllFilter ^ btBroadphaseProxy::StaticFilter);
+    w->world->addRigidBody(b.rb, group, mask);
+    b.dynamic = false;
+    w->bodies.push_back(std::move(b));
+    // Moving keeps the vectors' storage; pointing at the kept body's data
+    // holds whatever the move did.
+    Body& kept = w->bodies.back();
+    btIndexedMesh& stored = kept.mesh_array->getIndexedMeshArray()[0];
+    stored.m_triangleIndexBase = reinterpret_cast<const unsigned char*>(kept.mesh_indices.data());
+    stored.m_vertexBase = reinterpret_cast<const unsigned char*>(kept.mesh_vertices.data());
+    *out_id = int32_t(w->bodies.size() - 1);
     return DSB_OK;
     DSB_GUARD_END
 }
