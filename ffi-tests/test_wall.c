@@ -140,6 +140,34 @@ int main(int argc, char** argv) {
     /* A stone inside another is refused there. */
     CHECK_STATUS(drystack_scene_add_rock(measured, rocks[0], &rest[0]), DRYSTACK_ERR_INVALID_ARGUMENT);
 
+    /* A scanned ground from C: a 0.3 m platform 50 mm high; a stone released
+     * over it rests on it, higher than on the flat ground. */
+    {
+        const double v[12] = {0.5, 0.2, 0.05, 0.8, 0.2, 0.05, 0.8, 0.5, 0.05, 0.5, 0.5, 0.05};
+        const uint32_t t[6] = {0, 1, 2, 0, 2, 3};
+        const uint32_t bad[6] = {0, 1, 2, 0, 2, 4};
+        const double nan_v[12] = {0.5, 0.2, NAN, 0.8, 0.2, 0.05, 0.8, 0.5, 0.05, 0.5, 0.5, 0.05};
+        CHECK_STATUS(drystack_env_config_set_ground(config, v, 4, bad, 2), DRYSTACK_ERR_INVALID_ARGUMENT);
+        CHECK_STATUS(drystack_env_config_set_ground(config, nan_v, 4, t, 2), DRYSTACK_ERR_INVALID_ARGUMENT);
+        CHECK_STATUS(drystack_env_config_set_ground(config, NULL, 4, t, 2), DRYSTACK_ERR_NULL_POINTER);
+        CHECK_STATUS(drystack_env_config_set_ground(config, v, 4, t, 2), DRYSTACK_OK);
+        drystack_scene* raised = NULL;
+        CHECK_STATUS(drystack_scene_new(config, &raised), DRYSTACK_OK);
+        drystack_pose release = {{0.65, 0.35, 0.5}, {0.0, 0.0, 0.0, 1.0}}, on_ground;
+        CHECK_STATUS(drystack_scene_settle_rock(raised, rocks[0], &release, &on_ground), DRYSTACK_OK);
+        CHECK(on_ground.position[2] > 0.05 + 0.03);
+        drystack_scene_free(raised);
+        CHECK_STATUS(drystack_env_config_set_ground(config, NULL, 0, NULL, 0), DRYSTACK_OK);
+        drystack_scene* flat = NULL;
+        CHECK_STATUS(drystack_scene_new(config, &flat), DRYSTACK_OK);
+        drystack_pose on_flat;
+        CHECK_STATUS(drystack_scene_settle_rock(flat, rocks[0], &release, &on_flat), DRYSTACK_OK);
+        CHECK(on_flat.position[2] < on_ground.position[2] - 0.04);
+        printf("stone_0 released over a 50 mm platform rests at z = %.3f m, on the flat ground at %.3f m\n",
+               on_ground.position[2], on_flat.position[2]);
+        drystack_scene_free(flat);
+    }
+
     drystack_scene_free(measured);
     drystack_scene_free(scene);
     drystack_planner_config_free(pc);

@@ -533,6 +533,25 @@ drystack_status drystack_site_for_stones(double width,
                                          size_t *cols,
                                          double *max_z);
 
+// A scanned ground under the stones instead of the flat ground's surface
+// (`docs/scans.md`, "A scanned ground"): a static triangle mesh in the
+// world frame, `vertices` x y z per vertex (m, `3 * n_vertices` doubles) and
+// `triangles` three indices per triangle (`3 * n_triangles`; open surfaces
+// are fine), copied. The physics, the maps and the goal stand on it; the
+// flat ground stays at z = 0 beneath it. `n_triangles` 0 removes it (the
+// pointers may then be NULL). A value that is not finite or an index past
+// the vertices is `DRYSTACK_ERR_INVALID_ARGUMENT`, and the configuration
+// stays as it was.
+//
+// # Safety
+// `config` must be NULL or from `drystack_env_config_new`; `vertices` and
+// `triangles` must hold the counts given.
+drystack_status drystack_env_config_set_ground(struct drystack_env_config *config,
+                                               const double *vertices,
+                                               size_t n_vertices,
+                                               const uint32_t *triangles,
+                                               size_t n_triangles);
+
 // Creates an environment from `config` (NULL: the thesis's evaluation
 // setting; the configuration is copied). Call `drystack_env_reset` before
 // stepping; free with `drystack_env_free`.

@@ -140,6 +140,13 @@ class EnvConfig {
               "drystack_env_config_set_place_time_limit");
         return *this;
     }
+    // A scanned ground (world frame, m) under the stones; an empty mesh removes it.
+    EnvConfig& ground(const Mesh& m) {
+        check(drystack_env_config_set_ground(h_.get(), m.vertices.data(), m.vertices.size() / 3,
+                                             m.triangles.data(), m.triangles.size() / 3),
+              "drystack_env_config_set_ground");
+        return *this;
+    }
     EnvConfig& site(const Site& s) {
         check(drystack_env_config_set_site(h_.get(), s.pixel, s.rows, s.cols, s.object_pixels, s.max_z),
               "drystack_env_config_set_site");

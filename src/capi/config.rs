@@ -81,6 +81,7 @@ pub struct drystack_env_config {
     pub(crate) physics: PhysicsMode,
     pub(crate) place_time_limit: f64,
     pub(crate) site: crate::env::Site,
+    pub(crate) ground: Option<std::sync::Arc<crate::rock::TriMesh>>,
 }
 
 impl Default for drystack_env_config {
@@ -98,6 +99,7 @@ impl Default for drystack_env_config {
             physics: PhysicsMode::Exact,
             place_time_limit: d.place.max_time,
             site: d.site,
+            ground: None,
         }
     }
 }
@@ -139,7 +141,7 @@ impl drystack_env_config {
             physics: self.physics_settings()?,
             place: self.env_config_place(),
             site: self.site,
-            ground: None,
+            ground: self.ground.clone(),
             reference_heights: self.reference_heights,
         })
     }
@@ -893,5 +895,64 @@ pub(crate) unsafe fn write_site(
         if !max_z.is_null() {
             max_z.write(site.max_z);
         }
+    }
+}
+
+/// A scanned ground under the stones instead of the flat ground's surface
+/// (`docs/scans.md`, "A scanned ground"): a static triangle mesh in the
+/// world frame, `vertices` x y z per vertex (m, `3 * n_vertices` doubles) and
+/// `triangles` three indices per triangle (`3 * n_triangles`; open surfaces
+/// are fine), copied. The physics, the maps and the goal stand on it; the
+/// flat ground stays at z = 0 beneath it. `n_triangles` 0 removes it (the
+/// pointers may then be NULL). A value that is not finite or an index past
+/// the vertices is `DRYSTACK_ERR_INVALID_ARGUMENT`, and the configuration
+/// stays as it was.
+///
+/// # Safety
+/// `config` must be NULL or from `drystack_env_config_new`; `vertices` and
+/// `triangles` must hold the counts given.
+#[no_mangle]
+pub unsafe extern "C" fn drystack_env_config_set_ground(
+    config: *mut drystack_env_config,
+    vertices: *const f64,
+    n_vertices: usize,
+    triangles: *const u32,
+    n_triangles: usize,
+) -> drystack_status {
+    let read = || -> Result<Option<std::sync::Arc<crate::rock::TriMesh>>, Failure> {
+        if n_triangles == 0 {
+            return Ok(None);
+        }
+        let (n_v3, n_t3) = match (n_vertices.checked_mul(3), n_triangles.checked_mul(3)) {
+            (Some(a), Some(b)) => (a, b),
+            _ => return Err(invalid("the vertex or triangle count overflows")),
+        };
+        // SAFETY: holding the counts given, by contract (slice_arg refuses NULL).
+        let (v, t) = unsafe {
+            (
+                super::guard::slice_arg(vertices, n_v3, "vertices")?,
+                super::guard::slice_arg(triangles, n_t3, "triangles")?,
+            )
+        };
+        if let Some(k) = v.iter().position(|x| !x.is_finite()) {
+            return Err(invalid(format!("vertex coordinate {k} is not finite")));
+        }
+        if let Some(k) = t.iter().position(|&i| i as usize >= n_vertices) {
+            return Err(invalid(format!(
+                "triangle index {k} is {}, past the {n_vertices} vertices",
+                t[k]
+            )));
+        }
+        Ok(Some(std::sync::Arc::new(crate::rock::TriMesh {
+            vertices: v.chunks_exact(3).map(|p| [p[0], p[1], p[2]]).collect(),
+            triangles: t.chunks_exact(3).map(|p| [p[0], p[1], p[2]]).collect(),
+        })))
+    };
+    // SAFETY: forwarded contract.
+    unsafe {
+        set_env(config, |c| {
+            c.ground = read()?;
+            Ok(())
+        })
     }
 }

@@ -589,6 +589,7 @@ const ADDED_SINCE_ABI2: &[&str] = &[
     "drystack_scene_plan_faces",
     "drystack_scene_site",
     "drystack_scene_iou",
+    "drystack_env_config_set_ground",
 ];
 
 /// `header` without the declarations (and their doc comments) of `names`.
