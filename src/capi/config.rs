@@ -923,30 +923,23 @@ pub unsafe extern "C" fn drystack_env_config_set_ground(
         if n_triangles == 0 {
             return Ok(None);
         }
-        let (n_v3, n_t3) = match (n_vertices.checked_mul(3), n_triangles.checked_mul(3)) {
-            (Some(a), Some(b)) => (a, b),
-            _ => return Err(invalid("the vertex or triangle count overflows")),
-        };
-        // SAFETY: holding the counts given, by contract (slice_arg refuses NULL).
-        let (v, t) = unsafe {
-            (
-                super::guard::slice_arg(vertices, n_v3, "vertices")?,
-                super::guard::slice_arg(triangles, n_t3, "triangles")?,
-            )
-        };
-        if let Some(k) = v.iter().position(|x| !x.is_finite()) {
+        // SAFETY: holding the counts given, by contract.
+        let mesh = unsafe { super::guard::mesh_arg(vertices, n_vertices, triangles, n_triangles)? };
+        if let Some(k) = mesh.vertices.iter().flatten().position(|x| !x.is_finite()) {
             return Err(invalid(format!("vertex coordinate {k} is not finite")));
         }
-        if let Some(k) = t.iter().position(|&i| i as usize >= n_vertices) {
+        if let Some(k) = mesh
+            .triangles
+            .iter()
+            .flatten()
+            .position(|&i| i as usize >= n_vertices)
+        {
             return Err(invalid(format!(
                 "triangle index {k} is {}, past the {n_vertices} vertices",
-                t[k]
+                mesh.triangles[k / 3][k % 3]
             )));
         }
-        Ok(Some(std::sync::Arc::new(crate::rock::TriMesh {
-            vertices: v.chunks_exact(3).map(|p| [p[0], p[1], p[2]]).collect(),
-            triangles: t.chunks_exact(3).map(|p| [p[0], p[1], p[2]]).collect(),
-        })))
+        Ok(Some(std::sync::Arc::new(mesh)))
     };
     // SAFETY: forwarded contract.
     unsafe {

@@ -279,6 +279,40 @@ pub(crate) unsafe fn slice_arg<'a, T>(
     Ok(unsafe { std::slice::from_raw_parts(ptr, n) })
 }
 
+/// A caller's triangle mesh: `3 * n_vertices` doubles (x y z per vertex, m)
+/// and `3 * n_triangles` indices, copied; counts that overflow are refused.
+/// Values and indices are not checked here.
+///
+/// # Safety
+/// When non-NULL, each pointer must hold its count.
+pub(crate) unsafe fn mesh_arg(
+    vertices: *const f64,
+    n_vertices: usize,
+    triangles: *const u32,
+    n_triangles: usize,
+) -> Result<crate::rock::TriMesh, Failure> {
+    let (n_v3, n_t3) = match (n_vertices.checked_mul(3), n_triangles.checked_mul(3)) {
+        (Some(a), Some(b)) => (a, b),
+        _ => {
+            return Err(Failure::new(
+                drystack_status::DRYSTACK_ERR_INVALID_ARGUMENT,
+                "the vertex or triangle count overflows",
+            ))
+        }
+    };
+    // SAFETY: each pointer holds its count by contract (slice_arg refuses NULL).
+    let (v, t) = unsafe {
+        (
+            slice_arg(vertices, n_v3, "vertices")?,
+            slice_arg(triangles, n_t3, "triangles")?,
+        )
+    };
+    Ok(crate::rock::TriMesh {
+        vertices: v.chunks_exact(3).map(|p| [p[0], p[1], p[2]]).collect(),
+        triangles: t.chunks_exact(3).map(|p| [p[0], p[1], p[2]]).collect(),
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

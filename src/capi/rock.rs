@@ -114,21 +114,8 @@ pub unsafe extern "C" fn drystack_rock_from_mesh(
         if vertices.is_null() || triangles.is_null() {
             return Err(Failure::null("vertices/triangles"));
         }
-        let (n_v3, n_t3) = match (n_vertices.checked_mul(3), n_triangles.checked_mul(3)) {
-            (Some(a), Some(b)) => (a, b),
-            _ => return Err(invalid("the vertex or triangle count overflows")),
-        };
         // SAFETY: non-NULL and holding the counts given, by contract.
-        let (v, t) = unsafe {
-            (
-                super::guard::slice_arg(vertices, n_v3, "vertices")?,
-                super::guard::slice_arg(triangles, n_t3, "triangles")?,
-            )
-        };
-        let mesh = crate::rock::TriMesh {
-            vertices: v.chunks_exact(3).map(|p| [p[0], p[1], p[2]]).collect(),
-            triangles: t.chunks_exact(3).map(|p| [p[0], p[1], p[2]]).collect(),
-        };
+        let mesh = unsafe { super::guard::mesh_arg(vertices, n_vertices, triangles, n_triangles)? };
         let rock = Rock::from_mesh("caller_mesh", mesh, density, friction)
             .map_err(|e| invalid(e.to_string()))?;
         // SAFETY: `out` is non-NULL and writable by contract.

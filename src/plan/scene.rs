@@ -239,9 +239,14 @@ impl Scene {
     /// m, row-major, rows along x; see [`Site::overhead_map`]), over the
     /// scanned ground when the configuration has one.
     pub fn overhead_map(&self) -> Vec<f64> {
+        self.overhead_over(self.ground_heights().as_deref())
+    }
+
+    /// The rocks' overhead map raised to `base` (the ground's heights), if any.
+    fn overhead_over(&self, base: Option<&[f64]>) -> Vec<f64> {
         let mut map = self.rocks_map();
-        if let Some(base) = self.ground_heights() {
-            for (o, b) in map.iter_mut().zip(&base) {
+        if let Some(base) = base {
+            for (o, b) in map.iter_mut().zip(base) {
                 *o = o.max(*b);
             }
         }
@@ -271,8 +276,9 @@ impl Scene {
     /// metric); `None` without a goal.
     pub fn iou(&self) -> Option<f64> {
         let goal = self.goal?;
-        let map = self.overhead_map();
-        let built = match self.ground_heights() {
+        let base = self.ground_heights();
+        let map = self.overhead_over(base.as_deref());
+        let built = match base {
             Some(base) => crate::env::ground::above(&map, &base),
             None => map,
         };

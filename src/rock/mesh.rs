@@ -140,28 +140,7 @@ impl TriMesh {
     /// surfaces (a scanned ground) and on point sets that are hulled
     /// afterwards ([`crate::rock::Rock::simplified`]).
     pub fn clustered(&self, cell: f64) -> TriMesh {
-        use std::collections::HashMap;
-        assert!(cell > 0.0 && cell.is_finite(), "the cell must be > 0 m");
-        let mut index: HashMap<[i64; 3], u32> = HashMap::new();
-        let mut sums: Vec<([f64; 3], f64)> = Vec::new();
-        let map: Vec<u32> = self
-            .vertices
-            .iter()
-            .map(|v| {
-                let key = v.map(|c| (c / cell).floor() as i64);
-                let k = *index.entry(key).or_insert_with(|| {
-                    sums.push(([0.0; 3], 0.0));
-                    (sums.len() - 1) as u32
-                });
-                let (sum, n) = &mut sums[k as usize];
-                for (s, c) in sum.iter_mut().zip(v) {
-                    *s += c;
-                }
-                *n += 1.0;
-                k
-            })
-            .collect();
-        let vertices: Vec<[f64; 3]> = sums.iter().map(|(s, n)| s.map(|c| c / n)).collect();
+        let (vertices, map) = cluster_points(&self.vertices, cell);
         let mut seen = std::collections::HashSet::new();
         let triangles: Vec<[u32; 3]> = self
             .triangles
@@ -266,4 +245,34 @@ impl TriMesh {
             triangles: self.triangles.clone(),
         }
     }
+}
+
+/// Vertex clustering of `points` (m) in cubes of side `cell` (> 0, aligned
+/// on the origin): each occupied cube's mean, in order of first
+/// occurrence, and for each point the index of its cube's mean.
+///
+/// # Panics
+/// When `cell` is not finite and positive.
+pub fn cluster_points(points: &[[f64; 3]], cell: f64) -> (Vec<[f64; 3]>, Vec<u32>) {
+    use std::collections::HashMap;
+    assert!(cell > 0.0 && cell.is_finite(), "the cell must be > 0 m");
+    let mut index: HashMap<[i64; 3], u32> = HashMap::new();
+    let mut sums: Vec<([f64; 3], f64)> = Vec::new();
+    let map: Vec<u32> = points
+        .iter()
+        .map(|v| {
+            let key = v.map(|c| (c / cell).floor() as i64);
+            let k = *index.entry(key).or_insert_with(|| {
+                sums.push(([0.0; 3], 0.0));
+                (sums.len() - 1) as u32
+            });
+            let (sum, n) = &mut sums[k as usize];
+            for (s, c) in sum.iter_mut().zip(v) {
+                *s += c;
+            }
+            *n += 1.0;
+            k
+        })
+        .collect();
+    (sums.iter().map(|(s, n)| s.map(|c| c / n)).collect(), map)
 }

@@ -467,44 +467,16 @@ impl Rock {
     /// no longer span a volume keeps its own hull.
     pub fn simplified(&self, cell: f64) -> Rock {
         let hull_of = |pts: &[[f64; 3]]| -> Option<TriMesh> {
-            let mut cells: std::collections::HashMap<[i64; 3], ([f64; 3], f64)> =
-                std::collections::HashMap::new();
-            for v in pts {
-                let e = cells
-                    .entry(v.map(|c| (c / cell).floor() as i64))
-                    .or_insert(([0.0; 3], 0.0));
-                for (s, c) in e.0.iter_mut().zip(v) {
-                    *s += c;
-                }
-                e.1 += 1.0;
-            }
-            let mut means: Vec<[f64; 3]> = cells.values().map(|(s, n)| s.map(|c| c / n)).collect();
-            // HashMap order is not fixed: sort for a deterministic hull.
-            means.sort_by(|a, b| a.partial_cmp(b).unwrap_or(std::cmp::Ordering::Equal));
+            let (means, _) = super::mesh::cluster_points(pts, cell);
             super::hull::convex_hull(&means)
                 .ok()
                 .or_else(|| super::hull::convex_hull(pts).ok())
         };
-        let pieces: Vec<Vec<[f64; 3]>> = match &self.pieces {
-            Some(p) => (0..p.len()).map(|k| p.piece(k).to_vec()).collect(),
-            None => vec![self.mesh.vertices.clone()],
+        let pieces: Vec<&[[f64; 3]]> = match &self.pieces {
+            Some(p) => (0..p.len()).map(|k| p.piece(k)).collect(),
+            None => vec![&self.mesh.vertices],
         };
-        let mut out = ConvexPieces {
-            mesh: TriMesh {
-                vertices: Vec::new(),
-                triangles: Vec::new(),
-            },
-            ends: Vec::new(),
-        };
-        for piece in &pieces {
-            let Some(hull) = hull_of(piece) else { continue };
-            let base = out.mesh.vertices.len() as u32;
-            out.mesh.vertices.extend_from_slice(&hull.vertices);
-            out.mesh
-                .triangles
-                .extend(hull.triangles.iter().map(|t| t.map(|i| i + base)));
-            out.ends.push(out.mesh.vertices.len());
-        }
+        let out = ConvexPieces::from_hulls(pieces.into_iter().filter_map(hull_of));
         let mut rock = self.clone();
         if !out.is_empty() {
             rock.pieces = Some(out);

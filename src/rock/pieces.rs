@@ -102,6 +102,26 @@ pub struct ConvexPieces {
 }
 
 impl ConvexPieces {
+    /// The pieces of these hulls, in order (each a closed convex mesh, m).
+    pub fn from_hulls(hulls: impl IntoIterator<Item = TriMesh>) -> ConvexPieces {
+        let mut out = ConvexPieces {
+            mesh: TriMesh {
+                vertices: Vec::new(),
+                triangles: Vec::new(),
+            },
+            ends: Vec::new(),
+        };
+        for hull in hulls {
+            let base = out.mesh.vertices.len() as u32;
+            out.mesh.vertices.extend_from_slice(&hull.vertices);
+            out.mesh
+                .triangles
+                .extend(hull.triangles.iter().map(|t| t.map(|i| i + base)));
+            out.ends.push(out.mesh.vertices.len());
+        }
+        out
+    }
+
     /// Number of pieces.
     pub fn len(&self) -> usize {
         self.ends.len()
@@ -141,26 +161,11 @@ pub fn decompose(mesh: &TriMesh, d: &Decomposition) -> Option<ConvexPieces> {
     };
     let parts = VHACD::decompose(&params, &points, &mesh.triangles, true)
         .compute_exact_convex_hulls(&points, &mesh.triangles);
-    let mut out = ConvexPieces {
-        mesh: TriMesh {
-            vertices: Vec::new(),
-            triangles: Vec::new(),
-        },
-        ends: Vec::new(),
-    };
-    for (vertices, _) in parts {
+    // Our own hulls, for outward triangles and no unused points.
+    let out = ConvexPieces::from_hulls(parts.into_iter().filter_map(|(vertices, _)| {
         let pts: Vec<[f64; 3]> = vertices.iter().map(|p| [p.x, p.y, p.z]).collect();
-        // Our own hull, for outward triangles and no unused points.
-        let Ok(hull) = convex_hull(&pts) else {
-            continue;
-        };
-        let base = out.mesh.vertices.len() as u32;
-        out.mesh.vertices.extend_from_slice(&hull.vertices);
-        out.mesh
-            .triangles
-            .extend(hull.triangles.iter().map(|t| t.map(|i| i + base)));
-        out.ends.push(out.mesh.vertices.len());
-    }
+        convex_hull(&pts).ok()
+    }));
     (!out.is_empty()).then_some(out)
 }
 

@@ -277,27 +277,8 @@ fn scanned_dir() -> Option<PathBuf> {
 #[test]
 fn c_wall_of_the_scans_in_their_own_units_and_frames() {
     let Some(dir) = scanned_dir() else { return };
-    let lib = lib_dir();
     let exe = out_dir().join("test_wall");
-    let out = Command::new("cc")
-        .args(C_FLAGS)
-        .arg("-I")
-        .arg(root().join("include"))
-        .arg("-I")
-        .arg(root().join("ffi-tests"))
-        .arg(root().join("ffi-tests/test_wall.c"))
-        .arg("-o")
-        .arg(&exe)
-        .arg(format!("-L{}", lib.display()))
-        .arg(format!("-Wl,-rpath,{}", lib.display()))
-        .args(["-ldrystack", "-lm", "-lpthread"])
-        .output()
-        .expect("run cc");
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    build_only("cc", C_FLAGS, "ffi-tests/test_wall.c", &exe);
     let run = program(&exe).arg(&dir).output().expect("run test_wall");
     let stdout = String::from_utf8_lossy(&run.stdout).to_string();
     assert!(

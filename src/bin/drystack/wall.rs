@@ -114,7 +114,8 @@ fn mesh_files(arg: &Path) -> Result<Vec<(PathBuf, bool)>, String> {
     Ok(files.into_iter().map(|f| (f, false)).collect())
 }
 
-pub fn run(a: &WallArgs) -> Result<(), String> {
+/// The stones of `--rocks`, simplified when asked (printing what that did).
+fn load_stones(a: &WallArgs, cell: f64) -> Result<Vec<Rock>, String> {
     let opts = ScanOptions {
         units: a.units,
         density: a.density,
@@ -140,10 +141,6 @@ pub fn run(a: &WallArgs) -> Result<(), String> {
     if stones.is_empty() {
         return Err("no stone to build with".into());
     }
-    if !(a.simplify_mm.is_finite() && a.simplify_mm >= 0.0) {
-        return Err(format!("--simplify-mm must be ≥ 0, got {}", a.simplify_mm));
-    }
-    let cell = a.simplify_mm / 1000.0;
     if cell > 0.0 {
         let t0 = std::time::Instant::now();
         let before: usize = stones.iter().map(|r| r.shape().vertices.len()).sum();
@@ -157,6 +154,85 @@ pub fn run(a: &WallArgs) -> Result<(), String> {
             );
         }
     }
+    Ok(stones)
+}
+
+/// The `--ground` scan laid on `site` (simplified when asked), raising the
+/// site's observed heights by its top; `None` without `--ground`.
+fn load_ground(
+    a: &WallArgs,
+    cell: f64,
+    site: &mut Site,
+) -> Result<Option<std::sync::Arc<drystack::rock::TriMesh>>, String> {
+    let Some(path) = &a.ground else {
+        return Ok(None);
+    };
+    let surface = drystack::rock::read_surface(path, a.ground_units)
+        .map_err(|e| format!("{}: {}", path.display(), drystack::report(&e)))?;
+    let (mut laid, shift) = drystack::env::ground::level(&surface, [0.0, 0.0]);
+    if cell > 0.0 {
+        let t0 = std::time::Instant::now();
+        let simple = laid.clustered(cell);
+        let (full, coarse) = (
+            drystack::env::ground::ground_heights(&laid, site),
+            drystack::env::ground::ground_heights(&simple, site),
+        );
+        // Where both cover a pixel, and how many pixels gained or lost cover.
+        let diffs: Vec<f64> = full
+            .iter()
+            .zip(&coarse)
+            .filter(|(f, c)| **f > 0.0 && **c > 0.0)
+            .map(|(f, c)| (f - c).abs())
+            .collect();
+        let changed = full
+            .iter()
+            .zip(&coarse)
+            .filter(|(f, c)| (**f > 0.0) != (**c > 0.0))
+            .count();
+        let mean = diffs.iter().sum::<f64>() / diffs.len().max(1) as f64;
+        let max = diffs.iter().copied().fold(0.0, f64::max);
+        if !a.json {
+            println!(
+                "simplified the ground at {} mm: {} → {} triangles in {:.3} s; its \
+                 height map moved {:.1} mm on average, {:.1} mm at most, and {changed} \
+                 of {} pixels changed cover",
+                a.simplify_mm,
+                laid.triangles.len(),
+                simple.triangles.len(),
+                t0.elapsed().as_secs_f64(),
+                mean * 1000.0,
+                max * 1000.0,
+                full.len()
+            );
+        }
+        laid = simple;
+    }
+    let (_, hi) = laid.bounds();
+    // Heights are observed up to the ground's top plus the wall.
+    site.max_z += hi[2];
+    if !a.json {
+        println!(
+            "ground: {} ({} triangles), {:.3} × {:.3} m, up to {:.3} m, moved by \
+             ({:.4}, {:.4}, {:.4}) m from its file's frame",
+            path.display(),
+            laid.triangles.len(),
+            hi[0],
+            hi[1],
+            hi[2],
+            shift[0],
+            shift[1],
+            shift[2]
+        );
+    }
+    Ok(Some(std::sync::Arc::new(laid)))
+}
+
+pub fn run(a: &WallArgs) -> Result<(), String> {
+    if !(a.simplify_mm.is_finite() && a.simplify_mm >= 0.0) {
+        return Err(format!("--simplify-mm must be ≥ 0, got {}", a.simplify_mm));
+    }
+    let cell = a.simplify_mm / 1000.0;
+    let stones = load_stones(a, cell)?;
     let size = stone_size(&stones);
     let stones: Vec<Rock> = (0..a.repeat.max(1))
         .flat_map(|_| stones.iter().cloned())
@@ -168,69 +244,7 @@ pub fn run(a: &WallArgs) -> Result<(), String> {
     let mut site =
         Site::for_stones(w, d, size, a.object_pixels).map_err(|e| drystack::report(&e))?;
     site.max_z = a.height + site.object_side();
-    let ground = match &a.ground {
-        Some(path) => {
-            let surface = drystack::rock::read_surface(path, a.ground_units)
-                .map_err(|e| format!("{}: {}", path.display(), drystack::report(&e)))?;
-            let (mut laid, shift) = drystack::env::ground::level(&surface, [0.0, 0.0]);
-            if cell > 0.0 {
-                let t0 = std::time::Instant::now();
-                let simple = laid.clustered(cell);
-                let (full, coarse) = (
-                    drystack::env::ground::ground_heights(&laid, &site),
-                    drystack::env::ground::ground_heights(&simple, &site),
-                );
-                // Where both cover a pixel, and how many pixels gained or lost cover.
-                let diffs: Vec<f64> = full
-                    .iter()
-                    .zip(&coarse)
-                    .filter(|(f, c)| **f > 0.0 && **c > 0.0)
-                    .map(|(f, c)| (f - c).abs())
-                    .collect();
-                let changed = full
-                    .iter()
-                    .zip(&coarse)
-                    .filter(|(f, c)| (**f > 0.0) != (**c > 0.0))
-                    .count();
-                let mean = diffs.iter().sum::<f64>() / diffs.len().max(1) as f64;
-                let max = diffs.iter().copied().fold(0.0, f64::max);
-                if !a.json {
-                    println!(
-                        "simplified the ground at {} mm: {} → {} triangles in {:.3} s; its \
-                         height map moved {:.1} mm on average, {:.1} mm at most, and {changed} \
-                         of {} pixels changed cover",
-                        a.simplify_mm,
-                        laid.triangles.len(),
-                        simple.triangles.len(),
-                        t0.elapsed().as_secs_f64(),
-                        mean * 1000.0,
-                        max * 1000.0,
-                        full.len()
-                    );
-                }
-                laid = simple;
-            }
-            let (_, hi) = laid.bounds();
-            // Heights are observed up to the ground's top plus the wall.
-            site.max_z += hi[2];
-            if !a.json {
-                println!(
-                    "ground: {} ({} triangles), {:.3} × {:.3} m, up to {:.3} m, moved by \
-                     ({:.4}, {:.4}, {:.4}) m from its file's frame",
-                    path.display(),
-                    laid.triangles.len(),
-                    hi[0],
-                    hi[1],
-                    hi[2],
-                    shift[0],
-                    shift[1],
-                    shift[2]
-                );
-            }
-            Some(std::sync::Arc::new(laid))
-        }
-        None => None,
-    };
+    let ground = load_ground(a, cell, &mut site)?;
     let goal = a.goal.unwrap_or([0.05 * w, 0.25 * d, 0.95 * w, 0.75 * d]);
     let mut scene = Scene::new(EnvConfig {
         site,
@@ -279,34 +293,7 @@ pub fn run(a: &WallArgs) -> Result<(), String> {
         }
     })
     .map_err(|e| drystack::report(&e))?;
-    let ad = wall_ad(&scene, &built);
-    let iou = scene.iou().unwrap_or(0.0);
-    let mut times: Vec<f64> = built.iter().map(|s| s.decision_s).collect();
-    times.sort_by(f64::total_cmp);
-    let median = times[times.len() / 2];
-    let errors: Vec<f64> = built.iter().filter_map(|s| s.position_error).collect();
-    let mean_error = errors.iter().sum::<f64>() / errors.len().max(1) as f64;
-    let summary = serde_json::json!({
-        "stones": built.len(),
-        "site": site,
-        "goal": goal,
-        "iou": iou,
-        "ad": ad,
-        "decision_median_s": median,
-        "decision_max_s": times[times.len() - 1],
-        "mean_position_error_m": mean_error,
-    });
-    if a.json {
-        println!("{summary}");
-    } else {
-        println!(
-            "{} stones placed: IoU {iou:.3}, AD {ad:.3}; decision median {median:.2} s (max {:.2} s); \
-             prediction error {:.1} mm on average",
-            built.len(),
-            times[times.len() - 1],
-            mean_error * 1000.0
-        );
-    }
+    let summary = summarise(&scene, &built, goal, a.json);
     if let Some(dir) = &a.out {
         write_outputs(dir, &scene, &built, &summary)?;
         if !a.json {
@@ -317,6 +304,40 @@ pub fn run(a: &WallArgs) -> Result<(), String> {
         }
     }
     Ok(())
+}
+
+/// The wall's IoU, AD, decision times and prediction error, printed (one
+/// JSON object with `json`) and returned for wall.json.
+fn summarise(scene: &Scene, built: &[WallStone], goal: [f64; 4], json: bool) -> serde_json::Value {
+    let ad = wall_ad(scene, built);
+    let iou = scene.iou().unwrap_or(0.0);
+    let mut times: Vec<f64> = built.iter().map(|s| s.decision_s).collect();
+    times.sort_by(f64::total_cmp);
+    let median = times[times.len() / 2];
+    let errors: Vec<f64> = built.iter().filter_map(|s| s.position_error).collect();
+    let mean_error = errors.iter().sum::<f64>() / errors.len().max(1) as f64;
+    let summary = serde_json::json!({
+        "stones": built.len(),
+        "site": scene.site(),
+        "goal": goal,
+        "iou": iou,
+        "ad": ad,
+        "decision_median_s": median,
+        "decision_max_s": times[times.len() - 1],
+        "mean_position_error_m": mean_error,
+    });
+    if json {
+        println!("{summary}");
+    } else {
+        println!(
+            "{} stones placed: IoU {iou:.3}, AD {ad:.3}; decision median {median:.2} s (max {:.2} s); \
+             prediction error {:.1} mm on average",
+            built.len(),
+            times[times.len() - 1],
+            mean_error * 1000.0
+        );
+    }
+    summary
 }
 
 fn print_stone(k: usize, s: &WallStone) {
