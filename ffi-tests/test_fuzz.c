@@ -238,7 +238,7 @@ int main(void) {
         int32_t has = 0;
         drystack_pose pose;
         drystack_scene* s_any = pick(10) == 0 ? NULL : pick(6) == 0 ? bad_scenes[pick(3)] : scene;
-        switch (pick(24)) {
+        switch (pick(33)) {
             case 0:
                 arm(&action, sizeof action);
                 arm(&has, sizeof has);
@@ -531,6 +531,237 @@ int main(void) {
                 st = drystack_scene_plan(s_any, pick(10) ? list : NULL, nr, use, pick(10) ? &out : NULL);
                 if (st != DRYSTACK_OK) CHECK(armed(&out, sizeof out));
                 else CHECK(out.rock < nr && out.action < 97 * 97 && isfinite(out.pose.position[2]));
+                drystack_planner_config_free(pc);
+                break;
+            }
+            case 24: {
+                /* Decisions with yaw, from maps. */
+                double yaw = 0.0;
+                arm(&action, sizeof action);
+                arm(&yaw, sizeof yaw);
+                arm(&pose, sizeof pose);
+                stale_call = p != NULL && p != policies[0] && p != policies[1] && p != policies[2];
+                if (pick(2)) {
+                    st = drystack_policy_act_with_yaw(p, o, rows, cols, g, n, side, pick(6) ? &action : NULL,
+                                                      pick(6) ? &yaw : NULL);
+                    if (st != DRYSTACK_OK) CHECK(armed(&action, sizeof action) && armed(&yaw, sizeof yaw));
+                    else CHECK(isfinite(yaw));
+                } else {
+                    st = drystack_policy_propose_yaw(p, o, rows, cols, g, n, side, any_double(),
+                                                     pick(6) ? &pose : NULL, pick(2) ? &action : NULL);
+                    if (st != DRYSTACK_OK) CHECK(armed(&action, sizeof action) && armed(&pose, sizeof pose));
+                }
+                break;
+            }
+            case 25: {
+                /* Planner presets and the value weight. */
+                if (pick(2)) {
+                    const char* presets[] = {"lookahead", "lookahead-learned", "", "Lookahead", "learned", "lookahead "};
+                    drystack_planner_config* q = NULL;
+                    st = drystack_planner_config_new_preset(pick(8) ? presets[pick(6)] : NULL, pick(8) ? &q : NULL);
+                    CHECK((st == DRYSTACK_OK) == (q != NULL));
+                    drystack_planner_config_free(q);
+                } else {
+                    drystack_planner_config* pc = random_planner_config();
+                    drystack_planner_config* use = pick(6) ? pc : pick(2) ? NULL : bad_planners[pick(3)];
+                    stale_call = use != NULL && use != pc;
+                    st = drystack_planner_config_set_value_weight(use, pick(2) ? 0.5 : any_double());
+                    drystack_planner_config_free(pc);
+                }
+                break;
+            }
+            case 26: {
+                /* Rocks from files in declared units. */
+                const char* units[] = {"m", "mm", "auto", "", "feet", "M"};
+                const char* from[] = {"", "/", "Cargo.toml", "no/such.ply", paths[0], NULL};
+                char good[96], bad[96];
+                snprintf(good, sizeof good, "%s/rock_0.obj", good_dir);
+                snprintf(bad, sizeof bad, "%s/rock_0.obj", bad_dir);
+                const char* path = pick(3) == 0 ? good : pick(2) ? bad : from[pick(6)];
+                drystack_rock* r = NULL;
+                st = drystack_rock_from_file(path, pick(8) ? units[pick(6)] : NULL, pick(2) ? 2700.0 : any_double(),
+                                             pick(2) ? 0.6 : any_double(), pick(8) ? &r : NULL);
+                CHECK((st == DRYSTACK_OK) == (r != NULL));
+                drystack_rock_free(r);
+                break;
+            }
+            case 27: {
+                /* A rock's frame, pieces and resting faces. */
+                stale_call = r_any != NULL && r_any != rock;
+                double d[3 + 16];
+                size_t count = 0;
+                arm(d, sizeof d);
+                arm(&count, sizeof count);
+                switch (pick(5)) {
+                    case 0:
+                        st = drystack_rock_source_offset(r_any, pick(8) ? d : NULL);
+                        if (st != DRYSTACK_OK) CHECK(armed(d, sizeof d));
+                        break;
+                    case 1:
+                        st = drystack_rock_convex_pieces(r_any, pick(8) ? &count : NULL);
+                        if (st != DRYSTACK_OK) CHECK(armed(&count, sizeof count));
+                        else CHECK(count >= 1);
+                        break;
+                    case 2: {
+                        size_t len = pick(20);
+                        st = drystack_rock_stable_poses(r_any, pick(6) ? d : NULL, len, pick(8) ? &count : NULL);
+                        if (st != DRYSTACK_OK) CHECK(armed(d, sizeof d) && armed(&count, sizeof count));
+                        else CHECK(count >= 1);
+                        break;
+                    }
+                    case 3: {
+                        drystack_rock* r = NULL;
+                        st = drystack_rock_resting(r_any, pick(3) ? pick(3) : pick(2) ? 1000 + pick(9) : SIZE_MAX,
+                                                   pick(8) ? &r : NULL);
+                        CHECK((st == DRYSTACK_OK) == (r != NULL));
+                        drystack_rock_free(r);
+                        break;
+                    }
+                    default: {
+                        drystack_pose in = rest;
+                        if (pick(3) == 0) in.position[pick(3)] = any_double();
+                        if (pick(3) == 0) in.orientation_xyzw[pick(4)] = any_double();
+                        arm(&pose, sizeof pose);
+                        st = drystack_rock_source_pose(r_any, pick(8) ? &in : NULL, pick(8) ? &pose : NULL);
+                        if (st != DRYSTACK_OK) CHECK(armed(&pose, sizeof pose));
+                        else CHECK(isfinite(pose.position[0]) && isfinite(pose.orientation_xyzw[3]));
+                        break;
+                    }
+                }
+                break;
+            }
+            case 28: {
+                /* A scene's accessors and tolerance. */
+                stale_call = s_any != NULL && s_any != scene;
+                double d[2];
+                size_t z[3];
+                arm(d, sizeof d);
+                arm(z, sizeof z);
+                arm(&pose, sizeof pose);
+                switch (pick(4)) {
+                    case 0:
+                        /* Within [0, 0.05] m is accepted; restored below so later adds stay predictable. */
+                        st = drystack_scene_set_tolerance(s_any, pick(2) ? 0.002 : any_double());
+                        if (st == DRYSTACK_OK) CHECK_STATUS(drystack_scene_set_tolerance(s_any, 0.005), DRYSTACK_OK);
+                        break;
+                    case 1: {
+                        uint32_t idx = pick(3) ? pick(scene_rocks + 2) : UINT32_MAX;
+                        st = drystack_scene_rock_pose(s_any, idx, pick(8) ? &pose : NULL);
+                        if (st != DRYSTACK_OK) CHECK(armed(&pose, sizeof pose));
+                        else CHECK(idx < scene_rocks && isfinite(pose.position[2]));
+                        break;
+                    }
+                    case 2:
+                        st = drystack_scene_site(s_any, pick(6) ? &d[0] : NULL, pick(6) ? &z[0] : NULL,
+                                                 pick(6) ? &z[1] : NULL, pick(6) ? &z[2] : NULL,
+                                                 pick(6) ? &d[1] : NULL);
+                        if (st != DRYSTACK_OK) CHECK(armed(d, sizeof d) && armed(z, sizeof z));
+                        break;
+                    default:
+                        st = drystack_scene_iou(s_any, pick(8) ? &d[0] : NULL);
+                        if (st != DRYSTACK_OK) CHECK(armed(d, sizeof d));
+                        else CHECK(d[0] >= 0.0 && d[0] <= 1.0);
+                        break;
+                }
+                break;
+            }
+            case 29: {
+                /* Sites: an environment's, and one made for stones. */
+                double d[2];
+                size_t z[3];
+                arm(d, sizeof d);
+                arm(z, sizeof z);
+                if (pick(2)) {
+                    env_call = 1;
+                    size_t* zs[3] = {pick(6) ? &z[0] : NULL, pick(6) ? &z[1] : NULL, pick(6) ? &z[2] : NULL};
+                    st = drystack_env_site(e_any, pick(6) ? &d[0] : NULL, zs[0], zs[1], zs[2], pick(6) ? &d[1] : NULL);
+                    /* NULL outputs are skipped; the others hold the thesis's site. */
+                    if (st == DRYSTACK_OK)
+                        CHECK((!zs[0] || z[0] == 128) && (!zs[1] || z[1] == 128) && (!zs[2] || z[2] == 32));
+                } else {
+                    st = drystack_site_for_stones(pick(2) ? 1.7 : any_double(), pick(2) ? 0.8 : any_double(),
+                                                  pick(2) ? 0.44 : any_double(), pick(2) ? 48 : any_side(),
+                                                  pick(6) ? &d[0] : NULL, pick(6) ? &z[0] : NULL,
+                                                  pick(6) ? &z[1] : NULL, pick(6) ? &d[1] : NULL);
+                }
+                if (st != DRYSTACK_OK) CHECK(armed(d, sizeof d) && armed(z, sizeof z));
+                break;
+            }
+            case 30: {
+                /* Sites and grounds on configurations, then an environment from them. */
+                drystack_env_config* c = random_env_config();
+                drystack_env_config* use = pick(8) == 0 ? NULL : pick(8) == 0 ? bad_cfgs[pick(3)] : c;
+                stale_call = use != NULL && use != c;
+                switch (pick(3)) {
+                    case 0:
+                        st = drystack_env_config_set_site(use, pick(2) ? 1.0 / 256.0 : any_double(),
+                                                          pick(2) ? 128 : any_side(), pick(2) ? 128 : any_side(),
+                                                          pick(2) ? 32 : any_side(), pick(2) ? 0.375 : any_double());
+                        break;
+                    case 1: {
+                        size_t nv = pick(40), nt = pick(40);
+                        for (size_t k = 0; k < 3 * nv; ++k)
+                            dbuf[k] = pick(30) == 0 ? any_double() : pick(500) / 1000.0;
+                        for (size_t k = 0; k < 3 * nt; ++k) ubuf[k] = pick(42);
+                        st = drystack_env_config_set_ground(use, pick(10) ? dbuf : NULL, nv, pick(10) ? ubuf : NULL, nt);
+                        break;
+                    }
+                    default: {
+                        size_t np = pick(3) ? pick(400) : (size_t)1 << (40 + pick(20));
+                        size_t fill = np > 400 ? 400 : np;
+                        for (size_t k = 0; k < 3 * fill; ++k)
+                            dbuf[k] = pick(80) == 0 ? any_double() : pick(500) / 1000.0;
+                        /* A huge count only with NULL points (refused before any read). */
+                        const double* pts = np > 400 ? NULL : (pick(10) ? dbuf : NULL);
+                        st = drystack_env_config_set_ground_points(use, pts, np, pick(2) ? 0.02 : any_double());
+                        break;
+                    }
+                }
+                if (pick(4) == 0 && !stale_call) {
+                    seen(st);
+                    drystack_env* e = NULL;
+                    st = drystack_env_new(c, &e);
+                    CHECK((st == DRYSTACK_OK) == (e != NULL));
+                    drystack_env_free(e);
+                }
+                drystack_env_config_free(c);
+                break;
+            }
+            case 31: {
+                /* Settling by simulation, in a scene of its own. */
+                drystack_scene* t = NULL;
+                CHECK_STATUS(drystack_scene_new(NULL, &t), DRYSTACK_OK);
+                drystack_pose in = rest;
+                in.position[2] = 0.05;
+                if (pick(3) == 0) in.position[pick(3)] = any_double();
+                if (pick(3) == 0) in.orientation_xyzw[pick(4)] = any_double();
+                drystack_scene* use = pick(8) == 0 ? bad_scenes[pick(3)] : pick(10) == 0 ? NULL : t;
+                stale_call = (use != NULL && use != t) || (r_any != NULL && r_any != rock);
+                arm(&pose, sizeof pose);
+                st = drystack_scene_settle_rock(use, r_any, pick(8) ? &in : NULL, pick(8) ? &pose : NULL);
+                uint32_t count = 0;
+                CHECK_STATUS(drystack_scene_rock_count(t, &count), DRYSTACK_OK);
+                if (st != DRYSTACK_OK) CHECK(armed(&pose, sizeof pose) && count == 0);
+                else CHECK(count == 1 && pose.position[2] > 0.0);
+                drystack_scene_free(t);
+                break;
+            }
+            case 32: {
+                /* Plans over a rock's faces: cheap settings, at most 2 faces. */
+                drystack_planner_config* pc = random_planner_config();
+                const drystack_planner_config* use = pick(8) == 0 ? bad_planners[pick(3)] : pc;
+                stale_call = use != pc || (s_any != NULL && s_any != scene) || (r_any != NULL && r_any != rock);
+                uint32_t faces = pick(3) ? pick(3) : 1000 + pick(9);
+                drystack_placement out;
+                uint32_t face = 0;
+                drystack_pose src;
+                arm(&out, sizeof out);
+                arm(&face, sizeof face);
+                arm(&src, sizeof src);
+                st = drystack_scene_plan_faces(s_any, r_any, faces, use, pick(10) ? &out : NULL,
+                                               pick(4) ? &face : NULL, pick(4) ? &src : NULL);
+                if (st != DRYSTACK_OK) CHECK(armed(&out, sizeof out) && armed(&face, sizeof face) && armed(&src, sizeof src));
+                else CHECK(out.action < 97 * 97 && isfinite(out.pose.position[2]));
                 drystack_planner_config_free(pc);
                 break;
             }

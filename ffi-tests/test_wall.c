@@ -11,6 +11,7 @@
 #include "check.h"
 
 #include <math.h>
+#include <stdlib.h>
 
 static const double W = 1.7, D = 0.8;
 
@@ -166,6 +167,38 @@ int main(int argc, char** argv) {
         printf("stone_0 released over a 50 mm platform rests at z = %.3f m, on the flat ground at %.3f m\n",
                on_ground.position[2], on_flat.position[2]);
         drystack_scene_free(flat);
+
+        /* The same platform seen as a point cloud (a 5 mm grid of points on
+         * it and on the flat ground around it): the stone rests as high. */
+        enum { SIDE = 121 };
+        double* cloud = malloc(sizeof(double) * 3 * SIDE * SIDE);
+        CHECK(cloud != NULL);
+        for (int i = 0; i < SIDE; ++i) {
+            for (int j = 0; j < SIDE; ++j) {
+                double x = 0.35 + 0.005 * i, y = 0.05 + 0.005 * j;
+                int on = x >= 0.5 && x <= 0.8 && y >= 0.2 && y <= 0.5;
+                double* p = cloud + 3 * (i * SIDE + j);
+                p[0] = x;
+                p[1] = y;
+                p[2] = on ? 0.05 : 0.0;
+            }
+        }
+        CHECK_STATUS(drystack_env_config_set_ground_points(config, cloud, SIDE * SIDE, 0.0), DRYSTACK_ERR_INVALID_ARGUMENT);
+        CHECK_STATUS(drystack_env_config_set_ground_points(config, NULL, 10, 0.01), DRYSTACK_ERR_NULL_POINTER);
+        cloud[5] = NAN;
+        CHECK_STATUS(drystack_env_config_set_ground_points(config, cloud, SIDE * SIDE, 0.01), DRYSTACK_ERR_INVALID_ARGUMENT);
+        cloud[5] = 0.0;
+        CHECK_STATUS(drystack_env_config_set_ground_points(config, cloud, SIDE * SIDE, 0.01), DRYSTACK_OK);
+        drystack_scene* seen = NULL;
+        CHECK_STATUS(drystack_scene_new(config, &seen), DRYSTACK_OK);
+        drystack_pose on_cloud;
+        CHECK_STATUS(drystack_scene_settle_rock(seen, rocks[0], &release, &on_cloud), DRYSTACK_OK);
+        CHECK(fabs(on_cloud.position[2] - on_ground.position[2]) < 0.01);
+        printf("on the platform seen as a cloud of %d points it rests at z = %.3f m\n", SIDE * SIDE,
+               on_cloud.position[2]);
+        drystack_scene_free(seen);
+        CHECK_STATUS(drystack_env_config_set_ground_points(config, NULL, 0, 0.01), DRYSTACK_OK);
+        free(cloud);
     }
 
     drystack_scene_free(measured);

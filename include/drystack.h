@@ -552,6 +552,27 @@ drystack_status drystack_env_config_set_ground(struct drystack_env_config *confi
                                                const uint32_t *triangles,
                                                size_t n_triangles);
 
+// A ground made from a point cloud of the site (world frame, z up, m;
+// `points` x y z per point, `3 * n_points` doubles, copied), as a depth
+// camera or a laser scanner gives it, in place of the flat ground's
+// surface (`docs/scans.md`, "A ground from a point cloud"). The cloud's xy
+// bounding box is cut into square cells of `cell` m, each holding the
+// highest z in it; empty cells take their lowest filled neighbour's height;
+// the surface through the cell centres is then the ground, as
+// `drystack_env_config_set_ground` sets one. `n_points` 0 removes the
+// ground (`points` may then be NULL). A value that is not finite, a `cell`
+// that is not a positive length, a cloud narrower than two cells, or more
+// than 16 Mi cells is `DRYSTACK_ERR_INVALID_ARGUMENT`, and the
+// configuration stays as it was.
+//
+// # Safety
+// `config` must be NULL or from `drystack_env_config_new`; `points` must
+// hold `3 * n_points` doubles.
+drystack_status drystack_env_config_set_ground_points(struct drystack_env_config *config,
+                                                      const double *points,
+                                                      size_t n_points,
+                                                      double cell);
+
 // Creates an environment from `config` (NULL: the thesis's evaluation
 // setting; the configuration is copied). Call `drystack_env_reset` before
 // stepping; free with `drystack_env_free`.

@@ -147,6 +147,13 @@ class EnvConfig {
               "drystack_env_config_set_ground");
         return *this;
     }
+    // A ground made from a point cloud of the site (x y z per point, m), in
+    // cells of `cell` m; an empty cloud removes it.
+    EnvConfig& ground_points(const std::vector<double>& points, double cell) {
+        check(drystack_env_config_set_ground_points(h_.get(), points.data(), points.size() / 3, cell),
+              "drystack_env_config_set_ground_points");
+        return *this;
+    }
     EnvConfig& site(const Site& s) {
         check(drystack_env_config_set_site(h_.get(), s.pixel, s.rows, s.cols, s.object_pixels, s.max_z),
               "drystack_env_config_set_site");

@@ -24,8 +24,10 @@
 mod ffi;
 mod placing;
 mod settings;
+mod static_mesh;
 mod world;
 
 pub use placing::{Phase, PlaceSettings, Placement, PlacementTask};
 pub use settings::{Engine, PhysicsMode, PhysicsSettings, SettingsError, UnknownMode};
+pub use static_mesh::StaticMesh;
 pub use world::{Body, BodyState, Contact, HullBody, PhysicsError, Pose, World};

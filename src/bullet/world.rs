@@ -377,7 +377,7 @@ pub struct World {
 // (the raw pointer), since Bullet's const queries are not safe to run concurrently.
 unsafe impl Send for World {}
 
-fn status(s: ffi::dsb_status, what: &str) -> Result<(), PhysicsError> {
+pub(super) fn status(s: ffi::dsb_status, what: &str) -> Result<(), PhysicsError> {
     match s {
         ffi::dsb_status::DSB_OK => Ok(()),
         ffi::dsb_status::DSB_ERR_NULL => Err(PhysicsError::Engine(format!("{what}: null pointer"))),
@@ -547,28 +547,15 @@ impl World {
         Ok(body)
     }
 
-    /// Adds a static triangle mesh (world frame, m; e.g. a scanned ground
-    /// surface, open or closed) with the ground's friction. It stays until
-    /// [`World::reset`], which leaves only the flat ground.
-    pub fn add_static_mesh(
-        &mut self,
-        vertices: &[[f64; 3]],
-        triangles: &[[u32; 3]],
-    ) -> Result<(), PhysicsError> {
+    /// Adds a static triangle mesh (e.g. a scanned ground surface) with the
+    /// ground's friction and margin. The world shares the mesh's tree and
+    /// keeps it alive. It stays until [`World::reset`], which leaves only the
+    /// flat ground.
+    pub fn add_mesh(&mut self, mesh: &super::StaticMesh) -> Result<(), PhysicsError> {
         let mut id = -1;
-        // SAFETY: `vertices` holds 3 * len contiguous f64 and `triangles` 3 *
-        // len contiguous u32 ([T; 3] has no padding); the shim copies both
-        // during the call and checks every value and index.
-        let st = unsafe {
-            ffi::dsb_world_add_static_mesh(
-                self.raw.as_ptr(),
-                vertices.as_ptr().cast::<f64>(),
-                vertices.len(),
-                triangles.as_ptr().cast::<u32>(),
-                triangles.len(),
-                &mut id,
-            )
-        };
+        // SAFETY: both pointers are valid (each owner outlives the call); the
+        // shim takes its own reference to the mesh's data.
+        let st = unsafe { ffi::dsb_world_add_mesh(self.raw.as_ptr(), mesh.as_ptr(), &mut id) };
         status(st, "adding a static mesh")
     }
 

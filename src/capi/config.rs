@@ -81,7 +81,7 @@ pub struct drystack_env_config {
     pub(crate) physics: PhysicsMode,
     pub(crate) place_time_limit: f64,
     pub(crate) site: crate::env::Site,
-    pub(crate) ground: Option<std::sync::Arc<crate::rock::TriMesh>>,
+    pub(crate) ground: Option<crate::env::ground::Ground>,
 }
 
 impl Default for drystack_env_config {
@@ -919,7 +919,7 @@ pub unsafe extern "C" fn drystack_env_config_set_ground(
     triangles: *const u32,
     n_triangles: usize,
 ) -> drystack_status {
-    let read = || -> Result<Option<std::sync::Arc<crate::rock::TriMesh>>, Failure> {
+    let read = || -> Result<Option<crate::env::ground::Ground>, Failure> {
         if n_triangles == 0 {
             return Ok(None);
         }
@@ -939,7 +939,53 @@ pub unsafe extern "C" fn drystack_env_config_set_ground(
                 mesh.triangles[k / 3][k % 3]
             )));
         }
-        Ok(Some(std::sync::Arc::new(mesh)))
+        Ok(Some(crate::env::ground::Ground::new(mesh)?))
+    };
+    // SAFETY: forwarded contract.
+    unsafe {
+        set_env(config, |c| {
+            c.ground = read()?;
+            Ok(())
+        })
+    }
+}
+
+/// A ground made from a point cloud of the site (world frame, z up, m;
+/// `points` x y z per point, `3 * n_points` doubles, copied), as a depth
+/// camera or a laser scanner gives it, in place of the flat ground's
+/// surface (`docs/scans.md`, "A ground from a point cloud"). The cloud's xy
+/// bounding box is cut into square cells of `cell` m, each holding the
+/// highest z in it; empty cells take their lowest filled neighbour's height;
+/// the surface through the cell centres is then the ground, as
+/// `drystack_env_config_set_ground` sets one. `n_points` 0 removes the
+/// ground (`points` may then be NULL). A value that is not finite, a `cell`
+/// that is not a positive length, a cloud narrower than two cells, or more
+/// than 16 Mi cells is `DRYSTACK_ERR_INVALID_ARGUMENT`, and the
+/// configuration stays as it was.
+///
+/// # Safety
+/// `config` must be NULL or from `drystack_env_config_new`; `points` must
+/// hold `3 * n_points` doubles.
+#[no_mangle]
+pub unsafe extern "C" fn drystack_env_config_set_ground_points(
+    config: *mut drystack_env_config,
+    points: *const f64,
+    n_points: usize,
+    cell: f64,
+) -> drystack_status {
+    let read = || -> Result<Option<crate::env::ground::Ground>, Failure> {
+        if n_points == 0 {
+            return Ok(None);
+        }
+        let n = n_points
+            .checked_mul(3)
+            .ok_or_else(|| invalid("the point count overflows"))?;
+        // SAFETY: holding the count given, by contract.
+        let flat = unsafe { super::guard::slice_arg(points, n, "points")? };
+        let cloud: Vec<[f64; 3]> = flat.chunks_exact(3).map(|p| [p[0], p[1], p[2]]).collect();
+        let field =
+            crate::env::ground::height_field(&cloud, cell).map_err(|e| invalid(e.to_string()))?;
+        Ok(Some(crate::env::ground::Ground::new(field)?))
     };
     // SAFETY: forwarded contract.
     unsafe {

@@ -47,7 +47,7 @@ pub struct EnvConfig {
     /// A scanned ground (world frame, m; [`super::ground`]): a static mesh
     /// under the stones, in the physics and the maps; `None`: the flat
     /// ground alone, as in the thesis.
-    pub ground: Option<std::sync::Arc<crate::rock::TriMesh>>,
+    pub ground: Option<super::ground::Ground>,
     /// Compute the placing formula's heights as the original does, bit for
     /// bit ([`super::tinyrender`]: PyBullet's TinyRenderer and stackrl's
     /// float32 conversion, over the 32 × 32 window the action covers). Off:

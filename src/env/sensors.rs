@@ -118,6 +118,24 @@ pub fn elevation_map(
     {
         return bad(format!("point {k} is not finite: {p:?}"));
     }
+    let mut cell = highest_per_cell(points, origin, pixel, rows, cols, (0.0, MAX_Z));
+    if empty == EmptyCells::FillLowest {
+        fill_lowest(&mut cell, rows, cols);
+    }
+    Ok(cell.into_iter().map(|z| z.unwrap_or(0.0)).collect())
+}
+
+/// The highest z of `points` in each cell of a `rows × cols` grid of
+/// `pixel` m from `origin` (row-major, rows along x), clamped to
+/// `clamp`; `None` where no point fell. Points outside the grid are ignored.
+pub(super) fn highest_per_cell(
+    points: &[[f64; 3]],
+    origin: [f64; 2],
+    pixel: f64,
+    rows: usize,
+    cols: usize,
+    clamp: (f64, f64),
+) -> Vec<Option<f64>> {
     let mut cell: Vec<Option<f64>> = vec![None; rows * cols];
     for p in points {
         let (u, v) = (
@@ -127,42 +145,44 @@ pub fn elevation_map(
         if u < 0.0 || v < 0.0 || u >= rows as f64 || v >= cols as f64 {
             continue;
         }
-        let z = p[2].clamp(0.0, MAX_Z);
+        let z = p[2].clamp(clamp.0, clamp.1);
         let c = &mut cell[u as usize * cols + v as usize];
         *c = Some(c.map_or(z, |o: f64| o.max(z)));
     }
-    if empty == EmptyCells::FillLowest {
-        loop {
-            let mut next = cell.clone();
-            let mut changed = false;
-            for i in 0..rows {
-                for j in 0..cols {
-                    if cell[i * cols + j].is_some() {
-                        continue;
-                    }
-                    let mut low: Option<f64> = None;
-                    for di in -1i64..=1 {
-                        for dj in -1i64..=1 {
-                            let (a, b) = (i as i64 + di, j as i64 + dj);
-                            if a < 0 || b < 0 || a >= rows as i64 || b >= cols as i64 {
-                                continue;
-                            }
-                            if let Some(z) = cell[a as usize * cols + b as usize] {
-                                low = Some(low.map_or(z, |l: f64| l.min(z)));
-                            }
+    cell
+}
+
+/// [`EmptyCells::FillLowest`] over a grid from [`highest_per_cell`].
+pub(super) fn fill_lowest(cell: &mut Vec<Option<f64>>, rows: usize, cols: usize) {
+    loop {
+        let mut next = cell.clone();
+        let mut changed = false;
+        for i in 0..rows {
+            for j in 0..cols {
+                if cell[i * cols + j].is_some() {
+                    continue;
+                }
+                let mut low: Option<f64> = None;
+                for di in -1i64..=1 {
+                    for dj in -1i64..=1 {
+                        let (a, b) = (i as i64 + di, j as i64 + dj);
+                        if a < 0 || b < 0 || a >= rows as i64 || b >= cols as i64 {
+                            continue;
+                        }
+                        if let Some(z) = cell[a as usize * cols + b as usize] {
+                            low = Some(low.map_or(z, |l: f64| l.min(z)));
                         }
                     }
-                    if low.is_some() {
-                        next[i * cols + j] = low;
-                        changed = true;
-                    }
+                }
+                if low.is_some() {
+                    next[i * cols + j] = low;
+                    changed = true;
                 }
             }
-            cell = next;
-            if !changed {
-                break;
-            }
+        }
+        *cell = next;
+        if !changed {
+            break;
         }
     }
-    Ok(cell.into_iter().map(|z| z.unwrap_or(0.0)).collect())
 }

@@ -41,7 +41,7 @@ struct EpisodeState {
 /// Adds the configuration's scanned ground, if any, to a fresh `world`.
 fn add_ground(world: &mut World, config: &EnvConfig) -> Result<(), EnvError> {
     if let Some(g) = &config.ground {
-        world.add_static_mesh(&g.vertices, &g.triangles)?;
+        world.add_mesh(g.physics())?;
     }
     Ok(())
 }
@@ -123,10 +123,7 @@ impl StackEnv {
         let site = config.site;
         let mut world = World::new(config.physics.clone())?;
         add_ground(&mut world, &config)?;
-        let ground_base = config
-            .ground
-            .as_ref()
-            .map(|g| std::sync::Arc::new(super::ground::ground_heights(g, &site)));
+        let ground_base = config.ground.as_ref().map(|g| g.heights(&site));
         Ok(StackEnv {
             state: EpisodeState {
                 config,

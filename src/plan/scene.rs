@@ -35,8 +35,9 @@ pub enum SceneError {
     },
     /// Part of the rock lies below the ground.
     #[error(
-        "rock {rock} reaches {depth:.4} m below the ground (z = 0) at that pose, more than \
-         the {tolerance} m allowed: is its pose the centre of mass's, in metres?"
+        "rock {rock} reaches {depth:.4} m below the ground (z = 0, or a scanned ground's \
+         surface) at that pose, more than the {tolerance} m allowed: is its pose the centre \
+         of mass's, in metres?"
     )]
     BelowGround {
         /// The rock's number.
@@ -239,7 +240,7 @@ impl Scene {
     /// m, row-major, rows along x; see [`Site::overhead_map`]), over the
     /// scanned ground when the configuration has one.
     pub fn overhead_map(&self) -> Vec<f64> {
-        self.overhead_over(self.ground_heights().as_deref())
+        self.overhead_over(self.ground_heights().as_deref().map(Vec::as_slice))
     }
 
     /// The rocks' overhead map raised to `base` (the ground's heights), if any.
@@ -254,9 +255,9 @@ impl Scene {
     }
 
     /// The scanned ground's heights over the site's grid (m), if any.
-    pub fn ground_heights(&self) -> Option<Vec<f64>> {
+    pub fn ground_heights(&self) -> Option<std::sync::Arc<Vec<f64>>> {
         let g = self.config.ground.as_ref()?;
-        Some(crate::env::ground::ground_heights(g, &self.config.site))
+        Some(g.heights(&self.config.site))
     }
 
     fn rocks_map(&self) -> Vec<f64> {
@@ -277,7 +278,7 @@ impl Scene {
     pub fn iou(&self) -> Option<f64> {
         let goal = self.goal?;
         let base = self.ground_heights();
-        let map = self.overhead_over(base.as_deref());
+        let map = self.overhead_over(base.as_deref().map(Vec::as_slice));
         let built = match base {
             Some(base) => crate::env::ground::above(&map, &base),
             None => map,
@@ -304,15 +305,26 @@ impl Scene {
         let world = world_pieces(rock, pose);
         let points = || world.iter().flatten();
         let low = points().map(|p| p[2]).fold(f64::INFINITY, f64::min);
-        if -low > tolerance {
+        let pieces = polyhedra(&world);
+        let depth = match &self.config.ground {
+            Some(ground) => {
+                let all: Vec<[f64; 3]> = points().copied().collect();
+                let under = ground.depth_under(&all);
+                // A ridge of the ground can poke into a piece between its points.
+                (-low)
+                    .max(under)
+                    .max(ground_penetration(ground, &pieces, tolerance))
+            }
+            None => -low,
+        };
+        if depth > tolerance {
             return Err(SceneError::BelowGround {
                 rock: n,
-                depth: -low,
+                depth,
                 tolerance,
             });
         }
         self.check_inside(n, points())?;
-        let pieces = polyhedra(&world);
         for (k, other) in self.rocks.iter().enumerate() {
             let depth = penetration(&pieces, &other.pieces, tolerance);
             if depth > tolerance {
@@ -589,6 +601,30 @@ fn polyhedra(world: &[Vec<[f64; 3]>]) -> Vec<ConvexPolyhedron> {
             ConvexPolyhedron::from_convex_hull(&v)
         })
         .collect()
+}
+
+/// The deepest penetration of a scanned ground's surface into any of
+/// `pieces`, m (0 when apart).
+fn ground_penetration(
+    ground: &crate::env::ground::Ground,
+    pieces: &[ConvexPolyhedron],
+    tolerance: f64,
+) -> f64 {
+    let Some(mesh) = ground.collider() else {
+        return 0.0;
+    };
+    let id = ParryPose::IDENTITY;
+    let mut deepest: f64 = 0.0;
+    for piece in pieces {
+        // A triangle mesh against a convex polyhedron is a supported pair.
+        if let Ok(Some(c)) = query::contact(&id, mesh, &id, piece, 0.0) {
+            deepest = deepest.max(-c.dist);
+        }
+        if deepest > tolerance {
+            break;
+        }
+    }
+    deepest
 }
 
 /// The deepest penetration between any piece of `a` and any of `b`, m (0

@@ -33,11 +33,11 @@ pub use model::{write_atomic, Rock, RockError, ShapeStats};
 pub use obb::{oriented_bounding_box, trimesh_obb, Obb};
 pub use obj::{parse_obj, read_obj};
 pub use pieces::{decompose, ConvexPieces, Decomposition, DecompositionError};
-pub use ply::{parse_ply, read_ply};
+pub use ply::{parse_ply, read_ply, read_ply_points};
 pub use poses::{stable_poses, StablePose};
 pub use scan::{
-    inspect, read_mesh, read_surface, MeshFormat, ScanError, ScanOptions, ScanReport, SolidReport,
-    Units, STONE_DENSITY, STONE_SIZE,
+    inspect, read_mesh, read_points, read_surface, MeshFormat, ScanError, ScanOptions, ScanReport,
+    SolidReport, Units, STONE_DENSITY, STONE_SIZE,
 };
 pub use set::{
     group_of, index_digits, rock_seed, standard_irregularities, RockSet, HELD_OUT_PER_500,

@@ -24,32 +24,11 @@ pub fn read_ply(path: impl AsRef<Path>) -> Result<TriMesh, FileError> {
 pub fn parse_ply(bytes: &[u8], path: impl AsRef<Path>) -> Result<TriMesh, FileError> {
     let path = path.as_ref();
     let err = |msg: String| FileError::new(path, None, msg);
-    let parser = Parser::<DefaultElement>::new();
-    let ply = parser
-        .read_ply(&mut &bytes[..])
-        .map_err(|e| err(format!("not a readable PLY file: {e}")))?;
-    let vertices = ply
-        .payload
-        .get("vertex")
-        .ok_or_else(|| err("no `vertex` element".into()))?;
+    let (ply, vertices) = parse_vertices(bytes, path)?;
     let mut mesh = TriMesh {
-        vertices: Vec::with_capacity(vertices.len()),
+        vertices,
         triangles: Vec::new(),
     };
-    for (n, v) in vertices.iter().enumerate() {
-        let mut c = [0.0; 3];
-        for (slot, key) in c.iter_mut().zip(["x", "y", "z"]) {
-            let value = v
-                .get(key)
-                .and_then(scalar)
-                .ok_or_else(|| err(format!("vertex {n} has no numeric `{key}`")))?;
-            if !value.is_finite() {
-                return Err(err(format!("vertex {n}: `{key}` is {value}, not finite")));
-            }
-            *slot = value;
-        }
-        mesh.vertices.push(c);
-    }
     let faces = ply
         .payload
         .get("face")
@@ -78,6 +57,46 @@ pub fn parse_ply(bytes: &[u8], path: impl AsRef<Path>) -> Result<TriMesh, FileEr
         }
     }
     Ok(mesh)
+}
+
+/// Reads a PLY file's vertices (a point cloud; faces, if any, ignored), in
+/// the file's units.
+pub fn read_ply_points(path: impl AsRef<Path>) -> Result<Vec<[f64; 3]>, FileError> {
+    let path = path.as_ref();
+    let bytes = std::fs::read(path).map_err(|e| FileError::io(path, "cannot read PLY file", &e))?;
+    Ok(parse_vertices(&bytes, path)?.1)
+}
+
+/// The parsed file and its vertices' x, y, z, every one finite.
+fn parse_vertices(
+    bytes: &[u8],
+    path: &Path,
+) -> Result<(ply_rs_bw::ply::Ply<DefaultElement>, Vec<[f64; 3]>), FileError> {
+    let err = |msg: String| FileError::new(path, None, msg);
+    let parser = Parser::<DefaultElement>::new();
+    let ply = parser
+        .read_ply(&mut &bytes[..])
+        .map_err(|e| err(format!("not a readable PLY file: {e}")))?;
+    let elements = ply
+        .payload
+        .get("vertex")
+        .ok_or_else(|| err("no `vertex` element".into()))?;
+    let mut vertices = Vec::with_capacity(elements.len());
+    for (n, v) in elements.iter().enumerate() {
+        let mut c = [0.0; 3];
+        for (slot, key) in c.iter_mut().zip(["x", "y", "z"]) {
+            let value = v
+                .get(key)
+                .and_then(scalar)
+                .ok_or_else(|| err(format!("vertex {n} has no numeric `{key}`")))?;
+            if !value.is_finite() {
+                return Err(err(format!("vertex {n}: `{key}` is {value}, not finite")));
+            }
+            *slot = value;
+        }
+        vertices.push(c);
+    }
+    Ok((ply, vertices))
 }
 
 /// A scalar property as f64 (integer coordinates are allowed by the format).

@@ -146,6 +146,12 @@ pub enum ScanError {
     /// Not a format read here.
     #[error("{}: not a mesh format drystack reads (.ply, .obj, .stl)", .0.display())]
     Format(PathBuf),
+    /// Not a point-cloud format read here.
+    #[error(
+        "{}: not a point-cloud format drystack reads (.ply, or x y z text: .xyz, .txt, .pts)",
+        .0.display()
+    )]
+    PointFormat(PathBuf),
     /// `Auto` units could not be decided.
     #[error(
         "{}: the mesh is {extent} file units across: as metres or as millimetres that is not \
@@ -261,6 +267,73 @@ pub fn read_surface(path: impl AsRef<Path>, units: Units) -> Result<TriMesh, Sca
         vertices: welded.vertices.iter().map(|v| v.map(|x| x * s)).collect(),
         triangles: welded.triangles,
     })
+}
+
+/// A point cloud (a site seen by a depth camera or a laser scanner) read in
+/// `units` (`Auto` as for [`read_surface`]), in metres in the file's frame:
+/// a PLY file's vertices (faces, if any, ignored), or an XYZ text file
+/// (`.xyz`, `.txt`, `.pts`: `x y z` per line, separated by spaces, tabs or
+/// commas; further columns, blank lines and lines starting with `#` are
+/// skipped).
+pub fn read_points(path: impl AsRef<Path>, units: Units) -> Result<Vec<[f64; 3]>, ScanError> {
+    let path = path.as_ref();
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase);
+    let raw = match ext.as_deref() {
+        Some("ply") => super::ply::read_ply_points(path)?,
+        Some("xyz" | "txt" | "pts") => read_xyz(path)?,
+        _ => return Err(ScanError::PointFormat(path.to_path_buf())),
+    };
+    let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+    for p in &raw {
+        for k in 0..3 {
+            lo[k] = lo[k].min(p[k]);
+            hi[k] = hi[k].max(p[k]);
+        }
+    }
+    let extent = (0..3).map(|k| hi[k] - lo[k]).fold(0.0, f64::max);
+    let units = units.resolve(extent).ok_or(ScanError::Units {
+        path: path.to_path_buf(),
+        extent,
+    })?;
+    let s = units.metres().expect("resolved units have a scale");
+    Ok(raw.into_iter().map(|p| p.map(|x| x * s)).collect())
+}
+
+fn read_xyz(path: &Path) -> Result<Vec<[f64; 3]>, FileError> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| FileError::io(path, "cannot read point file", &e))?;
+    let mut points = Vec::new();
+    for (n, line) in text.lines().enumerate() {
+        let line = line.trim();
+        if line.is_empty() || line.starts_with('#') {
+            continue;
+        }
+        let mut fields = line
+            .split(|c: char| c.is_whitespace() || c == ',')
+            .filter(|f| !f.is_empty());
+        let mut p = [0.0; 3];
+        for (slot, axis) in p.iter_mut().zip(["x", "y", "z"]) {
+            let field = fields.next().ok_or_else(|| {
+                FileError::new(path, Some(n + 1), format!("no {axis} coordinate"))
+            })?;
+            *slot = field
+                .parse::<f64>()
+                .ok()
+                .filter(|v| v.is_finite())
+                .ok_or_else(|| {
+                    FileError::new(
+                        path,
+                        Some(n + 1),
+                        format!("{axis} is `{field}`, not a finite number"),
+                    )
+                })?;
+        }
+        points.push(p);
+    }
+    Ok(points)
 }
 
 /// What the library makes of a mesh file: its geometry, whether it is a

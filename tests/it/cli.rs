@@ -923,6 +923,68 @@ fn wall_places_scans_and_writes_their_transforms() {
     let stone: serde_json::Value = serde_json::from_str(text.lines().next().unwrap()).unwrap();
     let z = stone["rest"]["position"][2].as_f64().unwrap();
     assert!(z > 0.1, "rests at z = {z} m: {text}");
+    // The same site seen as points (its scan's vertices, an XYZ file) at
+    // 20 mm cells: the stone again rests on the landscape.
+    let cloud = out_dir.join("landscape_a.xyz");
+    let scan = drystack::rock::read_surface(dir.join("landscape_a.ply"), drystack::rock::Units::M)
+        .unwrap();
+    let xyz: String = scan
+        .vertices
+        .iter()
+        .map(|v| format!("{} {} {}\n", v[0], v[1], v[2]))
+        .collect();
+    std::fs::write(&cloud, format!("# x y z, m\n{xyz}")).unwrap();
+    let out = drystack(&[
+        "wall",
+        "--rocks",
+        dir.join("stone_E34_mm.ply").to_str().unwrap(),
+        "--ground-points",
+        cloud.to_str().unwrap(),
+        "--ground-cell-mm",
+        "20",
+        "--faces",
+        "1",
+        "--candidates",
+        "1",
+        "--yaws",
+        "1",
+        "--json",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8(out.stdout).unwrap();
+    let stone: serde_json::Value = serde_json::from_str(text.lines().next().unwrap()).unwrap();
+    let z_cloud = stone["rest"]["position"][2].as_f64().unwrap();
+    assert!(z_cloud > 0.1, "rests at z = {z_cloud} m: {text}");
+    // Both grounds at once, or a cloud too small for its cells, are refused.
+    let out = drystack(&[
+        "wall",
+        "--rocks",
+        stone_0.to_str().unwrap(),
+        "--ground",
+        dir.join("landscape_a.ply").to_str().unwrap(),
+        "--ground-points",
+        cloud.to_str().unwrap(),
+    ]);
+    assert!(!out.status.success());
+    let out = drystack(&[
+        "wall",
+        "--rocks",
+        stone_0.to_str().unwrap(),
+        "--ground-points",
+        cloud.to_str().unwrap(),
+        "--ground-cell-mm",
+        "5000",
+    ]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("landscape_a.xyz") && err.contains("cells"),
+        "{err}"
+    );
     // A named file that is not a closed stone is refused, naming it.
     let open = dir.join("stone_A13_mm_open.ply");
     let out = drystack(&["wall", "--rocks", open.to_str().unwrap()]);

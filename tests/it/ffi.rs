@@ -571,6 +571,7 @@ const ADDED_SINCE_ABI2: &[&str] = &[
     "drystack_scene_site",
     "drystack_scene_iou",
     "drystack_env_config_set_ground",
+    "drystack_env_config_set_ground_points",
 ];
 
 /// `header` without the declarations (and their doc comments) of `names`.

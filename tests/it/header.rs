@@ -123,3 +123,22 @@ fn the_cpp_wrapper_reaches_every_c_function() {
         "include/drystack.hpp does not wrap {missing:?}"
     );
 }
+
+/// The fuzz harness (`ffi-tests/test_fuzz.c`) throws bad arguments at every
+/// C function: a new function that it never calls fails here by name.
+#[test]
+fn the_fuzz_harness_calls_every_c_function() {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let header = std::fs::read_to_string(root.join("include/drystack.h")).expect("read the header");
+    let fuzz =
+        std::fs::read_to_string(root.join("ffi-tests/test_fuzz.c")).expect("read the fuzz harness");
+    let called = |name: &str| fuzz.contains(&format!("{name}("));
+    let missing: Vec<String> = declared_functions(&header)
+        .into_iter()
+        .filter(|f| !called(f))
+        .collect();
+    assert!(
+        missing.is_empty(),
+        "ffi-tests/test_fuzz.c never calls {missing:?}"
+    );
+}

@@ -7,7 +7,7 @@ use drystack::env::observe::PlacedMesh;
 use drystack::env::{EnvConfig, Site};
 use drystack::plan::wall::{stone_size, wall_ad};
 use drystack::plan::{build_wall, Lookahead, LookaheadConfig, Scene, WallOptions};
-use drystack::rock::{Rock, ScanOptions, TriMesh};
+use drystack::rock::{Rock, ScanOptions, TriMesh, Units};
 
 /// World points of `rock`'s mesh with its centre of mass at `pose`, m.
 fn world(rock: &Rock, pose: Pose) -> Vec<[f64; 3]> {
@@ -152,8 +152,7 @@ fn platform() -> TriMesh {
 fn a_scanned_ground_carries_the_stones_and_the_maps_and_the_goal_stand_on_it() {
     use drystack::bullet::PhysicsMode;
     use drystack::env::StackEnv;
-    use std::sync::Arc;
-    let ground = Some(Arc::new(platform()));
+    let ground = Some(drystack::env::ground::Ground::new(platform()).unwrap());
     let config = EnvConfig {
         ground: ground.clone(),
         episode_length: 1,
@@ -272,4 +271,211 @@ fn simplified_shapes_keep_inside_the_originals_and_the_mass_properties() {
         coarse.triangles.len()
     );
     assert!(coarse.vertices.iter().all(|v| (v[2] - 0.1).abs() < 1e-12));
+}
+
+#[test]
+fn one_ground_serves_many_worlds_and_threads_bit_for_bit() {
+    use drystack::bullet::{PhysicsSettings, StaticMesh, World};
+    use drystack::env::ground::Ground;
+    let cube = Rock::from_mesh("cube", TriMesh::cuboid([0.02; 3]), 2700.0, 0.6).unwrap();
+    // A cube dropped tilted onto the platform's edge, so that the contacts
+    // with the ground's triangles decide how it ends.
+    let start = Pose {
+        position: [0.1, 0.25, 0.12],
+        orientation_xyzw: [0.2, 0.1, 0.0, (1.0f64 - 0.05).sqrt()],
+    };
+    let settle = |ground: &Ground| {
+        let mut scene = Scene::new(EnvConfig {
+            ground: Some(ground.clone()),
+            ..EnvConfig::default()
+        });
+        scene.settle_rock(&cube, start).unwrap()
+    };
+    let alone = settle(&Ground::new(platform()).unwrap());
+    let shared = Ground::new(platform()).unwrap();
+    let rests: Vec<Pose> = std::thread::scope(|s| {
+        let runs: Vec<_> = (0..4).map(|_| s.spawn(|| settle(&shared))).collect();
+        runs.into_iter().map(|h| h.join().unwrap()).collect()
+    });
+    for rest in rests {
+        assert_eq!(rest, alone, "a world sharing the tree ends elsewhere");
+    }
+    // A world keeps the tree it uses alive after the last handle is gone.
+    let p = platform();
+    let mesh = StaticMesh::new(&p.vertices, &p.triangles).unwrap();
+    let mut world = World::new(PhysicsSettings::default()).unwrap();
+    world.add_mesh(&mesh).unwrap();
+    drop(mesh);
+    let body = world
+        .add_hull(&cube.hull_body().unwrap(), Pose::at([0.25, 0.25, 0.1]))
+        .unwrap();
+    for _ in 0..480 {
+        world.step().unwrap();
+    }
+    let z = world.pose(body).unwrap().position[2];
+    assert!((z - 0.07).abs() < 0.003, "the cube ends at z = {z}");
+    // Bad meshes are refused when the tree is built.
+    let nan = [[0.0, 0.0, 0.0], [1.0, 0.0, f64::NAN], [0.0, 1.0, 0.0]];
+    assert!(StaticMesh::new(&nan, &[[0, 1, 2]]).is_err());
+    assert!(StaticMesh::new(&p.vertices, &[[0, 1, 7]]).is_err());
+    assert!(StaticMesh::new(&p.vertices, &[]).is_err());
+    assert!(Ground::new(TriMesh {
+        vertices: nan.to_vec(),
+        triangles: vec![[0, 1, 2]],
+    })
+    .is_err());
+}
+
+/// The points of `mesh` sampled on every triangle (barycentric steps of a
+/// quarter, corners included): a denser cloud than its vertices, as a
+/// depth camera's is.
+fn sampled(mesh: &TriMesh) -> Vec<[f64; 3]> {
+    let mut points = Vec::new();
+    for t in &mesh.triangles {
+        let [a, b, c] = t.map(|k| mesh.vertices[k as usize]);
+        for i in 0..=4 {
+            for j in 0..=4 - i {
+                let (u, v) = (i as f64 / 4.0, j as f64 / 4.0);
+                points.push([0, 1, 2].map(|k| a[k] + u * (b[k] - a[k]) + v * (c[k] - a[k])));
+            }
+        }
+    }
+    points
+}
+
+#[test]
+fn a_point_cloud_of_the_scanned_site_makes_a_ground_like_its_mesh() {
+    use drystack::env::ground::{ground_heights, height_field, level, Ground};
+    let Some(dir) = fixtures_dir().map(|d| d.join("scanned")) else {
+        return;
+    };
+    let scan = drystack::rock::read_surface(dir.join("landscape_a.ply"), Units::M).unwrap();
+    let (laid, _) = level(&scan, [0.0, 0.0]);
+    let site = Site::for_stones(1.7, 0.8, 0.44, 48).unwrap();
+    let truth = ground_heights(&laid, &site);
+    // The dense cloud at 10 mm, and the scan's own vertices (about 20 mm
+    // apart) at 20 mm: the height map is within a few mm of the mesh's but
+    // at the cliffs, where a cell's highest point stands over lower ground.
+    for (points, cell, cover, mean_mm, p95_mm) in [
+        (sampled(&laid), 0.01, 1.0, 4.0, 10.0),
+        (laid.vertices.clone(), 0.02, 0.98, 10.0, 25.0),
+    ] {
+        let field = height_field(&points, cell).unwrap();
+        let heights = ground_heights(&field, &site);
+        let mut both: Vec<f64> = truth
+            .iter()
+            .zip(&heights)
+            .filter(|(t, h)| **t > 0.0 && **h > 0.0)
+            .map(|(t, h)| (t - h).abs())
+            .collect();
+        let covered = truth.iter().filter(|t| **t > 0.0).count();
+        assert!(
+            both.len() as f64 >= cover * covered as f64,
+            "{} of {covered} pixels",
+            both.len()
+        );
+        let mean = both.iter().sum::<f64>() / both.len() as f64;
+        both.sort_by(f64::total_cmp);
+        let p95 = both[both.len() * 95 / 100];
+        assert!(
+            mean < mean_mm / 1000.0 && p95 < p95_mm / 1000.0,
+            "{cell} m cells: mean {mean} m, 95th percentile {p95} m"
+        );
+    }
+    // A stone lands on the cloud's ground where it lands on the mesh's.
+    let cube = Rock::from_mesh("cube", TriMesh::cuboid([0.03; 3]), 2700.0, 0.6).unwrap();
+    let rest = |mesh: TriMesh| {
+        let mut scene = Scene::new(EnvConfig {
+            site,
+            ground: Some(Ground::new(mesh).unwrap()),
+            ..EnvConfig::default()
+        });
+        scene.settle_rock(&cube, Pose::at([0.5, 0.4, 0.6])).unwrap()
+    };
+    let (on_mesh, on_cloud) = (
+        rest(laid.clone()),
+        rest(height_field(&sampled(&laid), 0.01).unwrap()),
+    );
+    assert!(on_mesh.position[2] > 0.1, "{on_mesh:?}");
+    assert!(
+        on_mesh.distance_to(&on_cloud) < 0.01,
+        "mesh {on_mesh:?}, cloud {on_cloud:?}"
+    );
+}
+
+#[test]
+fn a_scene_on_a_scanned_ground_refuses_a_rock_inside_it_and_names_the_depth() {
+    use drystack::env::ground::Ground;
+    use drystack::plan::SceneError;
+    let cube = Rock::from_mesh("cube", TriMesh::cuboid([0.02; 3]), 2700.0, 0.6).unwrap();
+    let scene = |ground: TriMesh| {
+        Scene::new(EnvConfig {
+            ground: Some(Ground::new(ground).unwrap()),
+            ..EnvConfig::default()
+        })
+    };
+    let depth_of = |e: SceneError| match e {
+        SceneError::BelowGround { rock, depth, .. } => {
+            assert_eq!(rock, 0);
+            depth
+        }
+        other => panic!("{other:?}"),
+    };
+    // On the 50 mm platform: resting on it is fine; 30 mm into it is not,
+    // though the cube stays above z = 0.
+    let mut on = scene(platform());
+    on.add_rock(&cube, Pose::at([0.25, 0.25, 0.07])).unwrap();
+    let mut into = scene(platform());
+    let depth = depth_of(
+        into.add_rock(&cube, Pose::at([0.25, 0.25, 0.04]))
+            .unwrap_err(),
+    );
+    assert!((depth - 0.03).abs() < 1e-6, "{depth}");
+    assert_eq!(into.rocks().len(), 0);
+    // A ridge 20 mm wide pokes 20 mm into a slab whose corners are all
+    // beyond it: the contact between the surface and the piece finds it.
+    let ridge = TriMesh {
+        vertices: vec![
+            [0.24, 0.1, 0.0],
+            [0.25, 0.1, 0.05],
+            [0.26, 0.1, 0.0],
+            [0.24, 0.4, 0.0],
+            [0.25, 0.4, 0.05],
+            [0.26, 0.4, 0.0],
+        ],
+        triangles: vec![[0, 4, 1], [0, 3, 4], [1, 5, 2], [1, 4, 5]],
+    };
+    let slab = Rock::from_mesh("slab", TriMesh::cuboid([0.1, 0.05, 0.01]), 2700.0, 0.6).unwrap();
+    let depth = depth_of(
+        scene(ridge.clone())
+            .add_rock(&slab, Pose::at([0.25, 0.25, 0.04]))
+            .unwrap_err(),
+    );
+    assert!((depth - 0.02).abs() < 2e-3, "{depth}");
+    scene(ridge)
+        .add_rock(&slab, Pose::at([0.25, 0.25, 0.061]))
+        .unwrap();
+    // The data's landscape: a stone settled on it is taken at its rest, and
+    // refused 50 mm lower.
+    let Some(dir) = fixtures_dir().map(|d| d.join("scanned")) else {
+        return;
+    };
+    let scan = drystack::rock::read_surface(dir.join("landscape_a.ply"), Units::M).unwrap();
+    let (laid, _) = drystack::env::ground::level(&scan, [0.0, 0.0]);
+    let site = Site::for_stones(1.7, 0.8, 0.44, 48).unwrap();
+    let config = EnvConfig {
+        site,
+        ground: Some(Ground::new(laid).unwrap()),
+        ..EnvConfig::default()
+    };
+    let stone = Rock::from_scan(dir.join("stone_0.ply"), &ScanOptions::default()).unwrap();
+    let rest = Scene::new(config.clone())
+        .settle_rock(&stone, Pose::at([0.5, 0.4, 0.7]))
+        .unwrap();
+    assert!(rest.position[2] > 0.15, "{rest:?}");
+    Scene::new(config.clone()).add_rock(&stone, rest).unwrap();
+    let mut lower = rest;
+    lower.position[2] -= 0.05;
+    let depth = depth_of(Scene::new(config).add_rock(&stone, lower).unwrap_err());
+    assert!(depth > 0.04 && depth < 0.06, "{depth}");
 }

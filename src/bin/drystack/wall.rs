@@ -29,15 +29,24 @@ pub struct WallArgs {
     /// A scanned ground (PLY, OBJ, STL; an open surface such as a site scan) under the
     /// stones instead of the flat ground: laid with its lowest point at z = 0 and its
     /// bounding box's low corner at the site's origin (a scan in a z-up sensor frame).
-    #[arg(long)]
+    #[arg(long, conflicts_with = "ground_points")]
     ground: Option<PathBuf>,
+    /// A point cloud of the site as the ground (PLY vertices, or XYZ text: `.xyz`,
+    /// `.txt`, `.pts`), made into a height field of --ground-cell-mm cells (the
+    /// highest point in each; empty cells take their lowest neighbour's) and laid
+    /// as --ground is.
+    #[arg(long)]
+    ground_points: Option<PathBuf>,
+    /// Cell side of the --ground-points height field, mm.
+    #[arg(long, default_value_t = 10.0)]
+    ground_cell_mm: f64,
     /// Simplify the stones' physics and map shapes (each convex piece re-hulled
     /// from its points clustered in cubes of this side) and the ground (vertex
     /// clustering), mm; 0 keeps every mesh as read. Mass properties stay the
     /// true meshes'.
     #[arg(long, default_value_t = 0.0)]
     simplify_mm: f64,
-    /// Length units of --ground: m, mm or auto.
+    /// Length units of --ground or --ground-points: m, mm or auto.
     #[arg(long, default_value = "auto", value_parser = crate::inspect::parse_units)]
     ground_units: Units,
     /// The goal rectangle, m, as x0,y0,x1,y1. Default: the site's middle half
@@ -127,14 +136,9 @@ fn load_stones(a: &WallArgs, cell: f64) -> Result<Vec<Rock>, String> {
         for (file, named) in mesh_files(arg)? {
             match Rock::from_scan(&file, &opts) {
                 Ok(r) => stones.push(r),
-                Err(e) if named => {
-                    return Err(format!("{}: {}", file.display(), drystack::report(&e)))
-                }
-                Err(e) => eprintln!(
-                    "drystack wall: skipped {}: {}",
-                    file.display(),
-                    drystack::report(&e)
-                ),
+                Err(e) if named => return Err(drystack::report(&e)),
+                // The error names the file.
+                Err(e) => eprintln!("drystack wall: skipped {}", drystack::report(&e)),
             }
         }
     }
@@ -163,12 +167,33 @@ fn load_ground(
     a: &WallArgs,
     cell: f64,
     site: &mut Site,
-) -> Result<Option<std::sync::Arc<drystack::rock::TriMesh>>, String> {
-    let Some(path) = &a.ground else {
-        return Ok(None);
+) -> Result<Option<drystack::env::ground::Ground>, String> {
+    let in_file = |path: &Path, e: &(dyn std::error::Error + 'static)| {
+        format!("{}: {}", path.display(), drystack::report(e))
     };
-    let surface = drystack::rock::read_surface(path, a.ground_units)
-        .map_err(|e| format!("{}: {}", path.display(), drystack::report(&e)))?;
+    let (path, surface) = match (&a.ground, &a.ground_points) {
+        (Some(path), _) => {
+            let surface = drystack::rock::read_surface(path, a.ground_units)
+                .map_err(|e| drystack::report(&e))?;
+            (path, surface)
+        }
+        (None, Some(path)) => {
+            let points = drystack::rock::read_points(path, a.ground_units)
+                .map_err(|e| drystack::report(&e))?;
+            let field = drystack::env::ground::height_field(&points, a.ground_cell_mm / 1000.0)
+                .map_err(|e| in_file(path, &e))?;
+            if !a.json {
+                println!(
+                    "ground points: {} points → a height field of {} vertices in {} mm cells",
+                    points.len(),
+                    field.vertices.len(),
+                    a.ground_cell_mm
+                );
+            }
+            (path, field)
+        }
+        (None, None) => return Ok(None),
+    };
     let (mut laid, shift) = drystack::env::ground::level(&surface, [0.0, 0.0]);
     if cell > 0.0 {
         let t0 = std::time::Instant::now();
@@ -224,7 +249,8 @@ fn load_ground(
             shift[2]
         );
     }
-    Ok(Some(std::sync::Arc::new(laid)))
+    let ground = drystack::env::ground::Ground::new(laid).map_err(|e| in_file(path, &e))?;
+    Ok(Some(ground))
 }
 
 pub fn run(a: &WallArgs) -> Result<(), String> {

@@ -23,6 +23,7 @@
 #include <BulletSoftBody/btSoftMultiBodyDynamicsWorld.h>
 
 #include <cmath>
+#include <memory>
 #include <mutex>
 #include <new>
 #include <type_traits>
@@ -37,6 +38,20 @@ static_assert(sizeof(dsb_settings) == 23 * sizeof(double) + 6 * sizeof(int32_t),
 static_assert(sizeof(dsb_contact) == 2 * sizeof(int32_t) + 11 * sizeof(double), "dsb_contact layout");
 static_assert(sizeof(dsb_hull_desc) == 2 * sizeof(void*) + 2 * sizeof(size_t) + 13 * sizeof(double),
               "dsb_hull_desc layout");
+
+// A static triangle mesh's data and tree, immutable once built. Members are
+// destroyed in reverse order: the shape that owns the tree goes before the
+// array it reads, and the array before the vectors it points into.
+struct MeshData {
+    std::vector<double> vertices;
+    std::vector<int> indices;
+    std::unique_ptr<btTriangleIndexVertexArray> array;
+    std::unique_ptr<btBvhTriangleMeshShape> tree_owner;
+};
+
+struct dsb_mesh {
+    std::shared_ptr<const MeshData> data;
+};
 
 namespace {
 
@@ -55,11 +70,10 @@ struct Body {
     // One hull per convex piece; a convex rock has one.
     std::vector<btConvexHullShape*> hulls;
     btBoxShape* box = nullptr;
-    // A static triangle mesh (a scanned ground) and the data it indexes.
+    // A static triangle mesh (a scanned ground): this world's shape over the
+    // shared data and tree, which `mesh_data` keeps alive.
     btBvhTriangleMeshShape* mesh = nullptr;
-    btTriangleIndexVertexArray* mesh_array = nullptr;
-    std::vector<double> mesh_vertices;
-    std::vector<int> mesh_indices;
+    std::shared_ptr<const MeshData> mesh_data;
     bool dynamic = false;
 
     bool live() const { return mb || rb; }
@@ -117,7 +131,6 @@ void free_body(btDiscreteDynamicsWorld* world, btMultiBodyDynamicsWorld* mb_worl
     for (btConvexHullShape* h : b.hulls) delete h;
     delete b.box;
     delete b.mesh;
-    delete b.mesh_array;
     b = Body();
 }
 
@@ -591,9 +604,10 @@ dsb_status dsb_world_add_hull(dsb_world* w, const dsb_hull_desc* d, int32_t* out
     DSB_GUARD_END
 }
 
-dsb_status dsb_world_add_static_mesh(dsb_world* w, const double* vertices, size_t n_vertices,
-                                     const uint32_t* triangles, size_t n_triangles, int32_t* out_id) {
-    if (!w || !vertices || !triangles || !out_id) return DSB_ERR_NULL;
+dsb_status dsb_mesh_new(const double* vertices, size_t n_vertices, const uint32_t* triangles, size_t n_triangles,
+                        dsb_mesh** out) {
+    if (!vertices || !triangles || !out) return DSB_ERR_NULL;
+    *out = nullptr;
     if (n_vertices < 3 || n_triangles < 1 || n_vertices > size_t(INT32_MAX) || n_triangles > size_t(INT32_MAX) / 3)
         return DSB_ERR_BAD_ARGUMENT;
     for (size_t k = 0; k < 3 * n_vertices; ++k)
@@ -601,21 +615,38 @@ dsb_status dsb_world_add_static_mesh(dsb_world* w, const double* vertices, size_
     for (size_t k = 0; k < 3 * n_triangles; ++k)
         if (triangles[k] >= n_vertices) return DSB_ERR_BAD_ARGUMENT;
     DSB_GUARD_BEGIN
-    Body b;
-    b.mesh_vertices.assign(vertices, vertices + 3 * n_vertices);
-    b.mesh_indices.assign(triangles, triangles + 3 * n_triangles);
+    auto data = std::make_shared<MeshData>();
+    data->vertices.assign(vertices, vertices + 3 * n_vertices);
+    data->indices.assign(triangles, triangles + 3 * n_triangles);
     btIndexedMesh part;
     part.m_numTriangles = int(n_triangles);
-    part.m_triangleIndexBase = reinterpret_cast<const unsigned char*>(b.mesh_indices.data());
+    part.m_triangleIndexBase = reinterpret_cast<const unsigned char*>(data->indices.data());
     part.m_triangleIndexStride = 3 * sizeof(int);
     part.m_numVertices = int(n_vertices);
-    part.m_vertexBase = reinterpret_cast<const unsigned char*>(b.mesh_vertices.data());
+    part.m_vertexBase = reinterpret_cast<const unsigned char*>(data->vertices.data());
     part.m_vertexStride = 3 * sizeof(double);
     part.m_indexType = PHY_INTEGER;
     part.m_vertexType = PHY_DOUBLE;
-    b.mesh_array = new btTriangleIndexVertexArray();
-    b.mesh_array->addIndexedMesh(part, PHY_INTEGER);
-    b.mesh = new btBvhTriangleMeshShape(b.mesh_array, true, true);
+    data->array.reset(new btTriangleIndexVertexArray());
+    data->array->addIndexedMesh(part, PHY_INTEGER);
+    // The shape built as one world alone would build it; worlds borrow its
+    // tree, so theirs are the same bit for bit.
+    data->tree_owner.reset(new btBvhTriangleMeshShape(data->array.get(), true, true));
+    *out = new dsb_mesh{std::move(data)};
+    return DSB_OK;
+    DSB_GUARD_END
+}
+
+void dsb_mesh_free(dsb_mesh* mesh) { delete mesh; }
+
+dsb_status dsb_world_add_mesh(dsb_world* w, const dsb_mesh* m, int32_t* out_id) {
+    if (!w || !m || !out_id) return DSB_ERR_NULL;
+    DSB_GUARD_BEGIN
+    Body b;
+    b.mesh_data = m->data;
+    // No tree of its own (the last argument): the shared one is set below.
+    b.mesh = new btBvhTriangleMeshShape(m->data->array.get(), true, false);
+    b.mesh->setOptimizedBvh(m->data->tree_owner->getOptimizedBvh());
     b.mesh->setMargin(w->settings.ground_margin);
     btTransform frame;
     frame.setIdentity();
@@ -626,12 +657,6 @@ dsb_status dsb_world_add_static_mesh(dsb_world* w, const double* vertices, size_
     w->world->addRigidBody(b.rb, group, mask);
     b.dynamic = false;
     w->bodies.push_back(std::move(b));
-    // Moving keeps the vectors' storage; pointing at the kept body's data
-    // holds whatever the move did.
-    Body& kept = w->bodies.back();
-    btIndexedMesh& stored = kept.mesh_array->getIndexedMeshArray()[0];
-    stored.m_triangleIndexBase = reinterpret_cast<const unsigned char*>(kept.mesh_indices.data());
-    stored.m_vertexBase = reinterpret_cast<const unsigned char*>(kept.mesh_vertices.data());
     *out_id = int32_t(w->bodies.size() - 1);
     return DSB_OK;
     DSB_GUARD_END

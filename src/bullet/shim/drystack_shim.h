@@ -134,11 +134,21 @@ void dsb_world_free(dsb_world* world);
  * body index (>= 1). */
 dsb_status dsb_world_add_hull(dsb_world* world, const dsb_hull_desc* desc, int32_t* out_id);
 dsb_status dsb_world_remove_body(dsb_world* world, int32_t id);
-/* Adds a static triangle mesh (a scanned ground): n_vertices points (x y z,
- * m, world frame) and n_triangles index triples, copied; friction and
- * margin the ground's. *out_id receives its body index. */
-dsb_status dsb_world_add_static_mesh(dsb_world* world, const double* vertices, size_t n_vertices,
-                                     const uint32_t* triangles, size_t n_triangles, int32_t* out_id);
+/* A static triangle mesh (a scanned ground) with its bounding-volume tree,
+ * built once and shared, read only, by every world that adds it; safe to add
+ * from several threads at once. Worlds keep what they use alive, so the
+ * caller may free its handle at any time. */
+typedef struct dsb_mesh dsb_mesh;
+
+/* Copies n_vertices points (x y z, m, world frame) and n_triangles index
+ * triples and builds the tree. */
+dsb_status dsb_mesh_new(const double* vertices, size_t n_vertices, const uint32_t* triangles, size_t n_triangles,
+                        dsb_mesh** out);
+/* Releases the caller's handle. NULL is accepted. */
+void dsb_mesh_free(dsb_mesh* mesh);
+/* Adds the mesh as a static body with the ground's friction and margin;
+ * *out_id receives its body index. */
+dsb_status dsb_world_add_mesh(dsb_world* world, const dsb_mesh* mesh, int32_t* out_id);
 
 /* One internal step of exactly settings.time_step.
  * Afterwards every dynamic body is checked: a non-finite pose or velocity, a
