@@ -3,7 +3,7 @@ SHELL := /bin/bash
 export PATH := $(HOME)/.cargo/bin:$(PATH)
 CARGO ?= cargo
 
-.PHONY: all deps demo test build fmt clippy header bench eval train train-v2 v2-snapshot imitation-levers levers install clean
+.PHONY: all deps demo test test-python python build fmt clippy header bench eval train train-v2 v2-snapshot imitation-levers levers install clean
 
 all: build
 
@@ -22,6 +22,28 @@ test: deps
 	$(CARGO) fmt --check
 	$(CARGO) clippy --all-targets -- -D warnings
 	$(CARGO) test
+	$(MAKE) test-python
+
+## The Python package (python/): a virtual environment with pinned tools.
+VENV ?= .venv
+$(VENV)/.pinned: python/requirements-dev.txt
+	python3 -m venv $(VENV)
+	$(VENV)/bin/pip install --quiet --disable-pip-version-check -r python/requirements-dev.txt
+	touch $@
+
+## make python: an abi3 wheel in target/wheels, installed into $(VENV).
+python: deps $(VENV)/.pinned
+	$(VENV)/bin/maturin build --release --strip --auditwheel skip -m python/Cargo.toml \
+		-i $(VENV)/bin/python --out target/wheels
+	$(VENV)/bin/pip install --quiet --force-reinstall --no-deps target/wheels/drystack-*-abi3-*.whl
+
+## make test-python: the package built (dev profile) into $(VENV), its lints and pytest.
+test-python: deps $(VENV)/.pinned
+	$(CARGO) clippy -p drystack-python -- -D warnings
+	$(CARGO) build
+	VIRTUAL_ENV=$(abspath $(VENV)) PATH=$(abspath $(VENV))/bin:$$PATH \
+		$(VENV)/bin/maturin develop --quiet -m python/Cargo.toml
+	cd python && DRYSTACK_LIB=$(abspath target/debug/libdrystack.so) ../$(VENV)/bin/pytest -q tests
 
 ## Regenerate include/drystack.h from src/capi with cbindgen.
 header:

@@ -21,6 +21,9 @@ command -v cc >/dev/null 2>&1 || missing+=(gcc)
 command -v make >/dev/null 2>&1 || missing+=(make)
 # The ffi tests run the C programs under valgrind's memcheck too.
 command -v valgrind >/dev/null 2>&1 || missing+=(valgrind)
+# The Python package's tests build it into a virtual environment.
+command -v python3 >/dev/null 2>&1 || missing+=(python3)
+python3 -c 'import venv, ensurepip' >/dev/null 2>&1 || missing+=(python3-venv)
 
 if [ ${#missing[@]} -eq 0 ]; then
     exit 0
