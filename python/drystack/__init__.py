@@ -5,11 +5,19 @@ default) as a Gymnasium environment, registered as ``drystack/Stack-v0``.
 """
 
 from . import errors
-from ._drystack import Env, version
+from ._drystack import Env, Policy, VecEnv, version
 from .env import StackEnv
+from .vector import VecStackEnv
 from .errors import Error, InvalidArgumentError, OutOfRangeError, PhysicsError, StateError
 
 __version__ = version()
+
+
+def policy(name: str, seed: int = 0) -> Policy:
+    """A policy by name, as ``drystack evaluate --policy`` names it: "learned"
+    (the shipped network, 8 yaws), "cross-correlation", "random-goal",
+    "random", ... ``policy.act(observation)`` gives ``(action, yaw)``."""
+    return Policy(name, seed)
 
 __all__ = [
     "Env",
@@ -17,9 +25,13 @@ __all__ = [
     "InvalidArgumentError",
     "OutOfRangeError",
     "PhysicsError",
+    "Policy",
     "StackEnv",
     "StateError",
+    "VecEnv",
+    "VecStackEnv",
     "errors",
+    "policy",
     "version",
 ]
 

@@ -44,3 +44,36 @@ class Env:
     def max_z(self) -> float: ...
     @property
     def episode_length(self) -> int: ...
+
+class Policy:
+    """A policy by name ("learned", "cross-correlation", "random-goal", "random", ...)."""
+
+    def __init__(self, name: str, seed: int = 0) -> None: ...
+    def act(self, observation: Maps) -> Tuple[int, float]:
+        """(flat action i · 97 + j, yaw in rad) for an observation of the thesis's site."""
+    @property
+    def name(self) -> str: ...
+
+class VecEnv:
+    """N environments stepped at once on Rust threads (the GIL released)."""
+
+    def __init__(
+        self,
+        num_envs: int,
+        *,
+        episode_length: int = 30,
+        goal_ratio: float = 0.25,
+        reward: str = "iou",
+        reward_scale: float = 1.0,
+        physics: str = "exact",
+        rocks: str = "test",
+        reference_heights: bool = True,
+        place_time_limit: Optional[float] = None,
+    ) -> None: ...
+    def reset(self, seed: int) -> Tuple[Maps, list[Info]]:
+        """Environment k reset with seed + k; the maps stacked along a first axis."""
+    def reset_one(self, k: int, seed: Optional[int] = None) -> Tuple[Maps, Info]: ...
+    def step(self, actions: list[int]) -> Tuple[Maps, list[float], list[bool], list[bool], list[Info]]:
+        """One flat action per environment; -1 leaves that environment as it is."""
+    @property
+    def num_envs(self) -> int: ...

@@ -74,6 +74,11 @@ class StackEnv(gymnasium.Env):
             yaw = 2.0 * np.pi * k / self.yaws
         return self._env.step(flat, yaw)
 
+    def step_with_yaw(self, action: int, yaw: float):
+        """Places at flat action ``action`` turned by ``yaw`` rad, any angle
+        (a policy's ``act`` gives both); otherwise as :meth:`step`."""
+        return self._env.step(int(action), float(yaw))
+
     def render(self):
         if self.render_mode == "rgb_array":
             return self._env.render()

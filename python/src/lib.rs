@@ -4,9 +4,13 @@
 //! library's errors as those exceptions.
 
 use drystack::bullet::PhysicsMode;
-use drystack::env::{Action, EnvConfig, EnvError, Info, Observation, RewardMetric, StackEnv};
+use drystack::env::Site;
+use drystack::env::{
+    Action, EnvConfig, EnvError, Info, Observation, RewardMetric, StackEnv, VecStackEnv,
+};
+use drystack::policy::PolicyError;
 use drystack::rock::RockSet;
-use numpy::{PyArray2, PyArray3};
+use numpy::{PyArray2, PyArray3, PyReadonlyArray2};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
@@ -63,6 +67,82 @@ fn info<'py>(py: Python<'py>, i: &Info) -> PyResult<Bound<'py, PyDict>> {
     Ok(d)
 }
 
+/// The configuration from the Python keywords (the thesis's defaults).
+#[allow(clippy::too_many_arguments)]
+fn make_config(
+    py: Python<'_>,
+    episode_length: usize,
+    goal_ratio: f64,
+    reward: &str,
+    reward_scale: f64,
+    physics: &str,
+    rocks: &str,
+    reference_heights: bool,
+    place_time_limit: Option<f64>,
+) -> PyResult<EnvConfig> {
+    if episode_length == 0 {
+        return Err(invalid(py, "episode_length must be at least 1".into()));
+    }
+    if !(goal_ratio.is_finite() && goal_ratio > 0.0 && goal_ratio <= 1.0) {
+        return Err(invalid(
+            py,
+            format!("goal_ratio must be in (0, 1], got {goal_ratio}"),
+        ));
+    }
+    if !reward_scale.is_finite() {
+        return Err(invalid(
+            py,
+            format!("reward_scale must be finite, got {reward_scale}"),
+        ));
+    }
+    let reward_metric = match reward {
+        "iou" => RewardMetric::Iou,
+        "or" => RewardMetric::Or,
+        "diou" => RewardMetric::Diou,
+        "dor" => RewardMetric::Dor,
+        other => {
+            return Err(invalid(
+                py,
+                format!("reward must be iou, or, diou or dor, got {other:?}"),
+            ))
+        }
+    };
+    let mode: PhysicsMode = physics
+        .parse()
+        .map_err(|e: drystack::bullet::UnknownMode| invalid(py, e.to_string()))?;
+    let rocks = match rocks {
+        "test" => RockSet::standard().test(),
+        "train" => RockSet::standard().train(),
+        "all" => RockSet::standard(),
+        other => {
+            return Err(invalid(
+                py,
+                format!("rocks must be test, train or all, got {other:?}"),
+            ))
+        }
+    };
+    let mut config = EnvConfig {
+        episode_length,
+        goal_ratio,
+        reward_metric,
+        reward_scale,
+        rocks,
+        physics: mode.settings(),
+        reference_heights,
+        ..EnvConfig::default()
+    };
+    if let Some(limit) = place_time_limit {
+        if !(limit.is_finite() && limit > 0.0) {
+            return Err(invalid(
+                py,
+                format!("place_time_limit must be > 0 s, got {limit}"),
+            ));
+        }
+        config.place.max_time = limit;
+    }
+    Ok(config)
+}
+
 /// The stacking environment (the thesis's, PyBullet-exact by default).
 /// One per thread; `step` releases the GIL while it simulates.
 #[pyclass(module = "drystack._drystack", unsendable)]
@@ -90,66 +170,17 @@ impl Env {
         reference_heights: bool,
         place_time_limit: Option<f64>,
     ) -> PyResult<Self> {
-        if episode_length == 0 {
-            return Err(invalid(py, "episode_length must be at least 1".into()));
-        }
-        if !(goal_ratio.is_finite() && goal_ratio > 0.0 && goal_ratio <= 1.0) {
-            return Err(invalid(
-                py,
-                format!("goal_ratio must be in (0, 1], got {goal_ratio}"),
-            ));
-        }
-        if !reward_scale.is_finite() {
-            return Err(invalid(
-                py,
-                format!("reward_scale must be finite, got {reward_scale}"),
-            ));
-        }
-        let reward_metric = match reward {
-            "iou" => RewardMetric::Iou,
-            "or" => RewardMetric::Or,
-            "diou" => RewardMetric::Diou,
-            "dor" => RewardMetric::Dor,
-            other => {
-                return Err(invalid(
-                    py,
-                    format!("reward must be iou, or, diou or dor, got {other:?}"),
-                ))
-            }
-        };
-        let mode: PhysicsMode = physics
-            .parse()
-            .map_err(|e: drystack::bullet::UnknownMode| invalid(py, e.to_string()))?;
-        let rocks = match rocks {
-            "test" => RockSet::standard().test(),
-            "train" => RockSet::standard().train(),
-            "all" => RockSet::standard(),
-            other => {
-                return Err(invalid(
-                    py,
-                    format!("rocks must be test, train or all, got {other:?}"),
-                ))
-            }
-        };
-        let mut config = EnvConfig {
+        let config = make_config(
+            py,
             episode_length,
             goal_ratio,
-            reward_metric,
+            reward,
             reward_scale,
+            physics,
             rocks,
-            physics: mode.settings(),
             reference_heights,
-            ..EnvConfig::default()
-        };
-        if let Some(limit) = place_time_limit {
-            if !(limit.is_finite() && limit > 0.0) {
-                return Err(invalid(
-                    py,
-                    format!("place_time_limit must be > 0 s, got {limit}"),
-                ));
-            }
-            config.place.max_time = limit;
-        }
+            place_time_limit,
+        )?;
         let env = StackEnv::new(config).map_err(|e| env_error(py, &e))?;
         Ok(Env {
             env,
@@ -268,6 +299,277 @@ impl Env {
     }
 }
 
+fn policy_error(py: Python<'_>, e: &PolicyError) -> PyErr {
+    raise(py, "InvalidArgumentError", drystack::report(e))
+}
+
+/// A float32 map from Python: a 2-D numpy array of float32, or an error
+/// naming the map.
+fn map_arg(py: Python<'_>, value: &Bound<'_, PyAny>, name: &str) -> PyResult<ndarray::Array2<f32>> {
+    let array: PyReadonlyArray2<'_, f32> = value
+        .extract()
+        .map_err(|_| invalid(py, format!("{name} must be a 2-D numpy array of float32")))?;
+    Ok(array.as_array().to_owned())
+}
+
+/// A policy by name, as `drystack evaluate --policy` names it: "learned"
+/// (the shipped network), "cross-correlation", "random-goal", "random" and
+/// the others the registry knows. `seed` seeds its random choices.
+#[pyclass(module = "drystack._drystack")]
+struct Policy {
+    inner: std::sync::Mutex<Box<dyn drystack::policy::Policy>>,
+    name: String,
+}
+
+#[pymethods]
+impl Policy {
+    #[new]
+    #[pyo3(signature = (name, seed=0))]
+    fn new(py: Python<'_>, name: &str, seed: u64) -> PyResult<Self> {
+        let inner = drystack::policy::by_name(name, seed).map_err(|e| policy_error(py, &e))?;
+        Ok(Policy {
+            inner: std::sync::Mutex::new(inner),
+            name: name.to_string(),
+        })
+    }
+
+    /// The decision for an observation (the dict `reset` and `step`
+    /// return, maps in m at the thesis's site): `(action, yaw)`, the flat
+    /// action i · 97 + j and the yaw in rad (0 for the thesis's unrotated
+    /// policies). The GIL is released while the policy thinks.
+    fn act(&self, py: Python<'_>, observation: &Bound<'_, PyAny>) -> PyResult<(usize, f64)> {
+        let get = |key: &str| -> PyResult<ndarray::Array2<f32>> {
+            let value = observation
+                .get_item(key)
+                .map_err(|_| invalid(py, format!("the observation has no {key:?} map")))?;
+            map_arg(py, &value, key)
+        };
+        let obs = Observation {
+            overhead: get("overhead")?,
+            goal: get("goal")?,
+            object: get("object")?,
+            site: Site::THESIS,
+        };
+        let inner = &self.inner;
+        let decided = py.allow_threads(|| {
+            let mut policy = inner
+                .lock()
+                .unwrap_or_else(std::sync::PoisonError::into_inner);
+            policy.act_with_yaw(&obs)
+        });
+        let (action, yaw) = decided.map_err(|e| policy_error(py, &e))?;
+        let (i, j) = action.pixel().ok_or_else(|| {
+            invalid(
+                py,
+                format!("the policy chose {action:?}, off the action grid"),
+            )
+        })?;
+        Ok((Site::THESIS.flat(i, j), yaw))
+    }
+
+    /// The policy's name.
+    #[getter]
+    fn name(&self) -> &str {
+        &self.name
+    }
+}
+
+/// Observations of several environments stacked along a first axis (a copy).
+fn stacked<'py>(py: Python<'py>, obs: &[&Observation]) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    for key in ["overhead", "goal", "object"] {
+        let views: Vec<ndarray::ArrayView2<'_, f32>> = obs
+            .iter()
+            .map(|o| match key {
+                "overhead" => o.overhead.view(),
+                "goal" => o.goal.view(),
+                _ => o.object.view(),
+            })
+            .collect();
+        let array = ndarray::stack(ndarray::Axis(0), &views)
+            .map_err(|e| invalid(py, format!("stacking the {key} maps: {e}")))?;
+        d.set_item(key, PyArray3::from_owned_array(py, array))?;
+    }
+    Ok(d)
+}
+
+/// N environments stepped together on Rust threads ([`VecStackEnv`]), the
+/// GIL released while they simulate. Environment k is seeded `seed + k`.
+#[pyclass(module = "drystack._drystack", unsendable)]
+struct VecEnv {
+    envs: VecStackEnv,
+}
+
+type VecStep<'py> = (
+    Bound<'py, PyDict>,
+    Vec<f64>,
+    Vec<bool>,
+    Vec<bool>,
+    Vec<Bound<'py, PyDict>>,
+);
+
+#[pymethods]
+impl VecEnv {
+    /// `num_envs` environments of the same options as [`Env`]'s.
+    #[new]
+    #[pyo3(signature = (num_envs, *, episode_length=30, goal_ratio=0.25, reward="iou",
+                        reward_scale=1.0, physics="exact", rocks="test", reference_heights=true,
+                        place_time_limit=None))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        py: Python<'_>,
+        num_envs: usize,
+        episode_length: usize,
+        goal_ratio: f64,
+        reward: &str,
+        reward_scale: f64,
+        physics: &str,
+        rocks: &str,
+        reference_heights: bool,
+        place_time_limit: Option<f64>,
+    ) -> PyResult<Self> {
+        if num_envs == 0 || num_envs > 1024 {
+            return Err(invalid(
+                py,
+                format!("num_envs must be 1 to 1024, got {num_envs}"),
+            ));
+        }
+        let config = make_config(
+            py,
+            episode_length,
+            goal_ratio,
+            reward,
+            reward_scale,
+            physics,
+            rocks,
+            reference_heights,
+            place_time_limit,
+        )?;
+        let envs = VecStackEnv::new(config, num_envs).map_err(|e| env_error(py, &e))?;
+        Ok(VecEnv { envs })
+    }
+
+    /// Resets every environment, k with `seed + k`: the stacked
+    /// observation and one info dict per environment.
+    fn reset<'py>(
+        &mut self,
+        py: Python<'py>,
+        seed: u64,
+    ) -> PyResult<(Bound<'py, PyDict>, Vec<Bound<'py, PyDict>>)> {
+        let envs = &mut self.envs;
+        let out = py
+            .allow_threads(|| envs.reset(seed))
+            .map_err(|e| env_error(py, &e))?;
+        let obs: Vec<&Observation> = out.iter().map(|(o, _)| o).collect();
+        let infos = out
+            .iter()
+            .map(|(_, i)| info(py, i))
+            .collect::<PyResult<_>>()?;
+        Ok((stacked(py, &obs)?, infos))
+    }
+
+    /// Resets environment `k` alone with `seed`: its observation and info.
+    fn reset_one<'py>(
+        &mut self,
+        py: Python<'py>,
+        k: usize,
+        seed: Option<u64>,
+    ) -> PyResult<(Bound<'py, PyDict>, Bound<'py, PyDict>)> {
+        let n = self.envs.len();
+        let env = self.envs.env_mut(k).ok_or_else(|| {
+            raise(
+                py,
+                "OutOfRangeError",
+                format!("environment {k} is outside 0..{n}"),
+            )
+        })?;
+        let (obs, i) = py
+            .allow_threads(|| env.reset(seed))
+            .map_err(|e| env_error(py, &e))?;
+        Ok((observation(py, obs)?, info(py, &i)?))
+    }
+
+    /// Steps environment k with `actions[k]` (flat, i · 97 + j), all at
+    /// once; an action of -1 leaves that environment as it is (its entries
+    /// are then its current observation, reward 0, not ended). A bad action
+    /// anywhere moves none of them.
+    fn step<'py>(&mut self, py: Python<'py>, actions: Vec<i64>) -> PyResult<VecStep<'py>> {
+        let n = self.envs.len();
+        if actions.len() != n {
+            return Err(invalid(
+                py,
+                format!("{} actions for {n} environments", actions.len()),
+            ));
+        }
+        let count = self.envs.envs()[0].site().actions();
+        let mut chosen = Vec::with_capacity(n);
+        for (k, &a) in actions.iter().enumerate() {
+            chosen.push(match a {
+                -1 => None,
+                a if a >= 0 && (a as u64) < count as u64 => Some(Action::Flat(a as usize)),
+                a => {
+                    return Err(raise(
+                        py,
+                        "OutOfRangeError",
+                        format!("environment {k}: action {a} is outside 0..{count} (or -1)"),
+                    ))
+                }
+            });
+        }
+        let envs = &mut self.envs;
+        let steps = py
+            .allow_threads(|| envs.step_some(&chosen))
+            .map_err(|e| env_error(py, &e))?;
+        let mut current = Vec::with_capacity(n);
+        for (k, s) in steps.iter().enumerate() {
+            current.push(match s {
+                Some(_) => None,
+                None => Some(
+                    self.envs.envs()[k]
+                        .observation()
+                        .map_err(|e| env_error(py, &e))?,
+                ),
+            });
+        }
+        let obs: Vec<&Observation> = steps
+            .iter()
+            .zip(&current)
+            .map(|(s, c)| match (s, c) {
+                (Some(s), _) => &s.observation,
+                (None, Some(c)) => c,
+                (None, None) => unreachable!("a skipped environment has its observation"),
+            })
+            .collect();
+        let mut rewards = Vec::with_capacity(n);
+        let mut terminated = Vec::with_capacity(n);
+        let mut truncated = Vec::with_capacity(n);
+        let mut infos = Vec::with_capacity(n);
+        for s in &steps {
+            match s {
+                Some(s) => {
+                    rewards.push(s.reward);
+                    terminated.push(s.terminated);
+                    truncated.push(s.truncated);
+                    infos.push(info(py, &s.info)?);
+                }
+                None => {
+                    rewards.push(0.0);
+                    terminated.push(false);
+                    truncated.push(false);
+                    infos.push(PyDict::new(py));
+                }
+            }
+        }
+        Ok((stacked(py, &obs)?, rewards, terminated, truncated, infos))
+    }
+
+    /// The number of environments.
+    #[getter]
+    fn num_envs(&self) -> usize {
+        self.envs.len()
+    }
+}
+
 /// The library's version.
 #[pyfunction]
 fn version() -> &'static str {
@@ -277,6 +579,8 @@ fn version() -> &'static str {
 #[pymodule]
 fn _drystack(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Env>()?;
+    m.add_class::<Policy>()?;
+    m.add_class::<VecEnv>()?;
     m.add_function(wrap_pyfunction!(version, m)?)?;
     Ok(())
 }

@@ -154,35 +154,52 @@ impl VecStackEnv {
     /// waits behind a short one. Slicing changes no result: a placement
     /// pauses only between physics steps.
     pub fn step(&mut self, actions: &[Action]) -> Result<Vec<Step>, EnvError> {
+        let some: Vec<Option<Action>> = actions.iter().copied().map(Some).collect();
+        Ok(self
+            .step_some(&some)?
+            .into_iter()
+            .map(|s| s.unwrap_or_else(|| unreachable!("every environment was given an action")))
+            .collect())
+    }
+
+    /// [`VecStackEnv::step`] for the environments given an action; those
+    /// given `None` stay as they are and get `None` back (a vector
+    /// environment resetting some of its environments in that step, as
+    /// Gymnasium's autoreset does).
+    pub fn step_some(&mut self, actions: &[Option<Action>]) -> Result<Vec<Option<Step>>, EnvError> {
         if actions.len() != self.envs.len() {
             return Err(EnvError::ActionCount {
                 expected: self.envs.len(),
                 got: actions.len(),
             });
         }
-        let prepared: Vec<PreparedStep> = self
+        let prepared: Vec<Option<PreparedStep>> = self
             .envs
             .par_iter_mut()
             .zip(actions)
             .enumerate()
-            .map(|(k, (e, &a))| {
-                e.prepare_step(a, None)
-                    .map_err(|err| EnvError::InEnv(k, Box::new(err)))
+            .map(|(k, (e, a))| match a {
+                Some(a) => e
+                    .prepare_step(*a, None)
+                    .map(Some)
+                    .map_err(|err| EnvError::InEnv(k, Box::new(err))),
+                None => Ok(None),
             })
             .collect::<Result<_, _>>()?;
-        let begun: Vec<Result<(), EnvError>> = self
+        let begun: Vec<Option<Result<(), EnvError>>> = self
             .envs
             .par_iter_mut()
             .zip(prepared)
-            .map(|(e, p)| e.begin_step(p))
+            .map(|(e, p)| p.map(|p| e.begin_step(p)))
             .collect();
         // Environments whose placement could not start already have their error.
         let queue: VecDeque<usize> = begun
             .iter()
             .enumerate()
-            .filter(|(_, b)| b.is_ok())
+            .filter(|(_, b)| matches!(b, Some(Ok(()))))
             .map(|(k, _)| k)
             .collect();
+        let given: Vec<bool> = begun.iter().map(Option::is_some).collect();
         let slots: Vec<Mutex<Slot<'_>>> = self
             .envs
             .iter_mut()
@@ -190,7 +207,7 @@ impl VecStackEnv {
             .map(|(env, b)| {
                 Mutex::new(Slot {
                     env,
-                    result: b.err().map(Err),
+                    result: b.and_then(|b| b.err()).map(Err),
                 })
             })
             .collect();
@@ -211,11 +228,20 @@ impl VecStackEnv {
         });
         slots
             .into_iter()
-            .map(|m| {
+            .zip(given)
+            .map(|(m, given)| {
                 let slot = m.into_inner().unwrap_or_else(|p| p.into_inner());
-                slot.result.unwrap_or(Err(EnvError::EpisodeOver))
+                if !given {
+                    return Ok(None);
+                }
+                slot.result.unwrap_or(Err(EnvError::EpisodeOver)).map(Some)
             })
             .collect()
+    }
+
+    /// Environment `k`, to reset or inspect it on its own; `None` past the end.
+    pub fn env_mut(&mut self, k: usize) -> Option<&mut StackEnv> {
+        self.envs.get_mut(k)
     }
 
     /// Runs one whole episode in every environment (environment k seeded

@@ -442,3 +442,37 @@ fn a_fork_tries_a_placement_without_touching_the_environment() {
         Err(EnvError::EpisodeOver)
     ));
 }
+
+#[test]
+fn a_vector_step_that_skips_some_environments_leaves_them_and_steps_the_rest_alike() {
+    use drystack::env::VecStackEnv;
+    let config = small_config(RockSet::standard().test(), 3);
+    let mut v = VecStackEnv::new(config.clone(), 3).unwrap();
+    v.reset(40).unwrap();
+    let before = v.envs()[1].observation().unwrap();
+    let out = v
+        .step_some(&[Some(Action::Flat(4800)), None, Some(Action::Flat(3000))])
+        .unwrap();
+    assert!(out[1].is_none());
+    assert_eq!(v.envs()[1].observation().unwrap(), before);
+    assert!(v.envs()[1].scene().unwrap().is_empty());
+    // The stepped ones are what single environments give.
+    for (k, a) in [(0usize, 4800usize), (2, 3000)] {
+        let mut single = StackEnv::new(config.clone()).unwrap();
+        single.reset(Some(40 + k as u64)).unwrap();
+        let step = single.step(Action::Flat(a)).unwrap();
+        assert_eq!(out[k].as_ref(), Some(&step));
+    }
+    // An environment reset alone starts its own episode again.
+    let env = v.env_mut(0).unwrap();
+    let (obs, info) = env.reset(Some(40)).unwrap();
+    assert_eq!(info.t, 0);
+    let mut single = StackEnv::new(config).unwrap();
+    assert_eq!(obs, single.reset(Some(40)).unwrap().0);
+    assert!(v.env_mut(3).is_none());
+    // A refused action in one moves none, skipped or not.
+    assert!(v
+        .step_some(&[None, Some(Action::Flat(9409)), Some(Action::Flat(1))])
+        .is_err());
+    assert!(v.envs()[0].scene().unwrap().is_empty());
+}
