@@ -10,7 +10,8 @@ use drystack::env::{
 };
 use drystack::policy::PolicyError;
 use drystack::rock::RockSet;
-use numpy::{PyArray2, PyArray3, PyReadonlyArray2};
+use drystack::rock::{Rock as CoreRock, RockParams, ScanOptions, TriMesh, Units};
+use numpy::{PyArray1, PyArray2, PyArray3, PyReadonlyArray2};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
@@ -570,6 +571,195 @@ impl VecEnv {
     }
 }
 
+fn rock_error(py: Python<'_>, e: &(dyn std::error::Error + 'static)) -> PyErr {
+    invalid(py, drystack::report(e))
+}
+
+/// A rock: its mesh (m, its own frame), mass properties and friction.
+#[pyclass(module = "drystack._drystack", frozen)]
+struct Rock {
+    inner: CoreRock,
+}
+
+#[pymethods]
+impl Rock {
+    /// Rock `index` of the standard set the thesis evaluates on (5 500
+    /// rocks; 0–4 949 train, 4 950–5 499 held out).
+    #[staticmethod]
+    fn standard(py: Python<'_>, index: usize) -> PyResult<Rock> {
+        let set = drystack::rock::RockSet::standard();
+        let rock = set
+            .get(index)
+            .map_err(|e| raise(py, "OutOfRangeError", drystack::report(&e)))?;
+        Ok(Rock {
+            inner: rock.clone(),
+        })
+    }
+
+    /// A generated rock of the thesis's kind: `irregularity` in [0, 1],
+    /// `seed` for its shape.
+    #[staticmethod]
+    #[pyo3(signature = (irregularity, seed))]
+    fn generate(py: Python<'_>, irregularity: f64, seed: u64) -> PyResult<Rock> {
+        let params = RockParams::thesis(irregularity, seed);
+        let inner =
+            CoreRock::generate(format!("rock_{seed}"), &params).map_err(|e| rock_error(py, &e))?;
+        Ok(Rock { inner })
+    }
+
+    /// A rock from a closed mesh: `vertices` an (n, 3) float64 array (m) and
+    /// `triangles` an (m, 3) integer array, counter-clockwise seen from
+    /// outside; uniform `density` (kg/m³) and `friction`.
+    #[staticmethod]
+    #[pyo3(signature = (vertices, triangles, density=2700.0, friction=0.6))]
+    fn from_mesh(
+        py: Python<'_>,
+        vertices: &Bound<'_, PyAny>,
+        triangles: &Bound<'_, PyAny>,
+        density: f64,
+        friction: f64,
+    ) -> PyResult<Rock> {
+        let v: PyReadonlyArray2<'_, f64> = vertices
+            .extract()
+            .map_err(|_| invalid(py, "vertices must be an (n, 3) float64 array".into()))?;
+        let t: PyReadonlyArray2<'_, i64> = triangles
+            .extract()
+            .map_err(|_| invalid(py, "triangles must be an (m, 3) int64 array".into()))?;
+        let (v, t) = (v.as_array(), t.as_array());
+        if v.ncols() != 3 || t.ncols() != 3 {
+            return Err(invalid(
+                py,
+                format!(
+                    "vertices are {:?} and triangles {:?}: both need 3 columns",
+                    v.dim(),
+                    t.dim()
+                ),
+            ));
+        }
+        let n = v.nrows();
+        let mut tris = Vec::with_capacity(t.nrows());
+        for (k, row) in t.rows().into_iter().enumerate() {
+            let mut tri = [0u32; 3];
+            for (slot, &i) in tri.iter_mut().zip(row) {
+                if i < 0 || i as usize >= n {
+                    return Err(raise(
+                        py,
+                        "OutOfRangeError",
+                        format!("triangle {k} names vertex {i}, outside 0..{n}"),
+                    ));
+                }
+                *slot = i as u32;
+            }
+            tris.push(tri);
+        }
+        let mesh = TriMesh {
+            vertices: v.rows().into_iter().map(|r| [r[0], r[1], r[2]]).collect(),
+            triangles: tris,
+        };
+        let inner =
+            CoreRock::from_mesh("mesh", mesh, density, friction).map_err(|e| rock_error(py, &e))?;
+        Ok(Rock { inner })
+    }
+
+    /// A scanned stone from a mesh file (PLY, OBJ, STL) in `units` ("m",
+    /// "mm" or "auto"), of uniform `density` (kg/m³); concave stones are
+    /// decomposed into convex pieces.
+    #[staticmethod]
+    #[pyo3(signature = (path, units="auto", density=2700.0))]
+    fn from_file(
+        py: Python<'_>,
+        path: std::path::PathBuf,
+        units: &str,
+        density: f64,
+    ) -> PyResult<Rock> {
+        let units = Units::parse(units)
+            .ok_or_else(|| invalid(py, format!("units must be m, mm or auto, got {units:?}")))?;
+        let opts = ScanOptions {
+            units,
+            density,
+            ..ScanOptions::default()
+        };
+        let inner = py
+            .allow_threads(|| CoreRock::from_scan(&path, &opts))
+            .map_err(|e| rock_error(py, &e))?;
+        Ok(Rock { inner })
+    }
+
+    /// Mass, kg.
+    #[getter]
+    fn mass(&self) -> f64 {
+        self.inner.mass
+    }
+
+    /// Centre of mass in the rock's frame, m.
+    #[getter]
+    fn com<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_slice(py, &self.inner.com)
+    }
+
+    /// Inertia tensor about the centre of mass, the rock's axes, kg·m² (3 × 3).
+    #[getter]
+    fn inertia<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        let m = self.inner.inertia;
+        let array = ndarray::Array2::from_shape_fn((3, 3), |(i, j)| m[i][j]);
+        PyArray2::from_owned_array(py, array)
+    }
+
+    /// Lateral friction coefficient.
+    #[getter]
+    fn friction(&self) -> f64 {
+        self.inner.friction
+    }
+
+    /// The mesh's vertices, (n, 3) float64, m.
+    #[getter]
+    fn vertices<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        let v = &self.inner.mesh.vertices;
+        let array = ndarray::Array2::from_shape_fn((v.len(), 3), |(i, j)| v[i][j]);
+        PyArray2::from_owned_array(py, array)
+    }
+
+    /// The mesh's triangles, (m, 3) uint32 vertex indices.
+    #[getter]
+    fn triangles<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<u32>> {
+        let t = &self.inner.mesh.triangles;
+        let array = ndarray::Array2::from_shape_fn((t.len(), 3), |(i, j)| t[i][j]);
+        PyArray2::from_owned_array(py, array)
+    }
+
+    /// Convex pieces the physics uses (1 for a convex rock).
+    #[getter]
+    fn convex_pieces(&self) -> usize {
+        self.inner.piece_count()
+    }
+
+    /// Writes the mesh as OBJ to `path` (atomically).
+    fn write_obj(&self, py: Python<'_>, path: std::path::PathBuf) -> PyResult<()> {
+        drystack::rock::write_atomic(&path, self.inner.obj_text().as_bytes())
+            .map_err(|e| rock_error(py, &e))
+    }
+
+    /// Writes a URDF naming `mesh_file` (the OBJ beside it) to `path` (atomically).
+    fn write_urdf(
+        &self,
+        py: Python<'_>,
+        path: std::path::PathBuf,
+        mesh_file: &str,
+    ) -> PyResult<()> {
+        drystack::rock::write_atomic(&path, self.inner.urdf_text(mesh_file).as_bytes())
+            .map_err(|e| rock_error(py, &e))
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "Rock({:?}, mass {:.4} kg, {} vertices)",
+            self.inner.name,
+            self.inner.mass,
+            self.inner.mesh.vertices.len()
+        )
+    }
+}
+
 /// The library's version.
 #[pyfunction]
 fn version() -> &'static str {
@@ -581,6 +771,7 @@ fn _drystack(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Env>()?;
     m.add_class::<Policy>()?;
     m.add_class::<VecEnv>()?;
+    m.add_class::<Rock>()?;
     m.add_function(wrap_pyfunction!(version, m)?)?;
     Ok(())
 }
