@@ -5,7 +5,7 @@ default) as a Gymnasium environment, registered as ``drystack/Stack-v0``.
 """
 
 from . import errors
-from ._drystack import Env, Policy, Rock, VecEnv, version
+from ._drystack import Env, Policy, Rock, Scene, VecEnv, version
 from .env import StackEnv
 from .vector import VecStackEnv
 from .errors import Error, InvalidArgumentError, OutOfRangeError, PhysicsError, StateError
@@ -27,6 +27,7 @@ __all__ = [
     "PhysicsError",
     "Policy",
     "Rock",
+    "Scene",
     "StackEnv",
     "StateError",
     "VecEnv",

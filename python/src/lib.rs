@@ -760,6 +760,151 @@ impl Rock {
     }
 }
 
+fn pose_arg(
+    py: Python<'_>,
+    position: [f64; 3],
+    orientation: [f64; 4],
+) -> PyResult<drystack::bullet::Pose> {
+    let pose = drystack::bullet::Pose {
+        position,
+        orientation_xyzw: orientation,
+    };
+    if !pose.is_finite_unit() {
+        return Err(invalid(
+            py,
+            format!("the pose must be a finite position (m) and a unit quaternion (x, y, z, w), got {pose:?}"),
+        ));
+    }
+    Ok(pose)
+}
+
+fn pose_dict<'py>(py: Python<'py>, pose: &drystack::bullet::Pose) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("position", pose.position.to_vec())?;
+    d.set_item("orientation", pose.orientation_xyzw.to_vec())?;
+    Ok(d)
+}
+
+fn scene_error(py: Python<'_>, e: &(dyn std::error::Error + 'static)) -> PyErr {
+    invalid(py, drystack::report(e))
+}
+
+/// A controller's own scene: the rocks it has built at their measured
+/// resting poses and its goal; `plan` answers where to place the next rock
+/// (the planner simulating each proposal on a copy of the scene).
+#[pyclass(module = "drystack._drystack", unsendable)]
+struct Scene {
+    inner: drystack::plan::Scene,
+}
+
+#[pymethods]
+impl Scene {
+    /// An empty scene of the thesis's site, in `physics` ("exact" or "fast").
+    #[new]
+    #[pyo3(signature = (*, physics="exact"))]
+    fn new(py: Python<'_>, physics: &str) -> PyResult<Self> {
+        let mode: PhysicsMode = physics
+            .parse()
+            .map_err(|e: drystack::bullet::UnknownMode| invalid(py, e.to_string()))?;
+        Ok(Scene {
+            inner: drystack::plan::Scene::new(EnvConfig {
+                physics: mode.settings(),
+                ..EnvConfig::default()
+            }),
+        })
+    }
+
+    /// The goal: the rectangle [x0, x1] × [y0, y1] (m) on the site.
+    fn set_goal(&mut self, py: Python<'_>, x0: f64, y0: f64, x1: f64, y1: f64) -> PyResult<()> {
+        self.inner
+            .set_goal(x0, y0, x1, y1)
+            .map_err(|e| scene_error(py, &e))
+    }
+
+    /// Adds a rock resting with its centre of mass at `position` (m) and
+    /// `orientation` (x, y, z, w); refused below the ground, off the site
+    /// or inside another rock.
+    #[pyo3(signature = (rock, position, orientation=[0.0, 0.0, 0.0, 1.0]))]
+    fn add_rock(
+        &mut self,
+        py: Python<'_>,
+        rock: &Rock,
+        position: [f64; 3],
+        orientation: [f64; 4],
+    ) -> PyResult<()> {
+        let pose = pose_arg(py, position, orientation)?;
+        self.inner
+            .add_rock(&rock.inner, pose)
+            .map_err(|e| scene_error(py, &e))
+    }
+
+    /// Where to place `rocks[0]` (the rock in hand; the others are the
+    /// ones after it): a dict with `rock`, `position`, `orientation` (its
+    /// centre of mass's placing pose), `yaw` (rad), `action` (flat),
+    /// `predicted_rest`, `predicted_iou`, `predicted_ad`, `score` and
+    /// `proposals`. The planner tries `candidates` proposals at each of
+    /// `yaws` yaws; the GIL is released while it simulates.
+    #[pyo3(signature = (rocks, *, candidates=6, yaws=8, seed=0))]
+    fn plan<'py>(
+        &self,
+        py: Python<'py>,
+        rocks: Vec<PyRef<'py, Rock>>,
+        candidates: usize,
+        yaws: usize,
+        seed: u64,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        if rocks.is_empty() {
+            return Err(invalid(py, "plan needs at least the rock to place".into()));
+        }
+        let queue: Vec<CoreRock> = rocks.iter().map(|r| r.inner.clone()).collect();
+        let config = drystack::plan::LookaheadConfig {
+            candidates,
+            yaws,
+            visible_rocks: queue.len(),
+            ..drystack::plan::LookaheadConfig::default()
+        };
+        let planner =
+            drystack::plan::Lookahead::new(config, seed).map_err(|e| scene_error(py, &e))?;
+        let scene = &self.inner;
+        let placed = py
+            .allow_threads(|| scene.plan(queue, &planner))
+            .map_err(|e| scene_error(py, &e))?;
+        let d = PyDict::new(py);
+        d.set_item("rock", placed.rock)?;
+        d.set_item("position", placed.pose.position.to_vec())?;
+        d.set_item("orientation", placed.pose.orientation_xyzw.to_vec())?;
+        d.set_item("yaw", placed.yaw)?;
+        d.set_item(
+            "action",
+            self.inner.site().flat(placed.pixel.0, placed.pixel.1),
+        )?;
+        match &placed.prediction {
+            Some(p) => {
+                d.set_item("predicted_rest", pose_dict(py, &p.rest)?)?;
+                d.set_item("predicted_iou", p.iou)?;
+                d.set_item("predicted_ad", p.ad)?;
+            }
+            None => {
+                d.set_item("predicted_rest", py.None())?;
+            }
+        }
+        d.set_item("score", placed.score)?;
+        d.set_item("proposals", placed.proposals)?;
+        Ok(d)
+    }
+
+    /// IoU of the rocks built so far with the goal; None without a goal.
+    fn iou(&self) -> Option<f64> {
+        self.inner.iou()
+    }
+
+    /// Rocks in the scene.
+    #[getter]
+    fn rock_count(&self) -> usize {
+        self.inner.rocks().len()
+    }
+}
+
 /// The library's version.
 #[pyfunction]
 fn version() -> &'static str {
@@ -772,6 +917,7 @@ fn _drystack(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Policy>()?;
     m.add_class::<VecEnv>()?;
     m.add_class::<Rock>()?;
+    m.add_class::<Scene>()?;
     m.add_function(wrap_pyfunction!(version, m)?)?;
     Ok(())
 }

@@ -637,9 +637,16 @@ fn penetration(a: &[ConvexPolyhedron], b: &[ConvexPolyhedron], tolerance: f64) -
         for pb in b {
             // Only a failed query for an unsupported pair of shapes is an
             // error, and convex polyhedra are always supported.
-            if let Ok(Some(c)) = query::contact(&id, pa, &id, pb, 0.0) {
-                deepest = deepest.max(-c.dist);
-            }
+            // parry's contact degenerates to about 0 when the two pieces
+            // are the same piece at the same pose (a rock added twice):
+            // the deeper of it and one nudged by 1 µm is the depth.
+            let nudged = ParryPose::translation(1e-6, 1e-6, 1e-6);
+            let depth = [id, nudged]
+                .iter()
+                .filter_map(|at| query::contact(at, pa, &id, pb, 0.0).ok().flatten())
+                .map(|c| -c.dist)
+                .fold(0.0, f64::max);
+            deepest = deepest.max(depth);
         }
         if deepest > tolerance {
             break;

@@ -4,7 +4,7 @@
 use drystack::bullet::Pose;
 use drystack::env::EnvConfig;
 use drystack::plan::{Scene, SceneError, SCENE_TOLERANCE};
-use drystack::rock::{Decomposition, Rock, ScanOptions, TriMesh};
+use drystack::rock::{Decomposition, Rock, RockSet, ScanOptions, TriMesh};
 
 /// A 40 mm cube of granite, its centre of mass at its centre.
 fn cube() -> Rock {
@@ -60,6 +60,24 @@ fn rocks_below_the_ground_outside_the_workspace_or_inside_another_are_refused() 
         other => panic!("{other:?}"),
     }
     assert!(e.to_string().contains("inside rock 0"), "{e}");
+    // The same rock again at the same pose is wholly inside it.
+    let e = s.add_rock(&cube(), Pose::at([0.2, 0.2, 0.02])).unwrap_err();
+    match e {
+        SceneError::Overlap { other, depth, .. } => {
+            assert_eq!(other, 0);
+            assert!((depth - 0.04).abs() < 1e-3, "{depth}");
+        }
+        other => panic!("{other:?}"),
+    }
+    let standard = RockSet::standard().get(4950).unwrap().clone();
+    let mut twice = Scene::new(EnvConfig::default());
+    twice
+        .add_rock(&standard, Pose::at([0.25, 0.25, 0.03]))
+        .unwrap();
+    assert!(matches!(
+        twice.add_rock(&standard, Pose::at([0.25, 0.25, 0.03])),
+        Err(SceneError::Overlap { other: 0, .. })
+    ));
     // Stacked on it, touching, is fine; so is one beside it.
     s.add_rock(&cube(), Pose::at([0.2, 0.2, 0.06])).unwrap();
     s.add_rock(&cube(), Pose::at([0.2, 0.24, 0.02])).unwrap();
