@@ -186,13 +186,8 @@ pub fn height_field(points: &[[f64; 3]], pixel: f64) -> Result<TriMesh, MapError
     {
         return bad(format!("point {k} is not finite: {p:?}"));
     }
-    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
-    for p in points {
-        for k in 0..2 {
-            lo[k] = lo[k].min(p[k]);
-            hi[k] = hi[k].max(p[k]);
-        }
-    }
+    let (lo3, hi3) = crate::rock::point_bounds(points);
+    let (lo, hi) = ([lo3[0], lo3[1]], [hi3[0], hi3[1]]);
     let cells = |k: usize| ((hi[k] - lo[k]) / pixel).floor() + 1.0;
     let (rows, cols) = (cells(0), cells(1));
     if points.is_empty() || rows < 2.0 || cols < 2.0 {

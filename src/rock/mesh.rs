@@ -59,15 +59,7 @@ impl TriMesh {
 
     /// Smallest and largest coordinate along each axis, m.
     pub fn bounds(&self) -> ([f64; 3], [f64; 3]) {
-        let mut lo = [f64::INFINITY; 3];
-        let mut hi = [f64::NEG_INFINITY; 3];
-        for v in &self.vertices {
-            for k in 0..3 {
-                lo[k] = lo[k].min(v[k]);
-                hi[k] = hi[k].max(v[k]);
-            }
-        }
-        (lo, hi)
+        point_bounds(&self.vertices)
     }
 
     /// The mesh moved by `offset` (m).
@@ -275,4 +267,18 @@ pub fn cluster_points(points: &[[f64; 3]], cell: f64) -> (Vec<[f64; 3]>, Vec<u32
         })
         .collect();
     (sums.iter().map(|(s, n)| s.map(|c| c / n)).collect(), map)
+}
+
+/// The axis-aligned bounding box of `points`: (lowest, highest) corner;
+/// (+∞, −∞) for no point.
+pub fn point_bounds(points: &[[f64; 3]]) -> ([f64; 3], [f64; 3]) {
+    let mut lo = [f64::INFINITY; 3];
+    let mut hi = [f64::NEG_INFINITY; 3];
+    for v in points {
+        for k in 0..3 {
+            lo[k] = lo[k].min(v[k]);
+            hi[k] = hi[k].max(v[k]);
+        }
+    }
+    (lo, hi)
 }

@@ -28,7 +28,7 @@ pub use generate::{
 };
 pub use hull::{convex_hull, HullError, HULL_TOLERANCE};
 pub use mass::{mass_properties, mass_properties_about, principal_inertia, MassProperties};
-pub use mesh::{EdgeDefects, TriMesh};
+pub use mesh::{point_bounds, EdgeDefects, TriMesh};
 pub use model::{write_atomic, Rock, RockError, ShapeStats};
 pub use obb::{oriented_bounding_box, trimesh_obb, Obb};
 pub use obj::{parse_obj, read_obj};

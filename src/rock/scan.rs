@@ -256,13 +256,7 @@ pub fn read_surface(path: impl AsRef<Path>, units: Units) -> Result<TriMesh, Sca
     let path = path.as_ref();
     let (raw, _) = read_mesh(path)?;
     let welded = raw.welded();
-    let (lo, hi) = welded.bounds();
-    let extent = (0..3).map(|k| hi[k] - lo[k]).fold(0.0, f64::max);
-    let units = units.resolve(extent).ok_or(ScanError::Units {
-        path: path.to_path_buf(),
-        extent,
-    })?;
-    let s = units.metres().expect("resolved units have a scale");
+    let s = metres_per_unit(path, units, &welded.vertices)?;
     Ok(TriMesh {
         vertices: welded.vertices.iter().map(|v| v.map(|x| x * s)).collect(),
         triangles: welded.triangles,
@@ -286,20 +280,20 @@ pub fn read_points(path: impl AsRef<Path>, units: Units) -> Result<Vec<[f64; 3]>
         Some("xyz" | "txt" | "pts") => read_xyz(path)?,
         _ => return Err(ScanError::PointFormat(path.to_path_buf())),
     };
-    let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
-    for p in &raw {
-        for k in 0..3 {
-            lo[k] = lo[k].min(p[k]);
-            hi[k] = hi[k].max(p[k]);
-        }
-    }
+    let s = metres_per_unit(path, units, &raw)?;
+    Ok(raw.into_iter().map(|p| p.map(|x| x * s)).collect())
+}
+
+/// Metres per file unit of a surface or cloud whose points are `points`
+/// (`Auto` decided from their largest extent).
+fn metres_per_unit(path: &Path, units: Units, points: &[[f64; 3]]) -> Result<f64, ScanError> {
+    let (lo, hi) = super::mesh::point_bounds(points);
     let extent = (0..3).map(|k| hi[k] - lo[k]).fold(0.0, f64::max);
     let units = units.resolve(extent).ok_or(ScanError::Units {
         path: path.to_path_buf(),
         extent,
     })?;
-    let s = units.metres().expect("resolved units have a scale");
-    Ok(raw.into_iter().map(|p| p.map(|x| x * s)).collect())
+    Ok(units.metres().expect("resolved units have a scale"))
 }
 
 fn read_xyz(path: &Path) -> Result<Vec<[f64; 3]>, FileError> {
