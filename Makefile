@@ -3,7 +3,7 @@ SHELL := /bin/bash
 export PATH := $(HOME)/.cargo/bin:$(PATH)
 CARGO ?= cargo
 
-.PHONY: all deps demo test test-python python build fmt clippy header bench eval train train-v2 v2-snapshot imitation-levers levers install clean
+.PHONY: all deps demo test test-python test-ray ray-env bench-python python build fmt clippy header bench eval train train-v2 v2-snapshot imitation-levers levers install clean
 
 all: build
 
@@ -44,6 +44,30 @@ test-python: deps $(VENV)/.pinned
 	VIRTUAL_ENV=$(abspath $(VENV)) PATH=$(abspath $(VENV))/bin:$$PATH \
 		$(VENV)/bin/maturin develop --quiet -m python/Cargo.toml
 	cd python && DRYSTACK_LIB=$(abspath target/debug/libdrystack.so) ../$(VENV)/bin/pytest -q tests
+
+## make test-ray: the Ray suite (python/tests_ray: drystack.ray against the command line,
+## the RLlib and Stable-Baselines3 examples) and the main Python suite, on the release
+## build, in $(VENV_RAY) with Ray, RLlib, torch and SB3 pinned (python/requirements-ray.txt;
+## several GB, so not part of make test).
+VENV_RAY ?= .venv-ray
+$(VENV_RAY)/.pinned: python/requirements-ray.txt
+	python3 -m venv $(VENV_RAY)
+	$(VENV_RAY)/bin/pip install --quiet --disable-pip-version-check -r python/requirements-ray.txt
+	touch $@
+
+ray-env: deps $(VENV_RAY)/.pinned
+	$(CARGO) build --release
+	VIRTUAL_ENV=$(abspath $(VENV_RAY)) PATH=$(abspath $(VENV_RAY))/bin:$$PATH \
+		$(VENV_RAY)/bin/maturin develop --release --quiet -m python/Cargo.toml
+
+test-ray: ray-env
+	cd python && DRYSTACK_BIN=$(abspath target/release/drystack) \
+		DRYSTACK_LIB=$(abspath target/release/libdrystack.so) ../$(VENV_RAY)/bin/pytest -q tests tests_ray
+
+## make bench-python: the Python step against the Rust step, two threads against one,
+## and drystack.ray with 1 and 2 workers (python/bench/bench_python.py).
+bench-python: ray-env
+	cd python && ../$(VENV_RAY)/bin/python bench/bench_python.py
 
 ## Regenerate include/drystack.h from src/capi with cbindgen.
 header:

@@ -2,11 +2,28 @@
 
 :class:`StackEnv` is the thesis's stacking environment (PyBullet-exact by
 default) as a Gymnasium environment, registered as ``drystack/Stack-v0``.
+:class:`Planner` is the physics-checked planner on it, :func:`policy` the
+named policies, :func:`evaluate` the thesis's Table 1, and
+:mod:`drystack.ray` (with the ``ray`` extra) the same work as Ray tasks.
 """
 
 from . import errors
-from ._drystack import Env, Policy, Rock, Scene, VecEnv, version
+from ._drystack import (
+    Env,
+    LabelFolder,
+    Policy,
+    Rock,
+    Scene,
+    VecEnv,
+    elevation_map,
+    site_for_stones,
+    turned_object_map,
+    version,
+)
+from ._drystack import rock_object_map as object_map
 from .env import StackEnv
+from .evaluation import Evaluation, evaluate
+from .planner import Planner
 from .vector import VecStackEnv
 from .errors import Error, InvalidArgumentError, OutOfRangeError, PhysicsError, StateError
 
@@ -22,9 +39,12 @@ def policy(name: str, seed: int = 0) -> Policy:
 __all__ = [
     "Env",
     "Error",
+    "Evaluation",
     "InvalidArgumentError",
+    "LabelFolder",
     "OutOfRangeError",
     "PhysicsError",
+    "Planner",
     "Policy",
     "Rock",
     "Scene",
@@ -32,8 +52,13 @@ __all__ = [
     "StateError",
     "VecEnv",
     "VecStackEnv",
+    "turned_object_map",
+    "elevation_map",
     "errors",
+    "evaluate",
+    "object_map",
     "policy",
+    "site_for_stones",
     "version",
 ]
 

@@ -1,12 +1,15 @@
 """Type stubs of the Rust core (``drystack._drystack``)."""
 
-from typing import Optional, Tuple
+import os
+
+from typing import Any, Optional, Sequence, Tuple, Union
 
 import numpy as np
 import numpy.typing as npt
 
 Maps = dict[str, npt.NDArray[np.float32]]
 Info = dict[str, object]
+Rocks = Union[str, "os.PathLike[str]", Sequence["Rock"], None]
 
 def version() -> str:
     """The library's version."""
@@ -22,9 +25,16 @@ class Env:
         reward: str = "iou",
         reward_scale: float = 1.0,
         physics: str = "exact",
-        rocks: str = "test",
+        rocks: Rocks = None,
         reference_heights: bool = True,
         place_time_limit: Optional[float] = None,
+        velocity_threshold: float = 0.01,
+        min_contacts: int = 3,
+        smooth_placing: bool = True,
+        site: Union[str, float, dict[str, float], None] = None,
+        ground: Optional[Tuple[npt.NDArray[np.float64], npt.NDArray[np.int64]]] = None,
+        ground_points: Optional[npt.NDArray[np.float64]] = None,
+        ground_cell: float = 0.01,
     ) -> None: ...
     def reset(self, seed: Optional[int] = None) -> Tuple[Maps, Info]:
         """Starts an episode: (observation, info)."""
@@ -34,6 +44,9 @@ class Env:
         """The current maps (m)."""
     def render(self, scale: int = 4) -> npt.NDArray[np.uint8]:
         """The scene from above with the goal, (h, w, 3) RGB."""
+    @property
+    def site(self) -> dict[str, float]:
+        """pixel (m), rows, cols, object_pixels, max_z (m)."""
     @property
     def action_count(self) -> int: ...
     @property
@@ -49,7 +62,7 @@ class Policy:
     """A policy by name ("learned", "cross-correlation", "random-goal", "random", ...)."""
 
     def __init__(self, name: str, seed: int = 0) -> None: ...
-    def act(self, observation: Maps) -> Tuple[int, float]:
+    def act(self, observation: Maps, site: Union[str, float, dict[str, float], None] = None) -> Tuple[int, float]:
         """(flat action i · 97 + j, yaw in rad) for an observation of the thesis's site."""
     @property
     def name(self) -> str: ...
@@ -66,9 +79,16 @@ class VecEnv:
         reward: str = "iou",
         reward_scale: float = 1.0,
         physics: str = "exact",
-        rocks: str = "test",
+        rocks: Rocks = None,
         reference_heights: bool = True,
         place_time_limit: Optional[float] = None,
+        velocity_threshold: float = 0.01,
+        min_contacts: int = 3,
+        smooth_placing: bool = True,
+        site: Union[str, float, dict[str, float], None] = None,
+        ground: Optional[Tuple[npt.NDArray[np.float64], npt.NDArray[np.int64]]] = None,
+        ground_points: Optional[npt.NDArray[np.float64]] = None,
+        ground_cell: float = 0.01,
     ) -> None: ...
     def reset(self, seed: int) -> Tuple[Maps, list[Info]]:
         """Environment k reset with seed + k; the maps stacked along a first axis."""
@@ -124,3 +144,86 @@ class Scene:
     def iou(self) -> Optional[float]: ...
     @property
     def rock_count(self) -> int: ...
+
+class Planner:
+    """The look-ahead planner; options are the Rust LookaheadConfig's fields."""
+
+    def __init__(self, policy: str = "lookahead", *, seed: int = 0, **options: Any) -> None: ...
+    def plan(self, env: Env) -> dict[str, object]:
+        """Where to place env's next rock; env is left as it is."""
+    def step(self, env: Env) -> Tuple[Maps, float, bool, bool, Info, dict[str, object]]:
+        """Plans and takes the step; the plan comes last."""
+    @property
+    def options(self) -> dict[str, object]: ...
+    @property
+    def policy(self) -> str: ...
+
+def evaluate_episodes(
+    policy: str,
+    *,
+    episodes: int,
+    first: int = 0,
+    seed: int = 1,
+    rocks: Rocks = None,
+    physics: str = "exact",
+    threads: Optional[int] = None,
+    planner: Optional[dict[str, object]] = None,
+) -> str:
+    """Episodes first..first+episodes (seeded seed + e) as JSON summaries."""
+
+def evaluation_report(
+    policy: str, episodes: list[str], wall_s: float, planner: Optional[dict[str, object]] = None
+) -> str:
+    """The report (JSON) of episodes from evaluate_episodes."""
+
+def evaluation_table(reports: list[str]) -> str:
+    """Table 1 of reports, as drystack evaluate prints it."""
+
+def rust_step_seconds(actions: list[int], seed: int, physics: str = "exact") -> float:
+    """Wall time of the Rust StackEnv::step alone over actions (for the benchmark)."""
+
+def label_settings(
+    *,
+    seed: int = 1_000_000,
+    rocks: str = "train",
+    episode_length: int = 30,
+    physics: str = "exact",
+    planner: Optional[dict[str, object]] = None,
+    rollout: str = "teacher",
+    teacher_share: float = 0.0,
+) -> str:
+    """A labelling run's settings (JSON), as drystack label makes them."""
+
+def label_episode(settings: str, episode: int) -> bytes:
+    """One episode labelled by the teacher: the shard's bytes."""
+
+class LabelFolder:
+    """A labelling run's folder, which shards join one by one."""
+
+    def __init__(self, path: str, settings: str, episodes: int) -> None: ...
+    def todo(self) -> list[int]: ...
+    def add(self, shard: bytes) -> dict[str, int]: ...
+    @property
+    def states(self) -> int: ...
+
+def site_for_stones(width: float, depth: float, stone: float, object_pixels: int = 32) -> dict[str, float]:
+    """The site (for site=) whose maps see stones up to stone m across."""
+
+def rock_object_map(rock: Rock, *, yaw: float = 0.0, pixel: float = 1 / 256, side: int = 32) -> npt.NDArray[np.float32]:
+    """The object map of a rock's mesh turned by yaw (drystack.object_map)."""
+
+def elevation_map(
+    points: npt.NDArray[np.float64],
+    *,
+    origin: Optional[Tuple[float, float]] = None,
+    pixel: float = 1 / 256,
+    rows: int = 128,
+    cols: int = 128,
+    fill: str = "ground",
+) -> npt.NDArray[np.float32]:
+    """The overhead elevation map of a point cloud (m)."""
+
+def turned_object_map(
+    map: npt.NDArray[np.float32], yaw: float, centre: Tuple[float, float] = (0.0, 0.0)
+) -> npt.NDArray[np.float32]:
+    """An object map turned by yaw from the map alone."""

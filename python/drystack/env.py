@@ -24,8 +24,16 @@ class StackEnv(gymnasium.Env):
     ``EnvConfig``'s: ``episode_length`` (30), ``goal_ratio`` (0.25),
     ``reward`` ("iou", "or", "diou", "dor"), ``reward_scale`` (1),
     ``physics`` ("exact": PyBullet bit for bit, or "fast"), ``rocks``
-    ("test": the held-out standard rocks, "train", "all"),
-    ``reference_heights`` (True) and ``place_time_limit`` (s).
+    ("test": the held-out standard rocks, "train", "standard", a folder of
+    URDF rocks or a list of :class:`drystack.Rock`), ``reference_heights``
+    (True), the placing procedure's ``place_time_limit`` (s, 300),
+    ``velocity_threshold`` (m/s, 0.01), ``min_contacts`` (3) and
+    ``smooth_placing`` (True), the ``site`` ("thesis", a scale factor, or a
+    dict of ``pixel``, ``rows``, ``cols``, ``object_pixels``, ``max_z``, as
+    :func:`drystack.site_for_stones` makes), and a scanned ground:
+    ``ground`` (a ``(vertices, triangles)`` mesh, m, world frame) or
+    ``ground_points`` (an (n, 3) cloud, made into a height field of
+    ``ground_cell`` m cells, 0.01).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 2}
@@ -40,6 +48,9 @@ class StackEnv(gymnasium.Env):
 
             raise InvalidArgumentError(f"yaws must be an int from 1 to 360, got {yaws!r}")
         self._env = Env(**config)
+        #: The site (a dict of ``pixel``, ``rows``, ``cols``, ``object_pixels``,
+        #: ``max_z``), for ``policy.act(obs, site=env.site)`` off the thesis's.
+        self.site = self._env.site
         self.render_mode = render_mode
         self.yaws = yaws
         rows, cols = self._env.map_shape

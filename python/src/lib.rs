@@ -4,16 +4,19 @@
 //! library's errors as those exceptions.
 
 use drystack::bullet::PhysicsMode;
-use drystack::env::Site;
-use drystack::env::{
-    Action, EnvConfig, EnvError, Info, Observation, RewardMetric, StackEnv, VecStackEnv,
-};
+use drystack::env::{Action, EnvConfig, EnvError, Info, Observation, StackEnv, VecStackEnv};
 use drystack::policy::PolicyError;
 use drystack::rock::RockSet;
 use drystack::rock::{Rock as CoreRock, RockParams, ScanOptions, TriMesh, Units};
 use numpy::{PyArray1, PyArray2, PyArray3, PyReadonlyArray2};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
+
+mod config;
+mod evaluate;
+mod labels;
+mod maps;
+mod planner;
 
 /// Raises `drystack.errors.<class>(message)`: the typed hierarchy is
 /// Python's, so that it can subclass both `drystack.Error` and `ValueError`.
@@ -68,80 +71,47 @@ fn info<'py>(py: Python<'py>, i: &Info) -> PyResult<Bound<'py, PyDict>> {
     Ok(d)
 }
 
-/// The configuration from the Python keywords (the thesis's defaults).
-#[allow(clippy::too_many_arguments)]
-fn make_config(
-    py: Python<'_>,
-    episode_length: usize,
-    goal_ratio: f64,
-    reward: &str,
-    reward_scale: f64,
-    physics: &str,
-    rocks: &str,
-    reference_heights: bool,
-    place_time_limit: Option<f64>,
-) -> PyResult<EnvConfig> {
-    if episode_length == 0 {
-        return Err(invalid(py, "episode_length must be at least 1".into()));
-    }
-    if !(goal_ratio.is_finite() && goal_ratio > 0.0 && goal_ratio <= 1.0) {
-        return Err(invalid(
+/// The rocks an environment draws from: a set's name ("test", the
+/// held-out standard rocks; "train"; "standard" or "all", the 5 500), a
+/// folder of URDF rocks (str or path), or a list of [`Rock`]s.
+fn rock_set(py: Python<'_>, rocks: &Bound<'_, PyAny>) -> PyResult<RockSet> {
+    let failed = |name: &str, e: drystack::rock::RockError| {
+        invalid(
             py,
-            format!("goal_ratio must be in (0, 1], got {goal_ratio}"),
+            format!(
+                "rocks {name:?} (\"test\", \"train\", \"standard\" or a folder of URDF rocks): {}",
+                drystack::report(&e)
+            ),
+        )
+    };
+    let named = |name: &str| {
+        let set = match name {
+            "all" => Ok(RockSet::standard()),
+            _ => RockSet::named(name),
+        };
+        set.map_err(|e| failed(name, e))
+    };
+    if let Ok(name) = rocks.extract::<String>() {
+        return named(&name);
+    }
+    if let Ok(path) = rocks.extract::<std::path::PathBuf>() {
+        // A path is a folder, even one called "test".
+        return RockSet::from_dir(&path).map_err(|e| failed(&path.to_string_lossy(), e));
+    }
+    if let Ok(list) = rocks.extract::<Vec<PyRef<'_, Rock>>>() {
+        if list.is_empty() {
+            return Err(invalid(py, "rocks must not be an empty list".into()));
+        }
+        return Ok(RockSet::from_rocks(
+            list.iter().map(|r| r.inner.clone()).collect(),
         ));
     }
-    if !reward_scale.is_finite() {
-        return Err(invalid(
-            py,
-            format!("reward_scale must be finite, got {reward_scale}"),
-        ));
-    }
-    let reward_metric = match reward {
-        "iou" => RewardMetric::Iou,
-        "or" => RewardMetric::Or,
-        "diou" => RewardMetric::Diou,
-        "dor" => RewardMetric::Dor,
-        other => {
-            return Err(invalid(
-                py,
-                format!("reward must be iou, or, diou or dor, got {other:?}"),
-            ))
-        }
-    };
-    let mode: PhysicsMode = physics
-        .parse()
-        .map_err(|e: drystack::bullet::UnknownMode| invalid(py, e.to_string()))?;
-    let rocks = match rocks {
-        "test" => RockSet::standard().test(),
-        "train" => RockSet::standard().train(),
-        "all" => RockSet::standard(),
-        other => {
-            return Err(invalid(
-                py,
-                format!("rocks must be test, train or all, got {other:?}"),
-            ))
-        }
-    };
-    let mut config = EnvConfig {
-        episode_length,
-        goal_ratio,
-        reward_metric,
-        reward_scale,
-        rocks,
-        physics: mode.settings(),
-        reference_heights,
-        ..EnvConfig::default()
-    };
-    if let Some(limit) = place_time_limit {
-        if !(limit.is_finite() && limit > 0.0) {
-            return Err(invalid(
-                py,
-                format!("place_time_limit must be > 0 s, got {limit}"),
-            ));
-        }
-        config.place.max_time = limit;
-    }
-    Ok(config)
+    Err(invalid(
+        py,
+        "rocks must be \"test\", \"train\", \"standard\", a folder of URDF rocks or a list of \
+         drystack.Rock"
+            .into(),
+    ))
 }
 
 /// The stacking environment (the thesis's, PyBullet-exact by default).
@@ -154,34 +124,13 @@ struct Env {
 
 #[pymethods]
 impl Env {
-    /// Every option has the thesis's evaluation value by default.
+    /// Every option (`config::OPTIONS`) has the thesis's evaluation value
+    /// by default.
     #[new]
-    #[pyo3(signature = (*, episode_length=30, goal_ratio=0.25, reward="iou", reward_scale=1.0,
-                        physics="exact", rocks="test", reference_heights=true,
-                        place_time_limit=None))]
-    #[allow(clippy::too_many_arguments)]
-    fn new(
-        py: Python<'_>,
-        episode_length: usize,
-        goal_ratio: f64,
-        reward: &str,
-        reward_scale: f64,
-        physics: &str,
-        rocks: &str,
-        reference_heights: bool,
-        place_time_limit: Option<f64>,
-    ) -> PyResult<Self> {
-        let config = make_config(
-            py,
-            episode_length,
-            goal_ratio,
-            reward,
-            reward_scale,
-            physics,
-            rocks,
-            reference_heights,
-            place_time_limit,
-        )?;
+    #[pyo3(signature = (**options))]
+    fn new(py: Python<'_>, options: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
+        let config = config::make_config(py, options)?;
+        let episode_length = config.episode_length;
         let env = StackEnv::new(config).map_err(|e| env_error(py, &e))?;
         Ok(Env {
             env,
@@ -268,6 +217,13 @@ impl Env {
         Ok(PyArray3::from_owned_array(py, array))
     }
 
+    /// The site: its `pixel` (m), `rows`, `cols`, `object_pixels` and
+    /// `max_z` (m), as `site=` takes it.
+    #[getter]
+    fn site<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        config::site_dict(py, self.env.site())
+    }
+
     /// Flat actions: rows × columns of the action grid (9 409 at the thesis's site).
     #[getter]
     fn action_count(&self) -> usize {
@@ -335,10 +291,19 @@ impl Policy {
     }
 
     /// The decision for an observation (the dict `reset` and `step`
-    /// return, maps in m at the thesis's site): `(action, yaw)`, the flat
-    /// action i · 97 + j and the yaw in rad (0 for the thesis's unrotated
-    /// policies). The GIL is released while the policy thinks.
-    fn act(&self, py: Python<'_>, observation: &Bound<'_, PyAny>) -> PyResult<(usize, f64)> {
+    /// return, maps in m) of an environment at `site` (its `site` dict;
+    /// None: the thesis's): `(action, yaw)`, the flat action i · n + j on an
+    /// action grid n columns wide
+    /// (i · 97 + j at the thesis's site) and the yaw in rad (0 for the
+    /// thesis's unrotated policies). The GIL is released while it thinks.
+    #[pyo3(signature = (observation, site=None))]
+    fn act(
+        &self,
+        py: Python<'_>,
+        observation: &Bound<'_, PyAny>,
+        site: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<(usize, f64)> {
+        let site = config::site_arg(py, site)?;
         let get = |key: &str| -> PyResult<ndarray::Array2<f32>> {
             let value = observation
                 .get_item(key)
@@ -349,7 +314,7 @@ impl Policy {
             overhead: get("overhead")?,
             goal: get("goal")?,
             object: get("object")?,
-            site: Site::THESIS,
+            site,
         };
         let inner = &self.inner;
         let decided = py.allow_threads(|| {
@@ -365,7 +330,7 @@ impl Policy {
                 format!("the policy chose {action:?}, off the action grid"),
             )
         })?;
-        Ok((Site::THESIS.flat(i, j), yaw))
+        Ok((site.flat(i, j), yaw))
     }
 
     /// The policy's name.
@@ -413,39 +378,15 @@ type VecStep<'py> = (
 impl VecEnv {
     /// `num_envs` environments of the same options as [`Env`]'s.
     #[new]
-    #[pyo3(signature = (num_envs, *, episode_length=30, goal_ratio=0.25, reward="iou",
-                        reward_scale=1.0, physics="exact", rocks="test", reference_heights=true,
-                        place_time_limit=None))]
-    #[allow(clippy::too_many_arguments)]
-    fn new(
-        py: Python<'_>,
-        num_envs: usize,
-        episode_length: usize,
-        goal_ratio: f64,
-        reward: &str,
-        reward_scale: f64,
-        physics: &str,
-        rocks: &str,
-        reference_heights: bool,
-        place_time_limit: Option<f64>,
-    ) -> PyResult<Self> {
+    #[pyo3(signature = (num_envs, **options))]
+    fn new(py: Python<'_>, num_envs: usize, options: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
         if num_envs == 0 || num_envs > 1024 {
             return Err(invalid(
                 py,
                 format!("num_envs must be 1 to 1024, got {num_envs}"),
             ));
         }
-        let config = make_config(
-            py,
-            episode_length,
-            goal_ratio,
-            reward,
-            reward_scale,
-            physics,
-            rocks,
-            reference_heights,
-            place_time_limit,
-        )?;
+        let config = config::make_config(py, options)?;
         let envs = VecStackEnv::new(config, num_envs).map_err(|e| env_error(py, &e))?;
         Ok(VecEnv { envs })
     }
@@ -918,6 +859,18 @@ fn _drystack(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<VecEnv>()?;
     m.add_class::<Rock>()?;
     m.add_class::<Scene>()?;
+    m.add_class::<planner::Planner>()?;
+    m.add_class::<labels::LabelFolder>()?;
     m.add_function(wrap_pyfunction!(version, m)?)?;
+    m.add_function(wrap_pyfunction!(config::site_for_stones, m)?)?;
+    m.add_function(wrap_pyfunction!(evaluate::evaluate_episodes, m)?)?;
+    m.add_function(wrap_pyfunction!(evaluate::evaluation_report, m)?)?;
+    m.add_function(wrap_pyfunction!(evaluate::evaluation_table, m)?)?;
+    m.add_function(wrap_pyfunction!(evaluate::rust_step_seconds, m)?)?;
+    m.add_function(wrap_pyfunction!(labels::label_settings, m)?)?;
+    m.add_function(wrap_pyfunction!(maps::rock_object_map, m)?)?;
+    m.add_function(wrap_pyfunction!(maps::elevation_map, m)?)?;
+    m.add_function(wrap_pyfunction!(maps::turned_object_map, m)?)?;
+    m.add_function(wrap_pyfunction!(labels::label_episode, m)?)?;
     Ok(())
 }

@@ -79,7 +79,7 @@ pub struct EvalOptions {
 }
 
 /// How far an executed step ended from the planner's simulation of it.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct PredictionMiss {
     /// Distance between the placed rock's simulated and actual rest
     /// positions, m.
@@ -91,7 +91,9 @@ pub struct PredictionMiss {
 }
 
 /// One episode: per-step metrics and timings. Its scene is not kept.
-#[derive(Clone, Debug, PartialEq)]
+/// Serialisable, so that episodes run elsewhere (a Python worker, a Ray
+/// task) come back and are summarised as these are.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct EpisodeSummary {
     /// The episode's place in the evaluation, e.
     pub index: usize,
@@ -168,7 +170,7 @@ pub struct Evaluation {
 }
 
 /// The planner's predictions against the steps taken, summarised.
-#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct PredictionReport {
     /// Steps compared.
     pub steps: usize,
@@ -182,7 +184,7 @@ pub struct PredictionReport {
 
 /// An evaluation's Table 1 row and timings: what `drystack evaluate` prints
 /// and writes as JSON.
-#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Report {
     /// The policy's name.
     pub policy: String,
@@ -206,13 +208,13 @@ pub struct Report {
     pub wall_s: f64,
     /// The decision times, s (median and 95th percentile for the tables);
     /// `None` without a decision.
-    #[serde(skip_serializing_if = "Option::is_none")]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub decision_s: Option<Summary>,
     /// The planner's predictions against the steps taken.
-    #[serde(skip_serializing_if = "Option::is_none")]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub prediction: Option<PredictionReport>,
     /// The planner's settings.
-    #[serde(skip_serializing_if = "Option::is_none")]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub planner: Option<LookaheadConfig>,
 }
 
@@ -297,6 +299,34 @@ impl Evaluation {
             planner: self.planner.clone(),
         }
     }
+}
+
+/// Table 1 as `drystack evaluate` prints it: a header, one row per report
+/// (IoU_30 and AD_30 as mean ± standard deviation, the timings and the
+/// episodes cut short) and the line saying what the numbers are.
+pub fn table(reports: &[Report]) -> String {
+    let mut out = format!(
+        "{:<18} {:>17} {:>17} {:>12} {:>13} {:>10}\n",
+        "policy", "IoU_30", "AD_30", "ms/step", "decisions/s", "truncated"
+    );
+    for r in reports {
+        out.push_str(&format!(
+            "{:<18} {:>8.3} ± {:<6.3} {:>8.3} ± {:<6.3} {:>12.1} {:>13.0} {:>10}\n",
+            r.policy,
+            r.iou.mean,
+            r.iou.std,
+            r.ad.mean,
+            r.ad.std,
+            r.ms_per_step,
+            r.decisions_per_s,
+            r.truncated_episodes
+        ));
+    }
+    out.push_str(
+        "mean ± standard deviation over episodes; ms/step is the environment step plus the \
+         decision, per thread\n",
+    );
+    out
 }
 
 /// Runs `source` over `opts.episodes` episodes of `config`.

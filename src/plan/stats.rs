@@ -7,22 +7,37 @@ pub struct Summary {
     /// Values summarised.
     pub n: usize,
     /// Arithmetic mean.
+    #[serde(deserialize_with = "nan_if_null")]
     pub mean: f64,
     /// Population standard deviation (numpy's default, as the thesis's tables).
+    #[serde(deserialize_with = "nan_if_null")]
     pub std: f64,
     /// Standard error of the mean, √(s² / n) with the sample variance s²
     /// (divided by n − 1; by 1 for a single value).
+    #[serde(deserialize_with = "nan_if_null")]
     pub sem: f64,
     /// Smallest value.
+    #[serde(deserialize_with = "nan_if_null")]
     pub min: f64,
     /// 5th percentile (nearest rank, [`quantile`]).
+    #[serde(deserialize_with = "nan_if_null")]
     pub p05: f64,
     /// Median (nearest rank).
+    #[serde(deserialize_with = "nan_if_null")]
     pub median: f64,
     /// 95th percentile (nearest rank).
+    #[serde(deserialize_with = "nan_if_null")]
     pub p95: f64,
     /// Largest value.
+    #[serde(deserialize_with = "nan_if_null")]
     pub max: f64,
+}
+
+/// An f64 that JSON wrote as `null` (serde_json's NaN, as an empty
+/// sample's summary has) read back as NaN.
+fn nan_if_null<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    let v: Option<f64> = serde::Deserialize::deserialize(d)?;
+    Ok(v.unwrap_or(f64::NAN))
 }
 
 impl Summary {

@@ -229,3 +229,63 @@ fn a_killed_label_run_resumes_to_the_shards_of_an_unbroken_one() {
     let _ = std::fs::remove_dir_all(&whole);
     let _ = std::fs::remove_dir_all(&killed);
 }
+
+#[test]
+fn shards_made_apart_and_added_one_by_one_make_the_folder_a_run_makes() {
+    // What a worker elsewhere (a Ray task) does: label one episode on its
+    // own environment, and hand the bytes to the folder's owner.
+    let s = settings("teacher", 1.0);
+    let whole = dir("apart-whole");
+    labels::label(&whole, &s, 3, 1, None, None, &()).unwrap();
+    let apart = dir("apart-added");
+    let mut folder = labels::LabelFolder::open(&apart, &s, 3).unwrap();
+    assert_eq!(folder.todo(), &[0, 1, 2]);
+    // Out of order, as tasks finish.
+    for e in [2, 0, 1] {
+        let shard = labels::label_one(&s, e, None, None).unwrap();
+        let header = folder.add(&shard.to_bytes()).unwrap();
+        assert_eq!(header.episode, e as u64);
+    }
+    assert!(folder.todo().is_empty());
+    assert_eq!(folder.states(), 9);
+    assert_eq!(names(&whole), names(&apart));
+    for name in names(&whole) {
+        assert_eq!(
+            std::fs::read(whole.join(&name)).unwrap(),
+            std::fs::read(apart.join(&name)).unwrap(),
+            "{name}"
+        );
+    }
+    // A reopened folder has nothing left to do; a shard of other settings,
+    // or bytes that are no shard, are refused and change nothing.
+    let mut reopened = labels::LabelFolder::open(&apart, &s, 3).unwrap();
+    assert!(reopened.todo().is_empty());
+    let other = LabelSettings {
+        seed: 78,
+        ..s.clone()
+    };
+    let foreign = labels::label_one(&other, 0, None, None).unwrap();
+    assert!(matches!(
+        reopened.add(&foreign.to_bytes()),
+        Err(LabelRunError::OtherSettings { .. })
+    ));
+    assert!(matches!(
+        reopened.add(b"not a shard"),
+        Err(LabelRunError::Store(_))
+    ));
+    assert_eq!(
+        std::fs::read(whole.join("shard-000000.dsl")).unwrap(),
+        std::fs::read(apart.join("shard-000000.dsl")).unwrap()
+    );
+    // label_one checks its settings as label does.
+    let bad = LabelSettings {
+        teacher_share: 2.0,
+        ..s.clone()
+    };
+    assert!(matches!(
+        labels::label_one(&bad, 0, None, None),
+        Err(LabelRunError::Config(_))
+    ));
+    let _ = std::fs::remove_dir_all(&whole);
+    let _ = std::fs::remove_dir_all(&apart);
+}

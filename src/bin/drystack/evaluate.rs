@@ -304,24 +304,7 @@ pub fn run(args: &EvaluateArgs) -> Result<(), String> {
         ));
         reports.push(report);
     }
-    println!(
-        "{:<18} {:>17} {:>17} {:>12} {:>13} {:>10}",
-        "policy", "IoU_30", "AD_30", "ms/step", "decisions/s", "truncated"
-    );
-    for r in &reports {
-        println!(
-            "{:<18} {:>8.3} ± {:<6.3} {:>8.3} ± {:<6.3} {:>12.1} {:>13.0} {:>10}",
-            r.policy,
-            r.iou.mean,
-            r.iou.std,
-            r.ad.mean,
-            r.ad.std,
-            r.ms_per_step,
-            r.decisions_per_s,
-            r.truncated_episodes
-        );
-    }
-    println!("mean ± standard deviation over episodes; ms/step is the environment step plus the decision, per thread");
+    print!("{}", drystack::plan::evaluate::table(&reports));
     println!(
         "peak resident memory {:.0} MB",
         drystack::learn::log::peak_memory_mb()

@@ -198,70 +198,22 @@ pub fn label(
     if threads == 0 {
         return Err(LabelRunError::Config("labelling needs at least 1 thread"));
     }
-    if !(0.0..=1.0).contains(&settings.teacher_share) {
-        return Err(LabelRunError::Config(
-            "the teacher's share must be in [0, 1]",
-        ));
-    }
-    if settings.teacher_network.is_some() != teacher_network.is_some() {
-        return Err(LabelRunError::Config(
-            "a teacher network is described in the settings and given, or neither",
-        ));
-    }
-    if (settings.rollout == "teacher") != rollout.is_none() {
-        return Err(LabelRunError::Config(
-            "a policy rollout needs its policy, the teacher's needs none",
-        ));
-    }
-    settings.planner.validate()?;
-    std::fs::create_dir_all(dir).map_err(|e| StoreError::read(dir, e))?;
-    let config = EnvConfig {
-        episode_length: settings.episode_length,
-        rocks: crate::rock::RockSet::named(&settings.rocks)?,
-        physics: settings.physics.settings(),
-        ..EnvConfig::default()
-    };
-    let ours = serde_json::to_value(settings).map_err(|e| StoreError::invalid(dir, e))?;
+    check(settings, rollout.is_some(), teacher_network.is_some())?;
+    let config = env_config(settings)?;
     let wall = Instant::now();
-    // The shards already there: checked whole, and their settings ours.
-    let mut todo = Vec::new();
-    let mut entries = std::collections::BTreeMap::new();
-    for e in 0..episodes {
-        let path = shard_path(dir, e);
-        if !path.exists() {
-            todo.push(e);
-            continue;
-        }
-        let bytes = std::fs::read(&path).map_err(|err| StoreError::read(&path, err))?;
-        let shard = Shard::from_bytes(&path, &bytes)?;
-        // Compared as settings, not as JSON: a field added since the shard
-        // was made reads as its default.
-        let theirs: Option<LabelSettings> =
-            serde_json::from_value(shard.header.settings.clone()).ok();
-        if theirs.as_ref() != Some(settings) {
-            return Err(LabelRunError::OtherSettings {
-                path,
-                ours: ours.to_string(),
-                theirs: shard.header.settings.to_string(),
-            });
-        }
-        entries.insert(e, ManifestEntry::of(e, shard.states.len(), &bytes));
-    }
-    let (have, have_states) = (entries.len(), entries.values().map(|m| m.states).sum());
+    let folder = LabelFolder::open(dir, settings, episodes)?;
+    let (have, have_states) = (folder.entries.len(), folder.states());
     observer.resumed(have, have_states);
-    write_manifest(dir, settings, &entries)?;
     let jobs = Jobs {
         config: &config,
         settings,
-        ours: &ours,
-        dir,
-        todo: &todo,
+        todo: &folder.todo.clone(),
         next: AtomicUsize::new(0),
         rollout,
         teacher_network,
         observer,
         made: Mutex::new((0, 0)),
-        entries: Mutex::new(entries),
+        folder: Mutex::new(folder),
     };
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
@@ -295,12 +247,156 @@ pub fn label(
     })
 }
 
+/// Checks the settings against what is given for them: a rollout policy
+/// exactly when the settings name one, a teacher network exactly when they
+/// describe one.
+fn check(settings: &LabelSettings, rollout: bool, network: bool) -> Result<(), LabelRunError> {
+    if !(0.0..=1.0).contains(&settings.teacher_share) {
+        return Err(LabelRunError::Config(
+            "the teacher's share must be in [0, 1]",
+        ));
+    }
+    if settings.teacher_network.is_some() != network {
+        return Err(LabelRunError::Config(
+            "a teacher network is described in the settings and given, or neither",
+        ));
+    }
+    if (settings.rollout == "teacher") == rollout {
+        return Err(LabelRunError::Config(
+            "a policy rollout needs its policy, the teacher's needs none",
+        ));
+    }
+    settings.planner.validate()?;
+    Ok(())
+}
+
+/// The environment the settings label in.
+fn env_config(settings: &LabelSettings) -> Result<EnvConfig, LabelRunError> {
+    if settings.episode_length == 0 {
+        return Err(LabelRunError::Config("episodes need at least 1 rock"));
+    }
+    Ok(EnvConfig {
+        episode_length: settings.episode_length,
+        rocks: crate::rock::RockSet::named(&settings.rocks)?,
+        physics: settings.physics.settings(),
+        ..EnvConfig::default()
+    })
+}
+
+/// Episode `e` labelled on an environment of its own: the shard that
+/// [`label`] writes for it, made where the folder is not (a worker process,
+/// a Ray task) and given to [`LabelFolder::add`] there.
+pub fn label_one(
+    settings: &LabelSettings,
+    e: usize,
+    rollout: Option<&MakeRollout<'_>>,
+    teacher_network: Option<&QPolicy>,
+) -> Result<Shard, LabelRunError> {
+    check(settings, rollout.is_some(), teacher_network.is_some())?;
+    let mut env = StackEnv::new(env_config(settings)?)?;
+    let ours = serde_json::to_value(settings)
+        .map_err(|e| StoreError::invalid(Path::new("the settings"), e))?;
+    label_episode(&mut env, settings, &ours, e, rollout, teacher_network, &())
+}
+
+/// A labelling run's folder: the shards already there (each read whole and
+/// made with the run's settings) and the episodes still to label. Shards
+/// join it one by one, each written through a temporary file and a rename
+/// and the manifest rewritten after it, so a killed run's folder lists
+/// every whole shard it holds.
+pub struct LabelFolder {
+    dir: PathBuf,
+    settings: LabelSettings,
+    ours: serde_json::Value,
+    entries: std::collections::BTreeMap<usize, ManifestEntry>,
+    todo: Vec<usize>,
+}
+
+impl LabelFolder {
+    /// Opens (creating) `dir` for episodes `0..episodes` of `settings`: a
+    /// shard there made with other settings is
+    /// [`LabelRunError::OtherSettings`], a corrupt one a [`StoreError`]
+    /// naming it.
+    pub fn open(
+        dir: &Path,
+        settings: &LabelSettings,
+        episodes: usize,
+    ) -> Result<LabelFolder, LabelRunError> {
+        std::fs::create_dir_all(dir).map_err(|e| StoreError::read(dir, e))?;
+        let ours = serde_json::to_value(settings).map_err(|e| StoreError::invalid(dir, e))?;
+        let mut folder = LabelFolder {
+            dir: dir.to_path_buf(),
+            settings: settings.clone(),
+            ours,
+            entries: std::collections::BTreeMap::new(),
+            todo: Vec::new(),
+        };
+        for e in 0..episodes {
+            let path = shard_path(dir, e);
+            if !path.exists() {
+                folder.todo.push(e);
+                continue;
+            }
+            let bytes = std::fs::read(&path).map_err(|err| StoreError::read(&path, err))?;
+            let shard = folder.checked(&path, &bytes)?;
+            folder
+                .entries
+                .insert(e, ManifestEntry::of(e, shard.states.len(), &bytes));
+        }
+        write_manifest(dir, settings, &folder.entries)?;
+        Ok(folder)
+    }
+
+    /// The episodes without a shard, in order.
+    pub fn todo(&self) -> &[usize] {
+        &self.todo
+    }
+
+    /// States in the folder's shards.
+    pub fn states(&self) -> usize {
+        self.entries.values().map(|m| m.states).sum()
+    }
+
+    /// The shard read from `bytes` (as if from `path`), if it was made with
+    /// this folder's settings.
+    fn checked(&self, path: &Path, bytes: &[u8]) -> Result<Shard, LabelRunError> {
+        let shard = Shard::from_bytes(path, bytes)?;
+        // Compared as settings, not as JSON: a field added since the shard
+        // was made reads as its default.
+        let theirs: Option<LabelSettings> =
+            serde_json::from_value(shard.header.settings.clone()).ok();
+        if theirs.as_ref() != Some(&self.settings) {
+            return Err(LabelRunError::OtherSettings {
+                path: path.to_path_buf(),
+                ours: self.ours.to_string(),
+                theirs: shard.header.settings.to_string(),
+            });
+        }
+        Ok(shard)
+    }
+
+    /// Adds a shard's bytes (from [`Shard::to_bytes`]), checked as a shard
+    /// read from the folder is: written as its episode's file, then the
+    /// manifest. Returns the shard's header.
+    pub fn add(&mut self, bytes: &[u8]) -> Result<ShardHeader, LabelRunError> {
+        let probe = Shard::from_bytes(Path::new("the shard given"), bytes)?;
+        let e = usize::try_from(probe.header.episode)
+            .map_err(|_| LabelRunError::Config("the shard's episode is out of range"))?;
+        let path = shard_path(&self.dir, e);
+        let shard = self.checked(&path, bytes)?;
+        crate::rock::write_atomic(&path, bytes).map_err(|err| StoreError::write(&path, err))?;
+        self.entries
+            .insert(e, ManifestEntry::of(e, shard.states.len(), bytes));
+        self.todo.retain(|&t| t != e);
+        write_manifest(&self.dir, &self.settings, &self.entries)?;
+        Ok(shard.header)
+    }
+}
+
 /// The episodes to label and what the workers share.
 struct Jobs<'a> {
     config: &'a EnvConfig,
     settings: &'a LabelSettings,
-    ours: &'a serde_json::Value,
-    dir: &'a Path,
     todo: &'a [usize],
     next: AtomicUsize,
     rollout: Option<&'a MakeRollout<'a>>,
@@ -308,8 +404,8 @@ struct Jobs<'a> {
     observer: &'a dyn LabelObserver,
     /// Shards and states made.
     made: Mutex<(usize, usize)>,
-    /// The manifest's shards, by episode.
-    entries: Mutex<std::collections::BTreeMap<usize, ManifestEntry>>,
+    /// The folder, which the shards join.
+    folder: Mutex<LabelFolder>,
 }
 
 impl Jobs<'_> {
@@ -317,6 +413,12 @@ impl Jobs<'_> {
     /// until none is left.
     fn work(&self) -> Result<(), LabelRunError> {
         let mut env = StackEnv::new(self.config.clone())?;
+        let ours = self
+            .folder
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
+            .ours
+            .clone();
         loop {
             let k = self.next.fetch_add(1, Ordering::Relaxed);
             let Some(&e) = self.todo.get(k) else {
@@ -325,27 +427,22 @@ impl Jobs<'_> {
             let shard = label_episode(
                 &mut env,
                 self.settings,
-                self.ours,
+                &ours,
                 e,
                 self.rollout,
                 self.teacher_network,
                 self.observer,
             )?;
             let bytes = shard.to_bytes();
-            let path = shard_path(self.dir, e);
-            crate::rock::write_atomic(&path, &bytes)
-                .map_err(|err| StoreError::write(&path, err))?;
-            {
-                // The manifest after every shard: a killed run's folder
-                // is listed up to its last whole shard.
-                let mut entries = self.entries.lock().unwrap_or_else(|p| p.into_inner());
-                entries.insert(e, ManifestEntry::of(e, shard.states.len(), &bytes));
-                write_manifest(self.dir, self.settings, &entries)?;
-            }
-            self.observer.shard(&shard.header);
+            let header = self
+                .folder
+                .lock()
+                .unwrap_or_else(|p| p.into_inner())
+                .add(&bytes)?;
+            self.observer.shard(&header);
             let mut m = self.made.lock().unwrap_or_else(|p| p.into_inner());
             m.0 += 1;
-            m.1 += shard.states.len();
+            m.1 += header.states;
         }
     }
 }

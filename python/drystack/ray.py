@@ -1,0 +1,193 @@
+"""Ray, for the work that outgrows one machine: evaluations and the
+teacher's labels as Ray tasks (``pip install ./python[ray]``).
+
+Every task runs episodes whole on one core, episode e seeded ``seed + e``
+wherever it runs, so the results are those of ``drystack evaluate`` and
+``drystack label`` bit for bit, on one machine (a local ``ray.init()``,
+made here when none is running) or on a cluster: ``ray start --head`` on
+one node, ``ray start --address HEAD:6379`` on the others (each with this
+package installed), then ``address="auto"``.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from typing import Any, Callable, Iterable, Optional, Sequence, Union
+
+from . import _drystack
+from .errors import InvalidArgumentError
+from .evaluation import PLANNERS, Evaluation, assemble, policy_names
+
+
+def _ray(address: Optional[str], workers: Optional[int]):
+    """The ray module, initialised (locally with ``workers`` CPUs when no
+    address is given and none is running)."""
+    try:
+        import ray
+    except ImportError as e:  # pragma: no cover - the extra is missing
+        raise ImportError("drystack.ray needs Ray: pip install './python[ray]'") from e
+    if not ray.is_initialized():
+        if address is None:
+            ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False)
+        else:
+            ray.init(address=address, log_to_driver=False)
+    return ray
+
+
+def _workers(ray, workers: Optional[int]) -> int:
+    if workers is None:
+        workers = int(ray.cluster_resources().get("CPU", 1))
+    if not isinstance(workers, int) or workers < 1:
+        raise InvalidArgumentError(f"workers must be an int of at least 1, got {workers!r}")
+    return workers
+
+
+def _bounded(ray, jobs: Iterable[Callable[[], Any]], limit: int, done: Callable[[Any, Any], None]):
+    """Runs ``jobs`` (each starts one task and gives its ObjectRef) with at
+    most ``limit`` in flight, calling ``done(key, result)`` as each ends."""
+    pending = {}
+    jobs = iter(jobs)
+    while True:
+        while len(pending) < limit:
+            job = next(jobs, None)
+            if job is None:
+                break
+            key, ref = job()
+            pending[ref] = key
+        if not pending:
+            return
+        ready, _ = ray.wait(list(pending), num_returns=1)
+        for ref in ready:
+            done(pending.pop(ref), ray.get(ref))
+
+
+def _episodes(policy, first, count, seed, rocks, physics, planner):
+    return _drystack.evaluate_episodes(
+        policy, episodes=count, first=first, seed=seed, rocks=rocks, physics=physics,
+        threads=1, planner=planner,
+    )
+
+
+def _label(settings, episode):
+    return _drystack.label_episode(settings, episode)
+
+
+def evaluate(
+    policies: Union[str, Sequence[str]] = "random,random-goal,cross-correlation",
+    episodes: int = 100,
+    seed: int = 1,
+    *,
+    rocks: str = "test",
+    physics: str = "exact",
+    planner: Optional[dict] = None,
+    workers: Optional[int] = None,
+    chunk: int = 1,
+    address: Optional[str] = None,
+    progress: bool = True,
+) -> Evaluation:
+    """:func:`drystack.evaluate` as Ray tasks: each task runs ``chunk``
+    episodes of one policy on one core, at most ``workers`` at a time (None:
+    every CPU of the cluster). The table is ``drystack evaluate``'s for the
+    same seeds (the timing columns are per core, as there). ``rocks`` is a
+    set's name or a folder every node can read."""
+    if not isinstance(episodes, int) or episodes < 1:
+        raise InvalidArgumentError(f"episodes must be an int of at least 1, got {episodes!r}")
+    if not isinstance(chunk, int) or chunk < 1:
+        raise InvalidArgumentError(f"chunk must be an int of at least 1, got {chunk!r}")
+    if not isinstance(rocks, str):
+        raise InvalidArgumentError("drystack.ray.evaluate takes rocks by name or folder (str)")
+    names = policy_names(policies)
+    ray = _ray(address, workers)
+    limit = _workers(ray, workers)
+    task = ray.remote(num_cpus=1)(_episodes)
+    parts = {n: [] for n in names}
+    started = {}
+    walls = {}
+    left = {n: episodes for n in names}
+
+    def jobs():
+        for name in names:
+            options = planner if name in PLANNERS else None
+            for first in range(0, episodes, chunk):
+                count = min(chunk, episodes - first)
+
+                def start(name=name, first=first, count=count, options=options):
+                    started.setdefault(name, time.perf_counter())
+                    ref = task.remote(name, first, count, seed, rocks, physics, options)
+                    return (name, count), ref
+
+                yield start
+
+    def done(key, text):
+        name, count = key
+        parts[name].append(text)
+        left[name] -= count
+        if left[name] == 0:
+            walls[name] = time.perf_counter() - started[name]
+        if progress:
+            print(f"drystack.ray.evaluate: {name} {episodes - left[name]}/{episodes} episodes",
+                  file=sys.stderr, flush=True)
+
+    _bounded(ray, jobs(), limit, done)
+    return assemble(names, parts, walls, planner)
+
+
+def label(
+    out: str,
+    episodes: int,
+    *,
+    seed: int = 1_000_000,
+    rocks: str = "train",
+    episode_length: int = 30,
+    physics: str = "exact",
+    planner: Optional[dict] = None,
+    rollout: str = "teacher",
+    teacher_share: float = 0.0,
+    workers: Optional[int] = None,
+    address: Optional[str] = None,
+    progress: bool = True,
+) -> dict:
+    """``drystack label`` as Ray tasks: the teacher (the planner with
+    ``planner``'s options) labels episodes ``0..episodes`` into the folder
+    ``out`` (one shard per episode, written here as each task ends, and the
+    manifest after it), which the Rust trainer reads (``drystack imitate``).
+    A folder already partly labelled with the same settings resumes; one of
+    other settings is refused. ``rollout``: "teacher" or "learned" (the
+    shipped network takes the steps but for ``teacher_share`` of them).
+    Returns ``shards``, ``states``, ``made``, ``made_states`` and ``wall_s``."""
+    settings = _drystack.label_settings(
+        seed=seed, rocks=rocks, episode_length=episode_length, physics=physics,
+        planner=planner, rollout=rollout, teacher_share=teacher_share,
+    )
+    folder = _drystack.LabelFolder(out, settings, episodes)
+    todo = folder.todo()
+    have = episodes - len(todo)
+    t0 = time.perf_counter()
+    made = {"shards": 0, "states": 0}
+    if todo:
+        ray = _ray(address, workers)
+        limit = _workers(ray, workers)
+        task = ray.remote(num_cpus=1)(_label)
+
+        def jobs():
+            for e in todo:
+                yield lambda e=e: (e, task.remote(settings, e))
+
+        def done(e, shard):
+            header = folder.add(shard)
+            made["shards"] += 1
+            made["states"] += header["states"]
+            if progress:
+                print(f"drystack.ray.label: episode {e} labelled ({header['states']} states, "
+                      f"{have + made['shards']}/{episodes} shards)", file=sys.stderr, flush=True)
+
+        _bounded(ray, jobs(), limit, done)
+    return {
+        "shards": have + made["shards"],
+        "states": folder.states,
+        "made": made["shards"],
+        "made_states": made["states"],
+        "wall_s": time.perf_counter() - t0,
+    }

@@ -1,0 +1,313 @@
+//! The environment's options from Python keywords: every `EnvConfig`
+//! field, with the thesis's evaluation setting by default, checked.
+
+use crate::{invalid, rock_set};
+use drystack::bullet::PhysicsMode;
+use drystack::env::ground::{height_field, Ground};
+use drystack::env::{EnvConfig, RewardMetric, Site};
+use drystack::rock::{RockSet, TriMesh};
+use numpy::PyReadonlyArray2;
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+/// The keywords [`make_config`] takes, in the order errors list them.
+pub(crate) const OPTIONS: [&str; 15] = [
+    "episode_length",
+    "goal_ratio",
+    "reward",
+    "reward_scale",
+    "physics",
+    "rocks",
+    "reference_heights",
+    "place_time_limit",
+    "velocity_threshold",
+    "min_contacts",
+    "smooth_placing",
+    "site",
+    "ground",
+    "ground_points",
+    "ground_cell",
+];
+
+/// `value` as a `T`, or an error naming the option and what it needs.
+fn get<'py, T: FromPyObject<'py>>(
+    py: Python<'_>,
+    key: &str,
+    value: &Bound<'py, PyAny>,
+    what: &str,
+) -> PyResult<T> {
+    value
+        .extract()
+        .map_err(|_| invalid(py, format!("{key} must be {what}")))
+}
+
+/// A positive finite length or speed.
+fn positive(py: Python<'_>, key: &str, x: f64, unit: &str) -> PyResult<f64> {
+    if x.is_finite() && x > 0.0 {
+        Ok(x)
+    } else {
+        Err(invalid(py, format!("{key} must be > 0 {unit}, got {x}")))
+    }
+}
+
+/// An (n, 3) float64 array as points.
+fn points_of(py: Python<'_>, key: &str, value: &Bound<'_, PyAny>) -> PyResult<Vec<[f64; 3]>> {
+    let array: PyReadonlyArray2<'_, f64> = get(py, key, value, "an (n, 3) float64 array")?;
+    let a = array.as_array();
+    if a.ncols() != 3 {
+        return Err(invalid(
+            py,
+            format!("{key} is {:?}: it needs 3 columns", a.dim()),
+        ));
+    }
+    if let Some(k) = a.iter().position(|v| !v.is_finite()) {
+        return Err(invalid(py, format!("{key}: coordinate {k} is not finite")));
+    }
+    Ok(a.rows().into_iter().map(|r| [r[0], r[1], r[2]]).collect())
+}
+
+/// A site: "thesis", a scale factor of the thesis's site, or a dict of
+/// `pixel` (m), `rows`, `cols`, `object_pixels` and `max_z` (m), each
+/// defaulting to the thesis's.
+fn site_of(py: Python<'_>, value: &Bound<'_, PyAny>) -> PyResult<Site> {
+    if let Ok(name) = value.extract::<String>() {
+        return match name.as_str() {
+            "thesis" => Ok(Site::THESIS),
+            other => Err(invalid(
+                py,
+                format!("site {other:?}: the named site is \"thesis\""),
+            )),
+        };
+    }
+    let site = if let Ok(factor) = value.extract::<f64>() {
+        Site::scaled(positive(py, "site (a scale factor)", factor, "")?)
+    } else if let Ok(d) = value.downcast::<PyDict>() {
+        let mut site = Site::THESIS;
+        for (k, v) in d.iter() {
+            let key: String = get(py, "site's keys", &k, "str")?;
+            match key.as_str() {
+                "pixel" => site.pixel = get(py, "site pixel", &v, "a float (m)")?,
+                "rows" => site.rows = get(py, "site rows", &v, "an int")?,
+                "cols" => site.cols = get(py, "site cols", &v, "an int")?,
+                "object_pixels" => {
+                    site.object_pixels = get(py, "site object_pixels", &v, "an int")?
+                }
+                "max_z" => site.max_z = get(py, "site max_z", &v, "a float (m)")?,
+                other => {
+                    return Err(invalid(
+                        py,
+                        format!(
+                            "unknown site key {other:?} (pixel, rows, cols, object_pixels, max_z)"
+                        ),
+                    ))
+                }
+            }
+        }
+        site
+    } else {
+        return Err(invalid(
+            py,
+            "site must be \"thesis\", a scale factor or a dict of pixel, rows, cols, \
+             object_pixels and max_z"
+                .into(),
+        ));
+    };
+    site.check()
+        .map_err(|e| invalid(py, format!("site: {}", drystack::report(&e))))?;
+    Ok(site)
+}
+
+/// A ground from `(vertices, triangles)`: (n, 3) float64 m in the world
+/// frame and (m, 3) int64 indices; open surfaces are fine.
+fn ground_mesh(py: Python<'_>, value: &Bound<'_, PyAny>) -> PyResult<TriMesh> {
+    let (v, t): (Bound<'_, PyAny>, Bound<'_, PyAny>) = get(
+        py,
+        "ground",
+        value,
+        "a (vertices, triangles) pair of (n, 3) float64 and (m, 3) int64 arrays",
+    )?;
+    let vertices = points_of(py, "ground vertices", &v)?;
+    let tri: PyReadonlyArray2<'_, i64> = get(py, "ground triangles", &t, "an (m, 3) int64 array")?;
+    let tri = tri.as_array();
+    if tri.ncols() != 3 || tri.nrows() == 0 {
+        return Err(invalid(
+            py,
+            format!(
+                "ground triangles are {:?}: they need 3 columns and a row",
+                tri.dim()
+            ),
+        ));
+    }
+    let n = vertices.len();
+    let mut triangles = Vec::with_capacity(tri.nrows());
+    for (k, row) in tri.rows().into_iter().enumerate() {
+        let mut out = [0u32; 3];
+        for (slot, &i) in out.iter_mut().zip(row) {
+            if i < 0 || i as usize >= n {
+                return Err(invalid(
+                    py,
+                    format!("ground triangle {k} names vertex {i}, outside 0..{n}"),
+                ));
+            }
+            *slot = i as u32;
+        }
+        triangles.push(out);
+    }
+    Ok(TriMesh {
+        vertices,
+        triangles,
+    })
+}
+
+/// The configuration from the keywords of `options` (any of [`OPTIONS`];
+/// the thesis's evaluation setting for those left out).
+pub(crate) fn make_config(
+    py: Python<'_>,
+    options: Option<&Bound<'_, PyDict>>,
+) -> PyResult<EnvConfig> {
+    let mut config = EnvConfig::default();
+    let (mut ground_points, mut ground_cell) = (None, 0.01);
+    let mut ground = None;
+    let Some(options) = options else {
+        return Ok(config);
+    };
+    for (k, v) in options.iter() {
+        let key: String = get(py, "option names", &k, "str")?;
+        if v.is_none() && key != "rocks" {
+            continue;
+        }
+        match key.as_str() {
+            "episode_length" => {
+                config.episode_length = get(py, &key, &v, "an int")?;
+                if config.episode_length == 0 {
+                    return Err(invalid(py, "episode_length must be at least 1".into()));
+                }
+            }
+            "goal_ratio" => {
+                let r: f64 = get(py, &key, &v, "a float")?;
+                if !(r.is_finite() && r > 0.0 && r <= 1.0) {
+                    return Err(invalid(
+                        py,
+                        format!("goal_ratio must be in (0, 1], got {r}"),
+                    ));
+                }
+                config.goal_ratio = r;
+            }
+            "reward" => {
+                let name: String = get(py, &key, &v, "a str")?;
+                config.reward_metric = match name.as_str() {
+                    "iou" => RewardMetric::Iou,
+                    "or" => RewardMetric::Or,
+                    "diou" => RewardMetric::Diou,
+                    "dor" => RewardMetric::Dor,
+                    other => {
+                        return Err(invalid(
+                            py,
+                            format!("reward must be iou, or, diou or dor, got {other:?}"),
+                        ))
+                    }
+                };
+            }
+            "reward_scale" => {
+                let s: f64 = get(py, &key, &v, "a float")?;
+                if !s.is_finite() {
+                    return Err(invalid(py, format!("reward_scale must be finite, got {s}")));
+                }
+                config.reward_scale = s;
+            }
+            "physics" => {
+                let name: String = get(py, &key, &v, "\"exact\" or \"fast\"")?;
+                let mode: PhysicsMode = name
+                    .parse()
+                    .map_err(|e: drystack::bullet::UnknownMode| invalid(py, e.to_string()))?;
+                config.physics = mode.settings();
+            }
+            "rocks" => {
+                config.rocks = if v.is_none() {
+                    RockSet::standard().test()
+                } else {
+                    rock_set(py, &v)?
+                };
+            }
+            "reference_heights" => config.reference_heights = get(py, &key, &v, "a bool")?,
+            "place_time_limit" => {
+                let s: f64 = get(py, &key, &v, "a float (s)")?;
+                config.place.max_time = positive(py, &key, s, "s")?;
+            }
+            "velocity_threshold" => {
+                let s: f64 = get(py, &key, &v, "a float (m/s)")?;
+                config.place.velocity_threshold = positive(py, &key, s, "m/s")?;
+            }
+            "min_contacts" => config.place.min_contacts = get(py, &key, &v, "an int")?,
+            "smooth_placing" => config.place.smooth = get(py, &key, &v, "a bool")?,
+            "site" => config.site = site_of(py, &v)?,
+            "ground" => ground = Some(ground_mesh(py, &v)?),
+            "ground_points" => ground_points = Some(points_of(py, &key, &v)?),
+            "ground_cell" => {
+                let c: f64 = get(py, &key, &v, "a float (m)")?;
+                ground_cell = positive(py, &key, c, "m")?;
+            }
+            // As Python answers an unexpected keyword.
+            other => {
+                return Err(pyo3::exceptions::PyTypeError::new_err(format!(
+                    "unknown environment option {other:?}; the options are {OPTIONS:?}"
+                )))
+            }
+        }
+    }
+    let mesh = match (ground, ground_points) {
+        (Some(_), Some(_)) => {
+            return Err(invalid(py, "give ground or ground_points, not both".into()))
+        }
+        (Some(mesh), None) => Some(mesh),
+        (None, Some(points)) => Some(
+            height_field(&points, ground_cell)
+                .map_err(|e| invalid(py, format!("ground_points: {}", drystack::report(&e))))?,
+        ),
+        (None, None) => None,
+    };
+    if let Some(mesh) = mesh {
+        config.ground = Some(
+            Ground::new(mesh)
+                .map_err(|e| invalid(py, format!("ground: {}", drystack::report(&e))))?,
+        );
+    }
+    Ok(config)
+}
+
+/// A site as a dict of its fields (what `site=` takes back).
+pub(crate) fn site_dict<'py>(py: Python<'py>, site: &Site) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("pixel", site.pixel)?;
+    d.set_item("rows", site.rows)?;
+    d.set_item("cols", site.cols)?;
+    d.set_item("object_pixels", site.object_pixels)?;
+    d.set_item("max_z", site.max_z)?;
+    Ok(d)
+}
+
+/// The site for stones up to `stone` m across on a `width` × `depth` m
+/// (x × y) site, seen with `object_pixels` px a stone: a dict for `site=`
+/// (as the C API's `drystack_site_for_stones`).
+#[pyfunction]
+#[pyo3(signature = (width, depth, stone, object_pixels=32))]
+pub(crate) fn site_for_stones<'py>(
+    py: Python<'py>,
+    width: f64,
+    depth: f64,
+    stone: f64,
+    object_pixels: usize,
+) -> PyResult<Bound<'py, PyDict>> {
+    let site = Site::for_stones(width, depth, stone, object_pixels)
+        .map_err(|e| invalid(py, drystack::report(&e)))?;
+    site_dict(py, &site)
+}
+
+/// The site of a dict from [`site_dict`] (or `None`: the thesis's).
+pub(crate) fn site_arg(py: Python<'_>, value: Option<&Bound<'_, PyAny>>) -> PyResult<Site> {
+    match value {
+        None => Ok(Site::THESIS),
+        Some(v) if v.is_none() => Ok(Site::THESIS),
+        Some(v) => site_of(py, v),
+    }
+}

@@ -1,0 +1,303 @@
+//! Evaluations from Python: episodes of a policy or of the planner run here
+//! or in another process (a Ray task), and Table 1 made from them exactly
+//! as `drystack evaluate` makes it.
+//!
+//! Episodes cross process boundaries as JSON text (`EpisodeSummary`'s serde
+//! form, which keeps every f64 bit for bit), so that the Python side only
+//! moves strings and the summaries are made and read by the library alone.
+
+use crate::config::make_config;
+use crate::{env_error, invalid};
+use drystack::plan::{
+    evaluate, EpisodeSummary, EvalOptions, Evaluation, LookaheadConfig, PlanError, PolicySource,
+    Report,
+};
+use drystack::policy::qnet::QPolicy;
+use drystack::policy::{Policy, PolicyError, PolicyName};
+use pyo3::prelude::*;
+use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyString};
+
+/// The exception of a failed plan or evaluation: the environment's own
+/// classes for its errors, `InvalidArgumentError` for the rest.
+pub(crate) fn plan_error(py: Python<'_>, e: &PlanError) -> PyErr {
+    match e {
+        PlanError::Env(inner) => env_error(py, inner),
+        _ => invalid(py, drystack::report(e)),
+    }
+}
+
+fn policy_error(py: Python<'_>, e: &PolicyError) -> PyErr {
+    invalid(py, drystack::report(e))
+}
+
+/// A Python scalar as JSON (bool, int, float, str or None).
+fn json_of(py: Python<'_>, key: &str, v: &Bound<'_, PyAny>) -> PyResult<serde_json::Value> {
+    use serde_json::Value;
+    if v.is_none() {
+        return Ok(Value::Null);
+    }
+    if v.is_instance_of::<PyBool>() {
+        return Ok(Value::Bool(v.extract()?));
+    }
+    if v.is_instance_of::<PyInt>() {
+        let n: i64 = v.extract()?;
+        return Ok(Value::from(n));
+    }
+    if v.is_instance_of::<PyFloat>() {
+        let x: f64 = v.extract()?;
+        return serde_json::Number::from_f64(x)
+            .map(Value::Number)
+            .ok_or_else(|| invalid(py, format!("planner option {key} must be finite, got {x}")));
+    }
+    if v.is_instance_of::<PyString>() {
+        return Ok(Value::String(v.extract()?));
+    }
+    Err(invalid(
+        py,
+        format!("planner option {key} must be a bool, int, float, str or None"),
+    ))
+}
+
+/// The planner's settings: the preset of `name` ("lookahead" or
+/// "lookahead-learned") with `overrides` (the fields of `LookaheadConfig`
+/// by name: `candidates`, `yaws`, `depth`, `visible_rocks`, ...), checked.
+pub(crate) fn planner_config(
+    py: Python<'_>,
+    name: &str,
+    overrides: Option<&Bound<'_, PyDict>>,
+) -> PyResult<LookaheadConfig> {
+    let preset = PolicyName::parse(name)
+        .ok()
+        .and_then(LookaheadConfig::preset)
+        .ok_or_else(|| {
+            invalid(
+                py,
+                format!("{name:?} is no planner (lookahead or lookahead-learned)"),
+            )
+        })?;
+    let Some(overrides) = overrides else {
+        return Ok(preset);
+    };
+    let mut value = serde_json::to_value(&preset).map_err(|e| invalid(py, e.to_string()))?;
+    let fields = value
+        .as_object_mut()
+        .ok_or_else(|| invalid(py, "the planner's settings are not an object".into()))?;
+    // jitter is left out of the JSON when 0.
+    fields
+        .entry("jitter")
+        .or_insert_with(|| serde_json::Value::from(0));
+    for (k, v) in overrides.iter() {
+        let key: String = k
+            .extract()
+            .map_err(|_| invalid(py, "planner options are named by str".into()))?;
+        if !fields.contains_key(&key) {
+            let mut known: Vec<&String> = fields.keys().collect();
+            known.sort();
+            return Err(invalid(
+                py,
+                format!("unknown planner option {key:?}; the options are {known:?}"),
+            ));
+        }
+        let json = json_of(py, &key, &v)?;
+        fields.insert(key, json);
+    }
+    let config: LookaheadConfig =
+        serde_json::from_value(value).map_err(|e| invalid(py, format!("planner options: {e}")))?;
+    config.validate().map_err(|e| plan_error(py, &e))?;
+    Ok(config)
+}
+
+/// The planner's settings from a dict of options, with the preset named by
+/// its `policy` key ("lookahead" when it has none, or without a dict).
+pub(crate) fn planner_from_dict(
+    py: Python<'_>,
+    options: Option<&Bound<'_, PyDict>>,
+) -> PyResult<LookaheadConfig> {
+    let Some(d) = options else {
+        return planner_config(py, "lookahead", None);
+    };
+    let name = d
+        .get_item("policy")?
+        .map(|v| v.extract::<String>())
+        .transpose()?
+        .unwrap_or_else(|| "lookahead".into());
+    let rest = PyDict::new(py);
+    for (k, v) in d.iter() {
+        if k.extract::<String>().ok().as_deref() != Some("policy") {
+            rest.set_item(k, v)?;
+        }
+    }
+    planner_config(py, &name, Some(&rest))
+}
+
+/// Episodes `first .. first + episodes` of `policy` (episode e seeded
+/// `seed + e`, as `drystack evaluate --seed seed` seeds it), run on
+/// `threads` threads (None: all cores): their summaries as a JSON list.
+/// `policy` is a name of `drystack evaluate --policy`; a planner's takes
+/// `planner`, its options.
+#[pyfunction]
+#[pyo3(signature = (policy, *, episodes, first=0, seed=1, rocks=None, physics="exact",
+                    threads=None, planner=None))]
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn evaluate_episodes(
+    py: Python<'_>,
+    policy: &str,
+    episodes: usize,
+    first: usize,
+    seed: u64,
+    rocks: Option<&Bound<'_, PyAny>>,
+    physics: &str,
+    threads: Option<usize>,
+    planner: Option<&Bound<'_, PyDict>>,
+) -> PyResult<String> {
+    if episodes == 0 {
+        return Err(invalid(py, "episodes must be at least 1".into()));
+    }
+    let options = PyDict::new(py);
+    options.set_item("physics", physics)?;
+    options.set_item("rocks", rocks)?;
+    let config = make_config(py, Some(&options))?;
+    let name = PolicyName::parse(policy).map_err(|e| policy_error(py, &e))?;
+    // The network is loaded once and its weights shared by the episodes.
+    let network = match name {
+        PolicyName::Learned | PolicyName::LookaheadLearned => {
+            Some(QPolicy::learned().map_err(|e| invalid(py, drystack::report(&e)))?)
+        }
+        _ => None,
+    };
+    let make = |s: u64| -> Result<Box<dyn Policy>, PolicyError> {
+        match &network {
+            Some(q) => Ok(Box::new(q.clone())),
+            None => name.make(s),
+        }
+    };
+    let source = match LookaheadConfig::preset(name) {
+        Some(_) => {
+            let cfg = planner_config(py, policy, planner)?;
+            match network.clone() {
+                Some(q) => PolicySource::NetworkPlanner {
+                    name: policy.to_string(),
+                    config: cfg,
+                    network: Box::new(q),
+                },
+                None => PolicySource::Planner(cfg),
+            }
+        }
+        None => {
+            if planner.is_some() {
+                return Err(invalid(
+                    py,
+                    format!(
+                        "planner options are for lookahead and lookahead-learned, not {policy:?}"
+                    ),
+                ));
+            }
+            PolicySource::Policy {
+                name: policy.to_string(),
+                make: &make,
+            }
+        }
+    };
+    let opts = EvalOptions {
+        episodes,
+        seed: seed.wrapping_add(first as u64),
+        threads,
+    };
+    let ran = py.allow_threads(|| evaluate(&config, &source, opts, &()));
+    let mut evaluation = ran.map_err(|e| plan_error(py, &e))?;
+    for e in &mut evaluation.episodes {
+        e.index += first;
+    }
+    serde_json::to_string(&evaluation.episodes).map_err(|e| invalid(py, e.to_string()))
+}
+
+/// The report of `policy` over the episodes (JSON lists from
+/// [`evaluate_episodes`], in any order and split in any way): Table 1's row
+/// and the timings, as JSON (`drystack evaluate --json`'s fields).
+/// `planner` names the planner's settings when the episodes are a planner's
+/// (for its prediction errors); `wall_s` is the evaluation's wall time.
+#[pyfunction]
+#[pyo3(signature = (policy, episodes, wall_s, planner=None))]
+pub(crate) fn evaluation_report(
+    py: Python<'_>,
+    policy: &str,
+    episodes: Vec<String>,
+    wall_s: f64,
+    planner: Option<&Bound<'_, PyDict>>,
+) -> PyResult<String> {
+    let mut all: Vec<EpisodeSummary> = Vec::new();
+    for part in &episodes {
+        let mut some: Vec<EpisodeSummary> = serde_json::from_str(part)
+            .map_err(|e| invalid(py, format!("not episodes from evaluate_episodes: {e}")))?;
+        all.append(&mut some);
+    }
+    if all.is_empty() {
+        return Err(invalid(py, "a report needs at least one episode".into()));
+    }
+    all.sort_by_key(|e| e.index);
+    if let Some(w) = all.windows(2).find(|w| w[0].index == w[1].index) {
+        return Err(invalid(
+            py,
+            format!("episode {} is given twice", w[0].index),
+        ));
+    }
+    let planner = planner
+        .map(|d| planner_from_dict(py, Some(d)))
+        .transpose()?;
+    let evaluation = Evaluation {
+        policy: policy.to_string(),
+        planner,
+        episodes: all,
+        wall_s,
+    };
+    serde_json::to_string(&evaluation.report()).map_err(|e| invalid(py, e.to_string()))
+}
+
+/// Table 1 of reports (JSON from [`evaluation_report`]), as `drystack
+/// evaluate` prints it.
+#[pyfunction]
+pub(crate) fn evaluation_table(py: Python<'_>, reports: Vec<String>) -> PyResult<String> {
+    let parsed: Result<Vec<Report>, _> = reports.iter().map(|r| report_of(r)).collect();
+    Ok(drystack::plan::evaluate::table(
+        &parsed.map_err(|e| invalid(py, format!("not a report: {e}")))?,
+    ))
+}
+
+/// A report back from its JSON (the numbers the table prints).
+fn report_of(text: &str) -> Result<Report, serde_json::Error> {
+    serde_json::from_str(text)
+}
+
+/// For the benchmark of the Python step's cost (`python/bench/bench_python.py`):
+/// the wall time, s, of the Rust `StackEnv::step` alone over `actions` (flat),
+/// from a reset with `seed`, resetting again with `seed + 1, …` after each
+/// episode's end, in an environment of `physics`.
+#[pyfunction]
+#[pyo3(signature = (actions, seed, physics="exact"))]
+pub(crate) fn rust_step_seconds(
+    py: Python<'_>,
+    actions: Vec<usize>,
+    seed: u64,
+    physics: &str,
+) -> PyResult<f64> {
+    let options = PyDict::new(py);
+    options.set_item("physics", physics)?;
+    let config = make_config(py, Some(&options))?;
+    let mut env = drystack::env::StackEnv::new(config).map_err(|e| env_error(py, &e))?;
+    py.allow_threads(|| {
+        let mut next = seed;
+        env.reset(Some(next))?;
+        let mut total = 0.0;
+        for a in actions {
+            let t0 = std::time::Instant::now();
+            let step = env.step(drystack::env::Action::Flat(a))?;
+            total += t0.elapsed().as_secs_f64();
+            if step.terminated || step.truncated {
+                next += 1;
+                env.reset(Some(next))?;
+            }
+        }
+        Ok(total)
+    })
+    .map_err(|e: drystack::env::EnvError| env_error(py, &e))
+}
