@@ -3,7 +3,7 @@
 1. The Python step against the Rust step: the same recorded episodes
    (random-goal's actions) stepped through ``drystack.StackEnv.step`` and
    through the Rust ``StackEnv::step`` alone (timed inside Rust), in
-   alternating rounds; the ratio of the medians.
+   rounds where each goes first in turn; the ratio of the medians.
 2. The GIL released: two threads each stepping an environment of their own
    against one thread stepping one, in steps per second.
 3. Ray: ``drystack.ray.evaluate`` with 1 and 2 workers (when Ray is
@@ -77,14 +77,29 @@ def main() -> None:
     ap.add_argument("--episodes", type=int, default=3, help="episodes recorded for the step timings")
     ap.add_argument("--rounds", type=int, default=5, help="alternating rounds of Rust and Python steps")
     ap.add_argument("--physics", default="exact")
-    ap.add_argument("--ray-episodes", type=int, default=8, help="episodes per Ray evaluation (0: skip)")
+    ap.add_argument("--ray-episodes", type=int, default=16, help="episodes per Ray evaluation (0: skip)")
+    ap.add_argument("--only-ray", action="store_true", help="skip the step and thread timings")
     args = ap.parse_args()
     seed = 11
+    rows = [] if args.only_ray else step_rows(args, seed)
+    ray_rows(args, rows)
+    width = max(len(k) for k, _ in rows)
+    print(f"{'measure':<{width}}  value")
+    for k, v in rows:
+        print(f"{k:<{width}}  {v}")
+
+
+def step_rows(args, seed: int) -> list:
     actions = recorded_actions(seed, args.episodes, args.physics)
     rust, python = [], []
-    for _ in range(args.rounds):
-        rust.append(_drystack.rust_step_seconds(actions, seed, args.physics))
-        python.append(python_step_seconds(actions, seed, args.physics))
+    for k in range(args.rounds):
+        # Each goes first in every other round, so that neither gains from its place.
+        if k % 2 == 0:
+            rust.append(_drystack.rust_step_seconds(actions, seed, args.physics))
+            python.append(python_step_seconds(actions, seed, args.physics))
+        else:
+            python.append(python_step_seconds(actions, seed, args.physics))
+            rust.append(_drystack.rust_step_seconds(actions, seed, args.physics))
     r, p = statistics.median(rust), statistics.median(python)
     rows = [
         ("steps timed per round", f"{len(actions)} ({args.episodes} episodes, {args.physics})"),
@@ -99,6 +114,10 @@ def main() -> None:
         ("2 threads (an env each), steps/s", f"{2 * len(actions) / two:.1f}"),
         ("2 threads / 1 thread", f"{2 * one / two:.2f}"),
     ]
+    return rows
+
+
+def ray_rows(args, rows: list) -> None:
     if args.ray_episodes > 0:
         try:
             import ray
@@ -111,7 +130,9 @@ def main() -> None:
 
             ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
             policy = "cross-correlation"
+            t0 = time.perf_counter()
             here = drystack.evaluate(policy, episodes=args.ray_episodes, seed=1, threads=1)
+            rows.append((f"drystack.evaluate, 1 thread: {args.ray_episodes} episodes", f"{time.perf_counter() - t0:.2f} s"))
             dray.evaluate(policy, episodes=2, seed=1, workers=2, progress=False)  # warm the workers
             walls = {}
             for w in (1, 2):
@@ -122,10 +143,6 @@ def main() -> None:
                 rows.append((f"Ray, {w} worker(s): {args.ray_episodes} episodes", f"{walls[w]:.2f} s, table {'equal' if same else 'DIFFERENT'}"))
             rows.append(("Ray, 2 workers / 1 worker", f"{walls[1] / walls[2]:.2f}"))
             ray.shutdown()
-    width = max(len(k) for k, _ in rows)
-    print(f"{'measure':<{width}}  value")
-    for k, v in rows:
-        print(f"{k:<{width}}  {v}")
 
 
 if __name__ == "__main__":

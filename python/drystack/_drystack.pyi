@@ -62,6 +62,9 @@ class Policy:
     """A policy by name ("learned", "cross-correlation", "random-goal", "random", ...)."""
 
     def __init__(self, name: str, seed: int = 0) -> None: ...
+    @staticmethod
+    def from_checkpoint(path: str) -> "Policy":
+        """The greedy policy of a Q-network saved as safetensors."""
     def act(self, observation: Maps, site: Union[str, float, dict[str, float], None] = None) -> Tuple[int, float]:
         """(flat action i · 97 + j, yaw in rad) for an observation of the thesis's site."""
     @property
@@ -134,12 +137,13 @@ class Rock:
 class Scene:
     """A controller's own scene: rocks at their measured rests, a goal, and the planner."""
 
-    def __init__(self, *, physics: str = "exact") -> None: ...
+    def __init__(self, **options: Any) -> None:
+        """Options as Env's: physics, site, ground, ground_points, placing."""
     def set_goal(self, x0: float, y0: float, x1: float, y1: float) -> None: ...
     def add_rock(
         self, rock: Rock, position: list[float], orientation: list[float] = [0.0, 0.0, 0.0, 1.0]
     ) -> None: ...
-    def plan(self, rocks: list[Rock], *, candidates: int = 6, yaws: int = 8, seed: int = 0) -> dict[str, object]:
+    def plan(self, rocks: list[Rock], *, seed: int = 0, **options: Any) -> dict[str, object]:
         """Where to place rocks[0]: pose, yaw, action, predicted rest and outcome."""
     def iou(self) -> Optional[float]: ...
     @property
@@ -194,7 +198,7 @@ def label_settings(
 ) -> str:
     """A labelling run's settings (JSON), as drystack label makes them."""
 
-def label_episode(settings: str, episode: int) -> bytes:
+def label_episode(settings: str, episode: int, threads: Optional[int] = None) -> bytes:
     """One episode labelled by the teacher: the shard's bytes."""
 
 class LabelFolder:

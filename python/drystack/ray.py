@@ -71,7 +71,8 @@ def _episodes(policy, first, count, seed, rocks, physics, planner):
 
 
 def _label(settings, episode):
-    return _drystack.label_episode(settings, episode)
+    # One core per task, as Ray counts them.
+    return _drystack.label_episode(settings, episode, threads=1)
 
 
 def evaluate(

@@ -77,13 +77,19 @@ pub(crate) fn label_settings(
 
 /// Episode `episode` of `settings` (JSON from [`label_settings`]) labelled
 /// by the teacher on an environment of its own: the shard's bytes, for
-/// [`LabelFolder::add`]. The GIL is released while it runs (all cores).
+/// [`LabelFolder::add`]. The teacher's simulations run on `threads` threads
+/// (None: all cores; a shard does not depend on it), the GIL released.
 #[pyfunction]
+#[pyo3(signature = (settings, episode, threads=None))]
 pub(crate) fn label_episode<'py>(
     py: Python<'py>,
     settings: &str,
     episode: usize,
+    threads: Option<usize>,
 ) -> PyResult<Bound<'py, PyBytes>> {
+    if threads == Some(0) {
+        return Err(invalid(py, "threads must be at least 1".into()));
+    }
     let s = settings_of(py, settings)?;
     let learned = match s.rollout.as_str() {
         "teacher" => None,
@@ -102,8 +108,16 @@ pub(crate) fn label_episode<'py>(
         }
     };
     let rollout: Option<&MakeRollout<'_>> = learned.as_ref().map(|_| &make as &MakeRollout<'_>);
+    let run = || labels::label_one(&s, episode, rollout, None);
     let shard = py
-        .allow_threads(|| labels::label_one(&s, episode, rollout, None))
+        .allow_threads(|| match threads {
+            None => run(),
+            Some(n) => rayon::ThreadPoolBuilder::new()
+                .num_threads(n)
+                .build()
+                .map_err(LabelRunError::from)
+                .and_then(|pool| pool.install(run)),
+        })
         .map_err(|e| label_error(py, &e))?;
     Ok(PyBytes::new(py, &shard.to_bytes()))
 }

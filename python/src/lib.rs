@@ -3,8 +3,7 @@
 //! (`python/drystack/`); this module holds the environment and raises the
 //! library's errors as those exceptions.
 
-use drystack::bullet::PhysicsMode;
-use drystack::env::{Action, EnvConfig, EnvError, Info, Observation, StackEnv, VecStackEnv};
+use drystack::env::{Action, EnvError, Info, Observation, StackEnv, VecStackEnv};
 use drystack::policy::PolicyError;
 use drystack::rock::RockSet;
 use drystack::rock::{Rock as CoreRock, RockParams, ScanOptions, TriMesh, Units};
@@ -331,6 +330,21 @@ impl Policy {
             )
         })?;
         Ok((site.flat(i, j), yaw))
+    }
+
+    /// The greedy policy of a Q-network saved as safetensors (a `drystack
+    /// train` or `drystack imitate` checkpoint; the shipped
+    /// `models/cpu-v1.safetensors`). A file that is not such a network is an
+    /// `InvalidArgumentError` naming it.
+    #[staticmethod]
+    fn from_checkpoint(py: Python<'_>, path: std::path::PathBuf) -> PyResult<Policy> {
+        let q = drystack::policy::qnet::QPolicy::load(&path)
+            .map_err(|e| invalid(py, format!("{}: {}", path.display(), drystack::report(&e))))?;
+        let name = drystack::policy::Policy::name(&q).to_string();
+        Ok(Policy {
+            inner: std::sync::Mutex::new(Box::new(q)),
+            name,
+        })
     }
 
     /// The policy's name.
@@ -740,18 +754,14 @@ struct Scene {
 
 #[pymethods]
 impl Scene {
-    /// An empty scene of the thesis's site, in `physics` ("exact" or "fast").
+    /// An empty scene. Its options are the environment's (`Env`'s
+    /// keywords): `physics` ("exact" or "fast"), `site`, a scanned
+    /// `ground` or `ground_points`, the placing procedure's.
     #[new]
-    #[pyo3(signature = (*, physics="exact"))]
-    fn new(py: Python<'_>, physics: &str) -> PyResult<Self> {
-        let mode: PhysicsMode = physics
-            .parse()
-            .map_err(|e: drystack::bullet::UnknownMode| invalid(py, e.to_string()))?;
+    #[pyo3(signature = (**options))]
+    fn new(py: Python<'_>, options: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
         Ok(Scene {
-            inner: drystack::plan::Scene::new(EnvConfig {
-                physics: mode.settings(),
-                ..EnvConfig::default()
-            }),
+            inner: drystack::plan::Scene::new(config::make_config(py, options)?),
         })
     }
 
@@ -783,27 +793,29 @@ impl Scene {
     /// ones after it): a dict with `rock`, `position`, `orientation` (its
     /// centre of mass's placing pose), `yaw` (rad), `action` (flat),
     /// `predicted_rest`, `predicted_iou`, `predicted_ad`, `score` and
-    /// `proposals`. The planner tries `candidates` proposals at each of
-    /// `yaws` yaws; the GIL is released while it simulates.
-    #[pyo3(signature = (rocks, *, candidates=6, yaws=8, seed=0))]
+    /// `proposals`. `options` are the planner's (`drystack.Planner`'s:
+    /// `candidates` 6 proposals at each of `yaws` 8 yaws, ...; it sees all
+    /// the rocks given unless `visible_rocks` says less); the GIL is
+    /// released while it simulates.
+    #[pyo3(signature = (rocks, *, seed=0, **options))]
     fn plan<'py>(
         &self,
         py: Python<'py>,
         rocks: Vec<PyRef<'py, Rock>>,
-        candidates: usize,
-        yaws: usize,
         seed: u64,
+        options: Option<&Bound<'py, PyDict>>,
     ) -> PyResult<Bound<'py, PyDict>> {
         if rocks.is_empty() {
             return Err(invalid(py, "plan needs at least the rock to place".into()));
         }
         let queue: Vec<CoreRock> = rocks.iter().map(|r| r.inner.clone()).collect();
-        let config = drystack::plan::LookaheadConfig {
-            candidates,
-            yaws,
-            visible_rocks: queue.len(),
-            ..drystack::plan::LookaheadConfig::default()
-        };
+        // The planner sees every rock given unless told otherwise.
+        let all = PyDict::new(py);
+        all.set_item("visible_rocks", queue.len())?;
+        if let Some(o) = options {
+            all.update(o.as_mapping())?;
+        }
+        let config = evaluate::planner_config(py, "lookahead", Some(&all))?;
         let planner =
             drystack::plan::Lookahead::new(config, seed).map_err(|e| scene_error(py, &e))?;
         let scene = &self.inner;

@@ -79,3 +79,19 @@ def test_bad_observations_and_names_are_exceptions():
         policy.act(dict(obs, overhead=np.zeros((128, 128, 2), np.float32)))
     # Nothing was changed: the good observation still gives its decision.
     assert policy.act(obs) == drystack.policy("cross-correlation").act(obs)
+
+
+def test_a_checkpoint_loads_as_a_policy_and_a_corrupt_one_is_refused(tmp_path):
+    env = drystack.StackEnv(episode_length=1)
+    obs, _ = env.reset(seed=2)
+    v1 = drystack.Policy.from_checkpoint(str(ROOT / "models" / "cpu-v1.safetensors"))
+    action, yaw = v1.act(obs)
+    assert 0 <= action < 97 * 97 and yaw == 0.0  # cpu-v1 scores yaw 0 only
+    assert v1.act(obs) == (action, yaw)
+    bad = tmp_path / "corrupt.safetensors"
+    data = (ROOT / "models" / "cpu-v1.safetensors").read_bytes()
+    bad.write_bytes(data[: len(data) // 2])
+    for path in (bad, tmp_path / "missing.safetensors"):
+        with pytest.raises(drystack.InvalidArgumentError) as e:
+            drystack.Policy.from_checkpoint(str(path))
+        assert path.name in str(e.value)

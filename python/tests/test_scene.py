@@ -103,3 +103,23 @@ def test_the_scene_refuses_the_impossible():
     placed = scene.plan([rock], candidates=1, yaws=1)
     assert 0 <= placed["action"] < 97 * 97 and placed["proposals"] == 1
     assert 0.0 <= scene.iou() <= 1.0
+
+
+def test_a_scene_on_a_scanned_ground_and_the_planners_options():
+    # A 3 cm platform under the whole goal: a rock at z = 0.03 is inside it.
+    v = [[0.0, 0.0, 0.03], [0.5, 0.0, 0.03], [0.5, 0.5, 0.03], [0.0, 0.5, 0.03]]
+    import numpy as np
+
+    ground = (np.array(v, np.float64), np.array([[0, 1, 2], [0, 2, 3]], np.int64))
+    scene = drystack.Scene(physics="fast", ground=ground)
+    scene.set_goal(*GOAL)
+    rock = drystack.Rock.standard(4951)
+    with pytest.raises(drystack.InvalidArgumentError, match="ground"):
+        scene.add_rock(rock, BUILT[1])
+    plan = scene.plan([drystack.Rock.standard(4950)], candidates=2, yaws=2, seed=1)
+    assert plan["proposals"] == 4
+    assert plan["predicted_rest"]["position"][2] > 0.03
+    with pytest.raises(drystack.InvalidArgumentError, match="unknown planner option"):
+        scene.plan([rock], candidatez=2)
+    with pytest.raises(TypeError):
+        drystack.Scene(colour="grey")
