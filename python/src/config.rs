@@ -1,7 +1,7 @@
 //! The environment's options from Python keywords: every `EnvConfig`
 //! field, with the thesis's evaluation setting by default, checked.
 
-use crate::{invalid, rock_set};
+use crate::{invalid, rock_set, triangle_indices};
 use drystack::bullet::PhysicsMode;
 use drystack::env::ground::{height_field, Ground};
 use drystack::env::{EnvConfig, RewardMetric, Site};
@@ -138,21 +138,7 @@ fn ground_mesh(py: Python<'_>, value: &Bound<'_, PyAny>) -> PyResult<TriMesh> {
             ),
         ));
     }
-    let n = vertices.len();
-    let mut triangles = Vec::with_capacity(tri.nrows());
-    for (k, row) in tri.rows().into_iter().enumerate() {
-        let mut out = [0u32; 3];
-        for (slot, &i) in out.iter_mut().zip(row) {
-            if i < 0 || i as usize >= n {
-                return Err(invalid(
-                    py,
-                    format!("ground triangle {k} names vertex {i}, outside 0..{n}"),
-                ));
-            }
-            *slot = i as u32;
-        }
-        triangles.push(out);
-    }
+    let triangles = triangle_indices(py, tri, vertices.len(), "ground triangle")?;
     Ok(TriMesh {
         vertices,
         triangles,

@@ -185,13 +185,7 @@ impl Env {
                 }
             })
             .map_err(|e| env_error(py, &e))?;
-        Ok((
-            observation(py, step.observation)?,
-            step.reward,
-            step.terminated,
-            step.truncated,
-            info(py, &step.info)?,
-        ))
+        step_tuple(py, step)
     }
 
     /// The current maps, as `reset` and `step` return them.
@@ -526,6 +520,47 @@ impl VecEnv {
     }
 }
 
+/// Triangles of vertex indices (an (m, 3) int64 view), each below `n`:
+/// an index outside is an `OutOfRangeError` naming `what` k and the index.
+fn triangle_indices(
+    py: Python<'_>,
+    t: ndarray::ArrayView2<'_, i64>,
+    n: usize,
+    what: &str,
+) -> PyResult<Vec<[u32; 3]>> {
+    let mut tris = Vec::with_capacity(t.nrows());
+    for (k, row) in t.rows().into_iter().enumerate() {
+        let mut tri = [0u32; 3];
+        for (slot, &i) in tri.iter_mut().zip(row) {
+            if i < 0 || i as usize >= n {
+                return Err(raise(
+                    py,
+                    "OutOfRangeError",
+                    format!("{what} {k} names vertex {i}, outside 0..{n}"),
+                ));
+            }
+            *slot = i as u32;
+        }
+        tris.push(tri);
+    }
+    Ok(tris)
+}
+
+/// A step as Gymnasium's five values.
+#[allow(clippy::type_complexity)]
+fn step_tuple<'py>(
+    py: Python<'py>,
+    step: drystack::env::Step,
+) -> PyResult<(Bound<'py, PyDict>, f64, bool, bool, Bound<'py, PyDict>)> {
+    Ok((
+        observation(py, step.observation)?,
+        step.reward,
+        step.terminated,
+        step.truncated,
+        info(py, &step.info)?,
+    ))
+}
+
 fn rock_error(py: Python<'_>, e: &(dyn std::error::Error + 'static)) -> PyErr {
     invalid(py, drystack::report(e))
 }
@@ -591,22 +626,7 @@ impl Rock {
                 ),
             ));
         }
-        let n = v.nrows();
-        let mut tris = Vec::with_capacity(t.nrows());
-        for (k, row) in t.rows().into_iter().enumerate() {
-            let mut tri = [0u32; 3];
-            for (slot, &i) in tri.iter_mut().zip(row) {
-                if i < 0 || i as usize >= n {
-                    return Err(raise(
-                        py,
-                        "OutOfRangeError",
-                        format!("triangle {k} names vertex {i}, outside 0..{n}"),
-                    ));
-                }
-                *slot = i as u32;
-            }
-            tris.push(tri);
-        }
+        let tris = triangle_indices(py, t, v.nrows(), "triangle")?;
         let mesh = TriMesh {
             vertices: v.rows().into_iter().map(|r| [r[0], r[1], r[2]]).collect(),
             triangles: tris,

@@ -1,7 +1,7 @@
 //! The look-ahead planner on a Python environment: `drystack.Planner`.
 
 use crate::evaluate::{plan_error, planner_config};
-use crate::{info, invalid, observation, pose_dict, Env};
+use crate::{invalid, pose_dict, step_tuple, Env};
 use drystack::plan::{Lookahead, Plan};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
@@ -114,14 +114,8 @@ impl Planner {
             .allow_threads(|| planner.plan_and_step(core))
             .map_err(|e| plan_error(py, &e))?;
         let plan = plan_dict(py, &env, &plan)?;
-        Ok((
-            observation(py, step.observation)?,
-            step.reward,
-            step.terminated,
-            step.truncated,
-            info(py, &step.info)?,
-            plan,
-        ))
+        let (obs, reward, terminated, truncated, info) = step_tuple(py, step)?;
+        Ok((obs, reward, terminated, truncated, info, plan))
     }
 
     /// The planner's settings, as a dict of the options.

@@ -20,6 +20,12 @@ def test_the_episode_example():
     assert info["t"] == 3 and 0.0 < info["iou"] <= 1.0
 
 
+def test_the_episode_example_with_the_planner():
+    info = load("episode").main(["--policy", "lookahead", "--rocks", "2", "--physics", "fast",
+                                 "--candidates", "1", "--yaws", "2"])
+    assert info["t"] == 2 and 0.0 < info["iou"] <= 1.0
+
+
 def test_the_scene_planner_example():
     scene = load("scene_planner").main(["--rocks", "2", "--candidates", "1", "--yaws", "2"])
     assert scene.rock_count == 2 and scene.iou() > 0.0
