@@ -143,7 +143,9 @@ class Scene:
     def add_rock(
         self, rock: Rock, position: list[float], orientation: list[float] = [0.0, 0.0, 0.0, 1.0]
     ) -> None: ...
-    def plan(self, rocks: list[Rock], *, seed: int = 0, **options: Any) -> dict[str, object]:
+    def plan(
+        self, rocks: list[Rock], *, seed: int = 0, faces: Optional[int] = None, **options: Any
+    ) -> dict[str, object]:
         """Where to place rocks[0]: pose, yaw, action, predicted rest and outcome."""
     def iou(self) -> Optional[float]: ...
     @property

@@ -813,18 +813,26 @@ impl Scene {
     /// ones after it): a dict with `rock`, `position`, `orientation` (its
     /// centre of mass's placing pose), `yaw` (rad), `action` (flat),
     /// `predicted_rest`, `predicted_iou`, `predicted_ad`, `score` and
-    /// `proposals`. `options` are the planner's (`drystack.Planner`'s:
+    /// `proposals`; `face` and `source_pose` (the pose of the rock's source
+    /// file's frame: a scan's, face and yaw included). With `faces` = n the
+    /// planner also chooses which of `rocks[0]`'s n most probable stable
+    /// poses it goes down on (`face`, 0 the most probable): for a scan,
+    /// whose frame is the scanner's. `options` are the planner's (`drystack.Planner`'s:
     /// `candidates` 6 proposals at each of `yaws` 8 yaws, ...; it sees all
     /// the rocks given unless `visible_rocks` says less); the GIL is
     /// released while it simulates.
-    #[pyo3(signature = (rocks, *, seed=0, **options))]
+    #[pyo3(signature = (rocks, *, seed=0, faces=None, **options))]
     fn plan<'py>(
         &self,
         py: Python<'py>,
         rocks: Vec<PyRef<'py, Rock>>,
         seed: u64,
+        faces: Option<usize>,
         options: Option<&Bound<'py, PyDict>>,
     ) -> PyResult<Bound<'py, PyDict>> {
+        if faces == Some(0) {
+            return Err(invalid(py, "faces must be at least 1".into()));
+        }
         if rocks.is_empty() {
             return Err(invalid(py, "plan needs at least the rock to place".into()));
         }
@@ -840,12 +848,21 @@ impl Scene {
             drystack::plan::Lookahead::new(config, seed).map_err(|e| scene_error(py, &e))?;
         let scene = &self.inner;
         let placed = py
-            .allow_threads(|| scene.plan(queue, &planner))
+            .allow_threads(|| match faces {
+                None => scene.plan(queue, &planner),
+                Some(n) => {
+                    let mut queue = queue;
+                    let rock = queue.remove(0);
+                    scene.plan_faces(&rock, n, queue, &planner)
+                }
+            })
             .map_err(|e| scene_error(py, &e))?;
         let d = PyDict::new(py);
         d.set_item("rock", placed.rock)?;
         d.set_item("position", placed.pose.position.to_vec())?;
         d.set_item("orientation", placed.pose.orientation_xyzw.to_vec())?;
+        d.set_item("face", placed.face)?;
+        d.set_item("source_pose", pose_dict(py, &placed.source_pose)?)?;
         d.set_item("yaw", placed.yaw)?;
         d.set_item(
             "action",
