@@ -11,7 +11,6 @@ package installed), then ``address="auto"``.
 
 from __future__ import annotations
 
-import json
 import sys
 import time
 from typing import Any, Callable, Iterable, Optional, Sequence, Union

@@ -7,7 +7,7 @@
 //! moves strings and the summaries are made and read by the library alone.
 
 use crate::config::make_config;
-use crate::{env_error, invalid};
+use crate::{env_error, invalid, policy_error};
 use drystack::plan::{
     evaluate, EpisodeSummary, EvalOptions, Evaluation, LookaheadConfig, PlanError, PolicySource,
     Report,
@@ -24,10 +24,6 @@ pub(crate) fn plan_error(py: Python<'_>, e: &PlanError) -> PyErr {
         PlanError::Env(inner) => env_error(py, inner),
         _ => invalid(py, drystack::report(e)),
     }
-}
-
-fn policy_error(py: Python<'_>, e: &PolicyError) -> PyErr {
-    invalid(py, drystack::report(e))
 }
 
 /// A Python scalar as JSON (bool, int, float, str or None).
@@ -257,15 +253,10 @@ pub(crate) fn evaluation_report(
 /// evaluate` prints it.
 #[pyfunction]
 pub(crate) fn evaluation_table(py: Python<'_>, reports: Vec<String>) -> PyResult<String> {
-    let parsed: Result<Vec<Report>, _> = reports.iter().map(|r| report_of(r)).collect();
+    let parsed: Result<Vec<Report>, _> = reports.iter().map(|r| serde_json::from_str(r)).collect();
     Ok(drystack::plan::evaluate::table(
         &parsed.map_err(|e| invalid(py, format!("not a report: {e}")))?,
     ))
-}
-
-/// A report back from its JSON (the numbers the table prints).
-fn report_of(text: &str) -> Result<Report, serde_json::Error> {
-    serde_json::from_str(text)
 }
 
 /// For the benchmark of the Python step's cost (`python/bench/bench_python.py`):

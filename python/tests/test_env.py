@@ -3,8 +3,6 @@ numbers as the Rust environment (reached through the C ABI), yaw actions,
 rendering, the GIL released while stepping, and every bad input raised as
 its exception with nothing changed."""
 
-import ctypes
-import os
 import pathlib
 import threading
 
@@ -14,6 +12,8 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import drystack
+
+import capi
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 
@@ -58,48 +58,14 @@ def test_the_same_seed_gives_the_same_episode_bit_for_bit():
     assert maps_bytes(obs) != runs[0][0]
 
 
-def rust_maps(lib, seed, actions, episode_length=3):
-    """The maps of the Rust StackEnv through the C ABI after reset(seed) and the actions."""
-    c_float_p = ctypes.POINTER(ctypes.c_float)
-    cfg = ctypes.c_void_p()
-    assert lib.drystack_env_config_new(ctypes.byref(cfg)) == 0
-    assert lib.drystack_env_config_set_episode_length(cfg, ctypes.c_uint32(episode_length)) == 0
-    env = ctypes.c_void_p()
-    assert lib.drystack_env_new(cfg, ctypes.byref(env)) == 0
-    lib.drystack_env_config_free(cfg)
-    assert lib.drystack_env_reset(env, ctypes.c_uint64(seed)) == 0
-    result = (ctypes.c_char * 4096)()
-    for a in actions:
-        assert lib.drystack_env_step(env, ctypes.c_uint32(a), result) == 0
-    o = np.zeros((128, 128), np.float32)
-    g = np.zeros((128, 128), np.float32)
-    b = np.zeros((32, 32), np.float32)
-    st = lib.drystack_env_maps(
-        env,
-        o.ctypes.data_as(c_float_p),
-        ctypes.c_size_t(o.size),
-        g.ctypes.data_as(c_float_p),
-        ctypes.c_size_t(g.size),
-        b.ctypes.data_as(c_float_p),
-        ctypes.c_size_t(b.size),
-    )
-    assert st == 0
-    lib.drystack_env_free(env)
-    return o.tobytes() + g.tobytes() + b.tobytes()
-
-
 def test_observations_are_the_rust_environments_bytes():
-    path = os.environ.get("DRYSTACK_LIB", str(ROOT / "target" / "debug" / "libdrystack.so"))
-    if not pathlib.Path(path).exists():
-        pytest.fail(f"{path} not found: build the library first (cargo build), or set DRYSTACK_LIB")
-    lib = ctypes.CDLL(path)
-    lib.drystack_env_config_new.restype = ctypes.c_int32
+    lib = capi.library()
     env = drystack.StackEnv(episode_length=3)
     obs, _ = env.reset(seed=3)
-    assert maps_bytes(obs) == rust_maps(lib, 3, [])
+    assert maps_bytes(obs) == capi.maps(lib, 3, [])
     obs, *_ = env.step(4850)
     obs, *_ = env.step(3000)
-    assert maps_bytes(obs) == rust_maps(lib, 3, [4850, 3000])
+    assert maps_bytes(obs) == capi.maps(lib, 3, [4850, 3000])
 
 
 def test_a_yaw_action_turns_the_rock_as_the_core_does():

@@ -1,7 +1,6 @@
 """The teacher's labels from Python: shards made one by one are the shards
 `drystack label` writes, and bad shards are refused."""
 
-import pathlib
 
 import pytest
 

@@ -3,13 +3,14 @@ from a point cloud give the Rust environment's bytes (through the C ABI);
 the placing options reach the physics; bad options are refused."""
 
 import ctypes
-import os
 import pathlib
 
 import numpy as np
 import pytest
 
 import drystack
+
+import capi
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 
@@ -23,35 +24,20 @@ def bumpy_cloud():
 
 def c_maps(site, cloud, seed, actions):
     """The Rust StackEnv's maps through the C ABI, on the site and ground."""
-    path = os.environ.get("DRYSTACK_LIB", str(ROOT / "target" / "debug" / "libdrystack.so"))
-    if not pathlib.Path(path).exists():
-        pytest.fail(f"{path} not found: build the library first (cargo build), or set DRYSTACK_LIB")
-    lib = ctypes.CDLL(path)
-    c_double_p, c_float_p = ctypes.POINTER(ctypes.c_double), ctypes.POINTER(ctypes.c_float)
-    cfg = ctypes.c_void_p()
-    assert lib.drystack_env_config_new(ctypes.byref(cfg)) == 0
-    assert lib.drystack_env_config_set_episode_length(cfg, ctypes.c_uint32(3)) == 0
-    assert lib.drystack_env_config_set_site(
-        cfg, ctypes.c_double(site["pixel"]), ctypes.c_size_t(site["rows"]), ctypes.c_size_t(site["cols"]),
-        ctypes.c_size_t(site["object_pixels"]), ctypes.c_double(site["max_z"])) == 0
+    lib = capi.library()
     pts = np.ascontiguousarray(cloud, np.float64)
-    assert lib.drystack_env_config_set_ground_points(
-        cfg, pts.ctypes.data_as(c_double_p), ctypes.c_size_t(len(pts)), ctypes.c_double(0.01)) == 0
-    env = ctypes.c_void_p()
-    assert lib.drystack_env_new(cfg, ctypes.byref(env)) == 0
-    lib.drystack_env_config_free(cfg)
-    assert lib.drystack_env_reset(env, ctypes.c_uint64(seed)) == 0
-    result = (ctypes.c_char * 4096)()
-    for a in actions:
-        assert lib.drystack_env_step(env, ctypes.c_uint32(a), result) == 0
-    rows, cols, side = site["rows"], site["cols"], site["object_pixels"]
-    o, g = np.zeros((rows, cols), np.float32), np.zeros((rows, cols), np.float32)
-    b = np.zeros((side, side), np.float32)
-    assert lib.drystack_env_maps(env, o.ctypes.data_as(c_float_p), ctypes.c_size_t(o.size),
-                                 g.ctypes.data_as(c_float_p), ctypes.c_size_t(g.size),
-                                 b.ctypes.data_as(c_float_p), ctypes.c_size_t(b.size)) == 0
-    lib.drystack_env_free(env)
-    return o.tobytes() + g.tobytes() + b.tobytes()
+
+    def configure(cfg):
+        assert lib.drystack_env_config_set_site(
+            cfg, ctypes.c_double(site["pixel"]), ctypes.c_size_t(site["rows"]),
+            ctypes.c_size_t(site["cols"]), ctypes.c_size_t(site["object_pixels"]),
+            ctypes.c_double(site["max_z"])) == 0
+        assert lib.drystack_env_config_set_ground_points(
+            cfg, pts.ctypes.data_as(ctypes.POINTER(ctypes.c_double)), ctypes.c_size_t(len(pts)),
+            ctypes.c_double(0.01)) == 0
+
+    return capi.maps(lib, seed, actions, configure=configure, rows=site["rows"], cols=site["cols"],
+                     side=site["object_pixels"])
 
 
 def test_a_site_and_a_ground_of_points_are_the_rust_environments():

@@ -361,35 +361,45 @@ impl LabelFolder {
     /// this folder's settings.
     fn checked(&self, path: &Path, bytes: &[u8]) -> Result<Shard, LabelRunError> {
         let shard = Shard::from_bytes(path, bytes)?;
+        self.check_settings(path, &shard.header)?;
+        Ok(shard)
+    }
+
+    /// Whether a shard (at `path`) was made with this folder's settings.
+    fn check_settings(&self, path: &Path, header: &ShardHeader) -> Result<(), LabelRunError> {
         // Compared as settings, not as JSON: a field added since the shard
         // was made reads as its default.
-        let theirs: Option<LabelSettings> =
-            serde_json::from_value(shard.header.settings.clone()).ok();
+        let theirs: Option<LabelSettings> = serde_json::from_value(header.settings.clone()).ok();
         if theirs.as_ref() != Some(&self.settings) {
             return Err(LabelRunError::OtherSettings {
                 path: path.to_path_buf(),
                 ours: self.ours.to_string(),
-                theirs: shard.header.settings.to_string(),
+                theirs: header.settings.to_string(),
             });
         }
-        Ok(shard)
+        Ok(())
     }
 
     /// Adds a shard's bytes (from [`Shard::to_bytes`]), checked as a shard
     /// read from the folder is: written as its episode's file, then the
     /// manifest. Returns the shard's header.
     pub fn add(&mut self, bytes: &[u8]) -> Result<ShardHeader, LabelRunError> {
-        let probe = Shard::from_bytes(Path::new("the shard given"), bytes)?;
-        let e = usize::try_from(probe.header.episode)
+        let shard = Shard::from_bytes(Path::new("the shard given"), bytes)?;
+        let e = usize::try_from(shard.header.episode)
             .map_err(|_| LabelRunError::Config("the shard's episode is out of range"))?;
+        self.check_settings(&shard_path(&self.dir, e), &shard.header)?;
+        self.insert(e, shard.states.len(), bytes)?;
+        Ok(shard.header)
+    }
+
+    /// Writes episode `e`'s shard (`states` states, `bytes`), then the manifest.
+    fn insert(&mut self, e: usize, states: usize, bytes: &[u8]) -> Result<(), LabelRunError> {
         let path = shard_path(&self.dir, e);
-        let shard = self.checked(&path, bytes)?;
         crate::rock::write_atomic(&path, bytes).map_err(|err| StoreError::write(&path, err))?;
-        self.entries
-            .insert(e, ManifestEntry::of(e, shard.states.len(), bytes));
+        self.entries.insert(e, ManifestEntry::of(e, states, bytes));
         self.todo.retain(|&t| t != e);
         write_manifest(&self.dir, &self.settings, &self.entries)?;
-        Ok(shard.header)
+        Ok(())
     }
 }
 
@@ -433,16 +443,16 @@ impl Jobs<'_> {
                 self.teacher_network,
                 self.observer,
             )?;
+            // Made here with the folder's settings: written without reading it back.
             let bytes = shard.to_bytes();
-            let header = self
-                .folder
+            self.folder
                 .lock()
                 .unwrap_or_else(|p| p.into_inner())
-                .add(&bytes)?;
-            self.observer.shard(&header);
+                .insert(e, shard.states.len(), &bytes)?;
+            self.observer.shard(&shard.header);
             let mut m = self.made.lock().unwrap_or_else(|p| p.into_inner());
             m.0 += 1;
-            m.1 += header.states;
+            m.1 += shard.states.len();
         }
     }
 }
