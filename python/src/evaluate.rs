@@ -175,6 +175,7 @@ pub(crate) fn evaluate_episodes(
                     name: policy.to_string(),
                     config: cfg,
                     network: Box::new(q),
+                    value_network: None,
                 },
                 None => PolicySource::Planner(cfg),
             }

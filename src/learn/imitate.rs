@@ -14,8 +14,9 @@
 //!   the dueling value, whose mean over all actions the other two targets
 //!   would otherwise pull apart;
 //! - the state's value: V(s) regressed on G(s), the final IoU_T + w·AD_T of
-//!   the episode it was visited in, with the teacher's score weights
-//!   ([`ImitateConfig::value_weight`]). The planner adds this value of the
+//!   the episode it was visited in, with the teacher's score weights, or on
+//!   what the next K placements add ([`ImitateConfig::value_weight`],
+//!   [`ImitateConfig::value_steps`]). The planner adds this value of the
 //!   state a candidate leaves to its score ([`crate::plan::Lookahead`]).
 //!
 //! A network of n yaws learns from the candidates at yaws it scores (the
@@ -76,6 +77,13 @@ pub struct ImitateConfig {
     pub rank_weight: f64,
     /// Weight of the value's regression (0: off).
     pub value_weight: f64,
+    /// What V(s) regresses on ([`value_targets`]): `None`, the episode's
+    /// final score G = IoU_T + w·AD_T; `Some(K)`, what the next K
+    /// placements add to the score from s on, S_{t+K} − S_t (truncated at
+    /// the episode's end), so that a planner adding V (weight 1) to a
+    /// candidate's score S_t predicts S_{t+K}.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub value_steps: Option<usize>,
     /// The evaluations' policy: the greedy choice among cross-correlation's
     /// k best positions at each yaw ([`QPolicy::among_proposals`]), or over
     /// every action (`None`).
@@ -110,6 +118,7 @@ impl Default for ImitateConfig {
             score_weight: 1.0,
             rank_weight: 0.0,
             value_weight: 1.0,
+            value_steps: None,
             among_proposals: None,
             eval_every: 500,
             eval_episodes: 20,
@@ -138,6 +147,9 @@ impl ImitateConfig {
         if w.iter().any(|x| !x.is_finite() || *x < 0.0) || w.iter().all(|x| *x == 0.0) {
             return bad("the loss weights must be finite, ≥ 0 and not all 0");
         }
+        if self.value_steps == Some(0) {
+            return bad("value_steps must be at least 1 (or left out: the final score)");
+        }
         if !(self.temperature.is_finite() && self.temperature > 0.0) {
             return bad("the temperature must be positive");
         }
@@ -160,7 +172,7 @@ pub struct Example {
     pub candidates: Vec<(u32, f32, f32)>,
     /// The entropy of the teacher's probabilities (the cross-entropy's floor).
     pub entropy: f32,
-    /// The value target G(s).
+    /// The value target ([`ImitateConfig::value_steps`]).
     pub value: f32,
 }
 
@@ -176,12 +188,8 @@ pub struct Examples {
 
 impl Examples {
     /// Reads every shard of `dirs` (each with its manifest) and makes the
-    /// examples for a network of `cfg`.
-    pub fn read(
-        dirs: &[PathBuf],
-        cfg: &QNetConfig,
-        temperature: f64,
-    ) -> Result<Examples, TrainError> {
+    /// examples for the network and targets of `config`.
+    pub fn read(dirs: &[PathBuf], config: &ImitateConfig) -> Result<Examples, TrainError> {
         let mut shards = Vec::new();
         let mut teacher = None;
         for d in dirs {
@@ -199,7 +207,7 @@ impl Examples {
             teacher: teacher.unwrap_or_default(),
         };
         for (shard, teacher_yaws, weights) in shards {
-            out.add(shard, teacher_yaws, weights, cfg, temperature)?;
+            out.add(shard, teacher_yaws, weights, config)?;
         }
         Ok(out)
     }
@@ -209,17 +217,14 @@ impl Examples {
         &mut self,
         shard: Shard,
         teacher_yaws: usize,
-        (iou_w, ad_w): (f64, f64),
-        cfg: &QNetConfig,
-        temperature: f64,
+        weights: (f64, f64),
+        config: &ImitateConfig,
     ) -> Result<(), TrainError> {
+        let (cfg, temperature) = (&config.net, config.temperature);
         let factor = factor_for(cfg.overhead, cfg.object)?;
         let s = cfg.action_side();
-        let Some(last) = shard.states.last() else {
-            return Ok(());
-        };
-        let g = (iou_w * last.iou_after as f64 + ad_w * last.ad_after as f64) as f32;
-        for st in shard.states {
+        let targets = value_targets(&shard.states, weights, config.value_steps);
+        for (st, g) in shard.states.into_iter().zip(targets) {
             // The candidates at the network's yaws, as its actions; of two
             // that fall on one coarse action, the better.
             let mut usable = BTreeMap::<u32, f32>::new();
@@ -272,6 +277,33 @@ impl Examples {
         }
         Ok(())
     }
+}
+
+/// The value targets of an episode's states, in order
+/// ([`ImitateConfig::value_steps`]), with the score S = iou_w·IoU + ad_w·AD
+/// of the state after each step. Before the first placement S is ad_w (no
+/// rock placed, none moved); the planner never asks V of that state.
+pub fn value_targets(
+    states: &[LabeledState],
+    (iou_w, ad_w): (f64, f64),
+    steps: Option<usize>,
+) -> Vec<f32> {
+    let after: Vec<f64> = states
+        .iter()
+        .map(|st| iou_w * st.iou_after as f64 + ad_w * st.ad_after as f64)
+        .collect();
+    let Some(last) = after.last().copied() else {
+        return Vec::new();
+    };
+    (0..states.len())
+        .map(|t| match steps {
+            None => last as f32,
+            Some(k) => {
+                let before = if t == 0 { ad_w } else { after[t - 1] };
+                (after[(t + k - 1).min(after.len() - 1)] - before) as f32
+            }
+        })
+        .collect()
 }
 
 /// A minibatch's tensors.
@@ -554,7 +586,7 @@ pub fn imitate(
         }
     };
     super::write_json(&opts.out.join("config.json"), &config)?;
-    let data = Examples::read(&opts.labels, &config.net, config.temperature)?;
+    let data = Examples::read(&opts.labels, &config)?;
     if data.examples.is_empty() {
         return Err(TrainError::Config(super::ConfigError::Invalid(
             "the label folders hold no usable state",

@@ -43,6 +43,9 @@ pub enum PolicySource<'a> {
         config: LookaheadConfig,
         /// Its network.
         network: Box<crate::policy::qnet::QPolicy>,
+        /// A network of its own for the value
+        /// ([`Lookahead::with_value_network`]); `None`: `network` values.
+        value_network: Option<Box<crate::policy::qnet::QPolicy>>,
     },
 }
 
@@ -339,12 +342,21 @@ pub fn evaluate(
     let wall = Instant::now();
     let run = || match source {
         PolicySource::Policy { make, .. } => policy_episodes(config, make, opts, observer),
-        PolicySource::Planner(planner) => planner_episodes(config, planner, None, opts, observer),
+        PolicySource::Planner(planner) => {
+            planner_episodes(config, planner, (None, None), opts, observer)
+        }
         PolicySource::NetworkPlanner {
             config: planner,
             network,
+            value_network,
             ..
-        } => planner_episodes(config, planner, Some(network), opts, observer),
+        } => planner_episodes(
+            config,
+            planner,
+            (Some(network), value_network.as_deref()),
+            opts,
+            observer,
+        ),
     };
     let episodes = match opts.threads {
         None => run()?,
@@ -429,7 +441,10 @@ fn policy_episode(
 fn planner_episodes(
     config: &EnvConfig,
     planner: &LookaheadConfig,
-    network: Option<&crate::policy::qnet::QPolicy>,
+    (network, value_network): (
+        Option<&crate::policy::qnet::QPolicy>,
+        Option<&crate::policy::qnet::QPolicy>,
+    ),
     opts: EvalOptions,
     observer: &dyn EvalObserver,
 ) -> Result<Vec<EpisodeSummary>, PlanError> {
@@ -437,10 +452,13 @@ fn planner_episodes(
     let mut out = Vec::with_capacity(opts.episodes);
     for e in 0..opts.episodes {
         let seed = opts.seed.wrapping_add(e as u64);
-        let la = match network {
+        let mut la = match network {
             Some(q) => Lookahead::with_network(planner.clone(), seed, q.clone())?,
             None => Lookahead::new(planner.clone(), seed)?,
         };
+        if let Some(v) = value_network {
+            la = la.with_value_network(v.clone());
+        }
         let summary = planner_episode(&mut env, &la, e, seed, observer)?;
         observer.episode_end(&summary, &env);
         out.push(summary);

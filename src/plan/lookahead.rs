@@ -292,6 +292,8 @@ pub struct Lookahead {
     seed: u64,
     /// The network, for [`Proposer::Learned`] and the value.
     network: Option<QPolicy>,
+    /// A network of its own for the value ([`Lookahead::with_value_network`]).
+    value_network: Option<QPolicy>,
 }
 
 impl Lookahead {
@@ -310,6 +312,7 @@ impl Lookahead {
             config,
             seed,
             network,
+            value_network: None,
         })
     }
 
@@ -325,7 +328,18 @@ impl Lookahead {
             config,
             seed,
             network: Some(network),
+            value_network: None,
         })
+    }
+
+    /// This planner with `value` as the network whose value V of the state a
+    /// candidate leaves is added to its score (weight
+    /// [`LookaheadConfig::value_weight`]), the other network still
+    /// proposing: a value trained apart from the proposals
+    /// ([`crate::learn::imitate::ImitateConfig::value_steps`]).
+    pub fn with_value_network(mut self, value: QPolicy) -> Lookahead {
+        self.value_network = Some(value);
+        self
     }
 
     /// The settings.
@@ -631,7 +645,7 @@ impl Lookahead {
         }
         let mut score = self.config.score(&step.info);
         if self.config.value_weight != 0.0 {
-            if let Some(q) = &self.network {
+            if let Some(q) = self.value_network.as_ref().or(self.network.as_ref()) {
                 score += self.config.value_weight * q.state_value(&step.observation)? as f64;
             }
         }

@@ -71,8 +71,7 @@ fn a_tiny_labelled_set_is_fitted() {
     let (labels_dir, out) = (dir("fit-labels"), dir("fit-run"));
     tiny_labels(&labels_dir, 2, None);
     let cfg = tiny_config(2);
-    let data =
-        Examples::read(std::slice::from_ref(&labels_dir), &cfg.net, cfg.temperature).unwrap();
+    let data = Examples::read(std::slice::from_ref(&labels_dir), &cfg).unwrap();
     assert_eq!((data.examples.len(), data.skipped), (6, 0));
     let state = imitate(
         &cfg,
@@ -113,7 +112,7 @@ fn a_tiny_labelled_set_is_fitted() {
     let (_, yaw) = p.act_with_yaw(&obs).unwrap();
     assert!(yaw == 0.0 || (yaw - std::f64::consts::PI).abs() < 1e-12);
     // A network of one yaw learns from the unrotated candidates only.
-    let one = Examples::read(std::slice::from_ref(&labels_dir), &tiny_config(1).net, 0.02).unwrap();
+    let one = Examples::read(std::slice::from_ref(&labels_dir), &tiny_config(1)).unwrap();
     assert_eq!(one.examples.len(), 6);
     let s = 25; // a 32/8 network's action side
     for e1 in &one.examples {
@@ -146,7 +145,7 @@ fn one_dagger_round_on_a_tiny_task() {
     // The next round learns from both rounds, starting from the last weights.
     let mut opts = options(&run1, &[round0.clone(), round1.clone()], 30);
     opts.init = Some(run0.join("best.safetensors"));
-    let data = Examples::read(&opts.labels, &cfg.net, cfg.temperature).unwrap();
+    let data = Examples::read(&opts.labels, &cfg).unwrap();
     assert_eq!(data.examples.len(), 12);
     let state = imitate(&cfg, &opts, &()).unwrap();
     assert_eq!(state.updates, 30);
@@ -253,4 +252,46 @@ fn a_killed_imitation_run_resumes_to_the_weights_of_an_unbroken_one() {
     for d in [labels_dir, config, whole, killed] {
         let _ = std::fs::remove_dir_all(d);
     }
+}
+
+#[test]
+fn value_targets_are_the_final_score_or_what_the_next_k_steps_add() {
+    use drystack::learn::imitate::value_targets;
+    use drystack::learn::labels::LabeledState;
+    let state = |t: u16, iou: f32, ad: f32| LabeledState {
+        overhead: Vec::new(),
+        object: Vec::new(),
+        goal: [0; 4],
+        goal_byte: 0,
+        t,
+        teacher: 0,
+        taken_yaw: 0.0,
+        taken_action: 0,
+        iou_after: iou,
+        ad_after: ad,
+        candidates: Vec::new(),
+    };
+    // S after each step, with weights (1, 0.5): 0.6, 0.7, 0.9 (before the first: 0.5).
+    let states = [
+        state(0, 0.125, 0.95),
+        state(1, 0.25, 0.9),
+        state(2, 0.5, 0.8),
+    ];
+    let w = (1.0, 0.5);
+    let close = |a: Vec<f32>, b: [f64; 3]| {
+        assert_eq!(a.len(), 3);
+        for (x, y) in a.iter().zip(b) {
+            assert!((*x as f64 - y).abs() < 1e-6, "{a:?} against {b:?}");
+        }
+    };
+    close(value_targets(&states, w, None), [0.9, 0.9, 0.9]);
+    close(value_targets(&states, w, Some(1)), [0.1, 0.1, 0.2]);
+    close(value_targets(&states, w, Some(2)), [0.2, 0.3, 0.2]);
+    close(value_targets(&states, w, Some(30)), [0.4, 0.3, 0.2]);
+    assert!(value_targets(&[], w, Some(1)).is_empty());
+    let cfg = ImitateConfig {
+        value_steps: Some(0),
+        ..ImitateConfig::default()
+    };
+    assert!(cfg.validate().is_err());
 }

@@ -340,18 +340,25 @@ fn a_network_valued_zero_leaves_the_plan_and_a_network_proposes_at_its_yaws() {
         ..base.clone()
     };
     let zero = Lookahead::with_network(valued.clone(), 9, constant_value_network(0.0)).unwrap();
-    let half = Lookahead::with_network(valued, 9, constant_value_network(0.5)).unwrap();
+    let half = Lookahead::with_network(valued.clone(), 9, constant_value_network(0.5)).unwrap();
+    // A value network of its own values; the other one is not asked.
+    let apart = Lookahead::with_network(valued, 9, constant_value_network(0.5))
+        .unwrap()
+        .with_value_network(constant_value_network(0.25));
     let mut e = env(3, 12);
     for _ in 0..3 {
-        let (a, b, c) = (
+        let (a, b, c, d) = (
             plain.plan(&e).unwrap(),
             zero.plan(&e).unwrap(),
             half.plan(&e).unwrap(),
+            apart.plan(&e).unwrap(),
         );
         assert_eq!(a, b, "a value of 0 changes nothing");
         // A constant value shifts every score alike: the same choice, 0.5 higher.
         assert_eq!((c.action, c.yaw), (a.action, a.yaw));
         assert!((c.score - a.score - 0.5).abs() < 1e-6);
+        assert_eq!((d.action, d.yaw), (a.action, a.yaw));
+        assert!((d.score - a.score - 0.25).abs() < 1e-6);
         Lookahead::execute(&a, &mut e).unwrap();
     }
     // The network proposes: k per yaw from one pass over its 8 yaws, at the

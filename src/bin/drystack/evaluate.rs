@@ -181,17 +181,25 @@ fn evaluate_one(
                 "{name}: trial placements simulated with {} physics",
                 planner.physics.unwrap_or(args.physics)
             );
+            let value_network = match &args.planner.value_network {
+                Some(path) => Some(Box::new(QPolicy::load(path).map_err(super::msg)?)),
+                None => None,
+            };
             match &args.planner.planner_network {
                 Some(path) => PolicySource::NetworkPlanner {
                     name: format!("{name} ({})", path.display()),
                     config: planner.clone(),
                     network: Box::new(QPolicy::load(path).map_err(super::msg)?),
+                    value_network,
                 },
-                None if *name == PolicyName::Lookahead => PolicySource::Planner(planner.clone()),
+                None if *name == PolicyName::Lookahead && value_network.is_none() => {
+                    PolicySource::Planner(planner.clone())
+                }
                 None => PolicySource::NetworkPlanner {
                     name: name.name().to_string(),
                     config: planner.clone(),
                     network: Box::new(QPolicy::learned().map_err(super::msg)?),
+                    value_network,
                 },
             }
         }

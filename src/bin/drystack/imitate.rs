@@ -49,6 +49,10 @@ pub struct ImitateArgs {
     /// Weight of the regression on the state's value.
     #[arg(long)]
     pub value_weight: Option<f64>,
+    /// The value regresses on what the next K placements add to the score
+    /// (default: the episode's final score).
+    #[arg(long)]
+    pub value_steps: Option<usize>,
     /// The evaluations' policy chooses among cross-correlation's K best positions at each yaw
     /// (0: over every action).
     #[arg(long)]
@@ -161,6 +165,9 @@ pub fn run(args: &ImitateArgs) -> Result<(), String> {
     set(args.score_weight, &mut config.score_weight);
     set(args.rank_weight, &mut config.rank_weight);
     set(args.value_weight, &mut config.value_weight);
+    if let Some(k) = args.value_steps {
+        config.value_steps = Some(k);
+    }
     if let Some(k) = args.among_proposals {
         config.among_proposals = (k > 0).then_some(k);
     }

@@ -51,6 +51,10 @@ pub struct PlannerArgs {
     /// shipped one.
     #[arg(long)]
     pub planner_network: Option<std::path::PathBuf>,
+    /// The planner: a network (safetensors) of its own whose value is added
+    /// (with --value-weight), the other still proposing.
+    #[arg(long)]
+    pub value_network: Option<std::path::PathBuf>,
     /// The planner: perturbed copies of each proposal simulated beside it (±1 action pixel in i
     /// and j, ±3° of yaw; 0 to 6), the proposal scored by their mean [lookahead: 0].
     #[arg(long)]

@@ -72,8 +72,7 @@ pub fn run(
             },
             ..ImitateConfig::default()
         };
-        let data = Examples::read(&[labels.to_path_buf()], &config.net, config.temperature)
-            .map_err(super::super::msg)?;
+        let data = Examples::read(&[labels.to_path_buf()], &config).map_err(super::super::msg)?;
         states = data.examples.len();
         if states == 0 {
             return Err(format!("{}: no labelled state", labels.display()));
