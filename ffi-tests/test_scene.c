@@ -196,7 +196,8 @@ int main(int argc, char** argv) {
     CHECK_STATUS(drystack_planner_config_set_candidates(preset, 1), DRYSTACK_OK);
     CHECK_STATUS(drystack_planner_config_set_yaws(preset, 2), DRYSTACK_OK);
     CHECK_STATUS(drystack_scene_plan(scene, in_hand, 1, preset, &vp), DRYSTACK_OK);
-    CHECK(vp.proposals >= 1 && vp.proposals <= 2);
+    /* Its two proposers (the network and cross-correlation), one position each per yaw. */
+    CHECK(vp.proposals >= 2 && vp.proposals <= 4);
     drystack_planner_config_free(preset);
     preset = NULL;
     CHECK_STATUS(drystack_planner_config_new_preset("lookahead", &preset), DRYSTACK_OK);

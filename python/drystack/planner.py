@@ -28,7 +28,8 @@ class Planner:
     Each decision simulates ``candidates`` proposals at each of ``yaws``
     yaws on copies of the environment and takes the best simulated outcome
     (IoU_t + 0.5·AD_t by default). ``policy`` is "lookahead" or
-    "lookahead-learned" (the shipped network proposing). The options are the
+    "lookahead-learned" (the shipped network and cross-correlation proposing,
+    the shipped value network valuing). The options are the
     Rust ``LookaheadConfig``'s fields: ``candidates`` (6), ``yaws`` (8),
     ``depth`` (0), ``visible_rocks`` (1), ``choose_rock`` (False),
     ``iou_weight`` (1), ``diou_weight`` (0), ``ad_weight`` (0.5),

@@ -544,8 +544,8 @@ pub unsafe extern "C" fn drystack_planner_config_new(
 /// Makes a planner configuration with the settings of the planner named
 /// `name`, as `drystack evaluate --policy` names them: `"lookahead"` (the
 /// defaults, as `drystack_planner_config_new`) or `"lookahead-learned"`
-/// (the shipped network proposing and valuing; its settings are in
-/// `docs/imitation.md`). The setters then change it as any other. Another
+/// (the shipped network and cross-correlation proposing, the shipped value
+/// network valuing; its settings are in `docs/imitation.md`). The setters then change it as any other. Another
 /// name is `DRYSTACK_ERR_INVALID_ARGUMENT`, naming the planners. Added
 /// after ABI 2 was frozen (`ffi-tests/abi2/`). Free it with
 /// `drystack_planner_config_free`.

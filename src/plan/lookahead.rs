@@ -63,12 +63,18 @@ impl Proposer {
 /// The name of [`Proposer::Both`] on the command line.
 const BOTH: &str = "both";
 
-/// `lookahead-learned`'s proposer ([`LookaheadConfig::learned`]): the
-/// network's k best positions at each yaw, the physics choosing among them.
-const LEARNED_PRESET_PROPOSER: Proposer = Proposer::Learned;
-/// `lookahead-learned`'s weight of the network's value: none yet, as no
-/// weight measured so far improved on the plain score (`docs/imitation.md`).
-const LEARNED_PRESET_VALUE_WEIGHT: f64 = 0.0;
+/// `lookahead-learned`'s proposers ([`LookaheadConfig::learned`]): the
+/// network's best position and cross-correlation's at each yaw, the physics
+/// and the value choosing among them.
+const LEARNED_PRESET_PROPOSER: Proposer = Proposer::Both;
+/// `lookahead-learned`'s proposals per yaw and proposer.
+const LEARNED_PRESET_CANDIDATES: usize = 1;
+/// `lookahead-learned`'s weight of AD_t in the score.
+const LEARNED_PRESET_AD_WEIGHT: f64 = 1.0;
+/// `lookahead-learned`'s weight of the shipped value network's V
+/// ([`QPolicy::learned_value`]): 1, so that the score plus V predicts the
+/// score three placements on. Chosen by measurement (`docs/imitation.md`).
+const LEARNED_PRESET_VALUE_WEIGHT: f64 = 1.0;
 
 /// The planner's settings.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -166,12 +172,16 @@ impl Default for LookaheadConfig {
 
 impl LookaheadConfig {
     /// The settings of `--policy lookahead-learned` (C:
-    /// `drystack_planner_config_new_preset`): the defaults with the shipped
-    /// network proposing and valuing, by measurement on tuning episodes
-    /// (`docs/imitation.md`, "The planner with the network").
+    /// `drystack_planner_config_new_preset`): the shipped network and
+    /// cross-correlation each proposing their best position at each of the
+    /// 8 yaws, scored by IoU_t + AD_t plus the shipped value network's V of
+    /// the state each leaves; by measurement (`docs/imitation.md`, "Expert
+    /// iteration: a value of the next placements").
     pub fn learned() -> Self {
         LookaheadConfig {
             proposer: LEARNED_PRESET_PROPOSER,
+            candidates: LEARNED_PRESET_CANDIDATES,
+            ad_weight: LEARNED_PRESET_AD_WEIGHT,
             value_weight: LEARNED_PRESET_VALUE_WEIGHT,
             ..LookaheadConfig::default()
         }
@@ -298,13 +308,22 @@ pub struct Lookahead {
 
 impl Lookahead {
     /// A planner with `config` and `seed` (for the stand-in rocks); the
-    /// shipped network ([`QPolicy::learned`]) proposes or values where the
-    /// settings ask for a network.
+    /// shipped network ([`QPolicy::learned`]) proposes where the settings
+    /// ask for a network's proposals, and the shipped value network
+    /// ([`QPolicy::learned_value`]) values where they give the value a
+    /// weight.
     pub fn new(config: LookaheadConfig, seed: u64) -> Result<Lookahead, PlanError> {
         config.validate()?;
-        let network = if config.proposer != Proposer::CrossCorrelation || config.value_weight != 0.0
-        {
-            Some(QPolicy::learned().map_err(|e| PlanError::Policy(e.into()))?)
+        let shipped = |q: Result<QPolicy, crate::policy::qnet::QNetError>| {
+            q.map_err(|e| PlanError::Policy(e.into()))
+        };
+        let network = if config.proposer != Proposer::CrossCorrelation {
+            Some(shipped(QPolicy::learned())?)
+        } else {
+            None
+        };
+        let value_network = if config.value_weight != 0.0 {
+            Some(shipped(QPolicy::learned_value())?)
         } else {
             None
         };
@@ -312,12 +331,14 @@ impl Lookahead {
             config,
             seed,
             network,
-            value_network: None,
+            value_network,
         })
     }
 
     /// [`Lookahead::new`] with `network` as the one that proposes (with
-    /// [`Proposer::Learned`]) and values (with a `value_weight`).
+    /// [`Proposer::Learned`] or [`Proposer::Both`]) and values (with a
+    /// `value_weight`), unless [`Lookahead::with_value_network`] gives the
+    /// value a network of its own.
     pub fn with_network(
         config: LookaheadConfig,
         seed: u64,

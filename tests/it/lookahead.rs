@@ -444,8 +444,13 @@ fn the_planners_by_name_have_their_presets_and_are_not_map_policies() {
         yaws: 2,
         ..learned
     };
+    // Both proposers: one position each at each of the 2 yaws.
     let plan = Lookahead::new(small, 0).unwrap().plan(&env(2, 4)).unwrap();
-    assert!(plan.proposals >= 1 && plan.proposals <= 2);
+    assert!(
+        plan.proposals >= 2 && plan.proposals <= 4,
+        "{}",
+        plan.proposals
+    );
 }
 
 /// Both proposers: every placement cross-correlation proposes is simulated,

@@ -199,7 +199,10 @@ fn evaluate_one(
                     name: name.name().to_string(),
                     config: planner.clone(),
                     network: Box::new(QPolicy::learned().map_err(super::msg)?),
-                    value_network,
+                    value_network: match value_network {
+                        Some(v) => Some(v),
+                        None => Some(Box::new(QPolicy::learned_value().map_err(super::msg)?)),
+                    },
                 },
             }
         }

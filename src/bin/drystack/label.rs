@@ -83,6 +83,11 @@ impl LabelObserver for Bar {
 }
 
 pub fn run(args: &LabelArgs) -> Result<(), String> {
+    if args.planner.value_network.is_some() {
+        return Err("label: --value-network is for evaluate only; a label run's teacher values \
+                    with --planner-network or, with --value-weight alone, the shipped value network"
+            .into());
+    }
     let planner = args.planner.config().map_err(crate::msg)?;
     let (rollout, share, make): (String, f64, Option<Box<MakeRollout>>) =
         match args.rollout.as_str() {

@@ -16,6 +16,11 @@ use std::path::Path;
 /// its file ([`QPolicy::load`]).
 pub const CPU_V2: &[u8] = include_bytes!("../../../models/cpu-v2.safetensors");
 
+/// The bytes of `models/cpu-v2-value.safetensors`, the shipped value
+/// network ([`QPolicy::learned_value`]): cpu-v2 with its value stream
+/// trained on what the next 3 placements add (`models/README.md`).
+pub const CPU_V2_VALUE: &[u8] = include_bytes!("../../../models/cpu-v2-value.safetensors");
+
 /// The greedy policy of a Q-network: the action of highest Q. Cloning
 /// shares the weights.
 #[derive(Clone, Debug)]
@@ -76,6 +81,23 @@ impl QPolicy {
             &device,
         )?;
         Ok(QPolicy::new(model.net, device).named("learned"))
+    }
+
+    /// The shipped value network (`models/cpu-v2-value.safetensors`,
+    /// embedded): its value V(s) of an overhead and goal map estimates
+    /// what the next 3 placements add to IoU_t + AD_t from s on. The planner
+    /// adds it to each candidate's score (`lookahead-learned`,
+    /// [`crate::plan::LookaheadConfig::learned`]); its Q values are not a
+    /// policy. Named "learned-value".
+    pub fn learned_value() -> Result<QPolicy, QNetError> {
+        let device = Device::Cpu;
+        let model = QModel::from_bytes(
+            CPU_V2_VALUE,
+            Path::new("<embedded models/cpu-v2-value.safetensors>"),
+            None,
+            &device,
+        )?;
+        Ok(QPolicy::new(model.net, device).named("learned-value"))
     }
 
     /// Loads a checkpoint (see [`QModel::load`]) on the CPU.
