@@ -73,14 +73,7 @@ impl QPolicy {
     /// in the library): a network of 8 yaws taught by the planner
     /// (`drystack imitate`), so its decisions carry a yaw. Named "learned".
     pub fn learned() -> Result<QPolicy, QNetError> {
-        let device = Device::Cpu;
-        let model = QModel::from_bytes(
-            CPU_V2,
-            Path::new("<embedded models/cpu-v2.safetensors>"),
-            None,
-            &device,
-        )?;
-        Ok(QPolicy::new(model.net, device).named("learned"))
+        QPolicy::embedded(CPU_V2, "<embedded models/cpu-v2.safetensors>", "learned")
     }
 
     /// The shipped value network (`models/cpu-v2-value.safetensors`,
@@ -90,14 +83,18 @@ impl QPolicy {
     /// [`crate::plan::LookaheadConfig::learned`]); its Q values are not a
     /// policy. Named "learned-value".
     pub fn learned_value() -> Result<QPolicy, QNetError> {
-        let device = Device::Cpu;
-        let model = QModel::from_bytes(
+        QPolicy::embedded(
             CPU_V2_VALUE,
-            Path::new("<embedded models/cpu-v2-value.safetensors>"),
-            None,
-            &device,
-        )?;
-        Ok(QPolicy::new(model.net, device).named("learned-value"))
+            "<embedded models/cpu-v2-value.safetensors>",
+            "learned-value",
+        )
+    }
+
+    /// A network embedded in the library, on the CPU, under `name`.
+    fn embedded(bytes: &[u8], path: &str, name: &str) -> Result<QPolicy, QNetError> {
+        let device = Device::Cpu;
+        let model = QModel::from_bytes(bytes, Path::new(path), None, &device)?;
+        Ok(QPolicy::new(model.net, device).named(name))
     }
 
     /// Loads a checkpoint (see [`QModel::load`]) on the CPU.
