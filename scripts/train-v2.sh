@@ -10,7 +10,8 @@
 #   2. round0/    a network of 8 yaws learns them
 #   3. dagger1/   the round-0 network rolls out half the steps, the planner labels every state
 #   4. round1/    it learns both label sets, from round 0's weights
-#   5. models/cpu-v2.safetensors is round 1's best network
+#   5. models/cpu-v2.safetensors is the better of round 0's and round 1's
+#                 best networks (DAgger need not help; the tuning episodes decide)
 #   6. value-labels/  lookahead-learned's proposers (the network's and
 #                 cross-correlation's best position per yaw, IoU + AD, fast
 #                 physics) label their own episodes
@@ -97,8 +98,17 @@ stamp "3/7 DAgger labels: $DAGGER_EPISODES episodes rolled out half by round 0's
 stamp "4/7 round 1: $UPDATES1 updates on both label sets, from round 0's weights"
 imitate round1 "$UPDATES1" "$RUN/labels,$RUN/dagger1" "$RUN/round0/best.safetensors"
 
-stamp "5/7 shipping round 1's best network as models/cpu-v2.safetensors"
-cp "$RUN/round1/best.safetensors" models/cpu-v2.safetensors
+# A round's best evaluation, IoU_30 + 0.3 AD_30 on the tuning episodes: the
+# measure by which imitate keeps best.safetensors.
+best_score() {
+    awk -F, 'NR > 1 && $7 != "" { s = $7 + 0.3 * $8; if (s > b) b = s } END { printf "%.6f", b + 0 }' \
+        "$RUN/$1/log.csv"
+}
+s0=$(best_score round0)
+s1=$(best_score round1)
+if awk -v a="$s1" -v b="$s0" 'BEGIN { exit !(a > b) }'; then ship=round1; else ship=round0; fi
+stamp "5/7 shipping $ship's best network as models/cpu-v2.safetensors (IoU + 0.3 AD: round 0 $s0, round 1 $s1)"
+cp "$RUN/$ship/best.safetensors" models/cpu-v2.safetensors
 
 stamp "6/7 value labels: $VALUE_EPISODES episodes of lookahead-learned's proposers, fast physics"
 "$D" label --out "$RUN/value-labels" --episodes "$VALUE_EPISODES" --physics fast \

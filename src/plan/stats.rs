@@ -63,6 +63,52 @@ impl Summary {
     }
 }
 
+/// Two policies compared on the same episodes: the differences
+/// d_e = b_e − a_e of a metric (e.g. IoU_30) on each episode e both ran.
+/// Pairing removes what the episodes share (their rocks and goal), so the
+/// standard error of the mean difference is usually well below that of two
+/// independent means.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct Paired {
+    /// Episodes compared.
+    pub n: usize,
+    /// Mean of b − a.
+    pub mean: f64,
+    /// Standard error of that mean ([`standard_error`] of the differences).
+    pub sem: f64,
+    /// Episodes where b is above a.
+    pub wins: usize,
+    /// Episodes where b is below a.
+    pub losses: usize,
+}
+
+impl Paired {
+    /// The paired differences `b[e] − a[e]`; `a` and `b` hold the same
+    /// episodes in the same order (the caller pairs them). NaN mean and
+    /// standard error when empty.
+    ///
+    /// # Panics
+    /// If the slices differ in length.
+    pub fn of(a: &[f64], b: &[f64]) -> Paired {
+        assert_eq!(a.len(), b.len(), "paired samples differ in length");
+        let d: Vec<f64> = a.iter().zip(b).map(|(x, y)| y - x).collect();
+        let nan_if_empty = |x: f64| if d.is_empty() { f64::NAN } else { x };
+        Paired {
+            n: d.len(),
+            mean: nan_if_empty(mean_std(&d).0),
+            sem: nan_if_empty(standard_error(&d)),
+            wins: d.iter().filter(|&&x| x > 0.0).count(),
+            losses: d.iter().filter(|&&x| x < 0.0).count(),
+        }
+    }
+
+    /// The mean difference in standard errors (the paired t statistic);
+    /// infinite when every difference is the same non-zero value.
+    pub fn t(&self) -> f64 {
+        self.mean / self.sem
+    }
+}
+
 /// Mean and population standard deviation; (0, 0) for an empty slice.
 pub fn mean_std(v: &[f64]) -> (f64, f64) {
     let n = v.len().max(1) as f64;
@@ -107,6 +153,20 @@ mod tests {
         assert!((s.sem - (5.0f64 / 3.0 / 4.0).sqrt()).abs() < 1e-15);
         assert_eq!((s.min, s.median, s.max), (1.0, 3.0, 4.0));
         assert_eq!(quantile(&[3.0, 1.0, 2.0], 0.5), 2.0);
+    }
+
+    #[test]
+    fn paired_differences() {
+        let p = Paired::of(&[1.0, 2.0, 3.0, 4.0], &[1.5, 2.0, 3.5, 5.0]);
+        assert_eq!((p.n, p.wins, p.losses), (4, 3, 0));
+        assert_eq!(p.mean, 0.5);
+        // Differences 0.5, 0, 0.5, 1: sample variance 1/6.
+        assert!((p.sem - (1.0f64 / 6.0 / 4.0).sqrt()).abs() < 1e-15);
+        assert!((p.t() - 0.5 / (1.0f64 / 24.0).sqrt()).abs() < 1e-12);
+        // A constant offset is paired away entirely: the unpaired SEs would not be.
+        let q = Paired::of(&[0.1, 0.5, 0.9], &[0.2, 0.6, 1.0]);
+        assert!(q.sem < 1e-15 && q.mean > 0.099);
+        assert!(Paired::of(&[], &[]).mean.is_nan());
     }
 
     #[test]

@@ -454,6 +454,46 @@ fn evaluate_prints_a_table_json_and_a_per_step_csv() {
         serde_json::from_str(s2.lines().rfind(|l| l.starts_with('{')).unwrap()).unwrap();
     assert_eq!(o2["iou"], objects[1]["iou"]);
     assert_eq!(o2["ad"], objects[1]["ad"]);
+    // compare reads the steps back: each policy's means, and the paired difference,
+    // which over the same episodes is the difference of the means.
+    let cmp = drystack(&["compare", d, "--json"]);
+    assert!(
+        cmp.status.success(),
+        "{}",
+        String::from_utf8_lossy(&cmp.stderr)
+    );
+    let c: serde_json::Value = serde_json::from_slice(&cmp.stdout).unwrap();
+    assert_eq!(c["baseline"], "random");
+    for (k, o) in objects.iter().enumerate() {
+        assert_eq!(c["policies"][k]["policy"], o["policy"]);
+        assert_eq!(c["policies"][k]["iou"]["mean"], o["iou"]["mean"]);
+        assert_eq!(c["policies"][k]["ad"]["sem"], o["ad"]["sem"]);
+    }
+    let paired = &c["paired"][0];
+    assert_eq!(paired["policy"], "cross-correlation");
+    assert_eq!(paired["iou"]["n"], 2);
+    let diff =
+        objects[1]["iou"]["mean"].as_f64().unwrap() - objects[0]["iou"]["mean"].as_f64().unwrap();
+    assert!(
+        (paired["iou"]["mean"].as_f64().unwrap() - diff).abs() < 1e-12,
+        "{c}"
+    );
+    let bad = dir.join("bad.csv");
+    std::fs::write(&bad, "policy,episode,iou\nrandom,0,0.5\n").unwrap();
+    let b = bad.to_str().unwrap();
+    for (args, expected) in [
+        (vec!["compare", b], "bad.csv: not a steps.csv"),
+        (
+            vec!["compare", d, "--baseline", "lookahead"],
+            "--baseline lookahead: no such policy",
+        ),
+        (vec!["compare", d, d], "appears twice"),
+    ] {
+        let out = drystack(&args);
+        assert!(!out.status.success(), "{args:?} should fail");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(expected), "{args:?}: {err}");
+    }
     std::fs::remove_dir_all(&dir).ok();
     for (args, expected) in [
         (vec!["evaluate", "--policy", "greedy"], "unknown policy"),

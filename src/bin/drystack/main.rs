@@ -8,6 +8,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 mod bench;
+mod compare;
 mod evaluate;
 mod generate;
 mod imitate;
@@ -40,6 +41,8 @@ enum Command {
     Render(render::RenderArgs),
     /// Run episodes of baseline policies and print IoU_30 and AD_30 (the thesis's Table 1).
     Evaluate(evaluate::EvaluateArgs),
+    /// Compare policies episode by episode from evaluate's steps.csv files (paired differences).
+    Compare(compare::CompareArgs),
     /// Generate irregular rocks as OBJ + URDF files, with rocks.csv of their shapes.
     Generate(generate::GenerateArgs),
     /// Train the DQN policy (replay, collectors, checkpoints, learning curve).
@@ -292,6 +295,7 @@ fn main() -> ExitCode {
         Command::Demo => run_demo(),
         Command::Render(a) => render::run(&a),
         Command::Evaluate(a) => evaluate::run(&a),
+        Command::Compare(a) => compare::run(&a),
         Command::Generate(a) => generate::run(a),
         Command::Train(a) => train::run(&a),
         Command::Label(a) => label::run(&a),

@@ -1,0 +1,228 @@
+//! `drystack compare`: policies compared episode by episode from the
+//! steps.csv files that `drystack evaluate --out` writes.
+
+use clap::Args;
+use drystack::plan::stats::{Paired, Summary};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+/// Arguments of `drystack compare`.
+#[derive(Args, Debug)]
+pub struct CompareArgs {
+    /// steps.csv files of `drystack evaluate --out` (a folder stands for its steps.csv).
+    #[arg(required = true)]
+    files: Vec<PathBuf>,
+    /// The policy the others are compared with (default: the first one read). A policy
+    /// that appears in several files is named POLICY@FOLDER, FOLDER the file's folder.
+    #[arg(long)]
+    baseline: Option<String>,
+    /// Print one JSON object instead of tables.
+    #[arg(long)]
+    json: bool,
+}
+
+/// A policy's episodes: episode index → (its last step t, IoU_t, AD_t there).
+type Episodes = BTreeMap<u64, (u64, f64, f64)>;
+
+pub fn run(a: &CompareArgs) -> Result<(), String> {
+    let mut read: Vec<(String, PathBuf, Episodes)> = Vec::new();
+    for f in &a.files {
+        let path = if f.is_dir() {
+            f.join("steps.csv")
+        } else {
+            f.clone()
+        };
+        for (policy, episodes) in read_steps(&path)? {
+            read.push((policy, path.clone(), episodes));
+        }
+    }
+    // Names that repeat across files get their folder's name.
+    let names: Vec<String> = read
+        .iter()
+        .map(|(p, path, _)| {
+            if read.iter().filter(|(q, _, _)| q == p).count() > 1 {
+                format!("{p}@{}", folder_name(path))
+            } else {
+                p.clone()
+            }
+        })
+        .collect();
+    if let Some(dup) = names
+        .iter()
+        .find(|n| names.iter().filter(|m| m == n).count() > 1)
+    {
+        return Err(format!(
+            "policy {dup} appears twice; give each run its own folder"
+        ));
+    }
+    let base = match &a.baseline {
+        None => 0,
+        Some(b) => names.iter().position(|n| n == b).ok_or_else(|| {
+            format!(
+                "--baseline {b}: no such policy; the files hold {}",
+                names.join(", ")
+            )
+        })?,
+    };
+    let finals = |e: &Episodes, pick: fn(&(u64, f64, f64)) -> f64| -> Vec<f64> {
+        e.values().map(pick).collect()
+    };
+    let iou = |v: &(u64, f64, f64)| v.1;
+    let ad = |v: &(u64, f64, f64)| v.2;
+    let mut summaries = Vec::new();
+    for (name, (_, _, e)) in names.iter().zip(&read) {
+        summaries.push((
+            name.clone(),
+            Summary::of(&finals(e, iou)),
+            Summary::of(&finals(e, ad)),
+        ));
+    }
+    let base_eps = &read[base].2;
+    let mut pairs = Vec::new();
+    for (k, (name, (_, _, e))) in names.iter().zip(&read).enumerate() {
+        if k == base {
+            continue;
+        }
+        let common: Vec<u64> = e
+            .keys()
+            .filter(|ep| base_eps.contains_key(ep))
+            .copied()
+            .collect();
+        if common.is_empty() {
+            return Err(format!(
+                "{name} and {} share no episode: compare runs of the same seed",
+                names[base]
+            ));
+        }
+        let col = |eps: &Episodes, pick: fn(&(u64, f64, f64)) -> f64| -> Vec<f64> {
+            common.iter().map(|ep| pick(&eps[ep])).collect()
+        };
+        pairs.push((
+            name.clone(),
+            Paired::of(&col(base_eps, iou), &col(e, iou)),
+            Paired::of(&col(base_eps, ad), &col(e, ad)),
+        ));
+    }
+    if a.json {
+        let policies: Vec<_> = summaries
+            .iter()
+            .map(|(n, i, d)| serde_json::json!({ "policy": n, "iou": i, "ad": d }))
+            .collect();
+        let paired: Vec<_> = pairs
+            .iter()
+            .map(|(n, i, d)| serde_json::json!({ "policy": n, "iou": i, "ad": d }))
+            .collect();
+        let out = serde_json::json!({
+            "baseline": names[base],
+            "policies": policies,
+            "paired": paired,
+        });
+        println!("{out}");
+        return Ok(());
+    }
+    let width = names.iter().map(|n| n.len()).max().unwrap_or(6).max(6) + 2;
+    println!(
+        "{:<width$}{:>9}{:>18}{:>18}",
+        "policy", "episodes", "IoU_T", "AD_T"
+    );
+    for (n, i, d) in &summaries {
+        println!(
+            "{n:<width$}{:>9}{:>18}{:>18}",
+            i.n,
+            format!("{:.4} ± {:.4}", i.mean, i.sem),
+            format!("{:.4} ± {:.4}", d.mean, d.sem)
+        );
+    }
+    println!("mean ± standard error of the mean over each policy's episodes; T is each episode's last step");
+    if pairs.is_empty() {
+        return Ok(());
+    }
+    println!();
+    println!(
+        "paired against {} (the policy minus it, on the episodes both ran):",
+        names[base]
+    );
+    println!(
+        "{:<width$}{:>9}{:>20}{:>7}{:>10}{:>20}{:>7}{:>10}",
+        "policy", "episodes", "ΔIoU_T", "t", "+/−", "ΔAD_T", "t", "+/−"
+    );
+    for (n, i, d) in &pairs {
+        println!(
+            "{n:<width$}{:>9}{:>20}{:>7.2}{:>10}{:>20}{:>7.2}{:>10}",
+            i.n,
+            format!("{:+.4} ± {:.4}", i.mean, i.sem),
+            i.t(),
+            format!("{}/{}", i.wins, i.losses),
+            format!("{:+.4} ± {:.4}", d.mean, d.sem),
+            d.t(),
+            format!("{}/{}", d.wins, d.losses),
+        );
+    }
+    println!(
+        "mean difference ± its standard error; t = mean / standard error; +/− episodes above/below"
+    );
+    Ok(())
+}
+
+/// The folder a steps.csv lies in, to tell two runs of one policy apart.
+fn folder_name(path: &Path) -> String {
+    path.parent().and_then(Path::file_name).map_or_else(
+        || path.display().to_string(),
+        |n| n.to_string_lossy().into_owned(),
+    )
+}
+
+/// Each policy's episodes in a steps.csv (`policy,episode,t,iou,ad`), in
+/// the order the policies first appear.
+fn read_steps(path: &Path) -> Result<Vec<(String, Episodes)>, String> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
+    let mut lines = text.lines();
+    const HEADER: &str = "policy,episode,t,iou,ad";
+    match lines.next() {
+        Some(h) if h.trim() == HEADER => {}
+        other => {
+            return Err(format!(
+                "{}: not a steps.csv of drystack evaluate: its first line is {:?}, not {HEADER:?}",
+                path.display(),
+                other.unwrap_or("")
+            ))
+        }
+    }
+    let mut out: Vec<(String, Episodes)> = Vec::new();
+    for (k, line) in lines.enumerate() {
+        if line.trim().is_empty() {
+            continue;
+        }
+        let bad = |what: &str| format!("{}: line {}: {what}: {line:?}", path.display(), k + 2);
+        let f: Vec<&str> = line.split(',').collect();
+        if f.len() != 5 {
+            return Err(bad("expected 5 fields"));
+        }
+        let int = |s: &str| {
+            s.trim()
+                .parse::<u64>()
+                .map_err(|_| bad("not a whole number"))
+        };
+        let real = |s: &str| match s.trim().parse::<f64>() {
+            Ok(x) if x.is_finite() => Ok(x),
+            _ => Err(bad("not a finite number")),
+        };
+        let (episode, t, iou, ad) = (int(f[1])?, int(f[2])?, real(f[3])?, real(f[4])?);
+        let k = match out.iter().position(|(p, _)| p == f[0]) {
+            Some(k) => k,
+            None => {
+                out.push((f[0].to_string(), Episodes::new()));
+                out.len() - 1
+            }
+        };
+        let entry = out[k].1.entry(episode).or_insert((t, iou, ad));
+        if t >= entry.0 {
+            *entry = (t, iou, ad);
+        }
+    }
+    if out.is_empty() {
+        return Err(format!("{}: no steps", path.display()));
+    }
+    Ok(out)
+}
