@@ -21,8 +21,25 @@ pub struct CompareArgs {
     json: bool,
 }
 
-/// A policy's episodes: episode index → (its last step t, IoU_t, AD_t there).
-type Episodes = BTreeMap<u64, (u64, f64, f64)>;
+/// An episode's last step: t, and IoU_t and AD_t there.
+#[derive(Clone, Copy)]
+struct Last {
+    t: u64,
+    iou: f64,
+    ad: f64,
+}
+
+/// A policy's episodes: episode index → its last step.
+type Episodes = BTreeMap<u64, Last>;
+
+/// `pick` of the episodes `keys` of `e` (each one of `e`'s).
+fn column<'a>(
+    e: &Episodes,
+    keys: impl Iterator<Item = &'a u64>,
+    pick: fn(&Last) -> f64,
+) -> Vec<f64> {
+    keys.map(|k| pick(&e[k])).collect()
+}
 
 pub fn run(a: &CompareArgs) -> Result<(), String> {
     let mut read: Vec<(String, PathBuf, Episodes)> = Vec::new();
@@ -64,17 +81,14 @@ pub fn run(a: &CompareArgs) -> Result<(), String> {
             )
         })?,
     };
-    let finals = |e: &Episodes, pick: fn(&(u64, f64, f64)) -> f64| -> Vec<f64> {
-        e.values().map(pick).collect()
-    };
-    let iou = |v: &(u64, f64, f64)| v.1;
-    let ad = |v: &(u64, f64, f64)| v.2;
+    let iou = |v: &Last| v.iou;
+    let ad = |v: &Last| v.ad;
     let mut summaries = Vec::new();
     for (name, (_, _, e)) in names.iter().zip(&read) {
         summaries.push((
             name.clone(),
-            Summary::of(&finals(e, iou)),
-            Summary::of(&finals(e, ad)),
+            Summary::of(&column(e, e.keys(), iou)),
+            Summary::of(&column(e, e.keys(), ad)),
         ));
     }
     let base_eps = &read[base].2;
@@ -94,14 +108,13 @@ pub fn run(a: &CompareArgs) -> Result<(), String> {
                 names[base]
             ));
         }
-        let col = |eps: &Episodes, pick: fn(&(u64, f64, f64)) -> f64| -> Vec<f64> {
-            common.iter().map(|ep| pick(&eps[ep])).collect()
+        let pair = |pick: fn(&Last) -> f64| {
+            Paired::of(
+                &column(base_eps, common.iter(), pick),
+                &column(e, common.iter(), pick),
+            )
         };
-        pairs.push((
-            name.clone(),
-            Paired::of(&col(base_eps, iou), &col(e, iou)),
-            Paired::of(&col(base_eps, ad), &col(e, ad)),
-        ));
+        pairs.push((name.clone(), pair(iou), pair(ad)));
     }
     if a.json {
         let policies: Vec<_> = summaries
@@ -172,13 +185,13 @@ fn folder_name(path: &Path) -> String {
     )
 }
 
-/// Each policy's episodes in a steps.csv (`policy,episode,t,iou,ad`), in
+/// Each policy's episodes in a steps.csv ([`super::evaluate::STEPS_HEADER`]), in
 /// the order the policies first appear.
 fn read_steps(path: &Path) -> Result<Vec<(String, Episodes)>, String> {
     let text = std::fs::read_to_string(path)
         .map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
     let mut lines = text.lines();
-    const HEADER: &str = "policy,episode,t,iou,ad";
+    const HEADER: &str = super::evaluate::STEPS_HEADER;
     match lines.next() {
         Some(h) if h.trim() == HEADER => {}
         other => {
@@ -216,9 +229,10 @@ fn read_steps(path: &Path) -> Result<Vec<(String, Episodes)>, String> {
                 out.len() - 1
             }
         };
-        let entry = out[k].1.entry(episode).or_insert((t, iou, ad));
-        if t >= entry.0 {
-            *entry = (t, iou, ad);
+        let last = Last { t, iou, ad };
+        let entry = out[k].1.entry(episode).or_insert(last);
+        if t >= entry.t {
+            *entry = last;
         }
     }
     if out.is_empty() {

@@ -296,7 +296,7 @@ pub fn run(args: &EvaluateArgs) -> Result<(), String> {
         physics_name(args),
         jobs
     );
-    let mut csv = String::from("policy,episode,t,iou,ad\n");
+    let mut csv = format!("{STEPS_HEADER}\n");
     let mut reports = Vec::new();
     let mut curves: Vec<Curves> = Vec::new();
     for kind in &kinds {
@@ -339,6 +339,9 @@ pub fn run(args: &EvaluateArgs) -> Result<(), String> {
     }
     Ok(())
 }
+
+/// The first line of steps.csv, which `drystack compare` reads back.
+pub const STEPS_HEADER: &str = "policy,episode,t,iou,ad";
 
 /// A policy's name and its mean IoU_t and AD_t, t = 1..=T.
 type Curves = (String, Vec<f64>, Vec<f64>);
