@@ -107,10 +107,12 @@ train: deps
 		$(CARGO) run --release --quiet -- train --preset cpu --out $(TRAIN_DIR) --save-replay --hours $(TRAIN_HOURS); \
 	fi
 
-## make train-v2: from an empty folder to models/cpu-v2.safetensors (planner labels,
-## imitation, a DAgger round), resuming every stage where it stopped and, on a
-## fresh checkout, from models/v2-run/ (docs/imitation.md). `make v2-snapshot`
-## copies the small state (manifests, logs, latest checkpoints) there for committing.
+## make train-v2: from an empty folder to models/cpu-v2.safetensors and
+## cpu-v2-value.safetensors (planner labels, imitation, a DAgger round, the value),
+## resuming every stage where it stopped and, on a fresh checkout, from
+## models/train-v2/; runs/v2/stages.csv records each stage's wall time
+## (docs/imitation.md). `make v2-snapshot` copies the small state (stage record,
+## manifests, logs, networks, unfinished rounds' checkpoints) there for committing.
 train-v2: build
 	./scripts/train-v2.sh
 v2-snapshot:

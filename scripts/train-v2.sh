@@ -3,7 +3,8 @@
 # included. Every stage resumes where it stopped (label shards, imitation
 # checkpoints), so the command may be stopped and run again any number of
 # times; on a fresh checkout it continues from the state committed in
-# models/v2-run/ (manifests, logs and the latest checkpoint of each round).
+# models/train-v2/ (manifests, logs, the stage record and the latest
+# checkpoint of each round).
 #
 # Stages (docs/imitation.md):
 #   1. labels/    the planner (lookahead defaults) labels its own episodes
@@ -18,27 +19,39 @@
 #   7. value/     cpu-v2's value stream learns what the next 3 placements
 #                 add; its last network is models/cpu-v2-value.safetensors
 #
+# stages.csv records the wall time of every stage run (stage, seconds,
+# done or stopped, when, host): a stage recorded done is skipped, a label
+# set is made (again, on a fresh machine) only while a stage after it still
+# needs it, and the sum of the seconds is the compute the pipeline has cost.
+# Stop it with Ctrl-C, or `kill -TERM -- -PGID` when it runs in the
+# background (where SIGINT is ignored), to have the time so far recorded;
+# SIGKILL loses only the running stage's time, never its work.
+#
 # Sizes (environment variables) and their defaults:
-#   V2_LABEL_EPISODES (700), V2_UPDATES0 (8000), V2_DAGGER_EPISODES (150),
-#   V2_UPDATES1 (4000), V2_VALUE_EPISODES (240), V2_VALUE_UPDATES (1200),
-#   V2_DIR (runs/v2), DRYSTACK (target/release/drystack).
+#   V2_LABEL_EPISODES (350), V2_UPDATES0 (2000), V2_DAGGER_EPISODES (150),
+#   V2_UPDATES1 (2000), V2_VALUE_EPISODES (240), V2_VALUE_UPDATES (1200),
+#   V2_EVAL_EPISODES (20, rounds 0 and 1's tuning episodes), V2_DIR (runs/v2),
+#   V2_SAVED (models/train-v2), V2_MODELS (models: where cpu-v2.safetensors and
+#   cpu-v2-value.safetensors go), DRYSTACK (target/release/drystack).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 D=${DRYSTACK:-target/release/drystack}
 RUN=${V2_DIR:-runs/v2}
-SAVED=models/v2-run
-LABEL_EPISODES=${V2_LABEL_EPISODES:-700}
-UPDATES0=${V2_UPDATES0:-8000}
+SAVED=${V2_SAVED:-models/train-v2}
+LABEL_EPISODES=${V2_LABEL_EPISODES:-350}
+UPDATES0=${V2_UPDATES0:-2000}
 DAGGER_EPISODES=${V2_DAGGER_EPISODES:-150}
-UPDATES1=${V2_UPDATES1:-4000}
+UPDATES1=${V2_UPDATES1:-2000}
 VALUE_EPISODES=${V2_VALUE_EPISODES:-240}
 VALUE_UPDATES=${V2_VALUE_UPDATES:-1200}
+EVAL_EPISODES=${V2_EVAL_EPISODES:-20}
+MODELS=${V2_MODELS:-models}
 
 mkdir -p "$RUN"
 stamp() { echo "[$(date -u +%H:%M:%S)] $*"; }
 
 # scripts/train-v2.sh snapshot: copies what a fresh checkout needs to go on
-# (small files only: no label shards) into models/v2-run/ for committing.
+# (small files only: no label shards) into $SAVED (models/train-v2/) for committing.
 if [ "${1:-}" = snapshot ]; then
     for labels in labels dagger1 value-labels; do
         if [ -f "$RUN/$labels/manifest.json" ]; then
@@ -49,12 +62,27 @@ if [ "${1:-}" = snapshot ]; then
     for round in round0 round1 value; do
         [ -d "$RUN/$round/checkpoints" ] || continue
         rm -rf "${SAVED:?}/$round"
-        mkdir -p "$SAVED/$round/checkpoints"
+        mkdir -p "$SAVED/$round"
         for f in config.json baselines.json log.csv learning_curve.png best.safetensors; do
             [ -f "$RUN/$round/$f" ] && cp "$RUN/$round/$f" "$SAVED/$round/"
         done
+        # The value's product is its last network, not its best evaluation.
+        [ "$round" = value ] && [ -f "$RUN/$round/last.safetensors" ] &&
+            cp "$RUN/$round/last.safetensors" "$SAVED/$round/"
+        # A round recorded done is never resumed: its checkpoint (weights
+        # and Adam's moments, 6 MB) stays behind.
+        grep -q "^$round,[0-9]*,done," "$RUN/stages.csv" 2>/dev/null && continue
         latest=$(ls "$RUN/$round"/checkpoints/ckpt-*.safetensors 2>/dev/null | tail -1)
-        [ -n "$latest" ] && cp "$latest" "$SAVED/$round/checkpoints/"
+        if [ -n "$latest" ]; then
+            mkdir -p "$SAVED/$round/checkpoints"
+            cp "$latest" "$SAVED/$round/checkpoints/"
+        fi
+    done
+    for f in stages.csv cpu-v2.safetensors; do
+        if [ -f "$RUN/$f" ]; then
+            mkdir -p "$SAVED"
+            cp "$RUN/$f" "$SAVED/"
+        fi
     done
     stamp "snapshot of $RUN in $SAVED"
     exit 0
@@ -63,12 +91,39 @@ fi
 # A round's folder starts from its committed state when there is one.
 restore() {
     local round=$1
-    if [ ! -d "$RUN/$round/checkpoints" ] && [ -d "$SAVED/$round/checkpoints" ]; then
+    if [ ! -f "$RUN/$round/config.json" ] && [ -f "$SAVED/$round/config.json" ]; then
         stamp "restoring $round from $SAVED/$round"
         mkdir -p "$RUN/$round"
         cp -r "$SAVED/$round/." "$RUN/$round/"
     fi
 }
+
+# The stage record: a fresh checkout goes on from the committed one.
+STAGES="$RUN/stages.csv"
+if [ ! -f "$STAGES" ]; then
+    if [ -f "$SAVED/stages.csv" ]; then
+        cp "$SAVED/stages.csv" "$STAGES"
+    else
+        echo "stage,seconds,outcome,finished_utc,host" >"$STAGES"
+    fi
+fi
+done_stage() { grep -q "^$1,[0-9]*,done," "$STAGES"; }
+current=""
+started=0
+record() { echo "$current,$((SECONDS - started)),$1,$(date -u +%Y-%m-%dT%H:%M:%SZ),$(hostname)" >>"$STAGES"; }
+begin() {
+    current=$1
+    started=$SECONDS
+    shift
+    stamp "$*"
+}
+finish() {
+    record done
+    current=""
+}
+# A stage stopped by a signal or an error keeps the time it ran.
+trap '[ -z "$current" ] || record stopped' EXIT
+trap 'exit 130' INT TERM
 
 # imitate ROUND UPDATES LABELS [INIT [OPTIONS...]]: trains to UPDATES,
 # resuming if it can (a resumed run keeps its own settings).
@@ -85,18 +140,38 @@ imitate() {
     fi
 }
 
-stamp "1/7 labels: $LABEL_EPISODES teacher episodes into $RUN/labels"
-"$D" label --out "$RUN/labels" --episodes "$LABEL_EPISODES"
+# A label set is needed while a stage that learns from it is not done.
+if ! done_stage round0 || ! done_stage round1; then
+    begin labels "1/7 labels: $LABEL_EPISODES teacher episodes into $RUN/labels"
+    "$D" label --out "$RUN/labels" --episodes "$LABEL_EPISODES"
+    finish
+fi
 
-stamp "2/7 round 0: $UPDATES0 updates on the teacher's labels"
-imitate round0 "$UPDATES0" "$RUN/labels"
+if ! done_stage round0; then
+    begin round0 "2/7 round 0: $UPDATES0 updates on the teacher's labels"
+    imitate round0 "$UPDATES0" "$RUN/labels" "" --eval-episodes "$EVAL_EPISODES"
+    finish
+fi
 
-stamp "3/7 DAgger labels: $DAGGER_EPISODES episodes rolled out half by round 0's network"
-"$D" label --out "$RUN/dagger1" --episodes "$DAGGER_EPISODES" --seed 2000000 \
-    --rollout "$RUN/round0/best.safetensors" --teacher-share 0.5
+if ! done_stage round1; then
+    begin dagger1 "3/7 DAgger labels: $DAGGER_EPISODES episodes rolled out half by round 0's network"
+    restore round0
+    "$D" label --out "$RUN/dagger1" --episodes "$DAGGER_EPISODES" --seed 2000000 \
+        --rollout "$RUN/round0/best.safetensors" --teacher-share 0.5
+    finish
 
-stamp "4/7 round 1: $UPDATES1 updates on both label sets, from round 0's weights"
-imitate round1 "$UPDATES1" "$RUN/labels,$RUN/dagger1" "$RUN/round0/best.safetensors"
+    begin round1 "4/7 round 1: $UPDATES1 updates on both label sets, from round 0's weights"
+    # Round 1's teacher and evaluation episodes are round 0's: its
+    # baselines need not be measured again.
+    restore round1
+    if [ ! -f "$RUN/round1/baselines.json" ] && [ -f "$RUN/round0/baselines.json" ]; then
+        mkdir -p "$RUN/round1"
+        cp "$RUN/round0/baselines.json" "$RUN/round1/"
+    fi
+    imitate round1 "$UPDATES1" "$RUN/labels,$RUN/dagger1" "$RUN/round0/best.safetensors" \
+        --eval-episodes "$EVAL_EPISODES"
+    finish
+fi
 
 # A round's best evaluation, IoU_30 + 0.3 AD_30 on the tuning episodes: the
 # measure by which imitate keeps best.safetensors.
@@ -104,19 +179,35 @@ best_score() {
     awk -F, 'NR > 1 && $7 != "" { s = $7 + 0.3 * $8; if (s > b) b = s } END { printf "%.6f", b + 0 }' \
         "$RUN/$1/log.csv"
 }
-s0=$(best_score round0)
-s1=$(best_score round1)
-if awk -v a="$s1" -v b="$s0" 'BEGIN { exit !(a > b) }'; then ship=round1; else ship=round0; fi
-stamp "5/7 shipping $ship's best network as models/cpu-v2.safetensors (IoU + 0.3 AD: round 0 $s0, round 1 $s1)"
-cp "$RUN/$ship/best.safetensors" models/cpu-v2.safetensors
+if ! done_stage ship; then
+    begin ship "5/7 choosing between round 0's and round 1's best networks"
+    restore round0
+    restore round1
+    s0=$(best_score round0)
+    s1=$(best_score round1)
+    if awk -v a="$s1" -v b="$s0" 'BEGIN { exit !(a > b) }'; then ship=round1; else ship=round0; fi
+    stamp "5/7 shipping $ship's best network as $MODELS/cpu-v2.safetensors (IoU + 0.3 AD: round 0 $s0, round 1 $s1)"
+    cp "$RUN/$ship/best.safetensors" "$RUN/cpu-v2.safetensors"
+    cp "$RUN/cpu-v2.safetensors" "$MODELS/cpu-v2.safetensors"
+    finish
+fi
 
-stamp "6/7 value labels: $VALUE_EPISODES episodes of lookahead-learned's proposers, fast physics"
-"$D" label --out "$RUN/value-labels" --episodes "$VALUE_EPISODES" --physics fast \
-    --proposer both --candidates 1 --ad-weight 1 --planner-network models/cpu-v2.safetensors
+if ! done_stage value; then
+    # The value learns from the network stage 5 chose, whether or not
+    # models/ holds it on this checkout.
+    [ -f "$RUN/cpu-v2.safetensors" ] || cp "$SAVED/cpu-v2.safetensors" "$RUN/"
+    begin value-labels "6/7 value labels: $VALUE_EPISODES episodes of lookahead-learned's proposers, fast physics"
+    "$D" label --out "$RUN/value-labels" --episodes "$VALUE_EPISODES" --physics fast \
+        --proposer both --candidates 1 --ad-weight 1 --planner-network "$RUN/cpu-v2.safetensors"
+    finish
 
-stamp "7/7 value: $VALUE_UPDATES updates of cpu-v2's value stream on what the next 3 placements add"
-imitate value "$VALUE_UPDATES" "$RUN/value-labels" models/cpu-v2.safetensors \
-    --choice-weight 0 --score-weight 0 --value-weight 1 --value-steps 3 \
-    --eval-every "$VALUE_UPDATES" --eval-episodes 1
-cp "$RUN/value/last.safetensors" models/cpu-v2-value.safetensors
-stamp "done: evaluate them with  $D evaluate --policy learned,lookahead-learned"
+    begin value "7/7 value: $VALUE_UPDATES updates of cpu-v2's value stream on what the next 3 placements add"
+    imitate value "$VALUE_UPDATES" "$RUN/value-labels" "$RUN/cpu-v2.safetensors" \
+        --choice-weight 0 --score-weight 0 --value-weight 1 --value-steps 3 \
+        --eval-every "$VALUE_UPDATES" --eval-episodes 1
+    cp "$RUN/value/last.safetensors" "$MODELS/cpu-v2-value.safetensors"
+    finish
+fi
+
+total=$(awk -F, 'NR > 1 { s += $2 } END { print s + 0 }' "$STAGES")
+stamp "done in $total s of stage wall time in all ($STAGES): evaluate with  $D evaluate --policy learned,lookahead-learned"

@@ -295,3 +295,140 @@ fn value_targets_are_the_final_score_or_what_the_next_k_steps_add() {
     };
     assert!(cfg.validate().is_err());
 }
+
+/// `make train-v2` at the smallest sizes, end to end: every stage recorded
+/// done, then, on a "fresh machine" (run folder gone) that has only the
+/// committed snapshot of rounds 0 and its labels' manifest, round 0 is not
+/// trained again and the same network is shipped, bit for bit (about 4
+/// minutes on 2 cores: `cargo test --release --test it train_v2 --
+/// --ignored`).
+#[test]
+#[ignore]
+fn train_v2_records_its_stages_and_goes_on_from_a_snapshot() {
+    let root = dir("train-v2");
+    let (run, saved, models) = (root.join("run"), root.join("saved"), root.join("models"));
+    std::fs::create_dir_all(&models).unwrap();
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("scripts/train-v2.sh");
+    let pipeline = |args: &[&str]| {
+        let out = std::process::Command::new("bash")
+            .arg(&script)
+            .args(args)
+            .env("DRYSTACK", env!("CARGO_BIN_EXE_drystack"))
+            .env("V2_DIR", &run)
+            .env("V2_SAVED", &saved)
+            .env("V2_MODELS", &models)
+            .envs(
+                [
+                    ("V2_LABEL_EPISODES", "1"),
+                    ("V2_UPDATES0", "2"),
+                    ("V2_DAGGER_EPISODES", "1"),
+                    ("V2_UPDATES1", "2"),
+                    ("V2_VALUE_EPISODES", "1"),
+                    ("V2_VALUE_UPDATES", "2"),
+                    ("V2_EVAL_EPISODES", "1"),
+                ]
+                .iter()
+                .copied(),
+            )
+            .output()
+            .unwrap();
+        let text = String::from_utf8_lossy(&out.stdout).into_owned()
+            + &String::from_utf8_lossy(&out.stderr);
+        assert!(out.status.success(), "{text}");
+        text
+    };
+    let stages = |path: &Path| -> Vec<(String, String)> {
+        std::fs::read_to_string(path)
+            .unwrap()
+            .lines()
+            .skip(1)
+            .map(|l| {
+                let f: Vec<&str> = l.split(',').collect();
+                assert_eq!(f.len(), 5, "{l}");
+                assert!(f[1].parse::<u64>().is_ok(), "{l}");
+                (f[0].to_string(), f[2].to_string())
+            })
+            .collect()
+    };
+    let names = |rows: &[(String, String)]| -> Vec<String> {
+        rows.iter()
+            .inspect(|(_, outcome)| assert_eq!(outcome, "done"))
+            .map(|(s, _)| s.clone())
+            .collect()
+    };
+    let all = [
+        "labels",
+        "round0",
+        "dagger1",
+        "round1",
+        "ship",
+        "value-labels",
+        "value",
+    ];
+    pipeline(&[]);
+    assert_eq!(names(&stages(&run.join("stages.csv"))), all);
+    let shipped = std::fs::read(models.join("cpu-v2.safetensors")).unwrap();
+    let value = std::fs::read(models.join("cpu-v2-value.safetensors")).unwrap();
+    assert_eq!(
+        value,
+        std::fs::read(run.join("value/last.safetensors")).unwrap()
+    );
+    // Done again: nothing runs.
+    let again = pipeline(&[]);
+    assert!(!again.contains("1/7"), "{again}");
+    assert_eq!(stages(&run.join("stages.csv")).len(), all.len());
+
+    pipeline(&["snapshot"]);
+    for round in ["round0", "round1", "value"] {
+        assert!(saved.join(round).join("log.csv").exists(), "{round}");
+        // A round done is never resumed: no checkpoint is committed.
+        assert!(!saved.join(round).join("checkpoints").exists(), "{round}");
+    }
+    // A fresh machine with the snapshot taken after round 0: the label set
+    // is made again for round 1, round 0 is not trained again.
+    std::fs::remove_dir_all(&run).unwrap();
+    for gone in [
+        "round1",
+        "value",
+        "value-labels",
+        "dagger1",
+        "cpu-v2.safetensors",
+    ] {
+        let p = saved.join(gone);
+        if p.is_dir() {
+            std::fs::remove_dir_all(p).unwrap();
+        } else {
+            std::fs::remove_file(p).unwrap();
+        }
+    }
+    std::fs::remove_file(models.join("cpu-v2.safetensors")).unwrap();
+    let record = saved.join("stages.csv");
+    let kept: Vec<String> = std::fs::read_to_string(&record)
+        .unwrap()
+        .lines()
+        .take(3) // the header, labels and round 0
+        .map(String::from)
+        .collect();
+    std::fs::write(&record, kept.join("\n") + "\n").unwrap();
+    let resumed = pipeline(&[]);
+    assert!(resumed.contains("restoring round0"), "{resumed}");
+    assert!(!resumed.contains("2/7"), "{resumed}");
+    let rows = names(&stages(&run.join("stages.csv")));
+    assert_eq!(rows[..2], all[..2]);
+    assert_eq!(
+        rows[2..],
+        [
+            "labels",
+            "dagger1",
+            "round1",
+            "ship",
+            "value-labels",
+            "value"
+        ]
+    );
+    assert!(
+        std::fs::read(models.join("cpu-v2.safetensors")).unwrap() == shipped,
+        "the resumed pipeline shipped another network"
+    );
+    let _ = std::fs::remove_dir_all(root);
+}
