@@ -110,7 +110,7 @@ fi
 done_stage() { grep -q "^$1,[0-9]*,done," "$STAGES"; }
 current=""
 started=0
-record() { echo "$current,$((SECONDS - started)),$1,$(date -u +%Y-%m-%dT%H:%M:%SZ),$(hostname)" >>"$STAGES"; }
+record() { echo "$current,$((SECONDS - started)),$1,$(date -u +%Y-%m-%dT%H:%M:%SZ),$HOSTNAME" >>"$STAGES"; }
 begin() {
     current=$1
     started=$SECONDS
