@@ -50,6 +50,9 @@ MODELS=${V2_MODELS:-models}
 mkdir -p "$RUN"
 stamp() { echo "[$(date -u +%H:%M:%S)] $*"; }
 
+STAGES="$RUN/stages.csv"
+done_stage() { grep -q "^$1,[0-9]*,done," "$STAGES" 2>/dev/null; }
+
 # scripts/train-v2.sh snapshot: copies what a fresh checkout needs to go on
 # (small files only: no label shards) into $SAVED (models/train-v2/) for committing.
 if [ "${1:-}" = snapshot ]; then
@@ -71,7 +74,7 @@ if [ "${1:-}" = snapshot ]; then
             cp "$RUN/$round/last.safetensors" "$SAVED/$round/"
         # A round recorded done is never resumed: its checkpoint (weights
         # and Adam's moments, 6 MB) stays behind.
-        grep -q "^$round,[0-9]*,done," "$RUN/stages.csv" 2>/dev/null && continue
+        done_stage "$round" && continue
         latest=$(ls "$RUN/$round"/checkpoints/ckpt-*.safetensors 2>/dev/null | tail -1)
         if [ -n "$latest" ]; then
             mkdir -p "$SAVED/$round/checkpoints"
@@ -99,7 +102,6 @@ restore() {
 }
 
 # The stage record: a fresh checkout goes on from the committed one.
-STAGES="$RUN/stages.csv"
 if [ ! -f "$STAGES" ]; then
     if [ -f "$SAVED/stages.csv" ]; then
         cp "$SAVED/stages.csv" "$STAGES"
@@ -107,7 +109,6 @@ if [ ! -f "$STAGES" ]; then
         echo "stage,seconds,outcome,finished_utc,host" >"$STAGES"
     fi
 fi
-done_stage() { grep -q "^$1,[0-9]*,done," "$STAGES"; }
 current=""
 started=0
 record() { echo "$current,$((SECONDS - started)),$1,$(date -u +%Y-%m-%dT%H:%M:%SZ),$HOSTNAME" >>"$STAGES"; }
