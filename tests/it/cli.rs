@@ -401,6 +401,14 @@ fn evaluate_prints_a_table_json_and_a_per_step_csv() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
+    // stderr is a pipe, not a terminal: each finished episode is a line.
+    let err = String::from_utf8_lossy(&out.stderr);
+    for name in ["random", "cross-correlation"] {
+        for done in ["1/2", "2/2"] {
+            let line = format!("{name}: {done} episodes done (episode ");
+            assert_eq!(err.matches(&line).count(), 1, "{line} in {err}");
+        }
+    }
     let s = String::from_utf8_lossy(&out.stdout);
     let objects: Vec<serde_json::Value> = s
         .lines()

@@ -12,7 +12,9 @@ use drystack::plan::{
 use drystack::policy::qnet::QPolicy;
 use drystack::policy::{Policy, PolicyError, PolicyName};
 use indicatif::{ProgressBar, ProgressStyle};
+use std::io::IsTerminal;
 use std::path::PathBuf;
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
 
 /// Arguments of `drystack evaluate`.
@@ -122,6 +124,12 @@ struct Watch<'a> {
     bar: &'a ProgressBar,
     picture: Option<PathBuf>,
     failure: Mutex<Option<String>>,
+    /// Where stderr is not a terminal (a log, `nohup`), the bar is hidden,
+    /// so each finished episode is a line instead: the policy's name and the
+    /// number of episodes.
+    lines: Option<(String, usize)>,
+    /// Episodes finished so far, in whatever order the threads end them.
+    done: AtomicUsize,
 }
 
 impl EvalObserver for Watch<'_> {
@@ -130,6 +138,16 @@ impl EvalObserver for Watch<'_> {
     }
 
     fn episode_end(&self, summary: &EpisodeSummary, env: &StackEnv) {
+        let done = self.done.fetch_add(1, Ordering::Relaxed) + 1;
+        if let Some((name, episodes)) = &self.lines {
+            eprintln!(
+                "{name}: {done}/{episodes} episodes done (episode {}, seed {}: IoU_t {:.3}, AD_t {:.3})",
+                summary.index,
+                summary.seed,
+                summary.iou.last().copied().unwrap_or(0.0),
+                summary.ad.last().copied().unwrap_or(0.0)
+            );
+        }
         let (Some(path), 0) = (&self.picture, summary.index) else {
             return;
         };
@@ -167,6 +185,8 @@ fn evaluate_one(
             .as_ref()
             .map(|d| d.join(format!("final_{}.png", kind.name()))),
         failure: Mutex::new(None),
+        lines: (!std::io::stderr().is_terminal()).then(|| (kind.name(), args.episodes)),
+        done: AtomicUsize::new(0),
     };
     let make = |seed: u64| -> Result<Box<dyn Policy>, PolicyError> {
         match kind {
