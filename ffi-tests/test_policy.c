@@ -180,7 +180,7 @@ static void test_learned(void) {
     CHECK_STATUS(drystack_policy_act_with_yaw(learned, overhead, 128, 128, goal, object, 32, &c, &yaw),
                  DRYSTACK_OK);
     CHECK(c == a);
-    CHECK(yaw != 0.0); /* here it turns the rock (3π/4 when recorded), so the propose check below sees a yaw */
+    CHECK(yaw != 0.0); /* here it turns the rock (7π/4 with the train-v2 network; 3π/4 with session 11's), so the propose check below sees a yaw */
     double eighths = yaw / (2.0 * 3.14159265358979323846 / 8.0);
     CHECK(yaw >= 0.0 && yaw < 6.3 && fabs(eighths - floor(eighths + 0.5)) < 1e-9);
     /* The same network from its file acts the same. */
