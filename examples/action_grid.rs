@@ -11,17 +11,8 @@
 //! acceptance episodes: held-out rocks, exact physics, T = 30).
 
 use drystack::env::{Action, EnvConfig, StackEnv};
+use drystack::plan::stats::{mean_std, Paired};
 use drystack::policy::baselines::{Baseline, BaselineKind};
-
-/// Mean and standard deviation.
-fn stats(v: &[f64]) -> (f64, f64) {
-    let n = v.len().max(1) as f64;
-    let m = v.iter().sum::<f64>() / n;
-    (
-        m,
-        (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / n).sqrt(),
-    )
-}
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().collect();
@@ -46,27 +37,26 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         }
         eprintln!("episode {seed} done");
     }
+    let metric = |slot: usize, k: usize| -> Vec<f64> {
+        finals[slot]
+            .iter()
+            .map(|f| if k == 0 { f.0 } else { f.1 })
+            .collect()
+    };
     println!("| action grid | IoU_30 | AD_30 |");
     println!("|---|---|---|");
     for (slot, name) in ["97 × 97 (every pixel)", "49 × 49 (every second pixel)"]
         .iter()
         .enumerate()
     {
-        let iou: Vec<f64> = finals[slot].iter().map(|f| f.0).collect();
-        let ad: Vec<f64> = finals[slot].iter().map(|f| f.1).collect();
-        let ((mi, si), (ma, sa)) = (stats(&iou), stats(&ad));
+        let ((mi, si), (ma, sa)) = (mean_std(&metric(slot, 0)), mean_std(&metric(slot, 1)));
         println!("| {name} | {mi:.4} ± {si:.4} | {ma:.4} ± {sa:.4} |");
     }
-    let diff = |k: usize| -> (f64, f64) {
-        let d: Vec<f64> = finals[1]
-            .iter()
-            .zip(&finals[0])
-            .map(|(c, f)| if k == 0 { c.0 - f.0 } else { c.1 - f.1 })
-            .collect();
-        let (m, sd) = stats(&d);
-        (m, sd / (d.len().max(2) as f64 - 1.0).sqrt())
-    };
-    let ((di, ei), (da, ea)) = (diff(0), diff(1));
+    let (iou, ad) = (
+        Paired::of(&metric(0, 0), &metric(1, 0)),
+        Paired::of(&metric(0, 1), &metric(1, 1)),
+    );
+    let ((di, ei), (da, ea)) = ((iou.mean, iou.sem), (ad.mean, ad.sem));
     println!(
         "coarse − full, paired: IoU_30 {di:+.4} ± {ei:.4} (standard error), AD_30 {da:+.4} ± {ea:.4}"
     );

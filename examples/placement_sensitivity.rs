@@ -12,17 +12,8 @@
 //! exact physics); the first STEPS steps of each are examined.
 
 use drystack::env::{Action, EnvConfig, StackEnv};
+use drystack::plan::stats::mean_std as stats;
 use drystack::plan::{Lookahead, LookaheadConfig};
-
-/// Mean and standard deviation.
-fn stats(v: &[f64]) -> (f64, f64) {
-    let n = v.len().max(1) as f64;
-    let m = v.iter().sum::<f64>() / n;
-    (
-        m,
-        (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / n).sqrt(),
-    )
-}
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().collect();

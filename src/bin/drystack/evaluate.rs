@@ -138,8 +138,8 @@ impl EvalObserver for Watch<'_> {
     }
 
     fn episode_end(&self, summary: &EpisodeSummary, env: &StackEnv) {
-        let done = self.done.fetch_add(1, Ordering::Relaxed) + 1;
         if let Some((name, episodes)) = &self.lines {
+            let done = self.done.fetch_add(1, Ordering::Relaxed) + 1;
             eprintln!(
                 "{name}: {done}/{episodes} episodes done (episode {}, seed {}: IoU_t {:.3}, AD_t {:.3})",
                 summary.index,
