@@ -38,7 +38,7 @@ use super::labels::{read_all, LabeledState, Shard};
 use super::StoreError;
 use crate::env::EnvConfig;
 use crate::plan::{EvalOptions, PolicySource};
-use crate::policy::qnet::{yaw_objects, QModel, QNet, QNetConfig, QPolicy};
+use crate::policy::qnet::{flip_map, yaw_objects, QModel, QNet, QNetConfig, QPolicy};
 use crate::policy::resolution::{downsample, factor_for};
 use crate::policy::Policy;
 use candle_core::{Device, Tensor, D};
@@ -89,6 +89,12 @@ pub struct ImitateConfig {
     /// every action (`None`).
     #[serde(default)]
     pub among_proposals: Option<usize>,
+    /// Learn each example of a batch as one of its four images, drawn
+    /// uniformly: the maps as labelled, mirrored along rows, along columns,
+    /// or both (turned by π), the actions mirrored with them
+    /// ([`crate::policy::qnet::Symmetries`] says why the physics is the same).
+    #[serde(default)]
+    pub mirrors: bool,
     /// Updates between evaluations (and checkpoints).
     pub eval_every: u64,
     /// Episodes of each evaluation (held-out rocks, exact physics).
@@ -120,6 +126,7 @@ impl Default for ImitateConfig {
             value_weight: 1.0,
             value_steps: None,
             among_proposals: None,
+            mirrors: false,
             eval_every: 500,
             eval_episodes: 20,
             eval_seed: 1000,
@@ -334,21 +341,49 @@ pub fn batch(
     cfg: &QNetConfig,
     device: &Device,
 ) -> Result<ImitationBatch, TrainError> {
+    batch_of_images(examples, &vec![(false, false); examples.len()], cfg, device)
+}
+
+/// [`batch`] with each example as its image `images[r]` (flip rows, flip
+/// columns; [`ImitateConfig::mirrors`]): its maps flipped at the network's
+/// resolution and its actions flipped on the network's grid.
+pub fn batch_of_images(
+    examples: &[&Example],
+    images: &[(bool, bool)],
+    cfg: &QNetConfig,
+    device: &Device,
+) -> Result<ImitationBatch, TrainError> {
     let factor = factor_for(cfg.overhead, cfg.object)?;
-    let (o, k, y) = (cfg.overhead, cfg.object, cfg.yaws);
+    let (o, k, y, s) = (cfg.overhead, cfg.object, cfg.yaws, cfg.action_side());
     let b = examples.len();
+    if images.len() != b {
+        return Err(TrainError::Config(super::ConfigError::Invalid(
+            "one image per example",
+        )));
+    }
     let parts: Vec<(Vec<f32>, Vec<f32>)> = examples
         .par_iter()
-        .map(|e| {
+        .zip(images)
+        .map(|(e, &image)| {
             let full = e.state.observation();
             let objects = yaw_objects(&full.object, y, factor);
             let coarse = downsample(&full, factor);
-            let mut m: Vec<f32> = coarse.overhead.iter().copied().collect();
-            m.extend(coarse.goal.iter().copied());
-            let n: Vec<f32> = objects.iter().flat_map(|x| x.iter().copied()).collect();
+            let mut m: Vec<f32> = flip_map(&coarse.overhead, image).iter().copied().collect();
+            m.extend(flip_map(&coarse.goal, image).iter().copied());
+            let n: Vec<f32> = objects
+                .iter()
+                .flat_map(|x| flip_map(x, image).into_iter())
+                .collect();
             (m, n)
         })
         .collect();
+    let mirrored = |a: u32, (rows, cols): (bool, bool)| {
+        let a = a as usize;
+        let (yaw, i, j) = (a / (s * s), a / s % s, a % s);
+        let i = if rows { s - 1 - i } else { i };
+        let j = if cols { s - 1 - j } else { j };
+        (yaw * s * s + i * s + j) as u32
+    };
     let c = examples
         .iter()
         .map(|e| e.candidates.len())
@@ -359,7 +394,7 @@ pub fn batch(
     let (mut mask, mut probs) = (vec![0f32; b * c], vec![0f32; b * c]);
     for (r, e) in examples.iter().enumerate() {
         for (q, &(a, t, p)) in e.candidates.iter().enumerate() {
-            acts[r * c + q] = a;
+            acts[r * c + q] = mirrored(a, images[r]);
             targets[r * c + q] = t;
             mask[r * c + q] = 1.0;
             probs[r * c + q] = p;
@@ -371,7 +406,11 @@ pub fn batch(
         m: Tensor::from_vec(ms.concat(), (b, 2, o, o), device)?,
         n: Tensor::from_vec(ns.concat(), (b, y, k, k), device)?,
         choice: Tensor::from_vec(
-            examples.iter().map(|e| e.choice).collect::<Vec<_>>(),
+            examples
+                .iter()
+                .zip(images)
+                .map(|(e, &image)| mirrored(e.choice, image))
+                .collect::<Vec<_>>(),
             b,
             device,
         )?,
@@ -633,7 +672,17 @@ pub fn imitate(
         let picked: Vec<&Example> = (0..config.batch)
             .map(|_| &data.examples[rng.random_range(0..data.examples.len())])
             .collect();
-        let b = batch(&picked, &config.net, &device)?;
+        let images: Vec<(bool, bool)> = if config.mirrors {
+            (0..picked.len())
+                .map(|_| {
+                    let r = rng.random_range(0..4u8);
+                    (r & 1 == 1, r & 2 == 2)
+                })
+                .collect()
+        } else {
+            vec![(false, false); picked.len()]
+        };
+        let b = batch_of_images(&picked, &images, &config.net, &device)?;
         let (total, parts) = loss(&model.net, &config, &b)?;
         if !parts.choice.is_finite() || !parts.score.is_finite() || !parts.value.is_finite() {
             return Err(TrainError::Diverged {

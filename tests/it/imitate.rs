@@ -7,7 +7,9 @@
 use crate::common::small_qnet;
 use candle_core::Device;
 use drystack::bullet::PhysicsMode;
-use drystack::learn::imitate::{batch, imitate, loss, Examples, ImitateConfig, ImitateOptions};
+use drystack::learn::imitate::{
+    batch, batch_of_images, imitate, loss, Examples, ImitateConfig, ImitateOptions,
+};
 use drystack::learn::labels::{self, LabelSettings, MakeRollout};
 use drystack::plan::LookaheadConfig;
 use drystack::policy::qnet::{QModel, QNetConfig, QPolicy};
@@ -120,6 +122,87 @@ fn a_tiny_labelled_set_is_fitted() {
         let choice: Vec<u32> = b.choice.to_vec1().unwrap();
         assert!((choice[0] as usize) < s * s, "yaw 0's actions only");
     }
+    let _ = std::fs::remove_dir_all(&out);
+    let _ = std::fs::remove_dir_all(&labels_dir);
+}
+
+#[test]
+fn a_mirrored_example_is_its_image_maps_and_actions_alike() {
+    let labels_dir = dir("mirror-labels");
+    tiny_labels(&labels_dir, 1, None);
+    let cfg = tiny_config(2);
+    let data = Examples::read(std::slice::from_ref(&labels_dir), &cfg).unwrap();
+    let e = &data.examples[1];
+    let (o, k, s) = (cfg.net.overhead, cfg.net.object, cfg.net.action_side());
+    let dev = Device::Cpu;
+    let plain = batch(&[e], &cfg.net, &dev).unwrap();
+    let flat =
+        |t: &candle_core::Tensor| -> Vec<f32> { t.flatten_all().unwrap().to_vec1().unwrap() };
+    let (m0, n0) = (flat(&plain.m), flat(&plain.n));
+    let acts0: Vec<u32> = plain.cand_actions.flatten_all().unwrap().to_vec1().unwrap();
+    let choice0: Vec<u32> = plain.choice.to_vec1().unwrap();
+    for image in [(true, false), (false, true), (true, true)] {
+        let b = batch_of_images(&[e], &[image], &cfg.net, &dev).unwrap();
+        let back = |i: usize, side: usize| if image.0 { side - 1 - i } else { i };
+        let back_j = |j: usize, side: usize| if image.1 { side - 1 - j } else { j };
+        // Overhead and goal (2 planes of o × o), the object at each yaw (k × k).
+        let m = flat(&b.m);
+        for p in 0..2 {
+            for i in 0..o {
+                for j in 0..o {
+                    let want = m0[p * o * o + back(i, o) * o + back_j(j, o)];
+                    assert_eq!(
+                        m[p * o * o + i * o + j],
+                        want,
+                        "{image:?} plane {p} ({i}, {j})"
+                    );
+                }
+            }
+        }
+        let n = flat(&b.n);
+        for y in 0..cfg.net.yaws {
+            for i in 0..k {
+                for j in 0..k {
+                    let want = n0[y * k * k + back(i, k) * k + back_j(j, k)];
+                    assert_eq!(n[y * k * k + i * k + j], want);
+                }
+            }
+        }
+        // The teacher's choice and each candidate move with the maps; their targets do not.
+        let mirrored = |a: u32| {
+            let a = a as usize;
+            (a / (s * s) * s * s + back(a / s % s, s) * s + back_j(a % s, s)) as u32
+        };
+        let choice: Vec<u32> = b.choice.to_vec1().unwrap();
+        assert_eq!(choice, vec![mirrored(choice0[0])]);
+        assert_ne!(choice, choice0, "{image:?} moves the choice");
+        let acts: Vec<u32> = b.cand_actions.flatten_all().unwrap().to_vec1().unwrap();
+        let want: Vec<u32> = acts0
+            .iter()
+            .zip(e.candidates.iter().map(Some).chain(std::iter::repeat(None)))
+            .map(|(&a, c)| if c.is_some() { mirrored(a) } else { a })
+            .collect();
+        assert_eq!(acts, want);
+        assert_eq!(flat(&b.cand_targets), flat(&plain.cand_targets));
+        assert_eq!(flat(&b.value), flat(&plain.value));
+    }
+    assert!(batch_of_images(&[e], &[], &cfg.net, &dev).is_err());
+    // A run learning from the images goes as a plain one does.
+    let out = dir("mirror-run");
+    let mirrored_cfg = ImitateConfig {
+        mirrors: true,
+        ..cfg.clone()
+    };
+    let state = imitate(
+        &mirrored_cfg,
+        &options(&out, std::slice::from_ref(&labels_dir), 40),
+        &(),
+    )
+    .unwrap();
+    assert_eq!(state.updates, 40);
+    let run: ImitateConfig =
+        serde_json::from_str(&std::fs::read_to_string(out.join("config.json")).unwrap()).unwrap();
+    assert!(run.mirrors, "the run records its setting");
     let _ = std::fs::remove_dir_all(&out);
     let _ = std::fs::remove_dir_all(&labels_dir);
 }

@@ -2,7 +2,7 @@
 //! demonstrator on the coarse grid, and the shipped learned policy.
 
 use drystack::env::{Action, EnvConfig, StackEnv};
-use drystack::policy::qnet::{q_values_at, yaw_objects, QPolicy};
+use drystack::policy::qnet::{q_values_at, q_values_symmetric, yaw_objects, QPolicy, Symmetries};
 use drystack::policy::resolution::{
     action_side, downsample, downsample_max, factor_for, to_env_action,
 };
@@ -100,4 +100,67 @@ fn the_shipped_learned_policy_acts_on_full_resolution_maps() {
     let by_name = drystack::policy::by_name("learned", 0).unwrap();
     assert_eq!(by_name.name(), "learned");
     assert!(drystack::policy::by_name("greedy", 0).is_err());
+}
+
+/// `m` turned by π (rows and columns reversed).
+fn turned_by_pi(m: &Array2<f32>) -> Array2<f32> {
+    let (r, c) = m.dim();
+    Array2::from_shape_fn((r, c), |(i, j)| m[(r - 1 - i, c - 1 - j)])
+}
+
+#[test]
+fn symmetric_q_is_the_mean_over_the_scenes_images() {
+    let policy = QPolicy::learned().unwrap();
+    let (net, dev) = (policy.net(), candle_core::Device::Cpu);
+    let (s, yaws) = (net.config().action_side(), net.config().yaws);
+    let mut env = StackEnv::new(EnvConfig {
+        episode_length: 2,
+        ..EnvConfig::default()
+    })
+    .unwrap();
+    let (obs, _) = env.reset(Some(3)).unwrap();
+    let coarse = downsample(&obs, 2);
+    let objects = yaw_objects(&obs.object, yaws, 2);
+    let (plain, _) = q_values_at(net, &coarse, &objects, &dev).unwrap();
+    let none = q_values_symmetric(net, &coarse, &objects, Symmetries::None, &dev).unwrap();
+    assert_eq!(none, plain, "no images is the plain network");
+
+    // The scene turned by π, scored alone, read at the turned actions.
+    let mut turned = coarse.clone();
+    turned.overhead = turned_by_pi(&coarse.overhead);
+    turned.goal = turned_by_pi(&coarse.goal);
+    turned.object = turned_by_pi(&coarse.object);
+    let turned_objects: Vec<Array2<f32>> = objects.iter().map(turned_by_pi).collect();
+    let (image, _) = q_values_at(net, &turned, &turned_objects, &dev).unwrap();
+    let mean = q_values_symmetric(net, &coarse, &objects, Symmetries::Turn, &dev).unwrap();
+    let at = |y: usize, i: usize, j: usize| y * s * s + i * s + j;
+    let (mut worst, mut moved) = (0f32, 0f32);
+    for y in 0..yaws {
+        for i in 0..s {
+            for j in 0..s {
+                let want = 0.5 * (plain[at(y, i, j)] + image[at(y, s - 1 - i, s - 1 - j)]);
+                worst = worst.max((mean[at(y, i, j)] - want).abs());
+                moved = moved.max((mean[at(y, i, j)] - plain[at(y, i, j)]).abs());
+            }
+        }
+    }
+    assert!(worst < 1e-4, "the mean is off by {worst}");
+    // The network alone is not symmetric, so the images change its Q.
+    assert!(moved > 1e-3, "the images changed Q by only {moved}");
+
+    // Over all four images, Q is the same for the scene and its turn.
+    let all = q_values_symmetric(net, &coarse, &objects, Symmetries::Mirrors, &dev).unwrap();
+    let all_turned =
+        q_values_symmetric(net, &turned, &turned_objects, Symmetries::Mirrors, &dev).unwrap();
+    for y in 0..yaws {
+        for i in 0..s {
+            for j in 0..s {
+                let d = all[at(y, i, j)] - all_turned[at(y, s - 1 - i, s - 1 - j)];
+                assert!(d.abs() < 1e-4, "({y}, {i}, {j}) differs by {d}");
+            }
+        }
+    }
+    assert_eq!(Symmetries::from_count(4), Some(Symmetries::Mirrors));
+    assert_eq!(Symmetries::from_count(3), None);
+    assert_eq!(Symmetries::Turn.count(), 2);
 }

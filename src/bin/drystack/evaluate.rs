@@ -9,7 +9,7 @@ use drystack::plan::{
     evaluate, EpisodeSummary, EvalObserver, EvalOptions, Evaluation, LookaheadConfig, PolicySource,
     Report,
 };
-use drystack::policy::qnet::QPolicy;
+use drystack::policy::qnet::{QPolicy, Symmetries};
 use drystack::policy::{Policy, PolicyError, PolicyName};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::io::IsTerminal;
@@ -36,6 +36,11 @@ pub struct EvaluateArgs {
     /// at each of its yaws instead of over every action.
     #[arg(long)]
     pub among_proposals: Option<usize>,
+    /// A network (learned or --checkpoint) scores each action as the mean of its Q over N
+    /// images of the scene: 1 (the scene alone), 2 (and the scene turned by π) or 4 (and both
+    /// mirror images); a decision costs about N forward passes.
+    #[arg(long, default_value_t = 1, value_parser = parse_symmetries)]
+    pub symmetries: usize,
     /// Episodes per policy.
     #[arg(long, default_value_t = 100)]
     pub episodes: usize,
@@ -86,12 +91,26 @@ impl Candidate {
     }
 }
 
+/// `--symmetries`: 1, 2 or 4.
+fn parse_symmetries(s: &str) -> Result<usize, String> {
+    let n: usize = s.parse().map_err(|_| format!("not a count: {s}"))?;
+    Symmetries::from_count(n)
+        .map(|_| n)
+        .ok_or_else(|| format!("--symmetries takes 1, 2 or 4, not {n}"))
+}
+
+/// The images `--symmetries` names (checked by [`parse_symmetries`]).
+fn symmetries(args: &EvaluateArgs) -> Symmetries {
+    Symmetries::from_count(args.symmetries).unwrap_or_default()
+}
+
 /// The policies that `--policy` or `--checkpoint` name.
 fn candidates(args: &EvaluateArgs) -> Result<Vec<Candidate>, String> {
     if let Some(path) = &args.checkpoint {
         let q = QPolicy::load(path).map_err(|e| drystack::report(&e))?;
         return Ok(vec![Candidate::Network(Box::new(
-            q.among_proposals(args.among_proposals),
+            q.among_proposals(args.among_proposals)
+                .with_symmetries(symmetries(args)),
         ))]);
     }
     args.policy
@@ -102,7 +121,8 @@ fn candidates(args: &EvaluateArgs) -> Result<Vec<Candidate>, String> {
                 PolicyName::Learned => Candidate::Network(Box::new(
                     QPolicy::learned()
                         .map_err(|e| drystack::report(&e))?
-                        .among_proposals(args.among_proposals),
+                        .among_proposals(args.among_proposals)
+                        .with_symmetries(symmetries(args)),
                 )),
                 other => match LookaheadConfig::preset(other) {
                     Some(preset) => Candidate::Planner(

@@ -57,6 +57,9 @@ pub struct ImitateArgs {
     /// (0: over every action).
     #[arg(long)]
     pub among_proposals: Option<usize>,
+    /// Learn each state as one of its four mirror images (rows, columns, both), drawn at random.
+    #[arg(long)]
+    pub mirrors: bool,
     /// Updates between evaluations and checkpoints.
     #[arg(long)]
     pub eval_every: Option<u64>,
@@ -170,6 +173,9 @@ pub fn run(args: &ImitateArgs) -> Result<(), String> {
     }
     if let Some(k) = args.among_proposals {
         config.among_proposals = (k > 0).then_some(k);
+    }
+    if args.mirrors {
+        config.mirrors = true;
     }
     if let Some(e) = args.eval_every {
         config.eval_every = e;

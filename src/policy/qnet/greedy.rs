@@ -31,6 +31,64 @@ pub struct QPolicy {
     /// Choose among cross-correlation's k best positions at each yaw
     /// instead of over every action ([`QPolicy::among_proposals`]).
     among: Option<usize>,
+    /// The mirror images of the scene the network also scores
+    /// ([`QPolicy::with_symmetries`]).
+    symmetries: Symmetries,
+}
+
+/// Mirror images of a scene under which the physics is the same: flipping
+/// the overhead, goal and object maps along rows or columns mirrors the
+/// rocks and the site, and both flips together turn the scene by π about the
+/// vertical. A placement's outcome in the image is its image's outcome, so a
+/// network's Q of an action can be averaged over its images
+/// ([`QPolicy::with_symmetries`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub enum Symmetries {
+    /// The scene as observed.
+    #[default]
+    None,
+    /// The scene and the scene turned by π.
+    Turn,
+    /// The scene, its two mirror images and the scene turned by π.
+    Mirrors,
+}
+
+impl Symmetries {
+    /// The images by count: 1, 2 (with the turn by π) or 4 (with both mirrors too).
+    pub fn from_count(n: usize) -> Option<Symmetries> {
+        match n {
+            1 => Some(Symmetries::None),
+            2 => Some(Symmetries::Turn),
+            4 => Some(Symmetries::Mirrors),
+            _ => None,
+        }
+    }
+
+    /// The number of images scored, the scene included.
+    pub fn count(self) -> usize {
+        self.flips().len()
+    }
+
+    /// Each image as (flip rows, flip columns).
+    fn flips(self) -> &'static [(bool, bool)] {
+        match self {
+            Symmetries::None => &[(false, false)],
+            Symmetries::Turn => &[(false, false), (true, true)],
+            Symmetries::Mirrors => &[(false, false), (true, true), (true, false), (false, true)],
+        }
+    }
+}
+
+/// `map` with its rows (`.0`) and/or columns (`.1`) reversed: its image
+/// under a mirror of the scene ([`Symmetries`]).
+pub fn flip_map(map: &Array2<f32>, (rows, cols): (bool, bool)) -> Array2<f32> {
+    let (r, c) = map.dim();
+    Array2::from_shape_fn((r, c), |(i, j)| {
+        map[(
+            if rows { r - 1 - i } else { i },
+            if cols { c - 1 - j } else { j },
+        )]
+    })
 }
 
 impl QPolicy {
@@ -41,7 +99,21 @@ impl QPolicy {
             device,
             name: "q-network".into(),
             among: None,
+            symmetries: Symmetries::None,
         }
+    }
+
+    /// The same network scoring each action as the mean of its Q in the
+    /// scene and in the scene's images ([`Symmetries`]), all in one batch:
+    /// the decision costs about [`Symmetries::count`] forward passes.
+    /// [`Symmetries::None`] is the plain network, bit for bit.
+    pub fn with_symmetries(self, symmetries: Symmetries) -> QPolicy {
+        QPolicy { symmetries, ..self }
+    }
+
+    /// The images the network's Q is averaged over.
+    pub fn symmetries(&self) -> Symmetries {
+        self.symmetries
     }
 
     /// The same network choosing the action of highest Q among the
@@ -180,8 +252,14 @@ impl QPolicy {
             coarse = resolution::downsample(full, factor);
             &coarse
         };
-        let (q, _) =
-            q_values_at(&self.net, obs, &objects, &self.device).map_err(QNetError::from)?;
+        let q = if self.symmetries == Symmetries::None {
+            q_values_at(&self.net, obs, &objects, &self.device)
+                .map_err(QNetError::from)?
+                .0
+        } else {
+            q_values_symmetric(&self.net, obs, &objects, self.symmetries, &self.device)
+                .map_err(QNetError::from)?
+        };
         Ok(FullQ { q, factor, turned })
     }
 
@@ -286,6 +364,49 @@ pub fn q_values_at(
     let q: Vec<f32> = net.forward(&m, &n)?.flatten_all()?.to_vec1()?;
     let best = argmax(&q);
     Ok((q, best))
+}
+
+/// [`q_values_at`] averaged over the scene's `symmetries`: each image of the
+/// maps in one batch, each image's Q mapped back onto the scene's actions
+/// (an action's image under a flip of rows is row side − 1 − i), the mean
+/// of the images in the order [`Symmetries`] lists them.
+pub fn q_values_symmetric(
+    net: &QNet,
+    obs: &Observation,
+    objects: &[Array2<f32>],
+    symmetries: Symmetries,
+    device: &Device,
+) -> candle_core::Result<Vec<f32>> {
+    let cfg = net.config();
+    let (o, k, s) = (cfg.overhead, cfg.object, cfg.action_side());
+    let flips = symmetries.flips();
+    let (mut m, mut n) = (Vec::new(), Vec::new());
+    for &f in flips {
+        m.extend(flip_map(&obs.overhead, f).iter().copied());
+        m.extend(flip_map(&obs.goal, f).iter().copied());
+        for x in objects {
+            n.extend(flip_map(x, f).iter().copied());
+        }
+    }
+    let b = flips.len();
+    let m = Tensor::from_vec(m, (b, 2, o, o), device)?;
+    let n = Tensor::from_vec(n, (b, objects.len(), k, k), device)?;
+    let q: Vec<f32> = net.forward(&m, &n)?.flatten_all()?.to_vec1()?;
+    let per = q.len() / b;
+    let mut mean = vec![0f32; per];
+    for (image, &(rows, cols)) in q.chunks_exact(per).zip(flips) {
+        for (cell, v) in mean.iter_mut().enumerate() {
+            let (y, i, j) = (cell / (s * s), cell / s % s, cell % s);
+            let (i, j) = (
+                if rows { s - 1 - i } else { i },
+                if cols { s - 1 - j } else { j },
+            );
+            *v += image[y * s * s + i * s + j];
+        }
+    }
+    let scale = 1.0 / b as f32;
+    mean.iter_mut().for_each(|v| *v *= scale);
+    Ok(mean)
 }
 
 /// The object map `full` (the environment's 32 × 32, m) at each of `yaws`

@@ -27,7 +27,10 @@ mod greedy;
 mod layers;
 mod model;
 
-pub use greedy::{argmax, q_values, q_values_at, yaw_objects, QPolicy, CPU_V2};
+pub use greedy::{
+    argmax, flip_map, q_values, q_values_at, q_values_symmetric, yaw_objects, QPolicy, Symmetries,
+    CPU_V2,
+};
 pub use layers::{cross_correlate, max_pool2};
 pub use model::{QModel, CONFIG_KEY, FORMAT, FORMAT_KEY};
 

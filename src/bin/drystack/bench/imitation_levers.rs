@@ -47,7 +47,18 @@ fn variants() -> Vec<(&'static str, &'static str, ImitateConfig, f64)> {
             with(&|c| c.net.yaws = 1),
             1.0,
         ),
-        ("half-labels", "the first half of the label shards", d, 0.5),
+        (
+            "half-labels",
+            "the first half of the label shards",
+            d.clone(),
+            0.5,
+        ),
+        (
+            "mirrors",
+            "(not in the defaults) each state learnt as one of its four mirror images",
+            with(&|c| c.mirrors = true),
+            1.0,
+        ),
     ]
 }
 
