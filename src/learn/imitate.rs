@@ -38,7 +38,7 @@ use super::labels::{read_all, LabeledState, Shard};
 use super::StoreError;
 use crate::env::EnvConfig;
 use crate::plan::{EvalOptions, PolicySource};
-use crate::policy::qnet::{flip_map, yaw_objects, QModel, QNet, QNetConfig, QPolicy};
+use crate::policy::qnet::{flip_action, flip_map, yaw_objects, QModel, QNet, QNetConfig, QPolicy};
 use crate::policy::resolution::{downsample, factor_for};
 use crate::policy::Policy;
 use candle_core::{Device, Tensor, D};
@@ -377,13 +377,7 @@ pub fn batch_of_images(
             (m, n)
         })
         .collect();
-    let mirrored = |a: u32, (rows, cols): (bool, bool)| {
-        let a = a as usize;
-        let (yaw, i, j) = (a / (s * s), a / s % s, a % s);
-        let i = if rows { s - 1 - i } else { i };
-        let j = if cols { s - 1 - j } else { j };
-        (yaw * s * s + i * s + j) as u32
-    };
+    let mirrored = |a: u32, image| flip_action(a as usize, s, image) as u32;
     let c = examples
         .iter()
         .map(|e| e.candidates.len())
@@ -672,16 +666,7 @@ pub fn imitate(
         let picked: Vec<&Example> = (0..config.batch)
             .map(|_| &data.examples[rng.random_range(0..data.examples.len())])
             .collect();
-        let images: Vec<(bool, bool)> = if config.mirrors {
-            (0..picked.len())
-                .map(|_| {
-                    let r = rng.random_range(0..4u8);
-                    (r & 1 == 1, r & 2 == 2)
-                })
-                .collect()
-        } else {
-            vec![(false, false); picked.len()]
-        };
+        let images = draw_images(&mut rng, picked.len(), config.mirrors);
         let b = batch_of_images(&picked, &images, &config.net, &device)?;
         let (total, parts) = loss(&model.net, &config, &b)?;
         if !parts.choice.is_finite() || !parts.score.is_finite() || !parts.value.is_finite() {
@@ -740,6 +725,20 @@ pub fn imitate(
         keep(&opts.out, &config, &model, &adam, &state)?;
     }
     Ok(state)
+}
+
+/// The image of each of `n` picked examples ([`ImitateConfig::mirrors`]):
+/// one of the four drawn uniformly from `rng`, or the scene itself (no draw).
+fn draw_images(rng: &mut ChaCha8Rng, n: usize, mirrors: bool) -> Vec<(bool, bool)> {
+    if !mirrors {
+        return vec![(false, false); n];
+    }
+    (0..n)
+        .map(|_| {
+            let r = rng.random_range(0..4u8);
+            (r & 1 == 1, r & 2 == 2)
+        })
+        .collect()
 }
 
 /// Writes `last.safetensors` and the checkpoint of `state`, and removes

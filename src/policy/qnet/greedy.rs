@@ -91,6 +91,16 @@ pub fn flip_map(map: &Array2<f32>, (rows, cols): (bool, bool)) -> Array2<f32> {
     })
 }
 
+/// Action `a` (yaw-major, on an action grid of side `side`) in the image
+/// of the scene under `(rows, cols)` flips ([`flip_map`]): the yaw keeps
+/// its slot, row i becomes side − 1 − i under a flip of rows, and so on.
+pub fn flip_action(a: usize, side: usize, (rows, cols): (bool, bool)) -> usize {
+    let (yaw, i, j) = (a / (side * side), a / side % side, a % side);
+    let i = if rows { side - 1 - i } else { i };
+    let j = if cols { side - 1 - j } else { j };
+    yaw * side * side + i * side + j
+}
+
 impl QPolicy {
     /// A greedy policy over `net` on `device`.
     pub fn new(net: QNet, device: Device) -> QPolicy {
@@ -394,14 +404,9 @@ pub fn q_values_symmetric(
     let q: Vec<f32> = net.forward(&m, &n)?.flatten_all()?.to_vec1()?;
     let per = q.len() / b;
     let mut mean = vec![0f32; per];
-    for (image, &(rows, cols)) in q.chunks_exact(per).zip(flips) {
+    for (image, &f) in q.chunks_exact(per).zip(flips) {
         for (cell, v) in mean.iter_mut().enumerate() {
-            let (y, i, j) = (cell / (s * s), cell / s % s, cell % s);
-            let (i, j) = (
-                if rows { s - 1 - i } else { i },
-                if cols { s - 1 - j } else { j },
-            );
-            *v += image[y * s * s + i * s + j];
+            *v += image[flip_action(cell, s, f)];
         }
     }
     let scale = 1.0 / b as f32;

@@ -28,8 +28,8 @@ mod layers;
 mod model;
 
 pub use greedy::{
-    argmax, flip_map, q_values, q_values_at, q_values_symmetric, yaw_objects, QPolicy, Symmetries,
-    CPU_V2,
+    argmax, flip_action, flip_map, q_values, q_values_at, q_values_symmetric, yaw_objects, QPolicy,
+    Symmetries, CPU_V2,
 };
 pub use layers::{cross_correlate, max_pool2};
 pub use model::{QModel, CONFIG_KEY, FORMAT, FORMAT_KEY};
