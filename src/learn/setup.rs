@@ -40,6 +40,12 @@ pub struct TrainOptions {
     /// The collectors' physics, replacing the settings' (also on resume: a
     /// run may go on with other physics; the checkpoints record it).
     pub physics: Option<PhysicsMode>,
+    /// Start a fresh run from the weights of this network file (for example
+    /// an imitation network with the settings' `net`), both online and
+    /// target, instead of He-normal weights: a DQN fine-tune. A file whose
+    /// configuration differs from the settings' is an error naming it. On
+    /// `resume` the checkpoint holds the weights and this is not read.
+    pub init: Option<PathBuf>,
 }
 
 /// Prints a progress line when the run shows progress.

@@ -163,7 +163,16 @@ impl<'o> Trainer<'o> {
             ),
         );
         super::write_json(&dir.join("config.json"), &config)?;
-        let model = QModel::new(&config.net, opts.seed, &device)?;
+        let model = match (&opts.init, &resumed) {
+            (Some(path), None) => {
+                say(
+                    opts,
+                    &format!("starting from the weights of {}", path.display()),
+                );
+                QModel::load(path, Some(&config.net), &device)?
+            }
+            _ => QModel::new(&config.net, opts.seed, &device)?,
+        };
         let mut learner = DqnLearner::new(model, config.dqn.clone(), &device)?;
         let mut rng = ChaCha8Rng::seed_from_u64(opts.seed ^ 0x01EA_24E2);
         let mut state = TrainState {

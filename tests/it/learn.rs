@@ -316,8 +316,9 @@ fn tiny_run() -> TrainConfig {
     c
 }
 
-fn run(config: TrainConfig, dir: &Path, resume: bool, updates: Option<u64>) {
-    let opts = TrainOptions {
+/// A quiet run's options on the CPU with seed 11, into `dir`.
+fn options(dir: &Path, resume: bool, updates: Option<u64>) -> TrainOptions {
+    TrainOptions {
         dir: dir.to_path_buf(),
         seed: 11,
         resume,
@@ -327,8 +328,12 @@ fn run(config: TrainConfig, dir: &Path, resume: bool, updates: Option<u64>) {
         save_replay: false,
         device: "cpu".into(),
         physics: None,
-    };
-    train(config, &opts, &mut |_| Ok(())).unwrap();
+        init: None,
+    }
+}
+
+fn run(config: TrainConfig, dir: &Path, resume: bool, updates: Option<u64>) {
+    train(config, &options(dir, resume, updates), &mut |_| Ok(())).unwrap();
 }
 
 fn tensors_equal(a: &BTreeMap<String, Tensor>, b: &BTreeMap<String, Tensor>) -> bool {
@@ -433,17 +438,7 @@ fn training_runs_are_reproducible_move_the_target_at_its_period_and_resume_exact
     assert!(c10.state.collectors[0].episodes > c8.state.collectors[0].episodes);
     assert_eq!(strip(&a).len(), 6);
     // A fresh run into a folder with checkpoints is refused; so is a corrupt checkpoint.
-    let opts = TrainOptions {
-        dir: a.clone(),
-        seed: 11,
-        resume: false,
-        updates: None,
-        max_wall_s: None,
-        progress: false,
-        save_replay: false,
-        device: "cpu".into(),
-        physics: None,
-    };
+    let opts = options(&a, false, None);
     let err = train(tiny_run(), &opts, &mut |_| Ok(())).unwrap_err();
     assert!(matches!(err, TrainError::CheckpointsExist(_)), "{err:?}");
     assert!(err.to_string().contains("--resume"), "{err}");
@@ -481,6 +476,74 @@ fn training_runs_are_reproducible_move_the_target_at_its_period_and_resume_exact
     );
     let _ = std::fs::remove_dir_all(&a);
     let _ = std::fs::remove_dir_all(&b);
+}
+
+/// A run with `init`: fresh weights are the file's, online and target;
+/// `resume` goes on from the checkpoint; a network of another configuration
+/// is refused by name.
+#[test]
+fn a_fine_tune_starts_from_the_given_network_and_refuses_a_foreign_one() {
+    let dir = tempdir("init");
+    let start = dir.join("start.safetensors");
+    QModel::new(&tiny_run().net, 99, &Device::Cpu)
+        .unwrap()
+        .save(&start)
+        .unwrap();
+    let start_weights = DqnLearner::new(
+        QModel::load(&start, None, &Device::Cpu).unwrap(),
+        DqnConfig::default(),
+        &Device::Cpu,
+    )
+    .unwrap()
+    .online_weights()
+    .unwrap();
+    let opts = |run: &str, resume: bool, init: &Path| TrainOptions {
+        init: Some(init.to_path_buf()),
+        ..options(&dir.join(run), resume, None)
+    };
+    train(tiny_run(), &opts("tuned", false, &start), &mut |_| Ok(())).unwrap();
+    let plain = dir.join("plain");
+    run(tiny_run(), &plain, false, None);
+    let (tuned2, plain2) = (ckpt(&dir.join("tuned"), 2), ckpt(&plain, 2));
+    // The target network still holds the starting weights at update 2 (its period is 4).
+    assert!(tensors_equal(&tuned2.target, &start_weights));
+    assert!(!tensors_equal(&plain2.target, &start_weights));
+    assert!(!tensors_equal(&tuned2.online, &plain2.online));
+    // On resume the checkpoint's weights go on; the file is not read again.
+    let mut gone = opts("tuned", true, &dir.join("no-such.safetensors"));
+    gone.updates = Some(10);
+    train(tiny_run(), &gone, &mut |_| Ok(())).unwrap();
+    assert_eq!(ckpt(&dir.join("tuned"), 10).state.updates, 10);
+    // A network the settings do not describe is an error naming its file.
+    let foreign = dir.join("foreign.safetensors");
+    let other = QNetConfig {
+        dueling_units: 4,
+        ..tiny_run().net
+    };
+    QModel::new(&other, 1, &Device::Cpu)
+        .unwrap()
+        .save(&foreign)
+        .unwrap();
+    let err = train(tiny_run(), &opts("foreign", false, &foreign), &mut |_| {
+        Ok(())
+    })
+    .unwrap_err();
+    assert!(matches!(err, TrainError::Network(_)), "{err:?}");
+    let text = drystack::report(&err);
+    assert!(
+        text.contains("foreign.safetensors") && text.contains("differs"),
+        "{text}"
+    );
+    let missing = dir.join("missing.safetensors");
+    let err = train(tiny_run(), &opts("missing", false, &missing), &mut |_| {
+        Ok(())
+    })
+    .unwrap_err();
+    assert!(
+        drystack::report(&err).contains("missing.safetensors"),
+        "{err}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
@@ -554,15 +617,9 @@ fn a_saved_replay_memory_reads_back_whole_and_a_cut_one_is_refused() {
 fn resume_with_save_replay_continues_the_saved_memory() {
     let d = tempdir("keep");
     let opts = |resume: bool, updates: u64| TrainOptions {
-        dir: d.clone(),
         seed: 5,
-        resume,
-        updates: Some(updates),
-        max_wall_s: None,
-        progress: false,
         save_replay: true,
-        device: "cpu".into(),
-        physics: None,
+        ..options(&d, resume, Some(updates))
     };
     train(tiny_run(), &opts(false, 4), &mut |_| Ok(())).unwrap();
     let (m4, t4) = ReplayMemory::load(&d.join("replay.bin")).unwrap();
@@ -617,15 +674,8 @@ fn training_collectors_can_run_the_fast_physics_mode() {
     assert!(!tensors_equal(&e.online, &f.online));
     // Going on with fast collectors: the run's later checkpoints say so.
     let opts = TrainOptions {
-        dir: exact.clone(),
-        seed: 11,
-        resume: true,
-        updates: Some(6),
-        max_wall_s: None,
-        progress: false,
-        save_replay: false,
-        device: "cpu".into(),
         physics: Some(PhysicsMode::Fast),
+        ..options(&exact, true, Some(6))
     };
     train(tiny_run(), &opts, &mut |_| Ok(())).unwrap();
     assert_eq!(ckpt(&exact, 6).config.physics, PhysicsMode::Fast);

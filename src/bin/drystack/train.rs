@@ -58,6 +58,11 @@ pub struct TrainArgs {
     /// run's collectors). The periodic evaluation always runs exact physics.
     #[arg(long)]
     pub physics: Option<PhysicsMode>,
+    /// Start from these weights instead of fresh ones (a DQN fine-tune): a
+    /// network file whose configuration is the settings' `net`, for example
+    /// an `imitate --yaws 1` network with the cpu preset. Not read on --resume.
+    #[arg(long)]
+    pub init: Option<PathBuf>,
 }
 
 /// Runs the training.
@@ -124,6 +129,7 @@ pub fn run(a: &TrainArgs) -> Result<(), String> {
         save_replay: a.save_replay,
         device: a.device.clone(),
         physics: a.physics,
+        init: a.init.clone(),
     };
     let mut on_eval = |ev: &EvalEvent| -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
         let points: Vec<(f64, f64, f64)> = ev
