@@ -82,6 +82,7 @@ pub struct drystack_env_config {
     pub(crate) place_time_limit: f64,
     pub(crate) site: crate::env::Site,
     pub(crate) ground: Option<crate::env::ground::Ground>,
+    pub(crate) placement_noise: crate::env::PlacementNoise,
 }
 
 impl Default for drystack_env_config {
@@ -100,6 +101,7 @@ impl Default for drystack_env_config {
             place_time_limit: d.place.max_time,
             site: d.site,
             ground: None,
+            placement_noise: d.placement_noise,
         }
     }
 }
@@ -143,6 +145,7 @@ impl drystack_env_config {
             site: self.site,
             ground: self.ground.clone(),
             reference_heights: self.reference_heights,
+            placement_noise: self.placement_noise,
         })
     }
 }
@@ -415,6 +418,43 @@ pub unsafe extern "C" fn drystack_env_config_set_physics(
                 1 => PhysicsMode::Fast,
                 m => return Err(invalid(format!("unknown physics {m} (0: exact, 1: fast)"))),
             };
+            Ok(())
+        })
+    }
+}
+
+/// The robot's placement error, a Gaussian model: σ of the position along
+/// each horizontal axis (m), of the yaw (rad) and of a tilt about a random
+/// horizontal axis (rad). Each step of an environment made from this
+/// configuration then executes the commanded placement moved by a draw from
+/// the environment's own error stream (seeded by the episode's seed, apart
+/// from the rocks' and the goal's), and a scene's planner plans for it
+/// unless its own configuration names another model. All zero (the
+/// default): exact placing. A σ that is NaN or negative, a position σ over
+/// a tenth of the site's shorter side, or an angle σ over 45° (π/4) is
+/// DRYSTACK_ERR_INVALID_ARGUMENT naming the value, with nothing changed.
+///
+/// # Safety
+/// `config` must be NULL or from `drystack_env_config_new`.
+#[no_mangle]
+pub unsafe extern "C" fn drystack_env_config_set_placement_noise(
+    config: *mut drystack_env_config,
+    position_m: f64,
+    yaw_rad: f64,
+    tilt_rad: f64,
+) -> drystack_status {
+    // SAFETY: forwarded contract.
+    unsafe {
+        set_env(config, |c| {
+            let noise = crate::env::PlacementNoise {
+                position: position_m,
+                yaw: yaw_rad,
+                tilt: tilt_rad,
+            };
+            noise
+                .validate(c.site.width().min(c.site.depth()))
+                .map_err(|e| invalid(e.to_string()))?;
+            c.placement_noise = noise;
             Ok(())
         })
     }

@@ -62,6 +62,8 @@ pub(crate) fn status_of(e: &EnvError) -> drystack_status {
         | EnvError::NoRocks
         | EnvError::Yaw(_)
         | EnvError::Scene(_)
+        | EnvError::Noise(_)
+        | EnvError::PlacementError(_)
         | EnvError::Site(_) => drystack_status::DRYSTACK_ERR_INVALID_ARGUMENT,
         EnvError::Choice { .. } => drystack_status::DRYSTACK_ERR_OUT_OF_RANGE,
         EnvError::Rock(_) | EnvError::Physics(_) => drystack_status::DRYSTACK_ERR_PHYSICS,

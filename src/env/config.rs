@@ -1,5 +1,6 @@
 //! The environment's settings: everything `StackEnv::new` takes.
 
+use super::noise::PlacementNoise;
 use super::site::Site;
 use crate::bullet::{PhysicsSettings, PlaceSettings};
 use crate::rock::RockSet;
@@ -56,6 +57,12 @@ pub struct EnvConfig {
     /// original's renderer exists only at the thesis's site: at any other
     /// site the exact heights are used whatever this says.
     pub reference_heights: bool,
+    /// The robot's placement error ([`super::noise`]): each step's executed
+    /// placement is the commanded one moved by a draw of this model from the
+    /// environment's own error stream, seeded by the episode's seed apart
+    /// from the rocks' and the goal's. [`PlacementNoise::NONE`] (the
+    /// default) places exactly, bit for bit the thesis's placing.
+    pub placement_noise: PlacementNoise,
 }
 
 impl Default for EnvConfig {
@@ -71,6 +78,7 @@ impl Default for EnvConfig {
             site: Site::THESIS,
             ground: None,
             reference_heights: true,
+            placement_noise: PlacementNoise::NONE,
         }
     }
 }

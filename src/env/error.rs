@@ -61,6 +61,12 @@ pub enum EnvError {
     /// A placing yaw that is not a finite angle.
     #[error("the placing yaw must be finite, got {0} rad")]
     Yaw(f64),
+    /// A placement-error model or a given error that cannot be used.
+    #[error(transparent)]
+    Noise(#[from] crate::env::noise::NoiseError),
+    /// A given placement error that is not finite.
+    #[error("the placement error must be finite, got {0:?}")]
+    PlacementError(crate::env::noise::PlacementError),
     /// Environment `0` of a vectorised step refused its action (nothing moved).
     #[error("environment {0}: {1}")]
     InEnv(usize, Box<EnvError>),

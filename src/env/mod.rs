@@ -6,6 +6,7 @@ pub mod error;
 pub mod goal;
 pub mod ground;
 pub mod metrics;
+pub mod noise;
 pub mod observe;
 pub mod sensors;
 pub mod site;
@@ -14,6 +15,7 @@ pub mod step;
 pub mod tinyrender;
 pub mod vec;
 
+pub use noise::{NoiseError, PlacementError, PlacementNoise};
 pub use site::{Site, SiteError};
 pub use stack::{
     Action, EnvConfig, EnvError, Info, Observation, RewardMetric, Snapshot, StackEnv, Step,

@@ -24,6 +24,10 @@ pub use super::step::{Action, Info, Observation, Step};
 struct EpisodeState {
     config: EnvConfig,
     rng: ChaCha8Rng,
+    /// The placement error's stream ([`EnvConfig::placement_noise`]): the
+    /// episode's seed on a stream of its own, so that the rocks and the goal
+    /// do not depend on whether placing is exact.
+    noise_rng: ChaCha8Rng,
     goal: Goal,
     episode: Vec<usize>,
     placed_rocks: Vec<Rock>,
@@ -109,8 +113,8 @@ pub struct StackEnv {
     bodies: Vec<crate::bullet::Body>,
     /// Per-rock patches of the overhead map, redrawn only for rocks that moved.
     raster: std::cell::RefCell<OverheadRaster>,
-    /// The placement begun by [`StackEnv::begin_step`] and its placing pose.
-    pending: Option<(Pose, Result<PlacementTask, PhysicsError>)>,
+    /// The placement begun by [`StackEnv::begin_step`].
+    pending: Option<Pending>,
 }
 
 impl StackEnv {
@@ -121,6 +125,9 @@ impl StackEnv {
         }
         config.site.check()?;
         let site = config.site;
+        config
+            .placement_noise
+            .validate(site.width().min(site.depth()))?;
         let mut world = World::new(config.physics.clone())?;
         add_ground(&mut world, &config)?;
         let ground_base = config.ground.as_ref().map(|g| g.heights(&site));
@@ -128,6 +135,7 @@ impl StackEnv {
             state: EpisodeState {
                 config,
                 rng: ChaCha8Rng::seed_from_u64(0),
+                noise_rng: noise_stream(0),
                 goal: Goal {
                     u0: 0,
                     v0: 0,
@@ -186,13 +194,19 @@ impl StackEnv {
     }
 
     /// What [`StackEnv::fork`] copies, without a physics world: a value
-    /// that threads may share, so that each makes its own forks.
+    /// that threads may share, so that each makes its own forks. A fork
+    /// places exactly: it has no placement-error model, so that no
+    /// simulation can see the environment's next error draw; a planner
+    /// gives its forks errors of its own ([`StackEnv::step_with_error`]).
     pub fn snapshot(&self) -> Result<Snapshot, EnvError> {
         if self.pending.is_some() {
             return Err(EnvError::Pending);
         }
+        let mut state = self.state.clone();
+        state.config.placement_noise = super::noise::PlacementNoise::NONE;
+        state.noise_rng = noise_stream(0);
         Ok(Snapshot {
-            state: self.state.clone(),
+            state,
             poses: self.current_poses()?,
         })
     }
@@ -214,6 +228,7 @@ impl StackEnv {
     pub fn reset(&mut self, seed: Option<u64>) -> Result<(Observation, Info), EnvError> {
         if let Some(s) = seed {
             self.state.rng = ChaCha8Rng::seed_from_u64(s);
+            self.state.noise_rng = noise_stream(s);
         }
         let n = self.state.config.rocks.len();
         let t = self.state.config.episode_length;
@@ -538,7 +553,25 @@ impl StackEnv {
     /// rock's object map ([`StackEnv::object_map_at`]) and the rock goes
     /// down at that orientation. Yaw 0 is [`StackEnv::step`] bit for bit.
     pub fn step_with_yaw(&mut self, action: Action, yaw: f64) -> Result<Step, EnvError> {
-        let prepared = self.prepare_turned_step(action, None, yaw)?;
+        let prepared = self.prepare_turned_step(action, None, yaw, Execution::Configured)?;
+        self.step_prepared(prepared)
+    }
+
+    /// [`StackEnv::step_with_yaw`] executed with the placement error `error`
+    /// instead of a draw of [`EnvConfig::placement_noise`] (whose stream is
+    /// left as it is): a planner's trial of how a placement ends when the
+    /// robot misses by that much, or a recorded error replayed. The rock
+    /// goes down at the commanded place moved by (dx, dy), turned by
+    /// yaw + dyaw and tilted, lowered until it touches; the step's
+    /// [`Info::placement_error`] is the error executed (the position's
+    /// clamped to the action grid's extent).
+    pub fn step_with_error(
+        &mut self,
+        action: Action,
+        yaw: f64,
+        error: super::noise::PlacementError,
+    ) -> Result<Step, EnvError> {
+        let prepared = self.prepare_turned_step(action, None, yaw, Execution::Given(error))?;
         self.step_prepared(prepared)
     }
 
@@ -604,25 +637,54 @@ impl StackEnv {
         action: Action,
         forced: Option<Pose>,
     ) -> Result<PreparedStep, EnvError> {
-        self.prepare_turned_step(action, forced, 0.0)
+        let execution = match forced {
+            Some(_) => Execution::Exact,
+            None => Execution::Configured,
+        };
+        self.prepare_turned_step(action, forced, 0.0, execution)
     }
 
-    /// [`StackEnv::prepare_step`] for the rock turned by `yaw` (rad).
+    /// [`StackEnv::prepare_step`] for the rock turned by `yaw` (rad),
+    /// executed as `execution` says (a forced pose is executed as given).
     pub(crate) fn prepare_turned_step(
         &self,
         action: Action,
         forced: Option<Pose>,
         yaw: f64,
+        execution: Execution,
     ) -> Result<PreparedStep, EnvError> {
         if !yaw.is_finite() {
             return Err(EnvError::Yaw(yaw));
         }
+        let noise = self.state.config.placement_noise;
+        let (error, noise_rng) = match (forced, execution) {
+            (Some(_), _) | (None, Execution::Exact) => (None, None),
+            (None, Execution::Given(e)) if !e.is_finite() => {
+                return Err(EnvError::PlacementError(e))
+            }
+            (None, Execution::Given(e)) => (Some(e), None),
+            (None, Execution::Configured) if noise.is_none() => (None, None),
+            (None, Execution::Configured) => {
+                // Drawn on a copy, committed by begin_step: a refused step
+                // (here or in a vectorised step's other environment) draws nothing.
+                let mut rng = self.state.noise_rng.clone();
+                (Some(noise.draw(&mut rng)), Some(rng))
+            }
+        };
         if self.state.over {
             return Err(EnvError::EpisodeOver);
         }
         let site = &self.state.config.site;
         let (i, j) = site.action_pixel(action).ok_or(EnvError::Action(action))?;
         let rock = self.next_rock()?.ok_or(EnvError::EpisodeOver)?;
+        if let Some(e) = error {
+            let (pose, executed) = self.erroneous_pose(rock, action, i, j, yaw, e)?;
+            return Ok(PreparedStep {
+                pose,
+                error: Some(executed),
+                noise_rng,
+            });
+        }
         let mesh = turned(rock, yaw);
         let at = |p: [f64; 3]| {
             if yaw == 0.0 {
@@ -664,13 +726,83 @@ impl StackEnv {
                 at(p)
             }
         };
-        Ok(PreparedStep { pose })
+        Ok(PreparedStep {
+            pose,
+            error: None,
+            noise_rng: None,
+        })
+    }
+
+    /// The placing pose of `rock` commanded at action pixel (i, j) and `yaw`
+    /// but executed with `e`, and the error executed: the rock turned by
+    /// yaw + dyaw and tilted about its centre of mass, its centre moved by
+    /// (dx, dy) (kept on the action grid's extent), lowered onto the scene
+    /// by the placing formula on the exact heights there. The move is split
+    /// into whole pixels, which pick the overhead window, and a sub-pixel
+    /// rest, which shifts the mesh inside its object map.
+    fn erroneous_pose(
+        &self,
+        rock: &Rock,
+        action: Action,
+        i: usize,
+        j: usize,
+        yaw: f64,
+        e: super::noise::PlacementError,
+    ) -> Result<(Pose, super::noise::PlacementError), EnvError> {
+        let site = &self.state.config.site;
+        let p = site.pixel;
+        let half = site.object_pixels as f64 * p / 2.0;
+        let split = |k: usize, d: f64, cells: usize| {
+            let centre = k as f64 * p + half;
+            let moved = centre + d;
+            let at = moved.clamp(half, (cells - 1) as f64 * p + half);
+            let cell = ((at - half) / p).round().clamp(0.0, (cells - 1) as f64) as usize;
+            let executed = if at == moved { d } else { at - centre };
+            (cell, at - (cell as f64 * p + half), executed)
+        };
+        let (ci, rx, dx) = split(i, e.dx, site.action_rows());
+        let (cj, ry, dy) = split(j, e.dy, site.action_cols());
+        let q = e.orientation(yaw);
+        let r = q.to_rotation_matrix();
+        let com = nalgebra::Vector3::from(rock.com);
+        let shape = rock.shape();
+        let mesh = crate::rock::TriMesh {
+            vertices: shape
+                .vertices
+                .iter()
+                .map(|v| {
+                    let w = com + r * (nalgebra::Vector3::from(*v) - com);
+                    [w.x + rx, w.y + ry, w.z]
+                })
+                .collect(),
+            triangles: shape.triangles.clone(),
+        };
+        let computed;
+        let o = match &self.state.overhead_cache {
+            Some(o) => o,
+            None => {
+                computed = self.overhead(&self.current_poses()?);
+                &computed
+            }
+        };
+        let [x, y, z] = site
+            .placing_position(o, &site.object_map(&mesh), ci, cj)
+            .ok_or(EnvError::Action(action))?;
+        let q = q.quaternion();
+        let pose = Pose {
+            position: [x + rx, y + ry, z],
+            orientation_xyzw: [q.i, q.j, q.k, q.w],
+        };
+        Ok((pose, super::noise::PlacementError { dx, dy, ..e }))
     }
 
     /// Adds the next rock and starts its placement; [`StackEnv::advance_step`] runs it.
     pub(crate) fn begin_step(&mut self, prepared: PreparedStep) -> Result<(), EnvError> {
         let rock = self.next_rock()?.ok_or(EnvError::EpisodeOver)?.clone();
         let pose = prepared.pose;
+        if let Some(rng) = prepared.noise_rng {
+            self.state.noise_rng = rng;
+        }
         let hull = rock.hull_body()?;
         let spawn = self.state.config.site.spawn_position();
         let body = self.world.add_hull(&hull, Pose::at(spawn))?;
@@ -679,7 +811,11 @@ impl StackEnv {
         self.bodies.push(body);
         self.state.t += 1;
         self.state.overhead_cache = None;
-        self.pending = Some((pose, task));
+        self.pending = Some(Pending {
+            pose,
+            error: prepared.error,
+            task,
+        });
         Ok(())
     }
 
@@ -709,8 +845,8 @@ impl StackEnv {
         &mut self,
         max_physics_steps: u64,
     ) -> Result<Option<Step>, EnvError> {
-        let (pose, task) = self.pending.as_mut().ok_or(EnvError::EpisodeOver)?;
-        let pose = *pose;
+        let Pending { pose, error, task } = self.pending.as_mut().ok_or(EnvError::EpisodeOver)?;
+        let (pose, error) = (*pose, *error);
         let result = match task {
             Ok(task) => match task.advance(&mut self.world, max_physics_steps) {
                 Ok(None) => return Ok(None),
@@ -723,6 +859,7 @@ impl StackEnv {
         let mut info = Info {
             t: self.state.t,
             placing_pose: Some(pose),
+            placement_error: error,
             ..Info::default()
         };
         let placement: Placement = match result {
@@ -822,6 +959,37 @@ fn turned(rock: &Rock, yaw: f64) -> std::borrow::Cow<'_, crate::rock::TriMesh> {
 /// A checked action and its placing pose ([`StackEnv::prepare_step`]).
 pub(crate) struct PreparedStep {
     pose: Pose,
+    /// The placement error executed, when placing is not exact.
+    error: Option<super::noise::PlacementError>,
+    /// The error stream after this step's draw, committed when it begins.
+    noise_rng: Option<ChaCha8Rng>,
+}
+
+/// How a step's placement is executed.
+#[derive(Clone, Copy, Debug)]
+pub(crate) enum Execution {
+    /// With a draw of [`EnvConfig::placement_noise`] (exact when it is none).
+    Configured,
+    /// Exactly as commanded.
+    Exact,
+    /// With this error.
+    Given(super::noise::PlacementError),
+}
+
+/// A placement under way: its placing pose, the error it was executed
+/// with, and the physics task.
+struct Pending {
+    pose: Pose,
+    error: Option<super::noise::PlacementError>,
+    task: Result<PlacementTask, PhysicsError>,
+}
+
+/// The placement error's stream for an episode seeded `seed`: ChaCha's
+/// stream 1 of that seed (the rocks and the goal draw from stream 0).
+fn noise_stream(seed: u64) -> ChaCha8Rng {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    rng.set_stream(1);
+    rng
 }
 
 impl PreparedStep {

@@ -95,6 +95,10 @@ pub struct Info {
     pub rocks_in_goal: usize,
     /// Why the episode was truncated, when it was.
     pub truncation: Option<String>,
+    /// The placement error the step was executed with (dx, dy m; dyaw,
+    /// tilt rad): `None` when it placed exactly (no
+    /// [`crate::env::EnvConfig::placement_noise`], or a forced pose).
+    pub placement_error: Option<super::noise::PlacementError>,
 }
 
 /// The result of [`StackEnv::step`].

@@ -11,6 +11,7 @@ use super::{Lookahead, PlanError};
 use crate::bullet::Pose;
 use crate::env::goal::Goal;
 use crate::env::observe::PlacedMesh;
+use crate::env::stack::Execution;
 use crate::env::{EnvConfig, EnvError, Site, StackEnv};
 use crate::rock::{Rock, RockSet};
 use parry3d_f64::math::{Pose as ParryPose, Vector};
@@ -512,7 +513,9 @@ impl Scene {
         if let Some(face) = plan.face_rock {
             env.replace_next(face)?;
         }
-        let placed = env.prepare_turned_step(plan.action, None, plan.yaw)?.pose();
+        let placed = env
+            .prepare_turned_step(plan.action, None, plan.yaw, Execution::Exact)?
+            .pose();
         let pixel = env
             .site()
             .action_pixel(plan.action)

@@ -18,6 +18,7 @@ mod labels;
 mod layers;
 mod learn;
 mod lookahead;
+mod noise;
 mod observer;
 mod parity_single_drop;
 mod parity_stack;
