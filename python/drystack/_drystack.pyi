@@ -35,6 +35,7 @@ class Env:
         ground: Optional[Tuple[npt.NDArray[np.float64], npt.NDArray[np.int64]]] = None,
         ground_points: Optional[npt.NDArray[np.float64]] = None,
         ground_cell: float = 0.01,
+        placement_noise: Optional[Tuple[float, ...]] = None,
     ) -> None: ...
     def reset(self, seed: Optional[int] = None) -> Tuple[Maps, Info]:
         """Starts an episode: (observation, info)."""
@@ -92,6 +93,7 @@ class VecEnv:
         ground: Optional[Tuple[npt.NDArray[np.float64], npt.NDArray[np.int64]]] = None,
         ground_points: Optional[npt.NDArray[np.float64]] = None,
         ground_cell: float = 0.01,
+        placement_noise: Optional[Tuple[float, ...]] = None,
     ) -> None: ...
     def reset(self, seed: int) -> Tuple[Maps, list[Info]]:
         """Environment k reset with seed + k; the maps stacked along a first axis."""
@@ -144,9 +146,19 @@ class Scene:
         self, rock: Rock, position: list[float], orientation: list[float] = [0.0, 0.0, 0.0, 1.0]
     ) -> None: ...
     def plan(
-        self, rocks: list[Rock], *, seed: int = 0, faces: Optional[int] = None, **options: Any
+        self,
+        rocks: list[Rock],
+        *,
+        seed: int = 0,
+        faces: Optional[int] = None,
+        policy: str = "lookahead",
+        **options: Any,
     ) -> dict[str, object]:
         """Where to place rocks[0]: pose, yaw, action, predicted rest and outcome."""
+    def set_pose(
+        self, index: int, position: list[float], orientation: list[float] = [0.0, 0.0, 0.0, 1.0]
+    ) -> None:
+        """Corrects rock index's resting pose to the one measured."""
     def iou(self) -> Optional[float]: ...
     @property
     def rock_count(self) -> int: ...
@@ -174,6 +186,7 @@ def evaluate_episodes(
     physics: str = "exact",
     threads: Optional[int] = None,
     planner: Optional[dict[str, object]] = None,
+    placement_noise: Optional[Tuple[float, ...]] = None,
 ) -> str:
     """Episodes first..first+episodes (seeded seed + e) as JSON summaries."""
 

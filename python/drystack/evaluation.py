@@ -6,12 +6,12 @@ from __future__ import annotations
 import json
 import time
 from dataclasses import dataclass, field
-from typing import Any, Optional, Sequence, Union
+from typing import Any, Optional, Sequence, Tuple, Union
 
 from . import _drystack
 from .errors import InvalidArgumentError
 
-PLANNERS = ("lookahead", "lookahead-learned")
+PLANNERS = ("lookahead", "lookahead-learned", "lookahead-robust")
 
 
 @dataclass
@@ -78,13 +78,17 @@ def evaluate(
     physics: str = "exact",
     threads: Optional[int] = None,
     planner: Optional[dict] = None,
+    placement_noise: Optional[Tuple[float, ...]] = None,
 ) -> Evaluation:
     """``drystack evaluate`` in this process: ``episodes`` episodes of each
     policy, episode e seeded ``seed + e``, on ``threads`` Rust threads (None:
     all cores), the GIL released. ``rocks``: "test" (held out), "train",
     "standard", a folder of URDF rocks or a list of :class:`drystack.Rock`.
     ``planner``: the options of :class:`drystack.Planner`, for the planner's
-    names ("lookahead", "lookahead-learned")."""
+    names ("lookahead", "lookahead-learned", "lookahead-robust").
+    ``placement_noise``: a robot's placement error, ``(position m, yaw
+    rad[, tilt rad])`` σ, drawn for every step from the episode's own
+    stream (``drystack evaluate --placement-noise``); None places exactly."""
     names = policy_names(policies)
     parts, walls = {}, {}
     for name in names:
@@ -97,6 +101,7 @@ def evaluate(
             physics=physics,
             threads=threads,
             planner=planner if name in PLANNERS else None,
+            placement_noise=placement_noise,
         )
         walls[name] = time.perf_counter() - t0
         parts[name] = [text]

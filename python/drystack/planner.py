@@ -27,14 +27,19 @@ class Planner:
 
     Each decision simulates ``candidates`` proposals at each of ``yaws``
     yaws on copies of the environment and takes the best simulated outcome
-    (IoU_t + 0.5·AD_t by default). ``policy`` is "lookahead" or
+    (IoU_t + 0.5·AD_t by default). ``policy`` is "lookahead",
     "lookahead-learned" (the shipped network and cross-correlation proposing,
-    the shipped value network valuing). The options are the
+    the shipped value network valuing) or "lookahead-robust" (each proposal
+    scored over sampled placement errors of the environment's
+    ``placement_noise``, or of its own ``noise``). The options are the
     Rust ``LookaheadConfig``'s fields: ``candidates`` (6), ``yaws`` (8),
     ``depth`` (0), ``visible_rocks`` (1), ``choose_rock`` (False),
     ``iou_weight`` (1), ``diou_weight`` (0), ``ad_weight`` (0.5),
     ``value_weight`` (0), ``physics`` (None: the environment's own, or
-    "exact"/"fast"), ``jitter`` (0) and ``proposer``. ``seed`` draws the
+    "exact"/"fast"), ``jitter`` (0), ``proposer``, and robust planning's
+    ``noise_samples`` (K, 0), ``noise`` (None: the environment's model, or
+    ``(position m, yaw rad[, tilt rad])``), ``risk`` (λ, 0),
+    ``screen_samples`` (0) and ``screen_keep`` (0). ``seed`` draws the
     stand-in rocks of a look-ahead; ``drystack evaluate`` seeds episode e's
     planner with the episode's seed.
     """
@@ -45,7 +50,8 @@ class Planner:
     def plan(self, env: Any) -> dict:
         """Where to place ``env``'s next rock (``env`` itself is left as it
         is): ``action`` (flat), ``yaw`` (rad), ``rock`` (its place in the
-        queue), ``score``, ``proposals``, ``predicted_iou``,
+        queue), ``score``, ``proposals``, ``spread`` (a robust plan's
+        ``(mean, std, samples)`` of its sampled scores, else None), ``predicted_iou``,
         ``predicted_ad``, ``predicted_rest`` and every simulated
         ``candidates`` entry. The GIL is released while it simulates."""
         return self._planner.plan(core_env(env))

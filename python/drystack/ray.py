@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import sys
 import time
-from typing import Any, Callable, Iterable, Optional, Sequence, Union
+from typing import Any, Callable, Iterable, Optional, Sequence, Tuple, Union
 
 from . import _drystack
 from .errors import InvalidArgumentError
@@ -62,10 +62,10 @@ def _bounded(ray, jobs: Iterable[Callable[[], Any]], limit: int, done: Callable[
             done(pending.pop(ref), ray.get(ref))
 
 
-def _episodes(policy, first, count, seed, rocks, physics, planner):
+def _episodes(policy, first, count, seed, rocks, physics, planner, placement_noise):
     return _drystack.evaluate_episodes(
         policy, episodes=count, first=first, seed=seed, rocks=rocks, physics=physics,
-        threads=1, planner=planner,
+        threads=1, planner=planner, placement_noise=placement_noise,
     )
 
 
@@ -82,6 +82,7 @@ def evaluate(
     rocks: str = "test",
     physics: str = "exact",
     planner: Optional[dict] = None,
+    placement_noise: Optional[Tuple[float, ...]] = None,
     workers: Optional[int] = None,
     chunk: int = 1,
     address: Optional[str] = None,
@@ -91,7 +92,8 @@ def evaluate(
     episodes of one policy on one core, at most ``workers`` at a time (None:
     every CPU of the cluster). The table is ``drystack evaluate``'s for the
     same seeds (the timing columns are per core, as there). ``rocks`` is a
-    set's name or a folder every node can read."""
+    set's name or a folder every node can read; ``placement_noise`` as for
+    :func:`drystack.evaluate`."""
     if not isinstance(episodes, int) or episodes < 1:
         raise InvalidArgumentError(f"episodes must be an int of at least 1, got {episodes!r}")
     if not isinstance(chunk, int) or chunk < 1:
@@ -115,7 +117,8 @@ def evaluate(
 
                 def start(name=name, first=first, count=count, options=options):
                     started.setdefault(name, time.perf_counter())
-                    ref = task.remote(name, first, count, seed, rocks, physics, options)
+                    ref = task.remote(name, first, count, seed, rocks, physics, options,
+                                      placement_noise)
                     return (name, count), ref
 
                 yield start

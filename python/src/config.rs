@@ -4,14 +4,14 @@
 use crate::{invalid, rock_set, triangle_indices};
 use drystack::bullet::PhysicsMode;
 use drystack::env::ground::{height_field, Ground};
-use drystack::env::{EnvConfig, RewardMetric, Site};
+use drystack::env::{EnvConfig, PlacementNoise, RewardMetric, Site};
 use drystack::rock::{RockSet, TriMesh};
 use numpy::PyReadonlyArray2;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 /// The keywords [`make_config`] takes, in the order errors list them.
-pub(crate) const OPTIONS: [&str; 15] = [
+pub(crate) const OPTIONS: [&str; 16] = [
     "episode_length",
     "goal_ratio",
     "reward",
@@ -27,6 +27,7 @@ pub(crate) const OPTIONS: [&str; 15] = [
     "ground",
     "ground_points",
     "ground_cell",
+    "placement_noise",
 ];
 
 /// `value` as a `T`, or an error naming the option and what it needs.
@@ -233,6 +234,7 @@ pub(crate) fn make_config(
                 let c: f64 = get(py, &key, &v, "a float (m)")?;
                 ground_cell = positive(py, &key, c, "m")?;
             }
+            "placement_noise" => config.placement_noise = noise_of(py, &key, &v)?,
             // As Python answers an unexpected keyword.
             other => {
                 return Err(pyo3::exceptions::PyTypeError::new_err(format!(
@@ -259,6 +261,36 @@ pub(crate) fn make_config(
         );
     }
     Ok(config)
+}
+
+/// A placement-error model from `(position, yaw)` or `(position, yaw,
+/// tilt)`: σ in m and rad, each finite and ≥ 0, the angles at most 45°
+/// (the position's bound, a tenth of the site, is checked where the
+/// environment is made).
+pub(crate) fn noise_of(
+    py: Python<'_>,
+    key: &str,
+    value: &Bound<'_, PyAny>,
+) -> PyResult<PlacementNoise> {
+    let what = "a (position m, yaw rad[, tilt rad]) tuple of floats";
+    let sigmas: Vec<f64> = get(py, key, value, what)?;
+    let noise = match sigmas[..] {
+        [position, yaw] => PlacementNoise {
+            position,
+            yaw,
+            tilt: 0.0,
+        },
+        [position, yaw, tilt] => PlacementNoise {
+            position,
+            yaw,
+            tilt,
+        },
+        _ => return Err(invalid(py, format!("{key} must be {what}, got {sigmas:?}"))),
+    };
+    noise
+        .validate(f64::INFINITY)
+        .map_err(|e| invalid(py, format!("{key}: {e}")))?;
+    Ok(noise)
 }
 
 /// A site as a dict of its fields (what `site=` takes back).

@@ -68,7 +68,9 @@ pub(crate) fn planner_config(
         .ok_or_else(|| {
             invalid(
                 py,
-                format!("{name:?} is no planner (lookahead or lookahead-learned)"),
+                format!(
+                    "{name:?} is no planner (lookahead, lookahead-learned or lookahead-robust)"
+                ),
             )
         })?;
     let Some(overrides) = overrides else {
@@ -78,10 +80,16 @@ pub(crate) fn planner_config(
     let fields = value
         .as_object_mut()
         .ok_or_else(|| invalid(py, "the planner's settings are not an object".into()))?;
-    // jitter is left out of the JSON when 0.
+    // Options at their zero are left out of the JSON.
+    for key in ["jitter", "noise_samples", "screen_samples", "screen_keep"] {
+        fields
+            .entry(key)
+            .or_insert_with(|| serde_json::Value::from(0));
+    }
     fields
-        .entry("jitter")
-        .or_insert_with(|| serde_json::Value::from(0));
+        .entry("risk")
+        .or_insert_with(|| serde_json::Value::from(0.0));
+    fields.entry("noise").or_insert(serde_json::Value::Null);
     for (k, v) in overrides.iter() {
         let key: String = k
             .extract()
@@ -94,7 +102,12 @@ pub(crate) fn planner_config(
                 format!("unknown planner option {key:?}; the options are {known:?}"),
             ));
         }
-        let json = json_of(py, &key, &v)?;
+        let json = if key == "noise" && !v.is_none() {
+            let n = crate::config::noise_of(py, "planner option noise", &v)?;
+            serde_json::to_value(n).map_err(|e| invalid(py, e.to_string()))?
+        } else {
+            json_of(py, &key, &v)?
+        };
         fields.insert(key, json);
     }
     let config: LookaheadConfig =
@@ -133,7 +146,7 @@ pub(crate) fn planner_from_dict(
 /// `planner`, its options.
 #[pyfunction]
 #[pyo3(signature = (policy, *, episodes, first=0, seed=1, rocks=None, physics="exact",
-                    threads=None, planner=None))]
+                    threads=None, planner=None, placement_noise=None))]
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn evaluate_episodes(
     py: Python<'_>,
@@ -145,6 +158,7 @@ pub(crate) fn evaluate_episodes(
     physics: &str,
     threads: Option<usize>,
     planner: Option<&Bound<'_, PyDict>>,
+    placement_noise: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<String> {
     if episodes == 0 {
         return Err(invalid(py, "episodes must be at least 1".into()));
@@ -152,6 +166,7 @@ pub(crate) fn evaluate_episodes(
     let options = PyDict::new(py);
     options.set_item("physics", physics)?;
     options.set_item("rocks", rocks)?;
+    options.set_item("placement_noise", placement_noise)?;
     let config = make_config(py, Some(&options))?;
     let name = PolicyName::parse(policy).map_err(|e| policy_error(py, &e))?;
     // The network is loaded once and its weights shared by the episodes.
@@ -177,7 +192,10 @@ pub(crate) fn evaluate_episodes(
                     network: Box::new(q),
                     value_network: None,
                 },
-                None => PolicySource::Planner(cfg),
+                None => PolicySource::Planner {
+                    name: policy.to_string(),
+                    config: cfg,
+                },
             }
         }
         None => {
@@ -185,7 +203,7 @@ pub(crate) fn evaluate_episodes(
                 return Err(invalid(
                     py,
                     format!(
-                        "planner options are for lookahead and lookahead-learned, not {policy:?}"
+                        "planner options are for lookahead, lookahead-learned and lookahead-robust, not {policy:?}"
                     ),
                 ));
             }

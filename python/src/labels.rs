@@ -68,6 +68,7 @@ pub(crate) fn label_settings(
         physics,
         planner: planner_from_dict(py, planner)?,
         teacher_network: None,
+        placement_noise: None,
         rollout: rollout.to_string(),
         teacher_share,
         seed,

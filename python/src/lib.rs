@@ -67,6 +67,15 @@ fn info<'py>(py: Python<'py>, i: &Info) -> PyResult<Bound<'py, PyDict>> {
     if let Some(why) = &i.truncation {
         d.set_item("truncation", why)?;
     }
+    if let Some(e) = &i.placement_error {
+        let pe = PyDict::new(py);
+        pe.set_item("dx", e.dx)?;
+        pe.set_item("dy", e.dy)?;
+        pe.set_item("dyaw", e.dyaw)?;
+        pe.set_item("tilt", e.tilt)?;
+        pe.set_item("tilt_axis", e.tilt_axis)?;
+        d.set_item("placement_error", pe)?;
+    }
     Ok(d)
 }
 
@@ -812,22 +821,27 @@ impl Scene {
     /// Where to place `rocks[0]` (the rock in hand; the others are the
     /// ones after it): a dict with `rock`, `position`, `orientation` (its
     /// centre of mass's placing pose), `yaw` (rad), `action` (flat),
-    /// `predicted_rest`, `predicted_iou`, `predicted_ad`, `score` and
-    /// `proposals`; `face` and `source_pose` (the pose of the rock's source
+    /// `predicted_rest`, `predicted_iou`, `predicted_ad`, `score`, `spread`
+    /// (a robust plan's (mean, std, samples), else None) and `proposals`;
+    /// `face` and `source_pose` (the pose of the rock's source
     /// file's frame: a scan's, face and yaw included). With `faces` = n the
     /// planner also chooses which of `rocks[0]`'s n most probable stable
     /// poses it goes down on (`face`, 0 the most probable): for a scan,
-    /// whose frame is the scanner's. `options` are the planner's (`drystack.Planner`'s:
+    /// whose frame is the scanner's. `policy` names the planner's preset
+    /// ("lookahead", "lookahead-learned", "lookahead-robust": that one
+    /// samples the scene's `placement_noise` unless `noise` names a model).
+    /// `options` are the planner's (`drystack.Planner`'s:
     /// `candidates` 6 proposals at each of `yaws` 8 yaws, ...; it sees all
     /// the rocks given unless `visible_rocks` says less); the GIL is
     /// released while it simulates.
-    #[pyo3(signature = (rocks, *, seed=0, faces=None, **options))]
+    #[pyo3(signature = (rocks, *, seed=0, faces=None, policy="lookahead", **options))]
     fn plan<'py>(
         &self,
         py: Python<'py>,
         rocks: Vec<PyRef<'py, Rock>>,
         seed: u64,
         faces: Option<usize>,
+        policy: &str,
         options: Option<&Bound<'py, PyDict>>,
     ) -> PyResult<Bound<'py, PyDict>> {
         if faces == Some(0) {
@@ -843,7 +857,7 @@ impl Scene {
         if let Some(o) = options {
             all.update(o.as_mapping())?;
         }
-        let config = evaluate::planner_config(py, "lookahead", Some(&all))?;
+        let config = evaluate::planner_config(py, policy, Some(&all))?;
         let planner =
             drystack::plan::Lookahead::new(config, seed).map_err(|e| scene_error(py, &e))?;
         let scene = &self.inner;
@@ -879,8 +893,25 @@ impl Scene {
             }
         }
         d.set_item("score", placed.score)?;
+        d.set_item("spread", placed.spread.map(|p| (p.mean, p.std, p.samples)))?;
         d.set_item("proposals", placed.proposals)?;
         Ok(d)
+    }
+
+    /// Corrects rock `index`'s resting pose to the one measured after it
+    /// was placed (checked as `add_rock` checks it, against the others).
+    #[pyo3(signature = (index, position, orientation=[0.0, 0.0, 0.0, 1.0]))]
+    fn set_pose(
+        &mut self,
+        py: Python<'_>,
+        index: usize,
+        position: [f64; 3],
+        orientation: [f64; 4],
+    ) -> PyResult<()> {
+        let pose = pose_arg(py, position, orientation)?;
+        self.inner
+            .set_pose(index, pose)
+            .map_err(|e| scene_error(py, &e))
     }
 
     /// IoU of the rocks built so far with the goal; None without a goal.

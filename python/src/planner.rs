@@ -8,10 +8,13 @@ use pyo3::types::{PyDict, PyList};
 
 /// The physics-checked planner (`drystack evaluate --policy lookahead`):
 /// each decision simulates its proposals on copies of the environment and
-/// takes the best outcome. `policy` is "lookahead" or "lookahead-learned"
-/// (the shipped network proposing); `options` are the fields of the Rust
+/// takes the best outcome. `policy` is "lookahead", "lookahead-learned"
+/// (the shipped network proposing) or "lookahead-robust" (each proposal
+/// over sampled placement errors); `options` are the fields of the Rust
 /// `LookaheadConfig` (`candidates`, `yaws`, `depth`, `visible_rocks`,
-/// `choose_rock`, the score's weights, `physics`, `jitter`). `seed` draws
+/// `choose_rock`, the score's weights, `physics`, `jitter`,
+/// `noise_samples`, `noise` as `(position m, yaw rad[, tilt rad])`, `risk`,
+/// `screen_samples`, `screen_keep`). `seed` draws
 /// the stand-in rocks of a look-ahead; `drystack evaluate` seeds episode e's
 /// planner with its seed `seed + e`.
 #[pyclass(module = "drystack._drystack", frozen)]
@@ -31,6 +34,7 @@ fn plan_dict<'py>(py: Python<'py>, env: &Env, plan: &Plan) -> PyResult<Bound<'py
     d.set_item("yaw", plan.yaw)?;
     d.set_item("score", plan.score)?;
     d.set_item("proposals", plan.proposals)?;
+    d.set_item("spread", plan.spread.map(|p| (p.mean, p.std, p.samples)))?;
     match &plan.prediction {
         Some(p) => {
             d.set_item("predicted_rest", pose_dict(py, &p.rest)?)?;
@@ -75,7 +79,8 @@ impl Planner {
 
     /// Where to place the environment's next rock: a dict with `rock` (its
     /// place in the queue), `action` (flat), `yaw` (rad), `score`,
-    /// `proposals`, `predicted_rest`, `predicted_iou`, `predicted_ad` and
+    /// `proposals`, `spread` (a robust plan's (mean, std, samples) of its
+    /// sampled scores, or None), `predicted_rest`, `predicted_iou`, `predicted_ad` and
     /// `candidates` (each simulated proposal and its outcome). The
     /// environment is left as it is; the GIL is released while the planner
     /// simulates (on all cores).
@@ -126,7 +131,7 @@ impl Planner {
         py.import("json")?.call_method1("loads", (text,))
     }
 
-    /// "lookahead" or "lookahead-learned".
+    /// "lookahead", "lookahead-learned" or "lookahead-robust".
     #[getter]
     fn policy(&self) -> &str {
         &self.policy

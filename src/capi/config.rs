@@ -150,7 +150,7 @@ impl drystack_env_config {
     }
 }
 
-fn invalid(msg: impl Into<String>) -> Failure {
+pub(crate) fn invalid(msg: impl Into<String>) -> Failure {
     Failure::new(drystack_status::DRYSTACK_ERR_INVALID_ARGUMENT, msg)
 }
 
@@ -173,7 +173,7 @@ pub(crate) unsafe fn env_config_or_default(
 ///
 /// # Safety
 /// `config` must be NULL or a pointer from `drystack_env_config_new`.
-unsafe fn set_env(
+pub(crate) unsafe fn set_env(
     config: *mut drystack_env_config,
     set: impl FnOnce(&mut drystack_env_config) -> Result<(), Failure>,
 ) -> drystack_status {
@@ -423,43 +423,6 @@ pub unsafe extern "C" fn drystack_env_config_set_physics(
     }
 }
 
-/// The robot's placement error, a Gaussian model: σ of the position along
-/// each horizontal axis (m), of the yaw (rad) and of a tilt about a random
-/// horizontal axis (rad). Each step of an environment made from this
-/// configuration then executes the commanded placement moved by a draw from
-/// the environment's own error stream (seeded by the episode's seed, apart
-/// from the rocks' and the goal's), and a scene's planner plans for it
-/// unless its own configuration names another model. All zero (the
-/// default): exact placing. A σ that is NaN or negative, a position σ over
-/// a tenth of the site's shorter side, or an angle σ over 45° (π/4) is
-/// DRYSTACK_ERR_INVALID_ARGUMENT naming the value, with nothing changed.
-///
-/// # Safety
-/// `config` must be NULL or from `drystack_env_config_new`.
-#[no_mangle]
-pub unsafe extern "C" fn drystack_env_config_set_placement_noise(
-    config: *mut drystack_env_config,
-    position_m: f64,
-    yaw_rad: f64,
-    tilt_rad: f64,
-) -> drystack_status {
-    // SAFETY: forwarded contract.
-    unsafe {
-        set_env(config, |c| {
-            let noise = crate::env::PlacementNoise {
-                position: position_m,
-                yaw: yaw_rad,
-                tilt: tilt_rad,
-            };
-            noise
-                .validate(c.site.width().min(c.site.depth()))
-                .map_err(|e| invalid(e.to_string()))?;
-            c.placement_noise = noise;
-            Ok(())
-        })
-    }
-}
-
 /// An opaque planner configuration: the library's defaults (those of
 /// `drystack evaluate --policy lookahead`) until a setter changes it. Made
 /// by `drystack_planner_config_new`, freed by `drystack_planner_config_free`.
@@ -476,6 +439,14 @@ pub struct drystack_planner_config {
     pub(crate) ad_weight: f64,
     pub(crate) value_weight: f64,
     pub(crate) seed: u64,
+    /// The trials' physics; `None`: the scene's own.
+    pub(crate) physics: Option<PhysicsMode>,
+    /// Robust planning's settings (`super::noise`).
+    pub(crate) noise_samples: u32,
+    pub(crate) noise: Option<crate::env::PlacementNoise>,
+    pub(crate) risk: f64,
+    pub(crate) screen_samples: u32,
+    pub(crate) screen_keep: u32,
 }
 
 impl Default for drystack_planner_config {
@@ -498,6 +469,12 @@ impl drystack_planner_config {
             ad_weight: d.ad_weight,
             value_weight: d.value_weight,
             seed: 0,
+            physics: d.physics,
+            noise_samples: d.noise_samples as u32,
+            noise: d.noise,
+            risk: d.risk,
+            screen_samples: d.screen_samples as u32,
+            screen_keep: d.screen_keep as u32,
         }
     }
 
@@ -514,9 +491,14 @@ impl drystack_planner_config {
             diou_weight: self.diou_weight,
             ad_weight: self.ad_weight,
             value_weight: self.value_weight,
-            // The scene's own physics (its environment configuration's).
-            physics: None,
+            // None: the scene's own physics (its environment configuration's).
+            physics: self.physics,
             jitter: 0,
+            noise_samples: self.noise_samples as usize,
+            noise: self.noise,
+            risk: self.risk,
+            screen_samples: self.screen_samples as usize,
+            screen_keep: self.screen_keep as usize,
         }
     }
 }
@@ -540,7 +522,7 @@ pub(crate) unsafe fn planner_config_or_default(
 ///
 /// # Safety
 /// `config` must be NULL or a pointer from `drystack_planner_config_new`.
-unsafe fn set_planner(
+pub(crate) unsafe fn set_planner(
     config: *mut drystack_planner_config,
     set: impl FnOnce(&mut drystack_planner_config) -> Result<(), Failure>,
 ) -> drystack_status {
@@ -583,9 +565,12 @@ pub unsafe extern "C" fn drystack_planner_config_new(
 
 /// Makes a planner configuration with the settings of the planner named
 /// `name`, as `drystack evaluate --policy` names them: `"lookahead"` (the
-/// defaults, as `drystack_planner_config_new`) or `"lookahead-learned"`
+/// defaults, as `drystack_planner_config_new`), `"lookahead-learned"`
 /// (the shipped network and cross-correlation proposing, the shipped value
-/// network valuing; its settings are in `docs/imitation.md`). The setters then change it as any other. Another
+/// network valuing; its settings are in `docs/imitation.md`) or
+/// `"lookahead-robust"` (each proposal scored over 8 sampled placement
+/// errors of the scene's model, or of `drystack_planner_config_set_noise`'s;
+/// `docs/planning.md`). The setters then change it as any other. Another
 /// name is `DRYSTACK_ERR_INVALID_ARGUMENT`, naming the planners. Added
 /// after ABI 2 was frozen (`ffi-tests/abi2/`). Free it with
 /// `drystack_planner_config_free`.
@@ -609,7 +594,7 @@ pub unsafe extern "C" fn drystack_planner_config_new_preset(
             .and_then(LookaheadConfig::preset)
             .ok_or_else(|| {
                 invalid(format!(
-                    "{name:?} is not a planner (planners: lookahead, lookahead-learned)"
+                    "{name:?} is not a planner (planners: lookahead, lookahead-learned, lookahead-robust)"
                 ))
             })?;
         let c = hand_out(

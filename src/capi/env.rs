@@ -45,8 +45,10 @@ pub struct drystack_step_result {
 /// An opaque environment. Made by `drystack_env_new`, freed by
 /// `drystack_env_free`. Use each from one thread at a time.
 pub struct drystack_env {
-    env: StackEnv,
+    pub(crate) env: StackEnv,
     last: Option<Observation>,
+    /// The last step's executed placement error (`None`: placed exactly).
+    pub(crate) last_error: Option<crate::env::PlacementError>,
 }
 
 pub(crate) fn fail(e: EnvError) -> Failure {
@@ -94,7 +96,14 @@ pub unsafe extern "C" fn drystack_env_new(
         // SAFETY: NULL or a live configuration by contract.
         let c = unsafe { env_config_or_default(config)? };
         let env = StackEnv::new(c.env_config()?).map_err(fail)?;
-        let boxed = hand_out(drystack_env { env, last: None }, Kind::Env);
+        let boxed = hand_out(
+            drystack_env {
+                env,
+                last: None,
+                last_error: None,
+            },
+            Kind::Env,
+        );
         // SAFETY: non-NULL and writable by contract.
         unsafe { out.write(boxed) };
         Ok(())
@@ -130,7 +139,14 @@ unsafe fn new_over(
         ..c.env_config()?
     };
     let env = StackEnv::new(cfg).map_err(fail)?;
-    let boxed = hand_out(drystack_env { env, last: None }, Kind::Env);
+    let boxed = hand_out(
+        drystack_env {
+            env,
+            last: None,
+            last_error: None,
+        },
+        Kind::Env,
+    );
     // SAFETY: non-NULL (checked by the callers) and writable by contract.
     unsafe { out.write(boxed) };
     Ok(())
@@ -214,7 +230,7 @@ pub unsafe extern "C" fn drystack_env_free(env: *mut drystack_env) {
 
 /// # Safety
 /// `env` must be NULL or a live environment not used elsewhere during the call.
-unsafe fn env_mut<'a>(env: *mut drystack_env) -> Result<&'a mut drystack_env, Failure> {
+pub(crate) unsafe fn env_mut<'a>(env: *mut drystack_env) -> Result<&'a mut drystack_env, Failure> {
     check(env, Kind::Env, "env")?;
     // SAFETY: a live environment (checked), exclusively ours for the call by contract.
     unsafe { env.as_mut() }.ok_or_else(|| Failure::null("env"))
@@ -231,6 +247,7 @@ pub unsafe extern "C" fn drystack_env_reset(env: *mut drystack_env, seed: u64) -
         let e = unsafe { env_mut(env)? };
         let (obs, _) = e.env.reset(Some(seed)).map_err(fail)?;
         e.last = Some(obs);
+        e.last_error = None;
         Ok(())
     })
 }
@@ -264,6 +281,7 @@ fn step_turned(
         .step_with_yaw(Action::Flat(action as usize), yaw)
         .map_err(fail)?;
     let r = result_of(&s);
+    e.last_error = s.info.placement_error;
     e.last = Some(s.observation);
     Ok(r)
 }
@@ -406,6 +424,7 @@ pub unsafe extern "C" fn drystack_env_step_many(
             .map(|(e, p)| {
                 let s = e.env.step_prepared(p).map_err(fail)?;
                 let r = result_of(&s);
+                e.last_error = s.info.placement_error;
                 e.last = Some(s.observation);
                 Ok(r)
             })

@@ -19,6 +19,7 @@ mod config;
 mod env;
 mod guard;
 mod handles;
+mod noise;
 mod physics;
 mod policy;
 mod rock;
@@ -51,6 +52,12 @@ pub use guard::{
     drystack_version, DRYSTACK_ABI_VERSION, DRYSTACK_VERSION_MAJOR, DRYSTACK_VERSION_MINOR,
     DRYSTACK_VERSION_PATCH,
 };
+pub use noise::{
+    drystack_env_config_set_placement_noise, drystack_env_last_placement_error,
+    drystack_placement_error, drystack_planner_config_set_noise,
+    drystack_planner_config_set_physics, drystack_planner_config_set_robust,
+    drystack_planner_config_set_screening, drystack_planner_config_use_scene_noise,
+};
 pub use physics::{drystack_drop, drystack_drop_result, drystack_pose, drystack_rock_source_pose};
 pub use policy::{
     drystack_policy, drystack_policy_act, drystack_policy_free, drystack_policy_load,
@@ -65,7 +72,8 @@ pub use rock::{
 };
 pub use scene::{
     drystack_placement, drystack_scene, drystack_scene_add_rock, drystack_scene_free,
-    drystack_scene_new, drystack_scene_plan, drystack_scene_rock_count, drystack_scene_rock_pose,
-    drystack_scene_set_goal, drystack_scene_set_tolerance, drystack_scene_settle_rock,
+    drystack_scene_last_spread, drystack_scene_new, drystack_scene_plan, drystack_scene_rock_count,
+    drystack_scene_rock_pose, drystack_scene_set_goal, drystack_scene_set_rock_pose,
+    drystack_scene_set_tolerance, drystack_scene_settle_rock, drystack_spread,
 };
 pub use sensors::{drystack_elevation_map, drystack_empty_cells, drystack_object_map};

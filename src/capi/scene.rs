@@ -52,6 +52,21 @@ pub struct drystack_placement {
 /// thread at a time.
 pub struct drystack_scene {
     scene: Scene,
+    /// The last plan's score and sampled outcomes (`None`: not planned yet).
+    last_spread: Option<(f64, Option<crate::plan::Spread>)>,
+}
+
+/// A robust plan's sampled outcomes (`drystack_scene_last_spread`).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct drystack_spread {
+    /// Mean of the chosen placement's sampled scores.
+    pub mean: f64,
+    /// Their standard deviation.
+    pub std: f64,
+    /// Executions sampled (0: the plan simulated each proposal once, as
+    /// commanded; mean is then its score and std 0).
+    pub samples: u32,
 }
 
 fn invalid(msg: impl Into<String>) -> Failure {
@@ -108,6 +123,7 @@ pub unsafe extern "C" fn drystack_scene_new(
         let c = unsafe { env_config_or_default(config)? };
         let scene = drystack_scene {
             scene: Scene::new(c.env_config()?),
+            last_spread: None,
         };
         // SAFETY: non-NULL and writable by contract.
         unsafe { out.write(hand_out(scene, Kind::Scene)) };
@@ -272,6 +288,88 @@ pub unsafe extern "C" fn drystack_scene_rock_pose(
     })
 }
 
+/// Corrects the resting pose of the scene's rock `index` (numbered from 0
+/// in the order added) to `pose`, the one the controller measured once the
+/// rock rests: a robot places with an error, so the next plan must start
+/// from the scene as it is (`docs/c-api.md`, "The loop a robot runs"). The
+/// pose is checked as `drystack_scene_add_rock` checks it, against every
+/// other rock: a pose that is not finite and unit, or a rock below the
+/// ground, outside the workspace or inside another rock by more than the
+/// tolerance is `DRYSTACK_ERR_INVALID_ARGUMENT`; an index past the last is
+/// `DRYSTACK_ERR_OUT_OF_RANGE`; either way the scene stays as it was.
+///
+/// # Safety
+/// `scene` a live scene; `pose` readable.
+#[no_mangle]
+pub unsafe extern "C" fn drystack_scene_set_rock_pose(
+    scene: *mut drystack_scene,
+    index: u32,
+    pose: *const drystack_pose,
+) -> drystack_status {
+    guard(|| {
+        // SAFETY: by contract.
+        let s = unsafe { scene_mut(scene)? };
+        // SAFETY: NULL or readable by contract.
+        let p = unsafe { pose.as_ref() }.ok_or_else(|| Failure::null("pose"))?;
+        let p = Pose {
+            position: p.position,
+            orientation_xyzw: p.orientation_xyzw,
+        };
+        s.scene.set_pose(index as usize, p).map_err(|e| {
+            let status = match e {
+                SceneError::NoRock { .. } => drystack_status::DRYSTACK_ERR_OUT_OF_RANGE,
+                _ => drystack_status::DRYSTACK_ERR_INVALID_ARGUMENT,
+            };
+            Failure::new(status, e.to_string())
+        })
+    })
+}
+
+/// The sampled outcomes of the scene's last plan (`drystack_scene_plan` or
+/// `_plan_faces`): with robust planning (`drystack_planner_config_set_robust`
+/// or the `"lookahead-robust"` preset, under a placement-error model) the
+/// mean and standard deviation of the chosen placement's score over its
+/// sampled executions; `samples` 0 when the plan simulated each proposal
+/// once. Before any plan it is `DRYSTACK_ERR_STATE`.
+///
+/// # Safety
+/// `scene` a live scene; `out` writable.
+#[no_mangle]
+pub unsafe extern "C" fn drystack_scene_last_spread(
+    scene: *const drystack_scene,
+    out: *mut drystack_spread,
+) -> drystack_status {
+    guard(|| {
+        check(scene, Kind::Scene, "scene")?;
+        // SAFETY: a live scene (checked), used from one thread at a time by contract.
+        let s = unsafe { &*scene };
+        if out.is_null() {
+            return Err(Failure::null("out"));
+        }
+        let spread = s.last_spread.ok_or_else(|| {
+            Failure::new(
+                drystack_status::DRYSTACK_ERR_STATE,
+                "the scene has not planned yet: call drystack_scene_plan first",
+            )
+        })?;
+        let r = match spread.1 {
+            Some(p) => drystack_spread {
+                mean: p.mean,
+                std: p.std,
+                samples: p.samples as u32,
+            },
+            None => drystack_spread {
+                mean: spread.0,
+                std: 0.0,
+                samples: 0,
+            },
+        };
+        // SAFETY: non-NULL and writable by contract.
+        unsafe { out.write(r) };
+        Ok(())
+    })
+}
+
 /// The number of rocks in the scene.
 ///
 /// # Safety
@@ -349,7 +447,9 @@ pub unsafe extern "C" fn drystack_scene_plan(
         }
         let planner = p.lookahead(n_rocks);
         let planner = Lookahead::new(planner, p.seed)?;
-        let placement = placement_of(&s.scene.plan(queue, &planner)?, s.scene.site());
+        let planned = s.scene.plan(queue, &planner)?;
+        s.last_spread = Some((planned.score, planned.spread));
+        let placement = placement_of(&planned, s.scene.site());
         // SAFETY: non-NULL and writable by contract.
         unsafe { out.write(placement) };
         Ok(())
@@ -406,6 +506,7 @@ pub unsafe extern "C" fn drystack_scene_plan_faces(
         let plan = s
             .scene
             .plan_faces(&r, faces as usize, Vec::new(), &planner)?;
+        s.last_spread = Some((plan.score, plan.spread));
         let placement = placement_of(&plan, s.scene.site());
         // SAFETY: out non-NULL and writable, face and source_pose NULL or writable, by contract.
         unsafe {

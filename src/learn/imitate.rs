@@ -792,7 +792,10 @@ fn baselines(
             name: cc.name().into(),
             make: &make,
         },
-        PolicySource::Planner(teacher.clone()),
+        PolicySource::Planner {
+            name: crate::policy::PolicyName::Lookahead.name().into(),
+            config: teacher.clone(),
+        },
     ];
     let mut results = Vec::new();
     for source in &sources {

@@ -32,8 +32,14 @@ pub enum PolicySource<'a> {
         /// Episode e's policy from its seed.
         make: &'a MakePolicy<'a>,
     },
-    /// The look-ahead planner with these settings, seeded per episode.
-    Planner(LookaheadConfig),
+    /// The look-ahead planner with these settings, seeded per episode,
+    /// under `name` (`lookahead`, `lookahead-robust`, …).
+    Planner {
+        /// The name tables print.
+        name: String,
+        /// The planner's settings.
+        config: LookaheadConfig,
+    },
     /// The planner with this network proposing and valuing (as its
     /// settings ask) instead of the shipped one, under `name`.
     NetworkPlanner {
@@ -53,8 +59,9 @@ impl PolicySource<'_> {
     /// The name tables print.
     pub fn name(&self) -> &str {
         match self {
-            PolicySource::Policy { name, .. } | PolicySource::NetworkPlanner { name, .. } => name,
-            PolicySource::Planner(_) => "lookahead",
+            PolicySource::Policy { name, .. }
+            | PolicySource::NetworkPlanner { name, .. }
+            | PolicySource::Planner { name, .. } => name,
         }
     }
 }
@@ -342,9 +349,9 @@ pub fn evaluate(
     let wall = Instant::now();
     let run = || match source {
         PolicySource::Policy { make, .. } => policy_episodes(config, make, opts, observer),
-        PolicySource::Planner(planner) => {
-            planner_episodes(config, planner, (None, None), opts, observer)
-        }
+        PolicySource::Planner {
+            config: planner, ..
+        } => planner_episodes(config, planner, (None, None), opts, observer),
         PolicySource::NetworkPlanner {
             config: planner,
             network,
@@ -369,9 +376,8 @@ pub fn evaluate(
     Ok(Evaluation {
         policy: source.name().to_string(),
         planner: match source {
-            PolicySource::Planner(p) | PolicySource::NetworkPlanner { config: p, .. } => {
-                Some(p.clone())
-            }
+            PolicySource::Planner { config: p, .. }
+            | PolicySource::NetworkPlanner { config: p, .. } => Some(p.clone()),
             PolicySource::Policy { .. } => None,
         },
         episodes,

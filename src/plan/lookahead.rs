@@ -10,7 +10,7 @@
 
 use super::PlanError;
 use crate::bullet::{PhysicsMode, Pose};
-use crate::env::{Action, Info, Observation, StackEnv, Step};
+use crate::env::{Action, Info, Observation, PlacementError, PlacementNoise, StackEnv, Step};
 use crate::policy::baselines::{cross_correlation_proposals, value_proposals};
 use crate::policy::qnet::QPolicy;
 use crate::policy::{Baseline, BaselineKind, Policy, PolicyName};
@@ -128,7 +128,47 @@ pub struct LookaheadConfig {
     /// the deterministic simulation happens to favour. 0: the proposal alone.
     #[serde(default, skip_serializing_if = "is_zero")]
     pub jitter: usize,
+    /// Executions of each proposal sampled from the placement-error model
+    /// ([`LookaheadConfig::noise`]), K, 0 to [`MAX_NOISE_SAMPLES`]: a
+    /// proposal is scored by the mean of its K simulated outcomes less
+    /// [`LookaheadConfig::risk`] times their standard deviation, and every
+    /// proposal meets the same K errors (common random numbers), so that
+    /// proposals differ by where they are, not by their luck. 0, or a model
+    /// without error: each proposal simulated once, as commanded.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub noise_samples: usize,
+    /// The placement-error model the samples are drawn from; `None`: the
+    /// environment's ([`crate::env::EnvConfig::placement_noise`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub noise: Option<PlacementNoise>,
+    /// λ, the weight of the sampled outcomes' standard deviation in a
+    /// proposal's score (mean − λ·std): a placement whose outcome varies
+    /// with the error is a risk even when it pays on average.
+    #[serde(default, skip_serializing_if = "is_zero_f64")]
+    pub risk: f64,
+    /// Samples every proposal is simulated on before all but the
+    /// [`LookaheadConfig::screen_keep`] best (by the mean of those samples)
+    /// are dropped; the kept ones go on to all K. 0: none dropped.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub screen_samples: usize,
+    /// Proposals kept after the screening samples (≥ 1 when screening).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub screen_keep: usize,
 }
+
+/// The most sampled executions of a proposal ([`LookaheadConfig::noise_samples`]).
+pub const MAX_NOISE_SAMPLES: usize = 64;
+
+/// `lookahead-robust`'s sampled executions per proposal, K.
+const ROBUST_PRESET_SAMPLES: usize = 8;
+/// `lookahead-robust`'s λ.
+const ROBUST_PRESET_RISK: f64 = 0.5;
+/// `lookahead-robust`'s proposals per yaw.
+const ROBUST_PRESET_CANDIDATES: usize = 4;
+/// `lookahead-robust`'s screening: samples before the weaker proposals are dropped.
+const ROBUST_PRESET_SCREEN_SAMPLES: usize = 2;
+/// `lookahead-robust`'s proposals kept after screening.
+const ROBUST_PRESET_SCREEN_KEEP: usize = 6;
 
 /// The most perturbed copies of a proposal ([`LookaheadConfig::jitter`]).
 pub const MAX_JITTER: usize = 6;
@@ -146,6 +186,10 @@ const JITTER: [(i64, i64, f64); MAX_JITTER] = [
 
 fn is_zero(n: &usize) -> bool {
     *n == 0
+}
+
+fn is_zero_f64(x: &f64) -> bool {
+    *x == 0.0
 }
 
 impl Default for LookaheadConfig {
@@ -166,6 +210,11 @@ impl Default for LookaheadConfig {
             value_weight: 0.0,
             physics: None,
             jitter: 0,
+            noise_samples: 0,
+            noise: None,
+            risk: 0.0,
+            screen_samples: 0,
+            screen_keep: 0,
         }
     }
 }
@@ -187,14 +236,44 @@ impl LookaheadConfig {
         }
     }
 
-    /// The settings of a planner's policy name: `lookahead` and
-    /// `lookahead-learned`; `None` for the policies over maps.
+    /// The settings of `--policy lookahead-robust` (C:
+    /// `drystack_planner_config_new_preset`): `lookahead`'s proposals and
+    /// score, each proposal scored over K = 8 executions sampled from the
+    /// placement-error model (the environment's unless
+    /// [`LookaheadConfig::noise`] names one) by mean − 0.5·std, the
+    /// proposals below the 6 best after 2 samples dropped, the trials in the
+    /// fast physics. Chosen by measurement (`docs/planning.md`, "Robust
+    /// planning"). In an environment that places exactly, and without a
+    /// model of its own, it simulates each proposal once.
+    pub fn robust() -> Self {
+        LookaheadConfig {
+            candidates: ROBUST_PRESET_CANDIDATES,
+            physics: Some(PhysicsMode::Fast),
+            noise_samples: ROBUST_PRESET_SAMPLES,
+            risk: ROBUST_PRESET_RISK,
+            screen_samples: ROBUST_PRESET_SCREEN_SAMPLES,
+            screen_keep: ROBUST_PRESET_SCREEN_KEEP,
+            ..LookaheadConfig::default()
+        }
+    }
+
+    /// The settings of a planner's policy name: `lookahead`,
+    /// `lookahead-learned` and `lookahead-robust`; `None` for the policies
+    /// over maps.
     pub fn preset(name: PolicyName) -> Option<LookaheadConfig> {
         match name {
             PolicyName::Lookahead => Some(LookaheadConfig::default()),
             PolicyName::LookaheadLearned => Some(LookaheadConfig::learned()),
+            PolicyName::LookaheadRobust => Some(LookaheadConfig::robust()),
             _ => None,
         }
+    }
+
+    /// The placement-error model the planner samples in `env`: its own,
+    /// or the environment's; `None` when it simulates each proposal once.
+    pub fn noise_in(&self, env: &StackEnv) -> Option<PlacementNoise> {
+        let model = self.noise.unwrap_or(env.config().placement_noise);
+        (self.noise_samples > 0 && !model.is_none()).then_some(model)
     }
 
     /// Checks the settings.
@@ -208,6 +287,28 @@ impl LookaheadConfig {
         }
         if self.jitter > MAX_JITTER {
             return bad("jitter must be 0 to 6 perturbed copies of each proposal");
+        }
+        if self.noise_samples > MAX_NOISE_SAMPLES {
+            return bad("noise_samples must be 0 to 64 sampled executions of each proposal");
+        }
+        if self.jitter > 0 && self.noise_samples > 0 {
+            return bad(
+                "jitter and noise_samples cannot be combined: the samples replace the jitter",
+            );
+        }
+        if self.screen_samples > 0 && self.screen_keep == 0 {
+            return bad("screen_keep must be at least 1 when screen_samples drops proposals");
+        }
+        if !self.risk.is_finite() {
+            return bad("the risk weight must be finite");
+        }
+        if let Some(n) = &self.noise {
+            // The site's bound is checked where the planner meets its environment.
+            if n.validate(f64::INFINITY).is_err() {
+                return bad(
+                    "the planner's placement-error model needs finite σ ≥ 0, angles at most 45°",
+                );
+            }
         }
         if ![
             self.iou_weight,
@@ -258,8 +359,13 @@ pub struct Plan {
     /// Proposals simulated.
     pub proposals: usize,
     /// What the simulation predicts of the planned step itself (before any
-    /// look-ahead): `None` when it blew up.
+    /// look-ahead): `None` when it blew up. A robust plan's is its first
+    /// sampled execution's.
     pub prediction: Option<Prediction>,
+    /// A robust plan's sampled outcomes ([`LookaheadConfig::noise_samples`]):
+    /// the predicted mean and spread of its score under placement error;
+    /// `None` when each proposal was simulated once.
+    pub spread: Option<Spread>,
     /// Every proposal simulated, in the order proposed (rock, yaw, the
     /// proposer's rank), with its outcome: what a network learns from.
     pub candidates: Vec<Candidate>,
@@ -282,6 +388,62 @@ pub struct Candidate {
     pub score: f64,
     /// What the simulation predicts of the step itself; `None` when it blew up.
     pub prediction: Option<Prediction>,
+    /// Its sampled outcomes, under placement error ([`Plan::spread`]); a
+    /// proposal dropped by the screening has only the screening samples.
+    pub spread: Option<Spread>,
+}
+
+/// The score of a proposal's sampled executions under placement error.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Spread {
+    /// Mean of the sampled scores (−∞ when any blew up).
+    pub mean: f64,
+    /// Their standard deviation (n − 1; 0 for one sample or a blow-up).
+    pub std: f64,
+    /// Executions sampled.
+    pub samples: usize,
+}
+
+impl Spread {
+    /// The mean and standard deviation of `scores`.
+    pub fn of(scores: &[f64]) -> Spread {
+        let n = scores.len();
+        if n == 0 || scores.iter().any(|s| !s.is_finite()) {
+            return Spread {
+                mean: f64::NEG_INFINITY,
+                std: 0.0,
+                samples: n,
+            };
+        }
+        let mean = scores.iter().sum::<f64>() / n as f64;
+        let std = if n > 1 {
+            (scores.iter().map(|s| (s - mean).powi(2)).sum::<f64>() / (n - 1) as f64).sqrt()
+        } else {
+            0.0
+        };
+        Spread {
+            mean,
+            std,
+            samples: n,
+        }
+    }
+
+    /// mean − λ·std.
+    pub fn score(&self, risk: f64) -> f64 {
+        if self.mean == f64::NEG_INFINITY {
+            return f64::NEG_INFINITY;
+        }
+        self.mean - risk * self.std
+    }
+}
+
+/// One proposal's outcome as the planner ranks it.
+struct Outcome {
+    score: f64,
+    prediction: Option<Prediction>,
+    spread: Option<Spread>,
+    /// False for a proposal dropped by the screening: it cannot be chosen.
+    eligible: bool,
 }
 
 /// The simulated outcome of a planned step, to compare with the step taken.
@@ -465,16 +627,31 @@ impl Lookahead {
         if let Some(mode) = c.physics {
             snapshot.set_physics(mode.settings());
         }
-        let outcomes: Vec<Result<(f64, Option<Prediction>), PlanError>> = proposals
-            .par_iter()
-            .map(|p| self.robust_outcome(&snapshot, p, &stand_ins))
-            .collect();
-        let mut best: Option<(usize, f64, Option<Prediction>)> = None;
+        let outcomes: Vec<Outcome> = match c.noise_in(env) {
+            Some(model) => {
+                let side = env.site().width().min(env.site().depth());
+                model.validate(side).map_err(crate::env::EnvError::from)?;
+                let draws = self.draws(model, t);
+                self.sampled_outcomes(&snapshot, &proposals, &stand_ins, &draws)?
+            }
+            None => proposals
+                .par_iter()
+                .map(|p| {
+                    let (score, prediction) = self.robust_outcome(&snapshot, p, &stand_ins)?;
+                    Ok(Outcome {
+                        score,
+                        prediction,
+                        spread: None,
+                        eligible: true,
+                    })
+                })
+                .collect::<Result<_, PlanError>>()?,
+        };
+        let mut best: Option<usize> = None;
         let mut candidates = Vec::with_capacity(proposals.len());
-        for (k, (o, p)) in outcomes.into_iter().zip(&proposals).enumerate() {
-            let (s, prediction) = o?;
-            if best.as_ref().is_none_or(|b| s > b.1) {
-                best = Some((k, s, prediction));
+        for (k, (o, p)) in outcomes.iter().zip(&proposals).enumerate() {
+            if o.eligible && best.is_none_or(|b| o.score > outcomes[b].score) {
+                best = Some(k);
             }
             candidates.push(Candidate {
                 rock: p.rock,
@@ -482,22 +659,110 @@ impl Lookahead {
                 action: p.action,
                 yaw: p.yaw,
                 yaw_index: p.yaw_index,
-                score: s,
-                prediction,
+                score: o.score,
+                prediction: o.prediction,
+                spread: o.spread,
             });
         }
-        let (k, score, prediction) = best.ok_or(PlanError::NothingToPlace)?;
+        let k = best.ok_or(PlanError::NothingToPlace)?;
         Ok(Plan {
             rock: proposals[k].rock,
             face: proposals[k].face_index,
             face_rock: proposals[k].face,
             action: proposals[k].action,
             yaw: proposals[k].yaw,
-            score,
+            score: outcomes[k].score,
             proposals: proposals.len(),
-            prediction,
+            prediction: outcomes[k].prediction,
+            spread: outcomes[k].spread,
             candidates,
         })
+    }
+
+    /// The K placement errors every proposal of step `t` meets: a stream of
+    /// the planner's seed and the step, apart from the stand-ins'.
+    fn draws(&self, model: PlacementNoise, t: usize) -> Vec<PlacementError> {
+        let mut rng = ChaCha8Rng::seed_from_u64(self.seed ^ (t as u64).wrapping_mul(0x9E37_79B9));
+        rng.set_stream(2);
+        (0..self.config.noise_samples)
+            .map(|_| model.draw(&mut rng))
+            .collect()
+    }
+
+    /// Each proposal's outcome over the sampled executions `draws`: every
+    /// proposal on the first [`LookaheadConfig::screen_samples`], then the
+    /// [`LookaheadConfig::screen_keep`] best of them (by their mean) on the
+    /// rest. Each (proposal, sample) pair is one simulation on its own fork,
+    /// all in parallel; the outcome does not depend on the thread count.
+    fn sampled_outcomes(
+        &self,
+        snapshot: &crate::env::Snapshot,
+        proposals: &[Proposal],
+        stand_ins: &[usize],
+        draws: &[PlacementError],
+    ) -> Result<Vec<Outcome>, PlanError> {
+        let c = &self.config;
+        let k = draws.len();
+        let screening =
+            c.screen_samples > 0 && c.screen_samples < k && proposals.len() > c.screen_keep;
+        let first = if screening { c.screen_samples } else { k };
+        let mut scores: Vec<Vec<f64>> = vec![Vec::with_capacity(k); proposals.len()];
+        let mut predictions: Vec<Option<Prediction>> = vec![None; proposals.len()];
+        let run = |jobs: Vec<(usize, usize)>,
+                   scores: &mut [Vec<f64>],
+                   predictions: &mut [Option<Prediction>]|
+         -> Result<(), PlanError> {
+            let results: Vec<Result<(f64, Option<Prediction>), PlanError>> = jobs
+                .par_iter()
+                .map(|&(p, s)| {
+                    self.simulate(snapshot.fork()?, &proposals[p], stand_ins, Some(draws[s]))
+                })
+                .collect();
+            for (&(p, s), r) in jobs.iter().zip(results) {
+                let (score, prediction) = r?;
+                scores[p].push(score);
+                if s == 0 {
+                    predictions[p] = prediction;
+                }
+            }
+            Ok(())
+        };
+        run(
+            (0..proposals.len())
+                .flat_map(|p| (0..first).map(move |s| (p, s)))
+                .collect(),
+            &mut scores,
+            &mut predictions,
+        )?;
+        let mut kept = vec![true; proposals.len()];
+        if screening {
+            let means: Vec<f64> = scores.iter().map(|s| Spread::of(s).mean).collect();
+            let mut order: Vec<usize> = (0..proposals.len()).collect();
+            // Best first; ties keep the proposal order, so the plan is reproducible.
+            order.sort_by(|&a, &b| means[b].total_cmp(&means[a]));
+            for &p in &order[c.screen_keep..] {
+                kept[p] = false;
+            }
+            run(
+                order[..c.screen_keep]
+                    .iter()
+                    .flat_map(|&p| (first..k).map(move |s| (p, s)))
+                    .collect(),
+                &mut scores,
+                &mut predictions,
+            )?;
+        }
+        Ok((0..proposals.len())
+            .map(|p| {
+                let spread = Spread::of(&scores[p]);
+                Outcome {
+                    score: spread.score(c.risk),
+                    prediction: predictions[p],
+                    spread: Some(spread),
+                    eligible: kept[p],
+                }
+            })
+            .collect())
     }
 
     /// [`Lookahead::plan`], then the planned step on `env` itself (the
@@ -607,7 +872,7 @@ impl Lookahead {
         p: &Proposal,
         stand_ins: &[usize],
     ) -> Result<(f64, Option<Prediction>), PlanError> {
-        let (own, prediction) = self.simulate(snapshot.fork()?, p, stand_ins)?;
+        let (own, prediction) = self.simulate(snapshot.fork()?, p, stand_ins, None)?;
         if self.config.jitter == 0 {
             return Ok((own, prediction));
         }
@@ -625,16 +890,20 @@ impl Lookahead {
                 yaw: p.yaw + dyaw.to_radians(),
                 ..*p
             };
-            sum += self.simulate(snapshot.fork()?, &moved, stand_ins)?.0;
+            sum += self.simulate(snapshot.fork()?, &moved, stand_ins, None)?.0;
         }
         Ok((sum / (1 + self.config.jitter) as f64, prediction))
     }
 
+    /// The score and prediction of proposal `p` simulated on `fork`,
+    /// executed exactly or with `error`, then the look-ahead's rocks placed
+    /// by the baseline.
     fn simulate(
         &self,
         mut fork: StackEnv,
         p: &Proposal,
         upcoming: &[usize],
+        error: Option<PlacementError>,
     ) -> Result<(f64, Option<Prediction>), PlanError> {
         // The chosen rock goes first; the queue's others follow in the
         // order they were seen (the swap puts the next rock in its place).
@@ -643,7 +912,10 @@ impl Lookahead {
             fork.replace_next(face)?;
         }
         fork.set_upcoming(&upcoming_after(&fork, p.rock, upcoming))?;
-        let mut step = fork.step_with_yaw(p.action, p.yaw)?;
+        let mut step = match error {
+            Some(e) => fork.step_with_error(p.action, p.yaw, e)?,
+            None => fork.step_with_yaw(p.action, p.yaw)?,
+        };
         let prediction = match (step.truncated, fork.poses()?.last()) {
             (false, Some(rest)) => Some(Prediction {
                 rest: *rest,

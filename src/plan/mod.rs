@@ -24,7 +24,9 @@ pub use evaluate::{
     evaluate, EpisodeSummary, EvalObserver, EvalOptions, Evaluation, PolicySource, PredictionMiss,
     Report,
 };
-pub use lookahead::{Candidate, Lookahead, LookaheadConfig, Plan, Prediction, Proposer};
+pub use lookahead::{
+    Candidate, Lookahead, LookaheadConfig, Plan, Prediction, Proposer, Spread, MAX_NOISE_SAMPLES,
+};
 pub use scene::{Scene, SceneError, ScenePlacement, SCENE_TOLERANCE};
 pub use stats::Summary;
 pub use wall::{build_wall, WallError, WallOptions, WallStone};

@@ -83,6 +83,14 @@ pub enum SceneError {
     /// A goal rectangle off the map, not finite, or under a pixel wide.
     #[error("{0}")]
     Goal(String),
+    /// [`Scene::set_pose`] for a rock the scene does not hold.
+    #[error("rock {index} is not in the scene (it holds {count})")]
+    NoRock {
+        /// The index asked for.
+        index: usize,
+        /// Rocks in the scene.
+        count: usize,
+    },
     /// A tolerance that is not finite and ≥ 0.
     #[error("the tolerance must be finite and ≥ 0 m, got {0}")]
     Tolerance(f64),
@@ -151,6 +159,9 @@ pub struct ScenePlacement {
     pub prediction: Option<super::Prediction>,
     /// The winning proposal's score (with its look-ahead).
     pub score: f64,
+    /// A robust plan's sampled outcomes under placement error (their mean
+    /// and spread, [`super::Plan::spread`]); `None` when planned exactly.
+    pub spread: Option<super::Spread>,
     /// Proposals simulated.
     pub proposals: usize,
 }
@@ -174,6 +185,13 @@ impl Scene {
     /// The site's scale (the configuration's).
     pub fn site(&self) -> &Site {
         &self.config.site
+    }
+
+    /// The robot's placement-error model of the configuration: what a
+    /// robust planner samples unless it names its own, and what
+    /// [`super::build_wall`] places with.
+    pub fn placement_noise(&self) -> crate::env::PlacementNoise {
+        self.config.placement_noise
     }
 
     /// Sets how far a rock may reach below the ground, outside the
@@ -298,7 +316,33 @@ impl Scene {
     /// ground, outside the workspace, or into a rock already in the scene
     /// by more than the tolerance.
     pub fn add_rock(&mut self, rock: &Rock, pose: Pose) -> Result<(), SceneError> {
-        let n = self.rocks.len();
+        let placed = self.checked(rock, pose, self.rocks.len())?;
+        self.rocks.push(placed);
+        Ok(())
+    }
+
+    /// Corrects the resting pose of rock `index` (numbered from 0 in the
+    /// order added) to `pose`, the one the controller measured after it was
+    /// placed: a robot's placement is never exact, and the next plan must
+    /// start from the scene as it is. The pose is checked as
+    /// [`Scene::add_rock`] checks (against every other rock); on error the
+    /// scene stays as it was. An index past the last is
+    /// [`SceneError::NoRock`].
+    pub fn set_pose(&mut self, index: usize, pose: Pose) -> Result<(), SceneError> {
+        let count = self.rocks.len();
+        let rock = self
+            .rocks
+            .get(index)
+            .ok_or(SceneError::NoRock { index, count })?
+            .rock
+            .clone();
+        self.rocks[index] = self.checked(&rock, pose, index)?;
+        Ok(())
+    }
+
+    /// `rock` at `pose` as scene rock `n`, checked against the ground, the
+    /// workspace and every other rock of the scene (all but rock `n`).
+    fn checked(&self, rock: &Rock, pose: Pose, n: usize) -> Result<Placed, SceneError> {
         if !pose.is_finite_unit() {
             return Err(SceneError::BadPose { rock: n, pose });
         }
@@ -326,7 +370,7 @@ impl Scene {
             });
         }
         self.check_inside(n, points())?;
-        for (k, other) in self.rocks.iter().enumerate() {
+        for (k, other) in self.rocks.iter().enumerate().filter(|(k, _)| *k != n) {
             let depth = penetration(&pieces, &other.pieces, tolerance);
             if depth > tolerance {
                 return Err(SceneError::Overlap {
@@ -337,12 +381,11 @@ impl Scene {
                 });
             }
         }
-        self.rocks.push(Placed {
+        Ok(Placed {
             rock: rock.clone(),
             pose,
             pieces,
-        });
-        Ok(())
+        })
     }
 
     /// Refuses rock `rock` when the farthest of `points` (m) lies more than
@@ -383,9 +426,56 @@ impl Scene {
             return Err(SceneError::BadPose { rock: n, pose });
         }
         self.check_inside(n, [&pose.position])?;
+        self.settle_with(rock, rock.clone(), None, |env| {
+            env.step_with_pose(crate::env::Action::Pixel(0, 0), Some(pose))
+        })
+    }
+
+    /// Places `rock` as `placement` (this scene's plan for it, face and yaw
+    /// included) says, executed with a robot's placement `error`: the rock
+    /// goes down at the planned place moved by (dx, dy), turned by the yaw
+    /// plus dyaw and tilted, lowered until it touches as in
+    /// [`crate::env::StackEnv::step_with_error`], then let go among the
+    /// scene's rocks until all rest. The scene then holds every rock at
+    /// rest, and the new rock's pose is returned (for the rock as given). A
+    /// blow-up or the time limit leaves the scene as it was.
+    pub fn place_planned(
+        &mut self,
+        rock: &Rock,
+        placement: &ScenePlacement,
+        error: crate::env::PlacementError,
+    ) -> Result<Pose, SceneError> {
+        let (placed, back) = match placement.face {
+            Some(f) => {
+                let poses = rock.stable_poses();
+                let face = poses.get(f).ok_or_else(|| SceneError::Settle {
+                    rock: self.rocks.len(),
+                    why: format!("face {f} of {} stable poses", poses.len()),
+                })?;
+                (rock.resting_on(face), Some(face.rotation_xyzw))
+            }
+            None => (rock.clone(), None),
+        };
+        let (i, j) = placement.pixel;
+        self.settle_with(rock, placed, back, |env| {
+            env.step_with_error(crate::env::Action::Pixel(i, j), placement.yaw, error)
+        })
+    }
+
+    /// Runs `step` on an environment of this scene whose next rock is
+    /// `placed` (`rock` turned by `back` onto a face, or `rock` itself),
+    /// then holds every rock at rest, `rock` at the pose `placed` came to.
+    fn settle_with(
+        &mut self,
+        rock: &Rock,
+        placed: Rock,
+        back: Option<[f64; 4]>,
+        step: impl FnOnce(&mut StackEnv) -> Result<crate::env::Step, EnvError>,
+    ) -> Result<Pose, SceneError> {
+        let n = self.rocks.len();
         let env_err = |source| SceneError::Env { rock: n, source };
         let mut all: Vec<Rock> = self.rocks.iter().map(|p| p.rock.clone()).collect();
-        all.push(rock.clone());
+        all.push(placed);
         let config = EnvConfig {
             rocks: RockSet::from_rocks(all),
             episode_length: n + 1,
@@ -405,9 +495,7 @@ impl Scene {
         });
         env.reset_with_scene((0..=n).collect(), goal, &resting)
             .map_err(env_err)?;
-        let step = env
-            .step_with_pose(crate::env::Action::Pixel(0, 0), Some(pose))
-            .map_err(env_err)?;
+        let step = step(&mut env).map_err(env_err)?;
         if step.truncated {
             return Err(SceneError::Settle {
                 rock: n,
@@ -426,10 +514,18 @@ impl Scene {
         }
         let mut placed: Vec<Placed> = Vec::with_capacity(n + 1);
         for (k, p) in poses.into_iter().enumerate() {
-            let r = if k < n {
-                self.rocks[k].rock.clone()
+            let (r, p) = if k < n {
+                (self.rocks[k].rock.clone(), p)
             } else {
-                rock.clone()
+                // The turned copy's pose q is the given rock's q·s.
+                let p = match back {
+                    Some(s) => Pose {
+                        position: p.position,
+                        orientation_xyzw: quat_mul(p.orientation_xyzw, s),
+                    },
+                    None => p,
+                };
+                (rock.clone(), p)
             };
             let pieces = convex_polyhedra(&r, p);
             placed.push(Placed {
@@ -553,6 +649,7 @@ impl Scene {
                 ..p
             }),
             score: plan.score,
+            spread: plan.spread,
             proposals: plan.proposals,
         })
     }

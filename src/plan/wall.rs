@@ -64,6 +64,10 @@ pub struct WallStone {
     pub position_error: Option<f64>,
     /// Angle between the predicted and the actual rest orientation, rad.
     pub angle_error: Option<f64>,
+    /// The placement error the stone was placed with (the scene's
+    /// [`crate::env::EnvConfig::placement_noise`]); `None`: placed exactly.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub placement_error: Option<crate::env::PlacementError>,
     /// Wall time of the decision (the plan alone), s.
     pub decision_s: f64,
     /// Proposals the planner simulated.
@@ -103,8 +107,11 @@ pub enum WallError {
 }
 
 /// Plans and places `stones` in order onto `scene` (which must have a
-/// goal), calling `progress` after each. On error the scene holds the
-/// stones placed before the one that failed.
+/// goal), calling `progress` after each. Where the scene's configuration
+/// has a placement-error model, each stone is placed with a draw of it
+/// (a stream of the options' seed, apart from the planner's) and the next
+/// plan starts from the scene as it came to rest. On error the scene holds
+/// the stones placed before the one that failed.
 pub fn build_wall(
     scene: &mut Scene,
     stones: &[Rock],
@@ -113,6 +120,13 @@ pub fn build_wall(
 ) -> Result<Vec<WallStone>, WallError> {
     let planner =
         Lookahead::new(options.planner.clone(), options.seed).map_err(WallError::Planner)?;
+    let noise = scene.placement_noise();
+    let mut errors = {
+        use rand::SeedableRng;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(options.seed);
+        rng.set_stream(1);
+        rng
+    };
     let mut out = Vec::with_capacity(stones.len());
     for (index, stone) in stones.iter().enumerate() {
         let t0 = Instant::now();
@@ -124,13 +138,16 @@ pub fn build_wall(
                 source,
             })?;
         let decision_s = t0.elapsed().as_secs_f64();
-        let rest = scene
-            .settle_rock(stone, plan.pose)
-            .map_err(|source| WallError::Place {
-                index,
-                name: stone.name.clone(),
-                source,
-            })?;
+        let error = (!noise.is_none()).then(|| noise.draw(&mut errors));
+        let rest = match error {
+            Some(e) => scene.place_planned(stone, &plan, e),
+            None => scene.settle_rock(stone, plan.pose),
+        }
+        .map_err(|source| WallError::Place {
+            index,
+            name: stone.name.clone(),
+            source,
+        })?;
         let predicted = plan.prediction.map(|p| p.rest);
         let errors = predicted.map(|p| pose_distance(&p, &rest));
         let placed = WallStone {
@@ -143,6 +160,7 @@ pub fn build_wall(
             predicted,
             position_error: errors.map(|e| e.0),
             angle_error: errors.map(|e| e.1),
+            placement_error: error,
             decision_s,
             proposals: plan.proposals,
             iou: scene.iou().unwrap_or(0.0),

@@ -15,16 +15,19 @@ pub enum PolicyName {
     Lookahead,
     /// The planner with the shipped network proposing and valuing.
     LookaheadLearned,
+    /// The planner scoring each proposal over sampled placement errors.
+    LookaheadRobust,
     /// One of the thesis's baselines, or an extra one.
     Baseline(BaselineKind),
 }
 
 impl PolicyName {
     /// Every name, in the order the help texts list them.
-    pub const ALL: [PolicyName; 8] = [
+    pub const ALL: [PolicyName; 9] = [
         PolicyName::Learned,
         PolicyName::Lookahead,
         PolicyName::LookaheadLearned,
+        PolicyName::LookaheadRobust,
         PolicyName::Baseline(BaselineKind::Random),
         PolicyName::Baseline(BaselineKind::RandomGoal),
         PolicyName::Baseline(BaselineKind::CrossCorrelation),
@@ -38,6 +41,7 @@ impl PolicyName {
             PolicyName::Learned => "learned",
             PolicyName::Lookahead => "lookahead",
             PolicyName::LookaheadLearned => "lookahead-learned",
+            PolicyName::LookaheadRobust => "lookahead-robust",
             PolicyName::Baseline(k) => k.name(),
         }
     }
@@ -61,7 +65,7 @@ impl PolicyName {
     pub fn make(self, seed: u64) -> Result<Box<dyn Policy>, PolicyError> {
         match self {
             PolicyName::Learned => Ok(Box::new(QPolicy::learned()?)),
-            PolicyName::Lookahead | PolicyName::LookaheadLearned => {
+            PolicyName::Lookahead | PolicyName::LookaheadLearned | PolicyName::LookaheadRobust => {
                 Err(PolicyError::Planner(self.name()))
             }
             PolicyName::Baseline(k) => Ok(Box::new(Baseline::new(k, seed))),

@@ -37,6 +37,7 @@ fn tiny_labels(d: &Path, episodes: usize, rollout: Option<(&str, &MakeRollout)>)
         teacher_share: if rollout.is_some() { 0.5 } else { 1.0 },
         seed: 31,
         teacher_network: None,
+        placement_noise: None,
     };
     labels::label(d, &s, episodes, 2, rollout.map(|r| r.1), None, &()).unwrap();
 }

@@ -24,6 +24,7 @@ fn settings(rollout: &str, share: f64) -> LabelSettings {
         teacher_share: share,
         seed: 77,
         teacher_network: None,
+        placement_noise: None,
     }
 }
 

@@ -26,6 +26,7 @@ mod physics_api;
 mod policy;
 mod qnet;
 mod resolution;
+mod robust;
 mod rock_stats;
 mod rocks;
 mod scanned;

@@ -62,6 +62,11 @@ pub struct EvaluateArgs {
     /// Physics: exact (PyBullet bit for bit) or fast (rigid bodies, the same statistics).
     #[arg(long, default_value = "exact")]
     pub physics: PhysicsMode,
+    /// A robot's placement error, POSITION,YAW[,TILT] (8mm,3deg or 0.008,0.052,0.017: σ per
+    /// horizontal axis, of the yaw and of a tilt), drawn for every step from the episode's own
+    /// stream; no error by default.
+    #[arg(long, value_parser = crate::planner_args::parse_noise)]
+    pub placement_noise: Option<drystack::env::PlacementNoise>,
     /// Physics settings from a JSON file instead (the fields of
     /// `PhysicsSettings`; those left out keep the exact mode's values).
     #[arg(long, conflicts_with = "physics")]
@@ -232,8 +237,11 @@ fn evaluate_one(
                     network: Box::new(QPolicy::load(path).map_err(super::msg)?),
                     value_network,
                 },
-                None if *name == PolicyName::Lookahead && value_network.is_none() => {
-                    PolicySource::Planner(planner.clone())
+                None if *name != PolicyName::LookaheadLearned && value_network.is_none() => {
+                    PolicySource::Planner {
+                        name: name.name().to_string(),
+                        config: planner.clone(),
+                    }
                 }
                 None => PolicySource::NetworkPlanner {
                     name: name.name().to_string(),
@@ -300,6 +308,8 @@ struct JsonLine<'a> {
     seed: u64,
     rocks: &'a str,
     physics: String,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    placement_noise: Option<drystack::env::PlacementNoise>,
 }
 
 /// Runs the evaluation and prints its table.
@@ -314,6 +324,7 @@ pub fn run(args: &EvaluateArgs) -> Result<(), String> {
             Some(path) => read_physics(path)?,
             None => args.physics.settings(),
         },
+        placement_noise: args.placement_noise.unwrap_or_default(),
         ..EnvConfig::default()
     };
     if let Some(dir) = &args.out {
@@ -327,13 +338,17 @@ pub fn run(args: &EvaluateArgs) -> Result<(), String> {
         return Err("--jobs must be at least 1".into());
     }
     println!(
-        "drystack evaluate: {} episodes per policy, seed {}, rocks {} ({} rocks), T = {}, {} physics, {} threads",
+        "drystack evaluate: {} episodes per policy, seed {}, rocks {} ({} rocks), T = {}, {} physics, {}, {} threads",
         args.episodes,
         args.seed,
         args.rocks,
         config.rocks.len(),
         config.episode_length,
         physics_name(args),
+        match args.placement_noise {
+            Some(n) if !n.is_none() => format!("placement error σ {n}"),
+            _ => "exact placing".to_string(),
+        },
         jobs
     );
     let mut csv = format!("{STEPS_HEADER}\n");
@@ -370,6 +385,7 @@ pub fn run(args: &EvaluateArgs) -> Result<(), String> {
                 seed: args.seed,
                 rocks: &args.rocks,
                 physics: physics_name(args),
+                placement_noise: args.placement_noise.filter(|n| !n.is_none()),
             };
             println!(
                 "{}",

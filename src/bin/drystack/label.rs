@@ -43,6 +43,14 @@ pub struct LabelArgs {
     /// Worker threads (default: all cores).
     #[arg(long)]
     pub jobs: Option<usize>,
+    /// The teacher: lookahead, or lookahead-robust (each proposal scored over sampled placement
+    /// errors of --placement-noise); the planner options below change its preset.
+    #[arg(long, default_value = "lookahead")]
+    pub teacher: String,
+    /// A robot's placement error the episodes are executed with, POSITION,YAW[,TILT] (8mm,3deg);
+    /// exact placing by default.
+    #[arg(long, value_parser = crate::planner_args::parse_noise)]
+    pub placement_noise: Option<drystack::env::PlacementNoise>,
     /// The teacher's settings.
     #[command(flatten)]
     pub planner: PlannerArgs,
@@ -88,7 +96,19 @@ pub fn run(args: &LabelArgs) -> Result<(), String> {
                     with --planner-network or, with --value-weight alone, the shipped value network"
             .into());
     }
-    let planner = args.planner.config().map_err(crate::msg)?;
+    let preset = match drystack::policy::PolicyName::parse(&args.teacher) {
+        Ok(
+            name @ (drystack::policy::PolicyName::Lookahead
+            | drystack::policy::PolicyName::LookaheadRobust),
+        ) => drystack::plan::LookaheadConfig::preset(name).unwrap_or_default(),
+        _ => {
+            return Err(format!(
+                "--teacher {:?}: the teacher is lookahead or lookahead-robust",
+                args.teacher
+            ))
+        }
+    };
+    let planner = args.planner.config_from(preset).map_err(crate::msg)?;
     let (rollout, share, make): (String, f64, Option<Box<MakeRollout>>) =
         match args.rollout.as_str() {
             "teacher" => ("teacher".into(), 1.0, None),
@@ -135,6 +155,7 @@ pub fn run(args: &LabelArgs) -> Result<(), String> {
         rollout,
         teacher_share: share,
         seed: args.seed,
+        placement_noise: args.placement_noise.filter(|n| !n.is_none()),
     };
     let threads = args.jobs.unwrap_or_else(|| {
         std::thread::available_parallelism().map_or(1, std::num::NonZeroUsize::get)

@@ -264,6 +264,7 @@ fn run_demo() -> Result<(), String> {
             scale: 4,
             policy: policy.into(),
             physics: drystack::bullet::PhysicsMode::Exact,
+            placement_noise: None,
         })?;
         rows.push((policy, r));
         println!();

@@ -2,7 +2,17 @@
 
 use clap::Args;
 use drystack::bullet::PhysicsMode;
+use drystack::env::PlacementNoise;
 use drystack::plan::{LookaheadConfig, PlanError, Proposer};
+
+/// `--placement-noise` and `--planner-noise`: POSITION,YAW[,TILT] (`8mm,3deg`,
+/// `0.008,0.052`), each σ finite and ≥ 0 and the angles at most 45°; the
+/// position's bound is the site's, checked where the environment is made.
+pub fn parse_noise(text: &str) -> Result<PlacementNoise, String> {
+    let n = PlacementNoise::parse(text).map_err(|e| e.to_string())?;
+    n.validate(f64::INFINITY).map_err(|e| e.to_string())?;
+    Ok(n)
+}
 
 /// The look-ahead planner's options. Each left out keeps the value of the
 /// planner's preset: `lookahead` ([`LookaheadConfig::default`]) or
@@ -59,6 +69,9 @@ pub struct PlannerArgs {
     /// and j, ±3° of yaw; 0 to 6), the proposal scored by their mean [lookahead: 0].
     #[arg(long)]
     pub jitter: Option<usize>,
+    /// Robust planning's settings.
+    #[command(flatten)]
+    pub robust: RobustArgs,
 }
 
 impl PlannerArgs {
@@ -80,13 +93,50 @@ impl PlannerArgs {
             value_weight: self.value_weight.unwrap_or(preset.value_weight),
             physics: self.planner_physics.or(preset.physics),
             jitter: self.jitter.unwrap_or(preset.jitter),
+            ..self.robust.over(preset.clone())
         };
         c.validate()?;
         Ok(c)
     }
+}
 
-    /// The settings of `lookahead`: [`PlannerArgs::config_from`] the defaults.
-    pub fn config(&self) -> Result<LookaheadConfig, PlanError> {
-        self.config_from(LookaheadConfig::default())
+/// Robust planning's options (`evaluate`, `label`, `render`, `wall`): each
+/// left out keeps the preset's value.
+#[derive(Args, Clone, Debug, Default)]
+pub struct RobustArgs {
+    /// The planner: executions of each proposal sampled from the placement-error model, K,
+    /// scored by mean − risk·std over the same K errors for every proposal (0: each once, as
+    /// commanded) [lookahead: 0, lookahead-robust: 8].
+    #[arg(long)]
+    pub noise_samples: Option<usize>,
+    /// The planner: λ, the weight of the sampled outcomes' standard deviation taken from their
+    /// mean [lookahead-robust: 0.5].
+    #[arg(long, allow_hyphen_values = true)]
+    pub risk: Option<f64>,
+    /// The planner: the placement-error model it samples, POSITION,YAW[,TILT] (8mm,3deg), instead
+    /// of the environment's --placement-noise (planning for a robot's error where execution is
+    /// exact).
+    #[arg(long, value_parser = parse_noise)]
+    pub planner_noise: Option<PlacementNoise>,
+    /// The planner: samples every proposal meets before all but the --screen-keep best are
+    /// dropped (0: none dropped) [lookahead-robust: 2].
+    #[arg(long)]
+    pub screen_samples: Option<usize>,
+    /// The planner: proposals kept after the screening samples [lookahead-robust: 6].
+    #[arg(long)]
+    pub screen_keep: Option<usize>,
+}
+
+impl RobustArgs {
+    /// `preset` with the robust options given.
+    pub fn over(&self, preset: LookaheadConfig) -> LookaheadConfig {
+        LookaheadConfig {
+            noise_samples: self.noise_samples.unwrap_or(preset.noise_samples),
+            noise: self.planner_noise.or(preset.noise),
+            risk: self.risk.unwrap_or(preset.risk),
+            screen_samples: self.screen_samples.unwrap_or(preset.screen_samples),
+            screen_keep: self.screen_keep.unwrap_or(preset.screen_keep),
+            ..preset
+        }
     }
 }

@@ -30,13 +30,18 @@ pub struct RenderArgs {
     #[arg(long, default_value_t = 4)]
     pub scale: usize,
     /// The policy that picks the actions: learned, lookahead (the physics-checked planner,
-    /// default settings), lookahead-learned (the planner with the shipped network), random,
+    /// default settings), lookahead-learned (the planner with the shipped network),
+    /// lookahead-robust (the planner over sampled placement errors), random,
     /// random-goal, cross-correlation, height, difference.
     #[arg(long, default_value = "random")]
     pub policy: String,
     /// Physics: exact (PyBullet bit for bit) or fast (rigid bodies, the same statistics).
     #[arg(long, default_value = "exact")]
     pub physics: PhysicsMode,
+    /// A robot's placement error, POSITION,YAW[,TILT] (8mm,3deg), drawn for every step from the
+    /// episode's own stream; exact placing by default.
+    #[arg(long, value_parser = crate::planner_args::parse_noise)]
+    pub placement_noise: Option<drystack::env::PlacementNoise>,
 }
 
 /// The rock set named on the command line.
@@ -74,6 +79,7 @@ pub fn episode(args: &RenderArgs) -> Result<(f64, f64, usize), String> {
     let config = EnvConfig {
         rocks: rock_set(&args.rocks)?,
         physics: args.physics.settings(),
+        placement_noise: args.placement_noise.unwrap_or_default(),
         ..EnvConfig::default()
     };
     let steps = args.steps.min(config.episode_length);

@@ -77,9 +77,17 @@ pub struct WallArgs {
     /// Physics of the planner's trial placements (the placing itself is exact).
     #[arg(long, default_value = "fast")]
     plan_physics: PhysicsMode,
-    /// The planner's seed.
+    /// The planner's seed (and the placement error's stream).
     #[arg(long, default_value_t = 1)]
     seed: u64,
+    /// A robot's placement error each stone is placed with, POSITION,YAW[,TILT] (8mm,3deg; the
+    /// next plan starts from the wall as it came to rest); exact placing by default.
+    #[arg(long, value_parser = crate::planner_args::parse_noise)]
+    placement_noise: Option<drystack::env::PlacementNoise>,
+    /// Robust planning (each proposal scored over sampled placement errors of
+    /// --placement-noise, or of --planner-noise): its options.
+    #[command(flatten)]
+    robust: crate::planner_args::RobustArgs,
     /// Write wall.json, top.png and overhead.png here.
     #[arg(long)]
     out: Option<PathBuf>,
@@ -275,6 +283,7 @@ pub fn run(a: &WallArgs) -> Result<(), String> {
     let mut scene = Scene::new(EnvConfig {
         site,
         ground,
+        placement_noise: a.placement_noise.unwrap_or_default(),
         ..EnvConfig::default()
     });
     scene
@@ -282,12 +291,12 @@ pub fn run(a: &WallArgs) -> Result<(), String> {
         .map_err(|e| drystack::report(&e))?;
     let options = WallOptions {
         faces: a.faces,
-        planner: drystack::plan::LookaheadConfig {
+        planner: a.robust.over(drystack::plan::LookaheadConfig {
             candidates: a.candidates,
             yaws: a.yaws,
             physics: Some(a.plan_physics),
             ..WallOptions::default().planner
-        },
+        }),
         seed: a.seed,
     };
     if !a.json {

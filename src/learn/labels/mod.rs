@@ -59,6 +59,12 @@ pub struct LabelSettings {
     pub teacher_share: f64,
     /// Seed of episode 0.
     pub seed: u64,
+    /// The robot's placement error the episodes are executed with (the
+    /// environment's [`EnvConfig::placement_noise`]); a robust teacher
+    /// plans for it. `None` (left out of the JSON, as in the runs made
+    /// before there was a choice): exact placing.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub placement_noise: Option<crate::env::PlacementNoise>,
 }
 
 /// Makes the rollout policy of an episode from its seed.
@@ -279,6 +285,7 @@ fn env_config(settings: &LabelSettings) -> Result<EnvConfig, LabelRunError> {
         episode_length: settings.episode_length,
         rocks: crate::rock::RockSet::named(&settings.rocks)?,
         physics: settings.physics.settings(),
+        placement_noise: settings.placement_noise.unwrap_or_default(),
         ..EnvConfig::default()
     })
 }

@@ -111,7 +111,10 @@ pub fn run(o: &PlannerOptions) -> Result<(), String> {
                 seed: o.seed,
                 threads: Some(threads),
             };
-            let source = PolicySource::Planner(planner.clone());
+            let source = PolicySource::Planner {
+                name: "lookahead".into(),
+                config: planner.clone(),
+            };
             let evaluation = evaluate(&config, &source, opts, &Decisions(&bar))
                 .map_err(|e| drystack::report(&e))?;
             bar.finish_and_clear();
