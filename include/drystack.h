@@ -248,6 +248,24 @@ typedef struct drystack_step_result {
   uint32_t t;
 } drystack_step_result;
 
+// A placement's error: how far the executed placement was from the
+// commanded one (see `drystack_env_last_placement_error`).
+typedef struct drystack_placement_error {
+  // Position error along x, m.
+  double dx;
+  // Position error along y, m.
+  double dy;
+  // Yaw error, rad, counter-clockwise seen from above.
+  double dyaw;
+  // Tilt, rad, about the horizontal axis at `tilt_axis`.
+  double tilt;
+  // The tilt axis's direction in the horizontal plane, rad from +x.
+  double tilt_axis;
+  // 1 when the step placed exactly (no placement-error model): the
+  // other fields are then zero.
+  int32_t exact;
+} drystack_placement_error;
+
 // Result of `drystack_drop`.
 typedef struct drystack_drop_result {
   // The pose given to the pose reset (position from the placing formula).
@@ -266,6 +284,17 @@ typedef struct drystack_drop_result {
   // time limit (the poses are then zero).
   int32_t truncated;
 } drystack_drop_result;
+
+// A robust plan's sampled outcomes (`drystack_scene_last_spread`).
+typedef struct drystack_spread {
+  // Mean of the chosen placement's sampled scores.
+  double mean;
+  // Their standard deviation.
+  double std;
+  // Executions sampled (0: the plan simulated each proposal once, as
+  // commanded; mean is then its score and std 0).
+  uint32_t samples;
+} drystack_spread;
 
 // The answer of `drystack_scene_plan`.
 typedef struct drystack_placement {
@@ -403,9 +432,12 @@ drystack_status drystack_planner_config_new(struct drystack_planner_config **out
 
 // Makes a planner configuration with the settings of the planner named
 // `name`, as `drystack evaluate --policy` names them: `"lookahead"` (the
-// defaults, as `drystack_planner_config_new`) or `"lookahead-learned"`
+// defaults, as `drystack_planner_config_new`), `"lookahead-learned"`
 // (the shipped network and cross-correlation proposing, the shipped value
-// network valuing; its settings are in `docs/imitation.md`). The setters then change it as any other. Another
+// network valuing; its settings are in `docs/imitation.md`) or
+// `"lookahead-robust"` (each proposal scored over 8 sampled placement
+// errors of the scene's model, or of `drystack_planner_config_set_noise`'s;
+// `docs/planning.md`). The setters then change it as any other. Another
 // name is `DRYSTACK_ERR_INVALID_ARGUMENT`, naming the planners. Added
 // after ABI 2 was frozen (`ffi-tests/abi2/`). Free it with
 // `drystack_planner_config_free`.
@@ -726,6 +758,93 @@ const char *drystack_version(void);
 
 // The C ABI version the library was built with (`DRYSTACK_ABI_VERSION`).
 uint32_t drystack_abi_version(void);
+
+// The robot's placement error, a Gaussian model: σ of the position along
+// each horizontal axis (m), of the yaw (rad) and of a tilt about a random
+// horizontal axis (rad). Each step of an environment made from this
+// configuration then executes the commanded placement moved by a draw from
+// the environment's own error stream (seeded by the episode's seed, apart
+// from the rocks' and the goal's), and a scene's planner plans for it
+// unless its own configuration names another model. All zero (the
+// default): exact placing. A σ that is NaN or negative, a position σ over
+// a tenth of the site's shorter side, or an angle σ over 45° (π/4) is
+// DRYSTACK_ERR_INVALID_ARGUMENT naming the value, with nothing changed.
+//
+// # Safety
+// `config` must be NULL or from `drystack_env_config_new`.
+drystack_status drystack_env_config_set_placement_noise(struct drystack_env_config *config,
+                                                        double position_m,
+                                                        double yaw_rad,
+                                                        double tilt_rad);
+
+// Robust planning: each proposal is simulated under `samples` placement
+// errors drawn from the planner's model (the scene's,
+// `drystack_env_config_set_placement_noise`, unless
+// `drystack_planner_config_set_noise` names one), every proposal meeting
+// the same errors, and scored by the mean of the outcomes less `risk`
+// times their standard deviation. `samples` 0 (the default of
+// `"lookahead"`) simulates each proposal once, as commanded; at most 64.
+// A `risk` that is not finite is DRYSTACK_ERR_INVALID_ARGUMENT.
+//
+// # Safety
+// `config` must be NULL or from `drystack_planner_config_new`.
+drystack_status drystack_planner_config_set_robust(struct drystack_planner_config *config,
+                                                   uint32_t samples,
+                                                   double risk);
+
+// The placement-error model the planner samples (σ of the position along
+// each horizontal axis in m, of the yaw and of the tilt in rad), instead
+// of the scene's: a planner may plan for the robot's error where the
+// scene's simulation places exactly. Bad values as for
+// `drystack_env_config_set_placement_noise` (the position's bound checked
+// against the scene's site when planning) are
+// DRYSTACK_ERR_INVALID_ARGUMENT, with nothing changed.
+//
+// # Safety
+// `config` must be NULL or from `drystack_planner_config_new`.
+drystack_status drystack_planner_config_set_noise(struct drystack_planner_config *config,
+                                                  double position_m,
+                                                  double yaw_rad,
+                                                  double tilt_rad);
+
+// Makes the planner sample the scene's own placement-error model again
+// (undoes `drystack_planner_config_set_noise`).
+//
+// # Safety
+// `config` must be NULL or from `drystack_planner_config_new`.
+drystack_status drystack_planner_config_use_scene_noise(struct drystack_planner_config *config);
+
+// Robust planning's screening: every proposal is simulated on its first
+// `samples` errors, and only the `keep` best of them (by the mean of those)
+// go on to the rest. `samples` 0 drops none; with `samples` > 0, `keep` 0
+// is DRYSTACK_ERR_INVALID_ARGUMENT.
+//
+// # Safety
+// `config` must be NULL or from `drystack_planner_config_new`.
+drystack_status drystack_planner_config_set_screening(struct drystack_planner_config *config,
+                                                      uint32_t samples,
+                                                      uint32_t keep);
+
+// The physics of the planner's trial placements: -1 the scene's own (the
+// default of `"lookahead"`), or a `drystack_physics` value (`"lookahead-robust"`
+// simulates its samples in the fast mode). Another value is
+// DRYSTACK_ERR_INVALID_ARGUMENT.
+//
+// # Safety
+// `config` must be NULL or from `drystack_planner_config_new`.
+drystack_status drystack_planner_config_set_physics(struct drystack_planner_config *config,
+                                                    int32_t physics);
+
+// The placement error the environment's last step was executed with
+// (`drystack_env_config_set_placement_noise`): the executed placement is
+// the commanded one moved by (dx, dy), turned by dyaw and tilted. Before
+// the first step of an episode, or when placing is exact, `*out` has
+// `exact` 1 and zeros.
+//
+// # Safety
+// `env` must be a live environment; `out` writable.
+drystack_status drystack_env_last_placement_error(struct drystack_env *env,
+                                                  struct drystack_placement_error *out);
 
 // Places `rock` on empty ground with the thesis's placing procedure, its
 // centre of mass at (`x`, `y`) (m) and identity orientation, in the
@@ -1136,6 +1255,34 @@ drystack_status drystack_scene_set_tolerance(struct drystack_scene *scene, doubl
 drystack_status drystack_scene_rock_pose(const struct drystack_scene *scene,
                                          uint32_t index,
                                          struct drystack_pose *pose);
+
+// Corrects the resting pose of the scene's rock `index` (numbered from 0
+// in the order added) to `pose`, the one the controller measured once the
+// rock rests: a robot places with an error, so the next plan must start
+// from the scene as it is (`docs/c-api.md`, "The loop a robot runs"). The
+// pose is checked as `drystack_scene_add_rock` checks it, against every
+// other rock: a pose that is not finite and unit, or a rock below the
+// ground, outside the workspace or inside another rock by more than the
+// tolerance is `DRYSTACK_ERR_INVALID_ARGUMENT`; an index past the last is
+// `DRYSTACK_ERR_OUT_OF_RANGE`; either way the scene stays as it was.
+//
+// # Safety
+// `scene` a live scene; `pose` readable.
+drystack_status drystack_scene_set_rock_pose(struct drystack_scene *scene,
+                                             uint32_t index,
+                                             const struct drystack_pose *pose);
+
+// The sampled outcomes of the scene's last plan (`drystack_scene_plan` or
+// `_plan_faces`): with robust planning (`drystack_planner_config_set_robust`
+// or the `"lookahead-robust"` preset, under a placement-error model) the
+// mean and standard deviation of the chosen placement's score over its
+// sampled executions; `samples` 0 when the plan simulated each proposal
+// once. Before any plan it is `DRYSTACK_ERR_STATE`.
+//
+// # Safety
+// `scene` a live scene; `out` writable.
+drystack_status drystack_scene_last_spread(const struct drystack_scene *scene,
+                                           struct drystack_spread *out);
 
 // The number of rocks in the scene.
 //

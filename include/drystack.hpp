@@ -154,6 +154,13 @@ class EnvConfig {
               "drystack_env_config_set_ground_points");
         return *this;
     }
+    // A robot's placement error: σ of the position per horizontal axis (m),
+    // of the yaw and of a tilt (rad); all zero places exactly.
+    EnvConfig& placement_noise(double position_m, double yaw_rad, double tilt_rad = 0.0) {
+        check(drystack_env_config_set_placement_noise(h_.get(), position_m, yaw_rad, tilt_rad),
+              "drystack_env_config_set_placement_noise");
+        return *this;
+    }
     EnvConfig& site(const Site& s) {
         check(drystack_env_config_set_site(h_.get(), s.pixel, s.rows, s.cols, s.object_pixels, s.max_z),
               "drystack_env_config_set_site");
@@ -174,7 +181,8 @@ class PlannerConfig {
         check(drystack_planner_config_new(&c), "drystack_planner_config_new");
         h_.reset(c);
     }
-    // The settings of a planner by name: "lookahead" or "lookahead-learned".
+    // The settings of a planner by name: "lookahead", "lookahead-learned" or
+    // "lookahead-robust".
     explicit PlannerConfig(const char* preset) {
         drystack_planner_config* c = nullptr;
         check(drystack_planner_config_new_preset(preset, &c), "drystack_planner_config_new_preset");
@@ -211,6 +219,23 @@ class PlannerConfig {
     }
     PlannerConfig& seed(uint64_t seed) {
         check(drystack_planner_config_set_seed(h_.get(), seed), "drystack_planner_config_set_seed");
+        return *this;
+    }
+    // Each proposal over `samples` sampled placement errors, scored mean − risk·std.
+    PlannerConfig& robust(uint32_t samples, double risk) {
+        check(drystack_planner_config_set_robust(h_.get(), samples, risk), "drystack_planner_config_set_robust");
+        return *this;
+    }
+    // The planner's own placement-error model (instead of the scene's).
+    PlannerConfig& noise(double position_m, double yaw_rad, double tilt_rad = 0.0) {
+        check(drystack_planner_config_set_noise(h_.get(), position_m, yaw_rad, tilt_rad),
+              "drystack_planner_config_set_noise");
+        return *this;
+    }
+    // Only the `keep` best after `samples` errors go on to the rest.
+    PlannerConfig& screening(uint32_t samples, uint32_t keep) {
+        check(drystack_planner_config_set_screening(h_.get(), samples, keep),
+              "drystack_planner_config_set_screening");
         return *this;
     }
     const drystack_planner_config* get() const noexcept { return h_.get(); }
@@ -384,6 +409,12 @@ class Env {
               "drystack_env_step_many");
         return out;
     }
+    // The placement error the last step was executed with (exact = 1: none).
+    drystack_placement_error last_placement_error() {
+        drystack_placement_error e{};
+        check(drystack_env_last_placement_error(h_.get(), &e), "drystack_env_last_placement_error");
+        return e;
+    }
     // Map sides (overhead, object) and the number of actions.
     struct Dims {
         size_t overhead_side, object_side, n_actions;
@@ -543,6 +574,16 @@ class Scene {
         drystack_pose rest{};
         check(drystack_scene_settle_rock(h_.get(), rock.get(), &release, &rest), "drystack_scene_settle_rock");
         return rest;
+    }
+    // Corrects rock `index`'s resting pose to the one the controller measured.
+    void set_rock_pose(uint32_t index, const drystack_pose& pose) {
+        check(drystack_scene_set_rock_pose(h_.get(), index, &pose), "drystack_scene_set_rock_pose");
+    }
+    // The last plan's sampled outcomes (samples 0: it planned exactly).
+    drystack_spread last_spread() const {
+        drystack_spread s{};
+        check(drystack_scene_last_spread(h_.get(), &s), "drystack_scene_last_spread");
+        return s;
     }
     // How far a rock may reach below the ground, off the map or into another, m.
     void set_tolerance(double metres) {

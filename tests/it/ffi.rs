@@ -227,6 +227,38 @@ fn cpp_scene_planner_example_builds_a_wall_by_simulation() {
 }
 
 #[test]
+fn c_robust_controller_places_under_error_and_corrects_its_scene() {
+    let exe = out_dir().join("robust_controller");
+    build_only("cc", C_FLAGS, "examples/c/robust_controller.c", &exe);
+    let run = program(&exe).arg("3").output().expect("run");
+    let out = String::from_utf8_lossy(&run.stdout);
+    assert!(
+        run.status.success(),
+        "{out}{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    assert!(
+        out.contains("3 stones placed under error and corrected"),
+        "{out}"
+    );
+    // Each stone's row: a sampled spread (std ≥ 0) and a growing IoU.
+    let rows: Vec<Vec<f64>> = out
+        .lines()
+        .filter_map(|l| {
+            let v: Vec<f64> = l
+                .split_whitespace()
+                .map(|w| w.parse::<f64>())
+                .collect::<Result<_, _>>()
+                .ok()?;
+            (v.len() == 7).then_some(v)
+        })
+        .collect();
+    assert_eq!(rows.len(), 3, "{out}");
+    assert!(rows.iter().all(|r| r[2] >= 0.0 && r[3] > 0.0), "{out}");
+    assert!(rows.windows(2).all(|w| w[1][6] > w[0][6]), "{out}");
+}
+
+#[test]
 fn c_example_controller_runs() {
     let out = build_and_run("cc", C_FLAGS, "examples/c/drop_rock.c");
     assert!(
@@ -290,6 +322,13 @@ fn c_wall_of_the_scans_in_their_own_units_and_frames() {
         stdout.contains(", 0 failed") && stdout.contains("slab_A0_mm.ply: face"),
         "{stdout}"
     );
+}
+
+#[test]
+fn c_placement_error_robust_planning_and_pose_correction() {
+    let out = build_and_run("cc", C_FLAGS, "ffi-tests/test_noise.c");
+    assert!(out.contains(", 0 failed"), "{out}");
+    assert!(out.contains("robust plans of 3 samples"), "{out}");
 }
 
 #[test]
@@ -487,6 +526,7 @@ fn c_programs_are_memcheck_clean() {
         ("ffi-tests/test_own_rocks.c", vec![]),
         ("ffi-tests/test_fuzz.c", vec![]),
         ("ffi-tests/test_scene.c", vec!["quick"]),
+        ("ffi-tests/test_noise.c", vec!["quick"]),
         ("examples/c/controller.c", vec!["learned", "2"]),
     ];
     let scanned = scanned_dir().map(|d| d.display().to_string());
