@@ -267,3 +267,101 @@ pub fn tradeoff_plot(path: &Path, series: &[(String, Vec<TradeoffPoint>)]) -> Re
         Ok(())
     })
 }
+
+/// A point of [`band_plot`]: x, then IoU_30 and its standard error, then
+/// AD_30 and its standard error.
+pub type BandPoint = (f64, f64, f64, f64, f64);
+
+/// IoU_30 (left) and AD_30 (right) against `x_label`, one line per series
+/// with a band of ± one standard error around it; one PNG (1200 × 500 px).
+pub fn band_plot(
+    path: &Path,
+    x_label: &str,
+    series: &[(String, Vec<BandPoint>)],
+) -> Result<(), String> {
+    register_fonts()?;
+    let xs = series.iter().flat_map(|s| s.1.iter().map(|p| p.0));
+    let (lo, hi) = xs.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), x| {
+        (lo.min(x), hi.max(x))
+    });
+    let (lo, hi) = if lo.is_finite() && hi > lo {
+        (lo, hi)
+    } else {
+        (0.0, 1.0)
+    };
+    let y_range = |k: usize| {
+        let vals: Vec<f64> = series
+            .iter()
+            .flat_map(|s| {
+                s.1.iter().flat_map(move |p| {
+                    let (m, e) = if k == 0 { (p.1, p.2) } else { (p.3, p.4) };
+                    [m - e, m + e]
+                })
+            })
+            .collect();
+        let lo = vals.iter().copied().fold(f64::INFINITY, f64::min);
+        let hi = vals.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        if lo.is_finite() && hi.is_finite() {
+            let pad = ((hi - lo) * 0.1).max(0.005);
+            (lo - pad)..(hi + pad)
+        } else {
+            0.0..1.0
+        }
+    };
+    write_png_atomically(path, |tmp| {
+        let root = BitMapBackend::new(tmp, (1200, 500)).into_drawing_area();
+        root.fill(&WHITE)?;
+        let panels = root.split_evenly((1, 2));
+        for (k, panel) in panels.iter().enumerate() {
+            let title = if k == 0 { "IoU_30" } else { "AD_30" };
+            let mut chart = ChartBuilder::on(panel)
+                .caption(
+                    format!("{title} against the placement error"),
+                    ("sans-serif", 22),
+                )
+                .margin(14)
+                .x_label_area_size(44)
+                .y_label_area_size(60)
+                .build_cartesian_2d(lo..hi, y_range(k))?;
+            chart
+                .configure_mesh()
+                .x_desc(x_label)
+                .y_desc(title)
+                .label_style(("sans-serif", 14))
+                .draw()?;
+            for (s, (label, pts)) in series.iter().enumerate() {
+                let colour = COLOURS[s % COLOURS.len()];
+                let pick = move |p: &BandPoint| if k == 0 { (p.1, p.2) } else { (p.3, p.4) };
+                let mut band: Vec<(f64, f64)> =
+                    pts.iter().map(|p| (p.0, pick(p).0 + pick(p).1)).collect();
+                band.extend(pts.iter().rev().map(|p| (p.0, pick(p).0 - pick(p).1)));
+                chart.draw_series(std::iter::once(Polygon::new(
+                    band,
+                    colour.mix(0.18).filled(),
+                )))?;
+                chart
+                    .draw_series(LineSeries::new(
+                        pts.iter().map(|p| (p.0, pick(p).0)),
+                        colour.stroke_width(2),
+                    ))?
+                    .label(label.as_str())
+                    .legend(move |(x, y)| {
+                        PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2))
+                    });
+                chart.draw_series(
+                    pts.iter()
+                        .map(|p| Circle::new((p.0, pick(p).0), 4, colour.filled())),
+                )?;
+            }
+            chart
+                .configure_series_labels()
+                .background_style(WHITE.mix(0.85))
+                .border_style(BLACK)
+                .label_font(("sans-serif", 14))
+                .position(SeriesLabelPosition::LowerLeft)
+                .draw()?;
+        }
+        root.present()?;
+        Ok(())
+    })
+}

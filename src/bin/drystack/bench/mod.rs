@@ -9,6 +9,7 @@ mod fork;
 mod imitate;
 mod imitation_levers;
 mod levers;
+mod noise;
 mod physics;
 mod physics_modes;
 mod planner;
@@ -186,6 +187,30 @@ pub enum BenchCommand {
         seed: u64,
         /// Folder of the results (planner.json, planner.md, planner.png).
         #[arg(long, default_value = "runs/planner")]
+        out: std::path::PathBuf,
+    },
+    /// Quality against a robot's placement error: each policy's IoU_30 and AD_30 at each level
+    /// on the same held-out episodes, the robust planner paired against lookahead and
+    /// cross-correlation (noise.md, noise.png). Resumable: a (level, policy) with a result in
+    /// OUT/noise.json is not run again.
+    Noise {
+        /// Policies, comma-separated.
+        #[arg(
+            long,
+            default_value = "cross-correlation,lookahead,lookahead-robust,lookahead-learned"
+        )]
+        policies: String,
+        /// Placement-error levels, POSITION,YAW[,TILT] separated by `;`.
+        #[arg(long, default_value = "0mm,0deg;4mm,2deg;8mm,3deg;16mm,6deg")]
+        levels: String,
+        /// Episodes per level and policy.
+        #[arg(long, default_value_t = 40)]
+        episodes: usize,
+        /// Seed of the first episode.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Folder of the results (noise.json, noise.md, noise.png, LEVEL/POLICY/steps.csv).
+        #[arg(long, default_value = "runs/noise")]
         out: std::path::PathBuf,
     },
     /// The C ABI's cost: the same seeded episodes through drystack_env_step and StackEnv::step.
@@ -388,6 +413,19 @@ pub fn run(cmd: BenchCommand) -> Result<(), String> {
                 out,
             })
         }
+        BenchCommand::Noise {
+            policies,
+            levels,
+            episodes,
+            seed,
+            out,
+        } => noise::run(&noise::NoiseOptions {
+            policies: noise::parse_policies(&policies)?,
+            levels: noise::parse_levels(&levels)?,
+            episodes,
+            seed,
+            out,
+        }),
         BenchCommand::Capi {
             episodes,
             rocks,
