@@ -11,6 +11,8 @@ static_assert(std::is_same<std::underlying_type<drystack_status>::type, int32_t>
 static_assert(sizeof(drystack_pose) == 7 * sizeof(double), "drystack_pose layout");
 static_assert(std::is_standard_layout<drystack_drop_result>::value, "C layout");
 static_assert(offsetof(drystack_drop_result, steps_controlled) == 3 * sizeof(drystack_pose), "result layout");
+static_assert(offsetof(drystack_placement_error, exact) == 5 * sizeof(double), "placement error layout");
+static_assert(sizeof(drystack_spread) == 3 * sizeof(double), "spread layout");
 
 int main() {
     int failures = 0;

@@ -238,7 +238,7 @@ int main(void) {
         int32_t has = 0;
         drystack_pose pose;
         drystack_scene* s_any = pick(10) == 0 ? NULL : pick(6) == 0 ? bad_scenes[pick(3)] : scene;
-        switch (pick(33)) {
+        switch (pick(34)) {
             case 0:
                 arm(&action, sizeof action);
                 arm(&has, sizeof has);
@@ -763,6 +763,68 @@ int main(void) {
                 if (st != DRYSTACK_OK) CHECK(armed(&out, sizeof out) && armed(&face, sizeof face) && armed(&src, sizeof src));
                 else CHECK(out.action < 97 * 97 && isfinite(out.pose.position[2]));
                 drystack_planner_config_free(pc);
+                break;
+            }
+            case 33: {
+                /* Placement error: the models, the robust settings, the last
+                 * step's error, a scene's correction and its last spread. */
+                switch (pick(5)) {
+                    case 0: {
+                        drystack_env_config* c = random_env_config();
+                        drystack_env_config* use = pick(8) == 0 ? NULL : pick(8) == 0 ? bad_cfgs[pick(3)] : c;
+                        stale_call = use != NULL && use != c;
+                        st = drystack_env_config_set_placement_noise(use, pick(2) ? 0.008 : any_double(),
+                                                                     pick(2) ? 0.05 : any_double(),
+                                                                     pick(2) ? 0.0 : any_double());
+                        drystack_env_config_free(c);
+                        break;
+                    }
+                    case 1: {
+                        drystack_planner_config* pc = random_planner_config();
+                        drystack_planner_config* use = pick(6) ? pc : pick(2) ? NULL : bad_planners[pick(3)];
+                        stale_call = use != NULL && use != pc;
+                        switch (pick(5)) {
+                            case 0: st = drystack_planner_config_set_robust(use, pick(3) ? pick(9) : 64 + pick(9),
+                                                                            pick(2) ? 0.5 : any_double()); break;
+                            case 1: st = drystack_planner_config_set_noise(use, pick(2) ? 0.008 : any_double(),
+                                                                           any_double(), pick(2) ? 0.0 : any_double()); break;
+                            case 2: st = drystack_planner_config_use_scene_noise(use); break;
+                            case 3: st = drystack_planner_config_set_screening(use, pick(4), pick(4)); break;
+                            default: st = drystack_planner_config_set_physics(use, (int32_t)pick(5) - 2); break;
+                        }
+                        drystack_planner_config_free(pc);
+                        break;
+                    }
+                    case 2: {
+                        drystack_placement_error pe;
+                        arm(&pe, sizeof pe);
+                        env_call = 1;
+                        st = drystack_env_last_placement_error(e_any, pick(8) ? &pe : NULL);
+                        if (st != DRYSTACK_OK) CHECK(armed(&pe, sizeof pe));
+                        else CHECK(pe.exact == 1 && pe.dx == 0.0);
+                        break;
+                    }
+                    case 3: {
+                        /* A rock set to its own pose (accepted), or a bad pose or index (refused). */
+                        stale_call = s_any != NULL && s_any != scene;
+                        uint32_t idx = pick(3) ? pick(scene_rocks + 2) : UINT32_MAX;
+                        drystack_pose in = rest;
+                        if (idx < scene_rocks) CHECK_STATUS(drystack_scene_rock_pose(scene, idx, &in), DRYSTACK_OK);
+                        if (pick(3) == 0) in.position[pick(3)] = any_double();
+                        if (pick(3) == 0) in.orientation_xyzw[pick(4)] = any_double();
+                        st = drystack_scene_set_rock_pose(s_any, idx, pick(8) ? &in : NULL);
+                        break;
+                    }
+                    default: {
+                        drystack_spread sp;
+                        arm(&sp, sizeof sp);
+                        stale_call = s_any != NULL && s_any != scene;
+                        st = drystack_scene_last_spread(s_any, pick(8) ? &sp : NULL);
+                        if (st != DRYSTACK_OK) CHECK(armed(&sp, sizeof sp));
+                        else CHECK(sp.samples == 0 && isfinite(sp.mean));
+                        break;
+                    }
+                }
                 break;
             }
             case 18:

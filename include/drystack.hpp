@@ -232,6 +232,16 @@ class PlannerConfig {
               "drystack_planner_config_set_noise");
         return *this;
     }
+    // Sample the scene's own placement-error model again.
+    PlannerConfig& use_scene_noise() {
+        check(drystack_planner_config_use_scene_noise(h_.get()), "drystack_planner_config_use_scene_noise");
+        return *this;
+    }
+    // The trial placements' physics: -1 the scene's, or a drystack_physics value.
+    PlannerConfig& physics(int32_t mode) {
+        check(drystack_planner_config_set_physics(h_.get(), mode), "drystack_planner_config_set_physics");
+        return *this;
+    }
     // Only the `keep` best after `samples` errors go on to the rest.
     PlannerConfig& screening(uint32_t samples, uint32_t keep) {
         check(drystack_planner_config_set_screening(h_.get(), samples, keep),

@@ -612,7 +612,54 @@ const ADDED_SINCE_ABI2: &[&str] = &[
     "drystack_scene_iou",
     "drystack_env_config_set_ground",
     "drystack_env_config_set_ground_points",
+    "drystack_env_config_set_placement_noise",
+    "drystack_planner_config_set_robust",
+    "drystack_planner_config_set_noise",
+    "drystack_planner_config_use_scene_noise",
+    "drystack_planner_config_set_screening",
+    "drystack_planner_config_set_physics",
+    "drystack_env_last_placement_error",
+    "drystack_scene_set_rock_pose",
+    "drystack_scene_last_spread",
 ];
+
+/// The structs added since ABI 2 was frozen: new types only (no struct of
+/// ABI 2 changed), written by the functions added with them.
+const TYPES_ADDED_SINCE_ABI2: &[&str] = &["drystack_placement_error", "drystack_spread"];
+
+/// `header` without the struct typedefs (and their doc comments) of `names`.
+fn without_types(header: &str, names: &[&str]) -> String {
+    let lines: Vec<&str> = header.lines().collect();
+    let mut drop = vec![false; lines.len()];
+    for name in names {
+        let open = format!("typedef struct {name} {{");
+        let at = lines
+            .iter()
+            .position(|l| l.starts_with(&open))
+            .unwrap_or_else(|| panic!("{name} is not defined in the header"));
+        let mut start = at;
+        while start > 0 && lines[start - 1].starts_with("//") {
+            start -= 1;
+        }
+        let close = format!("}} {name};");
+        let mut end = at;
+        while lines[end].trim_end() != close {
+            end += 1;
+        }
+        if lines.get(end + 1).is_some_and(|l| l.is_empty()) {
+            end += 1;
+        }
+        for d in &mut drop[start..=end] {
+            *d = true;
+        }
+    }
+    lines
+        .iter()
+        .zip(&drop)
+        .filter(|(_, d)| !**d)
+        .map(|(l, _)| format!("{l}\n"))
+        .collect()
+}
 
 /// `header` without the declarations (and their doc comments) of `names`.
 fn without_functions(header: &str, names: &[&str]) -> String {
@@ -658,7 +705,7 @@ fn a_program_built_against_the_frozen_abi2_header_runs_against_this_library() {
     // The library has grown only by new functions: ABI 2's header is this
     // one without them, declaration for declaration (doc comments may say
     // more, e.g. of a refusal added since).
-    for name in ADDED_SINCE_ABI2 {
+    for name in ADDED_SINCE_ABI2.iter().chain(TYPES_ADDED_SINCE_ABI2) {
         assert!(current.contains(name) && !frozen.contains(name), "{name}");
     }
     let code = |h: &str| -> Vec<String> {
@@ -668,7 +715,10 @@ fn a_program_built_against_the_frozen_abi2_header_runs_against_this_library() {
             .collect()
     };
     assert!(
-        code(&without_functions(&current, ADDED_SINCE_ABI2)) == code(&frozen),
+        code(&without_types(
+            &without_functions(&current, ADDED_SINCE_ABI2),
+            TYPES_ADDED_SINCE_ABI2
+        )) == code(&frozen),
         "include/drystack.h changed in more than new functions since ABI 2 was frozen"
     );
     // Built against the frozen header alone, linked and run against this library.
