@@ -479,3 +479,53 @@ fn a_scene_on_a_scanned_ground_refuses_a_rock_inside_it_and_names_the_depth() {
     let depth = depth_of(Scene::new(config).add_rock(&stone, lower).unwrap_err());
     assert!(depth > 0.04 && depth < 0.06, "{depth}");
 }
+
+#[test]
+fn a_wall_under_placement_error_places_each_stone_with_a_draw_and_repeats_with_its_seed() {
+    use drystack::env::PlacementNoise;
+    let stones: Vec<Rock> = (0..3)
+        .map(|k| {
+            drystack::rock::RockSet::standard()
+                .get(4960 + 7 * k)
+                .unwrap()
+                .clone()
+        })
+        .collect();
+    let build = |noise: PlacementNoise, seed: u64| {
+        let mut scene = Scene::new(EnvConfig {
+            placement_noise: noise,
+            ..EnvConfig::default()
+        });
+        scene.set_goal(0.15, 0.1, 0.35, 0.4).unwrap();
+        let options = WallOptions {
+            faces: 1,
+            planner: LookaheadConfig {
+                candidates: 1,
+                yaws: 2,
+                ..WallOptions::default().planner
+            },
+            seed,
+        };
+        let built = build_wall(&mut scene, &stones, &options, |_| {}).unwrap();
+        let poses: Vec<_> = scene.rocks().map(|(_, p)| p).collect();
+        (built, poses)
+    };
+    let noise = PlacementNoise::parse("8mm,3deg").unwrap();
+    let (a, pa) = build(noise, 3);
+    let (b, pb) = build(noise, 3);
+    assert_eq!(pa, pb, "the same seed builds the same wall");
+    let errors: Vec<_> = a.iter().map(|s| s.placement_error.unwrap()).collect();
+    assert_eq!(
+        errors,
+        b.iter()
+            .map(|s| s.placement_error.unwrap())
+            .collect::<Vec<_>>()
+    );
+    assert!(errors.iter().all(|e| e.dx.abs() < 0.05 && e.dx != 0.0));
+    let (c, _) = build(noise, 4);
+    assert_ne!(c[0].placement_error, a[0].placement_error);
+    // Placed with an error, a stone lands away from its exact placing pose.
+    let (exact, _) = build(PlacementNoise::NONE, 3);
+    assert!(exact.iter().all(|s| s.placement_error.is_none()));
+    assert!(a.iter().all(|s| s.position_error.is_some() && s.iou > 0.0));
+}
