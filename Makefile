@@ -3,7 +3,7 @@ SHELL := /bin/bash
 export PATH := $(HOME)/.cargo/bin:$(PATH)
 CARGO ?= cargo
 
-.PHONY: all deps demo test test-python test-ray ray-env bench-python python build fmt clippy header bench eval train train-v2 v2-snapshot imitation-levers levers install clean
+.PHONY: all deps demo test test-python test-ray ray-env bench-python python build fmt clippy header bench bench-noise eval train train-v2 v2-snapshot imitation-levers levers install clean
 
 all: build
 
@@ -83,6 +83,13 @@ bench: deps
 	$(CARGO) run --release --quiet -- bench qnet --hw 64 --ow 16 --f 8
 	$(CARGO) run --release --quiet -- bench train
 	$(CARGO) run --release --quiet -- bench capi
+
+## make bench-noise: the policies against a robot's placement error (cross-correlation,
+## lookahead, lookahead-robust, lookahead-learned at 0, 4, 8 and 16 mm with 0, 2, 3 and 6°;
+## 40 held-out episodes each, about 3 hours on 2 cores), resuming into runs/noise
+## (noise.md, noise.png; docs/planning.md, "Robust planning").
+bench-noise: build
+	$(CARGO) run --release --quiet -- bench noise --out runs/noise
 
 ## make eval: the thesis's Table 1 for the three baselines, 100 episodes each, seed 1, on
 ## the held-out standard rocks, on rocks exported by `drystack generate`, and on the

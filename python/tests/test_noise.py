@@ -68,11 +68,11 @@ def test_the_robust_planner_samples_the_environments_model_or_its_own():
     options = dict(candidates=1, yaws=2, noise_samples=3, screen_samples=0, screen_keep=0)
     planner = drystack.Planner("lookahead-robust", seed=1, **options)
     assert planner.policy == "lookahead-robust"
-    assert planner.options["noise_samples"] == 3 and planner.options["risk"] == 0.5
+    assert planner.options["noise_samples"] == 3 and planner.options["risk"] == 1.0
     plan = planner.plan(env)
     mean, std, samples = plan["spread"]
     assert samples == 3 and std >= 0.0
-    assert plan["score"] == pytest.approx(mean - 0.5 * std)
+    assert plan["score"] == pytest.approx(mean - std)
     # Where execution is exact, the planner's own model.
     exact = gymnasium.make("drystack/Stack-v0", episode_length=3)
     exact.reset(seed=3)

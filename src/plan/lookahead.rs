@@ -162,7 +162,7 @@ pub const MAX_NOISE_SAMPLES: usize = 64;
 /// `lookahead-robust`'s sampled executions per proposal, K.
 const ROBUST_PRESET_SAMPLES: usize = 8;
 /// `lookahead-robust`'s λ.
-const ROBUST_PRESET_RISK: f64 = 0.5;
+const ROBUST_PRESET_RISK: f64 = 1.0;
 /// `lookahead-robust`'s proposals per yaw.
 const ROBUST_PRESET_CANDIDATES: usize = 4;
 /// `lookahead-robust`'s screening: samples before the weaker proposals are dropped.
@@ -240,7 +240,7 @@ impl LookaheadConfig {
     /// `drystack_planner_config_new_preset`): `lookahead`'s proposals and
     /// score, each proposal scored over K = 8 executions sampled from the
     /// placement-error model (the environment's unless
-    /// [`LookaheadConfig::noise`] names one) by mean − 0.5·std, the
+    /// [`LookaheadConfig::noise`] names one) by mean − std, the
     /// proposals below the 6 best after 2 samples dropped, the trials in the
     /// fast physics. Chosen by measurement (`docs/planning.md`, "Robust
     /// planning"). In an environment that places exactly, and without a
@@ -301,6 +301,9 @@ impl LookaheadConfig {
         }
         if !self.risk.is_finite() {
             return bad("the risk weight must be finite");
+        }
+        if self.noise.is_some() && self.noise_samples == 0 {
+            return bad("a planner's placement-error model needs noise_samples ≥ 1 to sample it");
         }
         if let Some(n) = &self.noise {
             // The site's bound is checked where the planner meets its environment.

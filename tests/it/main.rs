@@ -6,6 +6,7 @@ mod common;
 
 mod cli;
 mod cli_generate;
+mod cli_noise;
 mod concave;
 mod dqn;
 mod env;

@@ -206,6 +206,10 @@ fn the_robust_preset_and_bad_robust_settings() {
             ..small(4, (0, 0), 0.0)
         },
         LookaheadConfig {
+            noise: Some(noise()),
+            ..small(0, (0, 0), 0.0)
+        },
+        LookaheadConfig {
             noise: Some(PlacementNoise {
                 position: -1.0,
                 yaw: 0.0,

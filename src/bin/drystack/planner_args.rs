@@ -110,7 +110,7 @@ pub struct RobustArgs {
     #[arg(long)]
     pub noise_samples: Option<usize>,
     /// The planner: λ, the weight of the sampled outcomes' standard deviation taken from their
-    /// mean [lookahead-robust: 0.5].
+    /// mean [lookahead-robust: 1].
     #[arg(long, allow_hyphen_values = true)]
     pub risk: Option<f64>,
     /// The planner: the placement-error model it samples, POSITION,YAW[,TILT] (8mm,3deg), instead
