@@ -7,7 +7,8 @@
 //! its own stream ([`crate::env::StackEnv`]), separate from the rocks' and
 //! the goal's, and a planner samples its own ([`crate::plan::LookaheadConfig::noise`]).
 
-use rand::Rng;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 
 /// The largest yaw or tilt σ a model may have, rad (45°): past it the
@@ -218,6 +219,78 @@ impl PlacementError {
         let axis = nalgebra::Unit::new_normalize(Vector3::new(c, s, 0.0));
         UnitQuaternion::from_axis_angle(&axis, self.tilt) * turn
     }
+}
+
+/// The placing pose of `rock` commanded at action pixel (i, j) and `yaw` on
+/// `site` over the overhead map `overhead`, executed with `e`, and the
+/// error executed: the rock turned by yaw + dyaw and tilted about its
+/// centre of mass, its centre moved by (dx, dy) (kept on the action grid's
+/// extent, which clamps the executed error), lowered onto the scene by the
+/// placing formula on the exact heights there. The move is split into whole
+/// pixels, which pick the overhead window, and a sub-pixel rest, which
+/// shifts the mesh inside its object map. `None` when the object map
+/// covers nothing.
+pub(crate) fn executed_placement(
+    site: &crate::env::Site,
+    overhead: &[f64],
+    rock: &crate::rock::Rock,
+    (i, j): (usize, usize),
+    yaw: f64,
+    e: PlacementError,
+) -> Option<(crate::bullet::Pose, PlacementError)> {
+    let p = site.pixel;
+    let half = site.object_pixels as f64 * p / 2.0;
+    let split = |k: usize, d: f64, cells: usize| {
+        let centre = k as f64 * p + half;
+        let moved = centre + d;
+        let at = moved.clamp(half, (cells - 1) as f64 * p + half);
+        let cell = ((at - half) / p).round().clamp(0.0, (cells - 1) as f64) as usize;
+        let executed = if at == moved { d } else { at - centre };
+        (cell, at - (cell as f64 * p + half), executed)
+    };
+    let (ci, rx, dx) = split(i, e.dx, site.action_rows());
+    let (cj, ry, dy) = split(j, e.dy, site.action_cols());
+    let q = e.orientation(yaw);
+    let r = q.to_rotation_matrix();
+    let com = nalgebra::Vector3::from(rock.com);
+    let shape = rock.shape();
+    let mesh = crate::rock::TriMesh {
+        vertices: shape
+            .vertices
+            .iter()
+            .map(|v| {
+                let w = com + r * (nalgebra::Vector3::from(*v) - com);
+                [w.x + rx, w.y + ry, w.z]
+            })
+            .collect(),
+        triangles: shape.triangles.clone(),
+    };
+    let [x, y, z] = site.placing_position(overhead, &site.object_map(&mesh), ci, cj)?;
+    let q = q.quaternion();
+    let pose = crate::bullet::Pose {
+        position: [x + rx, y + ry, z],
+        orientation_xyzw: [q.i, q.j, q.k, q.w],
+    };
+    Some((pose, PlacementError { dx, dy, ..e }))
+}
+
+/// How a step's placement is executed.
+#[derive(Clone, Copy, Debug)]
+pub(crate) enum Execution {
+    /// With a draw of [`crate::env::EnvConfig::placement_noise`] (exact when it is none).
+    Configured,
+    /// Exactly as commanded.
+    Exact,
+    /// With this error.
+    Given(PlacementError),
+}
+
+/// The placement error's stream for an episode seeded `seed`: ChaCha's
+/// stream 1 of that seed (the rocks and the goal draw from stream 0).
+pub(crate) fn noise_stream(seed: u64) -> ChaCha8Rng {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    rng.set_stream(1);
+    rng
 }
 
 #[cfg(test)]

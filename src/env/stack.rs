@@ -16,6 +16,7 @@ use rand_chacha::ChaCha8Rng;
 
 pub use super::config::{EnvConfig, RewardMetric, SPAWN_POSITION};
 pub use super::error::EnvError;
+pub(crate) use super::noise::{noise_stream, Execution};
 pub use super::step::{Action, Info, Observation, Step};
 
 /// Everything an environment is besides its physics world: settings,
@@ -678,7 +679,7 @@ impl StackEnv {
         let (i, j) = site.action_pixel(action).ok_or(EnvError::Action(action))?;
         let rock = self.next_rock()?.ok_or(EnvError::EpisodeOver)?;
         if let Some(e) = error {
-            let (pose, executed) = self.erroneous_pose(rock, action, i, j, yaw, e)?;
+            let (pose, executed) = self.erroneous_pose(rock, action, (i, j), yaw, e)?;
             return Ok(PreparedStep {
                 pose,
                 error: Some(executed),
@@ -734,49 +735,16 @@ impl StackEnv {
     }
 
     /// The placing pose of `rock` commanded at action pixel (i, j) and `yaw`
-    /// but executed with `e`, and the error executed: the rock turned by
-    /// yaw + dyaw and tilted about its centre of mass, its centre moved by
-    /// (dx, dy) (kept on the action grid's extent), lowered onto the scene
-    /// by the placing formula on the exact heights there. The move is split
-    /// into whole pixels, which pick the overhead window, and a sub-pixel
-    /// rest, which shifts the mesh inside its object map.
+    /// but executed with `e`, on the scene as it is
+    /// ([`super::noise::executed_placement`]), and the error executed.
     fn erroneous_pose(
         &self,
         rock: &Rock,
         action: Action,
-        i: usize,
-        j: usize,
+        (i, j): (usize, usize),
         yaw: f64,
         e: super::noise::PlacementError,
     ) -> Result<(Pose, super::noise::PlacementError), EnvError> {
-        let site = &self.state.config.site;
-        let p = site.pixel;
-        let half = site.object_pixels as f64 * p / 2.0;
-        let split = |k: usize, d: f64, cells: usize| {
-            let centre = k as f64 * p + half;
-            let moved = centre + d;
-            let at = moved.clamp(half, (cells - 1) as f64 * p + half);
-            let cell = ((at - half) / p).round().clamp(0.0, (cells - 1) as f64) as usize;
-            let executed = if at == moved { d } else { at - centre };
-            (cell, at - (cell as f64 * p + half), executed)
-        };
-        let (ci, rx, dx) = split(i, e.dx, site.action_rows());
-        let (cj, ry, dy) = split(j, e.dy, site.action_cols());
-        let q = e.orientation(yaw);
-        let r = q.to_rotation_matrix();
-        let com = nalgebra::Vector3::from(rock.com);
-        let shape = rock.shape();
-        let mesh = crate::rock::TriMesh {
-            vertices: shape
-                .vertices
-                .iter()
-                .map(|v| {
-                    let w = com + r * (nalgebra::Vector3::from(*v) - com);
-                    [w.x + rx, w.y + ry, w.z]
-                })
-                .collect(),
-            triangles: shape.triangles.clone(),
-        };
         let computed;
         let o = match &self.state.overhead_cache {
             Some(o) => o,
@@ -785,15 +753,8 @@ impl StackEnv {
                 &computed
             }
         };
-        let [x, y, z] = site
-            .placing_position(o, &site.object_map(&mesh), ci, cj)
-            .ok_or(EnvError::Action(action))?;
-        let q = q.quaternion();
-        let pose = Pose {
-            position: [x + rx, y + ry, z],
-            orientation_xyzw: [q.i, q.j, q.k, q.w],
-        };
-        Ok((pose, super::noise::PlacementError { dx, dy, ..e }))
+        super::noise::executed_placement(&self.state.config.site, o, rock, (i, j), yaw, e)
+            .ok_or(EnvError::Action(action))
     }
 
     /// Adds the next rock and starts its placement; [`StackEnv::advance_step`] runs it.
@@ -965,31 +926,12 @@ pub(crate) struct PreparedStep {
     noise_rng: Option<ChaCha8Rng>,
 }
 
-/// How a step's placement is executed.
-#[derive(Clone, Copy, Debug)]
-pub(crate) enum Execution {
-    /// With a draw of [`EnvConfig::placement_noise`] (exact when it is none).
-    Configured,
-    /// Exactly as commanded.
-    Exact,
-    /// With this error.
-    Given(super::noise::PlacementError),
-}
-
 /// A placement under way: its placing pose, the error it was executed
 /// with, and the physics task.
 struct Pending {
     pose: Pose,
     error: Option<super::noise::PlacementError>,
     task: Result<PlacementTask, PhysicsError>,
-}
-
-/// The placement error's stream for an episode seeded `seed`: ChaCha's
-/// stream 1 of that seed (the rocks and the goal draw from stream 0).
-fn noise_stream(seed: u64) -> ChaCha8Rng {
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    rng.set_stream(1);
-    rng
 }
 
 impl PreparedStep {

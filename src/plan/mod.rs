@@ -6,6 +6,8 @@
 //! - [`evaluate`]: one evaluation of a policy or the planner over episodes,
 //!   streaming (as many environments as threads, reused), with the Table 1
 //!   summary that the command line, training and the benches print.
+//! - [`robust`]: robust planning's sampled executions, screening and score.
+//! - [`settings`]: the planner's settings and presets.
 //! - [`scene`]: a controller's own scene (its built rocks at measured poses,
 //!   checked, and its goal), planned in by the look-ahead planner.
 //! - [`stats`]: means, standard deviations, standard errors and quantiles.
@@ -16,7 +18,9 @@
 
 pub mod evaluate;
 pub mod lookahead;
+pub mod robust;
 pub mod scene;
+pub mod settings;
 pub mod stats;
 pub mod wall;
 
@@ -25,8 +29,9 @@ pub use evaluate::{
     Report,
 };
 pub use lookahead::{
-    Candidate, Lookahead, LookaheadConfig, Plan, Prediction, Proposer, Spread, MAX_NOISE_SAMPLES,
+    Candidate, Lookahead, LookaheadConfig, Plan, Prediction, Proposer, MAX_NOISE_SAMPLES,
 };
+pub use robust::Spread;
 pub use scene::{Scene, SceneError, ScenePlacement, SCENE_TOLERANCE};
 pub use stats::Summary;
 pub use wall::{build_wall, WallError, WallOptions, WallStone};

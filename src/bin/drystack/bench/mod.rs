@@ -179,6 +179,12 @@ pub enum BenchCommand {
         /// exact physics). Settings measured in either mode are kept apart.
         #[arg(long)]
         planner_physics: Option<PhysicsMode>,
+        /// A robot's placement error in the episodes, POSITION,YAW[,TILT]; exact by default.
+        #[arg(long, value_parser = crate::planner_args::parse_noise)]
+        placement_noise: Option<drystack::env::PlacementNoise>,
+        /// Robust planning's options (each setting's planner).
+        #[command(flatten)]
+        robust: crate::planner_args::RobustArgs,
         /// Episodes per setting.
         #[arg(long, default_value_t = 10)]
         episodes: usize,
@@ -383,6 +389,8 @@ pub fn run(cmd: BenchCommand) -> Result<(), String> {
             diou_weight,
             ad_weight,
             planner_physics,
+            placement_noise,
+            robust,
             episodes,
             seed,
             out,
@@ -399,7 +407,7 @@ pub fn run(cmd: BenchCommand) -> Result<(), String> {
             planner::run(&planner::PlannerOptions {
                 candidates: list(&candidates, "candidates")?,
                 yaws: list(&yaws, "yaws")?,
-                base: LookaheadConfig {
+                base: robust.over(LookaheadConfig {
                     depth,
                     visible_rocks,
                     iou_weight,
@@ -407,9 +415,10 @@ pub fn run(cmd: BenchCommand) -> Result<(), String> {
                     ad_weight,
                     physics: planner_physics,
                     ..LookaheadConfig::default()
-                },
+                }),
                 episodes,
                 seed,
+                placement_noise: placement_noise.unwrap_or_default(),
                 out,
             })
         }

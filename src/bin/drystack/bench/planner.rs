@@ -23,6 +23,8 @@ pub struct PlannerOptions {
     pub episodes: usize,
     /// Seed of the first episode.
     pub seed: u64,
+    /// The episodes' placement error.
+    pub placement_noise: drystack::env::PlacementNoise,
     /// Results folder.
     pub out: PathBuf,
 }
@@ -41,6 +43,12 @@ struct Point {
     decision_p95_s: f64,
     proposals_mean: f64,
     wall_s: f64,
+    /// The episodes' placement error (absent: exact placing).
+    #[serde(
+        default,
+        skip_serializing_if = "drystack::env::PlacementNoise::is_none"
+    )]
+    placement_noise: drystack::env::PlacementNoise,
 }
 
 /// The progress bar counts decisions.
@@ -69,6 +77,7 @@ pub fn run(o: &PlannerOptions) -> Result<(), String> {
     };
     let config = EnvConfig {
         rocks: drystack::rock::RockSet::standard().test(),
+        placement_noise: o.placement_noise,
         ..EnvConfig::default()
     };
     let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
@@ -91,9 +100,12 @@ pub fn run(o: &PlannerOptions) -> Result<(), String> {
                 ..o.base.clone()
             };
             planner.validate().map_err(|e| drystack::report(&e))?;
-            let done = points
-                .iter()
-                .any(|p| p.planner == planner && p.episodes == o.episodes && p.seed == o.seed);
+            let done = points.iter().any(|p| {
+                p.planner == planner
+                    && p.episodes == o.episodes
+                    && p.seed == o.seed
+                    && p.placement_noise == o.placement_noise
+            });
             if done {
                 println!("k = {k:>3}, n = {n}: measured already");
                 continue;
@@ -140,6 +152,7 @@ pub fn run(o: &PlannerOptions) -> Result<(), String> {
                 decision_p95_s: decisions.p95,
                 proposals_mean: proposals.iter().sum::<f64>() / proposals.len().max(1) as f64,
                 wall_s: evaluation.wall_s,
+                placement_noise: o.placement_noise,
             };
             println!(
                 "k = {k:>3}, n = {n}: IoU_30 {:.3} ± {:.3}, AD_30 {:.3} ± {:.3}, decision median {:.3} s, p95 {:.3} s, {:.1} proposals",
@@ -159,6 +172,7 @@ fn write_report(o: &PlannerOptions, points: &[Point]) -> Result<(), String> {
         .filter(|p| {
             p.episodes == o.episodes
                 && p.seed == o.seed
+                && p.placement_noise == o.placement_noise
                 && LookaheadConfig {
                     candidates: o.base.candidates,
                     yaws: o.base.yaws,
@@ -167,11 +181,16 @@ fn write_report(o: &PlannerOptions, points: &[Point]) -> Result<(), String> {
         })
         .collect();
     let mut md = format!(
-        "# Planner quality against decision time\n\n`drystack bench planner`: {} held-out episodes from seed {}, depth {}, M = {}, \
+        "# Planner quality against decision time\n\n`drystack bench planner`: {} held-out episodes from seed {}{}, depth {}, M = {}, \
          score {}·IoU + {}·DIoU + {}·AD; mean ± standard error.\n\n\
          | k | n | proposals | IoU_30 | AD_30 | decision median, s | p95, s |\n|---:|---:|---:|---|---|---:|---:|\n",
         o.episodes,
         o.seed,
+        if o.placement_noise.is_none() {
+            String::new()
+        } else {
+            format!(", placement error σ {}", o.placement_noise)
+        },
         o.base.depth,
         o.base.visible_rocks,
         o.base.iou_weight,
