@@ -8,7 +8,7 @@
 //! needs the scene itself: [`Lookahead::plan`] takes the environment and its
 //! answer goes to [`StackEnv::step_with_yaw`].
 
-use super::robust::{Outcome, Spread};
+use super::robust::{Outcome, Sampling, Spread};
 use super::settings::JITTER;
 pub use super::settings::{LookaheadConfig, Proposer, MAX_JITTER, MAX_NOISE_SAMPLES};
 use super::PlanError;
@@ -91,8 +91,8 @@ pub struct Prediction {
 /// The look-ahead planner; deterministic for its seed whatever the thread
 /// count (each proposal's stand-ins come from its own stream).
 pub struct Lookahead {
-    pub(super) config: LookaheadConfig,
-    pub(super) seed: u64,
+    config: LookaheadConfig,
+    seed: u64,
     /// The network, for [`Proposer::Learned`] and the value.
     network: Option<QPolicy>,
     /// A network of its own for the value ([`Lookahead::with_value_network`]).
@@ -258,12 +258,21 @@ impl Lookahead {
         if let Some(mode) = c.physics {
             snapshot.set_physics(mode.settings());
         }
-        let outcomes: Vec<Outcome> = match c.noise_in(env) {
+        let outcomes: Vec<Outcome<Prediction>> = match c.noise_in(env) {
             Some(model) => {
                 let side = env.site().width().min(env.site().depth());
                 model.validate(side).map_err(crate::env::EnvError::from)?;
-                let draws = self.draws(model, t);
-                self.sampled_outcomes(&snapshot, &proposals, &stand_ins, &draws)?
+                let sampling = Sampling {
+                    seed: self.seed,
+                    samples: c.noise_samples,
+                    risk: c.risk,
+                    screen_samples: c.screen_samples,
+                    screen_keep: c.screen_keep,
+                };
+                let draws = sampling.draws(model, t);
+                sampling.outcomes(proposals.len(), &draws, |p, e| {
+                    self.simulate(snapshot.fork()?, &proposals[p], &stand_ins, Some(e))
+                })?
             }
             None => proposals
                 .par_iter()
@@ -443,7 +452,7 @@ impl Lookahead {
     /// The score and prediction of proposal `p` simulated on `fork`,
     /// executed exactly or with `error`, then the look-ahead's rocks placed
     /// by the baseline.
-    pub(super) fn simulate(
+    fn simulate(
         &self,
         mut fork: StackEnv,
         p: &Proposal,
@@ -493,7 +502,7 @@ impl Lookahead {
 
 /// One proposal: which queued rock, where, at what yaw.
 #[derive(Clone, Copy)]
-pub(super) struct Proposal {
+struct Proposal {
     rock: usize,
     /// The rock-set index of the face placed instead of the queued rock.
     face: Option<usize>,

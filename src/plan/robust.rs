@@ -1,9 +1,8 @@
-//! Robust planning's part of the planner: the K placement errors every
-//! proposal meets, each (proposal, error) simulated on its own fork, the
-//! screening, and the score mean − λ·std ([`Spread`]).
+//! Robust planning's sampling: the K placement errors every proposal meets
+//! (common random numbers), each (proposal, error) scored in parallel, the
+//! screening on the first samples, and the score mean − λ·std ([`Spread`]).
+//! The planner supplies the simulation; this module knows no environment.
 
-use super::lookahead::{Lookahead, Prediction, Proposal};
-use super::PlanError;
 use crate::env::{PlacementError, PlacementNoise};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -53,54 +52,70 @@ impl Spread {
     }
 }
 
-/// One proposal's outcome as the planner ranks it.
-pub(super) struct Outcome {
+/// One proposal's outcome as the planner ranks it; `P` is the planner's
+/// prediction of the placed rock's rest.
+pub(super) struct Outcome<P> {
     pub(super) score: f64,
-    pub(super) prediction: Option<Prediction>,
+    pub(super) prediction: Option<P>,
     pub(super) spread: Option<Spread>,
     /// False for a proposal dropped by the screening: it cannot be chosen.
     pub(super) eligible: bool,
 }
 
-impl Lookahead {
+/// How many executions to sample and which of them screen the proposals.
+#[derive(Clone, Copy)]
+pub(super) struct Sampling {
+    /// The planner's seed.
+    pub(super) seed: u64,
+    /// K: executions sampled per (kept) proposal.
+    pub(super) samples: usize,
+    /// λ of mean − λ·std.
+    pub(super) risk: f64,
+    /// Samples every proposal meets before the screening (0: no screening).
+    pub(super) screen_samples: usize,
+    /// Proposals kept by the screening.
+    pub(super) screen_keep: usize,
+}
+
+impl Sampling {
     /// The K placement errors every proposal of step `t` meets: a stream of
     /// the planner's seed and the step, apart from the stand-ins'.
     pub(super) fn draws(&self, model: PlacementNoise, t: usize) -> Vec<PlacementError> {
         let mut rng = ChaCha8Rng::seed_from_u64(self.seed ^ (t as u64).wrapping_mul(0x9E37_79B9));
         rng.set_stream(2);
-        (0..self.config.noise_samples)
-            .map(|_| model.draw(&mut rng))
-            .collect()
+        (0..self.samples).map(|_| model.draw(&mut rng)).collect()
     }
 
-    /// Each proposal's outcome over the sampled executions `draws`: every
-    /// proposal on the first [`LookaheadConfig::screen_samples`], then the
-    /// [`LookaheadConfig::screen_keep`] best of them (by their mean) on the
-    /// rest. Each (proposal, sample) pair is one simulation on its own fork,
-    /// all in parallel; the outcome does not depend on the thread count.
-    pub(super) fn sampled_outcomes(
+    /// Each of `proposals` proposals' outcome over the sampled executions
+    /// `draws`: every proposal on the first `screen_samples`, then the
+    /// `screen_keep` best of them (by their mean) on the rest.
+    /// `simulate(p, error)` scores proposal `p` executed with `error` (and
+    /// predicts its rest); each (proposal, sample) pair is one call, all in
+    /// parallel, so the outcome does not depend on the thread count.
+    pub(super) fn outcomes<P, E, F>(
         &self,
-        snapshot: &crate::env::Snapshot,
-        proposals: &[Proposal],
-        stand_ins: &[usize],
+        proposals: usize,
         draws: &[PlacementError],
-    ) -> Result<Vec<Outcome>, PlanError> {
-        let c = &self.config;
+        simulate: F,
+    ) -> Result<Vec<Outcome<P>>, E>
+    where
+        P: Copy + Send,
+        E: Send,
+        F: Fn(usize, PlacementError) -> Result<(f64, Option<P>), E> + Sync,
+    {
         let k = draws.len();
         let screening =
-            c.screen_samples > 0 && c.screen_samples < k && proposals.len() > c.screen_keep;
-        let first = if screening { c.screen_samples } else { k };
-        let mut scores: Vec<Vec<f64>> = vec![Vec::with_capacity(k); proposals.len()];
-        let mut predictions: Vec<Option<Prediction>> = vec![None; proposals.len()];
+            self.screen_samples > 0 && self.screen_samples < k && proposals > self.screen_keep;
+        let first = if screening { self.screen_samples } else { k };
+        let mut scores: Vec<Vec<f64>> = vec![Vec::with_capacity(k); proposals];
+        let mut predictions: Vec<Option<P>> = vec![None; proposals];
         let run = |jobs: Vec<(usize, usize)>,
                    scores: &mut [Vec<f64>],
-                   predictions: &mut [Option<Prediction>]|
-         -> Result<(), PlanError> {
-            let results: Vec<Result<(f64, Option<Prediction>), PlanError>> = jobs
+                   predictions: &mut [Option<P>]|
+         -> Result<(), E> {
+            let results: Vec<Result<(f64, Option<P>), E>> = jobs
                 .par_iter()
-                .map(|&(p, s)| {
-                    self.simulate(snapshot.fork()?, &proposals[p], stand_ins, Some(draws[s]))
-                })
+                .map(|&(p, s)| simulate(p, draws[s]))
                 .collect();
             for (&(p, s), r) in jobs.iter().zip(results) {
                 let (score, prediction) = r?;
@@ -112,23 +127,23 @@ impl Lookahead {
             Ok(())
         };
         run(
-            (0..proposals.len())
+            (0..proposals)
                 .flat_map(|p| (0..first).map(move |s| (p, s)))
                 .collect(),
             &mut scores,
             &mut predictions,
         )?;
-        let mut kept = vec![true; proposals.len()];
+        let mut kept = vec![true; proposals];
         if screening {
             let means: Vec<f64> = scores.iter().map(|s| Spread::of(s).mean).collect();
-            let mut order: Vec<usize> = (0..proposals.len()).collect();
+            let mut order: Vec<usize> = (0..proposals).collect();
             // Best first; ties keep the proposal order, so the plan is reproducible.
             order.sort_by(|&a, &b| means[b].total_cmp(&means[a]));
-            for &p in &order[c.screen_keep..] {
+            for &p in &order[self.screen_keep..] {
                 kept[p] = false;
             }
             run(
-                order[..c.screen_keep]
+                order[..self.screen_keep]
                     .iter()
                     .flat_map(|&p| (first..k).map(move |s| (p, s)))
                     .collect(),
@@ -136,11 +151,11 @@ impl Lookahead {
                 &mut predictions,
             )?;
         }
-        Ok((0..proposals.len())
+        Ok((0..proposals)
             .map(|p| {
                 let spread = Spread::of(&scores[p]);
                 Outcome {
-                    score: spread.score(c.risk),
+                    score: spread.score(self.risk),
                     prediction: predictions[p],
                     spread: Some(spread),
                     eligible: kept[p],

@@ -258,3 +258,22 @@ fn bad_models_are_refused_naming_the_value() {
         Err(NoiseError::Syntax(_))
     ));
 }
+
+#[test]
+fn an_error_off_the_action_grid_is_clamped_to_it_and_reported_as_executed() {
+    let mut env = StackEnv::new(config(1, PlacementNoise::NONE)).unwrap();
+    env.reset(Some(2)).unwrap();
+    let off = PlacementError {
+        dx: -0.02,
+        dy: 0.003,
+        ..PlacementError::default()
+    };
+    // Row 0 is the action grid's first: nothing lies below it.
+    let step = env.step_with_error(Action::Pixel(0, 48), 0.0, off).unwrap();
+    let executed = step.info.placement_error.unwrap();
+    assert_eq!(executed.dx, 0.0, "clamped to the grid's edge");
+    assert_eq!(executed.dy, 0.003);
+    let at = step.info.placing_pose.unwrap().position;
+    let half = 32.0 / 256.0 / 2.0;
+    assert!((at[0] - half).abs() < 1e-12, "{at:?}");
+}
