@@ -1,7 +1,7 @@
 //! C ABI for placement error: the environment's model of a robot's error,
 //! and the planner's robust settings (sampled executions, risk, screening,
 //! its own model). Each setter checks its value and refuses a bad one with
-//! nothing changed (`docs/planning.md`, "Robust planning").
+//! nothing changed (`docs/robust.md`).
 
 use super::config::{drystack_env_config, drystack_planner_config, invalid, set_env, set_planner};
 use super::drystack_status;
