@@ -86,7 +86,7 @@ bench: deps
 
 ## make bench-noise: the policies against a robot's placement error (cross-correlation,
 ## lookahead, lookahead-robust, lookahead-learned at 0, 4, 8 and 16 mm with 0, 2, 3 and 6°;
-## 40 held-out episodes each, about 3 hours on 2 cores), resuming into runs/noise
+## 40 held-out episodes each; 2.7 h on 2 cores), resuming into runs/noise
 ## (noise.md, noise.png; docs/robust.md).
 bench-noise: build
 	$(CARGO) run --release --quiet -- bench noise --out runs/noise
