@@ -262,13 +262,7 @@ impl Lookahead {
             Some(model) => {
                 let side = env.site().width().min(env.site().depth());
                 model.validate(side).map_err(crate::env::EnvError::from)?;
-                let sampling = Sampling {
-                    seed: self.seed,
-                    samples: c.noise_samples,
-                    risk: c.risk,
-                    screen_samples: c.screen_samples,
-                    screen_keep: c.screen_keep,
-                };
+                let sampling = Sampling::of(c, self.seed);
                 let draws = sampling.draws(model, t);
                 sampling.outcomes(proposals.len(), &draws, |p, e| {
                     self.simulate(snapshot.fork()?, &proposals[p], &stand_ins, Some(e))

@@ -1,8 +1,10 @@
 //! Robust planning's sampling: the K placement errors every proposal meets
 //! (common random numbers), each (proposal, error) scored in parallel, the
 //! screening on the first samples, and the score mean − λ·std ([`Spread`]).
-//! The planner supplies the simulation; this module knows no environment.
+//! The planner supplies the simulation; this module knows no environment
+//! and no planner.
 
+use super::settings::LookaheadConfig;
 use crate::env::{PlacementError, PlacementNoise};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -78,6 +80,17 @@ pub(super) struct Sampling {
 }
 
 impl Sampling {
+    /// The sampling `config` asks for, for a planner seeded `seed`.
+    pub(super) fn of(config: &LookaheadConfig, seed: u64) -> Sampling {
+        Sampling {
+            seed,
+            samples: config.noise_samples,
+            risk: config.risk,
+            screen_samples: config.screen_samples,
+            screen_keep: config.screen_keep,
+        }
+    }
+
     /// The K placement errors every proposal of step `t` meets: a stream of
     /// the planner's seed and the step, apart from the stand-ins'.
     pub(super) fn draws(&self, model: PlacementNoise, t: usize) -> Vec<PlacementError> {
