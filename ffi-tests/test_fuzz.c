@@ -238,7 +238,7 @@ int main(void) {
         int32_t has = 0;
         drystack_pose pose;
         drystack_scene* s_any = pick(10) == 0 ? NULL : pick(6) == 0 ? bad_scenes[pick(3)] : scene;
-        switch (pick(34)) {
+        switch (pick(35)) {
             case 0:
                 arm(&action, sizeof action);
                 arm(&has, sizeof has);
@@ -763,6 +763,41 @@ int main(void) {
                 if (st != DRYSTACK_OK) CHECK(armed(&out, sizeof out) && armed(&face, sizeof face) && armed(&src, sizeof src));
                 else CHECK(out.action < 97 * 97 && isfinite(out.pose.position[2]));
                 drystack_planner_config_free(pc);
+                break;
+            }
+            case 34: {
+                if (pick(2)) {
+                    /* A pile of one or two rocks (the live one, a stale one or NULL). */
+                    drystack_planner_config* pc = random_planner_config();
+                    const drystack_planner_config* use = pick(8) == 0 ? bad_planners[pick(3)] : pc;
+                    const drystack_rock* pile[2] = {r_any, pick(4) ? rock : r_any};
+                    size_t n_pile = pick(6) ? 1 + pick(2) : 0;
+                    stale_call = use != pc || (s_any != NULL && s_any != scene) || (r_any != NULL && r_any != rock);
+                    drystack_placement out;
+                    uint32_t face = 0;
+                    arm(&out, sizeof out);
+                    arm(&face, sizeof face);
+                    st = drystack_scene_plan_pile(s_any, pick(10) ? pile : NULL, n_pile, pick(3) ? 1 : pick(3),
+                                                  pick(3), use, pick(10) ? &out : NULL, pick(4) ? &face : NULL,
+                                                  NULL);
+                    if (st != DRYSTACK_OK) CHECK(armed(&out, sizeof out) && armed(&face, sizeof face));
+                    else CHECK(out.rock < n_pile && isfinite(out.pose.position[2]));
+                    drystack_planner_config_free(pc);
+                } else {
+                    /* A ground from a file that is not a scan, a missing one or NULL. */
+                    drystack_env_config* c = random_env_config();
+                    drystack_env_config* use = pick(8) == 0 ? NULL : pick(8) == 0 ? bad_cfgs[pick(3)] : c;
+                    stale_call = use != NULL && use != c;
+                    static const char* units[4] = {"m", "mm", "auto", "cubits"};
+                    double b[6];
+                    arm(b, sizeof b);
+                    st = drystack_env_config_set_ground_file(use, pick(10) ? paths[pick(6)] : NULL,
+                                                             pick(5) ? units[pick(4)] : NULL,
+                                                             pick(2) ? 0.0 : any_double(), (int32_t)pick(3),
+                                                             pick(2) ? b : NULL);
+                    if (st != DRYSTACK_OK) CHECK(armed(b, sizeof b));
+                    drystack_env_config_free(c);
+                }
                 break;
             }
             case 33: {

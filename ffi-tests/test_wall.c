@@ -68,15 +68,15 @@ int main(int argc, char** argv) {
     CHECK_STATUS(drystack_env_config_set_site(config, NAN, rows, cols, 32, max_z), DRYSTACK_ERR_INVALID_ARGUMENT);
     CHECK_STATUS(drystack_env_config_set_site(config, pixel, rows, cols, 32, max_z), DRYSTACK_OK);
 
-    /* An environment at that site says so, and its dims refuse a site that is not square. */
+    /* An environment at that site says so, and its dims answer for a site that is not square. */
     drystack_env* env = NULL;
     CHECK_STATUS(drystack_env_new(config, &env), DRYSTACK_OK);
     size_t r = 0, c = 0, o = 0, side = 0, n_actions = 0;
     double p = 0.0, z = 0.0;
     CHECK_STATUS(drystack_env_site(env, &p, &r, &c, &o, &z), DRYSTACK_OK);
     CHECK(p == pixel && r == rows && c == cols && o == 32 && z == max_z);
-    CHECK_STATUS(drystack_env_dims(env, &side, &o, &n_actions), DRYSTACK_ERR_INVALID_ARGUMENT);
-    CHECK(strstr(drystack_last_error(), "drystack_env_site") != NULL);
+    CHECK_STATUS(drystack_env_dims(env, &side, &o, &n_actions), DRYSTACK_OK);
+    CHECK(side == rows && o == 32 && n_actions == (rows - 32 + 1) * (cols - 32 + 1));
     drystack_env_free(env);
 
     drystack_scene* scene = NULL;

@@ -565,46 +565,6 @@ drystack_status drystack_site_for_stones(double width,
                                          size_t *cols,
                                          double *max_z);
 
-// A scanned ground under the stones instead of the flat ground's surface
-// (`docs/scans.md`, "A scanned ground"): a static triangle mesh in the
-// world frame, `vertices` x y z per vertex (m, `3 * n_vertices` doubles) and
-// `triangles` three indices per triangle (`3 * n_triangles`; open surfaces
-// are fine), copied. The physics, the maps and the goal stand on it; the
-// flat ground stays at z = 0 beneath it. `n_triangles` 0 removes it (the
-// pointers may then be NULL). A value that is not finite or an index past
-// the vertices is `DRYSTACK_ERR_INVALID_ARGUMENT`, and the configuration
-// stays as it was.
-//
-// # Safety
-// `config` must be NULL or from `drystack_env_config_new`; `vertices` and
-// `triangles` must hold the counts given.
-drystack_status drystack_env_config_set_ground(struct drystack_env_config *config,
-                                               const double *vertices,
-                                               size_t n_vertices,
-                                               const uint32_t *triangles,
-                                               size_t n_triangles);
-
-// A ground made from a point cloud of the site (world frame, z up, m;
-// `points` x y z per point, `3 * n_points` doubles, copied), as a depth
-// camera or a laser scanner gives it, in place of the flat ground's
-// surface (`docs/scans.md`, "A ground from a point cloud"). The cloud's xy
-// bounding box is cut into square cells of `cell` m, each holding the
-// highest z in it; empty cells take their lowest filled neighbour's height;
-// the surface through the cell centres is then the ground, as
-// `drystack_env_config_set_ground` sets one. `n_points` 0 removes the
-// ground (`points` may then be NULL). A value that is not finite, a `cell`
-// that is not a positive length, a cloud narrower than two cells, or more
-// than 16 Mi cells is `DRYSTACK_ERR_INVALID_ARGUMENT`, and the
-// configuration stays as it was.
-//
-// # Safety
-// `config` must be NULL or from `drystack_env_config_new`; `points` must
-// hold `3 * n_points` doubles.
-drystack_status drystack_env_config_set_ground_points(struct drystack_env_config *config,
-                                                      const double *points,
-                                                      size_t n_points,
-                                                      double cell);
-
 // Creates an environment from `config` (NULL: the thesis's evaluation
 // setting; the configuration is copied). Call `drystack_env_reset` before
 // stepping; free with `drystack_env_free`.
@@ -704,9 +664,13 @@ drystack_status drystack_env_step_many(struct drystack_env *const *envs,
                                        struct drystack_step_result *results);
 
 // Map sides and the action count: 128, 32 and 9409 for the thesis; at
-// another site the overhead side, object side and its action count. A site
-// that is not square is `DRYSTACK_ERR_INVALID_ARGUMENT`: ask
-// `drystack_env_site` for its rows and columns.
+// another site the overhead map's side, the object map's side and the
+// action count. For a site that is not square, `*overhead_side` is its
+// rows (along x; `drystack_env_site` gives rows and columns) and
+// `*n_actions` the full action grid's count, (rows − object + 1) ×
+// (cols − object + 1). Returns `DRYSTACK_OK`; `DRYSTACK_ERR_NULL_POINTER`
+// for a NULL `env` or output; `DRYSTACK_ERR_HANDLE` for an `env` that is
+// not live.
 //
 // # Safety
 // `env` must be a live environment; the three outputs writable.
@@ -744,9 +708,87 @@ drystack_status drystack_env_maps(const struct drystack_env *env,
                                   float *object,
                                   size_t object_len);
 
+// A scanned ground under the stones instead of the flat ground's surface
+// (`docs/scans.md`, "A scanned ground"): a static triangle mesh in the
+// world frame, `vertices` x y z per vertex (m, `3 * n_vertices` doubles) and
+// `triangles` three indices per triangle (`3 * n_triangles`; open surfaces
+// are fine), copied. The physics, the maps and the goal stand on it; the
+// flat ground stays at z = 0 beneath it. `n_triangles` 0 removes it (the
+// pointers may then be NULL). A value that is not finite or an index past
+// the vertices is `DRYSTACK_ERR_INVALID_ARGUMENT`, and the configuration
+// stays as it was.
+//
+// # Safety
+// `config` must be NULL or from `drystack_env_config_new`; `vertices` and
+// `triangles` must hold the counts given.
+drystack_status drystack_env_config_set_ground(struct drystack_env_config *config,
+                                               const double *vertices,
+                                               size_t n_vertices,
+                                               const uint32_t *triangles,
+                                               size_t n_triangles);
+
+// A ground made from a point cloud of the site (world frame, z up, m;
+// `points` x y z per point, `3 * n_points` doubles, copied), as a depth
+// camera or a laser scanner gives it, in place of the flat ground's
+// surface (`docs/scans.md`, "A ground from a point cloud"). The cloud's xy
+// bounding box is cut into square cells of `cell` m, each holding the
+// highest z in it; empty cells take their lowest filled neighbour's height;
+// the surface through the cell centres is then the ground, as
+// `drystack_env_config_set_ground` sets one. `n_points` 0 removes the
+// ground (`points` may then be NULL). A value that is not finite, a `cell`
+// that is not a positive length, a cloud narrower than two cells, or more
+// than 16 Mi cells is `DRYSTACK_ERR_INVALID_ARGUMENT`, and the
+// configuration stays as it was.
+//
+// # Safety
+// `config` must be NULL or from `drystack_env_config_new`; `points` must
+// hold `3 * n_points` doubles.
+drystack_status drystack_env_config_set_ground_points(struct drystack_env_config *config,
+                                                      const double *points,
+                                                      size_t n_points,
+                                                      double cell);
+
+// A ground read from a scan file into `config`, as `drystack wall --ground`
+// or `--ground-points` reads one. `cell` 0 reads a surface mesh (PLY, ASCII
+// or binary, OBJ or STL, by the extension; open surfaces are fine); a
+// positive `cell` reads a point cloud (a PLY file's vertices, its faces ignored, or XYZ
+// text: `.xyz`, `.txt`, `.pts`) and makes the height field of `cell` m
+// cells that `drystack_env_config_set_ground_points` makes. `units` is
+// `"m"`, `"mm"` or `"auto"` (NULL: `"auto"`), as for
+// `drystack_rock_from_file`. `lay` 1 lays the scan on the site as the
+// command line does (a sensor's z-up frame: its lowest point at z = 0 and
+// its bounding box's low corner at the origin); 0 keeps the file's frame
+// (in metres). `bounds` (may be NULL) receives the laid ground's bounding
+// box, 6 doubles: x, y, z low then x, y, z high (m); heights are observed
+// only up to the site's `max_z`, so a controller raises it by the ground's
+// top (`drystack_env_config_set_site`). Returns `DRYSTACK_OK`;
+// `DRYSTACK_ERR_NULL_POINTER` for a NULL `config` or `path`;
+// `DRYSTACK_ERR_HANDLE` for a `config` that is not live; `DRYSTACK_ERR_IO`
+// for a file that cannot be read; `DRYSTACK_ERR_PARSE` for one that cannot
+// be understood; `DRYSTACK_ERR_INVALID_ARGUMENT` for a path or units that are
+// not UTF-8, unknown units or units that cannot be decided, a `cell` or
+// `lay` out of range, an empty scan or a cloud narrower than two cells. On
+// error the configuration stays as it was.
+//
+// # Safety
+// `config` must be NULL or from `drystack_env_config_new`; `path` NULL or
+// a NUL-terminated string, `units` NULL or one; `bounds` NULL or writable
+// for 6 doubles.
+drystack_status drystack_env_config_set_ground_file(struct drystack_env_config *config,
+                                                    const char *path,
+                                                    const char *units,
+                                                    double cell,
+                                                    int32_t lay,
+                                                    double *bounds);
+
 // The message of the most recent failed call on this thread, or "" if none
-// failed yet. The pointer stays valid until the next failing call on this
-// thread; copy the text to keep it. Never NULL.
+// failed yet; a call that succeeds leaves it as it was. Never NULL.
+//
+// Lifetime: the pointer is owned by the library and stays valid, its text
+// unchanged, until the next drystack call on the same thread that fails
+// (which replaces the message and frees the old text) or until that thread
+// exits. Copy the text to keep it; do not free it; another thread's calls
+// never touch it (each thread has its own message). Returns no status.
 const char *drystack_last_error(void);
 
 // A static, NUL-terminated description of a status code ("unknown status"
@@ -1027,8 +1069,13 @@ drystack_status drystack_rock_generate(double irregularity,
 // (kg/m³; the standard rocks draw theirs from 2 200 to 2 600); `friction`
 // is its lateral friction coefficient (the standard rocks: 0.6, multiplied
 // with the other body's).
-// A mesh that is not finite, not closed or encloses no volume is
-// `DRYSTACK_ERR_INVALID_ARGUMENT`. Free it with `drystack_rock_free`.
+// Free it with `drystack_rock_free`. Returns `DRYSTACK_OK`;
+// `DRYSTACK_ERR_NULL_POINTER` for a NULL `vertices`, `triangles` or `out`;
+// `DRYSTACK_ERR_INVALID_ARGUMENT` for a mesh whose largest extent is outside
+// 1 cm to 5 m (the message names it: a scan in millimetres given as
+// metres), coordinates that are not finite, an index past the vertices, a
+// mesh that is not closed or encloses no volume, or a bad density or
+// friction.
 //
 // # Safety
 // `vertices` and `triangles` must hold the counts given; `out` writable.
@@ -1193,9 +1240,13 @@ drystack_status drystack_scene_new(const struct drystack_env_config *config,
                                    struct drystack_scene **out);
 
 // Sets the goal: the rectangle x_min ≤ x < x_max, y_min ≤ y < y_max (m)
-// of the map, filled up to 0.25 m, rounded to whole pixels of 1/256 m.
-// A rectangle off the map (0 to 0.5 m), NaN or narrower than one pixel is
-// `DRYSTACK_ERR_INVALID_ARGUMENT`, and the goal stays as it was.
+// of the site (0.5 m square by default), filled up to the site's goal
+// height (0.25 m by default), rounded to whole pixels (1/256 m by
+// default). Returns `DRYSTACK_OK`; `DRYSTACK_ERR_NULL_POINTER` for a NULL
+// `scene`; `DRYSTACK_ERR_HANDLE` for a `scene` that is not live;
+// `DRYSTACK_ERR_INVALID_ARGUMENT` for a rectangle off the site, not finite,
+// or narrower than one pixel along either side (checked before rounding),
+// and the goal stays as it was.
 //
 // # Safety
 // `scene` must be a live scene.
@@ -1339,6 +1390,39 @@ drystack_status drystack_scene_plan_faces(struct drystack_scene *scene,
                                           struct drystack_placement *out,
                                           uint32_t *face,
                                           struct drystack_pose *source_pose);
+
+// Plans which stone of a pile goes next, on which face, at what yaw and
+// where: `rocks` are the `n_rocks` stones not yet placed (scans, each in
+// its file's frame), tried each on its `faces` most probable stable poses.
+// A dry pass on the maps alone (the cross-correlation baseline's place for
+// each stone and face at each yaw, scored by the IoU it would give) keeps
+// the `keep` most promising (stone, face) forms (0: the default, 3), and
+// only those are simulated, each at every yaw, as `drystack_scene_plan`
+// simulates (`config` NULL: the defaults; `choose_rock` is refused). `out->rock`
+// is the chosen stone's index in `rocks`, `out->pose` its centre of mass's
+// placing pose for the stone as given (face turn and yaw included);
+// `*face` (may be NULL) the stable pose it goes down on, 0 the most
+// probable; `*source_pose` (may be NULL) the same pose as the 6-DoF pose of
+// the scan's frame. The scene does not change. Returns `DRYSTACK_OK`;
+// `DRYSTACK_ERR_NULL_POINTER` for a NULL `scene`, `rocks`, `rocks[k]` or
+// `out`; `DRYSTACK_ERR_HANDLE` for a handle that is not live;
+// `DRYSTACK_ERR_INVALID_ARGUMENT` for `n_rocks` or `faces` 0 or bad
+// settings; `DRYSTACK_ERR_STATE` for a scene without a goal;
+// `DRYSTACK_ERR_PHYSICS` or `DRYSTACK_ERR_INTERNAL` when planning fails.
+//
+// # Safety
+// `scene` a live scene; `rocks` `n_rocks` live rock pointers; `config` NULL
+// or from `drystack_planner_config_new`; `out` writable; `face` and
+// `source_pose` NULL or writable.
+drystack_status drystack_scene_plan_pile(struct drystack_scene *scene,
+                                         const struct drystack_rock *const *rocks,
+                                         size_t n_rocks,
+                                         uint32_t faces,
+                                         uint32_t keep,
+                                         const struct drystack_planner_config *config,
+                                         struct drystack_placement *out,
+                                         uint32_t *face,
+                                         struct drystack_pose *source_pose);
 
 // The scene's site (`drystack_env_config_set_site`): pixel side (m),
 // overhead rows and columns, object-map side (px) and highest height (m).

@@ -154,6 +154,17 @@ class EnvConfig {
               "drystack_env_config_set_ground_points");
         return *this;
     }
+    // A ground read from a scan file (a mesh with cell 0, a point cloud's height field of `cell` m
+    // cells otherwise), laid as the command line lays it unless `lay` is false; returns its
+    // bounding box (x, y, z low, then high; m).
+    std::array<double, 6> ground_file(const std::string& path, const std::string& units = "auto", double cell = 0.0,
+                                      bool lay = true) {
+        std::array<double, 6> bounds{};
+        check(drystack_env_config_set_ground_file(h_.get(), path.c_str(), units.c_str(), cell, lay ? 1 : 0,
+                                                  bounds.data()),
+              "drystack_env_config_set_ground_file");
+        return bounds;
+    }
     // A robot's placement error: σ of the position per horizontal axis (m),
     // of the yaw and of a tilt (rad); all zero places exactly.
     EnvConfig& placement_noise(double position_m, double yaw_rad, double tilt_rad = 0.0) {
@@ -620,6 +631,18 @@ class Scene {
         check(drystack_scene_plan_faces(h_.get(), rock.get(), faces, config.get(), &out.placement, &out.face,
                                         &out.source_pose),
               "drystack_scene_plan_faces");
+        return out;
+    }
+    // Which of `pile` goes next, on which of its `faces` most probable stable poses, and where
+    // (placement.rock: its index in `pile`); `keep` forms are simulated (0: the default).
+    FacePlacement plan_pile(const std::vector<const Rock*>& pile, uint32_t faces, uint32_t keep = 0,
+                            const PlannerConfig& config = PlannerConfig()) {
+        std::vector<const drystack_rock*> handles;
+        for (const Rock* r : pile) handles.push_back(r ? r->get() : nullptr);
+        FacePlacement out{};
+        check(drystack_scene_plan_pile(h_.get(), handles.data(), handles.size(), faces, keep, config.get(),
+                                       &out.placement, &out.face, &out.source_pose),
+              "drystack_scene_plan_pile");
         return out;
     }
     Site site() const {

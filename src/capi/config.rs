@@ -164,7 +164,7 @@ pub(crate) unsafe fn env_config_or_default(
     if config.is_null() {
         return Ok(drystack_env_config::default());
     }
-    check(config, Kind::EnvConfig, "config")?;
+    let config = check(config, Kind::EnvConfig, "config")?;
     // SAFETY: a live configuration (checked), used from one thread at a time by contract.
     Ok(unsafe { (*config).clone() })
 }
@@ -178,7 +178,7 @@ pub(crate) unsafe fn set_env(
     set: impl FnOnce(&mut drystack_env_config) -> Result<(), Failure>,
 ) -> drystack_status {
     guard(|| {
-        check(config, Kind::EnvConfig, "config")?;
+        let config = check(config, Kind::EnvConfig, "config")?;
         // SAFETY: a live configuration (checked), used from one thread at a time by contract.
         let c = unsafe { &mut *config };
         set(c)
@@ -513,7 +513,7 @@ pub(crate) unsafe fn planner_config_or_default(
     if config.is_null() {
         return Ok(drystack_planner_config::default());
     }
-    check(config, Kind::PlannerConfig, "config")?;
+    let config = check(config, Kind::PlannerConfig, "config")?;
     // SAFETY: a live configuration (checked), used from one thread at a time by contract.
     Ok(unsafe { (*config).clone() })
 }
@@ -527,7 +527,7 @@ pub(crate) unsafe fn set_planner(
     set: impl FnOnce(&mut drystack_planner_config) -> Result<(), Failure>,
 ) -> drystack_status {
     guard(|| {
-        check(config, Kind::PlannerConfig, "config")?;
+        let config = check(config, Kind::PlannerConfig, "config")?;
         // SAFETY: a live configuration (checked), used from one thread at a time by contract.
         let c = unsafe { &mut *config };
         set(c)
@@ -920,103 +920,5 @@ pub(crate) unsafe fn write_site(
         if !max_z.is_null() {
             max_z.write(site.max_z);
         }
-    }
-}
-
-/// A scanned ground under the stones instead of the flat ground's surface
-/// (`docs/scans.md`, "A scanned ground"): a static triangle mesh in the
-/// world frame, `vertices` x y z per vertex (m, `3 * n_vertices` doubles) and
-/// `triangles` three indices per triangle (`3 * n_triangles`; open surfaces
-/// are fine), copied. The physics, the maps and the goal stand on it; the
-/// flat ground stays at z = 0 beneath it. `n_triangles` 0 removes it (the
-/// pointers may then be NULL). A value that is not finite or an index past
-/// the vertices is `DRYSTACK_ERR_INVALID_ARGUMENT`, and the configuration
-/// stays as it was.
-///
-/// # Safety
-/// `config` must be NULL or from `drystack_env_config_new`; `vertices` and
-/// `triangles` must hold the counts given.
-#[no_mangle]
-pub unsafe extern "C" fn drystack_env_config_set_ground(
-    config: *mut drystack_env_config,
-    vertices: *const f64,
-    n_vertices: usize,
-    triangles: *const u32,
-    n_triangles: usize,
-) -> drystack_status {
-    let read = || -> Result<Option<crate::env::ground::Ground>, Failure> {
-        if n_triangles == 0 {
-            return Ok(None);
-        }
-        // SAFETY: holding the counts given, by contract.
-        let mesh = unsafe { super::guard::mesh_arg(vertices, n_vertices, triangles, n_triangles)? };
-        if let Some(k) = mesh.vertices.iter().flatten().position(|x| !x.is_finite()) {
-            return Err(invalid(format!("vertex coordinate {k} is not finite")));
-        }
-        if let Some(k) = mesh
-            .triangles
-            .iter()
-            .flatten()
-            .position(|&i| i as usize >= n_vertices)
-        {
-            return Err(invalid(format!(
-                "triangle index {k} is {}, past the {n_vertices} vertices",
-                mesh.triangles[k / 3][k % 3]
-            )));
-        }
-        Ok(Some(crate::env::ground::Ground::new(mesh)?))
-    };
-    // SAFETY: forwarded contract.
-    unsafe {
-        set_env(config, |c| {
-            c.ground = read()?;
-            Ok(())
-        })
-    }
-}
-
-/// A ground made from a point cloud of the site (world frame, z up, m;
-/// `points` x y z per point, `3 * n_points` doubles, copied), as a depth
-/// camera or a laser scanner gives it, in place of the flat ground's
-/// surface (`docs/scans.md`, "A ground from a point cloud"). The cloud's xy
-/// bounding box is cut into square cells of `cell` m, each holding the
-/// highest z in it; empty cells take their lowest filled neighbour's height;
-/// the surface through the cell centres is then the ground, as
-/// `drystack_env_config_set_ground` sets one. `n_points` 0 removes the
-/// ground (`points` may then be NULL). A value that is not finite, a `cell`
-/// that is not a positive length, a cloud narrower than two cells, or more
-/// than 16 Mi cells is `DRYSTACK_ERR_INVALID_ARGUMENT`, and the
-/// configuration stays as it was.
-///
-/// # Safety
-/// `config` must be NULL or from `drystack_env_config_new`; `points` must
-/// hold `3 * n_points` doubles.
-#[no_mangle]
-pub unsafe extern "C" fn drystack_env_config_set_ground_points(
-    config: *mut drystack_env_config,
-    points: *const f64,
-    n_points: usize,
-    cell: f64,
-) -> drystack_status {
-    let read = || -> Result<Option<crate::env::ground::Ground>, Failure> {
-        if n_points == 0 {
-            return Ok(None);
-        }
-        let n = n_points
-            .checked_mul(3)
-            .ok_or_else(|| invalid("the point count overflows"))?;
-        // SAFETY: holding the count given, by contract.
-        let flat = unsafe { super::guard::slice_arg(points, n, "points")? };
-        let cloud: Vec<[f64; 3]> = flat.chunks_exact(3).map(|p| [p[0], p[1], p[2]]).collect();
-        let field =
-            crate::env::ground::height_field(&cloud, cell).map_err(|e| invalid(e.to_string()))?;
-        Ok(Some(crate::env::ground::Ground::new(field)?))
-    };
-    // SAFETY: forwarded contract.
-    unsafe {
-        set_env(config, |c| {
-            c.ground = read()?;
-            Ok(())
-        })
     }
 }

@@ -200,15 +200,8 @@ pub unsafe extern "C" fn drystack_env_new_from_rocks(
         if n_rocks == 0 {
             return Err(invalid("n_rocks must be at least 1"));
         }
-        // SAFETY: n_rocks pointers by contract.
-        let handles = unsafe { super::guard::slice_arg(rocks, n_rocks, "rocks")? };
-        let mut owned = Vec::with_capacity(n_rocks);
-        for (k, &h) in handles.iter().enumerate() {
-            // SAFETY: each NULL or a live rock by contract.
-            let r = unsafe { super::rock::rock_ref(h) }
-                .map_err(|_| Failure::null(&format!("rocks[{k}]")))?;
-            owned.push(r.clone());
-        }
+        // SAFETY: n_rocks live rock pointers by contract.
+        let owned = unsafe { super::rock::rock_list(rocks, n_rocks, "rocks")? };
         // SAFETY: as this function's contract.
         unsafe { new_over(config, RockSet::from_rocks(owned), out) }
     })
@@ -231,7 +224,7 @@ pub unsafe extern "C" fn drystack_env_free(env: *mut drystack_env) {
 /// # Safety
 /// `env` must be NULL or a live environment not used elsewhere during the call.
 pub(crate) unsafe fn env_mut<'a>(env: *mut drystack_env) -> Result<&'a mut drystack_env, Failure> {
-    check(env, Kind::Env, "env")?;
+    let env = check(env, Kind::Env, "env")?;
     // SAFETY: a live environment (checked), exclusively ours for the call by contract.
     unsafe { env.as_mut() }.ok_or_else(|| Failure::null("env"))
 }
@@ -398,14 +391,16 @@ pub unsafe extern "C" fn drystack_env_step_many(
             )
         };
         let mut seen = std::collections::HashSet::new();
+        let mut objects = Vec::with_capacity(n);
         for (k, &p) in ptrs.iter().enumerate() {
-            check(p, Kind::Env, &format!("environment {k}"))?;
+            objects.push(check(p, Kind::Env, &format!("environment {k}"))?);
             if !seen.insert(p as usize) {
                 return Err(invalid("the same environment appears twice"));
             }
         }
-        // SAFETY: the pointers are live, distinct (checked) and exclusively ours by contract.
-        let mut refs: Vec<&mut drystack_env> = ptrs.iter().map(|&p| unsafe { &mut *p }).collect();
+        // SAFETY: the objects are live, distinct (checked) and exclusively ours by contract.
+        let mut refs: Vec<&mut drystack_env> =
+            objects.iter().map(|&p| unsafe { &mut *p }).collect();
         // Every action is checked before any environment moves.
         let mut prepared = Vec::with_capacity(n);
         for (k, (e, &a)) in refs.iter().zip(acts).enumerate() {
@@ -443,9 +438,13 @@ pub unsafe extern "C" fn drystack_env_step_many(
 }
 
 /// Map sides and the action count: 128, 32 and 9409 for the thesis; at
-/// another site the overhead side, object side and its action count. A site
-/// that is not square is `DRYSTACK_ERR_INVALID_ARGUMENT`: ask
-/// `drystack_env_site` for its rows and columns.
+/// another site the overhead map's side, the object map's side and the
+/// action count. For a site that is not square, `*overhead_side` is its
+/// rows (along x; `drystack_env_site` gives rows and columns) and
+/// `*n_actions` the full action grid's count, (rows − object + 1) ×
+/// (cols − object + 1). Returns `DRYSTACK_OK`; `DRYSTACK_ERR_NULL_POINTER`
+/// for a NULL `env` or output; `DRYSTACK_ERR_HANDLE` for an `env` that is
+/// not live.
 ///
 /// # Safety
 /// `env` must be a live environment; the three outputs writable.
@@ -457,19 +456,13 @@ pub unsafe extern "C" fn drystack_env_dims(
     n_actions: *mut usize,
 ) -> drystack_status {
     guard(|| {
-        check(env, Kind::Env, "env")?;
+        let env = check(env, Kind::Env, "env")?;
         if overhead_side.is_null() || object_side.is_null() || n_actions.is_null() {
             return Err(Failure::null("outputs"));
         }
         // SAFETY: a live environment (checked), not changed elsewhere during the call by contract.
         let e = unsafe { env.as_ref() }.ok_or_else(|| Failure::null("env"))?;
         let site = *e.env.site();
-        if site.rows != site.cols {
-            return Err(invalid(format!(
-                "the site is {} × {} px, not square: use drystack_env_site",
-                site.rows, site.cols
-            )));
-        }
         // SAFETY: all non-NULL and writable by contract.
         unsafe {
             overhead_side.write(site.rows);
@@ -496,7 +489,7 @@ pub unsafe extern "C" fn drystack_env_site(
     max_z: *mut f64,
 ) -> drystack_status {
     guard(|| {
-        check(env, Kind::Env, "env")?;
+        let env = check(env, Kind::Env, "env")?;
         // SAFETY: a live environment (checked), not changed elsewhere during the call by contract.
         let e = unsafe { env.as_ref() }.ok_or_else(|| Failure::null("env"))?;
         // SAFETY: each non-NULL output writable by contract.
@@ -524,7 +517,7 @@ pub unsafe extern "C" fn drystack_env_maps(
     object_len: usize,
 ) -> drystack_status {
     guard(|| {
-        check(env, Kind::Env, "env")?;
+        let env = check(env, Kind::Env, "env")?;
         // SAFETY: a live environment (checked), not changed elsewhere during the call by contract.
         let e = unsafe { env.as_ref() }.ok_or_else(|| Failure::null("env"))?;
         let obs = e.last.as_ref().ok_or_else(|| {

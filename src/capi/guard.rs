@@ -230,8 +230,13 @@ fn injected_panic_due() -> bool {
 }
 
 /// The message of the most recent failed call on this thread, or "" if none
-/// failed yet. The pointer stays valid until the next failing call on this
-/// thread; copy the text to keep it. Never NULL.
+/// failed yet; a call that succeeds leaves it as it was. Never NULL.
+///
+/// Lifetime: the pointer is owned by the library and stays valid, its text
+/// unchanged, until the next drystack call on the same thread that fails
+/// (which replaces the message and frees the old text) or until that thread
+/// exits. Copy the text to keep it; do not free it; another thread's calls
+/// never touch it (each thread has its own message). Returns no status.
 #[no_mangle]
 pub extern "C" fn drystack_last_error() -> *const c_char {
     LAST_ERROR.with(|e| e.borrow().as_ptr())

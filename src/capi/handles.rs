@@ -3,8 +3,15 @@
 //! record, so that a pointer freed already, a pointer of another handle
 //! type or a pointer the library never made is `DRYSTACK_ERR_HANDLE`
 //! rather than undefined behaviour; `_free` of such a pointer does
-//! nothing. What cannot be detected: a freed pointer whose address the
-//! allocator has since reused for a new handle of the same type.
+//! nothing.
+//!
+//! A handle is not the object's address: it is a serial number, never
+//! reused in the process, written as a pointer value in a range no
+//! allocation occupies (non-canonical on x86-64 and AArch64). The record
+//! maps it to the object's box. So a handle freed and then passed again is
+//! refused even when the allocator has put a new object at the old
+//! object's address: the handle carries its own generation. C code never
+//! dereferences a handle (its types are opaque), so nothing else changes.
 
 use super::guard::{drystack_status, Failure};
 use std::collections::BTreeMap;
@@ -34,31 +41,63 @@ impl Kind {
     }
 }
 
-static LIVE: Mutex<BTreeMap<usize, Kind>> = Mutex::new(BTreeMap::new());
+/// The first handle value: bits 62 and 58 set, far outside any address a
+/// user-space allocation has on 64-bit targets.
+const HANDLE_BASE: usize = if usize::BITS == 64 {
+    0x4400_0000_0000_0000_u64 as usize
+} else {
+    // 32-bit targets have no unused range; serials still never repeat.
+    0x1000
+};
+/// Handle values step by this, so that they stay aligned for any object.
+const HANDLE_STEP: usize = 16;
 
-fn live() -> MutexGuard<'static, BTreeMap<usize, Kind>> {
-    // A panic while the lock was held cannot leave the map half-changed
-    // (insert and remove are single calls), so a poisoned lock is usable.
+/// A live handle: its type and the address of its boxed object.
+#[derive(Clone, Copy)]
+struct Entry {
+    kind: Kind,
+    object: usize,
+}
+
+struct Live {
+    /// Handles handed out so far.
+    serial: usize,
+    entries: BTreeMap<usize, Entry>,
+}
+
+static LIVE: Mutex<Live> = Mutex::new(Live {
+    serial: 0,
+    entries: BTreeMap::new(),
+});
+
+fn live() -> MutexGuard<'static, Live> {
+    // A panic while the lock was held cannot leave the record half-changed
+    // (each change is one insert or remove), so a poisoned lock is usable.
     LIVE.lock().unwrap_or_else(|p| p.into_inner())
 }
 
-/// Boxes `value`, records it as a live handle of `kind` and returns it.
+/// Boxes `value`, records it as a live handle of `kind` and returns the
+/// handle (a new serial number, not the box's address).
 pub(crate) fn hand_out<T>(value: T, kind: Kind) -> *mut T {
-    let ptr = Box::into_raw(Box::new(value));
-    live().insert(ptr as usize, kind);
-    ptr
+    let object = Box::into_raw(Box::new(value)) as usize;
+    let mut l = live();
+    l.serial += 1;
+    let handle = HANDLE_BASE.wrapping_add(l.serial.wrapping_mul(HANDLE_STEP));
+    l.entries.insert(handle, Entry { kind, object });
+    handle as *mut T
 }
 
-/// Ok when `ptr` is a live handle of `kind`; `what` names the argument.
-pub(crate) fn check<T>(ptr: *const T, kind: Kind, what: &str) -> Result<(), Failure> {
+/// The object of handle `ptr` when it is a live handle of `kind`; `what`
+/// names the argument in the error.
+pub(crate) fn check<T>(ptr: *const T, kind: Kind, what: &str) -> Result<*mut T, Failure> {
     if ptr.is_null() {
         return Err(Failure::null(what));
     }
-    match live().get(&(ptr as usize)) {
-        Some(k) if *k == kind => Ok(()),
-        Some(k) => Err(Failure::new(
+    match live().entries.get(&(ptr as usize)) {
+        Some(e) if e.kind == kind => Ok(e.object as *mut T),
+        Some(e) => Err(Failure::new(
             drystack_status::DRYSTACK_ERR_HANDLE,
-            format!("{what} is a {}, not a {}", k.name(), kind.name()),
+            format!("{what} is a {}, not a {}", e.kind.name(), kind.name()),
         )),
         None => Err(Failure::new(
             drystack_status::DRYSTACK_ERR_HANDLE,
@@ -74,19 +113,20 @@ pub(crate) fn check<T>(ptr: *const T, kind: Kind, what: &str) -> Result<(), Fail
 /// dropped; None for NULL and for pointers that are not live handles of `kind`.
 ///
 /// # Safety
-/// A recorded pointer of `kind` must have come from [`hand_out`] with a `T`
+/// A recorded handle of `kind` must have come from [`hand_out`] with a `T`
 /// (each kind is handed out with one type only).
 pub(crate) unsafe fn take_back<T>(ptr: *mut T, kind: Kind) -> Option<Box<T>> {
     if ptr.is_null() {
         return None;
     }
     let mut l = live();
-    if l.get(&(ptr as usize)) != Some(&kind) {
+    let e = *l.entries.get(&(ptr as usize))?;
+    if e.kind != kind {
         return None;
     }
-    l.remove(&(ptr as usize));
+    l.entries.remove(&(ptr as usize));
     drop(l);
-    // SAFETY: recorded as live until the line above, so it came from
+    // SAFETY: recorded as live until the line above, so its object came from
     // Box::into_raw in hand_out with this kind's type and was not freed.
-    Some(unsafe { Box::from_raw(ptr) })
+    Some(unsafe { Box::from_raw(e.object as *mut T) })
 }

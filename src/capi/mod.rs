@@ -17,6 +17,7 @@ mod alloc;
 pub mod bench;
 mod config;
 mod env;
+mod ground;
 mod guard;
 mod handles;
 mod noise;

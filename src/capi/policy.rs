@@ -158,7 +158,7 @@ unsafe fn decide(
     object: *const f32,
     object_side: usize,
 ) -> Result<(Decision, usize, usize), Failure> {
-    check(policy, Kind::Policy, "policy")?;
+    let policy = check(policy, Kind::Policy, "policy")?;
     // SAFETY: a live policy (checked), used from this thread only by contract.
     let p = unsafe { policy.as_mut() }.ok_or_else(|| Failure::null("policy"))?;
     let big = (OVERHEAD_PIXELS, OVERHEAD_PIXELS);

@@ -26,11 +26,54 @@ fn invalid(msg: impl Into<String>) -> Failure {
 /// # Safety
 /// `rock` must be NULL or a pointer returned by a drystack rock constructor and not yet freed.
 pub(crate) unsafe fn rock_ref<'a>(rock: *const drystack_rock) -> Result<&'a Rock, Failure> {
-    check(rock, Kind::Rock, "rock")?;
+    let rock = check(rock, Kind::Rock, "rock")?;
     // SAFETY: a live rock (checked), not freed during the call by contract.
     unsafe { rock.as_ref() }
         .map(|r| &r.rock)
         .ok_or_else(|| Failure::null("rock"))
+}
+
+/// The units named by `units`: `"m"`, `"mm"` or `"auto"`; NULL is `"auto"`.
+///
+/// # Safety
+/// `units` must be NULL or a NUL-terminated string.
+pub(crate) unsafe fn units_arg(units: *const c_char) -> Result<Units, Failure> {
+    if units.is_null() {
+        return Ok(Units::Auto);
+    }
+    // SAFETY: non-NULL and NUL-terminated by contract.
+    let u = unsafe { str_arg(units, "units")? };
+    Units::parse(u).ok_or_else(|| {
+        invalid(format!(
+            "units must be \"m\", \"mm\" or \"auto\", not {u:?}"
+        ))
+    })
+}
+
+/// Copies of the `n` rocks of the handle array `rocks` (named `what` in
+/// errors): `DRYSTACK_ERR_NULL_POINTER` for a NULL array or element,
+/// `DRYSTACK_ERR_HANDLE` for an element that is not a live rock (freed, of
+/// another type, or foreign), the element's index in the message.
+///
+/// # Safety
+/// `rocks` must be NULL or point at `n` readable pointers.
+pub(crate) unsafe fn rock_list(
+    rocks: *const *const drystack_rock,
+    n: usize,
+    what: &str,
+) -> Result<Vec<Rock>, Failure> {
+    // SAFETY: n pointers by contract.
+    let handles = unsafe { super::guard::slice_arg(rocks, n, what)? };
+    handles
+        .iter()
+        .enumerate()
+        .map(|(k, &h)| {
+            // SAFETY: each is checked against the live handles before use.
+            unsafe { rock_ref(h) }
+                .cloned()
+                .map_err(|f| Failure::new(f.status, format!("{what}[{k}]: {}", f.message)))
+        })
+        .collect()
 }
 
 /// # Safety
@@ -92,8 +135,13 @@ pub unsafe extern "C" fn drystack_rock_generate(
 /// (kg/m³; the standard rocks draw theirs from 2 200 to 2 600); `friction`
 /// is its lateral friction coefficient (the standard rocks: 0.6, multiplied
 /// with the other body's).
-/// A mesh that is not finite, not closed or encloses no volume is
-/// `DRYSTACK_ERR_INVALID_ARGUMENT`. Free it with `drystack_rock_free`.
+/// Free it with `drystack_rock_free`. Returns `DRYSTACK_OK`;
+/// `DRYSTACK_ERR_NULL_POINTER` for a NULL `vertices`, `triangles` or `out`;
+/// `DRYSTACK_ERR_INVALID_ARGUMENT` for a mesh whose largest extent is outside
+/// 1 cm to 5 m (the message names it: a scan in millimetres given as
+/// metres), coordinates that are not finite, an index past the vertices, a
+/// mesh that is not closed or encloses no volume, or a bad density or
+/// friction.
 ///
 /// # Safety
 /// `vertices` and `triangles` must hold the counts given; `out` writable.
@@ -116,6 +164,16 @@ pub unsafe extern "C" fn drystack_rock_from_mesh(
         }
         // SAFETY: non-NULL and holding the counts given, by contract.
         let mesh = unsafe { super::guard::mesh_arg(vertices, n_vertices, triangles, n_triangles)? };
+        let (lo, hi) = mesh.bounds();
+        let size = (0..3).map(|k| hi[k] - lo[k]).fold(0.0, f64::max);
+        let (min, max) = crate::rock::STONE_SIZE;
+        // NaN sizes pass here; from_mesh refuses coordinates that are not finite.
+        if size < min || size > max {
+            return Err(invalid(format!(
+                "the mesh is {size} m across, outside the 1 cm to 5 m a stone may be: are its \
+                 vertices in metres? (millimetres read as metres are 1 000 times too large)"
+            )));
+        }
         let rock = Rock::from_mesh("caller_mesh", mesh, density, friction)
             .map_err(|e| invalid(e.to_string()))?;
         // SAFETY: `out` is non-NULL and writable by contract.
@@ -157,17 +215,8 @@ pub unsafe extern "C" fn drystack_rock_from_file(
         }
         // SAFETY: NUL-terminated strings or NULL, by contract.
         let path = unsafe { path_arg(path, "path")? };
-        let units = if units.is_null() {
-            Units::Auto
-        } else {
-            // SAFETY: non-NULL and NUL-terminated by contract.
-            let u = unsafe { str_arg(units, "units")? };
-            Units::parse(u).ok_or_else(|| {
-                invalid(format!(
-                    "units must be \"m\", \"mm\" or \"auto\", not {u:?}"
-                ))
-            })?
-        };
+        // SAFETY: NULL or NUL-terminated by contract.
+        let units = unsafe { units_arg(units)? };
         let opts = ScanOptions {
             units,
             density,

@@ -9,7 +9,6 @@ use super::config::{
     drystack_env_config, drystack_planner_config, env_config_or_default, planner_config_or_default,
 };
 use super::drystack_status;
-use super::guard::slice_arg;
 use super::guard::{guard, guard_free, Failure};
 use super::handles::{check, hand_out, take_back, Kind};
 use super::physics::drystack_pose;
@@ -95,7 +94,7 @@ fn fail_ref(inner: &crate::env::EnvError, whole: &PlanError) -> Failure {
 /// # Safety
 /// `scene` must be NULL or a pointer from `drystack_scene_new`.
 unsafe fn scene_mut<'a>(scene: *mut drystack_scene) -> Result<&'a mut drystack_scene, Failure> {
-    check(scene, Kind::Scene, "scene")?;
+    let scene = check(scene, Kind::Scene, "scene")?;
     // SAFETY: a live scene (checked), used from one thread at a time by contract.
     unsafe { scene.as_mut() }.ok_or_else(|| Failure::null("scene"))
 }
@@ -132,9 +131,13 @@ pub unsafe extern "C" fn drystack_scene_new(
 }
 
 /// Sets the goal: the rectangle x_min ≤ x < x_max, y_min ≤ y < y_max (m)
-/// of the map, filled up to 0.25 m, rounded to whole pixels of 1/256 m.
-/// A rectangle off the map (0 to 0.5 m), NaN or narrower than one pixel is
-/// `DRYSTACK_ERR_INVALID_ARGUMENT`, and the goal stays as it was.
+/// of the site (0.5 m square by default), filled up to the site's goal
+/// height (0.25 m by default), rounded to whole pixels (1/256 m by
+/// default). Returns `DRYSTACK_OK`; `DRYSTACK_ERR_NULL_POINTER` for a NULL
+/// `scene`; `DRYSTACK_ERR_HANDLE` for a `scene` that is not live;
+/// `DRYSTACK_ERR_INVALID_ARGUMENT` for a rectangle off the site, not finite,
+/// or narrower than one pixel along either side (checked before rounding),
+/// and the goal stays as it was.
 ///
 /// # Safety
 /// `scene` must be a live scene.
@@ -269,7 +272,7 @@ pub unsafe extern "C" fn drystack_scene_rock_pose(
     pose: *mut drystack_pose,
 ) -> drystack_status {
     guard(|| {
-        check(scene, Kind::Scene, "scene")?;
+        let scene = check(scene, Kind::Scene, "scene")?;
         // SAFETY: a live scene (checked), used from one thread at a time by contract.
         let s = unsafe { &*scene };
         if pose.is_null() {
@@ -340,7 +343,7 @@ pub unsafe extern "C" fn drystack_scene_last_spread(
     out: *mut drystack_spread,
 ) -> drystack_status {
     guard(|| {
-        check(scene, Kind::Scene, "scene")?;
+        let scene = check(scene, Kind::Scene, "scene")?;
         // SAFETY: a live scene (checked), used from one thread at a time by contract.
         let s = unsafe { &*scene };
         if out.is_null() {
@@ -380,7 +383,7 @@ pub unsafe extern "C" fn drystack_scene_rock_count(
     out: *mut u32,
 ) -> drystack_status {
     guard(|| {
-        check(scene, Kind::Scene, "scene")?;
+        let scene = check(scene, Kind::Scene, "scene")?;
         // SAFETY: a live scene (checked), used from one thread at a time by contract.
         let s = unsafe { &*scene };
         if out.is_null() {
@@ -428,23 +431,11 @@ pub unsafe extern "C" fn drystack_scene_plan(
         if n_rocks == 0 {
             return Err(invalid("n_rocks must be at least 1 (the rock to place)"));
         }
-        // SAFETY: n_rocks pointers by contract.
-        let handles = unsafe { slice_arg(rocks, n_rocks, "rocks")? };
-        let mut queue = Vec::with_capacity(n_rocks);
-        for (k, &h) in handles.iter().enumerate() {
-            // SAFETY: each NULL or a live rock by contract.
-            let r = unsafe { super::rock::rock_ref(h) }
-                .map_err(|f| Failure::new(f.status, format!("rocks[{k}]: {}", f.message)))?;
-            queue.push(r.clone());
-        }
+        // SAFETY: n_rocks live rock pointers by contract.
+        let queue = unsafe { super::rock::rock_list(rocks, n_rocks, "rocks")? };
         // SAFETY: NULL or a live planner configuration by contract.
         let p = unsafe { planner_config_or_default(config)? };
-        if s.scene.goal().is_none() {
-            return Err(Failure::new(
-                drystack_status::DRYSTACK_ERR_STATE,
-                "the scene has no goal: call drystack_scene_set_goal first",
-            ));
-        }
+        need_goal(s)?;
         let planner = p.lookahead(n_rocks);
         let planner = Lookahead::new(planner, p.seed)?;
         let planned = s.scene.plan(queue, &planner)?;
@@ -496,16 +487,96 @@ pub unsafe extern "C" fn drystack_scene_plan_faces(
         let r = unsafe { super::rock::rock_ref(rock)? }.clone();
         // SAFETY: NULL or a live planner configuration by contract.
         let p = unsafe { planner_config_or_default(config)? };
-        if s.scene.goal().is_none() {
-            return Err(Failure::new(
-                drystack_status::DRYSTACK_ERR_STATE,
-                "the scene has no goal: call drystack_scene_set_goal first",
-            ));
-        }
+        need_goal(s)?;
         let planner = Lookahead::new(p.lookahead(1), p.seed)?;
         let plan = s
             .scene
             .plan_faces(&r, faces as usize, Vec::new(), &planner)?;
+        s.last_spread = Some((plan.score, plan.spread));
+        let placement = placement_of(&plan, s.scene.site());
+        // SAFETY: out non-NULL and writable, face and source_pose NULL or writable, by contract.
+        unsafe {
+            out.write(placement);
+            if !face.is_null() {
+                face.write(plan.face.unwrap_or(0) as u32);
+            }
+            if !source_pose.is_null() {
+                source_pose.write(plan.source_pose.into());
+            }
+        }
+        Ok(())
+    })
+}
+
+/// `DRYSTACK_ERR_STATE` for a scene without a goal.
+fn need_goal(s: &drystack_scene) -> Result<(), Failure> {
+    if s.scene.goal().is_none() {
+        return Err(Failure::new(
+            drystack_status::DRYSTACK_ERR_STATE,
+            "the scene has no goal: call drystack_scene_set_goal first",
+        ));
+    }
+    Ok(())
+}
+
+/// Plans which stone of a pile goes next, on which face, at what yaw and
+/// where: `rocks` are the `n_rocks` stones not yet placed (scans, each in
+/// its file's frame), tried each on its `faces` most probable stable poses.
+/// A dry pass on the maps alone (the cross-correlation baseline's place for
+/// each stone and face at each yaw, scored by the IoU it would give) keeps
+/// the `keep` most promising (stone, face) forms (0: the default, 3), and
+/// only those are simulated, each at every yaw, as `drystack_scene_plan`
+/// simulates (`config` NULL: the defaults; `choose_rock` is refused). `out->rock`
+/// is the chosen stone's index in `rocks`, `out->pose` its centre of mass's
+/// placing pose for the stone as given (face turn and yaw included);
+/// `*face` (may be NULL) the stable pose it goes down on, 0 the most
+/// probable; `*source_pose` (may be NULL) the same pose as the 6-DoF pose of
+/// the scan's frame. The scene does not change. Returns `DRYSTACK_OK`;
+/// `DRYSTACK_ERR_NULL_POINTER` for a NULL `scene`, `rocks`, `rocks[k]` or
+/// `out`; `DRYSTACK_ERR_HANDLE` for a handle that is not live;
+/// `DRYSTACK_ERR_INVALID_ARGUMENT` for `n_rocks` or `faces` 0 or bad
+/// settings; `DRYSTACK_ERR_STATE` for a scene without a goal;
+/// `DRYSTACK_ERR_PHYSICS` or `DRYSTACK_ERR_INTERNAL` when planning fails.
+///
+/// # Safety
+/// `scene` a live scene; `rocks` `n_rocks` live rock pointers; `config` NULL
+/// or from `drystack_planner_config_new`; `out` writable; `face` and
+/// `source_pose` NULL or writable.
+#[no_mangle]
+#[allow(clippy::too_many_arguments)]
+pub unsafe extern "C" fn drystack_scene_plan_pile(
+    scene: *mut drystack_scene,
+    rocks: *const *const super::rock::drystack_rock,
+    n_rocks: usize,
+    faces: u32,
+    keep: u32,
+    config: *const drystack_planner_config,
+    out: *mut drystack_placement,
+    face: *mut u32,
+    source_pose: *mut drystack_pose,
+) -> drystack_status {
+    guard(|| {
+        // SAFETY: by contract.
+        let s = unsafe { scene_mut(scene)? };
+        if out.is_null() {
+            return Err(Failure::null("out"));
+        }
+        if n_rocks == 0 || faces == 0 {
+            return Err(invalid(format!(
+                "n_rocks and faces must be at least 1, got {n_rocks} and {faces}"
+            )));
+        }
+        // SAFETY: n_rocks live rock pointers by contract.
+        let pile = unsafe { super::rock::rock_list(rocks, n_rocks, "rocks")? };
+        // SAFETY: NULL or a live planner configuration by contract.
+        let p = unsafe { planner_config_or_default(config)? };
+        need_goal(s)?;
+        let planner = Lookahead::new(p.lookahead(1), p.seed)?;
+        let keep = match keep {
+            0 => crate::plan::pile::PILE_KEEP,
+            k => k as usize,
+        };
+        let plan = s.scene.plan_pile(&pile, faces as usize, keep, &planner)?;
         s.last_spread = Some((plan.score, plan.spread));
         let placement = placement_of(&plan, s.scene.site());
         // SAFETY: out non-NULL and writable, face and source_pose NULL or writable, by contract.

@@ -896,7 +896,7 @@ impl StackEnv {
 /// centre of mass, in the mesh frame: what the placing formula sees of the
 /// rock placed at that yaw (a body at orientation yaw turns about its centre
 /// of mass). Yaw 0 borrows the mesh unchanged.
-fn turned(rock: &Rock, yaw: f64) -> std::borrow::Cow<'_, crate::rock::TriMesh> {
+pub(crate) fn turned(rock: &Rock, yaw: f64) -> std::borrow::Cow<'_, crate::rock::TriMesh> {
     if yaw == 0.0 {
         return std::borrow::Cow::Borrowed(rock.shape());
     }

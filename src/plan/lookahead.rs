@@ -28,9 +28,9 @@ pub struct Plan {
     /// rock; more only with [`LookaheadConfig::choose_rock`]), for
     /// [`StackEnv::choose_next`] before the step.
     pub rock: usize,
-    /// Which of the faces given to [`Lookahead::plan_faces`] the rock goes
-    /// down on (its index in that list; 0 for [`Lookahead::plan`]), for
-    /// [`StackEnv::replace_next`] before the step.
+    /// Which of the faces given to [`Lookahead::plan_faces`] (or the forms
+    /// given to [`Lookahead::plan_forms`]) the rock goes down on: its index
+    /// in that list; 0 for [`Lookahead::plan`].
     pub face: usize,
     /// That face's rock-set index; `None` for [`Lookahead::plan`].
     pub face_rock: Option<usize>,
@@ -175,21 +175,42 @@ impl Lookahead {
     /// [`Lookahead::plan`]. Refused with [`LookaheadConfig::choose_rock`]
     /// (a choice of rock and of face at once is not offered).
     pub fn plan_faces(&self, env: &StackEnv, faces: &[usize]) -> Result<Plan, PlanError> {
-        if !faces.is_empty() && self.config.choose_rock {
+        let forms: Vec<(usize, usize)> = faces.iter().map(|&f| (0, f)).collect();
+        self.plan_forms(env, &forms)
+    }
+
+    /// [`Lookahead::plan_faces`] over several queued rocks at once: each of
+    /// `forms` is (the queued rock's place in the queue, the rock-set index
+    /// of its turned copy), each proposed at every yaw; [`Plan::rock`] and
+    /// [`Plan::face`] (the winning form's index in `forms`) say which won.
+    /// What a planner choosing from a pile asks. An empty list is
+    /// [`Lookahead::plan`]. Refused with [`LookaheadConfig::choose_rock`]
+    /// (the forms name the rocks already).
+    pub fn plan_forms(&self, env: &StackEnv, forms: &[(usize, usize)]) -> Result<Plan, PlanError> {
+        if !forms.is_empty() && self.config.choose_rock {
             return Err(PlanError::Config(
                 "faces and choose_rock cannot be combined: choose the rock first",
             ));
         }
         let n = env.config().rocks.len();
-        if let Some(&bad) = faces.iter().find(|&&f| f >= n) {
+        if let Some(&(_, bad)) = forms.iter().find(|&&(_, f)| f >= n) {
             return Err(PlanError::Env(crate::env::EnvError::Rock(
                 crate::rock::RockError::Index { index: bad, len: n },
             )));
         }
-        self.plan_among(env, faces)
+        let left = env.episode_rocks().len().saturating_sub(env.placed());
+        if let Some(&(bad, _)) = forms.iter().find(|&&(r, _)| r >= left.max(1)) {
+            return Err(PlanError::Env(crate::env::EnvError::Rock(
+                crate::rock::RockError::Index {
+                    index: bad,
+                    len: left,
+                },
+            )));
+        }
+        self.plan_among(env, forms)
     }
 
-    fn plan_among(&self, env: &StackEnv, faces: &[usize]) -> Result<Plan, PlanError> {
+    fn plan_among(&self, env: &StackEnv, turned: &[(usize, usize)]) -> Result<Plan, PlanError> {
         let c = &self.config;
         let t = env.placed();
         let yaws: Vec<f64> = (0..c.yaws)
@@ -205,14 +226,18 @@ impl Lookahead {
         if env.next_rock()?.is_none() {
             return Err(PlanError::NothingToPlace);
         }
-        // (queued rock, face): the faces of the next rock, or each queued rock as it is.
-        let forms: Vec<(usize, Option<usize>)> = if faces.is_empty() {
+        // (queued rock, form): the turned copies given, or each queued rock as it is.
+        let forms: Vec<(usize, Option<usize>)> = if turned.is_empty() {
             (0..choices).map(|r| (r, None)).collect()
         } else {
-            (0..faces.len()).map(|f| (0, Some(f))).collect()
+            turned
+                .iter()
+                .enumerate()
+                .map(|(f, &(r, _))| (r, Some(f)))
+                .collect()
         };
         let object_map = |rock: usize, face: Option<usize>, yaw: f64| match face {
-            Some(f) => Ok(env.object_map_of(faces[f], yaw)?),
+            Some(f) => Ok(env.object_map_of(turned[f].1, yaw)?),
             None => env
                 .queued_object_map(rock, yaw)?
                 .ok_or(PlanError::NothingToPlace),
@@ -240,7 +265,7 @@ impl Lookahead {
                 for a in self.propose(&obs, own)? {
                     proposals.push(Proposal {
                         rock,
-                        face: face.map(|f| faces[f]),
+                        face: face.map(|f| turned[f].1),
                         face_index: face.unwrap_or(0),
                         action: Action::Flat(a),
                         yaw,

@@ -18,6 +18,7 @@
 
 pub mod evaluate;
 pub mod lookahead;
+pub mod pile;
 pub mod robust;
 pub mod scene;
 pub mod settings;
@@ -34,7 +35,7 @@ pub use lookahead::{
 pub use robust::Spread;
 pub use scene::{Scene, SceneError, ScenePlacement, SCENE_TOLERANCE};
 pub use stats::Summary;
-pub use wall::{build_wall, WallError, WallOptions, WallStone};
+pub use wall::{build_pile, build_wall, WallError, WallOptions, WallStone};
 
 use crate::env::EnvError;
 use crate::policy::PolicyError;

@@ -213,7 +213,8 @@ impl Scene {
     /// Sets the goal: the rectangle x_min ≤ x < x_max, y_min ≤ y < y_max (m)
     /// of the workspace, filled up to the site's [`Site::goal_z`] (0.25 m
     /// by default), rounded to whole pixels of the site (1/256 m by
-    /// default). On error the goal stays as it was.
+    /// default). A rectangle narrower than one pixel along either side
+    /// (before rounding) is refused. On error the goal stays as it was.
     pub fn set_goal(
         &mut self,
         x_min: f64,
@@ -234,7 +235,9 @@ impl Scene {
         let (w, d) = (site.width(), site.depth());
         let (u0, u1) = (px(x_min, w, "x_min")?, px(x_max, w, "x_max")?);
         let (v0, v1) = (px(y_min, d, "y_min")?, px(y_max, d, "y_max")?);
-        if u1 <= u0 || v1 <= v0 {
+        // Checked before rounding too: a goal under a pixel wide may round to one.
+        let narrow = x_max - x_min < site.pixel || y_max - y_min < site.pixel;
+        if narrow || u1 <= u0 || v1 <= v0 {
             return Err(SceneError::Goal(format!(
                 "the goal [{x_min}, {x_max}) × [{y_min}, {y_max}) m is less than one pixel wide"
             )));
@@ -273,6 +276,11 @@ impl Scene {
         map
     }
 
+    /// The scanned ground under the rocks, if the configuration has one.
+    pub fn ground(&self) -> Option<&crate::env::ground::Ground> {
+        self.config.ground.as_ref()
+    }
+
     /// The scanned ground's heights over the site's grid (m), if any.
     pub fn ground_heights(&self) -> Option<std::sync::Arc<Vec<f64>>> {
         let g = self.config.ground.as_ref()?;
@@ -308,6 +316,28 @@ impl Scene {
     /// The rocks built so far and their resting poses, in the order added.
     pub fn rocks(&self) -> impl ExactSizeIterator<Item = (&Rock, Pose)> {
         self.rocks.iter().map(|p| (&p.rock, p.pose))
+    }
+
+    /// The pairs (a, b), a < b, of scene rocks (numbered in the order added)
+    /// whose shapes come within `gap` m of each other: the wall's contact
+    /// graph, the ground not counted.
+    pub fn contacts(&self, gap: f64) -> Vec<(usize, usize)> {
+        let id = ParryPose::IDENTITY;
+        let mut pairs = Vec::new();
+        for (a, pa) in self.rocks.iter().enumerate() {
+            for (b, pb) in self.rocks.iter().enumerate().skip(a + 1) {
+                // Convex polyhedra are a supported pair: the query cannot fail.
+                let near = pa.pieces.iter().any(|x| {
+                    pb.pieces
+                        .iter()
+                        .any(|y| query::distance(&id, x, &id, y).is_ok_and(|d| d.distance <= gap))
+                });
+                if near {
+                    pairs.push((a, b));
+                }
+            }
+        }
+        pairs
     }
 
     /// Adds a rock resting with its centre of mass at `pose` (copied). It is
@@ -543,7 +573,7 @@ impl Scene {
     /// not change. See [`Lookahead::plan`]; a scene without a goal is
     /// [`PlanError::NoGoal`].
     pub fn plan(&self, queue: Vec<Rock>, planner: &Lookahead) -> Result<ScenePlacement, PlanError> {
-        self.plan_turned(queue, &[], planner)
+        self.plan_turned(queue, &[], None, planner)
     }
 
     /// [`Scene::plan`] for a rock whose faces the planner chooses: a scan,
@@ -560,23 +590,39 @@ impl Scene {
         next: Vec<Rock>,
         planner: &Lookahead,
     ) -> Result<ScenePlacement, PlanError> {
-        let turns: Vec<(usize, [f64; 4], Rock)> = rock
-            .stable_poses()
-            .iter()
-            .take(faces.max(1))
-            .enumerate()
-            .map(|(k, p)| (k, p.rotation_xyzw, rock.resting_on(p)))
-            .collect();
+        let turns = super::pile::turns(std::slice::from_ref(rock), faces);
         let mut queue = vec![rock.clone()];
         queue.extend(next);
-        self.plan_turned(queue, &turns, planner)
+        self.plan_turned(queue, &turns, None, planner)
     }
 
-    /// Plans `queue[0]` (on one of `turns`, when given: (face, rotation, turned copy)).
+    /// Plans which stone of `pile` (a scanned pile, each stone as given, in
+    /// its file's frame) goes next, on which of its `faces` most probable
+    /// stable poses, at what yaw and where: [`ScenePlacement::rock`] is its
+    /// index in `pile` and [`ScenePlacement::face`] its face. A dry pass on
+    /// the maps alone ([`super::pile`]) keeps the `keep` most promising
+    /// (stone, face) forms (at least one; [`super::pile::PILE_KEEP`] by
+    /// default), and only those are simulated, each at every yaw. The scene
+    /// does not change.
+    pub fn plan_pile(
+        &self,
+        pile: &[Rock],
+        faces: usize,
+        keep: usize,
+        planner: &Lookahead,
+    ) -> Result<ScenePlacement, PlanError> {
+        let turns = super::pile::turns(pile, faces);
+        self.plan_turned(pile.to_vec(), &turns, Some(keep), planner)
+    }
+
+    /// Plans one of `queue` (`queue[0]` when `turns` is empty; otherwise one
+    /// of `turns`, the queued rocks' turned copies, of which the dry pass
+    /// keeps the best `keep` when given).
     fn plan_turned(
         &self,
         queue: Vec<Rock>,
-        turns: &[(usize, [f64; 4], Rock)],
+        turns: &[super::pile::Turn],
+        keep: Option<usize>,
         planner: &Lookahead,
     ) -> Result<ScenePlacement, PlanError> {
         let goal = self.goal.ok_or(PlanError::NoGoal)?;
@@ -587,8 +633,8 @@ impl Scene {
         let given = queue.len();
         let mut all: Vec<Rock> = self.rocks.iter().map(|p| p.rock.clone()).collect();
         all.extend(queue);
-        let faces: Vec<usize> = (all.len()..all.len() + turns.len()).collect();
-        all.extend(turns.iter().map(|t| t.2.clone()));
+        let first = all.len();
+        all.extend(turns.iter().map(|t| t.rock.clone()));
         // Slots past the queue are only ever filled by the planner's stand-ins
         // (drawn from all the scene's rocks); the gripper's rock marks them.
         let room = planner.config().depth.saturating_sub(given - 1);
@@ -602,7 +648,13 @@ impl Scene {
         let mut env = StackEnv::new(config)?;
         let resting: Vec<Pose> = self.rocks.iter().map(|p| p.pose).collect();
         env.reset_with_scene(episode, goal, &resting)?;
-        let plan = planner.plan_faces(&env, &faces)?;
+        let kept: Vec<usize> = match keep {
+            Some(keep) => super::pile::prune(&env, turns, planner.config().yaws, keep)?,
+            None => (0..turns.len()).collect(),
+        };
+        let forms: Vec<(usize, usize)> =
+            kept.iter().map(|&k| (turns[k].queued, first + k)).collect();
+        let plan = planner.plan_forms(&env, &forms)?;
         // The plan carries its step's simulation; only the placing pose is
         // still to compute (the placing formula, no physics).
         env.choose_next(plan.rock)?;
@@ -625,8 +677,8 @@ impl Scene {
         // A turned copy's pose q is the given rock's q·s: the copy is the
         // rock turned by s about its mesh origin, and both poses are of the
         // same physical centre of mass.
-        let (face, back) = match plan.face_rock.map(|_| &turns[plan.face]) {
-            Some((k, s, _)) => (Some(*k), Some(*s)),
+        let (face, back) = match plan.face_rock.map(|_| &turns[kept[plan.face]]) {
+            Some(t) => (Some(t.face), Some(t.rotation)),
             None => (None, None),
         };
         let as_given = |p: Pose| match back {

@@ -23,6 +23,9 @@ pub struct WallOptions {
     pub planner: LookaheadConfig,
     /// The planner's seed.
     pub seed: u64,
+    /// For a pile ([`build_pile`]): the (stone, face) forms the dry pass
+    /// keeps for simulation at each step.
+    pub keep: usize,
 }
 
 impl Default for WallOptions {
@@ -38,6 +41,7 @@ impl Default for WallOptions {
                 ..LookaheadConfig::default()
             },
             seed: 1,
+            keep: super::pile::PILE_KEEP,
         }
     }
 }
@@ -47,6 +51,10 @@ impl Default for WallOptions {
 pub struct WallStone {
     /// The stone's name (its file's stem for a scan).
     pub name: String,
+    /// Its index in the pile it was chosen from ([`build_pile`]); `None`
+    /// for stones placed in the order given.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub pile_index: Option<usize>,
     /// Which stable pose it went down on (0: the most probable).
     pub face: Option<usize>,
     /// Its yaw, rad.
@@ -118,30 +126,98 @@ pub fn build_wall(
     options: &WallOptions,
     mut progress: impl FnMut(&WallStone),
 ) -> Result<Vec<WallStone>, WallError> {
-    let planner =
-        Lookahead::new(options.planner.clone(), options.seed).map_err(WallError::Planner)?;
-    let noise = scene.placement_noise();
-    let mut errors = {
-        use rand::SeedableRng;
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(options.seed);
-        rng.set_stream(1);
-        rng
-    };
+    let mut builder = Builder::new(scene, options)?;
     let mut out = Vec::with_capacity(stones.len());
     for (index, stone) in stones.iter().enumerate() {
         let t0 = Instant::now();
-        let plan = scene
-            .plan_faces(stone, options.faces, Vec::new(), &planner)
+        let plan = builder
+            .scene
+            .plan_faces(stone, options.faces, Vec::new(), &builder.planner)
             .map_err(|source| WallError::Plan {
                 index,
                 name: stone.name.clone(),
                 source,
             })?;
-        let decision_s = t0.elapsed().as_secs_f64();
-        let error = (!noise.is_none()).then(|| noise.draw(&mut errors));
+        let placed = builder.place(index, stone, &plan, t0.elapsed().as_secs_f64())?;
+        progress(&placed);
+        out.push(placed);
+    }
+    Ok(out)
+}
+
+/// [`build_wall`] for a pile whose order the planner chooses: at each step
+/// it plans which remaining stone of `pile` goes next, on which face, at
+/// what yaw and where ([`Scene::plan_pile`], the dry pass keeping
+/// [`WallOptions::keep`] forms), until each stone is placed once.
+/// [`WallStone::pile_index`] says which it took. Errors name the stone by
+/// its index in `pile`.
+pub fn build_pile(
+    scene: &mut Scene,
+    pile: &[Rock],
+    options: &WallOptions,
+    mut progress: impl FnMut(&WallStone),
+) -> Result<Vec<WallStone>, WallError> {
+    let mut builder = Builder::new(scene, options)?;
+    let mut left: Vec<usize> = (0..pile.len()).collect();
+    let mut out = Vec::with_capacity(pile.len());
+    while !left.is_empty() {
+        let t0 = Instant::now();
+        let stones: Vec<Rock> = left.iter().map(|&k| pile[k].clone()).collect();
+        let plan = builder
+            .scene
+            .plan_pile(&stones, options.faces, options.keep, &builder.planner)
+            .map_err(|source| WallError::Plan {
+                index: left[0],
+                name: pile[left[0]].name.clone(),
+                source,
+            })?;
+        let index = left.remove(plan.rock);
+        let mut placed = builder.place(index, &pile[index], &plan, t0.elapsed().as_secs_f64())?;
+        placed.pile_index = Some(index);
+        progress(&placed);
+        out.push(placed);
+    }
+    Ok(out)
+}
+
+/// What placing one stone after another needs: the scene, the planner and
+/// the placement error's stream.
+struct Builder<'s> {
+    scene: &'s mut Scene,
+    planner: Lookahead,
+    noise: crate::env::PlacementNoise,
+    errors: rand_chacha::ChaCha8Rng,
+}
+
+impl<'s> Builder<'s> {
+    fn new(scene: &'s mut Scene, options: &WallOptions) -> Result<Builder<'s>, WallError> {
+        use rand::SeedableRng;
+        let planner =
+            Lookahead::new(options.planner.clone(), options.seed).map_err(WallError::Planner)?;
+        let noise = scene.placement_noise();
+        let mut errors = rand_chacha::ChaCha8Rng::seed_from_u64(options.seed);
+        errors.set_stream(1);
+        Ok(Builder {
+            scene,
+            planner,
+            noise,
+            errors,
+        })
+    }
+
+    /// Places `stone` (number `index`) as `plan` says, with a draw of the
+    /// placement error when the scene has a model, and reports it.
+    fn place(
+        &mut self,
+        index: usize,
+        stone: &Rock,
+        plan: &super::ScenePlacement,
+        decision_s: f64,
+    ) -> Result<WallStone, WallError> {
+        let error = (!self.noise.is_none()).then(|| self.noise.draw(&mut self.errors));
         let rest = match error {
-            Some(e) => scene.place_planned(stone, &plan, e),
-            None => scene.settle_rock(stone, plan.pose),
+            Some(e) => self.scene.place_planned(stone, plan, e),
+            None => self.scene.settle_rock(stone, plan.pose),
         }
         .map_err(|source| WallError::Place {
             index,
@@ -150,8 +226,9 @@ pub fn build_wall(
         })?;
         let predicted = plan.prediction.map(|p| p.rest);
         let errors = predicted.map(|p| pose_distance(&p, &rest));
-        let placed = WallStone {
+        Ok(WallStone {
             name: stone.name.clone(),
+            pile_index: None,
             face: plan.face,
             yaw: plan.yaw,
             placing: plan.pose,
@@ -163,12 +240,9 @@ pub fn build_wall(
             placement_error: error,
             decision_s,
             proposals: plan.proposals,
-            iou: scene.iou().unwrap_or(0.0),
-        };
-        progress(&placed);
-        out.push(placed);
+            iou: self.scene.iou().unwrap_or(0.0),
+        })
     }
-    Ok(out)
 }
 
 /// The wall's average discount AD (the thesis's stability metric): each
@@ -201,4 +275,63 @@ pub fn stone_size(stones: &[Rock]) -> f64 {
             2.0 * (reach + norm(c))
         })
         .fold(0.0, f64::max)
+}
+
+/// The goal sized to `stones` on `site`: a wall `height` m high and as deep
+/// (across, along y) as the stones' median middle extent, long enough (along
+/// x) to hold the space they take up in a wall (the sum of their oriented
+/// boxes' volumes: a dry wall holds its stones and the voids between them),
+/// laid from the site's low-x end and centred across. The margin at that
+/// end is the larger of 5 % of the site's length and the stones' median
+/// largest extent, so that a stone at the goal's end does not overhang the
+/// site (or a scanned ground's edge); the length is cut at the same margin
+/// from the far end. Returns x0, y0, x1, y1, m.
+pub fn pile_goal(stones: &[Rock], site: &crate::env::Site, height: f64) -> [f64; 4] {
+    let (w, d) = (site.width(), site.depth());
+    let boxes: Vec<[f64; 3]> = stones.iter().map(|r| r.obb().extents).collect();
+    let median = |k: usize| {
+        let mut v: Vec<f64> = boxes.iter().map(|e| e[k]).collect();
+        v.sort_by(f64::total_cmp);
+        v.get(v.len() / 2).copied()
+    };
+    let across = median(1).unwrap_or(0.5 * d).clamp(2.0 * site.pixel, d);
+    let volume: f64 = boxes.iter().map(|e| e[0] * e[1] * e[2]).sum();
+    let margin = (0.05 * w).max(median(0).unwrap_or(0.0)).min(0.25 * w);
+    let along = (volume / (height * across)).clamp(2.0 * site.pixel, w - 2.0 * margin);
+    let y0 = 0.5 * (d - across);
+    [margin, y0, margin + along, y0 + across]
+}
+
+/// The wall's contact graph: of the scene's rocks from `first` on (the
+/// wall's stones; earlier ones are not counted), how many touch another of
+/// them, and how many stand in the largest connected group, two stones
+/// touching when their shapes come within [`super::SCENE_TOLERANCE`].
+pub fn contact_groups(scene: &Scene, first: usize) -> (usize, usize) {
+    let n = scene.rocks().len().saturating_sub(first);
+    let mut parent: Vec<usize> = (0..n).collect();
+    fn root(parent: &mut [usize], mut k: usize) -> usize {
+        while parent[k] != k {
+            parent[k] = parent[parent[k]];
+            k = parent[k];
+        }
+        k
+    }
+    let mut touching = vec![false; n];
+    for (a, b) in scene.contacts(super::SCENE_TOLERANCE) {
+        if a < first {
+            continue;
+        }
+        let (a, b) = (a - first, b - first);
+        touching[a] = true;
+        touching[b] = true;
+        let (ra, rb) = (root(&mut parent, a), root(&mut parent, b));
+        parent[ra] = rb;
+    }
+    let mut sizes = vec![0usize; n];
+    for k in 0..n {
+        let r = root(&mut parent, k);
+        sizes[r] += 1;
+    }
+    let largest = sizes.into_iter().max().unwrap_or(0);
+    (touching.iter().filter(|&&t| t).count(), largest)
 }

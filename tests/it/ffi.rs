@@ -325,6 +325,60 @@ fn c_wall_of_the_scans_in_their_own_units_and_frames() {
 }
 
 #[test]
+fn c_pile_generations_goals_sizes_and_a_ground_file() {
+    let Some(dir) = scanned_dir() else { return };
+    let exe = out_dir().join("test_pile");
+    build_only("cc", C_FLAGS, "ffi-tests/test_pile.c", &exe);
+    let run = program(&exe).arg(&dir).output().expect("run test_pile");
+    let stdout = String::from_utf8_lossy(&run.stdout).to_string();
+    assert!(
+        run.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    assert!(
+        stdout.contains(", 0 failed") && stdout.contains("pile order"),
+        "{stdout}"
+    );
+}
+
+/// The example controller plans a pile of scans on a scanned site end to
+/// end: its ground read from the scan file, each stone chosen from the pile,
+/// placed with an error and the scene corrected to the measured poses.
+#[test]
+fn c_pile_controller_builds_on_a_scanned_site() {
+    let Some(dir) = scanned_dir() else { return };
+    let exe = out_dir().join("pile_controller");
+    build_only("cc", C_FLAGS, "examples/c/pile_controller.c", &exe);
+    let stones = ["stone_0.ply", "stone_E34_mm.ply", "slab_A0_mm.ply"];
+    let run = program(&exe)
+        .arg(dir.join("landscape_a.ply"))
+        .args(stones.iter().map(|s| dir.join(s)))
+        .output()
+        .expect("run pile_controller");
+    let out = String::from_utf8_lossy(&run.stdout);
+    assert!(
+        run.status.success(),
+        "{out}{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    assert!(
+        out.contains("ground ") && out.contains("up to 0.457 m"),
+        "{out}"
+    );
+    let summary = out
+        .lines()
+        .find_map(|l| l.strip_prefix("pile_controller: 3 of 3 stones placed, in the order "))
+        .unwrap_or_else(|| panic!("{out}"));
+    let mut order: Vec<usize> = summary
+        .split_whitespace()
+        .map(|w| w.parse().unwrap())
+        .collect();
+    order.sort_unstable();
+    assert_eq!(order, vec![0, 1, 2], "{out}");
+}
+
+#[test]
 fn c_placement_error_robust_planning_and_pose_correction() {
     let out = build_and_run("cc", C_FLAGS, "ffi-tests/test_noise.c");
     assert!(out.contains(", 0 failed"), "{out}");
@@ -532,11 +586,12 @@ fn c_programs_are_memcheck_clean() {
     let scanned = scanned_dir().map(|d| d.display().to_string());
     let programs: Vec<(&str, Vec<&str>)> = programs
         .into_iter()
-        .chain(
-            scanned
-                .as_deref()
-                .map(|d| ("ffi-tests/test_wall.c", vec![d, "quick"])),
-        )
+        .chain(scanned.as_deref().into_iter().flat_map(|d| {
+            [
+                ("ffi-tests/test_wall.c", vec![d, "quick"]),
+                ("ffi-tests/test_pile.c", vec![d, "quick"]),
+            ]
+        }))
         .collect();
     let failures: Vec<String> = std::thread::scope(|s| {
         let handles: Vec<_> = programs
@@ -621,6 +676,8 @@ const ADDED_SINCE_ABI2: &[&str] = &[
     "drystack_env_last_placement_error",
     "drystack_scene_set_rock_pose",
     "drystack_scene_last_spread",
+    "drystack_scene_plan_pile",
+    "drystack_env_config_set_ground_file",
 ];
 
 /// The structs added since ABI 2 was frozen: new types only (no struct of

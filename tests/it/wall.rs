@@ -505,6 +505,7 @@ fn a_wall_under_placement_error_places_each_stone_with_a_draw_and_repeats_with_i
                 ..WallOptions::default().planner
             },
             seed,
+            ..WallOptions::default()
         };
         let built = build_wall(&mut scene, &stones, &options, |_| {}).unwrap();
         let poses: Vec<_> = scene.rocks().map(|(_, p)| p).collect();
@@ -528,4 +529,101 @@ fn a_wall_under_placement_error_places_each_stone_with_a_draw_and_repeats_with_i
     let (exact, _) = build(PlacementNoise::NONE, 3);
     assert!(exact.iter().all(|s| s.placement_error.is_none()));
     assert!(a.iter().all(|s| s.position_error.is_some() && s.iou > 0.0));
+}
+
+/// The data scans as a pile on a site of their scale: the planner takes each
+/// stone once, in an order of its own, and the wall it builds stands in one
+/// connected group; the same seed builds it again bit for bit.
+#[test]
+fn a_pile_is_placed_each_stone_once_in_an_order_the_planner_chooses() {
+    let Some(dir) = fixtures_dir().map(|d| d.join("scanned")) else {
+        return;
+    };
+    let names = [
+        "stone_0.ply",
+        "stone_E34_mm.ply",
+        "slab_A0_mm.ply",
+        "stone_0.ply",
+    ];
+    let pile: Vec<Rock> = names
+        .iter()
+        .map(|n| Rock::from_scan(dir.join(n), &ScanOptions::default()).unwrap())
+        .collect();
+    let site = Site::for_stones(1.2, 0.6, stone_size(&pile), 32).unwrap();
+    let goal = drystack::plan::wall::pile_goal(&pile, &site, 0.25);
+    // As deep as the stones' median middle extent, as long as their boxes' volume needs.
+    assert!(
+        goal[0] >= 0.06 && goal[2] > goal[0] && goal[3] > goal[1],
+        "{goal:?}"
+    );
+    let boxes: f64 = pile.iter().map(|r| r.obb().volume()).sum();
+    let held = (goal[2] - goal[0]) * (goal[3] - goal[1]) * 0.25;
+    assert!(
+        (held - boxes).abs() < 1e-9 * boxes.max(1.0),
+        "{held} against {boxes}"
+    );
+    let options = WallOptions {
+        faces: 2,
+        planner: LookaheadConfig {
+            candidates: 2,
+            yaws: 2,
+            ..WallOptions::default().planner
+        },
+        keep: 2,
+        ..WallOptions::default()
+    };
+    let build = || {
+        let mut scene = Scene::new(EnvConfig {
+            site,
+            ..EnvConfig::default()
+        });
+        scene.set_goal(goal[0], goal[1], goal[2], goal[3]).unwrap();
+        let built = drystack::plan::build_pile(&mut scene, &pile, &options, |_| {}).unwrap();
+        (built, scene)
+    };
+    let (built, scene) = build();
+    let mut order: Vec<usize> = built.iter().map(|s| s.pile_index.unwrap()).collect();
+    for (s, k) in built.iter().zip(&order) {
+        assert_eq!(s.name, pile[*k].name);
+        assert!(s.face.is_some_and(|f| f < 2), "{s:?}");
+        // The plan simulated the kept forms only: 2 forms × 2 yaws × at most 2 proposals.
+        assert!(s.proposals <= 8, "{s:?}");
+    }
+    order.sort_unstable();
+    assert_eq!(order, vec![0, 1, 2, 3], "each stone once");
+    let (touching, largest) = drystack::plan::wall::contact_groups(&scene, 0);
+    assert!(
+        touching >= 3 && largest >= 3,
+        "{touching} touching, {largest} in the largest group"
+    );
+    assert!(scene.iou().unwrap() > 0.05);
+    let (again, _) = build();
+    let rests = |b: &[drystack::plan::WallStone]| {
+        b.iter().map(|s| (s.pile_index, s.rest)).collect::<Vec<_>>()
+    };
+    assert_eq!(
+        rests(&built),
+        rests(&again),
+        "the same seed builds the same wall"
+    );
+}
+
+/// Two rocks apart are not in contact; one resting on another is.
+#[test]
+fn the_contact_graph_counts_touching_stones_and_their_largest_group() {
+    let cube =
+        |side: f64| Rock::from_mesh("cube", TriMesh::cuboid([side / 2.0; 3]), 2700.0, 0.6).unwrap();
+    let mut scene = Scene::new(EnvConfig::default());
+    let at = |x: f64, y: f64, z: f64| Pose {
+        position: [x, y, z],
+        orientation_xyzw: [0.0, 0.0, 0.0, 1.0],
+    };
+    scene.add_rock(&cube(0.04), at(0.1, 0.1, 0.02)).unwrap();
+    scene.add_rock(&cube(0.04), at(0.3, 0.3, 0.02)).unwrap();
+    assert_eq!(drystack::plan::wall::contact_groups(&scene, 0), (0, 1));
+    scene.add_rock(&cube(0.04), at(0.1, 0.1, 0.061)).unwrap();
+    assert_eq!(scene.contacts(0.005), vec![(0, 2)]);
+    assert_eq!(drystack::plan::wall::contact_groups(&scene, 0), (2, 2));
+    // Counted from the second rock on, the first is not the wall's.
+    assert_eq!(drystack::plan::wall::contact_groups(&scene, 1), (0, 1));
 }

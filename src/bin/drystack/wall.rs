@@ -5,7 +5,7 @@ use clap::Args;
 use drystack::bullet::{PhysicsMode, Pose};
 use drystack::env::{EnvConfig, Site};
 use drystack::plan::wall::{stone_size, wall_ad};
-use drystack::plan::{build_wall, Scene, WallOptions, WallStone};
+use drystack::plan::{build_pile, build_wall, Scene, WallOptions, WallStone};
 use drystack::rock::{Decomposition, Rock, ScanOptions, Units};
 use std::path::{Path, PathBuf};
 
@@ -14,8 +14,17 @@ pub struct WallArgs {
     /// The stones: mesh files (PLY, OBJ, STL), or folders whose mesh files are all
     /// tried (a file that is not a closed stone is skipped with a warning there, but
     /// refused when named). Placed in the order given, a folder's files sorted by name.
-    #[arg(long, required = true, num_args = 1..)]
+    #[arg(long, num_args = 1.., required_unless_present = "pile", conflicts_with = "pile")]
     rocks: Vec<PathBuf>,
+    /// A pile of stones, read as --rocks is, whose order the planner chooses: at each
+    /// step it picks which remaining stone goes next, on which face, at what yaw and
+    /// where, until each is placed once.
+    #[arg(long, num_args = 1..)]
+    pile: Vec<PathBuf>,
+    /// With --pile: the (stone, face) forms that a dry pass on the maps keeps for
+    /// simulation at each step (each at every yaw).
+    #[arg(long, default_value_t = drystack::plan::pile::PILE_KEEP)]
+    keep: usize,
     /// Length units of the files: m, mm, or auto (metres when the largest extent is
     /// 0.01–5, millimetres when it is 10–5000).
     #[arg(long, default_value = "auto", value_parser = crate::inspect::parse_units)]
@@ -49,8 +58,9 @@ pub struct WallArgs {
     /// Length units of --ground or --ground-points: m, mm or auto.
     #[arg(long, default_value = "auto", value_parser = crate::inspect::parse_units)]
     ground_units: Units,
-    /// The goal rectangle, m, as x0,y0,x1,y1. Default: the site's middle half
-    /// across and 90 % along (a wall along x).
+    /// The goal rectangle, m, as x0,y0,x1,y1. Default: sized to the stones, --height
+    /// high, as deep across as their median middle extent and long enough along x to
+    /// hold their volume, from the site's low-x end (5 % in) and centred across.
     #[arg(long, value_parser = parse_rect, allow_hyphen_values = true)]
     goal: Option<[f64; 4]>,
     /// Height of the goal, m: the wall's height (heights are observed up to it plus
@@ -88,7 +98,8 @@ pub struct WallArgs {
     /// --placement-noise, or of --planner-noise): its options.
     #[command(flatten)]
     robust: crate::planner_args::RobustArgs,
-    /// Write wall.json, top.png and overhead.png here.
+    /// Write wall.json, wall.glb (the ground and the stones at rest, glTF binary),
+    /// top.png and overhead.png here.
     #[arg(long)]
     out: Option<PathBuf>,
     /// Print JSON (one object per stone, then the summary) instead of the table.
@@ -140,7 +151,7 @@ fn load_stones(a: &WallArgs, cell: f64) -> Result<Vec<Rock>, String> {
         ..ScanOptions::default()
     };
     let mut stones: Vec<Rock> = Vec::new();
-    for arg in &a.rocks {
+    for arg in a.rocks.iter().chain(&a.pile) {
         for (file, named) in mesh_files(arg)? {
             match Rock::from_scan(&file, &opts) {
                 Ok(r) => stones.push(r),
@@ -279,7 +290,9 @@ pub fn run(a: &WallArgs) -> Result<(), String> {
         Site::for_stones(w, d, size, a.object_pixels).map_err(|e| drystack::report(&e))?;
     site.max_z = a.height + site.object_side();
     let ground = load_ground(a, cell, &mut site)?;
-    let goal = a.goal.unwrap_or([0.05 * w, 0.25 * d, 0.95 * w, 0.75 * d]);
+    let goal = a
+        .goal
+        .unwrap_or_else(|| drystack::plan::wall::pile_goal(&stones, &site, a.height));
     let mut scene = Scene::new(EnvConfig {
         site,
         ground,
@@ -298,6 +311,7 @@ pub fn run(a: &WallArgs) -> Result<(), String> {
             ..WallOptions::default().planner
         }),
         seed: a.seed,
+        keep: a.keep,
     };
     if !a.json {
         println!(
@@ -319,21 +333,26 @@ pub fn run(a: &WallArgs) -> Result<(), String> {
         );
     }
     let mut k = 0;
-    let built = build_wall(&mut scene, &stones, &options, |s| {
+    let report = |s: &WallStone| {
         k += 1;
         if a.json {
             println!("{}", serde_json::to_string(s).unwrap_or_default());
         } else {
             print_stone(k, s);
         }
-    })
+    };
+    let built = if a.pile.is_empty() {
+        build_wall(&mut scene, &stones, &options, report)
+    } else {
+        build_pile(&mut scene, &stones, &options, report)
+    }
     .map_err(|e| drystack::report(&e))?;
     let summary = summarise(&scene, &built, goal, a.json);
     if let Some(dir) = &a.out {
         write_outputs(dir, &scene, &built, &summary)?;
         if !a.json {
             println!(
-                "wrote wall.json, top.png and overhead.png to {}",
+                "wrote wall.json, wall.glb, top.png and overhead.png to {}",
                 dir.display()
             );
         }
@@ -345,6 +364,8 @@ pub fn run(a: &WallArgs) -> Result<(), String> {
 /// JSON object with `json`) and returned for wall.json.
 fn summarise(scene: &Scene, built: &[WallStone], goal: [f64; 4], json: bool) -> serde_json::Value {
     let ad = wall_ad(scene, built);
+    let first = scene.rocks().len() - built.len();
+    let (touching, largest_group) = drystack::plan::wall::contact_groups(scene, first);
     let iou = scene.iou().unwrap_or(0.0);
     let mut times: Vec<f64> = built.iter().map(|s| s.decision_s).collect();
     times.sort_by(f64::total_cmp);
@@ -360,13 +381,16 @@ fn summarise(scene: &Scene, built: &[WallStone], goal: [f64; 4], json: bool) -> 
         "decision_median_s": median,
         "decision_max_s": times[times.len() - 1],
         "mean_position_error_m": mean_error,
+        "touching": touching,
+        "largest_group": largest_group,
     });
     if json {
         println!("{summary}");
     } else {
         println!(
-            "{} stones placed: IoU {iou:.3}, AD {ad:.3}; decision median {median:.2} s (max {:.2} s); \
-             prediction error {:.1} mm on average",
+            "{} stones placed: IoU {iou:.3}, AD {ad:.3}; {touching} touch another, {largest_group} \
+             in the largest group; decision median {median:.2} s (max {:.2} s); prediction error \
+             {:.1} mm on average",
             built.len(),
             times[times.len() - 1],
             mean_error * 1000.0
@@ -378,10 +402,14 @@ fn summarise(scene: &Scene, built: &[WallStone], goal: [f64; 4], json: bool) -> 
 fn print_stone(k: usize, s: &WallStone) {
     let p = s.rest.position;
     let err = |e: Option<f64>, f: f64| e.map_or("-".into(), |e| format!("{:.1}", e * f));
+    let name = match s.pile_index {
+        Some(i) => format!("{} [{i}]", s.name),
+        None => s.name.clone(),
+    };
     println!(
         "{:>3} {:<22} {:>4} {:>6.1} {:>8.2} {:>24} {:>9} {:>8} {:>6.3}",
         k,
-        s.name,
+        name,
         s.face.map_or("-".into(), |f| f.to_string()),
         s.yaw.to_degrees(),
         s.decision_s,
@@ -436,11 +464,59 @@ fn write_outputs(
         })
         .collect();
     let scale = (1024.0 / site.rows.max(site.cols) as f64).max(1.0);
-    drystack::render::top_view_on(site, &meshes, &goal, scale)
+    let ground = scene.ground().map(|g| g.mesh());
+    drystack::render::top_view_over(site, ground, &meshes, &goal, scale)
         .write_png(&dir.join("top.png"))
         .map_err(|e| drystack::report(&e))?;
+    write_glb(&dir.join("wall.glb"), scene, built, &rocks)?;
     drystack::render::overhead_picture_on(site, &scene.overhead_map(), &goal, scale as usize)
         .write_png(&dir.join("overhead.png"))
         .map_err(|e| drystack::report(&e))?;
     Ok(())
+}
+
+/// wall.glb: the ground (if scanned) and each stone of the wall at its rest,
+/// coloured by placing order (dark first, bright last); stones the scene held
+/// before the wall are grey.
+fn write_glb(
+    path: &Path,
+    scene: &Scene,
+    built: &[WallStone],
+    rocks: &[(Rock, Pose)],
+) -> Result<(), String> {
+    use drystack::render::glb::{glb_bytes, mesh_frame, GlbMesh};
+    let first = rocks.len() - built.len();
+    let linear = |c: [u8; 3]| {
+        let [r, g, b] = c.map(|x| (f32::from(x) / 255.0).powf(2.2));
+        [r, g, b, 1.0]
+    };
+    let identity = Pose {
+        position: [0.0; 3],
+        orientation_xyzw: [0.0, 0.0, 0.0, 1.0],
+    };
+    let mut meshes: Vec<GlbMesh> = Vec::with_capacity(rocks.len() + 1);
+    if let Some(g) = scene.ground() {
+        meshes.push(GlbMesh {
+            name: "ground",
+            mesh: g.mesh(),
+            frame: identity,
+            colour: linear([168, 148, 115]),
+        });
+    }
+    for (k, (rock, pose)) in rocks.iter().enumerate() {
+        let colour = match k.checked_sub(first) {
+            Some(order) => linear(drystack::render::colormap(
+                order as f64 / (built.len().max(2) - 1) as f64,
+            )),
+            None => [0.5, 0.5, 0.5, 1.0],
+        };
+        meshes.push(GlbMesh {
+            name: &rock.name,
+            mesh: &rock.mesh,
+            frame: mesh_frame(pose, rock.com),
+            colour,
+        });
+    }
+    let bytes = glb_bytes(&meshes).map_err(|e| drystack::report(&e))?;
+    drystack::rock::write_atomic(path, &bytes).map_err(|e| drystack::report(&e))
 }

@@ -6,10 +6,12 @@
 //! x downwards and y to the right, the way the arrays print.
 
 use crate::env::goal::Goal;
-use crate::env::observe::{raise_to_top, Grid, PlacedMesh, OVERHEAD_PIXELS};
+use crate::env::observe::{raise_to_top, rasterize, Grid, PlacedMesh, Surface, OVERHEAD_PIXELS};
 use crate::env::Site;
 use crate::rock::FileError;
 use std::path::Path;
+
+pub mod glb;
 
 /// An 8-bit RGB image, row-major, row 0 at the top.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -156,6 +158,11 @@ pub fn overhead_picture_on(site: &Site, overhead: &[f64], goal: &Goal, scale: us
 
 /// Palette of rock tints for the top view: warm and cool greys, so
 /// neighbouring rocks can be told apart.
+/// The owner mark of a pixel where the scanned ground is the top surface.
+const GROUND: usize = usize::MAX - 1;
+/// The scanned ground's colour before lighting: earth.
+const GROUND_TINT: [f64; 3] = [0.66, 0.58, 0.45];
+
 const ROCK_TINTS: [[f64; 3]; 6] = [
     [0.78, 0.74, 0.68],
     [0.66, 0.68, 0.72],
@@ -181,6 +188,19 @@ pub fn top_view(scene: &[PlacedMesh], goal: &Goal, px: usize) -> Image {
 /// [`top_view`] of `site`: `scale` picture pixels per map pixel (the
 /// picture is ⌈rows·scale⌉ × ⌈cols·scale⌉, at least 1 × 1).
 pub fn top_view_on(site: &Site, scene: &[PlacedMesh], goal: &Goal, scale: f64) -> Image {
+    top_view_over(site, None, scene, goal, scale)
+}
+
+/// [`top_view_on`] over a scanned `ground` (world frame, m): where no rock
+/// covers it, the ground is drawn as shaded height, lit as the rocks are and
+/// darker where lower.
+pub fn top_view_over(
+    site: &Site,
+    ground: Option<&crate::rock::TriMesh>,
+    scene: &[PlacedMesh],
+    goal: &Goal,
+    scale: f64,
+) -> Image {
     let rows = ((site.rows as f64 * scale).round() as usize).max(1);
     let cols = ((site.cols as f64 * scale).round() as usize).max(1);
     let pixel = site.width() / rows as f64;
@@ -191,9 +211,20 @@ pub fn top_view_on(site: &Site, scene: &[PlacedMesh], goal: &Goal, scale: f64) -
         cols,
         offset: [0.5, 0.5],
     };
-    // The height of the highest surface and which rock it belongs to.
+    // The height of the highest surface and what it belongs to: a rock's
+    // index, GROUND, or nothing (the flat ground at z = 0).
     let mut height = vec![0.0f64; rows * cols];
     let mut owner = vec![usize::MAX; rows * cols];
+    let mut ground_top = 0.0f64;
+    if let Some(g) = ground {
+        let top = rasterize(&g.vertices, &g.triangles, &grid, Surface::Top);
+        for ((h, o), z) in height.iter_mut().zip(&mut owner).zip(top) {
+            if let Some(z) = z.filter(|z| *z > 0.0) {
+                (*h, *o) = (z, GROUND);
+                ground_top = ground_top.max(z);
+            }
+        }
+    }
     let mut layer = vec![0.0f64; rows * cols];
     for (k, rock) in scene.iter().enumerate() {
         layer.iter_mut().for_each(|z| *z = 0.0);
@@ -217,16 +248,22 @@ pub fn top_view_on(site: &Site, scene: &[PlacedMesh], goal: &Goal, scale: f64) -
     for i in 0..rows {
         for j in 0..cols {
             let k = owner[i * cols + j];
-            let colour = if k == usize::MAX {
-                [0.55, 0.60, 0.52]
-            } else {
+            let lit = || {
                 let dzdx = (at(i + 1, j) - at(i.saturating_sub(1), j)) / (2.0 * pixel);
                 let dzdy = (at(i, j + 1) - at(i, j.saturating_sub(1))) / (2.0 * pixel);
                 let n = nalgebra::Vector3::new(-dzdx, -dzdy, 1.0).normalize();
-                let lit = 0.35 + 0.65 * n.dot(&light).max(0.0);
+                0.35 + 0.65 * n.dot(&light).max(0.0)
+            };
+            let colour = if k == usize::MAX {
+                [0.55, 0.60, 0.52]
+            } else if k == GROUND {
+                // Lower ground darker: the scan's relief reads at a glance.
+                let lift = 0.55 + 0.45 * (height[i * cols + j] / ground_top.max(1e-9)).min(1.0);
+                GROUND_TINT.map(|c| c * lit() * lift)
+            } else {
                 // Higher rocks slightly brighter, so layers separate.
                 let lift = 0.85 + 0.15 * (height[i * cols + j] / site.max_z).min(1.0);
-                ROCK_TINTS[k % ROCK_TINTS.len()].map(|c| c * lit * lift)
+                ROCK_TINTS[k % ROCK_TINTS.len()].map(|c| c * lit() * lift)
             };
             img.set(
                 i,
