@@ -43,8 +43,25 @@ static void poison(float* f, size_t n) {
 }
 
 static int calls = 0, errors = 0, stale_refused = 0;
+/* The function the last status came from, and each (function, status)
+ * pair seen: printed at the end for the test that checks each status is in
+ * its function's documentation. */
+static const char* g_fn = "";
+#define CALL(f, ...) (g_fn = #f, f(__VA_ARGS__))
+enum { MAX_SEEN = 1024 };
+static const char* seen_fn[MAX_SEEN];
+static int seen_status[MAX_SEEN];
+static int n_seen = 0;
+
 static void seen(drystack_status st) {
     ++calls;
+    int known = 0;
+    for (int k = 0; k < n_seen && !known; ++k) known = seen_status[k] == st && strcmp(seen_fn[k], g_fn) == 0;
+    if (!known && n_seen < MAX_SEEN && g_fn[0] != '\0') {
+        seen_fn[n_seen] = g_fn;
+        seen_status[n_seen++] = st;
+    }
+    g_fn = "";
     CHECK(st == DRYSTACK_OK || (st < 0 && st >= -100));
     if (st != DRYSTACK_OK) {
         ++errors;
@@ -244,7 +261,7 @@ int main(void) {
                 arm(&has, sizeof has);
                 memcpy(shadow, fbuf[3], sizeof(float) * 128 * 128);
                 stale_call = p != NULL && p != policies[0] && p != policies[1] && p != policies[2];
-                st = drystack_policy_act(p, o, rows, cols, g, n, side, pick(6) ? &action : NULL,
+                st = CALL(drystack_policy_act, p, o, rows, cols, g, n, side, pick(6) ? &action : NULL,
                                          pick(2) ? fbuf[3] : NULL, pick(CAP), pick(2) ? &has : NULL);
                 if (st != DRYSTACK_OK) {
                     CHECK(armed(&action, sizeof action) && armed(&has, sizeof has));
@@ -255,7 +272,7 @@ int main(void) {
                 arm(&action, sizeof action);
                 arm(&pose, sizeof pose);
                 stale_call = p != NULL && p != policies[0] && p != policies[1] && p != policies[2];
-                st = drystack_policy_propose(p, o, rows, cols, g, n, side, any_double(), pick(6) ? &pose : NULL,
+                st = CALL(drystack_policy_propose, p, o, rows, cols, g, n, side, any_double(), pick(6) ? &pose : NULL,
                                              pick(2) ? &action : NULL);
                 if (st != DRYSTACK_OK) CHECK(armed(&action, sizeof action) && armed(&pose, sizeof pose));
                 break;
@@ -265,7 +282,7 @@ int main(void) {
                 for (size_t k = 0; k < 3 * nt; ++k) ubuf[k] = pick(45);
                 size_t len = pick(CAP);
                 arm(fbuf[3], sizeof(float) * len);
-                st = drystack_object_map(pick(10) ? dbuf : NULL, nv, pick(10) ? ubuf : NULL, nt, any_double(),
+                st = CALL(drystack_object_map, pick(10) ? dbuf : NULL, nv, pick(10) ? ubuf : NULL, nt, any_double(),
                                          any_double(), side, pick(10) ? fbuf[3] : NULL, len);
                 if (st != DRYSTACK_OK) CHECK(armed(fbuf[3], sizeof(float) * len));
                 break;
@@ -279,7 +296,7 @@ int main(void) {
                 /* A huge count with a short buffer breaks the contract; only pass
                  * it with NULL points, which must be refused before any read. */
                 const double* pts = np > 500 ? NULL : (pick(10) ? dbuf : NULL);
-                st = drystack_elevation_map(pts, np, any_double(), any_double(), any_double(),
+                st = CALL(drystack_elevation_map, pts, np, any_double(), any_double(), any_double(),
                                             rows, cols, (int32_t)pick(4) - 1, pick(10) ? fbuf[3] : NULL, len);
                 if (st != DRYSTACK_OK) CHECK(armed(fbuf[3], sizeof(float) * len));
                 break;
@@ -289,8 +306,8 @@ int main(void) {
                 uint32_t a = pick(3) ? pick(20000) : 9408;
                 arm(&r, sizeof r);
                 env_call = 1;
-                st = pick(2) ? drystack_env_step(e_any, a, pick(10) ? &r : NULL)
-                             : drystack_env_step_yaw(e_any, a, pick(2) ? any_double() : 0.5, pick(10) ? &r : NULL);
+                st = pick(2) ? CALL(drystack_env_step, e_any, a, pick(10) ? &r : NULL)
+                             : CALL(drystack_env_step_yaw, e_any, a, pick(2) ? any_double() : 0.5, pick(10) ? &r : NULL);
                 if (st != DRYSTACK_OK) CHECK(armed(&r, sizeof r));
                 break;
             }
@@ -302,7 +319,7 @@ int main(void) {
                 float* bo = pick(8) ? fbuf[0] : NULL;
                 float* bg = pick(8) ? fbuf[1] : NULL;
                 float* bb = pick(8) ? fbuf[2] : NULL;
-                st = drystack_env_maps(e_any, bo, lo, bg, lg, bb, lb);
+                st = CALL(drystack_env_maps, e_any, bo, lo, bg, lg, bb, lb);
                 if (st != DRYSTACK_OK)
                     CHECK(armed(fbuf[0], sizeof(float) * lo) && armed(fbuf[1], sizeof(float) * lg) &&
                           armed(fbuf[2], sizeof(float) * lb));
@@ -313,7 +330,7 @@ int main(void) {
                 const drystack_env_config* use = pick(10) == 0 ? NULL : pick(8) == 0 ? bad_cfgs[pick(3)] : c;
                 stale_call = use != NULL && use != c;
                 drystack_env* e = NULL;
-                st = drystack_env_new(use, pick(10) ? &e : NULL);
+                st = CALL(drystack_env_new, use, pick(10) ? &e : NULL);
                 CHECK((st == DRYSTACK_OK) == (e != NULL));
                 drystack_env_free(e);
                 drystack_env_config_free(c);
@@ -321,8 +338,8 @@ int main(void) {
             }
             case 7: {
                 drystack_policy* q = NULL;
-                st = pick(2) ? drystack_policy_new(pick(8) ? names[pick(7)] : NULL, next(), pick(8) ? &q : NULL)
-                             : drystack_policy_load(pick(8) ? files[pick(6)] : NULL, pick(8) ? &q : NULL);
+                st = pick(2) ? CALL(drystack_policy_new, pick(8) ? names[pick(7)] : NULL, next(), pick(8) ? &q : NULL)
+                             : CALL(drystack_policy_load, pick(8) ? files[pick(6)] : NULL, pick(8) ? &q : NULL);
                 CHECK((st == DRYSTACK_OK) == (q != NULL));
                 drystack_policy_free(q);
                 break;
@@ -333,11 +350,11 @@ int main(void) {
                     size_t nv = pick(12), nt = pick(14);
                     for (size_t k = 0; k < 3 * nv; ++k) dbuf[k] = pick(10) == 0 ? any_double() : (pick(100) - 50) / 1000.0;
                     for (size_t k = 0; k < 3 * nt; ++k) ubuf[k] = pick(14);
-                    st = drystack_rock_from_mesh(pick(10) ? dbuf : NULL, nv, pick(10) ? ubuf : NULL, nt, any_double(),
+                    st = CALL(drystack_rock_from_mesh, pick(10) ? dbuf : NULL, nv, pick(10) ? ubuf : NULL, nt, any_double(),
                                                  any_double(), pick(8) ? &r : NULL);
                 } else {
-                    st = pick(2) ? drystack_rock_generate(any_double(), pick(9), any_double(), next(), pick(8) ? &r : NULL)
-                                 : drystack_rock_standard(pick(3) ? pick(5500) : 5500 + pick(99), pick(8) ? &r : NULL);
+                    st = pick(2) ? CALL(drystack_rock_generate, any_double(), pick(9), any_double(), next(), pick(8) ? &r : NULL)
+                                 : CALL(drystack_rock_standard, pick(3) ? pick(5500) : 5500 + pick(99), pick(8) ? &r : NULL);
                 }
                 CHECK((st == DRYSTACK_OK) == (r != NULL));
                 drystack_rock_free(r);
@@ -348,7 +365,7 @@ int main(void) {
                 arm(dbuf, sizeof(double) * lv);
                 arm(ubuf, sizeof(uint32_t) * lt);
                 stale_call = r_any != NULL && r_any != rock;
-                st = drystack_rock_mesh(r_any, pick(8) ? dbuf : NULL, lv, pick(8) ? ubuf : NULL, lt);
+                st = CALL(drystack_rock_mesh, r_any, pick(8) ? dbuf : NULL, lv, pick(8) ? ubuf : NULL, lt);
                 if (st != DRYSTACK_OK) CHECK(armed(dbuf, sizeof(double) * lv) && armed(ubuf, sizeof(uint32_t) * lt));
                 break;
             }
@@ -359,7 +376,7 @@ int main(void) {
                 drystack_drop_result r;
                 arm(&r, sizeof r);
                 stale_call = (r_any != NULL && r_any != rock) || (use != NULL && use != c);
-                st = drystack_drop(r_any, use, any_double(), pick(2) ? 0.25 : any_double(), pick(2) ? &z : NULL,
+                st = CALL(drystack_drop, r_any, use, any_double(), pick(2) ? 0.25 : any_double(), pick(2) ? &z : NULL,
                                    pick(10) ? &r : NULL);
                 if (st != DRYSTACK_OK) CHECK(armed(&r, sizeof r));
                 else CHECK(r.truncated == 0 || r.truncated == 1);
@@ -370,7 +387,7 @@ int main(void) {
                 size_t a[3];
                 arm(a, sizeof a);
                 env_call = 1;
-                st = drystack_env_dims(e_any, pick(8) ? &a[0] : NULL, pick(8) ? &a[1] : NULL, pick(8) ? &a[2] : NULL);
+                st = CALL(drystack_env_dims, e_any, pick(8) ? &a[0] : NULL, pick(8) ? &a[1] : NULL, pick(8) ? &a[2] : NULL);
                 if (st != DRYSTACK_OK) CHECK(armed(a, sizeof a));
                 else CHECK(a[0] == 128 && a[1] == 32 && a[2] == 9409);
                 break;
@@ -378,7 +395,7 @@ int main(void) {
             case 12: {
                 drystack_env* e = NULL;
                 drystack_env_config* c = random_env_config();
-                st = drystack_env_new_from_dir(pick(6) ? c : NULL, pick(10) ? dirs[pick(6)] : NULL, pick(10) ? &e : NULL);
+                st = CALL(drystack_env_new_from_dir, pick(6) ? c : NULL, pick(10) ? dirs[pick(6)] : NULL, pick(10) ? &e : NULL);
                 CHECK((st == DRYSTACK_OK) == (e != NULL));
                 drystack_env_free(e);
                 drystack_env_config_free(c);
@@ -389,7 +406,7 @@ int main(void) {
                 size_t nr = pick(5);
                 for (size_t k = 0; k < nr; ++k) list[k] = pick(6) == 0 ? r_any : rock;
                 drystack_env* e = NULL;
-                st = drystack_env_new_from_rocks(pick(6) ? cfg : NULL, pick(10) ? list : NULL, nr, pick(10) ? &e : NULL);
+                st = CALL(drystack_env_new_from_rocks, pick(6) ? cfg : NULL, pick(10) ? list : NULL, nr, pick(10) ? &e : NULL);
                 CHECK((st == DRYSTACK_OK) == (e != NULL));
                 drystack_env_free(e);
                 break;
@@ -397,7 +414,7 @@ int main(void) {
             case 14: {
                 drystack_rock* r = NULL;
                 env_call = 1;
-                st = drystack_env_next_rock(e_any, pick(10) ? &r : NULL);
+                st = CALL(drystack_env_next_rock, e_any, pick(10) ? &r : NULL);
                 CHECK((st == DRYSTACK_OK) == (r != NULL));
                 drystack_rock_free(r);
                 break;
@@ -413,7 +430,7 @@ int main(void) {
                 for (size_t k = 0; k < 3; ++k) acts[k] = pick(3) ? pick(9409) : pick(3) ? 9409 + pick(100) : UINT32_MAX;
                 drystack_step_result rs[3];
                 arm(rs, sizeof rs);
-                st = drystack_env_step_many(pick(10) ? list : NULL, ne, pick(10) ? acts : NULL, pick(10) ? rs : NULL);
+                st = CALL(drystack_env_step_many, pick(10) ? list : NULL, ne, pick(10) ? acts : NULL, pick(10) ? rs : NULL);
                 if (st != DRYSTACK_OK) CHECK(armed(rs, sizeof rs));
                 break;
             }
@@ -421,7 +438,7 @@ int main(void) {
                 size_t a[2];
                 arm(a, sizeof a);
                 stale_call = r_any != NULL && r_any != rock;
-                st = drystack_rock_counts(r_any, pick(8) ? &a[0] : NULL, pick(8) ? &a[1] : NULL);
+                st = CALL(drystack_rock_counts, r_any, pick(8) ? &a[0] : NULL, pick(8) ? &a[1] : NULL);
                 if (st != DRYSTACK_OK) CHECK(armed(a, sizeof a));
                 break;
             }
@@ -429,7 +446,7 @@ int main(void) {
                 double m[1 + 3 + 9];
                 arm(m, sizeof m);
                 stale_call = r_any != NULL && r_any != rock;
-                st = drystack_rock_mass_properties(r_any, pick(8) ? &m[0] : NULL, pick(8) ? &m[1] : NULL,
+                st = CALL(drystack_rock_mass_properties, r_any, pick(8) ? &m[0] : NULL, pick(8) ? &m[1] : NULL,
                                                    pick(8) ? &m[4] : NULL);
                 if (st != DRYSTACK_OK) CHECK(armed(m, sizeof m));
                 else CHECK(m[0] > 0.0 && isfinite(m[1]));
@@ -441,11 +458,11 @@ int main(void) {
                 drystack_planner_config* q = pick(6) ? bad_planners[pick(3)] : NULL;
                 stale_call = 1;
                 switch (pick(5)) {
-                    case 0: st = drystack_env_config_set_goal_ratio(c, 0.25); break;
-                    case 1: st = drystack_env_config_set_physics(c, DRYSTACK_PHYSICS_FAST); break;
-                    case 2: st = drystack_env_config_set_place_time_limit(c, 300.0); break;
-                    case 3: st = drystack_planner_config_set_yaws(q, 2); break;
-                    default: st = drystack_planner_config_set_seed(q, 5); break;
+                    case 0: st = CALL(drystack_env_config_set_goal_ratio, c, 0.25); break;
+                    case 1: st = CALL(drystack_env_config_set_physics, c, DRYSTACK_PHYSICS_FAST); break;
+                    case 2: st = CALL(drystack_env_config_set_place_time_limit, c, 300.0); break;
+                    case 3: st = CALL(drystack_planner_config_set_yaws, q, 2); break;
+                    default: st = CALL(drystack_planner_config_set_seed, q, 5); break;
                 }
                 if (pick(10) == 0) {
                     drystack_env_config* fresh = NULL;
@@ -479,18 +496,18 @@ int main(void) {
                 switch (pick(4)) {
                     case 0:
                         stale_call = stale_scene_arg;
-                        st = drystack_scene_set_goal(s_any, any_double(), pick(2) ? 0.1 : any_double(),
+                        st = CALL(drystack_scene_set_goal, s_any, any_double(), pick(2) ? 0.1 : any_double(),
                                                      pick(2) ? 0.3 : any_double(), any_double());
                         break;
                     case 1:
                         stale_call = stale_scene_arg || (grow && r_any != NULL && r_any != rock);
-                        st = grow ? drystack_scene_add_rock(s_any, r_any, pick(8) ? &p : NULL)
-                                  : drystack_scene_rock_count(s_any, pick(8) ? &count : NULL);
+                        st = grow ? CALL(drystack_scene_add_rock, s_any, r_any, pick(8) ? &p : NULL)
+                                  : CALL(drystack_scene_rock_count, s_any, pick(8) ? &count : NULL);
                         if (st == DRYSTACK_OK && grow) ++scene_rocks;
                         break;
                     case 2:
                         stale_call = stale_scene_arg;
-                        st = drystack_scene_rock_count(s_any, pick(8) ? &count : NULL);
+                        st = CALL(drystack_scene_rock_count, s_any, pick(8) ? &count : NULL);
                         if (st == DRYSTACK_OK) CHECK(count == scene_rocks);
                         else CHECK(armed(&count, sizeof count));
                         break;
@@ -499,7 +516,7 @@ int main(void) {
                         drystack_env_config* c = random_env_config();
                         const drystack_env_config* use = pick(8) == 0 ? NULL : pick(8) == 0 ? bad_cfgs[pick(3)] : c;
                         stale_call = use != NULL && use != c;
-                        st = drystack_scene_new(use, pick(10) ? &t : NULL);
+                        st = CALL(drystack_scene_new, use, pick(10) ? &t : NULL);
                         CHECK((st == DRYSTACK_OK) == (t != NULL));
                         drystack_scene_free(t);
                         drystack_env_config_free(c);
@@ -528,7 +545,7 @@ int main(void) {
                 if (s_any != NULL && s_any != scene) stale_call = 1;
                 drystack_placement out;
                 arm(&out, sizeof out);
-                st = drystack_scene_plan(s_any, pick(10) ? list : NULL, nr, use, pick(10) ? &out : NULL);
+                st = CALL(drystack_scene_plan, s_any, pick(10) ? list : NULL, nr, use, pick(10) ? &out : NULL);
                 if (st != DRYSTACK_OK) CHECK(armed(&out, sizeof out));
                 else CHECK(out.rock < nr && out.action < 97 * 97 && isfinite(out.pose.position[2]));
                 drystack_planner_config_free(pc);
@@ -542,12 +559,12 @@ int main(void) {
                 arm(&pose, sizeof pose);
                 stale_call = p != NULL && p != policies[0] && p != policies[1] && p != policies[2];
                 if (pick(2)) {
-                    st = drystack_policy_act_with_yaw(p, o, rows, cols, g, n, side, pick(6) ? &action : NULL,
+                    st = CALL(drystack_policy_act_with_yaw, p, o, rows, cols, g, n, side, pick(6) ? &action : NULL,
                                                       pick(6) ? &yaw : NULL);
                     if (st != DRYSTACK_OK) CHECK(armed(&action, sizeof action) && armed(&yaw, sizeof yaw));
                     else CHECK(isfinite(yaw));
                 } else {
-                    st = drystack_policy_propose_yaw(p, o, rows, cols, g, n, side, any_double(),
+                    st = CALL(drystack_policy_propose_yaw, p, o, rows, cols, g, n, side, any_double(),
                                                      pick(6) ? &pose : NULL, pick(2) ? &action : NULL);
                     if (st != DRYSTACK_OK) CHECK(armed(&action, sizeof action) && armed(&pose, sizeof pose));
                 }
@@ -558,14 +575,14 @@ int main(void) {
                 if (pick(2)) {
                     const char* presets[] = {"lookahead", "lookahead-learned", "", "Lookahead", "learned", "lookahead "};
                     drystack_planner_config* q = NULL;
-                    st = drystack_planner_config_new_preset(pick(8) ? presets[pick(6)] : NULL, pick(8) ? &q : NULL);
+                    st = CALL(drystack_planner_config_new_preset, pick(8) ? presets[pick(6)] : NULL, pick(8) ? &q : NULL);
                     CHECK((st == DRYSTACK_OK) == (q != NULL));
                     drystack_planner_config_free(q);
                 } else {
                     drystack_planner_config* pc = random_planner_config();
                     drystack_planner_config* use = pick(6) ? pc : pick(2) ? NULL : bad_planners[pick(3)];
                     stale_call = use != NULL && use != pc;
-                    st = drystack_planner_config_set_value_weight(use, pick(2) ? 0.5 : any_double());
+                    st = CALL(drystack_planner_config_set_value_weight, use, pick(2) ? 0.5 : any_double());
                     drystack_planner_config_free(pc);
                 }
                 break;
@@ -579,7 +596,7 @@ int main(void) {
                 snprintf(bad, sizeof bad, "%s/rock_0.obj", bad_dir);
                 const char* path = pick(3) == 0 ? good : pick(2) ? bad : from[pick(6)];
                 drystack_rock* r = NULL;
-                st = drystack_rock_from_file(path, pick(8) ? units[pick(6)] : NULL, pick(2) ? 2700.0 : any_double(),
+                st = CALL(drystack_rock_from_file, path, pick(8) ? units[pick(6)] : NULL, pick(2) ? 2700.0 : any_double(),
                                              pick(2) ? 0.6 : any_double(), pick(8) ? &r : NULL);
                 CHECK((st == DRYSTACK_OK) == (r != NULL));
                 drystack_rock_free(r);
@@ -594,24 +611,24 @@ int main(void) {
                 arm(&count, sizeof count);
                 switch (pick(5)) {
                     case 0:
-                        st = drystack_rock_source_offset(r_any, pick(8) ? d : NULL);
+                        st = CALL(drystack_rock_source_offset, r_any, pick(8) ? d : NULL);
                         if (st != DRYSTACK_OK) CHECK(armed(d, sizeof d));
                         break;
                     case 1:
-                        st = drystack_rock_convex_pieces(r_any, pick(8) ? &count : NULL);
+                        st = CALL(drystack_rock_convex_pieces, r_any, pick(8) ? &count : NULL);
                         if (st != DRYSTACK_OK) CHECK(armed(&count, sizeof count));
                         else CHECK(count >= 1);
                         break;
                     case 2: {
                         size_t len = pick(20);
-                        st = drystack_rock_stable_poses(r_any, pick(6) ? d : NULL, len, pick(8) ? &count : NULL);
+                        st = CALL(drystack_rock_stable_poses, r_any, pick(6) ? d : NULL, len, pick(8) ? &count : NULL);
                         if (st != DRYSTACK_OK) CHECK(armed(d, sizeof d) && armed(&count, sizeof count));
                         else CHECK(count >= 1);
                         break;
                     }
                     case 3: {
                         drystack_rock* r = NULL;
-                        st = drystack_rock_resting(r_any, pick(3) ? pick(3) : pick(2) ? 1000 + pick(9) : SIZE_MAX,
+                        st = CALL(drystack_rock_resting, r_any, pick(3) ? pick(3) : pick(2) ? 1000 + pick(9) : SIZE_MAX,
                                                    pick(8) ? &r : NULL);
                         CHECK((st == DRYSTACK_OK) == (r != NULL));
                         drystack_rock_free(r);
@@ -622,7 +639,7 @@ int main(void) {
                         if (pick(3) == 0) in.position[pick(3)] = any_double();
                         if (pick(3) == 0) in.orientation_xyzw[pick(4)] = any_double();
                         arm(&pose, sizeof pose);
-                        st = drystack_rock_source_pose(r_any, pick(8) ? &in : NULL, pick(8) ? &pose : NULL);
+                        st = CALL(drystack_rock_source_pose, r_any, pick(8) ? &in : NULL, pick(8) ? &pose : NULL);
                         if (st != DRYSTACK_OK) CHECK(armed(&pose, sizeof pose));
                         else CHECK(isfinite(pose.position[0]) && isfinite(pose.orientation_xyzw[3]));
                         break;
@@ -641,24 +658,24 @@ int main(void) {
                 switch (pick(4)) {
                     case 0:
                         /* Within [0, 0.05] m is accepted; restored below so later adds stay predictable. */
-                        st = drystack_scene_set_tolerance(s_any, pick(2) ? 0.002 : any_double());
+                        st = CALL(drystack_scene_set_tolerance, s_any, pick(2) ? 0.002 : any_double());
                         if (st == DRYSTACK_OK) CHECK_STATUS(drystack_scene_set_tolerance(s_any, 0.005), DRYSTACK_OK);
                         break;
                     case 1: {
                         uint32_t idx = pick(3) ? pick(scene_rocks + 2) : UINT32_MAX;
-                        st = drystack_scene_rock_pose(s_any, idx, pick(8) ? &pose : NULL);
+                        st = CALL(drystack_scene_rock_pose, s_any, idx, pick(8) ? &pose : NULL);
                         if (st != DRYSTACK_OK) CHECK(armed(&pose, sizeof pose));
                         else CHECK(idx < scene_rocks && isfinite(pose.position[2]));
                         break;
                     }
                     case 2:
-                        st = drystack_scene_site(s_any, pick(6) ? &d[0] : NULL, pick(6) ? &z[0] : NULL,
+                        st = CALL(drystack_scene_site, s_any, pick(6) ? &d[0] : NULL, pick(6) ? &z[0] : NULL,
                                                  pick(6) ? &z[1] : NULL, pick(6) ? &z[2] : NULL,
                                                  pick(6) ? &d[1] : NULL);
                         if (st != DRYSTACK_OK) CHECK(armed(d, sizeof d) && armed(z, sizeof z));
                         break;
                     default:
-                        st = drystack_scene_iou(s_any, pick(8) ? &d[0] : NULL);
+                        st = CALL(drystack_scene_iou, s_any, pick(8) ? &d[0] : NULL);
                         if (st != DRYSTACK_OK) CHECK(armed(d, sizeof d));
                         else CHECK(d[0] >= 0.0 && d[0] <= 1.0);
                         break;
@@ -674,12 +691,12 @@ int main(void) {
                 if (pick(2)) {
                     env_call = 1;
                     size_t* zs[3] = {pick(6) ? &z[0] : NULL, pick(6) ? &z[1] : NULL, pick(6) ? &z[2] : NULL};
-                    st = drystack_env_site(e_any, pick(6) ? &d[0] : NULL, zs[0], zs[1], zs[2], pick(6) ? &d[1] : NULL);
+                    st = CALL(drystack_env_site, e_any, pick(6) ? &d[0] : NULL, zs[0], zs[1], zs[2], pick(6) ? &d[1] : NULL);
                     /* NULL outputs are skipped; the others hold the thesis's site. */
                     if (st == DRYSTACK_OK)
                         CHECK((!zs[0] || z[0] == 128) && (!zs[1] || z[1] == 128) && (!zs[2] || z[2] == 32));
                 } else {
-                    st = drystack_site_for_stones(pick(2) ? 1.7 : any_double(), pick(2) ? 0.8 : any_double(),
+                    st = CALL(drystack_site_for_stones, pick(2) ? 1.7 : any_double(), pick(2) ? 0.8 : any_double(),
                                                   pick(2) ? 0.44 : any_double(), pick(2) ? 48 : any_side(),
                                                   pick(6) ? &d[0] : NULL, pick(6) ? &z[0] : NULL,
                                                   pick(6) ? &z[1] : NULL, pick(6) ? &d[1] : NULL);
@@ -694,7 +711,7 @@ int main(void) {
                 stale_call = use != NULL && use != c;
                 switch (pick(3)) {
                     case 0:
-                        st = drystack_env_config_set_site(use, pick(2) ? 1.0 / 256.0 : any_double(),
+                        st = CALL(drystack_env_config_set_site, use, pick(2) ? 1.0 / 256.0 : any_double(),
                                                           pick(2) ? 128 : any_side(), pick(2) ? 128 : any_side(),
                                                           pick(2) ? 32 : any_side(), pick(2) ? 0.375 : any_double());
                         break;
@@ -703,7 +720,7 @@ int main(void) {
                         for (size_t k = 0; k < 3 * nv; ++k)
                             dbuf[k] = pick(30) == 0 ? any_double() : pick(500) / 1000.0;
                         for (size_t k = 0; k < 3 * nt; ++k) ubuf[k] = pick(42);
-                        st = drystack_env_config_set_ground(use, pick(10) ? dbuf : NULL, nv, pick(10) ? ubuf : NULL, nt);
+                        st = CALL(drystack_env_config_set_ground, use, pick(10) ? dbuf : NULL, nv, pick(10) ? ubuf : NULL, nt);
                         break;
                     }
                     default: {
@@ -713,14 +730,14 @@ int main(void) {
                             dbuf[k] = pick(80) == 0 ? any_double() : pick(500) / 1000.0;
                         /* A huge count only with NULL points (refused before any read). */
                         const double* pts = np > 400 ? NULL : (pick(10) ? dbuf : NULL);
-                        st = drystack_env_config_set_ground_points(use, pts, np, pick(2) ? 0.02 : any_double());
+                        st = CALL(drystack_env_config_set_ground_points, use, pts, np, pick(2) ? 0.02 : any_double());
                         break;
                     }
                 }
                 if (pick(4) == 0 && !stale_call) {
                     seen(st);
                     drystack_env* e = NULL;
-                    st = drystack_env_new(c, &e);
+                    st = CALL(drystack_env_new, c, &e);
                     CHECK((st == DRYSTACK_OK) == (e != NULL));
                     drystack_env_free(e);
                 }
@@ -738,7 +755,7 @@ int main(void) {
                 drystack_scene* use = pick(8) == 0 ? bad_scenes[pick(3)] : pick(10) == 0 ? NULL : t;
                 stale_call = (use != NULL && use != t) || (r_any != NULL && r_any != rock);
                 arm(&pose, sizeof pose);
-                st = drystack_scene_settle_rock(use, r_any, pick(8) ? &in : NULL, pick(8) ? &pose : NULL);
+                st = CALL(drystack_scene_settle_rock, use, r_any, pick(8) ? &in : NULL, pick(8) ? &pose : NULL);
                 uint32_t count = 0;
                 CHECK_STATUS(drystack_scene_rock_count(t, &count), DRYSTACK_OK);
                 if (st != DRYSTACK_OK) CHECK(armed(&pose, sizeof pose) && count == 0);
@@ -758,7 +775,7 @@ int main(void) {
                 arm(&out, sizeof out);
                 arm(&face, sizeof face);
                 arm(&src, sizeof src);
-                st = drystack_scene_plan_faces(s_any, r_any, faces, use, pick(10) ? &out : NULL,
+                st = CALL(drystack_scene_plan_faces, s_any, r_any, faces, use, pick(10) ? &out : NULL,
                                                pick(4) ? &face : NULL, pick(4) ? &src : NULL);
                 if (st != DRYSTACK_OK) CHECK(armed(&out, sizeof out) && armed(&face, sizeof face) && armed(&src, sizeof src));
                 else CHECK(out.action < 97 * 97 && isfinite(out.pose.position[2]));
@@ -777,7 +794,7 @@ int main(void) {
                     uint32_t face = 0;
                     arm(&out, sizeof out);
                     arm(&face, sizeof face);
-                    st = drystack_scene_plan_pile(s_any, pick(10) ? pile : NULL, n_pile, pick(3) ? 1 : pick(3),
+                    st = CALL(drystack_scene_plan_pile, s_any, pick(10) ? pile : NULL, n_pile, pick(3) ? 1 : pick(3),
                                                   pick(3), use, pick(10) ? &out : NULL, pick(4) ? &face : NULL,
                                                   NULL);
                     if (st != DRYSTACK_OK) CHECK(armed(&out, sizeof out) && armed(&face, sizeof face));
@@ -791,7 +808,7 @@ int main(void) {
                     static const char* units[4] = {"m", "mm", "auto", "cubits"};
                     double b[6];
                     arm(b, sizeof b);
-                    st = drystack_env_config_set_ground_file(use, pick(10) ? paths[pick(6)] : NULL,
+                    st = CALL(drystack_env_config_set_ground_file, use, pick(10) ? paths[pick(6)] : NULL,
                                                              pick(5) ? units[pick(4)] : NULL,
                                                              pick(2) ? 0.0 : any_double(), (int32_t)pick(3),
                                                              pick(2) ? b : NULL);
@@ -808,7 +825,7 @@ int main(void) {
                         drystack_env_config* c = random_env_config();
                         drystack_env_config* use = pick(8) == 0 ? NULL : pick(8) == 0 ? bad_cfgs[pick(3)] : c;
                         stale_call = use != NULL && use != c;
-                        st = drystack_env_config_set_placement_noise(use, pick(2) ? 0.008 : any_double(),
+                        st = CALL(drystack_env_config_set_placement_noise, use, pick(2) ? 0.008 : any_double(),
                                                                      pick(2) ? 0.05 : any_double(),
                                                                      pick(2) ? 0.0 : any_double());
                         drystack_env_config_free(c);
@@ -819,13 +836,13 @@ int main(void) {
                         drystack_planner_config* use = pick(6) ? pc : pick(2) ? NULL : bad_planners[pick(3)];
                         stale_call = use != NULL && use != pc;
                         switch (pick(5)) {
-                            case 0: st = drystack_planner_config_set_robust(use, pick(3) ? pick(9) : 64 + pick(9),
+                            case 0: st = CALL(drystack_planner_config_set_robust, use, pick(3) ? pick(9) : 64 + pick(9),
                                                                             pick(2) ? 0.5 : any_double()); break;
-                            case 1: st = drystack_planner_config_set_noise(use, pick(2) ? 0.008 : any_double(),
+                            case 1: st = CALL(drystack_planner_config_set_noise, use, pick(2) ? 0.008 : any_double(),
                                                                            any_double(), pick(2) ? 0.0 : any_double()); break;
-                            case 2: st = drystack_planner_config_use_scene_noise(use); break;
-                            case 3: st = drystack_planner_config_set_screening(use, pick(4), pick(4)); break;
-                            default: st = drystack_planner_config_set_physics(use, (int32_t)pick(5) - 2); break;
+                            case 2: st = CALL(drystack_planner_config_use_scene_noise, use); break;
+                            case 3: st = CALL(drystack_planner_config_set_screening, use, pick(4), pick(4)); break;
+                            default: st = CALL(drystack_planner_config_set_physics, use, (int32_t)pick(5) - 2); break;
                         }
                         drystack_planner_config_free(pc);
                         break;
@@ -834,7 +851,7 @@ int main(void) {
                         drystack_placement_error pe;
                         arm(&pe, sizeof pe);
                         env_call = 1;
-                        st = drystack_env_last_placement_error(e_any, pick(8) ? &pe : NULL);
+                        st = CALL(drystack_env_last_placement_error, e_any, pick(8) ? &pe : NULL);
                         if (st != DRYSTACK_OK) CHECK(armed(&pe, sizeof pe));
                         else CHECK(pe.exact == 1 && pe.dx == 0.0);
                         break;
@@ -847,14 +864,14 @@ int main(void) {
                         if (idx < scene_rocks) CHECK_STATUS(drystack_scene_rock_pose(scene, idx, &in), DRYSTACK_OK);
                         if (pick(3) == 0) in.position[pick(3)] = any_double();
                         if (pick(3) == 0) in.orientation_xyzw[pick(4)] = any_double();
-                        st = drystack_scene_set_rock_pose(s_any, idx, pick(8) ? &in : NULL);
+                        st = CALL(drystack_scene_set_rock_pose, s_any, idx, pick(8) ? &in : NULL);
                         break;
                     }
                     default: {
                         drystack_spread sp;
                         arm(&sp, sizeof sp);
                         stale_call = s_any != NULL && s_any != scene;
-                        st = drystack_scene_last_spread(s_any, pick(8) ? &sp : NULL);
+                        st = CALL(drystack_scene_last_spread, s_any, pick(8) ? &sp : NULL);
                         if (st != DRYSTACK_OK) CHECK(armed(&sp, sizeof sp));
                         else CHECK(sp.samples == 0 && isfinite(sp.mean));
                         break;
@@ -866,8 +883,8 @@ int main(void) {
             case 19: {
                 const char* path = pick(10) ? paths[pick(6)] : NULL;
                 stale_call = r_any != NULL && r_any != rock;
-                st = pick(2) ? drystack_rock_write_obj(r_any, path)
-                             : drystack_rock_write_urdf(r_any, path, pick(8) ? "rock_0.obj" : pick(2) ? "" : NULL);
+                st = pick(2) ? CALL(drystack_rock_write_obj, r_any, path)
+                             : CALL(drystack_rock_write_urdf, r_any, path, pick(8) ? "rock_0.obj" : pick(2) ? "" : NULL);
                 break;
             }
         }
@@ -887,6 +904,7 @@ int main(void) {
         }
     }
     printf("fuzz: %d calls, %d refused (%d stale or foreign handles)\n", calls, errors, stale_refused);
+    for (int k = 0; k < n_seen; ++k) printf("status-seen %s %s\n", seen_fn[k], drystack_status_str(seen_status[k]));
     CHECK(calls > iterations * 5 / 6 && errors > calls / 2 && stale_refused > iterations / 200);
     for (int k = 0; k < 3; ++k) drystack_policy_free(policies[k]);
     drystack_scene_free(scene);

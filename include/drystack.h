@@ -6,7 +6,11 @@
  * drystack_last_error() returns a message for the calling thread.
  * Buffers are owned by the caller (pointer + length, row-major).
  * A handle is used from one thread at a time; separate handles may be used
- * from separate threads at once.
+ * from separate threads at once. A handle is a serial number, never reused
+ * in the process: once freed, passing it again is DRYSTACK_ERR_HANDLE, even
+ * after the allocator has reused the object's memory.
+ * Each function's comment lists every status it can return ("Statuses:");
+ * DRYSTACK_ERR_INTERNAL there means a panic inside the library was caught.
  */
 
 #ifndef DRYSTACK_H
@@ -335,6 +339,8 @@ extern "C" {
 // when the settings were applied, 0 where the C library has no such
 // settings (not glibc); either way the status is `DRYSTACK_OK`.
 //
+// Statuses: `DRYSTACK_OK`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
+//
 // # Safety
 // `applied` must be NULL or writable.
 drystack_status drystack_retain_freed_memory(int32_t *applied);
@@ -344,6 +350,9 @@ drystack_status drystack_retain_freed_memory(int32_t *applied);
 // reward at scale 1, time step 0.01 s, the exact physics, the mode's own
 // solver iterations, the placing procedure's 300 s limit. Free it with
 // `drystack_env_config_free`.
+//
+// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`; `DRYSTACK_ERR_INTERNAL` for a caught
+// panic.
 //
 // # Safety
 // `out` must be NULL or writable storage for one pointer.
@@ -358,12 +367,18 @@ void drystack_env_config_free(struct drystack_env_config *config);
 
 // Rocks per episode, T ≥ 1.
 //
+// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+// `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
+//
 // # Safety
 // `config` must be NULL or from `drystack_env_config_new`.
 drystack_status drystack_env_config_set_episode_length(struct drystack_env_config *config,
                                                        uint32_t rocks);
 
 // The physics time step, s (> 0; the thesis's 0.01 s by default).
+//
+// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+// `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
 //
 // # Safety
 // `config` must be NULL or from `drystack_env_config_new`.
@@ -372,6 +387,9 @@ drystack_status drystack_env_config_set_time_step(struct drystack_env_config *co
 
 // The goal's area over the map's area, in (0, 1].
 //
+// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+// `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
+//
 // # Safety
 // `config` must be NULL or from `drystack_env_config_new`.
 drystack_status drystack_env_config_set_goal_ratio(struct drystack_env_config *config,
@@ -379,12 +397,18 @@ drystack_status drystack_env_config_set_goal_ratio(struct drystack_env_config *c
 
 // The reward's metric: a `drystack_metric` value.
 //
+// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+// `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
+//
 // # Safety
 // `config` must be NULL or from `drystack_env_config_new`.
 drystack_status drystack_env_config_set_reward_metric(struct drystack_env_config *config,
                                                       int32_t metric);
 
 // The reward's scale (finite; 1 for evaluation, T for training).
+//
+// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+// `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
 //
 // # Safety
 // `config` must be NULL or from `drystack_env_config_new`.
@@ -394,12 +418,18 @@ drystack_status drystack_env_config_set_reward_scale(struct drystack_env_config 
 // The standard rocks episodes draw from: a `drystack_rocks` value
 // (`drystack_env_new_from_dir` and `_from_rocks` take their own rocks).
 //
+// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+// `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
+//
 // # Safety
 // `config` must be NULL or from `drystack_env_config_new`.
 drystack_status drystack_env_config_set_rocks(struct drystack_env_config *config, int32_t rocks);
 
 // Solver iterations per physics step, ≥ 0; 0 (the default) is the mode's
 // own, 50 in the exact mode (PyBullet's only at 50) and 20 in the fast mode.
+//
+// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+// `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
 //
 // # Safety
 // `config` must be NULL or from `drystack_env_config_new`.
@@ -409,6 +439,9 @@ drystack_status drystack_env_config_set_solver_iterations(struct drystack_env_co
 // Nonzero: the placing formula uses the original's heights, bit for bit
 // (TinyRenderer emulation); zero: the exact rasterised heights.
 //
+// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_HANDLE`;
+// `DRYSTACK_ERR_INTERNAL` for a caught panic.
+//
 // # Safety
 // `config` must be NULL or from `drystack_env_config_new`.
 drystack_status drystack_env_config_set_reference_heights(struct drystack_env_config *config,
@@ -416,6 +449,9 @@ drystack_status drystack_env_config_set_reference_heights(struct drystack_env_co
 
 // The physics mode: a `drystack_physics` value. A scene's planner
 // simulates its trial placements with it too.
+//
+// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+// `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
 //
 // # Safety
 // `config` must be NULL or from `drystack_env_config_new`.
@@ -425,6 +461,9 @@ drystack_status drystack_env_config_set_physics(struct drystack_env_config *conf
 // Makes a planner configuration with the library's defaults: 6 proposals
 // at each of 8 yaws, no look-ahead, the cross-correlation proposer, the
 // score IoU_t + 0.5·AD_t, seed 0. Free it with `drystack_planner_config_free`.
+//
+// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`; `DRYSTACK_ERR_INTERNAL` for a caught
+// panic.
 //
 // # Safety
 // `out` must be NULL or writable storage for one pointer.
@@ -442,6 +481,9 @@ drystack_status drystack_planner_config_new(struct drystack_planner_config **out
 // after ABI 2 was frozen (`ffi-tests/abi2/`). Free it with
 // `drystack_planner_config_free`.
 //
+// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`;
+// `DRYSTACK_ERR_INTERNAL` for a caught panic.
+//
 // # Safety
 // `name` must be NULL or a NUL-terminated string; `out` NULL or writable
 // storage for one pointer.
@@ -457,12 +499,18 @@ void drystack_planner_config_free(struct drystack_planner_config *config);
 
 // Proposals per yaw, k (1 to 4096, and k · yaws ≤ 4096 when planning).
 //
+// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+// `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
+//
 // # Safety
 // `config` must be NULL or from `drystack_planner_config_new`.
 drystack_status drystack_planner_config_set_candidates(struct drystack_planner_config *config,
                                                        uint32_t k);
 
 // Yaws per proposal position, n (1 to 4096), evenly spaced over a full turn.
+//
+// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+// `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
 //
 // # Safety
 // `config` must be NULL or from `drystack_planner_config_new`.
@@ -472,12 +520,18 @@ drystack_status drystack_planner_config_set_yaws(struct drystack_planner_config 
 // Rocks each simulation places after the proposal (0 to 64): the caller's
 // next rocks first, then stand-ins drawn from the scene's rocks.
 //
+// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+// `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
+//
 // # Safety
 // `config` must be NULL or from `drystack_planner_config_new`.
 drystack_status drystack_planner_config_set_depth(struct drystack_planner_config *config,
                                                   uint32_t depth);
 
 // Where the proposals come from: a `drystack_proposer` value.
+//
+// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+// `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
 //
 // # Safety
 // `config` must be NULL or from `drystack_planner_config_new`.
@@ -486,6 +540,9 @@ drystack_status drystack_planner_config_set_proposer(struct drystack_planner_con
 
 // Nonzero: the planner may choose which of the given rocks to place.
 //
+// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_HANDLE`;
+// `DRYSTACK_ERR_INTERNAL` for a caught panic.
+//
 // # Safety
 // `config` must be NULL or from `drystack_planner_config_new`.
 drystack_status drystack_planner_config_set_choose_rock(struct drystack_planner_config *config,
@@ -493,6 +550,9 @@ drystack_status drystack_planner_config_set_choose_rock(struct drystack_planner_
 
 // The weights of IoU_t, DIoU_t and AD_t in the score of a simulated
 // outcome (finite).
+//
+// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+// `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
 //
 // # Safety
 // `config` must be NULL or from `drystack_planner_config_new`.
@@ -505,12 +565,18 @@ drystack_status drystack_planner_config_set_score(struct drystack_planner_config
 // placement leaves, added to its score (finite; 0 by default: no network).
 // Added after ABI 2 was frozen (`ffi-tests/abi2/`).
 //
+// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+// `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
+//
 // # Safety
 // `config` must be NULL or from `drystack_planner_config_new`.
 drystack_status drystack_planner_config_set_value_weight(struct drystack_planner_config *config,
                                                          double weight);
 
 // The seed of the stand-in rocks of the look-ahead.
+//
+// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_HANDLE`;
+// `DRYSTACK_ERR_INTERNAL` for a caught panic.
 //
 // # Safety
 // `config` must be NULL or from `drystack_planner_config_new`.
@@ -521,6 +587,9 @@ drystack_status drystack_planner_config_set_seed(struct drystack_planner_config 
 // (> 0; 300 s by default): a placement still moving after it truncates
 // the episode. Added after ABI 2 was frozen (`ffi-tests/abi2/`): a program
 // built against that header runs unchanged against this library.
+//
+// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+// `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
 //
 // # Safety
 // `config` must be NULL or from `drystack_env_config_new`.
@@ -538,6 +607,9 @@ drystack_status drystack_env_config_set_place_time_limit(struct drystack_env_con
 // that cannot be observed is `DRYSTACK_ERR_INVALID_ARGUMENT`, and the
 // configuration stays as it was.
 //
+// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+// `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
+//
 // # Safety
 // `config` must be NULL or from `drystack_env_config_new`.
 drystack_status drystack_env_config_set_site(struct drystack_env_config *config,
@@ -554,6 +626,9 @@ drystack_status drystack_env_config_set_site(struct drystack_env_config *config,
 // finite and positive, or a site too small for its object map, are
 // `DRYSTACK_ERR_INVALID_ARGUMENT`.
 //
+// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`;
+// `DRYSTACK_ERR_INTERNAL` for a caught panic.
+//
 // # Safety
 // The five outputs must be writable.
 drystack_status drystack_site_for_stones(double width,
@@ -569,6 +644,10 @@ drystack_status drystack_site_for_stones(double width,
 // setting; the configuration is copied). Call `drystack_env_reset` before
 // stepping; free with `drystack_env_free`.
 //
+// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+// `DRYSTACK_ERR_OUT_OF_RANGE`, `DRYSTACK_ERR_PHYSICS`, `DRYSTACK_ERR_TIME_LIMIT`,
+// `DRYSTACK_ERR_STATE`, `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
+//
 // # Safety
 // `config` must be NULL or from `drystack_env_config_new`; `out` writable
 // storage for one pointer.
@@ -583,6 +662,10 @@ drystack_status drystack_env_new(const struct drystack_env_config *config,
 // `DRYSTACK_ERR_PARSE`, and `drystack_last_error` names the file and, where
 // there is one, the line. Free with `drystack_env_free`.
 //
+// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+// `DRYSTACK_ERR_OUT_OF_RANGE`, `DRYSTACK_ERR_PHYSICS`, `DRYSTACK_ERR_STATE`,
+// `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
+//
 // # Safety
 // `config` NULL or readable; `dir` NULL or NUL-terminated; `out` writable.
 drystack_status drystack_env_new_from_dir(const struct drystack_env_config *config,
@@ -592,6 +675,10 @@ drystack_status drystack_env_new_from_dir(const struct drystack_env_config *conf
 // Creates an environment over `n_rocks` rock handles (copied: the handles
 // stay the caller's). `config`'s rocks are not used. Free with
 // `drystack_env_free`.
+//
+// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+// `DRYSTACK_ERR_OUT_OF_RANGE`, `DRYSTACK_ERR_PHYSICS`, `DRYSTACK_ERR_STATE`,
+// `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
 //
 // # Safety
 // `config` NULL or readable; `rocks` NULL or `n_rocks` live rock pointers; `out` writable.
@@ -610,6 +697,10 @@ void drystack_env_free(struct drystack_env *env);
 
 // Starts an episode; the same seed gives the same episode bit for bit.
 //
+// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+// `DRYSTACK_ERR_OUT_OF_RANGE`, `DRYSTACK_ERR_PHYSICS`, `DRYSTACK_ERR_STATE`,
+// `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
+//
 // # Safety
 // `env` must be a live environment.
 drystack_status drystack_env_reset(struct drystack_env *env, uint64_t seed);
@@ -619,6 +710,10 @@ drystack_status drystack_env_reset(struct drystack_env *env, uint64_t seed);
 // `DRYSTACK_ERR_OUT_OF_RANGE`; a step before `drystack_env_reset` or after
 // the episode ended is `DRYSTACK_ERR_STATE`. A physics failure is not an
 // error: the result has `truncated = 1` and the episode is over.
+//
+// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+// `DRYSTACK_ERR_OUT_OF_RANGE`, `DRYSTACK_ERR_PHYSICS`, `DRYSTACK_ERR_STATE`,
+// `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
 //
 // # Safety
 // `env` must be a live environment; `out` a writable result.
@@ -632,6 +727,10 @@ drystack_status drystack_env_step(struct drystack_env *env,
 // at that orientation. Yaw 0 is `drystack_env_step` bit for bit; a
 // non-finite yaw is `DRYSTACK_ERR_INVALID_ARGUMENT` and nothing moves.
 //
+// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+// `DRYSTACK_ERR_OUT_OF_RANGE`, `DRYSTACK_ERR_PHYSICS`, `DRYSTACK_ERR_STATE`,
+// `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
+//
 // # Safety
 // `env` must be a live environment; `out` a writable result.
 drystack_status drystack_env_step_yaw(struct drystack_env *env,
@@ -644,6 +743,10 @@ drystack_status drystack_env_step_yaw(struct drystack_env *env,
 // scanner would see it. After the last step of an episode it is
 // `DRYSTACK_ERR_STATE`.
 //
+// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+// `DRYSTACK_ERR_OUT_OF_RANGE`, `DRYSTACK_ERR_PHYSICS`, `DRYSTACK_ERR_STATE`,
+// `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
+//
 // # Safety
 // `env` must be NULL or a live environment; `out` writable storage for one pointer.
 drystack_status drystack_env_next_rock(struct drystack_env *env, struct drystack_rock **out);
@@ -654,6 +757,10 @@ drystack_status drystack_env_next_rock(struct drystack_env *env, struct drystack
 // episode that is over leaves all of them as they were, and
 // `drystack_last_error` names the index. `results` is written only when
 // every environment stepped.
+//
+// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+// `DRYSTACK_ERR_OUT_OF_RANGE`, `DRYSTACK_ERR_PHYSICS`, `DRYSTACK_ERR_STATE`,
+// `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
 //
 // # Safety
 // `envs` must hold `n` live, distinct environments not used elsewhere during
@@ -672,6 +779,9 @@ drystack_status drystack_env_step_many(struct drystack_env *const *envs,
 // for a NULL `env` or output; `DRYSTACK_ERR_HANDLE` for an `env` that is
 // not live.
 //
+// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_HANDLE`;
+// `DRYSTACK_ERR_INTERNAL` for a caught panic.
+//
 // # Safety
 // `env` must be a live environment; the three outputs writable.
 drystack_status drystack_env_dims(const struct drystack_env *env,
@@ -682,6 +792,9 @@ drystack_status drystack_env_dims(const struct drystack_env *env,
 // The environment's site: pixel side (m), overhead rows (along x) and
 // columns (along y), object-map side (px) and highest height (m); see
 // `drystack_env_config_set_site`. Any output may be NULL to skip it.
+//
+// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_HANDLE`;
+// `DRYSTACK_ERR_INTERNAL` for a caught panic.
 //
 // # Safety
 // `env` must be a live environment; each non-NULL output writable.
@@ -697,6 +810,9 @@ drystack_status drystack_env_site(const struct drystack_env *env,
 // site rows·cols and object_pixels²). Any of the
 // three may be NULL to skip it; a short buffer is
 // `DRYSTACK_ERR_BUFFER_TOO_SMALL`; before the first reset `DRYSTACK_ERR_STATE`.
+//
+// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_BUFFER_TOO_SMALL`,
+// `DRYSTACK_ERR_STATE`, `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
 //
 // # Safety
 // `env` must be a live environment; each non-NULL buffer must hold its stated length.
@@ -717,6 +833,9 @@ drystack_status drystack_env_maps(const struct drystack_env *env,
 // pointers may then be NULL). A value that is not finite or an index past
 // the vertices is `DRYSTACK_ERR_INVALID_ARGUMENT`, and the configuration
 // stays as it was.
+//
+// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+// `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
 //
 // # Safety
 // `config` must be NULL or from `drystack_env_config_new`; `vertices` and
@@ -739,6 +858,9 @@ drystack_status drystack_env_config_set_ground(struct drystack_env_config *confi
 // that is not a positive length, a cloud narrower than two cells, or more
 // than 16 Mi cells is `DRYSTACK_ERR_INVALID_ARGUMENT`, and the
 // configuration stays as it was.
+//
+// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+// `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
 //
 // # Safety
 // `config` must be NULL or from `drystack_env_config_new`; `points` must
@@ -769,6 +891,10 @@ drystack_status drystack_env_config_set_ground_points(struct drystack_env_config
 // not UTF-8, unknown units or units that cannot be decided, a `cell` or
 // `lay` out of range, an empty scan or a cloud narrower than two cells. On
 // error the configuration stays as it was.
+//
+// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+// `DRYSTACK_ERR_IO`, `DRYSTACK_ERR_PARSE`, `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a
+// caught panic.
 //
 // # Safety
 // `config` must be NULL or from `drystack_env_config_new`; `path` NULL or
@@ -812,6 +938,9 @@ uint32_t drystack_abi_version(void);
 // a tenth of the site's shorter side, or an angle σ over 45° (π/4) is
 // DRYSTACK_ERR_INVALID_ARGUMENT naming the value, with nothing changed.
 //
+// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+// `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
+//
 // # Safety
 // `config` must be NULL or from `drystack_env_config_new`.
 drystack_status drystack_env_config_set_placement_noise(struct drystack_env_config *config,
@@ -828,6 +957,9 @@ drystack_status drystack_env_config_set_placement_noise(struct drystack_env_conf
 // `"lookahead"`) simulates each proposal once, as commanded; at most 64.
 // A `risk` that is not finite is DRYSTACK_ERR_INVALID_ARGUMENT.
 //
+// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+// `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
+//
 // # Safety
 // `config` must be NULL or from `drystack_planner_config_new`.
 drystack_status drystack_planner_config_set_robust(struct drystack_planner_config *config,
@@ -842,6 +974,9 @@ drystack_status drystack_planner_config_set_robust(struct drystack_planner_confi
 // against the scene's site when planning) are
 // DRYSTACK_ERR_INVALID_ARGUMENT, with nothing changed.
 //
+// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+// `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
+//
 // # Safety
 // `config` must be NULL or from `drystack_planner_config_new`.
 drystack_status drystack_planner_config_set_noise(struct drystack_planner_config *config,
@@ -852,6 +987,9 @@ drystack_status drystack_planner_config_set_noise(struct drystack_planner_config
 // Makes the planner sample the scene's own placement-error model again
 // (undoes `drystack_planner_config_set_noise`).
 //
+// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_HANDLE`;
+// `DRYSTACK_ERR_INTERNAL` for a caught panic.
+//
 // # Safety
 // `config` must be NULL or from `drystack_planner_config_new`.
 drystack_status drystack_planner_config_use_scene_noise(struct drystack_planner_config *config);
@@ -860,6 +998,9 @@ drystack_status drystack_planner_config_use_scene_noise(struct drystack_planner_
 // `samples` errors, and only the `keep` best of them (by the mean of those)
 // go on to the rest. `samples` 0 drops none; with `samples` > 0, `keep` 0
 // is DRYSTACK_ERR_INVALID_ARGUMENT.
+//
+// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+// `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
 //
 // # Safety
 // `config` must be NULL or from `drystack_planner_config_new`.
@@ -872,6 +1013,9 @@ drystack_status drystack_planner_config_set_screening(struct drystack_planner_co
 // simulates its samples in the fast mode). Another value is
 // DRYSTACK_ERR_INVALID_ARGUMENT.
 //
+// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+// `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
+//
 // # Safety
 // `config` must be NULL or from `drystack_planner_config_new`.
 drystack_status drystack_planner_config_set_physics(struct drystack_planner_config *config,
@@ -882,6 +1026,9 @@ drystack_status drystack_planner_config_set_physics(struct drystack_planner_conf
 // the commanded one moved by (dx, dy), turned by dyaw and tilted. Before
 // the first step of an episode, or when placing is exact, `*out` has
 // `exact` 1 and zeros.
+//
+// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_HANDLE`;
+// `DRYSTACK_ERR_INTERNAL` for a caught panic.
 //
 // # Safety
 // `env` must be a live environment; `out` writable.
@@ -902,6 +1049,10 @@ drystack_status drystack_env_last_placement_error(struct drystack_env *env,
 // the poses zero. A NULL or dead handle, NaN `x`, `y` or `*z` are errors,
 // and `*out` is then left untouched.
 //
+// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+// `DRYSTACK_ERR_PHYSICS`, `DRYSTACK_ERR_TIME_LIMIT`, `DRYSTACK_ERR_HANDLE`;
+// `DRYSTACK_ERR_INTERNAL` for a caught panic.
+//
 // # Safety
 // `rock` NULL or a live rock; `config` NULL or from
 // `drystack_env_config_new`; `z` NULL or one readable double; `out` NULL
@@ -920,6 +1071,9 @@ drystack_status drystack_drop(const struct drystack_rock *rock,
 // resting face (`drystack_rock_resting`). A pose that is not finite is
 // `DRYSTACK_ERR_INVALID_ARGUMENT`.
 //
+// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+// `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
+//
 // # Safety
 // `rock` a live rock; `com_pose` readable; `source_pose` writable.
 drystack_status drystack_rock_source_pose(const struct drystack_rock *rock,
@@ -932,6 +1086,9 @@ drystack_status drystack_rock_source_pose(const struct drystack_rock *rock,
 // ones. On success `*out` holds a new policy; free it with
 // `drystack_policy_free`.
 //
+// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`;
+// `DRYSTACK_ERR_INTERNAL` for a caught panic.
+//
 // # Safety
 // `name` must be NULL or a NUL-terminated string; `out` NULL or writable.
 drystack_status drystack_policy_new(const char *name, uint64_t seed, struct drystack_policy **out);
@@ -942,6 +1099,9 @@ drystack_status drystack_policy_new(const char *name, uint64_t seed, struct drys
 // `DRYSTACK_ERR_PARSE`, and `drystack_last_error` names the
 // file. On success `*out` holds a new policy; free it with
 // `drystack_policy_free`.
+//
+// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+// `DRYSTACK_ERR_IO`, `DRYSTACK_ERR_PARSE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
 //
 // # Safety
 // `path` must be NULL or a NUL-terminated string; `out` NULL or writable.
@@ -964,6 +1124,10 @@ void drystack_policy_free(struct drystack_policy *policy);
 // preferred; a short buffer is `DRYSTACK_ERR_BUFFER_TOO_SMALL`), and
 // `*has_values` (if not NULL) is 1, or 0 for a policy without one (then
 // `values` is left alone).
+//
+// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+// `DRYSTACK_ERR_BUFFER_TOO_SMALL`, `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught
+// panic.
 //
 // # Safety
 // `policy` must be a live policy; each map pointer must hold its stated
@@ -989,6 +1153,10 @@ drystack_status drystack_policy_act(struct drystack_policy *policy,
 // 0. The decision needs only the maps: a network that scores several yaws
 // turns the object map itself.
 //
+// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+// `DRYSTACK_ERR_BUFFER_TOO_SMALL`, `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught
+// panic.
+//
 // # Safety
 // As `drystack_policy_act`; `action` and `yaw` writable.
 drystack_status drystack_policy_act_with_yaw(struct drystack_policy *policy,
@@ -1013,6 +1181,10 @@ drystack_status drystack_policy_act_with_yaw(struct drystack_policy *policy,
 // NULL) gets the flat action. An object map covering no pixel is
 // `DRYSTACK_ERR_INVALID_ARGUMENT`.
 //
+// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+// `DRYSTACK_ERR_BUFFER_TOO_SMALL`, `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught
+// panic.
+//
 // # Safety
 // As `drystack_policy_act`; `pose` writable; `action` NULL or writable.
 drystack_status drystack_policy_propose(struct drystack_policy *policy,
@@ -1035,6 +1207,10 @@ drystack_status drystack_policy_propose(struct drystack_policy *policy,
 // flat action. For policies of the unrotated action space (the baselines,
 // a one-yaw network) the yaw is 0 and this is `drystack_policy_propose`.
 //
+// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+// `DRYSTACK_ERR_BUFFER_TOO_SMALL`, `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught
+// panic.
+//
 // # Safety
 // As `drystack_policy_propose`.
 drystack_status drystack_policy_propose_yaw(struct drystack_policy *policy,
@@ -1052,6 +1228,9 @@ drystack_status drystack_policy_propose_yaw(struct drystack_policy *policy,
 // `subdivisions` (the thesis: 3, at most 6), bounding radius `radius` (m, the
 // thesis: 0.0625) and `seed`. The same arguments give the same rock.
 // On success `*out` owns a new rock; free it with `drystack_rock_free`.
+//
+// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`;
+// `DRYSTACK_ERR_INTERNAL` for a caught panic.
 //
 // # Safety
 // `out` must point at writable storage for one pointer.
@@ -1076,6 +1255,9 @@ drystack_status drystack_rock_generate(double irregularity,
 // metres), coordinates that are not finite, an index past the vertices, a
 // mesh that is not closed or encloses no volume, or a bad density or
 // friction.
+//
+// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`;
+// `DRYSTACK_ERR_INTERNAL` for a caught panic.
 //
 // # Safety
 // `vertices` and `triangles` must hold the counts given; `out` writable.
@@ -1104,6 +1286,9 @@ drystack_status drystack_rock_from_mesh(const double *vertices,
 // edges), an inside-out one or a bad material `DRYSTACK_ERR_INVALID_ARGUMENT`.
 // Free it with `drystack_rock_free`.
 //
+// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+// `DRYSTACK_ERR_IO`, `DRYSTACK_ERR_PARSE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
+//
 // # Safety
 // `path` must be a NUL-terminated UTF-8 string, `units` NULL or one;
 // `out` writable.
@@ -1120,6 +1305,9 @@ drystack_status drystack_rock_from_file(const char *path,
 // every pose drystack reports) has its scan's frame at
 // c − q·(com + offset), with the same orientation q.
 //
+// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_HANDLE`;
+// `DRYSTACK_ERR_INTERNAL` for a caught panic.
+//
 // # Safety
 // `rock` must be a live rock; `offset` 3 writable doubles.
 drystack_status drystack_rock_source_offset(const struct drystack_rock *rock, double *offset);
@@ -1131,6 +1319,10 @@ drystack_status drystack_rock_source_offset(const struct drystack_rock *rock, do
 // (V-HACD) that the physics and the maps share. Its mass properties stay
 // those of its mesh.
 //
+// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+// `DRYSTACK_ERR_BUFFER_TOO_SMALL`, `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught
+// panic.
+//
 // # Safety
 // `rock` must be a live rock; `n_pieces` writable.
 drystack_status drystack_rock_convex_pieces(const struct drystack_rock *rock, size_t *n_pieces);
@@ -1140,6 +1332,10 @@ drystack_status drystack_rock_convex_pieces(const struct drystack_rock *rock, si
 // docs/scans.md): `*n_poses` gets their number, and `probabilities` (NULL,
 // or `len` doubles) the first `len` probabilities, which sum to 1 over all
 // of them. `drystack_rock_resting` turns the rock onto pose k.
+//
+// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+// `DRYSTACK_ERR_BUFFER_TOO_SMALL`, `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught
+// panic.
 //
 // # Safety
 // `rock` a live rock; `probabilities` NULL or `len` writable doubles;
@@ -1156,6 +1352,9 @@ drystack_status drystack_rock_stable_poses(const struct drystack_rock *rock,
 // the pose of the original scan. `k` past the last pose is
 // `DRYSTACK_ERR_OUT_OF_RANGE`. Free it with `drystack_rock_free`.
 //
+// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+// `DRYSTACK_ERR_OUT_OF_RANGE`, `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
+//
 // # Safety
 // `rock` a live rock; `out` writable storage for one pointer.
 drystack_status drystack_rock_resting(const struct drystack_rock *rock,
@@ -1165,6 +1364,9 @@ drystack_status drystack_rock_resting(const struct drystack_rock *rock,
 // Rock `index` (0 ≤ index < 5500) of the standard set: 500 rocks for each
 // irregularity 0.50, 0.55, …, 1.00, in that order. The last 50 of each
 // group are the held-out evaluation rocks. Free it with `drystack_rock_free`.
+//
+// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+// `DRYSTACK_ERR_OUT_OF_RANGE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
 //
 // # Safety
 // `out` must point at writable storage for one pointer.
@@ -1180,6 +1382,9 @@ void drystack_rock_free(struct drystack_rock *rock);
 
 // The number of vertices and triangles of a rock's mesh.
 //
+// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_HANDLE`;
+// `DRYSTACK_ERR_INTERNAL` for a caught panic.
+//
 // # Safety
 // `rock` must be a live rock; `n_vertices` and `n_triangles` writable.
 drystack_status drystack_rock_counts(const struct drystack_rock *rock,
@@ -1192,6 +1397,9 @@ drystack_status drystack_rock_counts(const struct drystack_rock *rock,
 // (`triangles_len` ≥ 3·n_triangles). A short buffer is
 // `DRYSTACK_ERR_BUFFER_TOO_SMALL` and nothing is written.
 //
+// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_BUFFER_TOO_SMALL`,
+// `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
+//
 // # Safety
 // `rock` must be a live rock; each buffer must hold its stated length.
 drystack_status drystack_rock_mesh(const struct drystack_rock *rock,
@@ -1203,6 +1411,9 @@ drystack_status drystack_rock_mesh(const struct drystack_rock *rock,
 // Mass (kg), centre of mass (3 doubles, m, rock frame) and inertia tensor
 // about the centre of mass (9 doubles, row-major, kg·m²).
 //
+// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_HANDLE`;
+// `DRYSTACK_ERR_INTERNAL` for a caught panic.
+//
 // # Safety
 // `rock` must be a live rock; `mass` writable, `com` 3 and `inertia` 9 writable doubles.
 drystack_status drystack_rock_mass_properties(const struct drystack_rock *rock,
@@ -1213,12 +1424,18 @@ drystack_status drystack_rock_mass_properties(const struct drystack_rock *rock,
 // Writes the rock's OBJ (with normals) to `path`, through a temporary file
 // and a rename. An unwritable path is `DRYSTACK_ERR_IO`.
 //
+// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+// `DRYSTACK_ERR_IO`, `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
+//
 // # Safety
 // `rock` must be a live rock; `path` a NUL-terminated UTF-8 string.
 drystack_status drystack_rock_write_obj(const struct drystack_rock *rock, const char *path);
 
 // Writes the rock's URDF (the reference's layout) to `path`, naming
 // `mesh_filename` (relative to the URDF's folder) as its mesh.
+//
+// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+// `DRYSTACK_ERR_IO`, `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
 //
 // # Safety
 // `rock` must be a live rock; `path` and `mesh_filename` NUL-terminated UTF-8 strings.
@@ -1232,6 +1449,9 @@ drystack_status drystack_rock_write_urdf(const struct drystack_rock *rock,
 // ground is z = 0 and the map covers the configuration's site (0 ≤ x, y <
 // 0.5 m by default; `drystack_env_config_set_site`). Set a goal with
 // `drystack_scene_set_goal` before planning; free with `drystack_scene_free`.
+//
+// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+// `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
 //
 // # Safety
 // `config` must be NULL or from `drystack_env_config_new`; `out` writable
@@ -1247,6 +1467,9 @@ drystack_status drystack_scene_new(const struct drystack_env_config *config,
 // `DRYSTACK_ERR_INVALID_ARGUMENT` for a rectangle off the site, not finite,
 // or narrower than one pixel along either side (checked before rounding),
 // and the goal stays as it was.
+//
+// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+// `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
 //
 // # Safety
 // `scene` must be a live scene.
@@ -1267,6 +1490,9 @@ drystack_status drystack_scene_set_goal(struct drystack_scene *scene,
 // `drystack_scene_set_tolerance`): the message names the rock (numbered
 // from 0 in the order added) and the depth.
 //
+// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+// `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
+//
 // # Safety
 // `scene` a live scene; `rock` a live rock; `pose` NULL or readable.
 drystack_status drystack_scene_add_rock(struct drystack_scene *scene,
@@ -1281,6 +1507,10 @@ drystack_status drystack_scene_add_rock(struct drystack_scene *scene,
 // `DRYSTACK_ERR_INVALID_ARGUMENT`; a blow-up or the time limit
 // `DRYSTACK_ERR_PHYSICS`; either way the scene stays as it was.
 //
+// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+// `DRYSTACK_ERR_OUT_OF_RANGE`, `DRYSTACK_ERR_PHYSICS`, `DRYSTACK_ERR_TIME_LIMIT`,
+// `DRYSTACK_ERR_STATE`, `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
+//
 // # Safety
 // `scene` a live scene; `rock` a live rock; `pose` readable; `rest` writable.
 drystack_status drystack_scene_settle_rock(struct drystack_scene *scene,
@@ -1293,6 +1523,9 @@ drystack_status drystack_scene_settle_rock(struct drystack_scene *scene,
 // 0.005). Rocks already added are not checked again. NaN or a negative
 // value is `DRYSTACK_ERR_INVALID_ARGUMENT`.
 //
+// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+// `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
+//
 // # Safety
 // `scene` a live scene.
 drystack_status drystack_scene_set_tolerance(struct drystack_scene *scene, double metres);
@@ -1300,6 +1533,9 @@ drystack_status drystack_scene_set_tolerance(struct drystack_scene *scene, doubl
 // The resting pose (centre of mass) of the scene's rock `index`, numbered
 // from 0 in the order added. An index past the last is
 // `DRYSTACK_ERR_OUT_OF_RANGE`.
+//
+// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_OUT_OF_RANGE`,
+// `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
 //
 // # Safety
 // `scene` a live scene; `pose` writable.
@@ -1317,6 +1553,9 @@ drystack_status drystack_scene_rock_pose(const struct drystack_scene *scene,
 // tolerance is `DRYSTACK_ERR_INVALID_ARGUMENT`; an index past the last is
 // `DRYSTACK_ERR_OUT_OF_RANGE`; either way the scene stays as it was.
 //
+// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+// `DRYSTACK_ERR_OUT_OF_RANGE`, `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
+//
 // # Safety
 // `scene` a live scene; `pose` readable.
 drystack_status drystack_scene_set_rock_pose(struct drystack_scene *scene,
@@ -1330,12 +1569,18 @@ drystack_status drystack_scene_set_rock_pose(struct drystack_scene *scene,
 // sampled executions; `samples` 0 when the plan simulated each proposal
 // once. Before any plan it is `DRYSTACK_ERR_STATE`.
 //
+// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_STATE`,
+// `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
+//
 // # Safety
 // `scene` a live scene; `out` writable.
 drystack_status drystack_scene_last_spread(const struct drystack_scene *scene,
                                            struct drystack_spread *out);
 
 // The number of rocks in the scene.
+//
+// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+// `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
 //
 // # Safety
 // `scene` a live scene; `out` writable.
@@ -1356,6 +1601,10 @@ drystack_status drystack_scene_rock_count(const struct drystack_scene *scene, ui
 // The simulations run on rayon's global pool (all cores, or
 // `RAYON_NUM_THREADS`). A scene without a goal is `DRYSTACK_ERR_STATE`;
 // bad settings `DRYSTACK_ERR_INVALID_ARGUMENT`.
+//
+// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+// `DRYSTACK_ERR_OUT_OF_RANGE`, `DRYSTACK_ERR_PHYSICS`, `DRYSTACK_ERR_STATE`,
+// `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
 //
 // # Safety
 // `scene` a live scene; `rocks` `n_rocks` live rock pointers; `config`
@@ -1379,6 +1628,10 @@ drystack_status drystack_scene_plan(struct drystack_scene *scene,
 // without a goal is `DRYSTACK_ERR_STATE`; `faces` 0 or bad settings
 // `DRYSTACK_ERR_INVALID_ARGUMENT`.
 //
+// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+// `DRYSTACK_ERR_OUT_OF_RANGE`, `DRYSTACK_ERR_PHYSICS`, `DRYSTACK_ERR_STATE`,
+// `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
+//
 // # Safety
 // `scene` a live scene; `rock` a live rock; `config` NULL or from
 // `drystack_planner_config_new`; `out` writable; `face` and `source_pose`
@@ -1396,7 +1649,7 @@ drystack_status drystack_scene_plan_faces(struct drystack_scene *scene,
 // its file's frame), tried each on its `faces` most probable stable poses.
 // A dry pass on the maps alone (the cross-correlation baseline's place for
 // each stone and face at each yaw, scored by the IoU it would give) keeps
-// the `keep` most promising (stone, face) forms (0: the default, 3), and
+// the `keep` most promising (stone, face) forms (0: the default, 1), and
 // only those are simulated, each at every yaw, as `drystack_scene_plan`
 // simulates (`config` NULL: the defaults; `choose_rock` is refused). `out->rock`
 // is the chosen stone's index in `rocks`, `out->pose` its centre of mass's
@@ -1409,6 +1662,10 @@ drystack_status drystack_scene_plan_faces(struct drystack_scene *scene,
 // `DRYSTACK_ERR_INVALID_ARGUMENT` for `n_rocks` or `faces` 0 or bad
 // settings; `DRYSTACK_ERR_STATE` for a scene without a goal;
 // `DRYSTACK_ERR_PHYSICS` or `DRYSTACK_ERR_INTERNAL` when planning fails.
+//
+// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+// `DRYSTACK_ERR_OUT_OF_RANGE`, `DRYSTACK_ERR_PHYSICS`, `DRYSTACK_ERR_STATE`,
+// `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
 //
 // # Safety
 // `scene` a live scene; `rocks` `n_rocks` live rock pointers; `config` NULL
@@ -1428,6 +1685,9 @@ drystack_status drystack_scene_plan_pile(struct drystack_scene *scene,
 // overhead rows and columns, object-map side (px) and highest height (m).
 // Any output may be NULL to skip it.
 //
+// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_HANDLE`;
+// `DRYSTACK_ERR_INTERNAL` for a caught panic.
+//
 // # Safety
 // `scene` a live scene; each non-NULL output writable.
 drystack_status drystack_scene_site(struct drystack_scene *scene,
@@ -1439,6 +1699,9 @@ drystack_status drystack_scene_site(struct drystack_scene *scene,
 
 // IoU of the rocks in the scene with its goal (the thesis's metric, at the
 // scene's site). A scene without a goal is `DRYSTACK_ERR_STATE`.
+//
+// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_STATE`,
+// `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
 //
 // # Safety
 // `scene` a live scene; `out` writable.
@@ -1460,6 +1723,9 @@ void drystack_scene_free(struct drystack_scene *scene);
 // pixel 1/256, side 32 and yaw 0 it is the environment's object map (give
 // it to `drystack_policy_act` or `drystack_policy_propose`). `out` receives
 // side² floats (`out_len` ≥ side²).
+//
+// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+// `DRYSTACK_ERR_BUFFER_TOO_SMALL`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
 //
 // # Safety
 // `vertices` must hold 3·n_vertices doubles, `triangles` 3·n_triangles
@@ -1485,6 +1751,9 @@ drystack_status drystack_object_map(const double *vertices,
 // environment's camera samples pixel (i, j) at ((i+1)·p, j·p): a cloud
 // of its scene gives its overhead map with origin (p/2, −p/2), p = 1/256.
 // `out` receives rows·cols floats.
+//
+// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+// `DRYSTACK_ERR_BUFFER_TOO_SMALL`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
 //
 // # Safety
 // `points` must hold 3·n_points doubles, `out` `out_len` floats.

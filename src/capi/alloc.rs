@@ -16,6 +16,8 @@ use super::guard::{drystack_status, guard};
 /// when the settings were applied, 0 where the C library has no such
 /// settings (not glibc); either way the status is `DRYSTACK_OK`.
 ///
+/// Statuses: `DRYSTACK_OK`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
+///
 /// # Safety
 /// `applied` must be NULL or writable.
 #[no_mangle]

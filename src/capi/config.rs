@@ -191,6 +191,9 @@ pub(crate) unsafe fn set_env(
 /// solver iterations, the placing procedure's 300 s limit. Free it with
 /// `drystack_env_config_free`.
 ///
+/// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`; `DRYSTACK_ERR_INTERNAL` for a caught
+/// panic.
+///
 /// # Safety
 /// `out` must be NULL or writable storage for one pointer.
 #[no_mangle]
@@ -223,6 +226,9 @@ pub unsafe extern "C" fn drystack_env_config_free(config: *mut drystack_env_conf
 
 /// Rocks per episode, T ≥ 1.
 ///
+/// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+/// `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
+///
 /// # Safety
 /// `config` must be NULL or from `drystack_env_config_new`.
 #[no_mangle]
@@ -243,6 +249,9 @@ pub unsafe extern "C" fn drystack_env_config_set_episode_length(
 }
 
 /// The physics time step, s (> 0; the thesis's 0.01 s by default).
+///
+/// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+/// `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
 ///
 /// # Safety
 /// `config` must be NULL or from `drystack_env_config_new`.
@@ -267,6 +276,9 @@ pub unsafe extern "C" fn drystack_env_config_set_time_step(
 
 /// The goal's area over the map's area, in (0, 1].
 ///
+/// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+/// `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
+///
 /// # Safety
 /// `config` must be NULL or from `drystack_env_config_new`.
 #[no_mangle]
@@ -289,6 +301,9 @@ pub unsafe extern "C" fn drystack_env_config_set_goal_ratio(
 }
 
 /// The reward's metric: a `drystack_metric` value.
+///
+/// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+/// `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
 ///
 /// # Safety
 /// `config` must be NULL or from `drystack_env_config_new`.
@@ -314,6 +329,9 @@ pub unsafe extern "C" fn drystack_env_config_set_reward_metric(
 
 /// The reward's scale (finite; 1 for evaluation, T for training).
 ///
+/// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+/// `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
+///
 /// # Safety
 /// `config` must be NULL or from `drystack_env_config_new`.
 #[no_mangle]
@@ -335,6 +353,9 @@ pub unsafe extern "C" fn drystack_env_config_set_reward_scale(
 
 /// The standard rocks episodes draw from: a `drystack_rocks` value
 /// (`drystack_env_new_from_dir` and `_from_rocks` take their own rocks).
+///
+/// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+/// `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
 ///
 /// # Safety
 /// `config` must be NULL or from `drystack_env_config_new`.
@@ -360,6 +381,9 @@ pub unsafe extern "C" fn drystack_env_config_set_rocks(
 /// Solver iterations per physics step, ≥ 0; 0 (the default) is the mode's
 /// own, 50 in the exact mode (PyBullet's only at 50) and 20 in the fast mode.
 ///
+/// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+/// `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
+///
 /// # Safety
 /// `config` must be NULL or from `drystack_env_config_new`.
 #[no_mangle]
@@ -384,6 +408,9 @@ pub unsafe extern "C" fn drystack_env_config_set_solver_iterations(
 /// Nonzero: the placing formula uses the original's heights, bit for bit
 /// (TinyRenderer emulation); zero: the exact rasterised heights.
 ///
+/// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_HANDLE`;
+/// `DRYSTACK_ERR_INTERNAL` for a caught panic.
+///
 /// # Safety
 /// `config` must be NULL or from `drystack_env_config_new`.
 #[no_mangle]
@@ -402,6 +429,9 @@ pub unsafe extern "C" fn drystack_env_config_set_reference_heights(
 
 /// The physics mode: a `drystack_physics` value. A scene's planner
 /// simulates its trial placements with it too.
+///
+/// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+/// `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
 ///
 /// # Safety
 /// `config` must be NULL or from `drystack_env_config_new`.
@@ -546,6 +576,9 @@ fn count(what: &str, n: u32, min: u32, max: u32) -> Result<u32, Failure> {
 /// at each of 8 yaws, no look-ahead, the cross-correlation proposer, the
 /// score IoU_t + 0.5·AD_t, seed 0. Free it with `drystack_planner_config_free`.
 ///
+/// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`; `DRYSTACK_ERR_INTERNAL` for a caught
+/// panic.
+///
 /// # Safety
 /// `out` must be NULL or writable storage for one pointer.
 #[no_mangle]
@@ -574,6 +607,9 @@ pub unsafe extern "C" fn drystack_planner_config_new(
 /// name is `DRYSTACK_ERR_INVALID_ARGUMENT`, naming the planners. Added
 /// after ABI 2 was frozen (`ffi-tests/abi2/`). Free it with
 /// `drystack_planner_config_free`.
+///
+/// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`;
+/// `DRYSTACK_ERR_INTERNAL` for a caught panic.
 ///
 /// # Safety
 /// `name` must be NULL or a NUL-terminated string; `out` NULL or writable
@@ -622,6 +658,9 @@ pub unsafe extern "C" fn drystack_planner_config_free(config: *mut drystack_plan
 
 /// Proposals per yaw, k (1 to 4096, and k · yaws ≤ 4096 when planning).
 ///
+/// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+/// `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
+///
 /// # Safety
 /// `config` must be NULL or from `drystack_planner_config_new`.
 #[no_mangle]
@@ -639,6 +678,9 @@ pub unsafe extern "C" fn drystack_planner_config_set_candidates(
 }
 
 /// Yaws per proposal position, n (1 to 4096), evenly spaced over a full turn.
+///
+/// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+/// `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
 ///
 /// # Safety
 /// `config` must be NULL or from `drystack_planner_config_new`.
@@ -659,6 +701,9 @@ pub unsafe extern "C" fn drystack_planner_config_set_yaws(
 /// Rocks each simulation places after the proposal (0 to 64): the caller's
 /// next rocks first, then stand-ins drawn from the scene's rocks.
 ///
+/// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+/// `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
+///
 /// # Safety
 /// `config` must be NULL or from `drystack_planner_config_new`.
 #[no_mangle]
@@ -676,6 +721,9 @@ pub unsafe extern "C" fn drystack_planner_config_set_depth(
 }
 
 /// Where the proposals come from: a `drystack_proposer` value.
+///
+/// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+/// `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
 ///
 /// # Safety
 /// `config` must be NULL or from `drystack_planner_config_new`.
@@ -703,6 +751,9 @@ pub unsafe extern "C" fn drystack_planner_config_set_proposer(
 
 /// Nonzero: the planner may choose which of the given rocks to place.
 ///
+/// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_HANDLE`;
+/// `DRYSTACK_ERR_INTERNAL` for a caught panic.
+///
 /// # Safety
 /// `config` must be NULL or from `drystack_planner_config_new`.
 #[no_mangle]
@@ -721,6 +772,9 @@ pub unsafe extern "C" fn drystack_planner_config_set_choose_rock(
 
 /// The weights of IoU_t, DIoU_t and AD_t in the score of a simulated
 /// outcome (finite).
+///
+/// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+/// `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
 ///
 /// # Safety
 /// `config` must be NULL or from `drystack_planner_config_new`.
@@ -750,6 +804,9 @@ pub unsafe extern "C" fn drystack_planner_config_set_score(
 /// placement leaves, added to its score (finite; 0 by default: no network).
 /// Added after ABI 2 was frozen (`ffi-tests/abi2/`).
 ///
+/// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+/// `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
+///
 /// # Safety
 /// `config` must be NULL or from `drystack_planner_config_new`.
 #[no_mangle]
@@ -773,6 +830,9 @@ pub unsafe extern "C" fn drystack_planner_config_set_value_weight(
 
 /// The seed of the stand-in rocks of the look-ahead.
 ///
+/// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_HANDLE`;
+/// `DRYSTACK_ERR_INTERNAL` for a caught panic.
+///
 /// # Safety
 /// `config` must be NULL or from `drystack_planner_config_new`.
 #[no_mangle]
@@ -793,6 +853,9 @@ pub unsafe extern "C" fn drystack_planner_config_set_seed(
 /// (> 0; 300 s by default): a placement still moving after it truncates
 /// the episode. Added after ABI 2 was frozen (`ffi-tests/abi2/`): a program
 /// built against that header runs unchanged against this library.
+///
+/// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+/// `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
 ///
 /// # Safety
 /// `config` must be NULL or from `drystack_env_config_new`.
@@ -825,6 +888,9 @@ pub unsafe extern "C" fn drystack_env_config_set_place_time_limit(
 /// (cols − object_pixels + 1) actions, flat index i · columns + j). A site
 /// that cannot be observed is `DRYSTACK_ERR_INVALID_ARGUMENT`, and the
 /// configuration stays as it was.
+///
+/// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+/// `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
 ///
 /// # Safety
 /// `config` must be NULL or from `drystack_env_config_new`.
@@ -860,6 +926,9 @@ pub unsafe extern "C" fn drystack_env_config_set_site(
 /// stone sizes), for `drystack_env_config_set_site`. Lengths that are not
 /// finite and positive, or a site too small for its object map, are
 /// `DRYSTACK_ERR_INVALID_ARGUMENT`.
+///
+/// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`;
+/// `DRYSTACK_ERR_INTERNAL` for a caught panic.
 ///
 /// # Safety
 /// The five outputs must be writable.

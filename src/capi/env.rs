@@ -81,6 +81,10 @@ fn invalid(msg: impl Into<String>) -> Failure {
 /// setting; the configuration is copied). Call `drystack_env_reset` before
 /// stepping; free with `drystack_env_free`.
 ///
+/// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+/// `DRYSTACK_ERR_OUT_OF_RANGE`, `DRYSTACK_ERR_PHYSICS`, `DRYSTACK_ERR_TIME_LIMIT`,
+/// `DRYSTACK_ERR_STATE`, `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
+///
 /// # Safety
 /// `config` must be NULL or from `drystack_env_config_new`; `out` writable
 /// storage for one pointer.
@@ -160,6 +164,10 @@ unsafe fn new_over(
 /// `DRYSTACK_ERR_PARSE`, and `drystack_last_error` names the file and, where
 /// there is one, the line. Free with `drystack_env_free`.
 ///
+/// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+/// `DRYSTACK_ERR_OUT_OF_RANGE`, `DRYSTACK_ERR_PHYSICS`, `DRYSTACK_ERR_STATE`,
+/// `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
+///
 /// # Safety
 /// `config` NULL or readable; `dir` NULL or NUL-terminated; `out` writable.
 #[no_mangle]
@@ -183,6 +191,10 @@ pub unsafe extern "C" fn drystack_env_new_from_dir(
 /// Creates an environment over `n_rocks` rock handles (copied: the handles
 /// stay the caller's). `config`'s rocks are not used. Free with
 /// `drystack_env_free`.
+///
+/// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+/// `DRYSTACK_ERR_OUT_OF_RANGE`, `DRYSTACK_ERR_PHYSICS`, `DRYSTACK_ERR_STATE`,
+/// `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
 ///
 /// # Safety
 /// `config` NULL or readable; `rocks` NULL or `n_rocks` live rock pointers; `out` writable.
@@ -230,6 +242,10 @@ pub(crate) unsafe fn env_mut<'a>(env: *mut drystack_env) -> Result<&'a mut dryst
 }
 
 /// Starts an episode; the same seed gives the same episode bit for bit.
+///
+/// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+/// `DRYSTACK_ERR_OUT_OF_RANGE`, `DRYSTACK_ERR_PHYSICS`, `DRYSTACK_ERR_STATE`,
+/// `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
 ///
 /// # Safety
 /// `env` must be a live environment.
@@ -285,6 +301,10 @@ fn step_turned(
 /// the episode ended is `DRYSTACK_ERR_STATE`. A physics failure is not an
 /// error: the result has `truncated = 1` and the episode is over.
 ///
+/// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+/// `DRYSTACK_ERR_OUT_OF_RANGE`, `DRYSTACK_ERR_PHYSICS`, `DRYSTACK_ERR_STATE`,
+/// `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
+///
 /// # Safety
 /// `env` must be a live environment; `out` a writable result.
 #[no_mangle]
@@ -302,6 +322,10 @@ pub unsafe extern "C" fn drystack_env_step(
 /// it is placed: the placing formula uses the turned rock, which goes down
 /// at that orientation. Yaw 0 is `drystack_env_step` bit for bit; a
 /// non-finite yaw is `DRYSTACK_ERR_INVALID_ARGUMENT` and nothing moves.
+///
+/// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+/// `DRYSTACK_ERR_OUT_OF_RANGE`, `DRYSTACK_ERR_PHYSICS`, `DRYSTACK_ERR_STATE`,
+/// `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
 ///
 /// # Safety
 /// `env` must be a live environment; `out` a writable result.
@@ -329,6 +353,10 @@ pub unsafe extern "C" fn drystack_env_step_yaw(
 /// with `drystack_rock_free`), so a controller can work from its mesh as a
 /// scanner would see it. After the last step of an episode it is
 /// `DRYSTACK_ERR_STATE`.
+///
+/// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+/// `DRYSTACK_ERR_OUT_OF_RANGE`, `DRYSTACK_ERR_PHYSICS`, `DRYSTACK_ERR_STATE`,
+/// `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
 ///
 /// # Safety
 /// `env` must be NULL or a live environment; `out` writable storage for one pointer.
@@ -365,6 +393,10 @@ pub unsafe extern "C" fn drystack_env_next_rock(
 /// episode that is over leaves all of them as they were, and
 /// `drystack_last_error` names the index. `results` is written only when
 /// every environment stepped.
+///
+/// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+/// `DRYSTACK_ERR_OUT_OF_RANGE`, `DRYSTACK_ERR_PHYSICS`, `DRYSTACK_ERR_STATE`,
+/// `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
 ///
 /// # Safety
 /// `envs` must hold `n` live, distinct environments not used elsewhere during
@@ -446,6 +478,9 @@ pub unsafe extern "C" fn drystack_env_step_many(
 /// for a NULL `env` or output; `DRYSTACK_ERR_HANDLE` for an `env` that is
 /// not live.
 ///
+/// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_HANDLE`;
+/// `DRYSTACK_ERR_INTERNAL` for a caught panic.
+///
 /// # Safety
 /// `env` must be a live environment; the three outputs writable.
 #[no_mangle]
@@ -477,6 +512,9 @@ pub unsafe extern "C" fn drystack_env_dims(
 /// columns (along y), object-map side (px) and highest height (m); see
 /// `drystack_env_config_set_site`. Any output may be NULL to skip it.
 ///
+/// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_HANDLE`;
+/// `DRYSTACK_ERR_INTERNAL` for a caught panic.
+///
 /// # Safety
 /// `env` must be a live environment; each non-NULL output writable.
 #[no_mangle]
@@ -503,6 +541,9 @@ pub unsafe extern "C" fn drystack_env_site(
 /// site rows·cols and object_pixels²). Any of the
 /// three may be NULL to skip it; a short buffer is
 /// `DRYSTACK_ERR_BUFFER_TOO_SMALL`; before the first reset `DRYSTACK_ERR_STATE`.
+///
+/// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_BUFFER_TOO_SMALL`,
+/// `DRYSTACK_ERR_STATE`, `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
 ///
 /// # Safety
 /// `env` must be a live environment; each non-NULL buffer must hold its stated length.

@@ -21,6 +21,9 @@ fn invalid(msg: impl Into<String>) -> Failure {
 /// the vertices is `DRYSTACK_ERR_INVALID_ARGUMENT`, and the configuration
 /// stays as it was.
 ///
+/// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+/// `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
+///
 /// # Safety
 /// `config` must be NULL or from `drystack_env_config_new`; `vertices` and
 /// `triangles` must hold the counts given.
@@ -76,6 +79,9 @@ pub unsafe extern "C" fn drystack_env_config_set_ground(
 /// than 16 Mi cells is `DRYSTACK_ERR_INVALID_ARGUMENT`, and the
 /// configuration stays as it was.
 ///
+/// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+/// `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
+///
 /// # Safety
 /// `config` must be NULL or from `drystack_env_config_new`; `points` must
 /// hold `3 * n_points` doubles.
@@ -130,6 +136,10 @@ pub unsafe extern "C" fn drystack_env_config_set_ground_points(
 /// not UTF-8, unknown units or units that cannot be decided, a `cell` or
 /// `lay` out of range, an empty scan or a cloud narrower than two cells. On
 /// error the configuration stays as it was.
+///
+/// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+/// `DRYSTACK_ERR_IO`, `DRYSTACK_ERR_PARSE`, `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a
+/// caught panic.
 ///
 /// # Safety
 /// `config` must be NULL or from `drystack_env_config_new`; `path` NULL or

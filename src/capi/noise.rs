@@ -21,6 +21,9 @@ use crate::env::PlacementNoise;
 /// a tenth of the site's shorter side, or an angle σ over 45° (π/4) is
 /// DRYSTACK_ERR_INVALID_ARGUMENT naming the value, with nothing changed.
 ///
+/// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+/// `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
+///
 /// # Safety
 /// `config` must be NULL or from `drystack_env_config_new`.
 #[no_mangle]
@@ -56,6 +59,9 @@ pub unsafe extern "C" fn drystack_env_config_set_placement_noise(
 /// `"lookahead"`) simulates each proposal once, as commanded; at most 64.
 /// A `risk` that is not finite is DRYSTACK_ERR_INVALID_ARGUMENT.
 ///
+/// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+/// `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
+///
 /// # Safety
 /// `config` must be NULL or from `drystack_planner_config_new`.
 #[no_mangle]
@@ -88,6 +94,9 @@ pub unsafe extern "C" fn drystack_planner_config_set_robust(
 /// against the scene's site when planning) are
 /// DRYSTACK_ERR_INVALID_ARGUMENT, with nothing changed.
 ///
+/// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+/// `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
+///
 /// # Safety
 /// `config` must be NULL or from `drystack_planner_config_new`.
 #[no_mangle]
@@ -117,6 +126,9 @@ pub unsafe extern "C" fn drystack_planner_config_set_noise(
 /// Makes the planner sample the scene's own placement-error model again
 /// (undoes `drystack_planner_config_set_noise`).
 ///
+/// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_HANDLE`;
+/// `DRYSTACK_ERR_INTERNAL` for a caught panic.
+///
 /// # Safety
 /// `config` must be NULL or from `drystack_planner_config_new`.
 #[no_mangle]
@@ -136,6 +148,9 @@ pub unsafe extern "C" fn drystack_planner_config_use_scene_noise(
 /// `samples` errors, and only the `keep` best of them (by the mean of those)
 /// go on to the rest. `samples` 0 drops none; with `samples` > 0, `keep` 0
 /// is DRYSTACK_ERR_INVALID_ARGUMENT.
+///
+/// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+/// `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
 ///
 /// # Safety
 /// `config` must be NULL or from `drystack_planner_config_new`.
@@ -164,6 +179,9 @@ pub unsafe extern "C" fn drystack_planner_config_set_screening(
 /// default of `"lookahead"`), or a `drystack_physics` value (`"lookahead-robust"`
 /// simulates its samples in the fast mode). Another value is
 /// DRYSTACK_ERR_INVALID_ARGUMENT.
+///
+/// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+/// `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
 ///
 /// # Safety
 /// `config` must be NULL or from `drystack_planner_config_new`.
@@ -215,6 +233,9 @@ pub struct drystack_placement_error {
 /// the commanded one moved by (dx, dy), turned by dyaw and tilted. Before
 /// the first step of an episode, or when placing is exact, `*out` has
 /// `exact` 1 and zeros.
+///
+/// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_HANDLE`;
+/// `DRYSTACK_ERR_INTERNAL` for a caught panic.
 ///
 /// # Safety
 /// `env` must be a live environment; `out` writable.

@@ -61,6 +61,10 @@ pub struct drystack_drop_result {
 /// the poses zero. A NULL or dead handle, NaN `x`, `y` or `*z` are errors,
 /// and `*out` is then left untouched.
 ///
+/// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+/// `DRYSTACK_ERR_PHYSICS`, `DRYSTACK_ERR_TIME_LIMIT`, `DRYSTACK_ERR_HANDLE`;
+/// `DRYSTACK_ERR_INTERNAL` for a caught panic.
+///
 /// # Safety
 /// `rock` NULL or a live rock; `config` NULL or from
 /// `drystack_env_config_new`; `z` NULL or one readable double; `out` NULL
@@ -132,6 +136,9 @@ pub unsafe extern "C" fn drystack_drop(
 /// accounts for `drystack_rock_source_offset` and for a turn onto a
 /// resting face (`drystack_rock_resting`). A pose that is not finite is
 /// `DRYSTACK_ERR_INVALID_ARGUMENT`.
+///
+/// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+/// `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
 ///
 /// # Safety
 /// `rock` a live rock; `com_pose` readable; `source_pose` writable.

@@ -36,6 +36,9 @@ impl From<PolicyError> for Failure {
 /// ones. On success `*out` holds a new policy; free it with
 /// `drystack_policy_free`.
 ///
+/// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`;
+/// `DRYSTACK_ERR_INTERNAL` for a caught panic.
+///
 /// # Safety
 /// `name` must be NULL or a NUL-terminated string; `out` NULL or writable.
 #[no_mangle]
@@ -65,6 +68,9 @@ pub unsafe extern "C" fn drystack_policy_new(
 /// `DRYSTACK_ERR_PARSE`, and `drystack_last_error` names the
 /// file. On success `*out` holds a new policy; free it with
 /// `drystack_policy_free`.
+///
+/// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+/// `DRYSTACK_ERR_IO`, `DRYSTACK_ERR_PARSE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
 ///
 /// # Safety
 /// `path` must be NULL or a NUL-terminated string; `out` NULL or writable.
@@ -196,6 +202,10 @@ unsafe fn decide(
 /// `*has_values` (if not NULL) is 1, or 0 for a policy without one (then
 /// `values` is left alone).
 ///
+/// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+/// `DRYSTACK_ERR_BUFFER_TOO_SMALL`, `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught
+/// panic.
+///
 /// # Safety
 /// `policy` must be a live policy; each map pointer must hold its stated
 /// size; `action` writable; `values` NULL or holding `values_len` floats;
@@ -254,6 +264,10 @@ pub unsafe extern "C" fn drystack_policy_act(
 /// 0. The decision needs only the maps: a network that scores several yaws
 /// turns the object map itself.
 ///
+/// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+/// `DRYSTACK_ERR_BUFFER_TOO_SMALL`, `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught
+/// panic.
+///
 /// # Safety
 /// As `drystack_policy_act`; `action` and `yaw` writable.
 #[no_mangle]
@@ -299,6 +313,10 @@ pub unsafe extern "C" fn drystack_policy_act_with_yaw(
 /// NULL) gets the flat action. An object map covering no pixel is
 /// `DRYSTACK_ERR_INVALID_ARGUMENT`.
 ///
+/// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+/// `DRYSTACK_ERR_BUFFER_TOO_SMALL`, `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught
+/// panic.
+///
 /// # Safety
 /// As `drystack_policy_act`; `pose` writable; `action` NULL or writable.
 #[no_mangle]
@@ -341,6 +359,10 @@ pub unsafe extern "C" fn drystack_policy_propose(
 /// (quaternion (0, 0, sin(yaw/2), cos(yaw/2))); `*action` (if not NULL) the
 /// flat action. For policies of the unrotated action space (the baselines,
 /// a one-yaw network) the yaw is 0 and this is `drystack_policy_propose`.
+///
+/// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+/// `DRYSTACK_ERR_BUFFER_TOO_SMALL`, `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught
+/// panic.
 ///
 /// # Safety
 /// As `drystack_policy_propose`.

@@ -100,6 +100,9 @@ pub(crate) unsafe fn path_arg(
 /// thesis: 0.0625) and `seed`. The same arguments give the same rock.
 /// On success `*out` owns a new rock; free it with `drystack_rock_free`.
 ///
+/// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`;
+/// `DRYSTACK_ERR_INTERNAL` for a caught panic.
+///
 /// # Safety
 /// `out` must point at writable storage for one pointer.
 #[no_mangle]
@@ -142,6 +145,9 @@ pub unsafe extern "C" fn drystack_rock_generate(
 /// metres), coordinates that are not finite, an index past the vertices, a
 /// mesh that is not closed or encloses no volume, or a bad density or
 /// friction.
+///
+/// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`;
+/// `DRYSTACK_ERR_INTERNAL` for a caught panic.
 ///
 /// # Safety
 /// `vertices` and `triangles` must hold the counts given; `out` writable.
@@ -198,6 +204,9 @@ pub unsafe extern "C" fn drystack_rock_from_mesh(
 /// edges), an inside-out one or a bad material `DRYSTACK_ERR_INVALID_ARGUMENT`.
 /// Free it with `drystack_rock_free`.
 ///
+/// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+/// `DRYSTACK_ERR_IO`, `DRYSTACK_ERR_PARSE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
+///
 /// # Safety
 /// `path` must be a NUL-terminated UTF-8 string, `units` NULL or one;
 /// `out` writable.
@@ -243,6 +252,9 @@ pub unsafe extern "C" fn drystack_rock_from_file(
 /// every pose drystack reports) has its scan's frame at
 /// c − q·(com + offset), with the same orientation q.
 ///
+/// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_HANDLE`;
+/// `DRYSTACK_ERR_INTERNAL` for a caught panic.
+///
 /// # Safety
 /// `rock` must be a live rock; `offset` 3 writable doubles.
 #[no_mangle]
@@ -269,6 +281,10 @@ pub unsafe extern "C" fn drystack_rock_source_offset(
 /// (V-HACD) that the physics and the maps share. Its mass properties stay
 /// those of its mesh.
 ///
+/// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+/// `DRYSTACK_ERR_BUFFER_TOO_SMALL`, `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught
+/// panic.
+///
 /// # Safety
 /// `rock` must be a live rock; `n_pieces` writable.
 #[no_mangle]
@@ -293,6 +309,10 @@ pub unsafe extern "C" fn drystack_rock_convex_pieces(
 /// docs/scans.md): `*n_poses` gets their number, and `probabilities` (NULL,
 /// or `len` doubles) the first `len` probabilities, which sum to 1 over all
 /// of them. `drystack_rock_resting` turns the rock onto pose k.
+///
+/// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+/// `DRYSTACK_ERR_BUFFER_TOO_SMALL`, `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught
+/// panic.
 ///
 /// # Safety
 /// `rock` a live rock; `probabilities` NULL or `len` writable doubles;
@@ -331,6 +351,9 @@ pub unsafe extern "C" fn drystack_rock_stable_poses(
 /// the pose of the original scan. `k` past the last pose is
 /// `DRYSTACK_ERR_OUT_OF_RANGE`. Free it with `drystack_rock_free`.
 ///
+/// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+/// `DRYSTACK_ERR_OUT_OF_RANGE`, `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
+///
 /// # Safety
 /// `rock` a live rock; `out` writable storage for one pointer.
 #[no_mangle]
@@ -364,6 +387,9 @@ pub unsafe extern "C" fn drystack_rock_resting(
 /// Rock `index` (0 ≤ index < 5500) of the standard set: 500 rocks for each
 /// irregularity 0.50, 0.55, …, 1.00, in that order. The last 50 of each
 /// group are the held-out evaluation rocks. Free it with `drystack_rock_free`.
+///
+/// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+/// `DRYSTACK_ERR_OUT_OF_RANGE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
 ///
 /// # Safety
 /// `out` must point at writable storage for one pointer.
@@ -408,6 +434,9 @@ pub unsafe extern "C" fn drystack_rock_free(rock: *mut drystack_rock) {
 
 /// The number of vertices and triangles of a rock's mesh.
 ///
+/// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_HANDLE`;
+/// `DRYSTACK_ERR_INTERNAL` for a caught panic.
+///
 /// # Safety
 /// `rock` must be a live rock; `n_vertices` and `n_triangles` writable.
 #[no_mangle]
@@ -436,6 +465,9 @@ pub unsafe extern "C" fn drystack_rock_counts(
 /// three vertex indices per triangle, counter-clockwise from outside
 /// (`triangles_len` ≥ 3·n_triangles). A short buffer is
 /// `DRYSTACK_ERR_BUFFER_TOO_SMALL` and nothing is written.
+///
+/// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_BUFFER_TOO_SMALL`,
+/// `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
 ///
 /// # Safety
 /// `rock` must be a live rock; each buffer must hold its stated length.
@@ -482,6 +514,9 @@ pub unsafe extern "C" fn drystack_rock_mesh(
 /// Mass (kg), centre of mass (3 doubles, m, rock frame) and inertia tensor
 /// about the centre of mass (9 doubles, row-major, kg·m²).
 ///
+/// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_HANDLE`;
+/// `DRYSTACK_ERR_INTERNAL` for a caught panic.
+///
 /// # Safety
 /// `rock` must be a live rock; `mass` writable, `com` 3 and `inertia` 9 writable doubles.
 #[no_mangle]
@@ -513,6 +548,9 @@ pub unsafe extern "C" fn drystack_rock_mass_properties(
 /// Writes the rock's OBJ (with normals) to `path`, through a temporary file
 /// and a rename. An unwritable path is `DRYSTACK_ERR_IO`.
 ///
+/// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+/// `DRYSTACK_ERR_IO`, `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
+///
 /// # Safety
 /// `rock` must be a live rock; `path` a NUL-terminated UTF-8 string.
 #[no_mangle]
@@ -530,6 +568,9 @@ pub unsafe extern "C" fn drystack_rock_write_obj(
 
 /// Writes the rock's URDF (the reference's layout) to `path`, naming
 /// `mesh_filename` (relative to the URDF's folder) as its mesh.
+///
+/// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+/// `DRYSTACK_ERR_IO`, `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
 ///
 /// # Safety
 /// `rock` must be a live rock; `path` and `mesh_filename` NUL-terminated UTF-8 strings.

@@ -106,6 +106,9 @@ unsafe fn scene_mut<'a>(scene: *mut drystack_scene) -> Result<&'a mut drystack_s
 /// 0.5 m by default; `drystack_env_config_set_site`). Set a goal with
 /// `drystack_scene_set_goal` before planning; free with `drystack_scene_free`.
 ///
+/// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+/// `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
+///
 /// # Safety
 /// `config` must be NULL or from `drystack_env_config_new`; `out` writable
 /// storage for one pointer.
@@ -139,6 +142,9 @@ pub unsafe extern "C" fn drystack_scene_new(
 /// or narrower than one pixel along either side (checked before rounding),
 /// and the goal stays as it was.
 ///
+/// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+/// `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
+///
 /// # Safety
 /// `scene` must be a live scene.
 #[no_mangle]
@@ -170,6 +176,9 @@ pub unsafe extern "C" fn drystack_scene_set_goal(
 /// `drystack_scene_set_tolerance`): the message names the rock (numbered
 /// from 0 in the order added) and the depth.
 ///
+/// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+/// `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
+///
 /// # Safety
 /// `scene` a live scene; `rock` a live rock; `pose` NULL or readable.
 #[no_mangle]
@@ -200,6 +209,10 @@ pub unsafe extern "C" fn drystack_scene_add_rock(
 /// A pose that is not finite and unit or lies outside the workspace is
 /// `DRYSTACK_ERR_INVALID_ARGUMENT`; a blow-up or the time limit
 /// `DRYSTACK_ERR_PHYSICS`; either way the scene stays as it was.
+///
+/// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+/// `DRYSTACK_ERR_OUT_OF_RANGE`, `DRYSTACK_ERR_PHYSICS`, `DRYSTACK_ERR_TIME_LIMIT`,
+/// `DRYSTACK_ERR_STATE`, `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
 ///
 /// # Safety
 /// `scene` a live scene; `rock` a live rock; `pose` readable; `rest` writable.
@@ -243,6 +256,9 @@ pub unsafe extern "C" fn drystack_scene_settle_rock(
 /// 0.005). Rocks already added are not checked again. NaN or a negative
 /// value is `DRYSTACK_ERR_INVALID_ARGUMENT`.
 ///
+/// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+/// `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
+///
 /// # Safety
 /// `scene` a live scene.
 #[no_mangle]
@@ -262,6 +278,9 @@ pub unsafe extern "C" fn drystack_scene_set_tolerance(
 /// The resting pose (centre of mass) of the scene's rock `index`, numbered
 /// from 0 in the order added. An index past the last is
 /// `DRYSTACK_ERR_OUT_OF_RANGE`.
+///
+/// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_OUT_OF_RANGE`,
+/// `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
 ///
 /// # Safety
 /// `scene` a live scene; `pose` writable.
@@ -301,6 +320,9 @@ pub unsafe extern "C" fn drystack_scene_rock_pose(
 /// tolerance is `DRYSTACK_ERR_INVALID_ARGUMENT`; an index past the last is
 /// `DRYSTACK_ERR_OUT_OF_RANGE`; either way the scene stays as it was.
 ///
+/// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+/// `DRYSTACK_ERR_OUT_OF_RANGE`, `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
+///
 /// # Safety
 /// `scene` a live scene; `pose` readable.
 #[no_mangle]
@@ -334,6 +356,9 @@ pub unsafe extern "C" fn drystack_scene_set_rock_pose(
 /// mean and standard deviation of the chosen placement's score over its
 /// sampled executions; `samples` 0 when the plan simulated each proposal
 /// once. Before any plan it is `DRYSTACK_ERR_STATE`.
+///
+/// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_STATE`,
+/// `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
 ///
 /// # Safety
 /// `scene` a live scene; `out` writable.
@@ -375,6 +400,9 @@ pub unsafe extern "C" fn drystack_scene_last_spread(
 
 /// The number of rocks in the scene.
 ///
+/// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+/// `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
+///
 /// # Safety
 /// `scene` a live scene; `out` writable.
 #[no_mangle]
@@ -410,6 +438,10 @@ pub unsafe extern "C" fn drystack_scene_rock_count(
 /// The simulations run on rayon's global pool (all cores, or
 /// `RAYON_NUM_THREADS`). A scene without a goal is `DRYSTACK_ERR_STATE`;
 /// bad settings `DRYSTACK_ERR_INVALID_ARGUMENT`.
+///
+/// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+/// `DRYSTACK_ERR_OUT_OF_RANGE`, `DRYSTACK_ERR_PHYSICS`, `DRYSTACK_ERR_STATE`,
+/// `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
 ///
 /// # Safety
 /// `scene` a live scene; `rocks` `n_rocks` live rock pointers; `config`
@@ -459,6 +491,10 @@ pub unsafe extern "C" fn drystack_scene_plan(
 /// 6-DoF pose of the scan's frame (`drystack_rock_source_pose`). A scene
 /// without a goal is `DRYSTACK_ERR_STATE`; `faces` 0 or bad settings
 /// `DRYSTACK_ERR_INVALID_ARGUMENT`.
+///
+/// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+/// `DRYSTACK_ERR_OUT_OF_RANGE`, `DRYSTACK_ERR_PHYSICS`, `DRYSTACK_ERR_STATE`,
+/// `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
 ///
 /// # Safety
 /// `scene` a live scene; `rock` a live rock; `config` NULL or from
@@ -524,7 +560,7 @@ fn need_goal(s: &drystack_scene) -> Result<(), Failure> {
 /// its file's frame), tried each on its `faces` most probable stable poses.
 /// A dry pass on the maps alone (the cross-correlation baseline's place for
 /// each stone and face at each yaw, scored by the IoU it would give) keeps
-/// the `keep` most promising (stone, face) forms (0: the default, 3), and
+/// the `keep` most promising (stone, face) forms (0: the default, 1), and
 /// only those are simulated, each at every yaw, as `drystack_scene_plan`
 /// simulates (`config` NULL: the defaults; `choose_rock` is refused). `out->rock`
 /// is the chosen stone's index in `rocks`, `out->pose` its centre of mass's
@@ -537,6 +573,10 @@ fn need_goal(s: &drystack_scene) -> Result<(), Failure> {
 /// `DRYSTACK_ERR_INVALID_ARGUMENT` for `n_rocks` or `faces` 0 or bad
 /// settings; `DRYSTACK_ERR_STATE` for a scene without a goal;
 /// `DRYSTACK_ERR_PHYSICS` or `DRYSTACK_ERR_INTERNAL` when planning fails.
+///
+/// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+/// `DRYSTACK_ERR_OUT_OF_RANGE`, `DRYSTACK_ERR_PHYSICS`, `DRYSTACK_ERR_STATE`,
+/// `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
 ///
 /// # Safety
 /// `scene` a live scene; `rocks` `n_rocks` live rock pointers; `config` NULL
@@ -597,6 +637,9 @@ pub unsafe extern "C" fn drystack_scene_plan_pile(
 /// overhead rows and columns, object-map side (px) and highest height (m).
 /// Any output may be NULL to skip it.
 ///
+/// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_HANDLE`;
+/// `DRYSTACK_ERR_INTERNAL` for a caught panic.
+///
 /// # Safety
 /// `scene` a live scene; each non-NULL output writable.
 #[no_mangle]
@@ -621,6 +664,9 @@ pub unsafe extern "C" fn drystack_scene_site(
 
 /// IoU of the rocks in the scene with its goal (the thesis's metric, at the
 /// scene's site). A scene without a goal is `DRYSTACK_ERR_STATE`.
+///
+/// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_STATE`,
+/// `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
 ///
 /// # Safety
 /// `scene` a live scene; `out` writable.

@@ -60,6 +60,9 @@ unsafe fn write_map(map: &[f64], out: *mut f32, out_len: usize) -> Result<(), Fa
 /// it to `drystack_policy_act` or `drystack_policy_propose`). `out` receives
 /// side² floats (`out_len` ≥ side²).
 ///
+/// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+/// `DRYSTACK_ERR_BUFFER_TOO_SMALL`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
+///
 /// # Safety
 /// `vertices` must hold 3·n_vertices doubles, `triangles` 3·n_triangles
 /// indices, `out` `out_len` floats.
@@ -106,6 +109,9 @@ pub unsafe extern "C" fn drystack_object_map(
 /// environment's camera samples pixel (i, j) at ((i+1)·p, j·p): a cloud
 /// of its scene gives its overhead map with origin (p/2, −p/2), p = 1/256.
 /// `out` receives rows·cols floats.
+///
+/// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+/// `DRYSTACK_ERR_BUFFER_TOO_SMALL`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
 ///
 /// # Safety
 /// `points` must hold 3·n_points doubles, `out` `out_len` floats.

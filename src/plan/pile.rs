@@ -16,10 +16,11 @@ use crate::policy::baselines::cross_correlation_proposals;
 use crate::rock::Rock;
 use rayon::prelude::*;
 
-/// Forms kept from the dry pass by default: as many as a single stone's
-/// faces in [`super::WallOptions::default`], so a pile's decision costs
-/// about one stone's.
-pub const PILE_KEEP: usize = 3;
+/// Forms kept from the dry pass by default: one. The dry pass then chooses
+/// the stone and its face, and the simulation the yaw and the place. On the
+/// scans measured (`docs/scans.md`, "A pile") keeping one form built walls
+/// of higher IoU than keeping three, in a third of the time.
+pub const PILE_KEEP: usize = 1;
 
 /// A stone of the queue turned onto one of its stable poses.
 #[derive(Clone, Debug)]

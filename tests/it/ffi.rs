@@ -554,6 +554,57 @@ fn c_internal_panics_are_statuses_and_the_library_goes_on() {
 fn c_thousands_of_bad_arguments_get_statuses_and_messages() {
     let out = build_and_run("cc", C_FLAGS, "ffi-tests/test_fuzz.c");
     assert!(out.contains(", 0 failed"), "{out}");
+    // Every status a function returned is one its documentation lists.
+    let header = std::fs::read_to_string(root().join("include/drystack.h")).unwrap();
+    let documented = documented_statuses(&header);
+    let mut undocumented = Vec::new();
+    let mut pairs = 0;
+    for line in out.lines().filter_map(|l| l.strip_prefix("status-seen ")) {
+        let (function, text) = line.split_once(' ').unwrap();
+        let status = text.split(':').next().unwrap();
+        pairs += 1;
+        match documented.get(function) {
+            Some(listed) if listed.iter().any(|s| s == status) => {}
+            _ => undocumented.push(format!("{function} returned {status}")),
+        }
+    }
+    assert!(pairs > 150, "only {pairs} (function, status) pairs seen:\n{out}");
+    assert!(
+        undocumented.is_empty(),
+        "statuses missing from the functions' documentation:\n{}",
+        undocumented.join("\n")
+    );
+}
+
+/// Each function of `header` and the status names (`DRYSTACK_OK`,
+/// `DRYSTACK_ERR_*`) its doc comment mentions.
+fn documented_statuses(header: &str) -> std::collections::BTreeMap<String, Vec<String>> {
+    let lines: Vec<&str> = header.lines().collect();
+    let mut out = std::collections::BTreeMap::new();
+    for (k, l) in lines.iter().enumerate() {
+        if l.starts_with("//") || l.starts_with("typedef") || l.starts_with('#') {
+            continue;
+        }
+        let Some(at) = l.find("drystack_") else { continue };
+        let Some(paren) = l[at..].find('(') else { continue };
+        let name = &l[at..at + paren];
+        if !name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_') {
+            continue;
+        }
+        let mut doc = String::new();
+        let mut j = k;
+        while j > 0 && lines[j - 1].starts_with("//") {
+            j -= 1;
+            doc.insert_str(0, lines[j]);
+        }
+        let statuses: Vec<String> = doc
+            .split(|c: char| !(c.is_ascii_alphanumeric() || c == '_'))
+            .filter(|w| *w == "DRYSTACK_OK" || w.starts_with("DRYSTACK_ERR_"))
+            .map(str::to_string)
+            .collect();
+        out.insert(name.to_string(), statuses);
+    }
+    out
 }
 
 /// Every C program of the ffi tests and the C controller, under valgrind's
