@@ -568,7 +568,10 @@ fn c_thousands_of_bad_arguments_get_statuses_and_messages() {
             _ => undocumented.push(format!("{function} returned {status}")),
         }
     }
-    assert!(pairs > 150, "only {pairs} (function, status) pairs seen:\n{out}");
+    assert!(
+        pairs > 150,
+        "only {pairs} (function, status) pairs seen:\n{out}"
+    );
     assert!(
         undocumented.is_empty(),
         "statuses missing from the functions' documentation:\n{}",
@@ -585,8 +588,12 @@ fn documented_statuses(header: &str) -> std::collections::BTreeMap<String, Vec<S
         if l.starts_with("//") || l.starts_with("typedef") || l.starts_with('#') {
             continue;
         }
-        let Some(at) = l.find("drystack_") else { continue };
-        let Some(paren) = l[at..].find('(') else { continue };
+        let Some(at) = l.find("drystack_") else {
+            continue;
+        };
+        let Some(paren) = l[at..].find('(') else {
+            continue;
+        };
         let name = &l[at..at + paren];
         if !name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_') {
             continue;
