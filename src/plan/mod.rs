@@ -18,6 +18,7 @@
 
 pub mod evaluate;
 pub mod lookahead;
+mod overlap;
 pub mod pile;
 pub mod robust;
 pub mod scene;

@@ -7,6 +7,9 @@
 //! than [`Scene::tolerance`]. A scanner's poses are never exact, so the
 //! tolerance is a few millimetres, not zero.
 
+use super::overlap::{
+    convex_polyhedra, ground_penetration, penetration, polyhedra, within, world_pieces,
+};
 use super::{Lookahead, PlanError};
 use crate::bullet::Pose;
 use crate::env::goal::Goal;
@@ -14,8 +17,6 @@ use crate::env::observe::PlacedMesh;
 use crate::env::stack::Execution;
 use crate::env::{EnvConfig, EnvError, Site, StackEnv};
 use crate::rock::{Rock, RockSet};
-use parry3d_f64::math::{Pose as ParryPose, Vector};
-use parry3d_f64::query;
 use parry3d_f64::shape::ConvexPolyhedron;
 
 /// How far a rock may reach below the ground, beyond the workspace or into
@@ -322,17 +323,10 @@ impl Scene {
     /// whose shapes come within `gap` m of each other: the wall's contact
     /// graph, the ground not counted.
     pub fn contacts(&self, gap: f64) -> Vec<(usize, usize)> {
-        let id = ParryPose::IDENTITY;
         let mut pairs = Vec::new();
         for (a, pa) in self.rocks.iter().enumerate() {
             for (b, pb) in self.rocks.iter().enumerate().skip(a + 1) {
-                // Convex polyhedra are a supported pair: the query cannot fail.
-                let near = pa.pieces.iter().any(|x| {
-                    pb.pieces
-                        .iter()
-                        .any(|y| query::distance(&id, x, &id, y).is_ok_and(|d| d.distance <= gap))
-                });
-                if near {
+                if within(&pa.pieces, &pb.pieces, gap) {
                     pairs.push((a, b));
                 }
             }
@@ -717,92 +711,4 @@ fn quat_mul(a: [f64; 4], b: [f64; 4]) -> [f64; 4] {
         aw * bz + ax * by - ay * bx + az * bw,
         aw * bw - ax * bx - ay * by - az * bz,
     ]
-}
-
-/// Each convex piece's points of `rock` (its hull's: all of its shape) with
-/// its centre of mass at `pose`, in world coordinates, m.
-fn world_pieces(rock: &Rock, pose: Pose) -> Vec<Vec<[f64; 3]>> {
-    let world = PlacedMesh {
-        mesh: rock.shape(),
-        com: rock.com,
-        pose,
-    }
-    .world_vertices();
-    match &rock.pieces {
-        Some(p) => {
-            let starts = std::iter::once(0).chain(p.ends.iter().copied());
-            starts
-                .zip(&p.ends)
-                .map(|(a, &b)| world[a..b].to_vec())
-                .collect()
-        }
-        None => vec![world],
-    }
-}
-
-/// The rock's convex pieces at `pose`, for overlap queries.
-fn convex_polyhedra(rock: &Rock, pose: Pose) -> Vec<ConvexPolyhedron> {
-    polyhedra(&world_pieces(rock, pose))
-}
-
-fn polyhedra(world: &[Vec<[f64; 3]>]) -> Vec<ConvexPolyhedron> {
-    world
-        .iter()
-        .filter_map(|pts| {
-            let v: Vec<Vector> = pts.iter().map(|p| Vector::new(p[0], p[1], p[2])).collect();
-            ConvexPolyhedron::from_convex_hull(&v)
-        })
-        .collect()
-}
-
-/// The deepest penetration of a scanned ground's surface into any of
-/// `pieces`, m (0 when apart).
-fn ground_penetration(
-    ground: &crate::env::ground::Ground,
-    pieces: &[ConvexPolyhedron],
-    tolerance: f64,
-) -> f64 {
-    let Some(mesh) = ground.collider() else {
-        return 0.0;
-    };
-    let id = ParryPose::IDENTITY;
-    let mut deepest: f64 = 0.0;
-    for piece in pieces {
-        // A triangle mesh against a convex polyhedron is a supported pair.
-        if let Ok(Some(c)) = query::contact(&id, mesh, &id, piece, 0.0) {
-            deepest = deepest.max(-c.dist);
-        }
-        if deepest > tolerance {
-            break;
-        }
-    }
-    deepest
-}
-
-/// The deepest penetration between any piece of `a` and any of `b`, m (0
-/// when apart). Pairs whose penetration stays under `tolerance` are not
-/// refined further than parry's contact query.
-fn penetration(a: &[ConvexPolyhedron], b: &[ConvexPolyhedron], tolerance: f64) -> f64 {
-    let id = ParryPose::IDENTITY;
-    let mut deepest: f64 = 0.0;
-    for pa in a {
-        for pb in b {
-            // Only a failed query for an unsupported pair of shapes is an
-            // error, and convex polyhedra are always supported.
-            // parry's contact degenerates to about 0 when the two pieces
-            // are the same piece at the same pose (a rock added twice):
-            // the deeper of it and one nudged by 1 µm is the depth.
-            let nudged = ParryPose::translation(1e-6, 1e-6, 1e-6);
-            let depth = [id, nudged]
-                .iter()
-                .filter_map(|at| query::contact(at, pa, &id, pb, 0.0).ok().flatten())
-                .map(|c| -c.dist)
-                .fold(0.0, f64::max);
-            deepest = deepest.max(depth);
-        }
-        if deepest > tolerance {
-            break;
-        }
-    }
-    deepest
 }
