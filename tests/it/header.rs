@@ -132,7 +132,9 @@ fn the_fuzz_harness_calls_every_c_function() {
     let header = std::fs::read_to_string(root.join("include/drystack.h")).expect("read the header");
     let fuzz =
         std::fs::read_to_string(root.join("ffi-tests/test_fuzz.c")).expect("read the fuzz harness");
-    let called = |name: &str| fuzz.contains(&format!("{name}("));
+    // Calls whose status it records go through its CALL(function, ...) macro.
+    let called =
+        |name: &str| fuzz.contains(&format!("{name}(")) || fuzz.contains(&format!("CALL({name},"));
     let missing: Vec<String> = declared_functions(&header)
         .into_iter()
         .filter(|f| !called(f))
