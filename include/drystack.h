@@ -6,11 +6,7 @@
  * drystack_last_error() returns a message for the calling thread.
  * Buffers are owned by the caller (pointer + length, row-major).
  * A handle is used from one thread at a time; separate handles may be used
- * from separate threads at once. A handle is a serial number, never reused
- * in the process: once freed, passing it again is DRYSTACK_ERR_HANDLE, even
- * after the allocator has reused the object's memory.
- * Each function's comment lists every status it can return ("Statuses:");
- * DRYSTACK_ERR_INTERNAL there means a panic inside the library was caught.
+ * from separate threads at once.
  */
 
 #ifndef DRYSTACK_H
@@ -39,6 +35,11 @@
 
 // Status of every drystack call. 0 is success; errors are negative. In C the
 // type is `int32_t`, so unknown values from newer libraries stay representable.
+// Each function's comment lists every status it can return (its
+// "Statuses:" line); `DRYSTACK_ERR_INTERNAL` there means a panic inside the
+// library was caught. A handle is a serial number, never reused in the
+// process: once freed, passing it again is `DRYSTACK_ERR_HANDLE`, even after
+// the allocator has reused the object's memory.
 enum drystack_status
 #if defined(__cplusplus) || __STDC_VERSION__ >= 202311L
   : int32_t

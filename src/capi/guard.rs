@@ -20,6 +20,11 @@ pub const DRYSTACK_ABI_VERSION: u32 = 2;
 
 /// Status of every drystack call. 0 is success; errors are negative. In C the
 /// type is `int32_t`, so unknown values from newer libraries stay representable.
+/// Each function's comment lists every status it can return (its
+/// "Statuses:" line); `DRYSTACK_ERR_INTERNAL` there means a panic inside the
+/// library was caught. A handle is a serial number, never reused in the
+/// process: once freed, passing it again is `DRYSTACK_ERR_HANDLE`, even after
+/// the allocator has reused the object's memory.
 #[repr(i32)]
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum drystack_status {

@@ -588,14 +588,17 @@ fn documented_statuses(header: &str) -> std::collections::BTreeMap<String, Vec<S
         if l.starts_with("//") || l.starts_with("typedef") || l.starts_with('#') {
             continue;
         }
-        let Some(at) = l.find("drystack_") else {
+        // The declared name: the identifier just before the first parenthesis.
+        let Some(paren) = l.find('(') else {
             continue;
         };
-        let Some(paren) = l[at..].find('(') else {
-            continue;
-        };
-        let name = &l[at..at + paren];
-        if !name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_') {
+        let name = l[..paren]
+            .rsplit(|c: char| c.is_whitespace() || c == '*')
+            .next()
+            .unwrap_or("");
+        if !name.starts_with("drystack_")
+            || !name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_')
+        {
             continue;
         }
         let mut doc = String::new();
