@@ -836,7 +836,8 @@ drystack_status drystack_env_maps(const struct drystack_env *env,
 // stays as it was.
 //
 // Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
-// `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
+// `DRYSTACK_ERR_PHYSICS` (the engine could not build the mesh's tree), `DRYSTACK_ERR_HANDLE`;
+// `DRYSTACK_ERR_INTERNAL` for a caught panic.
 //
 // # Safety
 // `config` must be NULL or from `drystack_env_config_new`; `vertices` and
@@ -861,7 +862,8 @@ drystack_status drystack_env_config_set_ground(struct drystack_env_config *confi
 // configuration stays as it was.
 //
 // Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
-// `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
+// `DRYSTACK_ERR_PHYSICS` (the engine could not build the mesh's tree), `DRYSTACK_ERR_HANDLE`;
+// `DRYSTACK_ERR_INTERNAL` for a caught panic.
 //
 // # Safety
 // `config` must be NULL or from `drystack_env_config_new`; `points` must
@@ -894,8 +896,8 @@ drystack_status drystack_env_config_set_ground_points(struct drystack_env_config
 // error the configuration stays as it was.
 //
 // Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
-// `DRYSTACK_ERR_IO`, `DRYSTACK_ERR_PARSE`, `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a
-// caught panic.
+// `DRYSTACK_ERR_IO`, `DRYSTACK_ERR_PARSE`, `DRYSTACK_ERR_PHYSICS` (the engine could not build the
+// mesh's tree), `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
 //
 // # Safety
 // `config` must be NULL or from `drystack_env_config_new`; `path` NULL or

@@ -22,7 +22,8 @@ fn invalid(msg: impl Into<String>) -> Failure {
 /// stays as it was.
 ///
 /// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
-/// `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
+/// `DRYSTACK_ERR_PHYSICS` (the engine could not build the mesh's tree), `DRYSTACK_ERR_HANDLE`;
+/// `DRYSTACK_ERR_INTERNAL` for a caught panic.
 ///
 /// # Safety
 /// `config` must be NULL or from `drystack_env_config_new`; `vertices` and
@@ -80,7 +81,8 @@ pub unsafe extern "C" fn drystack_env_config_set_ground(
 /// configuration stays as it was.
 ///
 /// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
-/// `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
+/// `DRYSTACK_ERR_PHYSICS` (the engine could not build the mesh's tree), `DRYSTACK_ERR_HANDLE`;
+/// `DRYSTACK_ERR_INTERNAL` for a caught panic.
 ///
 /// # Safety
 /// `config` must be NULL or from `drystack_env_config_new`; `points` must
@@ -138,8 +140,8 @@ pub unsafe extern "C" fn drystack_env_config_set_ground_points(
 /// error the configuration stays as it was.
 ///
 /// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
-/// `DRYSTACK_ERR_IO`, `DRYSTACK_ERR_PARSE`, `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a
-/// caught panic.
+/// `DRYSTACK_ERR_IO`, `DRYSTACK_ERR_PARSE`, `DRYSTACK_ERR_PHYSICS` (the engine could not build the
+/// mesh's tree), `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
 ///
 /// # Safety
 /// `config` must be NULL or from `drystack_env_config_new`; `path` NULL or
