@@ -528,18 +528,8 @@ pub unsafe extern "C" fn drystack_scene_plan_faces(
         let plan = s
             .scene
             .plan_faces(&r, faces as usize, Vec::new(), &planner)?;
-        s.last_spread = Some((plan.score, plan.spread));
-        let placement = placement_of(&plan, s.scene.site());
         // SAFETY: out non-NULL and writable, face and source_pose NULL or writable, by contract.
-        unsafe {
-            out.write(placement);
-            if !face.is_null() {
-                face.write(plan.face.unwrap_or(0) as u32);
-            }
-            if !source_pose.is_null() {
-                source_pose.write(plan.source_pose.into());
-            }
-        }
+        unsafe { answer_faced(s, &plan, out, face, source_pose) };
         Ok(())
     })
 }
@@ -617,18 +607,8 @@ pub unsafe extern "C" fn drystack_scene_plan_pile(
             k => k as usize,
         };
         let plan = s.scene.plan_pile(&pile, faces as usize, keep, &planner)?;
-        s.last_spread = Some((plan.score, plan.spread));
-        let placement = placement_of(&plan, s.scene.site());
         // SAFETY: out non-NULL and writable, face and source_pose NULL or writable, by contract.
-        unsafe {
-            out.write(placement);
-            if !face.is_null() {
-                face.write(plan.face.unwrap_or(0) as u32);
-            }
-            if !source_pose.is_null() {
-                source_pose.write(plan.source_pose.into());
-            }
-        }
+        unsafe { answer_faced(s, &plan, out, face, source_pose) };
         Ok(())
     })
 }
@@ -691,6 +671,32 @@ pub unsafe extern "C" fn drystack_scene_iou(
         unsafe { out.write(iou) };
         Ok(())
     })
+}
+
+/// Records `plan` as the scene's last and writes its answer: the placement,
+/// the face it goes down on and the scan frame's pose.
+///
+/// # Safety
+/// `out` non-NULL and writable; `face` and `source_pose` NULL or writable.
+unsafe fn answer_faced(
+    s: &mut drystack_scene,
+    plan: &ScenePlacement,
+    out: *mut drystack_placement,
+    face: *mut u32,
+    source_pose: *mut drystack_pose,
+) {
+    s.last_spread = Some((plan.score, plan.spread));
+    let placement = placement_of(plan, s.scene.site());
+    // SAFETY: as this function's contract.
+    unsafe {
+        out.write(placement);
+        if !face.is_null() {
+            face.write(plan.face.unwrap_or(0) as u32);
+        }
+        if !source_pose.is_null() {
+            source_pose.write(plan.source_pose.into());
+        }
+    }
 }
 
 /// The C form of a plan's answer.

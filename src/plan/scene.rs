@@ -606,7 +606,20 @@ impl Scene {
         planner: &Lookahead,
     ) -> Result<ScenePlacement, PlanError> {
         let turns = super::pile::turns(pile, faces);
-        self.plan_turned(pile.to_vec(), &turns, Some(keep), planner)
+        self.plan_pile_turned(pile, &turns, keep, planner)
+    }
+
+    /// [`Scene::plan_pile`] with the pile's turned copies made already
+    /// (`turns`, numbered by their stone's place in `pile`), for a caller
+    /// that plans the same stones again ([`super::build_pile`]).
+    pub(crate) fn plan_pile_turned(
+        &self,
+        pile: &[Rock],
+        turns: &[super::pile::Turn],
+        keep: usize,
+        planner: &Lookahead,
+    ) -> Result<ScenePlacement, PlanError> {
+        self.plan_turned(pile.to_vec(), turns, Some(keep), planner)
     }
 
     /// Plans one of `queue` (`queue[0]` when `turns` is empty; otherwise one

@@ -158,14 +158,27 @@ pub fn build_pile(
     mut progress: impl FnMut(&WallStone),
 ) -> Result<Vec<WallStone>, WallError> {
     let mut builder = Builder::new(scene, options)?;
+    // Each stone's stable poses and turned copies, once for the whole pile.
+    let all_turns = super::pile::turns(pile, options.faces);
     let mut left: Vec<usize> = (0..pile.len()).collect();
     let mut out = Vec::with_capacity(pile.len());
     while !left.is_empty() {
         let t0 = Instant::now();
         let stones: Vec<Rock> = left.iter().map(|&k| pile[k].clone()).collect();
+        // `left` stays in pile order, so these are the turns of `stones`, renumbered.
+        let turns: Vec<super::pile::Turn> = all_turns
+            .iter()
+            .filter_map(|t| {
+                let at = left.iter().position(|&k| k == t.queued)?;
+                Some(super::pile::Turn {
+                    queued: at,
+                    ..t.clone()
+                })
+            })
+            .collect();
         let plan = builder
             .scene
-            .plan_pile(&stones, options.faces, options.keep, &builder.planner)
+            .plan_pile_turned(&stones, &turns, options.keep, &builder.planner)
             .map_err(|source| WallError::Plan {
                 index: left[0],
                 name: pile[left[0]].name.clone(),

@@ -9,6 +9,7 @@
 use crate::bullet::Pose;
 use crate::rock::TriMesh;
 use gltf::json;
+use json::accessor::{ComponentType as Component, Type};
 use json::validation::{Checked, USize64};
 
 /// One mesh of the picture: its triangles in its own frame (m), where that
@@ -69,117 +70,10 @@ pub fn glb_bytes(meshes: &[GlbMesh]) -> Result<Vec<u8>, GlbError> {
         extensions: None,
         extras: Default::default(),
     });
-    let mut children = Vec::with_capacity(meshes.len());
-    for m in meshes {
-        let (vertices, triangles) = (m.mesh.vertices.len(), m.mesh.triangles.len());
-        if vertices > u32::MAX as usize || triangles > (u32::MAX / 3) as usize {
-            return Err(GlbError::TooLarge {
-                name: m.name.to_string(),
-                vertices,
-                triangles,
-            });
-        }
-        let positions: Vec<[f32; 3]> = m
-            .mesh
-            .vertices
-            .iter()
-            .map(|v| v.map(|x| x as f32))
-            .collect();
-        let (lo, hi) = positions.iter().fold(
-            ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]),
-            |(lo, hi), p| {
-                (
-                    std::array::from_fn(|k| lo[k].min(p[k])),
-                    std::array::from_fn(|k| hi[k].max(p[k])),
-                )
-            },
-        );
-        let position_view = push_view(
-            &mut root,
-            &mut bin,
-            buffer,
-            positions.iter().flatten().flat_map(|x| x.to_le_bytes()),
-            json::buffer::Target::ArrayBuffer,
-        );
-        let position = root.push(json::Accessor {
-            buffer_view: Some(position_view),
-            byte_offset: Some(USize64(0)),
-            count: USize64::from(vertices),
-            component_type: Checked::Valid(json::accessor::GenericComponentType(
-                json::accessor::ComponentType::F32,
-            )),
-            extensions: None,
-            extras: Default::default(),
-            type_: Checked::Valid(json::accessor::Type::Vec3),
-            min: Some(json::Value::from(lo.to_vec())),
-            max: Some(json::Value::from(hi.to_vec())),
-            name: None,
-            normalized: false,
-            sparse: None,
-        });
-        let index_view = push_view(
-            &mut root,
-            &mut bin,
-            buffer,
-            m.mesh
-                .triangles
-                .iter()
-                .flatten()
-                .flat_map(|i| i.to_le_bytes()),
-            json::buffer::Target::ElementArrayBuffer,
-        );
-        let indices = root.push(json::Accessor {
-            buffer_view: Some(index_view),
-            byte_offset: Some(USize64(0)),
-            count: USize64::from(3 * triangles),
-            component_type: Checked::Valid(json::accessor::GenericComponentType(
-                json::accessor::ComponentType::U32,
-            )),
-            extensions: None,
-            extras: Default::default(),
-            type_: Checked::Valid(json::accessor::Type::Scalar),
-            min: None,
-            max: None,
-            name: None,
-            normalized: false,
-            sparse: None,
-        });
-        let material = root.push(json::Material {
-            name: Some(m.name.to_string()),
-            pbr_metallic_roughness: json::material::PbrMetallicRoughness {
-                base_color_factor: json::material::PbrBaseColorFactor(m.colour),
-                metallic_factor: json::material::StrengthFactor(0.0),
-                roughness_factor: json::material::StrengthFactor(0.9),
-                ..Default::default()
-            },
-            // A scanned ground is an open surface: seen from both sides.
-            double_sided: true,
-            ..Default::default()
-        });
-        let mesh = root.push(json::Mesh {
-            extensions: None,
-            extras: Default::default(),
-            name: Some(m.name.to_string()),
-            primitives: vec![json::mesh::Primitive {
-                attributes: [(Checked::Valid(json::mesh::Semantic::Positions), position)].into(),
-                extensions: None,
-                extras: Default::default(),
-                indices: Some(indices),
-                material: Some(material),
-                mode: Checked::Valid(json::mesh::Mode::Triangles),
-                targets: None,
-            }],
-            weights: None,
-        });
-        let [x, y, z, w] = m.frame.orientation_xyzw.map(|q| q as f32);
-        children.push(root.push(json::Node {
-            mesh: Some(mesh),
-            name: Some(m.name.to_string()),
-            rotation: Some(json::scene::UnitQuaternion([x, y, z, w])),
-            translation: Some(m.frame.position.map(|p| p as f32)),
-            ..Default::default()
-        }));
-    }
+    let children = meshes
+        .iter()
+        .map(|m| push_node(&mut root, &mut bin, buffer, m))
+        .collect::<Result<Vec<_>, _>>()?;
     let half = std::f32::consts::FRAC_1_SQRT_2;
     let up = root.push(json::Node {
         children: Some(children),
@@ -208,6 +102,130 @@ pub fn glb_bytes(meshes: &[GlbMesh]) -> Result<Vec<u8>, GlbError> {
         bin: Some(bin.into()),
     };
     glb.to_vec().map_err(|e| GlbError::Container(e.to_string()))
+}
+
+/// One mesh's node: its positions and indices appended to `bin`, their
+/// accessors, its material and mesh, and the node at its frame.
+fn push_node(
+    root: &mut json::Root,
+    bin: &mut Vec<u8>,
+    buffer: json::Index<json::Buffer>,
+    m: &GlbMesh,
+) -> Result<json::Index<json::Node>, GlbError> {
+    let (vertices, triangles) = (m.mesh.vertices.len(), m.mesh.triangles.len());
+    if vertices > u32::MAX as usize || triangles > (u32::MAX / 3) as usize {
+        return Err(GlbError::TooLarge {
+            name: m.name.to_string(),
+            vertices,
+            triangles,
+        });
+    }
+    let positions: Vec<[f32; 3]> = m
+        .mesh
+        .vertices
+        .iter()
+        .map(|v| v.map(|x| x as f32))
+        .collect();
+    let (lo, hi) = positions.iter().fold(
+        ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]),
+        |(lo, hi), p| {
+            (
+                std::array::from_fn(|k| lo[k].min(p[k])),
+                std::array::from_fn(|k| hi[k].max(p[k])),
+            )
+        },
+    );
+    let bytes = positions.iter().flatten().flat_map(|x| x.to_le_bytes());
+    let view = push_view(root, bin, buffer, bytes, json::buffer::Target::ArrayBuffer);
+    // glTF requires the bounds of a POSITION accessor.
+    let bounds = Some((
+        json::Value::from(lo.to_vec()),
+        json::Value::from(hi.to_vec()),
+    ));
+    let position = accessor(root, view, vertices, Component::F32, Type::Vec3, bounds);
+    let bytes = m
+        .mesh
+        .triangles
+        .iter()
+        .flatten()
+        .flat_map(|i| i.to_le_bytes());
+    let view = push_view(
+        root,
+        bin,
+        buffer,
+        bytes,
+        json::buffer::Target::ElementArrayBuffer,
+    );
+    let indices = accessor(
+        root,
+        view,
+        3 * triangles,
+        Component::U32,
+        Type::Scalar,
+        None,
+    );
+    let material = root.push(json::Material {
+        name: Some(m.name.to_string()),
+        pbr_metallic_roughness: json::material::PbrMetallicRoughness {
+            base_color_factor: json::material::PbrBaseColorFactor(m.colour),
+            metallic_factor: json::material::StrengthFactor(0.0),
+            roughness_factor: json::material::StrengthFactor(0.9),
+            ..Default::default()
+        },
+        // A scanned ground is an open surface: seen from both sides.
+        double_sided: true,
+        ..Default::default()
+    });
+    let mesh = root.push(json::Mesh {
+        extensions: None,
+        extras: Default::default(),
+        name: Some(m.name.to_string()),
+        primitives: vec![json::mesh::Primitive {
+            attributes: [(Checked::Valid(json::mesh::Semantic::Positions), position)].into(),
+            extensions: None,
+            extras: Default::default(),
+            indices: Some(indices),
+            material: Some(material),
+            mode: Checked::Valid(json::mesh::Mode::Triangles),
+            targets: None,
+        }],
+        weights: None,
+    });
+    let [x, y, z, w] = m.frame.orientation_xyzw.map(|q| q as f32);
+    Ok(root.push(json::Node {
+        mesh: Some(mesh),
+        name: Some(m.name.to_string()),
+        rotation: Some(json::scene::UnitQuaternion([x, y, z, w])),
+        translation: Some(m.frame.position.map(|p| p as f32)),
+        ..Default::default()
+    }))
+}
+
+/// An accessor of `count` elements of `type_` over the whole of `view`,
+/// with its (min, max) bounds when given.
+fn accessor(
+    root: &mut json::Root,
+    view: json::Index<json::buffer::View>,
+    count: usize,
+    component: Component,
+    type_: Type,
+    bounds: Option<(json::Value, json::Value)>,
+) -> json::Index<json::Accessor> {
+    let (min, max) = bounds.unzip();
+    root.push(json::Accessor {
+        buffer_view: Some(view),
+        byte_offset: Some(USize64(0)),
+        count: USize64::from(count),
+        component_type: Checked::Valid(json::accessor::GenericComponentType(component)),
+        extensions: None,
+        extras: Default::default(),
+        type_: Checked::Valid(type_),
+        min,
+        max,
+        name: None,
+        normalized: false,
+        sparse: None,
+    })
 }
 
 /// Appends `bytes` to `bin` (padded to 4 bytes, as accessors of 4-byte
