@@ -21,6 +21,7 @@ demo: deps
 test: deps
 	$(CARGO) fmt --check
 	$(CARGO) clippy --all-targets -- -D warnings
+	RUSTDOCFLAGS="-D warnings" $(CARGO) doc --no-deps
 	$(CARGO) test
 	$(MAKE) test-python
 
@@ -116,27 +117,28 @@ train: deps
 
 ## make train-v2: from an empty folder to models/cpu-v2.safetensors and
 ## cpu-v2-value.safetensors (planner labels, imitation, a DAgger round, the value),
-## resuming every stage where it stopped and, on a fresh checkout, from
-## models/train-v2/; runs/v2/stages.csv records each stage's wall time
-## (docs/imitation.md). `make v2-snapshot` copies the small state (stage record,
-## manifests, logs, networks, unfinished rounds' checkpoints) there for committing.
+## resuming every stage where it stopped; runs/v2/stages.csv records each stage's
+## wall time (models/cpu-v2.json). `make v2-snapshot` copies the small state (stage
+## record, manifests, logs, networks, unfinished rounds' checkpoints) into
+## runs/train-v2-saved/ to carry to another machine (V2_SAVED=... to resume from it).
 train-v2: build
 	./scripts/train-v2.sh
 v2-snapshot:
 	./scripts/train-v2.sh snapshot
 
-## make imitation-levers: imitation against itself with one lever undone at a time,
-## IMITATION_MINUTES (20) of training each on runs/v2/labels, 100 held-out episodes each.
+## make imitation-levers: the study examples/studies/imitation_levers.rs: imitation
+## against itself with one lever undone at a time, IMITATION_MINUTES (20) of training
+## each on runs/v2/labels, 100 held-out episodes each.
 IMITATION_MINUTES ?= 20
 imitation-levers: build
-	$(CARGO) run --release --quiet -- bench imitation-levers --labels runs/v2/labels --minutes $(IMITATION_MINUTES) --out runs/imitation-levers
+	$(CARGO) run --release --quiet --example imitation_levers -- runs/v2/labels $(IMITATION_MINUTES) 100 1 runs/imitation-levers
 
-## make levers: the cpu preset against itself with one lever undone at a time,
-## LEVER_MINUTES (10) of training each, 100 held-out episodes each (about 90 min
-## in all); a variant measured before is not run again.
+## make levers: the study examples/studies/levers.rs: the cpu preset against itself
+## with one lever undone at a time, LEVER_MINUTES (10) of training each, 100 held-out
+## episodes each (about 90 min in all); a variant measured before is not run again.
 LEVER_MINUTES ?= 10
-levers: deps
-	$(CARGO) run --release --quiet -- bench levers --minutes $(LEVER_MINUTES) --out runs/levers
+levers: build
+	$(CARGO) run --release --quiet --example levers -- $(LEVER_MINUTES) 100 1 runs/levers
 
 ## make install PREFIX=/usr/local: the shared library (with its soname), the static
 ## library, the header and a pkg-config file, in cargo-c's layout.

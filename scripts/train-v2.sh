@@ -2,9 +2,9 @@
 # make train-v2: from an empty folder to models/cpu-v2.safetensors, labels
 # included. Every stage resumes where it stopped (label shards, imitation
 # checkpoints), so the command may be stopped and run again any number of
-# times; on a fresh checkout it continues from the state committed in
-# models/train-v2/ (manifests, logs, the stage record and the latest
-# checkpoint of each round).
+# times; with V2_SAVED it continues from a snapshot (`scripts/train-v2.sh
+# snapshot`: manifests, logs, the stage record and the latest checkpoint of
+# each round) copied there from another machine.
 #
 # Stages (docs/imitation.md):
 #   1. labels/    the planner (lookahead defaults) labels its own episodes
@@ -31,13 +31,13 @@
 #   V2_LABEL_EPISODES (350), V2_UPDATES0 (2000), V2_DAGGER_EPISODES (150),
 #   V2_UPDATES1 (2000), V2_VALUE_EPISODES (240), V2_VALUE_UPDATES (1200),
 #   V2_EVAL_EPISODES (20, rounds 0 and 1's tuning episodes), V2_DIR (runs/v2),
-#   V2_SAVED (models/train-v2), V2_MODELS (models: where cpu-v2.safetensors and
+#   V2_SAVED (runs/train-v2-saved), V2_MODELS (models: where cpu-v2.safetensors and
 #   cpu-v2-value.safetensors go), DRYSTACK (target/release/drystack).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 D=${DRYSTACK:-target/release/drystack}
 RUN=${V2_DIR:-runs/v2}
-SAVED=${V2_SAVED:-models/train-v2}
+SAVED=${V2_SAVED:-runs/train-v2-saved}
 LABEL_EPISODES=${V2_LABEL_EPISODES:-350}
 UPDATES0=${V2_UPDATES0:-2000}
 DAGGER_EPISODES=${V2_DAGGER_EPISODES:-150}
@@ -54,7 +54,7 @@ STAGES="$RUN/stages.csv"
 done_stage() { grep -q "^$1,[0-9]*,done," "$STAGES" 2>/dev/null; }
 
 # scripts/train-v2.sh snapshot: copies what a fresh checkout needs to go on
-# (small files only: no label shards) into $SAVED (models/train-v2/) for committing.
+# (small files only: no label shards) into $SAVED (runs/train-v2-saved/) to carry to another machine.
 if [ "${1:-}" = snapshot ]; then
     for labels in labels dagger1 value-labels; do
         if [ -f "$RUN/$labels/manifest.json" ]; then
@@ -196,7 +196,7 @@ fi
 if ! done_stage value; then
     # The value learns from the network stage 5 chose, whether or not
     # models/ holds it on this checkout.
-    [ -f "$RUN/cpu-v2.safetensors" ] || cp "$SAVED/cpu-v2.safetensors" "$RUN/"
+    [ -f "$RUN/cpu-v2.safetensors" ] || cp "$MODELS/cpu-v2.safetensors" "$RUN/"
     begin value-labels "6/7 value labels: $VALUE_EPISODES episodes of lookahead-learned's proposers, fast physics"
     "$D" label --out "$RUN/value-labels" --episodes "$VALUE_EPISODES" --physics fast \
         --proposer both --candidates 1 --ad-weight 1 --planner-network "$RUN/cpu-v2.safetensors"

@@ -11,14 +11,14 @@
 //!
 //! 1. [`bullet`]: the only code that talks to Bullet (C++ shim, safe `World`).
 //! 2. [`rock`]: meshes, hulls, mass properties, the generator, OBJ/URDF.
-//! 3. [`env`]: the scene, maps, goal, metrics and `StackEnv`.
+//! 3. [`mod@env`]: the scene, maps, goal, metrics and `StackEnv`.
 //! 4. [`policy`]: what decides from the maps: baselines, the Q-network, the
 //!    registry of policy names.
 //! 5. [`plan`]: what runs episodes and simulates candidates: the evaluation
 //!    over episodes and the look-ahead planner.
 //! 6. [`learn`]: what trains: replay, collectors, the DQN learner, checkpoints.
 //!
-//! [`single_drop`] and [`render`] are tools over [`env`]; [`capi`] and the
+//! [`single_drop`] and [`render`] are tools over [`mod@env`]; [`capi`] and the
 //! `drystack` command line sit on top of everything. Units are SI
 //! throughout (metres, seconds, kilograms, radians); z points up.
 //!

@@ -31,12 +31,12 @@ pub enum EnvError {
     #[error("the rock set is empty")]
     NoRocks,
     /// A rock could not be made or read.
-    #[error("{0}")]
+    #[error(transparent)]
     Rock(#[from] RockError),
     /// The physics could not be set up.
-    #[error("{0}")]
+    #[error(transparent)]
     Physics(#[from] PhysicsError),
-    /// [`StackEnv::set_upcoming`] got more rocks than the episode has left.
+    /// [`super::StackEnv::set_upcoming`] got more rocks than the episode has left.
     #[error("{got} upcoming rocks given; the episode places {room} after the next")]
     Upcoming {
         /// Rocks the episode places after the next one.
@@ -44,7 +44,7 @@ pub enum EnvError {
         /// Rocks given.
         got: usize,
     },
-    /// [`StackEnv::choose_next`] was asked for a rock past the episode's end.
+    /// [`super::StackEnv::choose_next`] was asked for a rock past the episode's end.
     #[error("rock {offset} of the queue asked for; the episode has {left} left to place")]
     Choice {
         /// The offset asked for.
@@ -52,10 +52,10 @@ pub enum EnvError {
         /// Rocks left to place, the next one included.
         left: usize,
     },
-    /// [`StackEnv::reset_with_scene`] got a scene it cannot build.
+    /// [`super::StackEnv::reset_with_scene`] got a scene it cannot build.
     #[error("scene: {0}")]
     Scene(String),
-    /// [`StackEnv::fork`] between a placement's start and its end.
+    /// [`super::StackEnv::fork`] between a placement's start and its end.
     #[error("a placement is under way")]
     Pending,
     /// A placing yaw that is not a finite angle.

@@ -101,7 +101,7 @@ pub struct Info {
     pub placement_error: Option<super::noise::PlacementError>,
 }
 
-/// The result of [`StackEnv::step`].
+/// The result of [`super::StackEnv::step`].
 #[derive(Clone, Debug, PartialEq)]
 pub struct Step {
     /// The next observation.

@@ -164,7 +164,7 @@ pub struct ReferenceCamera {
 
 impl ReferenceCamera {
     /// The overhead camera: 1000 m above the map's centre, looking down,
-    /// image up = −x, frustum 0.5 m × 0.5 m, depth range [`OVERHEAD_Z`].
+    /// image up = −x, frustum 0.5 m × 0.5 m, depth range `OVERHEAD_Z`.
     pub fn overhead() -> ReferenceCamera {
         let half = OVERHEAD_PIXELS as f64 * PIXEL_SIZE / 2.0;
         let eye = [half, half, FAR];

@@ -240,7 +240,7 @@ impl TrainConfig {
     }
 
     /// The `cpu` preset with one lever at a time undone, for
-    /// `drystack bench levers`: (name, what differs, settings). The first
+    /// The lever study (`examples/studies/levers.rs`, `make levers`): (name, what differs, settings). The first
     /// is the preset itself; the second (`margin-radius-2`) tries a lever
     /// the preset lacks.
     pub fn cpu_levers() -> Vec<(&'static str, &'static str, TrainConfig)> {

@@ -492,7 +492,7 @@ pub fn loss(
 pub struct ImitateState {
     /// Updates done.
     pub updates: u64,
-    /// Training wall time so far (all sessions), s.
+    /// Training wall time so far (every resumed run together), s.
     pub wall_s: f64,
     /// The sampling stream.
     pub rng: RngState,
@@ -548,7 +548,7 @@ pub struct ImitateOptions {
     pub labels: Vec<PathBuf>,
     /// Stop at this many updates in all.
     pub updates: u64,
-    /// Stop after this many seconds of this session's wall time.
+    /// Stop after this many seconds of this run's wall time (not counting resumed runs before it).
     pub seconds: Option<f64>,
     /// Continue from the latest checkpoint in `out/checkpoints`.
     pub resume: bool,
@@ -651,7 +651,7 @@ pub fn imitate(
     // The log keeps the rows up to the checkpoint resumed from.
     let log = opts.out.join("log.csv");
     truncate_log(&log, state.updates)?;
-    let session = Instant::now();
+    let started = Instant::now();
     let wall0 = state.wall_s;
     let mut sums = Losses::default();
     let mut since = 0usize;
@@ -659,7 +659,7 @@ pub fn imitate(
     while state.updates < opts.updates {
         if opts
             .seconds
-            .is_some_and(|s| session.elapsed().as_secs_f64() >= s)
+            .is_some_and(|s| started.elapsed().as_secs_f64() >= s)
         {
             break;
         }
@@ -684,7 +684,7 @@ pub fn imitate(
         sums.agreement += parts.agreement;
         since += 1;
         if state.updates % config.eval_every == 0 || state.updates == opts.updates {
-            state.wall_s = wall0 + session.elapsed().as_secs_f64();
+            state.wall_s = wall0 + started.elapsed().as_secs_f64();
             let n = since.max(1) as f64;
             let mean = Losses {
                 choice: sums.choice / n,
@@ -716,7 +716,7 @@ pub fn imitate(
             since = 0;
         }
     }
-    state.wall_s = wall0 + session.elapsed().as_secs_f64();
+    state.wall_s = wall0 + started.elapsed().as_secs_f64();
     if state.updates != saved_at {
         // Out of time between evaluations: keep the updates since the last
         // checkpoint (a resumed run goes on from here; the next row's mean
@@ -882,7 +882,7 @@ fn save_checkpoint(
     )
 }
 
-/// Reads a checkpoint of [`save_checkpoint`].
+/// Reads a checkpoint of `save_checkpoint`.
 pub fn load_checkpoint(
     path: &Path,
     device: &Device,

@@ -181,7 +181,7 @@ pub fn peak_memory_mb() -> f64 {
 
 /// Runs `episodes` episodes from `seed` with a fresh policy per episode
 /// (`make(seed of the episode)`) on the current rayon pool, and summarises
-/// IoU_T and AD_T ([`crate::plan::evaluate`]).
+/// IoU_T and AD_T ([`mod@crate::plan::evaluate`]).
 pub fn evaluate(
     config: &EnvConfig,
     episodes: usize,

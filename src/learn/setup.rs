@@ -18,7 +18,7 @@ use indicatif::ProgressBar;
 use std::path::Path;
 use std::path::PathBuf;
 
-/// Options of [`train`] beyond the settings.
+/// Options of [`super::train::train`] beyond the settings.
 pub struct TrainOptions {
     /// The run's folder.
     pub dir: PathBuf,

@@ -3,7 +3,7 @@
 //!
 //! - [`lookahead`]: the physics-checked planner, which tries proposals on
 //!   forks of the environment and takes the best simulated outcome.
-//! - [`evaluate`]: one evaluation of a policy or the planner over episodes,
+//! - [`mod@evaluate`]: one evaluation of a policy or the planner over episodes,
 //!   streaming (as many environments as threads, reused), with the Table 1
 //!   summary that the command line, training and the benches print.
 //! - [`robust`]: robust planning's sampled executions, screening and score.

@@ -20,7 +20,7 @@ pub enum Proposer {
     Learned,
     /// Both: cross-correlation's k and the network's k, each placement
     /// once (cross-correlation's first). The network's proposals fill the
-    /// goal better, the baseline's settle better (`docs/imitation.md`).
+    /// goal better, the baseline's settle better (`examples/studies/README.md`).
     Both,
 }
 
@@ -62,7 +62,7 @@ const LEARNED_PRESET_CANDIDATES: usize = 1;
 const LEARNED_PRESET_AD_WEIGHT: f64 = 1.0;
 /// `lookahead-learned`'s weight of the shipped value network's V
 /// ([`QPolicy::learned_value`]): 1, so that the score plus V predicts the
-/// score three placements on. Chosen by measurement (`docs/imitation.md`).
+/// score three placements on. Chosen by measurement (`examples/studies/README.md`).
 const LEARNED_PRESET_VALUE_WEIGHT: f64 = 1.0;
 
 /// The planner's settings.
@@ -213,8 +213,8 @@ impl LookaheadConfig {
     /// `drystack_planner_config_new_preset`): the shipped network and
     /// cross-correlation each proposing their best position at each of the
     /// 8 yaws, scored by IoU_t + AD_t plus the shipped value network's V of
-    /// the state each leaves; by measurement (`docs/imitation.md`, "Expert
-    /// iteration: a value of the next placements").
+    /// the state each leaves; by measurement (`models/cpu-v2-value.json`;
+    /// the study in `examples/studies/README.md`, "Expert iteration").
     pub fn learned() -> Self {
         LookaheadConfig {
             proposer: LEARNED_PRESET_PROPOSER,

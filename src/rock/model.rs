@@ -67,13 +67,13 @@ pub struct ShapeStats {
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum RockError {
     /// A file could not be read, parsed or written.
-    #[error("{0}")]
+    #[error(transparent)]
     File(#[from] FileError),
     /// Generation failed.
-    #[error("{0}")]
+    #[error(transparent)]
     Generate(#[from] GenerateError),
     /// Decomposition settings out of range.
-    #[error("{0}")]
+    #[error(transparent)]
     Decomposition(#[from] DecompositionError),
     /// An index past the end of a rock set.
     #[error("rock index {index} is out of range (the set has {len} rocks)")]

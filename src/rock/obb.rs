@@ -13,7 +13,7 @@
 use super::mesh::TriMesh;
 use nalgebra::{Matrix3, Vector2, Vector3};
 
-/// An oriented box: `centre + Σ axes[k]·s_k` for |s_k| ≤ extents[k] / 2.
+/// An oriented box: `centre + Σ axes[k]·s_k` for `|s_k| ≤ extents[k] / 2`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Obb {
     /// Centre, m.

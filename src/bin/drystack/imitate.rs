@@ -22,7 +22,7 @@ pub struct ImitateArgs {
     /// Total updates.
     #[arg(long, default_value_t = 20_000)]
     pub updates: u64,
-    /// Stop after this many hours of this session (a checkpoint is kept at every evaluation and at the stop).
+    /// Stop after this many hours of this run (a checkpoint is kept at every evaluation and at the stop).
     #[arg(long)]
     pub hours: Option<f64>,
     /// Continue from the latest checkpoint in OUT/checkpoints (settings come from it).

@@ -158,7 +158,7 @@ impl CustomOp3 for ConvT2 {
 
 /// The 2×2 stride-2 transposed convolution of `x` (B, Cin, H, W) with `w`
 /// (Cin, Cout, 2, 2) plus `bias` (Cout), then ReLU if `relu`:
-/// out[b, o, 2i + a, 2j + c] = Σ_ci x[b, ci, i, j]·w[ci, o, a, c] + bias[o].
+/// `out[b, o, 2i + a, 2j + c] = Σ_ci x[b, ci, i, j]·w[ci, o, a, c] + bias[o]`.
 /// Equal to candle's `conv_transpose2d(w, 0, 0, 2, 1) + bias`, faster for
 /// f32 on the CPU (other dtypes and devices use candle's op).
 pub fn conv_transpose2x2(x: &Tensor, w: &Tensor, bias: &Tensor, relu: bool) -> Result<Tensor> {

@@ -7,8 +7,6 @@
 mod env;
 mod fork;
 mod imitate;
-mod imitation_levers;
-mod levers;
 mod noise;
 mod physics;
 mod physics_modes;
@@ -71,28 +69,6 @@ pub enum BenchCommand {
         #[arg(long)]
         json: bool,
     },
-    /// The cpu preset's levers: the preset and, one at a time, each lever
-    /// undone, trained for the same wall time (child `drystack train` runs
-    /// under OUT/NAME) and evaluated on the same held-out episodes. A
-    /// variant with a result in OUT is not run again.
-    Levers {
-        /// Training wall time per variant, min.
-        #[arg(long, default_value_t = 10.0)]
-        minutes: f64,
-        /// Evaluation episodes per variant.
-        #[arg(long, default_value_t = 100)]
-        episodes: usize,
-        /// Seed of the first evaluation episode.
-        #[arg(long, default_value_t = 1)]
-        seed: u64,
-        /// Folder of the runs and the results (levers.md, levers.json).
-        #[arg(long, default_value = "runs/levers")]
-        out: std::path::PathBuf,
-        /// Only these variants, comma-separated (cpu, margin-radius-2, no-demonstrations,
-        /// one-step, thesis-filters, full-resolution, unscaled, thesis-epsilon).
-        #[arg(long)]
-        only: Option<String>,
-    },
     /// The cost of learning from labels and of deciding, per network yaw
     /// count and batch size (drystack imitate's update; a greedy decision).
     Imitate {
@@ -111,26 +87,6 @@ pub enum BenchCommand {
         /// Print one JSON object on the last line as well.
         #[arg(long)]
         json: bool,
-    },
-    /// Imitation against itself with one lever undone at a time (a target
-    /// left out, one yaw, half the labels), the same minutes of training
-    /// each, then held-out episodes.
-    ImitationLevers {
-        /// A label folder (drystack label --out).
-        #[arg(long)]
-        labels: std::path::PathBuf,
-        /// Training wall time per variant, min.
-        #[arg(long, default_value_t = 20.0)]
-        minutes: f64,
-        /// Evaluation episodes per variant.
-        #[arg(long, default_value_t = 100)]
-        episodes: usize,
-        /// Seed of the first evaluation episode.
-        #[arg(long, default_value_t = 1)]
-        seed: u64,
-        /// Folder of the runs and the results (imitation-levers.md, .json).
-        #[arg(long, default_value = "runs/imitation-levers")]
-        out: std::path::PathBuf,
     },
     /// How well a fork of the environment (StackEnv::fork, a world rebuilt from
     /// the resting rocks) predicts a step: cross-correlation's placements, each
@@ -360,26 +316,6 @@ pub fn run(cmd: BenchCommand) -> Result<(), String> {
                 json,
             )
         }
-        BenchCommand::ImitationLevers {
-            labels,
-            minutes,
-            episodes,
-            seed,
-            out,
-        } => imitation_levers::run(&labels, minutes, episodes, seed, &out),
-        BenchCommand::Levers {
-            minutes,
-            episodes,
-            seed,
-            out,
-            only,
-        } => levers::run(&levers::LeverOptions {
-            minutes,
-            episodes,
-            seed,
-            out,
-            only: only.map(|s| s.split(',').map(|x| x.trim().to_string()).collect()),
-        }),
         BenchCommand::Planner {
             candidates,
             yaws,
