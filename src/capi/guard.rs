@@ -219,7 +219,9 @@ pub(crate) fn guard_free(f: impl FnOnce()) {
 /// Fault injection, for testing a caller's (and this library's) handling of
 /// `DRYSTACK_ERR_INTERNAL`: when the environment variable
 /// `DRYSTACK_INJECT_PANIC` holds N > 0 at the first call, every N-th
-/// guarded call panics inside its guard before its body runs.
+/// guarded call panics inside its guard before its body runs. Only with
+/// the `fault-injection` feature (the tests' build).
+#[cfg(feature = "fault-injection")]
 fn injected_panic_due() -> bool {
     use std::sync::atomic::{AtomicU64, Ordering};
     use std::sync::OnceLock;
@@ -232,6 +234,12 @@ fn injected_panic_due() -> bool {
             .unwrap_or(0)
     });
     every > 0 && (CALLS.fetch_add(1, Ordering::Relaxed) + 1).is_multiple_of(every)
+}
+
+/// Without the `fault-injection` feature nothing is injected.
+#[cfg(not(feature = "fault-injection"))]
+fn injected_panic_due() -> bool {
+    false
 }
 
 /// The message of the most recent failed call on this thread, or "" if none
