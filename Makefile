@@ -38,12 +38,17 @@ python: deps $(VENV)/.pinned
 		-i $(VENV)/bin/python --out target/wheels
 	$(VENV)/bin/pip install --quiet --force-reinstall --no-deps target/wheels/drystack-*-abi3-*.whl
 
-## make test-python: the package built (dev profile) into $(VENV), its lints and pytest.
+## make test-python: the package built (dev profile) into $(VENV), clippy on its core, ruff
+## (lint and format), mypy --strict on python/drystack, stubtest of the stubs against the
+## compiled core, and pytest.
 test-python: deps $(VENV)/.pinned
 	$(CARGO) clippy -p drystack-python -- -D warnings
 	$(CARGO) build
 	VIRTUAL_ENV=$(abspath $(VENV)) PATH=$(abspath $(VENV))/bin:$$PATH \
 		$(VENV)/bin/maturin develop --quiet -m python/Cargo.toml
+	cd python && ../$(VENV)/bin/ruff check drystack tests && ../$(VENV)/bin/ruff format --check drystack tests
+	cd python && ../$(VENV)/bin/mypy
+	cd python && ../$(VENV)/bin/python -m mypy.stubtest --allowlist stubtest-allowlist.txt drystack._drystack
 	cd python && DRYSTACK_LIB=$(abspath target/debug/libdrystack.so) ../$(VENV)/bin/pytest -q tests
 
 ## make test-ray: the Ray suite (python/tests_ray: drystack.ray against the command line,

@@ -22,10 +22,10 @@ from ._drystack import (
 )
 from ._drystack import rock_object_map as object_map
 from .env import StackEnv
+from .errors import Error, InvalidArgumentError, OutOfRangeError, PhysicsError, StateError
 from .evaluation import Evaluation, evaluate
 from .planner import Planner
 from .vector import VecStackEnv
-from .errors import Error, InvalidArgumentError, OutOfRangeError, PhysicsError, StateError
 
 __version__ = version()
 
@@ -35,6 +35,7 @@ def policy(name: str, seed: int = 0) -> Policy:
     (the shipped network, 8 yaws), "cross-correlation", "random-goal",
     "random", ... ``policy.act(observation)`` gives ``(action, yaw)``."""
     return Policy(name, seed)
+
 
 __all__ = [
     "Env",
@@ -52,13 +53,13 @@ __all__ = [
     "StateError",
     "VecEnv",
     "VecStackEnv",
-    "turned_object_map",
     "elevation_map",
     "errors",
     "evaluate",
     "object_map",
     "policy",
     "site_for_stones",
+    "turned_object_map",
     "version",
 ]
 

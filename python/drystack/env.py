@@ -2,13 +2,18 @@
 
 from __future__ import annotations
 
-from typing import Any, Optional
+from typing import TYPE_CHECKING, Any
 
 import gymnasium
 import numpy as np
 from gymnasium import spaces
 
 from ._drystack import Env
+
+if TYPE_CHECKING:
+    import numpy.typing as npt
+
+    from ._drystack import Info, Maps
 
 
 class StackEnv(gymnasium.Env):
@@ -36,9 +41,9 @@ class StackEnv(gymnasium.Env):
     ``ground_cell`` m cells, 0.01).
     """
 
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 2}
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 2}  # noqa: RUF012 (Gymnasium's Env declares it a plain class attribute)
 
-    def __init__(self, render_mode: Optional[str] = None, yaws: Optional[int] = None, **config: Any):
+    def __init__(self, render_mode: str | None = None, yaws: int | None = None, **config: Any):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             from .errors import InvalidArgumentError
 
@@ -66,14 +71,14 @@ class StackEnv(gymnasium.Env):
         n = self._env.action_count
         self.action_space = spaces.Discrete(n) if yaws is None else spaces.MultiDiscrete([yaws, n])
 
-    def reset(self, *, seed: Optional[int] = None, options: Optional[dict] = None):
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[Maps, Info]:
         super().reset(seed=seed)
         if seed is None:
             # Gymnasium's seeding: the first reset without a seed draws one.
             seed = int(self.np_random.integers(0, 2**63 - 1))
         return self._env.reset(seed)
 
-    def step(self, action):
+    def step(self, action: Any) -> tuple[Maps, float, bool, bool, Info]:
         if self.yaws is None:
             flat, yaw = int(action), 0.0
         else:
@@ -85,12 +90,12 @@ class StackEnv(gymnasium.Env):
             yaw = 2.0 * np.pi * k / self.yaws
         return self._env.step(flat, yaw)
 
-    def step_with_yaw(self, action: int, yaw: float):
+    def step_with_yaw(self, action: int, yaw: float) -> tuple[Maps, float, bool, bool, Info]:
         """Places at flat action ``action`` turned by ``yaw`` rad, any angle
         (a policy's ``act`` gives both); otherwise as :meth:`step`."""
         return self._env.step(int(action), float(yaw))
 
-    def render(self):
+    def render(self) -> npt.NDArray[np.uint8] | None:
         if self.render_mode == "rgb_array":
             return self._env.render()
         return None

@@ -1,10 +1,14 @@
 """The exceptions drystack raises. Every one is a :class:`Error`; bad input
 is also a :class:`ValueError`, so code that catches ``ValueError`` keeps
-working."""
+working.
 
+:class:`Error` is made in the Rust core (``drystack._drystack.Error``); its
+subclasses are made here, since each is also a builtin exception, and the
+core raises them as typed classes (``pyo3::import_exception!``)."""
 
-class Error(Exception):
-    """Base class of every error drystack raises, with the library's message."""
+from ._drystack import Error
+
+__all__ = ["Error", "InvalidArgumentError", "OutOfRangeError", "PhysicsError", "StateError"]
 
 
 class InvalidArgumentError(Error, ValueError):

@@ -5,8 +5,9 @@ from __future__ import annotations
 
 import json
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any, Optional, Sequence, Tuple, Union
+from typing import Any
 
 from . import _drystack
 from .errors import InvalidArgumentError
@@ -25,14 +26,14 @@ class Evaluation:
     step and its timings. ``table``: Table 1 as the command line prints it.
     """
 
-    reports: list = field(default_factory=list)
-    episodes: dict = field(default_factory=dict)
+    reports: list[dict[str, Any]] = field(default_factory=list)
+    episodes: dict[str, list[dict[str, Any]]] = field(default_factory=dict)
     table: str = ""
 
     def __str__(self) -> str:
         return self.table
 
-    def report(self, policy: str) -> dict:
+    def report(self, policy: str) -> dict[str, Any]:
         """The report of ``policy``."""
         for r in self.reports:
             if r["policy"] == policy:
@@ -40,7 +41,7 @@ class Evaluation:
         raise KeyError(policy)
 
 
-def policy_names(policies: Union[str, Sequence[str]]) -> list:
+def policy_names(policies: str | Sequence[str]) -> list[str]:
     """The policies of a comma-separated string or a sequence, checked non-empty."""
     names = [p.strip() for p in policies.split(",")] if isinstance(policies, str) else list(policies)
     if not names or any(not isinstance(p, str) or not p for p in names):
@@ -48,7 +49,7 @@ def policy_names(policies: Union[str, Sequence[str]]) -> list:
     return names
 
 
-def planner_for(policy: str, planner: Optional[dict]) -> Optional[dict]:
+def planner_for(policy: str, planner: dict[str, Any] | None) -> dict[str, Any] | None:
     """The planner options of one policy: ``planner`` for a planner's name
     (with its ``policy`` key set), None for a policy over maps."""
     if policy not in PLANNERS:
@@ -56,7 +57,12 @@ def planner_for(policy: str, planner: Optional[dict]) -> Optional[dict]:
     return dict(planner or {}, policy=policy)
 
 
-def assemble(names: list, parts: dict, walls: dict, planner: Optional[dict]) -> Evaluation:
+def assemble(
+    names: list[str],
+    parts: dict[str, list[str]],
+    walls: dict[str, float],
+    planner: dict[str, Any] | None,
+) -> Evaluation:
     """The evaluation of ``names`` from their episodes' JSON parts (any
     split, any order) and wall times, s."""
     out = Evaluation()
@@ -70,15 +76,15 @@ def assemble(names: list, parts: dict, walls: dict, planner: Optional[dict]) -> 
 
 
 def evaluate(
-    policies: Union[str, Sequence[str]] = "random,random-goal,cross-correlation",
+    policies: str | Sequence[str] = "random,random-goal,cross-correlation",
     episodes: int = 100,
     seed: int = 1,
     *,
     rocks: Any = "test",
     physics: str = "exact",
-    threads: Optional[int] = None,
-    planner: Optional[dict] = None,
-    placement_noise: Optional[Tuple[float, ...]] = None,
+    threads: int | None = None,
+    planner: dict[str, Any] | None = None,
+    placement_noise: tuple[float, ...] | None = None,
 ) -> Evaluation:
     """``drystack evaluate`` in this process: ``episodes`` episodes of each
     policy, episode e seeded ``seed + e``, on ``threads`` Rust threads (None:

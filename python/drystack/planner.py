@@ -47,7 +47,7 @@ class Planner:
     def __init__(self, policy: str = "lookahead", *, seed: int = 0, **options: Any):
         self._planner = _drystack.Planner(policy, seed=seed, **options)
 
-    def plan(self, env: Any) -> dict:
+    def plan(self, env: Any) -> dict[str, Any]:
         """Where to place ``env``'s next rock (``env`` itself is left as it
         is): ``action`` (flat), ``yaw`` (rad), ``rock`` (its place in the
         queue), ``score``, ``proposals``, ``spread`` (a robust plan's
@@ -56,13 +56,13 @@ class Planner:
         ``candidates`` entry. The GIL is released while it simulates."""
         return self._planner.plan(core_env(env))
 
-    def step(self, env: Any):
+    def step(self, env: Any) -> tuple[Any, float, bool, bool, dict[str, Any], dict[str, Any]]:
         """Plans and takes the step on ``env``: Gymnasium's ``(observation,
         reward, terminated, truncated, info)`` with the plan added last."""
         return self._planner.step(core_env(env))
 
     @property
-    def options(self) -> dict:
+    def options(self) -> dict[str, Any]:
         """Every setting of the planner, by name."""
         return self._planner.options
 

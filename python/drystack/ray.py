@@ -13,14 +13,15 @@ from __future__ import annotations
 
 import sys
 import time
-from typing import Any, Callable, Iterable, Optional, Sequence, Tuple, Union
+from collections.abc import Iterable, Iterator, Sequence
+from typing import Any, Callable
 
 from . import _drystack
 from .errors import InvalidArgumentError
 from .evaluation import PLANNERS, Evaluation, assemble, policy_names
 
 
-def _ray(address: Optional[str], workers: Optional[int]):
+def _ray(address: str | None, workers: int | None) -> Any:
     """The ray module, initialised (locally with ``workers`` CPUs when no
     address is given and none is running)."""
     try:
@@ -35,7 +36,7 @@ def _ray(address: Optional[str], workers: Optional[int]):
     return ray
 
 
-def _workers(ray, workers: Optional[int]) -> int:
+def _workers(ray: Any, workers: int | None) -> int:
     if workers is None:
         workers = int(ray.cluster_resources().get("CPU", 1))
     if not isinstance(workers, int) or workers < 1:
@@ -43,14 +44,16 @@ def _workers(ray, workers: Optional[int]) -> int:
     return workers
 
 
-def _bounded(ray, jobs: Iterable[Callable[[], Any]], limit: int, done: Callable[[Any, Any], None]):
+def _bounded(
+    ray: Any, jobs: Iterable[Callable[[], Any]], limit: int, done: Callable[[Any, Any], None]
+) -> None:
     """Runs ``jobs`` (each starts one task and gives its ObjectRef) with at
     most ``limit`` in flight, calling ``done(key, result)`` as each ends."""
-    pending = {}
-    jobs = iter(jobs)
+    pending: dict[Any, Any] = {}
+    queue = iter(jobs)
     while True:
         while len(pending) < limit:
-            job = next(jobs, None)
+            job = next(queue, None)
             if job is None:
                 break
             key, ref = job()
@@ -62,30 +65,46 @@ def _bounded(ray, jobs: Iterable[Callable[[], Any]], limit: int, done: Callable[
             done(pending.pop(ref), ray.get(ref))
 
 
-def _episodes(policy, first, count, seed, rocks, physics, planner, placement_noise):
+def _episodes(
+    policy: str,
+    first: int,
+    count: int,
+    seed: int,
+    rocks: str,
+    physics: str,
+    planner: dict[str, Any] | None,
+    placement_noise: tuple[float, ...] | None,
+) -> str:
     return _drystack.evaluate_episodes(
-        policy, episodes=count, first=first, seed=seed, rocks=rocks, physics=physics,
-        threads=1, planner=planner, placement_noise=placement_noise,
+        policy,
+        episodes=count,
+        first=first,
+        seed=seed,
+        rocks=rocks,
+        physics=physics,
+        threads=1,
+        planner=planner,
+        placement_noise=placement_noise,
     )
 
 
-def _label(settings, episode):
+def _label(settings: str, episode: int) -> bytes:
     # One core per task, as Ray counts them.
     return _drystack.label_episode(settings, episode, threads=1)
 
 
 def evaluate(
-    policies: Union[str, Sequence[str]] = "random,random-goal,cross-correlation",
+    policies: str | Sequence[str] = "random,random-goal,cross-correlation",
     episodes: int = 100,
     seed: int = 1,
     *,
     rocks: str = "test",
     physics: str = "exact",
-    planner: Optional[dict] = None,
-    placement_noise: Optional[Tuple[float, ...]] = None,
-    workers: Optional[int] = None,
+    planner: dict[str, Any] | None = None,
+    placement_noise: tuple[float, ...] | None = None,
+    workers: int | None = None,
     chunk: int = 1,
-    address: Optional[str] = None,
+    address: str | None = None,
     progress: bool = True,
 ) -> Evaluation:
     """:func:`drystack.evaluate` as Ray tasks: each task runs ``chunk``
@@ -104,34 +123,41 @@ def evaluate(
     ray = _ray(address, workers)
     limit = _workers(ray, workers)
     task = ray.remote(num_cpus=1)(_episodes)
-    parts = {n: [] for n in names}
-    started = {}
-    walls = {}
-    left = {n: episodes for n in names}
+    parts: dict[str, list[str]] = {n: [] for n in names}
+    started: dict[str, float] = {}
+    walls: dict[str, float] = {}
+    left = dict.fromkeys(names, episodes)
 
-    def jobs():
+    def jobs() -> Iterator[Callable[[], Any]]:
         for name in names:
             options = planner if name in PLANNERS else None
             for first in range(0, episodes, chunk):
                 count = min(chunk, episodes - first)
 
-                def start(name=name, first=first, count=count, options=options):
+                def start(
+                    name: str = name,
+                    first: int = first,
+                    count: int = count,
+                    options: dict[str, Any] | None = options,
+                ) -> tuple[tuple[str, int], Any]:
                     started.setdefault(name, time.perf_counter())
-                    ref = task.remote(name, first, count, seed, rocks, physics, options,
-                                      placement_noise)
+                    ref = task.remote(name, first, count, seed, rocks, physics, options, placement_noise)
                     return (name, count), ref
 
                 yield start
 
-    def done(key, text):
+    def done(key: tuple[str, int], text: str) -> None:
         name, count = key
         parts[name].append(text)
         left[name] -= count
         if left[name] == 0:
             walls[name] = time.perf_counter() - started[name]
         if progress:
-            print(f"drystack.ray.evaluate: {name} {episodes - left[name]}/{episodes} episodes",
-                  file=sys.stderr, flush=True)
+            print(
+                f"drystack.ray.evaluate: {name} {episodes - left[name]}/{episodes} episodes",
+                file=sys.stderr,
+                flush=True,
+            )
 
     _bounded(ray, jobs(), limit, done)
     return assemble(names, parts, walls, planner)
@@ -145,13 +171,13 @@ def label(
     rocks: str = "train",
     episode_length: int = 30,
     physics: str = "exact",
-    planner: Optional[dict] = None,
+    planner: dict[str, Any] | None = None,
     rollout: str = "teacher",
     teacher_share: float = 0.0,
-    workers: Optional[int] = None,
-    address: Optional[str] = None,
+    workers: int | None = None,
+    address: str | None = None,
     progress: bool = True,
-) -> dict:
+) -> dict[str, Any]:
     """``drystack label`` as Ray tasks: the teacher (the planner with
     ``planner``'s options) labels episodes ``0..episodes`` into the folder
     ``out`` (one shard per episode, written here as each task ends, and the
@@ -161,8 +187,13 @@ def label(
     shipped network takes the steps but for ``teacher_share`` of them).
     Returns ``shards``, ``states``, ``made``, ``made_states`` and ``wall_s``."""
     settings = _drystack.label_settings(
-        seed=seed, rocks=rocks, episode_length=episode_length, physics=physics,
-        planner=planner, rollout=rollout, teacher_share=teacher_share,
+        seed=seed,
+        rocks=rocks,
+        episode_length=episode_length,
+        physics=physics,
+        planner=planner,
+        rollout=rollout,
+        teacher_share=teacher_share,
     )
     folder = _drystack.LabelFolder(out, settings, episodes)
     todo = folder.todo()
@@ -174,17 +205,25 @@ def label(
         limit = _workers(ray, workers)
         task = ray.remote(num_cpus=1)(_label)
 
-        def jobs():
+        def jobs() -> Iterator[Callable[[], Any]]:
             for e in todo:
-                yield lambda e=e: (e, task.remote(settings, e))
 
-        def done(e, shard):
+                def start(e: int = e) -> tuple[int, Any]:
+                    return e, task.remote(settings, e)
+
+                yield start
+
+        def done(e: int, shard: Any) -> None:
             header = folder.add(shard)
             made["shards"] += 1
             made["states"] += header["states"]
             if progress:
-                print(f"drystack.ray.label: episode {e} labelled ({header['states']} states, "
-                      f"{have + made['shards']}/{episodes} shards)", file=sys.stderr, flush=True)
+                print(
+                    f"drystack.ray.label: episode {e} labelled ({header['states']} states, "
+                    f"{have + made['shards']}/{episodes} shards)",
+                    file=sys.stderr,
+                    flush=True,
+                )
 
         _bounded(ray, jobs(), limit, done)
     return {

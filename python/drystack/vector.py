@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
-from typing import Any, Optional
+from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 from gymnasium import spaces
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
@@ -26,7 +27,7 @@ class VecStackEnv(VectorEnv):
     observation. The keywords are :class:`drystack.StackEnv`'s.
     """
 
-    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP}
+    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP}  # noqa: RUF012 (Gymnasium's VectorEnv declares it a plain class attribute)
 
     def __init__(self, num_envs: int, **config: Any):
         self._envs = VecEnv(num_envs, **config)
@@ -46,9 +47,13 @@ class VecStackEnv(VectorEnv):
         self.action_space = batch_space(self.single_action_space, num_envs)
         self._ended = np.zeros(num_envs, dtype=bool)
 
-    def reset(self, *, seed: Optional[int] = None, options: Optional[dict] = None):
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[dict[str, npt.NDArray[np.float32]], dict[str, Any]]:
         if seed is not None and (not isinstance(seed, (int, np.integer)) or seed < 0):
-            raise InvalidArgumentError(f"seed must be an int >= 0 (environment k gets seed + k), got {seed!r}")
+            raise InvalidArgumentError(
+                f"seed must be an int >= 0 (environment k gets seed + k), got {seed!r}"
+            )
         super().reset(seed=seed)
         if seed is None:
             seed = int(self.np_random.integers(0, 2**62))
@@ -56,7 +61,15 @@ class VecStackEnv(VectorEnv):
         self._ended[:] = False
         return obs, _vector_info(infos)
 
-    def step(self, actions):
+    def step(
+        self, actions: npt.ArrayLike
+    ) -> tuple[
+        dict[str, npt.NDArray[np.float32]],
+        npt.NDArray[np.float64],
+        npt.NDArray[np.bool_],
+        npt.NDArray[np.bool_],
+        dict[str, Any],
+    ]:
         actions = np.asarray(actions)
         if actions.shape != (self.num_envs,) or not np.issubdtype(actions.dtype, np.integer):
             raise InvalidArgumentError(
@@ -70,16 +83,16 @@ class VecStackEnv(VectorEnv):
             for key, value in first.items():
                 obs[key][k] = value
             infos[k] = info
-        terminated = np.array(terminated, dtype=bool)
-        truncated = np.array(truncated, dtype=bool)
-        self._ended = terminated | truncated
-        return obs, np.array(rewards, dtype=np.float64), terminated, truncated, _vector_info(infos)
+        ended = np.array(terminated, dtype=bool)
+        cut = np.array(truncated, dtype=bool)
+        self._ended = ended | cut
+        return obs, np.array(rewards, dtype=np.float64), ended, cut, _vector_info(infos)
 
 
-def _vector_info(infos: list) -> dict:
+def _vector_info(infos: list[dict[str, Any]]) -> dict[str, Any]:
     """Per-environment info dicts as Gymnasium's vector info: an array per
     key and its ``_key`` mask."""
-    out: dict = {}
+    out: dict[str, Any] = {}
     for key in INFO_KEYS:
         have = np.array([key in i for i in infos], dtype=bool)
         out[key] = np.array([i.get(key, 0) for i in infos])

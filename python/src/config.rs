@@ -31,38 +31,33 @@ pub(crate) const OPTIONS: [&str; 16] = [
 ];
 
 /// `value` as a `T`, or an error naming the option and what it needs.
-fn get<'py, T: FromPyObject<'py>>(
-    py: Python<'_>,
-    key: &str,
-    value: &Bound<'py, PyAny>,
-    what: &str,
-) -> PyResult<T> {
+fn get<'py, T: FromPyObject<'py>>(key: &str, value: &Bound<'py, PyAny>, what: &str) -> PyResult<T> {
     value
         .extract()
-        .map_err(|_| invalid(py, format!("{key} must be {what}")))
+        .map_err(|_| invalid(format!("{key} must be {what}")))
 }
 
 /// A positive finite length or speed.
-fn positive(py: Python<'_>, key: &str, x: f64, unit: &str) -> PyResult<f64> {
+fn positive(key: &str, x: f64, unit: &str) -> PyResult<f64> {
     if x.is_finite() && x > 0.0 {
         Ok(x)
     } else {
-        Err(invalid(py, format!("{key} must be > 0 {unit}, got {x}")))
+        Err(invalid(format!("{key} must be > 0 {unit}, got {x}")))
     }
 }
 
 /// An (n, 3) float64 array as points.
-fn points_of(py: Python<'_>, key: &str, value: &Bound<'_, PyAny>) -> PyResult<Vec<[f64; 3]>> {
-    let array: PyReadonlyArray2<'_, f64> = get(py, key, value, "an (n, 3) float64 array")?;
+fn points_of(key: &str, value: &Bound<'_, PyAny>) -> PyResult<Vec<[f64; 3]>> {
+    let array: PyReadonlyArray2<'_, f64> = get(key, value, "an (n, 3) float64 array")?;
     let a = array.as_array();
     if a.ncols() != 3 {
-        return Err(invalid(
-            py,
-            format!("{key} is {:?}: it needs 3 columns", a.dim()),
-        ));
+        return Err(invalid(format!(
+            "{key} is {:?}: it needs 3 columns",
+            a.dim()
+        )));
     }
     if let Some(k) = a.iter().position(|v| !v.is_finite()) {
-        return Err(invalid(py, format!("{key}: coordinate {k} is not finite")));
+        return Err(invalid(format!("{key}: coordinate {k} is not finite")));
     }
     Ok(a.rows().into_iter().map(|r| [r[0], r[1], r[2]]).collect())
 }
@@ -70,76 +65,65 @@ fn points_of(py: Python<'_>, key: &str, value: &Bound<'_, PyAny>) -> PyResult<Ve
 /// A site: "thesis", a scale factor of the thesis's site, or a dict of
 /// `pixel` (m), `rows`, `cols`, `object_pixels` and `max_z` (m), each
 /// defaulting to the thesis's.
-fn site_of(py: Python<'_>, value: &Bound<'_, PyAny>) -> PyResult<Site> {
+fn site_of(value: &Bound<'_, PyAny>) -> PyResult<Site> {
     if let Ok(name) = value.extract::<String>() {
         return match name.as_str() {
             "thesis" => Ok(Site::THESIS),
-            other => Err(invalid(
-                py,
-                format!("site {other:?}: the named site is \"thesis\""),
-            )),
+            other => Err(invalid(format!(
+                "site {other:?}: the named site is \"thesis\""
+            ))),
         };
     }
     let site = if let Ok(factor) = value.extract::<f64>() {
-        Site::scaled(positive(py, "site (a scale factor)", factor, "")?)
+        Site::scaled(positive("site (a scale factor)", factor, "")?)
     } else if let Ok(d) = value.downcast::<PyDict>() {
         let mut site = Site::THESIS;
         for (k, v) in d.iter() {
-            let key: String = get(py, "site's keys", &k, "str")?;
+            let key: String = get("site's keys", &k, "str")?;
             match key.as_str() {
-                "pixel" => site.pixel = get(py, "site pixel", &v, "a float (m)")?,
-                "rows" => site.rows = get(py, "site rows", &v, "an int")?,
-                "cols" => site.cols = get(py, "site cols", &v, "an int")?,
-                "object_pixels" => {
-                    site.object_pixels = get(py, "site object_pixels", &v, "an int")?
-                }
-                "max_z" => site.max_z = get(py, "site max_z", &v, "a float (m)")?,
+                "pixel" => site.pixel = get("site pixel", &v, "a float (m)")?,
+                "rows" => site.rows = get("site rows", &v, "an int")?,
+                "cols" => site.cols = get("site cols", &v, "an int")?,
+                "object_pixels" => site.object_pixels = get("site object_pixels", &v, "an int")?,
+                "max_z" => site.max_z = get("site max_z", &v, "a float (m)")?,
                 other => {
-                    return Err(invalid(
-                        py,
-                        format!(
-                            "unknown site key {other:?} (pixel, rows, cols, object_pixels, max_z)"
-                        ),
-                    ))
+                    return Err(invalid(format!(
+                        "unknown site key {other:?} (pixel, rows, cols, object_pixels, max_z)"
+                    )))
                 }
             }
         }
         site
     } else {
         return Err(invalid(
-            py,
             "site must be \"thesis\", a scale factor or a dict of pixel, rows, cols, \
              object_pixels and max_z"
                 .into(),
         ));
     };
     site.check()
-        .map_err(|e| invalid(py, format!("site: {}", drystack::report(&e))))?;
+        .map_err(|e| invalid(format!("site: {}", drystack::report(&e))))?;
     Ok(site)
 }
 
 /// A ground from `(vertices, triangles)`: (n, 3) float64 m in the world
 /// frame and (m, 3) int64 indices; open surfaces are fine.
-fn ground_mesh(py: Python<'_>, value: &Bound<'_, PyAny>) -> PyResult<TriMesh> {
+fn ground_mesh(value: &Bound<'_, PyAny>) -> PyResult<TriMesh> {
     let (v, t): (Bound<'_, PyAny>, Bound<'_, PyAny>) = get(
-        py,
         "ground",
         value,
         "a (vertices, triangles) pair of (n, 3) float64 and (m, 3) int64 arrays",
     )?;
-    let vertices = points_of(py, "ground vertices", &v)?;
-    let tri: PyReadonlyArray2<'_, i64> = get(py, "ground triangles", &t, "an (m, 3) int64 array")?;
+    let vertices = points_of("ground vertices", &v)?;
+    let tri: PyReadonlyArray2<'_, i64> = get("ground triangles", &t, "an (m, 3) int64 array")?;
     let tri = tri.as_array();
     if tri.ncols() != 3 || tri.nrows() == 0 {
-        return Err(invalid(
-            py,
-            format!(
-                "ground triangles are {:?}: they need 3 columns and a row",
-                tri.dim()
-            ),
-        ));
+        return Err(invalid(format!(
+            "ground triangles are {:?}: they need 3 columns and a row",
+            tri.dim()
+        )));
     }
-    let triangles = triangle_indices(py, tri, vertices.len(), "ground triangle")?;
+    let triangles = triangle_indices(tri, vertices.len(), "ground triangle")?;
     Ok(TriMesh {
         vertices,
         triangles,
@@ -148,10 +132,7 @@ fn ground_mesh(py: Python<'_>, value: &Bound<'_, PyAny>) -> PyResult<TriMesh> {
 
 /// The configuration from the keywords of `options` (any of [`OPTIONS`];
 /// the thesis's evaluation setting for those left out).
-pub(crate) fn make_config(
-    py: Python<'_>,
-    options: Option<&Bound<'_, PyDict>>,
-) -> PyResult<EnvConfig> {
+pub(crate) fn make_config(options: Option<&Bound<'_, PyDict>>) -> PyResult<EnvConfig> {
     let mut config = EnvConfig::default();
     let (mut ground_points, mut ground_cell) = (None, 0.01);
     let mut ground = None;
@@ -159,82 +140,78 @@ pub(crate) fn make_config(
         return Ok(config);
     };
     for (k, v) in options.iter() {
-        let key: String = get(py, "option names", &k, "str")?;
+        let key: String = get("option names", &k, "str")?;
         if v.is_none() && key != "rocks" {
             continue;
         }
         match key.as_str() {
             "episode_length" => {
-                config.episode_length = get(py, &key, &v, "an int")?;
+                config.episode_length = get(&key, &v, "an int")?;
                 if config.episode_length == 0 {
-                    return Err(invalid(py, "episode_length must be at least 1".into()));
+                    return Err(invalid("episode_length must be at least 1".into()));
                 }
             }
             "goal_ratio" => {
-                let r: f64 = get(py, &key, &v, "a float")?;
+                let r: f64 = get(&key, &v, "a float")?;
                 if !(r.is_finite() && r > 0.0 && r <= 1.0) {
-                    return Err(invalid(
-                        py,
-                        format!("goal_ratio must be in (0, 1], got {r}"),
-                    ));
+                    return Err(invalid(format!("goal_ratio must be in (0, 1], got {r}")));
                 }
                 config.goal_ratio = r;
             }
             "reward" => {
-                let name: String = get(py, &key, &v, "a str")?;
+                let name: String = get(&key, &v, "a str")?;
                 config.reward_metric = match name.as_str() {
                     "iou" => RewardMetric::Iou,
                     "or" => RewardMetric::Or,
                     "diou" => RewardMetric::Diou,
                     "dor" => RewardMetric::Dor,
                     other => {
-                        return Err(invalid(
-                            py,
-                            format!("reward must be iou, or, diou or dor, got {other:?}"),
-                        ))
+                        return Err(invalid(format!(
+                            "reward must be iou, or, diou or dor, got {other:?}"
+                        )))
                     }
                 };
             }
             "reward_scale" => {
-                let s: f64 = get(py, &key, &v, "a float")?;
+                let s: f64 = get(&key, &v, "a float")?;
                 if !s.is_finite() {
-                    return Err(invalid(py, format!("reward_scale must be finite, got {s}")));
+                    return Err(invalid(format!("reward_scale must be finite, got {s}")));
                 }
                 config.reward_scale = s;
             }
             "physics" => {
-                let name: String = get(py, &key, &v, "\"exact\" or \"fast\"")?;
+                let name: String = get(&key, &v, "\"exact\" or \"fast\"")?;
                 let mode: PhysicsMode = name
                     .parse()
-                    .map_err(|e: drystack::bullet::UnknownMode| invalid(py, e.to_string()))?;
+                    .map_err(|e: drystack::bullet::UnknownMode| invalid(e.to_string()))?;
                 config.physics = mode.settings();
             }
             "rocks" => {
                 config.rocks = if v.is_none() {
                     RockSet::standard().test()
                 } else {
-                    rock_set(py, &v)?
+                    rock_set(&v)?
                 };
             }
-            "reference_heights" => config.reference_heights = get(py, &key, &v, "a bool")?,
+            "reference_heights" => config.reference_heights = get(&key, &v, "a bool")?,
             "place_time_limit" => {
-                let s: f64 = get(py, &key, &v, "a float (s)")?;
-                config.place.max_time = positive(py, &key, s, "s")?;
+                let s: f64 = get(&key, &v, "a float (s)")?;
+                config.place.max_time = positive(&key, s, "s")?;
             }
             "velocity_threshold" => {
-                let s: f64 = get(py, &key, &v, "a float (m/s)")?;
-                config.place.velocity_threshold = positive(py, &key, s, "m/s")?;
+                let s: f64 = get(&key, &v, "a float (m/s)")?;
+                config.place.velocity_threshold = positive(&key, s, "m/s")?;
             }
-            "min_contacts" => config.place.min_contacts = get(py, &key, &v, "an int")?,
-            "smooth_placing" => config.place.smooth = get(py, &key, &v, "a bool")?,
-            "site" => config.site = site_of(py, &v)?,
-            "ground" => ground = Some(ground_mesh(py, &v)?),
-            "ground_points" => ground_points = Some(points_of(py, &key, &v)?),
+            "min_contacts" => config.place.min_contacts = get(&key, &v, "an int")?,
+            "smooth_placing" => config.place.smooth = get(&key, &v, "a bool")?,
+            "site" => config.site = site_of(&v)?,
+            "ground" => ground = Some(ground_mesh(&v)?),
+            "ground_points" => ground_points = Some(points_of(&key, &v)?),
             "ground_cell" => {
-                let c: f64 = get(py, &key, &v, "a float (m)")?;
-                ground_cell = positive(py, &key, c, "m")?;
+                let c: f64 = get(&key, &v, "a float (m)")?;
+                ground_cell = positive(&key, c, "m")?;
             }
-            "placement_noise" => config.placement_noise = noise_of(py, &key, &v)?,
+            "placement_noise" => config.placement_noise = noise_of(&key, &v)?,
             // As Python answers an unexpected keyword.
             other => {
                 return Err(pyo3::exceptions::PyTypeError::new_err(format!(
@@ -244,20 +221,17 @@ pub(crate) fn make_config(
         }
     }
     let mesh = match (ground, ground_points) {
-        (Some(_), Some(_)) => {
-            return Err(invalid(py, "give ground or ground_points, not both".into()))
-        }
+        (Some(_), Some(_)) => return Err(invalid("give ground or ground_points, not both".into())),
         (Some(mesh), None) => Some(mesh),
         (None, Some(points)) => Some(
             height_field(&points, ground_cell)
-                .map_err(|e| invalid(py, format!("ground_points: {}", drystack::report(&e))))?,
+                .map_err(|e| invalid(format!("ground_points: {}", drystack::report(&e))))?,
         ),
         (None, None) => None,
     };
     if let Some(mesh) = mesh {
         config.ground = Some(
-            Ground::new(mesh)
-                .map_err(|e| invalid(py, format!("ground: {}", drystack::report(&e))))?,
+            Ground::new(mesh).map_err(|e| invalid(format!("ground: {}", drystack::report(&e))))?,
         );
     }
     Ok(config)
@@ -267,13 +241,9 @@ pub(crate) fn make_config(
 /// tilt)`: σ in m and rad, each finite and ≥ 0, the angles at most 45°
 /// (the position's bound, a tenth of the site, is checked where the
 /// environment is made).
-pub(crate) fn noise_of(
-    py: Python<'_>,
-    key: &str,
-    value: &Bound<'_, PyAny>,
-) -> PyResult<PlacementNoise> {
+pub(crate) fn noise_of(key: &str, value: &Bound<'_, PyAny>) -> PyResult<PlacementNoise> {
     let what = "a (position m, yaw rad[, tilt rad]) tuple of floats";
-    let sigmas: Vec<f64> = get(py, key, value, what)?;
+    let sigmas: Vec<f64> = get(key, value, what)?;
     let noise = match sigmas[..] {
         [position, yaw] => PlacementNoise {
             position,
@@ -285,11 +255,11 @@ pub(crate) fn noise_of(
             yaw,
             tilt,
         },
-        _ => return Err(invalid(py, format!("{key} must be {what}, got {sigmas:?}"))),
+        _ => return Err(invalid(format!("{key} must be {what}, got {sigmas:?}"))),
     };
     noise
         .validate(f64::INFINITY)
-        .map_err(|e| invalid(py, format!("{key}: {e}")))?;
+        .map_err(|e| invalid(format!("{key}: {e}")))?;
     Ok(noise)
 }
 
@@ -317,15 +287,15 @@ pub(crate) fn site_for_stones<'py>(
     object_pixels: usize,
 ) -> PyResult<Bound<'py, PyDict>> {
     let site = Site::for_stones(width, depth, stone, object_pixels)
-        .map_err(|e| invalid(py, drystack::report(&e)))?;
+        .map_err(|e| invalid(drystack::report(&e)))?;
     site_dict(py, &site)
 }
 
 /// The site of a dict from [`site_dict`] (or `None`: the thesis's).
-pub(crate) fn site_arg(py: Python<'_>, value: Option<&Bound<'_, PyAny>>) -> PyResult<Site> {
+pub(crate) fn site_arg(value: Option<&Bound<'_, PyAny>>) -> PyResult<Site> {
     match value {
         None => Ok(Site::THESIS),
         Some(v) if v.is_none() => Ok(Site::THESIS),
-        Some(v) => site_of(py, v),
+        Some(v) => site_of(v),
     }
 }

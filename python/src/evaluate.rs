@@ -19,15 +19,15 @@ use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyString};
 
 /// The exception of a failed plan or evaluation: the environment's own
 /// classes for its errors, `InvalidArgumentError` for the rest.
-pub(crate) fn plan_error(py: Python<'_>, e: &PlanError) -> PyErr {
+pub(crate) fn plan_error(e: &PlanError) -> PyErr {
     match e {
-        PlanError::Env(inner) => env_error(py, inner),
-        _ => invalid(py, drystack::report(e)),
+        PlanError::Env(inner) => env_error(inner),
+        _ => invalid(drystack::report(e)),
     }
 }
 
 /// A Python scalar as JSON (bool, int, float, str or None).
-fn json_of(py: Python<'_>, key: &str, v: &Bound<'_, PyAny>) -> PyResult<serde_json::Value> {
+fn json_of(key: &str, v: &Bound<'_, PyAny>) -> PyResult<serde_json::Value> {
     use serde_json::Value;
     if v.is_none() {
         return Ok(Value::Null);
@@ -43,22 +43,20 @@ fn json_of(py: Python<'_>, key: &str, v: &Bound<'_, PyAny>) -> PyResult<serde_js
         let x: f64 = v.extract()?;
         return serde_json::Number::from_f64(x)
             .map(Value::Number)
-            .ok_or_else(|| invalid(py, format!("planner option {key} must be finite, got {x}")));
+            .ok_or_else(|| invalid(format!("planner option {key} must be finite, got {x}")));
     }
     if v.is_instance_of::<PyString>() {
         return Ok(Value::String(v.extract()?));
     }
-    Err(invalid(
-        py,
-        format!("planner option {key} must be a bool, int, float, str or None"),
-    ))
+    Err(invalid(format!(
+        "planner option {key} must be a bool, int, float, str or None"
+    )))
 }
 
 /// The planner's settings: the preset of `name` ("lookahead" or
 /// "lookahead-learned") with `overrides` (the fields of `LookaheadConfig`
 /// by name: `candidates`, `yaws`, `depth`, `visible_rocks`, ...), checked.
 pub(crate) fn planner_config(
-    py: Python<'_>,
     name: &str,
     overrides: Option<&Bound<'_, PyDict>>,
 ) -> PyResult<LookaheadConfig> {
@@ -66,20 +64,17 @@ pub(crate) fn planner_config(
         .ok()
         .and_then(LookaheadConfig::preset)
         .ok_or_else(|| {
-            invalid(
-                py,
-                format!(
-                    "{name:?} is no planner (lookahead, lookahead-learned or lookahead-robust)"
-                ),
-            )
+            invalid(format!(
+                "{name:?} is no planner (lookahead, lookahead-learned or lookahead-robust)"
+            ))
         })?;
     let Some(overrides) = overrides else {
         return Ok(preset);
     };
-    let mut value = serde_json::to_value(&preset).map_err(|e| invalid(py, e.to_string()))?;
+    let mut value = serde_json::to_value(&preset).map_err(|e| invalid(e.to_string()))?;
     let fields = value
         .as_object_mut()
-        .ok_or_else(|| invalid(py, "the planner's settings are not an object".into()))?;
+        .ok_or_else(|| invalid("the planner's settings are not an object".into()))?;
     // Options at their zero are left out of the JSON.
     for key in ["jitter", "noise_samples", "screen_samples", "screen_keep"] {
         fields
@@ -93,26 +88,25 @@ pub(crate) fn planner_config(
     for (k, v) in overrides.iter() {
         let key: String = k
             .extract()
-            .map_err(|_| invalid(py, "planner options are named by str".into()))?;
+            .map_err(|_| invalid("planner options are named by str".into()))?;
         if !fields.contains_key(&key) {
             let mut known: Vec<&String> = fields.keys().collect();
             known.sort();
-            return Err(invalid(
-                py,
-                format!("unknown planner option {key:?}; the options are {known:?}"),
-            ));
+            return Err(invalid(format!(
+                "unknown planner option {key:?}; the options are {known:?}"
+            )));
         }
         let json = if key == "noise" && !v.is_none() {
-            let n = crate::config::noise_of(py, "planner option noise", &v)?;
-            serde_json::to_value(n).map_err(|e| invalid(py, e.to_string()))?
+            let n = crate::config::noise_of("planner option noise", &v)?;
+            serde_json::to_value(n).map_err(|e| invalid(e.to_string()))?
         } else {
-            json_of(py, &key, &v)?
+            json_of(&key, &v)?
         };
         fields.insert(key, json);
     }
     let config: LookaheadConfig =
-        serde_json::from_value(value).map_err(|e| invalid(py, format!("planner options: {e}")))?;
-    config.validate().map_err(|e| plan_error(py, &e))?;
+        serde_json::from_value(value).map_err(|e| invalid(format!("planner options: {e}")))?;
+    config.validate().map_err(|e| plan_error(&e))?;
     Ok(config)
 }
 
@@ -123,7 +117,7 @@ pub(crate) fn planner_from_dict(
     options: Option<&Bound<'_, PyDict>>,
 ) -> PyResult<LookaheadConfig> {
     let Some(d) = options else {
-        return planner_config(py, "lookahead", None);
+        return planner_config("lookahead", None);
     };
     let name = d
         .get_item("policy")?
@@ -136,7 +130,7 @@ pub(crate) fn planner_from_dict(
             rest.set_item(k, v)?;
         }
     }
-    planner_config(py, &name, Some(&rest))
+    planner_config(&name, Some(&rest))
 }
 
 /// Episodes `first .. first + episodes` of `policy` (episode e seeded
@@ -161,18 +155,18 @@ pub(crate) fn evaluate_episodes(
     placement_noise: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<String> {
     if episodes == 0 {
-        return Err(invalid(py, "episodes must be at least 1".into()));
+        return Err(invalid("episodes must be at least 1".into()));
     }
     let options = PyDict::new(py);
     options.set_item("physics", physics)?;
     options.set_item("rocks", rocks)?;
     options.set_item("placement_noise", placement_noise)?;
-    let config = make_config(py, Some(&options))?;
-    let name = PolicyName::parse(policy).map_err(|e| policy_error(py, &e))?;
+    let config = make_config(Some(&options))?;
+    let name = PolicyName::parse(policy).map_err(|e| policy_error(&e))?;
     // The network is loaded once and its weights shared by the episodes.
     let network = match name {
         PolicyName::Learned | PolicyName::LookaheadLearned => {
-            Some(QPolicy::learned().map_err(|e| invalid(py, drystack::report(&e)))?)
+            Some(QPolicy::learned().map_err(|e| invalid(drystack::report(&e)))?)
         }
         _ => None,
     };
@@ -184,7 +178,7 @@ pub(crate) fn evaluate_episodes(
     };
     let source = match LookaheadConfig::preset(name) {
         Some(_) => {
-            let cfg = planner_config(py, policy, planner)?;
+            let cfg = planner_config(policy, planner)?;
             match network.clone() {
                 Some(q) => PolicySource::NetworkPlanner {
                     name: policy.to_string(),
@@ -200,9 +194,7 @@ pub(crate) fn evaluate_episodes(
         }
         None => {
             if planner.is_some() {
-                return Err(invalid(
-                    py,
-                    format!(
+                return Err(invalid(format!(
                         "planner options are for lookahead, lookahead-learned and lookahead-robust, not {policy:?}"
                     ),
                 ));
@@ -219,11 +211,11 @@ pub(crate) fn evaluate_episodes(
         threads,
     };
     let ran = py.allow_threads(|| evaluate(&config, &source, opts, &()));
-    let mut evaluation = ran.map_err(|e| plan_error(py, &e))?;
+    let mut evaluation = ran.map_err(|e| plan_error(&e))?;
     for e in &mut evaluation.episodes {
         e.index += first;
     }
-    serde_json::to_string(&evaluation.episodes).map_err(|e| invalid(py, e.to_string()))
+    serde_json::to_string(&evaluation.episodes).map_err(|e| invalid(e.to_string()))
 }
 
 /// The report of `policy` over the episodes (JSON lists from
@@ -243,18 +235,15 @@ pub(crate) fn evaluation_report(
     let mut all: Vec<EpisodeSummary> = Vec::new();
     for part in &episodes {
         let mut some: Vec<EpisodeSummary> = serde_json::from_str(part)
-            .map_err(|e| invalid(py, format!("not episodes from evaluate_episodes: {e}")))?;
+            .map_err(|e| invalid(format!("not episodes from evaluate_episodes: {e}")))?;
         all.append(&mut some);
     }
     if all.is_empty() {
-        return Err(invalid(py, "a report needs at least one episode".into()));
+        return Err(invalid("a report needs at least one episode".into()));
     }
     all.sort_by_key(|e| e.index);
     if let Some(w) = all.windows(2).find(|w| w[0].index == w[1].index) {
-        return Err(invalid(
-            py,
-            format!("episode {} is given twice", w[0].index),
-        ));
+        return Err(invalid(format!("episode {} is given twice", w[0].index)));
     }
     let planner = planner
         .map(|d| planner_from_dict(py, Some(d)))
@@ -265,16 +254,16 @@ pub(crate) fn evaluation_report(
         episodes: all,
         wall_s,
     };
-    serde_json::to_string(&evaluation.report()).map_err(|e| invalid(py, e.to_string()))
+    serde_json::to_string(&evaluation.report()).map_err(|e| invalid(e.to_string()))
 }
 
 /// Table 1 of reports (JSON from [`evaluation_report`]), as `drystack
 /// evaluate` prints it.
 #[pyfunction]
-pub(crate) fn evaluation_table(py: Python<'_>, reports: Vec<String>) -> PyResult<String> {
+pub(crate) fn evaluation_table(reports: Vec<String>) -> PyResult<String> {
     let parsed: Result<Vec<Report>, _> = reports.iter().map(|r| serde_json::from_str(r)).collect();
     Ok(drystack::plan::evaluate::table(
-        &parsed.map_err(|e| invalid(py, format!("not a report: {e}")))?,
+        &parsed.map_err(|e| invalid(format!("not a report: {e}")))?,
     ))
 }
 
@@ -292,8 +281,8 @@ pub(crate) fn rust_step_seconds(
 ) -> PyResult<f64> {
     let options = PyDict::new(py);
     options.set_item("physics", physics)?;
-    let config = make_config(py, Some(&options))?;
-    let mut env = drystack::env::StackEnv::new(config).map_err(|e| env_error(py, &e))?;
+    let config = make_config(Some(&options))?;
+    let mut env = drystack::env::StackEnv::new(config).map_err(|e| env_error(&e))?;
     py.allow_threads(|| {
         let mut next = seed;
         env.reset(Some(next))?;
@@ -309,5 +298,5 @@ pub(crate) fn rust_step_seconds(
         }
         Ok(total)
     })
-    .map_err(|e: drystack::env::EnvError| env_error(py, &e))
+    .map_err(|e: drystack::env::EnvError| env_error(&e))
 }

@@ -14,12 +14,12 @@ use pyo3::types::{PyBytes, PyDict};
 /// The rollout description `drystack label --rollout learned` writes.
 const LEARNED_ROLLOUT: &str = "learned (shipped)";
 
-fn label_error(py: Python<'_>, e: &LabelRunError) -> PyErr {
-    invalid(py, drystack::report(e))
+fn label_error(e: &LabelRunError) -> PyErr {
+    invalid(drystack::report(e))
 }
 
-fn settings_of(py: Python<'_>, json: &str) -> PyResult<LabelSettings> {
-    serde_json::from_str(json).map_err(|e| invalid(py, format!("not label settings: {e}")))
+fn settings_of(json: &str) -> PyResult<LabelSettings> {
+    serde_json::from_str(json).map_err(|e| invalid(format!("not label settings: {e}")))
 }
 
 /// A labelling run's settings as JSON, as `drystack label` makes them from
@@ -42,25 +42,23 @@ pub(crate) fn label_settings(
 ) -> PyResult<String> {
     let physics: PhysicsMode = physics
         .parse()
-        .map_err(|e: drystack::bullet::UnknownMode| invalid(py, e.to_string()))?;
+        .map_err(|e: drystack::bullet::UnknownMode| invalid(e.to_string()))?;
     let (rollout, teacher_share) = match rollout {
         "teacher" => ("teacher", 1.0),
         "learned" => (LEARNED_ROLLOUT, teacher_share),
         other => {
-            return Err(invalid(
-                py,
-                format!("rollout must be \"teacher\" or \"learned\", got {other:?}"),
-            ))
+            return Err(invalid(format!(
+                "rollout must be \"teacher\" or \"learned\", got {other:?}"
+            )))
         }
     };
     if episode_length == 0 {
-        return Err(invalid(py, "episode_length must be at least 1".into()));
+        return Err(invalid("episode_length must be at least 1".into()));
     }
     if !(0.0..=1.0).contains(&teacher_share) {
-        return Err(invalid(
-            py,
-            format!("teacher_share must be in [0, 1], got {teacher_share}"),
-        ));
+        return Err(invalid(format!(
+            "teacher_share must be in [0, 1], got {teacher_share}"
+        )));
     }
     let settings = LabelSettings {
         rocks: rocks.to_string(),
@@ -73,7 +71,7 @@ pub(crate) fn label_settings(
         teacher_share,
         seed,
     };
-    serde_json::to_string(&settings).map_err(|e| invalid(py, e.to_string()))
+    serde_json::to_string(&settings).map_err(|e| invalid(e.to_string()))
 }
 
 /// Episode `episode` of `settings` (JSON from [`label_settings`]) labelled
@@ -89,17 +87,16 @@ pub(crate) fn label_episode<'py>(
     threads: Option<usize>,
 ) -> PyResult<Bound<'py, PyBytes>> {
     if threads == Some(0) {
-        return Err(invalid(py, "threads must be at least 1".into()));
+        return Err(invalid("threads must be at least 1".into()));
     }
-    let s = settings_of(py, settings)?;
+    let s = settings_of(settings)?;
     let learned = match s.rollout.as_str() {
         "teacher" => None,
-        LEARNED_ROLLOUT => Some(QPolicy::learned().map_err(|e| invalid(py, drystack::report(&e)))?),
+        LEARNED_ROLLOUT => Some(QPolicy::learned().map_err(|e| invalid(drystack::report(&e)))?),
         other => {
-            return Err(invalid(
-                py,
-                format!("the rollout {other:?} is labelled by `drystack label`, not from Python"),
-            ))
+            return Err(invalid(format!(
+                "the rollout {other:?} is labelled by `drystack label`, not from Python"
+            )))
         }
     };
     let make = |_seed: u64| -> Result<Box<dyn Policy>, PolicyError> {
@@ -119,7 +116,7 @@ pub(crate) fn label_episode<'py>(
                 .map_err(LabelRunError::from)
                 .and_then(|pool| pool.install(run)),
         })
-        .map_err(|e| label_error(py, &e))?;
+        .map_err(|e| label_error(&e))?;
     Ok(PyBytes::new(py, &shard.to_bytes()))
 }
 
@@ -135,15 +132,9 @@ pub(crate) struct LabelFolder {
 impl LabelFolder {
     /// Opens (creating) `path` for episodes `0..episodes` of `settings`.
     #[new]
-    fn new(
-        py: Python<'_>,
-        path: std::path::PathBuf,
-        settings: &str,
-        episodes: usize,
-    ) -> PyResult<Self> {
-        let s = settings_of(py, settings)?;
-        let inner =
-            labels::LabelFolder::open(&path, &s, episodes).map_err(|e| label_error(py, &e))?;
+    fn new(path: std::path::PathBuf, settings: &str, episodes: usize) -> PyResult<Self> {
+        let s = settings_of(settings)?;
+        let inner = labels::LabelFolder::open(&path, &s, episodes).map_err(|e| label_error(&e))?;
         Ok(LabelFolder { inner })
     }
 
@@ -156,7 +147,7 @@ impl LabelFolder {
     /// `episode`, `seed` and `states`. Bytes that are no shard, or a shard
     /// of other settings, are refused and change nothing.
     fn add<'py>(&mut self, py: Python<'py>, shard: &[u8]) -> PyResult<Bound<'py, PyDict>> {
-        let header = self.inner.add(shard).map_err(|e| label_error(py, &e))?;
+        let header = self.inner.add(shard).map_err(|e| label_error(&e))?;
         let d = PyDict::new(py);
         d.set_item("episode", header.episode)?;
         d.set_item("seed", header.seed)?;

@@ -17,34 +17,34 @@ mod labels;
 mod maps;
 mod planner;
 
-/// Raises `drystack.errors.<class>(message)`: the typed hierarchy is
-/// Python's, so that it can subclass both `drystack.Error` and `ValueError`.
-fn raise(py: Python<'_>, class: &str, message: String) -> PyErr {
-    let made = py
-        .import("drystack.errors")
-        .and_then(|m| m.getattr(class))
-        .and_then(|c| c.call1((message.clone(),)));
-    match made {
-        Ok(e) => PyErr::from_value(e),
-        // The package is broken if its errors module is missing; say so.
-        Err(e) => e,
+// The base of every drystack exception is made here; its subclasses are
+// Python's (`drystack/errors.py`), since each is also a builtin (ValueError,
+// RuntimeError) and a class made in Rust has one base.
+pyo3::create_exception!(
+    _drystack,
+    Error,
+    pyo3::exceptions::PyException,
+    "Base class of every error drystack raises, with the library's message."
+);
+pyo3::import_exception!(drystack.errors, InvalidArgumentError);
+pyo3::import_exception!(drystack.errors, OutOfRangeError);
+pyo3::import_exception!(drystack.errors, StateError);
+pyo3::import_exception!(drystack.errors, PhysicsError);
+
+/// The exception of an environment error.
+fn env_error(e: &EnvError) -> PyErr {
+    let message = drystack::report(e);
+    match e {
+        EnvError::InEnv(_, inner) => env_error(inner),
+        EnvError::Action(_) | EnvError::Choice { .. } => OutOfRangeError::new_err(message),
+        EnvError::EpisodeOver | EnvError::Pending => StateError::new_err(message),
+        EnvError::Rock(_) | EnvError::Physics(_) => PhysicsError::new_err(message),
+        _ => InvalidArgumentError::new_err(message),
     }
 }
 
-/// The exception class of an environment error.
-fn env_error(py: Python<'_>, e: &EnvError) -> PyErr {
-    let class = match e {
-        EnvError::InEnv(_, inner) => return env_error(py, inner),
-        EnvError::Action(_) | EnvError::Choice { .. } => "OutOfRangeError",
-        EnvError::EpisodeOver | EnvError::Pending => "StateError",
-        EnvError::Rock(_) | EnvError::Physics(_) => "PhysicsError",
-        _ => "InvalidArgumentError",
-    };
-    raise(py, class, drystack::report(e))
-}
-
-fn invalid(py: Python<'_>, message: String) -> PyErr {
-    raise(py, "InvalidArgumentError", message)
+fn invalid(message: String) -> PyErr {
+    InvalidArgumentError::new_err(message)
 }
 
 /// The maps as float32 numpy arrays (m), moved out of Rust without a copy.
@@ -82,15 +82,12 @@ fn info<'py>(py: Python<'py>, i: &Info) -> PyResult<Bound<'py, PyDict>> {
 /// The rocks an environment draws from: a set's name ("test", the
 /// held-out standard rocks; "train"; "standard" or "all", the 5 500), a
 /// folder of URDF rocks (str or path), or a list of [`Rock`]s.
-fn rock_set(py: Python<'_>, rocks: &Bound<'_, PyAny>) -> PyResult<RockSet> {
+fn rock_set(rocks: &Bound<'_, PyAny>) -> PyResult<RockSet> {
     let failed = |name: &str, e: drystack::rock::RockError| {
-        invalid(
-            py,
-            format!(
-                "rocks {name:?} (\"test\", \"train\", \"standard\" or a folder of URDF rocks): {}",
-                drystack::report(&e)
-            ),
-        )
+        invalid(format!(
+            "rocks {name:?} (\"test\", \"train\", \"standard\" or a folder of URDF rocks): {}",
+            drystack::report(&e)
+        ))
     };
     let named = |name: &str| {
         let set = match name {
@@ -108,14 +105,13 @@ fn rock_set(py: Python<'_>, rocks: &Bound<'_, PyAny>) -> PyResult<RockSet> {
     }
     if let Ok(list) = rocks.extract::<Vec<PyRef<'_, Rock>>>() {
         if list.is_empty() {
-            return Err(invalid(py, "rocks must not be an empty list".into()));
+            return Err(invalid("rocks must not be an empty list".into()));
         }
         return Ok(RockSet::from_rocks(
             list.iter().map(|r| r.inner.clone()).collect(),
         ));
     }
     Err(invalid(
-        py,
         "rocks must be \"test\", \"train\", \"standard\", a folder of URDF rocks or a list of \
          drystack.Rock"
             .into(),
@@ -136,10 +132,10 @@ impl Env {
     /// by default.
     #[new]
     #[pyo3(signature = (**options))]
-    fn new(py: Python<'_>, options: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
-        let config = config::make_config(py, options)?;
+    fn new(options: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
+        let config = config::make_config(options)?;
         let episode_length = config.episode_length;
-        let env = StackEnv::new(config).map_err(|e| env_error(py, &e))?;
+        let env = StackEnv::new(config).map_err(|e| env_error(&e))?;
         Ok(Env {
             env,
             episode_length,
@@ -157,7 +153,7 @@ impl Env {
         let env = &mut self.env;
         let (obs, i) = py
             .allow_threads(|| env.reset(seed))
-            .map_err(|e| env_error(py, &e))?;
+            .map_err(|e| env_error(&e))?;
         Ok((observation(py, obs)?, info(py, &i)?))
     }
 
@@ -174,14 +170,12 @@ impl Env {
     ) -> PyResult<(Bound<'py, PyDict>, f64, bool, bool, Bound<'py, PyDict>)> {
         let count = self.env.site().actions();
         if action < 0 || action as u64 >= count as u64 {
-            return Err(raise(
-                py,
-                "OutOfRangeError",
-                format!("action {action} is outside 0..{count}"),
-            ));
+            return Err(OutOfRangeError::new_err(format!(
+                "action {action} is outside 0..{count}"
+            )));
         }
         if !yaw.is_finite() {
-            return Err(invalid(py, format!("yaw must be finite, got {yaw}")));
+            return Err(invalid(format!("yaw must be finite, got {yaw}")));
         }
         let env = &mut self.env;
         let a = Action::Flat(action as usize);
@@ -193,13 +187,13 @@ impl Env {
                     env.step_with_yaw(a, yaw)
                 }
             })
-            .map_err(|e| env_error(py, &e))?;
+            .map_err(|e| env_error(&e))?;
         step_tuple(py, step)
     }
 
     /// The current maps, as `reset` and `step` return them.
     fn observation<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let obs = self.env.observation().map_err(|e| env_error(py, &e))?;
+        let obs = self.env.observation().map_err(|e| env_error(&e))?;
         observation(py, obs)
     }
 
@@ -208,14 +202,14 @@ impl Env {
     #[pyo3(signature = (scale=4))]
     fn render<'py>(&self, py: Python<'py>, scale: usize) -> PyResult<Bound<'py, PyArray3<u8>>> {
         if scale == 0 || scale > 16 {
-            return Err(invalid(py, format!("scale must be 1 to 16, got {scale}")));
+            return Err(invalid(format!("scale must be 1 to 16, got {scale}")));
         }
-        let scene = self.env.scene().map_err(|e| env_error(py, &e))?;
+        let scene = self.env.scene().map_err(|e| env_error(&e))?;
         let site = *self.env.site();
         let image = drystack::render::top_view_on(&site, &scene, &self.env.goal(), scale as f64);
         let flat: Vec<u8> = image.rgb.iter().flatten().copied().collect();
         let array = ndarray::Array3::from_shape_vec((image.height, image.width, 3), flat)
-            .map_err(|e| invalid(py, e.to_string()))?;
+            .map_err(|e| invalid(e.to_string()))?;
         Ok(PyArray3::from_owned_array(py, array))
     }
 
@@ -258,16 +252,16 @@ impl Env {
     }
 }
 
-fn policy_error(py: Python<'_>, e: &PolicyError) -> PyErr {
-    raise(py, "InvalidArgumentError", drystack::report(e))
+fn policy_error(e: &PolicyError) -> PyErr {
+    InvalidArgumentError::new_err(drystack::report(e))
 }
 
 /// A float32 map from Python: a 2-D numpy array of float32, or an error
 /// naming the map.
-fn map_arg(py: Python<'_>, value: &Bound<'_, PyAny>, name: &str) -> PyResult<ndarray::Array2<f32>> {
+fn map_arg(value: &Bound<'_, PyAny>, name: &str) -> PyResult<ndarray::Array2<f32>> {
     let array: PyReadonlyArray2<'_, f32> = value
         .extract()
-        .map_err(|_| invalid(py, format!("{name} must be a 2-D numpy array of float32")))?;
+        .map_err(|_| invalid(format!("{name} must be a 2-D numpy array of float32")))?;
     Ok(array.as_array().to_owned())
 }
 
@@ -284,8 +278,8 @@ struct Policy {
 impl Policy {
     #[new]
     #[pyo3(signature = (name, seed=0))]
-    fn new(py: Python<'_>, name: &str, seed: u64) -> PyResult<Self> {
-        let inner = drystack::policy::by_name(name, seed).map_err(|e| policy_error(py, &e))?;
+    fn new(name: &str, seed: u64) -> PyResult<Self> {
+        let inner = drystack::policy::by_name(name, seed).map_err(|e| policy_error(&e))?;
         Ok(Policy {
             inner: std::sync::Mutex::new(inner),
             name: name.to_string(),
@@ -305,12 +299,12 @@ impl Policy {
         observation: &Bound<'_, PyAny>,
         site: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<(usize, f64)> {
-        let site = config::site_arg(py, site)?;
+        let site = config::site_arg(site)?;
         let get = |key: &str| -> PyResult<ndarray::Array2<f32>> {
             let value = observation
                 .get_item(key)
-                .map_err(|_| invalid(py, format!("the observation has no {key:?} map")))?;
-            map_arg(py, &value, key)
+                .map_err(|_| invalid(format!("the observation has no {key:?} map")))?;
+            map_arg(&value, key)
         };
         let obs = Observation {
             overhead: get("overhead")?,
@@ -325,13 +319,10 @@ impl Policy {
                 .unwrap_or_else(std::sync::PoisonError::into_inner);
             policy.act_with_yaw(&obs)
         });
-        let (action, yaw) = decided.map_err(|e| policy_error(py, &e))?;
-        let (i, j) = action.pixel().ok_or_else(|| {
-            invalid(
-                py,
-                format!("the policy chose {action:?}, off the action grid"),
-            )
-        })?;
+        let (action, yaw) = decided.map_err(|e| policy_error(&e))?;
+        let (i, j) = action
+            .pixel()
+            .ok_or_else(|| invalid(format!("the policy chose {action:?}, off the action grid")))?;
         Ok((site.flat(i, j), yaw))
     }
 
@@ -340,9 +331,9 @@ impl Policy {
     /// `models/cpu-v1.safetensors`). A file that is not such a network is an
     /// `InvalidArgumentError` naming it.
     #[staticmethod]
-    fn from_checkpoint(py: Python<'_>, path: std::path::PathBuf) -> PyResult<Policy> {
+    fn from_checkpoint(path: std::path::PathBuf) -> PyResult<Policy> {
         let q = drystack::policy::qnet::QPolicy::load(&path)
-            .map_err(|e| invalid(py, format!("{}: {}", path.display(), drystack::report(&e))))?;
+            .map_err(|e| invalid(format!("{}: {}", path.display(), drystack::report(&e))))?;
         let name = drystack::policy::Policy::name(&q).to_string();
         Ok(Policy {
             inner: std::sync::Mutex::new(Box::new(q)),
@@ -370,7 +361,7 @@ fn stacked<'py>(py: Python<'py>, obs: &[&Observation]) -> PyResult<Bound<'py, Py
             })
             .collect();
         let array = ndarray::stack(ndarray::Axis(0), &views)
-            .map_err(|e| invalid(py, format!("stacking the {key} maps: {e}")))?;
+            .map_err(|e| invalid(format!("stacking the {key} maps: {e}")))?;
         d.set_item(key, PyArray3::from_owned_array(py, array))?;
     }
     Ok(d)
@@ -396,15 +387,14 @@ impl VecEnv {
     /// `num_envs` environments of the same options as [`Env`]'s.
     #[new]
     #[pyo3(signature = (num_envs, **options))]
-    fn new(py: Python<'_>, num_envs: usize, options: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
+    fn new(num_envs: usize, options: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
         if num_envs == 0 || num_envs > 1024 {
-            return Err(invalid(
-                py,
-                format!("num_envs must be 1 to 1024, got {num_envs}"),
-            ));
+            return Err(invalid(format!(
+                "num_envs must be 1 to 1024, got {num_envs}"
+            )));
         }
-        let config = config::make_config(py, options)?;
-        let envs = VecStackEnv::new(config, num_envs).map_err(|e| env_error(py, &e))?;
+        let config = config::make_config(options)?;
+        let envs = VecStackEnv::new(config, num_envs).map_err(|e| env_error(&e))?;
         Ok(VecEnv { envs })
     }
 
@@ -418,7 +408,7 @@ impl VecEnv {
         let envs = &mut self.envs;
         let out = py
             .allow_threads(|| envs.reset(seed))
-            .map_err(|e| env_error(py, &e))?;
+            .map_err(|e| env_error(&e))?;
         let obs: Vec<&Observation> = out.iter().map(|(o, _)| o).collect();
         let infos = out
             .iter()
@@ -436,15 +426,11 @@ impl VecEnv {
     ) -> PyResult<(Bound<'py, PyDict>, Bound<'py, PyDict>)> {
         let n = self.envs.len();
         let env = self.envs.env_mut(k).ok_or_else(|| {
-            raise(
-                py,
-                "OutOfRangeError",
-                format!("environment {k} is outside 0..{n}"),
-            )
+            OutOfRangeError::new_err(format!("environment {k} is outside 0..{n}"))
         })?;
         let (obs, i) = py
             .allow_threads(|| env.reset(seed))
-            .map_err(|e| env_error(py, &e))?;
+            .map_err(|e| env_error(&e))?;
         Ok((observation(py, obs)?, info(py, &i)?))
     }
 
@@ -455,10 +441,10 @@ impl VecEnv {
     fn step<'py>(&mut self, py: Python<'py>, actions: Vec<i64>) -> PyResult<VecStep<'py>> {
         let n = self.envs.len();
         if actions.len() != n {
-            return Err(invalid(
-                py,
-                format!("{} actions for {n} environments", actions.len()),
-            ));
+            return Err(invalid(format!(
+                "{} actions for {n} environments",
+                actions.len()
+            )));
         }
         let count = self.envs.envs()[0].site().actions();
         let mut chosen = Vec::with_capacity(n);
@@ -467,18 +453,16 @@ impl VecEnv {
                 -1 => None,
                 a if a >= 0 && (a as u64) < count as u64 => Some(Action::Flat(a as usize)),
                 a => {
-                    return Err(raise(
-                        py,
-                        "OutOfRangeError",
-                        format!("environment {k}: action {a} is outside 0..{count} (or -1)"),
-                    ))
+                    return Err(OutOfRangeError::new_err(format!(
+                        "environment {k}: action {a} is outside 0..{count} (or -1)"
+                    )))
                 }
             });
         }
         let envs = &mut self.envs;
         let steps = py
             .allow_threads(|| envs.step_some(&chosen))
-            .map_err(|e| env_error(py, &e))?;
+            .map_err(|e| env_error(&e))?;
         let mut current = Vec::with_capacity(n);
         for (k, s) in steps.iter().enumerate() {
             current.push(match s {
@@ -486,7 +470,7 @@ impl VecEnv {
                 None => Some(
                     self.envs.envs()[k]
                         .observation()
-                        .map_err(|e| env_error(py, &e))?,
+                        .map_err(|e| env_error(&e))?,
                 ),
             });
         }
@@ -532,7 +516,6 @@ impl VecEnv {
 /// Triangles of vertex indices (an (m, 3) int64 view), each below `n`:
 /// an index outside is an `OutOfRangeError` naming `what` k and the index.
 fn triangle_indices(
-    py: Python<'_>,
     t: ndarray::ArrayView2<'_, i64>,
     n: usize,
     what: &str,
@@ -542,11 +525,9 @@ fn triangle_indices(
         let mut tri = [0u32; 3];
         for (slot, &i) in tri.iter_mut().zip(row) {
             if i < 0 || i as usize >= n {
-                return Err(raise(
-                    py,
-                    "OutOfRangeError",
-                    format!("{what} {k} names vertex {i}, outside 0..{n}"),
-                ));
+                return Err(OutOfRangeError::new_err(format!(
+                    "{what} {k} names vertex {i}, outside 0..{n}"
+                )));
             }
             *slot = i as u32;
         }
@@ -570,8 +551,8 @@ fn step_tuple<'py>(
     ))
 }
 
-fn rock_error(py: Python<'_>, e: &(dyn std::error::Error + 'static)) -> PyErr {
-    invalid(py, drystack::report(e))
+fn rock_error(e: &(dyn std::error::Error + 'static)) -> PyErr {
+    invalid(drystack::report(e))
 }
 
 /// A rock: its mesh (m, its own frame), mass properties and friction.
@@ -585,11 +566,11 @@ impl Rock {
     /// Rock `index` of the standard set the thesis evaluates on (5 500
     /// rocks; 0–4 949 train, 4 950–5 499 held out).
     #[staticmethod]
-    fn standard(py: Python<'_>, index: usize) -> PyResult<Rock> {
+    fn standard(index: usize) -> PyResult<Rock> {
         let set = drystack::rock::RockSet::standard();
         let rock = set
             .get(index)
-            .map_err(|e| raise(py, "OutOfRangeError", drystack::report(&e)))?;
+            .map_err(|e| OutOfRangeError::new_err(drystack::report(&e)))?;
         Ok(Rock {
             inner: rock.clone(),
         })
@@ -599,10 +580,10 @@ impl Rock {
     /// `seed` for its shape.
     #[staticmethod]
     #[pyo3(signature = (irregularity, seed))]
-    fn generate(py: Python<'_>, irregularity: f64, seed: u64) -> PyResult<Rock> {
+    fn generate(irregularity: f64, seed: u64) -> PyResult<Rock> {
         let params = RockParams::thesis(irregularity, seed);
         let inner =
-            CoreRock::generate(format!("rock_{seed}"), &params).map_err(|e| rock_error(py, &e))?;
+            CoreRock::generate(format!("rock_{seed}"), &params).map_err(|e| rock_error(&e))?;
         Ok(Rock { inner })
     }
 
@@ -612,7 +593,6 @@ impl Rock {
     #[staticmethod]
     #[pyo3(signature = (vertices, triangles, density=2700.0, friction=0.6))]
     fn from_mesh(
-        py: Python<'_>,
         vertices: &Bound<'_, PyAny>,
         triangles: &Bound<'_, PyAny>,
         density: f64,
@@ -620,28 +600,25 @@ impl Rock {
     ) -> PyResult<Rock> {
         let v: PyReadonlyArray2<'_, f64> = vertices
             .extract()
-            .map_err(|_| invalid(py, "vertices must be an (n, 3) float64 array".into()))?;
+            .map_err(|_| invalid("vertices must be an (n, 3) float64 array".into()))?;
         let t: PyReadonlyArray2<'_, i64> = triangles
             .extract()
-            .map_err(|_| invalid(py, "triangles must be an (m, 3) int64 array".into()))?;
+            .map_err(|_| invalid("triangles must be an (m, 3) int64 array".into()))?;
         let (v, t) = (v.as_array(), t.as_array());
         if v.ncols() != 3 || t.ncols() != 3 {
-            return Err(invalid(
-                py,
-                format!(
-                    "vertices are {:?} and triangles {:?}: both need 3 columns",
-                    v.dim(),
-                    t.dim()
-                ),
-            ));
+            return Err(invalid(format!(
+                "vertices are {:?} and triangles {:?}: both need 3 columns",
+                v.dim(),
+                t.dim()
+            )));
         }
-        let tris = triangle_indices(py, t, v.nrows(), "triangle")?;
+        let tris = triangle_indices(t, v.nrows(), "triangle")?;
         let mesh = TriMesh {
             vertices: v.rows().into_iter().map(|r| [r[0], r[1], r[2]]).collect(),
             triangles: tris,
         };
         let inner =
-            CoreRock::from_mesh("mesh", mesh, density, friction).map_err(|e| rock_error(py, &e))?;
+            CoreRock::from_mesh("mesh", mesh, density, friction).map_err(|e| rock_error(&e))?;
         Ok(Rock { inner })
     }
 
@@ -657,7 +634,7 @@ impl Rock {
         density: f64,
     ) -> PyResult<Rock> {
         let units = Units::parse(units)
-            .ok_or_else(|| invalid(py, format!("units must be m, mm or auto, got {units:?}")))?;
+            .ok_or_else(|| invalid(format!("units must be m, mm or auto, got {units:?}")))?;
         let opts = ScanOptions {
             units,
             density,
@@ -665,7 +642,7 @@ impl Rock {
         };
         let inner = py
             .allow_threads(|| CoreRock::from_scan(&path, &opts))
-            .map_err(|e| rock_error(py, &e))?;
+            .map_err(|e| rock_error(&e))?;
         Ok(Rock { inner })
     }
 
@@ -718,20 +695,15 @@ impl Rock {
     }
 
     /// Writes the mesh as OBJ to `path` (atomically).
-    fn write_obj(&self, py: Python<'_>, path: std::path::PathBuf) -> PyResult<()> {
+    fn write_obj(&self, path: std::path::PathBuf) -> PyResult<()> {
         drystack::rock::write_atomic(&path, self.inner.obj_text().as_bytes())
-            .map_err(|e| rock_error(py, &e))
+            .map_err(|e| rock_error(&e))
     }
 
     /// Writes a URDF naming `mesh_file` (the OBJ beside it) to `path` (atomically).
-    fn write_urdf(
-        &self,
-        py: Python<'_>,
-        path: std::path::PathBuf,
-        mesh_file: &str,
-    ) -> PyResult<()> {
+    fn write_urdf(&self, path: std::path::PathBuf, mesh_file: &str) -> PyResult<()> {
         drystack::rock::write_atomic(&path, self.inner.urdf_text(mesh_file).as_bytes())
-            .map_err(|e| rock_error(py, &e))
+            .map_err(|e| rock_error(&e))
     }
 
     fn __repr__(&self) -> String {
@@ -744,19 +716,13 @@ impl Rock {
     }
 }
 
-fn pose_arg(
-    py: Python<'_>,
-    position: [f64; 3],
-    orientation: [f64; 4],
-) -> PyResult<drystack::bullet::Pose> {
+fn pose_arg(position: [f64; 3], orientation: [f64; 4]) -> PyResult<drystack::bullet::Pose> {
     let pose = drystack::bullet::Pose {
         position,
         orientation_xyzw: orientation,
     };
     if !pose.is_finite_unit() {
-        return Err(invalid(
-            py,
-            format!("the pose must be a finite position (m) and a unit quaternion (x, y, z, w), got {pose:?}"),
+        return Err(invalid(format!("the pose must be a finite position (m) and a unit quaternion (x, y, z, w), got {pose:?}"),
         ));
     }
     Ok(pose)
@@ -769,8 +735,8 @@ fn pose_dict<'py>(py: Python<'py>, pose: &drystack::bullet::Pose) -> PyResult<Bo
     Ok(d)
 }
 
-fn scene_error(py: Python<'_>, e: &(dyn std::error::Error + 'static)) -> PyErr {
-    invalid(py, drystack::report(e))
+fn scene_error(e: &(dyn std::error::Error + 'static)) -> PyErr {
+    invalid(drystack::report(e))
 }
 
 /// A controller's own scene: the rocks it has built at their measured
@@ -788,34 +754,28 @@ impl Scene {
     /// `ground` or `ground_points`, the placing procedure's.
     #[new]
     #[pyo3(signature = (**options))]
-    fn new(py: Python<'_>, options: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
+    fn new(options: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
         Ok(Scene {
-            inner: drystack::plan::Scene::new(config::make_config(py, options)?),
+            inner: drystack::plan::Scene::new(config::make_config(options)?),
         })
     }
 
     /// The goal: the rectangle [x0, x1] × [y0, y1] (m) on the site.
-    fn set_goal(&mut self, py: Python<'_>, x0: f64, y0: f64, x1: f64, y1: f64) -> PyResult<()> {
+    fn set_goal(&mut self, x0: f64, y0: f64, x1: f64, y1: f64) -> PyResult<()> {
         self.inner
             .set_goal(x0, y0, x1, y1)
-            .map_err(|e| scene_error(py, &e))
+            .map_err(|e| scene_error(&e))
     }
 
     /// Adds a rock resting with its centre of mass at `position` (m) and
     /// `orientation` (x, y, z, w); refused below the ground, off the site
     /// or inside another rock.
     #[pyo3(signature = (rock, position, orientation=[0.0, 0.0, 0.0, 1.0]))]
-    fn add_rock(
-        &mut self,
-        py: Python<'_>,
-        rock: &Rock,
-        position: [f64; 3],
-        orientation: [f64; 4],
-    ) -> PyResult<()> {
-        let pose = pose_arg(py, position, orientation)?;
+    fn add_rock(&mut self, rock: &Rock, position: [f64; 3], orientation: [f64; 4]) -> PyResult<()> {
+        let pose = pose_arg(position, orientation)?;
         self.inner
             .add_rock(&rock.inner, pose)
-            .map_err(|e| scene_error(py, &e))
+            .map_err(|e| scene_error(&e))
     }
 
     /// Where to place `rocks[0]` (the rock in hand; the others are the
@@ -845,10 +805,10 @@ impl Scene {
         options: Option<&Bound<'py, PyDict>>,
     ) -> PyResult<Bound<'py, PyDict>> {
         if faces == Some(0) {
-            return Err(invalid(py, "faces must be at least 1".into()));
+            return Err(invalid("faces must be at least 1".into()));
         }
         if rocks.is_empty() {
-            return Err(invalid(py, "plan needs at least the rock to place".into()));
+            return Err(invalid("plan needs at least the rock to place".into()));
         }
         let queue: Vec<CoreRock> = rocks.iter().map(|r| r.inner.clone()).collect();
         // The planner sees every rock given unless told otherwise.
@@ -857,9 +817,8 @@ impl Scene {
         if let Some(o) = options {
             all.update(o.as_mapping())?;
         }
-        let config = evaluate::planner_config(py, policy, Some(&all))?;
-        let planner =
-            drystack::plan::Lookahead::new(config, seed).map_err(|e| scene_error(py, &e))?;
+        let config = evaluate::planner_config(policy, Some(&all))?;
+        let planner = drystack::plan::Lookahead::new(config, seed).map_err(|e| scene_error(&e))?;
         let scene = &self.inner;
         let placed = py
             .allow_threads(|| match faces {
@@ -870,7 +829,7 @@ impl Scene {
                     scene.plan_faces(&rock, n, queue, &planner)
                 }
             })
-            .map_err(|e| scene_error(py, &e))?;
+            .map_err(|e| scene_error(&e))?;
         let d = PyDict::new(py);
         d.set_item("rock", placed.rock)?;
         d.set_item("position", placed.pose.position.to_vec())?;
@@ -903,15 +862,14 @@ impl Scene {
     #[pyo3(signature = (index, position, orientation=[0.0, 0.0, 0.0, 1.0]))]
     fn set_pose(
         &mut self,
-        py: Python<'_>,
         index: usize,
         position: [f64; 3],
         orientation: [f64; 4],
     ) -> PyResult<()> {
-        let pose = pose_arg(py, position, orientation)?;
+        let pose = pose_arg(position, orientation)?;
         self.inner
             .set_pose(index, pose)
-            .map_err(|e| scene_error(py, &e))
+            .map_err(|e| scene_error(&e))
     }
 
     /// IoU of the rocks built so far with the goal; None without a goal.
@@ -934,6 +892,7 @@ fn version() -> &'static str {
 
 #[pymodule]
 fn _drystack(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("Error", m.py().get_type::<Error>())?;
     m.add_class::<Env>()?;
     m.add_class::<Policy>()?;
     m.add_class::<VecEnv>()?;

@@ -25,7 +25,7 @@ pub(crate) fn rock_object_map<'py>(
 ) -> PyResult<Bound<'py, PyArray2<f32>>> {
     let mesh = &rock.inner.mesh;
     let map = object_map(&mesh.vertices, &mesh.triangles, yaw, pixel, side)
-        .map_err(|e| invalid(py, drystack::report(&e)))?;
+        .map_err(|e| invalid(drystack::report(&e)))?;
     to_array(py, &map, side, side)
 }
 
@@ -50,29 +50,28 @@ pub(crate) fn elevation_map<'py>(
 ) -> PyResult<Bound<'py, PyArray2<f32>>> {
     let array: PyReadonlyArray2<'_, f64> = points
         .extract()
-        .map_err(|_| invalid(py, "points must be an (n, 3) float64 array".into()))?;
+        .map_err(|_| invalid("points must be an (n, 3) float64 array".into()))?;
     let a = array.as_array();
     if a.ncols() != 3 {
-        return Err(invalid(
-            py,
-            format!("points are {:?}: they need 3 columns", a.dim()),
-        ));
+        return Err(invalid(format!(
+            "points are {:?}: they need 3 columns",
+            a.dim()
+        )));
     }
     let empty = match fill {
         "ground" => EmptyCells::Ground,
         "lowest" => EmptyCells::FillLowest,
         other => {
-            return Err(invalid(
-                py,
-                format!("fill must be \"ground\" or \"lowest\", got {other:?}"),
-            ))
+            return Err(invalid(format!(
+                "fill must be \"ground\" or \"lowest\", got {other:?}"
+            )))
         }
     };
     let (ox, oy) = origin.unwrap_or((pixel / 2.0, -pixel / 2.0));
     let pts: Vec<[f64; 3]> = a.rows().into_iter().map(|r| [r[0], r[1], r[2]]).collect();
     let map = py
         .allow_threads(|| core_elevation_map(&pts, [ox, oy], pixel, rows, cols, empty))
-        .map_err(|e| invalid(py, drystack::report(&e)))?;
+        .map_err(|e| invalid(drystack::report(&e)))?;
     to_array(py, &map, rows, cols)
 }
 
@@ -92,30 +91,23 @@ pub(crate) fn turned_object_map<'py>(
     let n = OBJECT_PIXELS;
     let array: PyReadonlyArray2<'_, f32> = map
         .extract()
-        .map_err(|_| invalid(py, format!("the map must be a {n} × {n} float32 array")))?;
+        .map_err(|_| invalid(format!("the map must be a {n} × {n} float32 array")))?;
     let a = array.as_array();
     if a.dim() != (n, n) {
-        return Err(invalid(
-            py,
-            format!("the map is {:?}, not {n} × {n}", a.dim()),
-        ));
+        return Err(invalid(format!("the map is {:?}, not {n} × {n}", a.dim())));
     }
     if a.iter().any(|v| !v.is_finite()) {
-        return Err(invalid(
-            py,
-            "the map holds a value that is not finite".into(),
-        ));
+        return Err(invalid("the map holds a value that is not finite".into()));
     }
     if !(yaw.is_finite() && centre.0.is_finite() && centre.1.is_finite()) {
-        return Err(invalid(
-            py,
-            format!("yaw and centre must be finite, got {yaw}, {centre:?}"),
-        ));
+        return Err(invalid(format!(
+            "yaw and centre must be finite, got {yaw}, {centre:?}"
+        )));
     }
     let flat: Vec<f32> = a.iter().copied().collect();
     let turned = turn_object_map(&flat, yaw, [centre.0, centre.1]);
     let array =
-        ndarray::Array2::from_shape_vec((n, n), turned).map_err(|e| invalid(py, e.to_string()))?;
+        ndarray::Array2::from_shape_vec((n, n), turned).map_err(|e| invalid(e.to_string()))?;
     Ok(PyArray2::from_owned_array(py, array))
 }
 
@@ -127,6 +119,6 @@ fn to_array<'py>(
 ) -> PyResult<Bound<'py, PyArray2<f32>>> {
     let array =
         ndarray::Array2::from_shape_vec((rows, cols), map.iter().map(|&v| v as f32).collect())
-            .map_err(|e| invalid(py, e.to_string()))?;
+            .map_err(|e| invalid(e.to_string()))?;
     Ok(PyArray2::from_owned_array(py, array))
 }

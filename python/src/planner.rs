@@ -63,14 +63,9 @@ fn plan_dict<'py>(py: Python<'py>, env: &Env, plan: &Plan) -> PyResult<Bound<'py
 impl Planner {
     #[new]
     #[pyo3(signature = (policy="lookahead", *, seed=0, **options))]
-    fn new(
-        py: Python<'_>,
-        policy: &str,
-        seed: u64,
-        options: Option<&Bound<'_, PyDict>>,
-    ) -> PyResult<Self> {
-        let config = planner_config(py, policy, options)?;
-        let inner = Lookahead::new(config, seed).map_err(|e| plan_error(py, &e))?;
+    fn new(policy: &str, seed: u64, options: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
+        let config = planner_config(policy, options)?;
+        let inner = Lookahead::new(config, seed).map_err(|e| plan_error(&e))?;
         Ok(Planner {
             inner,
             policy: policy.to_string(),
@@ -94,7 +89,7 @@ impl Planner {
         let plan = py
             // Moved in as &mut: StackEnv is Send, not Sync.
             .allow_threads(move || planner.plan(core))
-            .map_err(|e| plan_error(py, &e))?;
+            .map_err(|e| plan_error(&e))?;
         plan_dict(py, &env, &plan)
     }
 
@@ -117,7 +112,7 @@ impl Planner {
         let core = &mut env.env;
         let (plan, step) = py
             .allow_threads(|| planner.plan_and_step(core))
-            .map_err(|e| plan_error(py, &e))?;
+            .map_err(|e| plan_error(&e))?;
         let plan = plan_dict(py, &env, &plan)?;
         let (obs, reward, terminated, truncated, info) = step_tuple(py, step)?;
         Ok((obs, reward, terminated, truncated, info, plan))
@@ -127,7 +122,7 @@ impl Planner {
     #[getter]
     fn options<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         let text =
-            serde_json::to_string(self.inner.config()).map_err(|e| invalid(py, e.to_string()))?;
+            serde_json::to_string(self.inner.config()).map_err(|e| invalid(e.to_string()))?;
         py.import("json")?.call_method1("loads", (text,))
     }
 

@@ -39,9 +39,15 @@ def maps(lib, seed, actions, episode_length=3, configure=None, rows=128, cols=12
         assert lib.drystack_env_step(env, ctypes.c_uint32(a), result) == 0
     o, g = np.zeros((rows, cols), np.float32), np.zeros((rows, cols), np.float32)
     b = np.zeros((side, side), np.float32)
-    st = lib.drystack_env_maps(env, o.ctypes.data_as(c_float_p), ctypes.c_size_t(o.size),
-                               g.ctypes.data_as(c_float_p), ctypes.c_size_t(g.size),
-                               b.ctypes.data_as(c_float_p), ctypes.c_size_t(b.size))
+    st = lib.drystack_env_maps(
+        env,
+        o.ctypes.data_as(c_float_p),
+        ctypes.c_size_t(o.size),
+        g.ctypes.data_as(c_float_p),
+        ctypes.c_size_t(g.size),
+        b.ctypes.data_as(c_float_p),
+        ctypes.c_size_t(b.size),
+    )
     assert st == 0
     lib.drystack_env_free(env)
     return o.tobytes() + g.tobytes() + b.tobytes()

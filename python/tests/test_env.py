@@ -6,14 +6,13 @@ its exception with nothing changed."""
 import pathlib
 import threading
 
+import capi
 import gymnasium
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
 import drystack
-
-import capi
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 
@@ -114,7 +113,7 @@ def test_threads_step_at_once_and_get_what_one_thread_gets():
 
 def test_bad_input_is_an_exception_and_changes_nothing():
     env = drystack.StackEnv(episode_length=1)
-    obs, _ = env.reset(seed=2)
+    _obs, _ = env.reset(seed=2)
     before = maps_bytes(env._env.observation())
     for bad in (-1, 97 * 97, 2**40):
         with pytest.raises(drystack.OutOfRangeError) as e:
@@ -148,3 +147,19 @@ def test_bad_input_is_an_exception_and_changes_nothing():
     yawed.reset(seed=1)
     with pytest.raises(drystack.OutOfRangeError):
         yawed.step(np.array([4, 10]))
+
+
+def test_the_exceptions_base_is_the_cores_and_each_class_is_typed():
+    from drystack import _drystack
+
+    assert drystack.Error is _drystack.Error
+    assert issubclass(drystack.InvalidArgumentError, ValueError)
+    assert issubclass(drystack.OutOfRangeError, drystack.InvalidArgumentError)
+    assert issubclass(drystack.StateError, RuntimeError)
+    assert issubclass(drystack.PhysicsError, RuntimeError)
+    env = _drystack.Env(episode_length=1)
+    env.reset(1)
+    # The core raises the Python class itself, not a look-alike found by name.
+    with pytest.raises(drystack.OutOfRangeError) as e:
+        env.step(-1, 0.0)
+    assert type(e.value) is drystack.OutOfRangeError

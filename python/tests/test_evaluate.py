@@ -4,13 +4,12 @@ an environment."""
 
 import json
 
+import cli
 import numpy as np
 import pytest
 
 import drystack
 from drystack import _drystack
-
-import cli
 
 # What the timings aside, the table and the report must be the CLI's.
 SAME = ("policy", "episodes", "iou", "ad", "truncated_episodes")
@@ -23,8 +22,10 @@ def cli_reports(*args):
 
 def rows(table):
     """The table's policy, IoU and AD columns (not the timings)."""
-    lines = table[table.index("policy "):].splitlines()[1:]
-    return [line.split()[:7] for line in lines[: next(i for i, l in enumerate(lines) if l.startswith("mean"))]]
+    lines = table[table.index("policy ") :].splitlines()[1:]
+    return [
+        line.split()[:7] for line in lines[: next(i for i, ln in enumerate(lines) if ln.startswith("mean"))]
+    ]
 
 
 def test_evaluate_gives_drystack_evaluate_s_table_and_reports():
@@ -60,7 +61,10 @@ def test_episodes_run_apart_make_the_same_report():
         assert a[key] == b[key], key
     # One threading or another, the same episodes bit for bit.
     two = _drystack.evaluate_episodes("random", episodes=3, seed=9, threads=2)
-    strip = lambda text: [(e["index"], e["iou"], e["ad"]) for e in json.loads(text)]
+
+    def strip(text):
+        return [(e["index"], e["iou"], e["ad"]) for e in json.loads(text)]
+
     assert strip(two) == strip(whole)
     with pytest.raises(drystack.InvalidArgumentError, match="twice"):
         _drystack.evaluation_report("random", [whole, parts[0]], 1.0)
@@ -103,12 +107,11 @@ def test_the_planner_on_an_env_is_drystack_evaluate_s_lookahead():
         _, _, terminated, truncated, info, _ = planner.step(env)
         ious.append(info["iou"])
     # drystack evaluate seeds episode e's planner with its seed.
-    run = json.loads(
-        _drystack.evaluate_episodes("lookahead", episodes=1, seed=4, planner=PLANNER)
-    )[0]
+    run = json.loads(_drystack.evaluate_episodes("lookahead", episodes=1, seed=4, planner=PLANNER))[0]
     assert run["iou"] == ious
-    expected = cli_reports("--policy", "lookahead", "--episodes", "1", "--seed", "4",
-                           "--candidates", "1", "--yaws", "2")[0]
+    expected = cli_reports(
+        "--policy", "lookahead", "--episodes", "1", "--seed", "4", "--candidates", "1", "--yaws", "2"
+    )[0]
     assert expected["iou"]["mean"] == ious[-1]
 
 

@@ -21,8 +21,9 @@ def test_the_episode_example():
 
 
 def test_the_episode_example_with_the_planner():
-    info = load("episode").main(["--policy", "lookahead", "--rocks", "2", "--physics", "fast",
-                                 "--candidates", "1", "--yaws", "2"])
+    info = load("episode").main(
+        ["--policy", "lookahead", "--rocks", "2", "--physics", "fast", "--candidates", "1", "--yaws", "2"]
+    )
     assert info["t"] == 2 and 0.0 < info["iou"] <= 1.0
 
 

@@ -1,23 +1,44 @@
 """The teacher's labels from Python: shards made one by one are the shards
 `drystack label` writes, and bad shards are refused."""
 
-
+import cli
 import pytest
 
 import drystack
 from drystack import _drystack
 
-import cli
-
-ARGS = dict(seed=77, rocks="train", episode_length=3, physics="fast",
-            planner={"candidates": 2, "yaws": 2})
+ARGS = {
+    "seed": 77,
+    "rocks": "train",
+    "episode_length": 3,
+    "physics": "fast",
+    "planner": {"candidates": 2, "yaws": 2},
+}
 
 
 def test_shards_made_here_are_drystack_label_s(tmp_path):
     ours, theirs = tmp_path / "ours", tmp_path / "theirs"
-    cli.run("label", "--out", str(theirs), "--episodes", "2", "--seed", "77", "--rocks", "train",
-            "--episode-length", "3", "--physics", "fast", "--candidates", "2", "--yaws", "2",
-            "--jobs", "1")
+    cli.run(
+        "label",
+        "--out",
+        str(theirs),
+        "--episodes",
+        "2",
+        "--seed",
+        "77",
+        "--rocks",
+        "train",
+        "--episode-length",
+        "3",
+        "--physics",
+        "fast",
+        "--candidates",
+        "2",
+        "--yaws",
+        "2",
+        "--jobs",
+        "1",
+    )
     settings = _drystack.label_settings(**ARGS)
     folder = drystack.LabelFolder(str(ours), settings, 2)
     assert folder.todo() == [0, 1]

@@ -19,13 +19,17 @@ def episode(seed, **options):
     env.reset(seed=seed)
     out = []
     for a in (40 * 97 + 40, 46 * 97 + 46, 52 * 97 + 52):
-        obs, reward, terminated, truncated, info = env.step(a)
+        obs, reward, _terminated, _truncated, info = env.step(a)
         out.append((info.get("placement_error"), reward, info["iou"], info["ad"], obs["overhead"].copy()))
     return out
 
 
 def test_the_environments_error_is_drawn_per_step_and_repeats_with_its_seed():
-    a, b, c = episode(5, placement_noise=NOISE), episode(5, placement_noise=NOISE), episode(6, placement_noise=NOISE)
+    a, b, c = (
+        episode(5, placement_noise=NOISE),
+        episode(5, placement_noise=NOISE),
+        episode(6, placement_noise=NOISE),
+    )
     for x, y in zip(a, b):
         assert x[0] == y[0] and x[1:4] == y[1:4]
         assert np.array_equal(x[4], y[4])
@@ -65,7 +69,7 @@ def test_the_vector_environment_draws_each_episodes_own_errors():
 def test_the_robust_planner_samples_the_environments_model_or_its_own():
     env = gymnasium.make("drystack/Stack-v0", episode_length=3, placement_noise=NOISE)
     env.reset(seed=3)
-    options = dict(candidates=1, yaws=2, noise_samples=3, screen_samples=0, screen_keep=0)
+    options = {"candidates": 1, "yaws": 2, "noise_samples": 3, "screen_samples": 0, "screen_keep": 0}
     planner = drystack.Planner("lookahead-robust", seed=1, **options)
     assert planner.policy == "lookahead-robust"
     assert planner.options["noise_samples"] == 3 and planner.options["risk"] == 1.0
@@ -89,8 +93,15 @@ def test_a_scene_plans_for_its_robot_and_takes_the_measured_pose():
     scene = drystack.Scene(placement_noise=NOISE)
     scene.set_goal(0.15, 0.10, 0.30, 0.35)
     rock = drystack.Rock.standard(5001)
-    plan = scene.plan([rock], policy="lookahead-robust", candidates=1, yaws=2, noise_samples=2,
-                      screen_samples=0, screen_keep=0)
+    plan = scene.plan(
+        [rock],
+        policy="lookahead-robust",
+        candidates=1,
+        yaws=2,
+        noise_samples=2,
+        screen_samples=0,
+        screen_keep=0,
+    )
     assert plan["spread"][2] == 2
     rest = plan["predicted_rest"]
     scene.add_rock(rock, rest["position"], rest["orientation"])
@@ -105,6 +116,7 @@ def test_evaluations_under_error_repeat_and_differ_from_exact_placing():
     noisy = drystack.evaluate("cross-correlation", episodes=2, seed=4, physics="fast", placement_noise=NOISE)
     again = drystack.evaluate("cross-correlation", episodes=2, seed=4, physics="fast", placement_noise=NOISE)
     exact = drystack.evaluate("cross-correlation", episodes=2, seed=4, physics="fast")
+
     def iou(ev):
         return [e["iou"] for e in ev.episodes["cross-correlation"]]
 

@@ -5,12 +5,11 @@ the placing options reach the physics; bad options are refused."""
 import ctypes
 import pathlib
 
+import capi
 import numpy as np
 import pytest
 
 import drystack
-
-import capi
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 
@@ -28,16 +27,36 @@ def c_maps(site, cloud, seed, actions):
     pts = np.ascontiguousarray(cloud, np.float64)
 
     def configure(cfg):
-        assert lib.drystack_env_config_set_site(
-            cfg, ctypes.c_double(site["pixel"]), ctypes.c_size_t(site["rows"]),
-            ctypes.c_size_t(site["cols"]), ctypes.c_size_t(site["object_pixels"]),
-            ctypes.c_double(site["max_z"])) == 0
-        assert lib.drystack_env_config_set_ground_points(
-            cfg, pts.ctypes.data_as(ctypes.POINTER(ctypes.c_double)), ctypes.c_size_t(len(pts)),
-            ctypes.c_double(0.01)) == 0
+        assert (
+            lib.drystack_env_config_set_site(
+                cfg,
+                ctypes.c_double(site["pixel"]),
+                ctypes.c_size_t(site["rows"]),
+                ctypes.c_size_t(site["cols"]),
+                ctypes.c_size_t(site["object_pixels"]),
+                ctypes.c_double(site["max_z"]),
+            )
+            == 0
+        )
+        assert (
+            lib.drystack_env_config_set_ground_points(
+                cfg,
+                pts.ctypes.data_as(ctypes.POINTER(ctypes.c_double)),
+                ctypes.c_size_t(len(pts)),
+                ctypes.c_double(0.01),
+            )
+            == 0
+        )
 
-    return capi.maps(lib, seed, actions, configure=configure, rows=site["rows"], cols=site["cols"],
-                     side=site["object_pixels"])
+    return capi.maps(
+        lib,
+        seed,
+        actions,
+        configure=configure,
+        rows=site["rows"],
+        cols=site["cols"],
+        side=site["object_pixels"],
+    )
 
 
 def test_a_site_and_a_ground_of_points_are_the_rust_environments():

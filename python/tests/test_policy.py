@@ -36,7 +36,7 @@ def test_a_policy_episode_is_drystack_evaluate_s():
         capture_output=True,
         text=True,
     ).stdout
-    line = next(l for l in out.splitlines() if l.startswith("{"))
+    line = next(ln for ln in out.splitlines() if ln.startswith("{"))
     expected = json.loads(line)["iou"]["mean"]
     iou, t = episode_iou("cross-correlation", 1)
     assert t == 30

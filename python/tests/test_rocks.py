@@ -19,8 +19,18 @@ def cube(side):
     # Counter-clockwise seen from outside.
     t = np.array(
         [
-            [0, 1, 3], [0, 3, 2], [4, 6, 7], [4, 7, 5], [0, 4, 5], [0, 5, 1],
-            [2, 3, 7], [2, 7, 6], [0, 2, 6], [0, 6, 4], [1, 5, 7], [1, 7, 3],
+            [0, 1, 3],
+            [0, 3, 2],
+            [4, 6, 7],
+            [4, 7, 5],
+            [0, 4, 5],
+            [0, 5, 1],
+            [2, 3, 7],
+            [2, 7, 6],
+            [0, 2, 6],
+            [0, 6, 4],
+            [1, 5, 7],
+            [1, 7, 3],
         ],
         dtype=np.int64,
     )
@@ -55,7 +65,10 @@ def test_written_obj_reads_back_as_the_same_shape(tmp_path):
     rock.write_obj(str(obj))
     rock.write_urdf(str(urdf), "r.obj")
     back = drystack.Rock.from_file(str(obj), units="m")
-    extent = lambda r: r.vertices.max(axis=0) - r.vertices.min(axis=0)
+
+    def extent(r):
+        return r.vertices.max(axis=0) - r.vertices.min(axis=0)
+
     assert np.allclose(extent(back), extent(rock), atol=1e-6)
     assert back.triangles.shape == rock.triangles.shape
     assert "r.obj" in urdf.read_text()

@@ -140,21 +140,42 @@ def test_a_scan_planned_on_its_faces_is_the_c_apis_placement():
     c_scene, c_rock, pc = (ctypes.c_void_p() for _ in range(3))
     assert lib.drystack_scene_new(None, ctypes.byref(c_scene)) == 0
     assert lib.drystack_scene_set_goal(c_scene, *(ctypes.c_double(x) for x in GOAL)) == 0
-    assert lib.drystack_rock_from_file(str(ply).encode(), b"auto", ctypes.c_double(2700.0),
-                                       ctypes.c_double(stone.friction), ctypes.byref(c_rock)) == 0
+    assert (
+        lib.drystack_rock_from_file(
+            str(ply).encode(),
+            b"auto",
+            ctypes.c_double(2700.0),
+            ctypes.c_double(stone.friction),
+            ctypes.byref(c_rock),
+        )
+        == 0
+    )
     assert lib.drystack_planner_config_new(ctypes.byref(pc)) == 0
     assert lib.drystack_planner_config_set_candidates(pc, ctypes.c_uint32(2)) == 0
     assert lib.drystack_planner_config_set_yaws(pc, ctypes.c_uint32(2)) == 0
     out, face, source = Placement(), ctypes.c_uint32(), Pose()
-    assert lib.drystack_scene_plan_faces(c_scene, c_rock, ctypes.c_uint32(2), pc, ctypes.byref(out),
-                                         ctypes.byref(face), ctypes.byref(source)) == 0
+    assert (
+        lib.drystack_scene_plan_faces(
+            c_scene,
+            c_rock,
+            ctypes.c_uint32(2),
+            pc,
+            ctypes.byref(out),
+            ctypes.byref(face),
+            ctypes.byref(source),
+        )
+        == 0
+    )
     assert placed["face"] == face.value and placed["action"] == out.action and placed["yaw"] == out.yaw
     assert placed["position"] == list(out.pose.position)
     assert placed["orientation"] == list(out.pose.orientation_xyzw)
     assert placed["source_pose"]["position"] == list(source.position)
     assert placed["score"] == out.score
-    for free, h in [(lib.drystack_planner_config_free, pc), (lib.drystack_rock_free, c_rock),
-                    (lib.drystack_scene_free, c_scene)]:
+    for free, h in [
+        (lib.drystack_planner_config_free, pc),
+        (lib.drystack_rock_free, c_rock),
+        (lib.drystack_scene_free, c_scene),
+    ]:
         free(h)
     with pytest.raises(drystack.InvalidArgumentError, match="faces"):
         scene.plan([stone], faces=0)

@@ -18,15 +18,15 @@ def test_the_vector_environment_is_single_environments_side_by_side():
         for key in ("overhead", "goal", "object"):
             assert obs[key][k].tobytes() == first[k][key].tobytes()
     plan = [[4800, 4700, 5000], [3000, 4000, 6000], [100, 200, 300]]
-    for t, actions in enumerate(plan[:2]):
-        obs, rewards, terminated, truncated, info = vec.step(np.array(actions))
+    for _t, actions in enumerate(plan[:2]):
+        obs, rewards, terminated, _truncated, info = vec.step(np.array(actions))
         for k, s in enumerate(singles):
-            o, r, term, trunc, i = s.step(actions[k])
+            o, r, term, _trunc, i = s.step(actions[k])
             assert obs["overhead"][k].tobytes() == o["overhead"].tobytes()
             assert rewards[k] == r and terminated[k] == term and info["iou"][k] == i["iou"]
     assert terminated.all()
     # Next step: every environment starts its next episode; actions are ignored.
-    obs, rewards, terminated, truncated, info = vec.step(np.array(plan[2]))
+    obs, rewards, terminated, _truncated, info = vec.step(np.array(plan[2]))
     assert (rewards == 0).all() and not terminated.any() and (info["t"] == 0).all()
     for k, s in enumerate(singles):
         o, _ = s.reset(None)
@@ -35,7 +35,7 @@ def test_the_vector_environment_is_single_environments_side_by_side():
 
 def test_bad_vector_actions_are_refused_and_move_nothing():
     vec = drystack.VecStackEnv(2, episode_length=2)
-    obs, _ = vec.reset(seed=1)
+    _obs, _ = vec.reset(seed=1)
     with pytest.raises(drystack.OutOfRangeError, match="environment 1"):
         vec.step(np.array([10, 97 * 97]))
     with pytest.raises(drystack.InvalidArgumentError):
