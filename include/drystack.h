@@ -459,6 +459,63 @@ drystack_status drystack_env_config_set_reference_heights(struct drystack_env_co
 drystack_status drystack_env_config_set_physics(struct drystack_env_config *config,
                                                 int32_t physics);
 
+// The placing procedure's limit on one placement's simulated time, s
+// (> 0; 300 s by default): a placement still moving after it truncates
+// the episode. Added after ABI 2 was frozen (`ffi-tests/abi2/`): a program
+// built against that header runs unchanged against this library.
+//
+// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+// `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
+//
+// # Safety
+// `config` must be NULL or from `drystack_env_config_new`.
+drystack_status drystack_env_config_set_place_time_limit(struct drystack_env_config *config,
+                                                         double seconds);
+
+// The site's scale: every map's pixel side (m, > 0), the overhead map's
+// `rows` (along x) and `cols` (along y), the object map's side in pixels
+// (1 ≤ object_pixels ≤ rows, cols) and the highest observable height
+// (m, positive). The site is `rows · pixel` × `cols · pixel` m with its corner at
+// the origin; the goal's height is max_z − object_pixels · pixel. The
+// default is the thesis's: 1/256 m, 128 × 128, 32, 0.375 m. An environment
+// made at another site acts on its own grid ((rows − object_pixels + 1) ×
+// (cols − object_pixels + 1) actions, flat index i · columns + j). A site
+// that cannot be observed is `DRYSTACK_ERR_INVALID_ARGUMENT`, and the
+// configuration stays as it was.
+//
+// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
+// `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
+//
+// # Safety
+// `config` must be NULL or from `drystack_env_config_new`.
+drystack_status drystack_env_config_set_site(struct drystack_env_config *config,
+                                             double pixel,
+                                             size_t rows,
+                                             size_t cols,
+                                             size_t object_pixels,
+                                             double max_z);
+
+// The site of `width` × `depth` m (x × y) whose object map of
+// `object_pixels` px sees stones up to `stone` m across (pixel = stone /
+// object_pixels, the extent rounded up to whole pixels, heights to three
+// stone sizes), for `drystack_env_config_set_site`. Lengths that are not
+// finite and positive, or a site too small for its object map, are
+// `DRYSTACK_ERR_INVALID_ARGUMENT`.
+//
+// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`;
+// `DRYSTACK_ERR_INTERNAL` for a caught panic.
+//
+// # Safety
+// The five outputs must be writable.
+drystack_status drystack_site_for_stones(double width,
+                                         double depth,
+                                         double stone,
+                                         size_t object_pixels,
+                                         double *pixel,
+                                         size_t *rows,
+                                         size_t *cols,
+                                         double *max_z);
+
 // Makes a planner configuration with the library's defaults: 6 proposals
 // at each of 8 yaws, no look-ahead, the cross-correlation proposer, the
 // score IoU_t + 0.5·AD_t, seed 0. Free it with `drystack_planner_config_free`.
@@ -583,63 +640,6 @@ drystack_status drystack_planner_config_set_value_weight(struct drystack_planner
 // `config` must be NULL or from `drystack_planner_config_new`.
 drystack_status drystack_planner_config_set_seed(struct drystack_planner_config *config,
                                                  uint64_t seed);
-
-// The placing procedure's limit on one placement's simulated time, s
-// (> 0; 300 s by default): a placement still moving after it truncates
-// the episode. Added after ABI 2 was frozen (`ffi-tests/abi2/`): a program
-// built against that header runs unchanged against this library.
-//
-// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
-// `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
-//
-// # Safety
-// `config` must be NULL or from `drystack_env_config_new`.
-drystack_status drystack_env_config_set_place_time_limit(struct drystack_env_config *config,
-                                                         double seconds);
-
-// The site's scale: every map's pixel side (m, > 0), the overhead map's
-// `rows` (along x) and `cols` (along y), the object map's side in pixels
-// (1 ≤ object_pixels ≤ rows, cols) and the highest observable height
-// (m, positive). The site is `rows · pixel` × `cols · pixel` m with its corner at
-// the origin; the goal's height is max_z − object_pixels · pixel. The
-// default is the thesis's: 1/256 m, 128 × 128, 32, 0.375 m. An environment
-// made at another site acts on its own grid ((rows − object_pixels + 1) ×
-// (cols − object_pixels + 1) actions, flat index i · columns + j). A site
-// that cannot be observed is `DRYSTACK_ERR_INVALID_ARGUMENT`, and the
-// configuration stays as it was.
-//
-// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`,
-// `DRYSTACK_ERR_HANDLE`; `DRYSTACK_ERR_INTERNAL` for a caught panic.
-//
-// # Safety
-// `config` must be NULL or from `drystack_env_config_new`.
-drystack_status drystack_env_config_set_site(struct drystack_env_config *config,
-                                             double pixel,
-                                             size_t rows,
-                                             size_t cols,
-                                             size_t object_pixels,
-                                             double max_z);
-
-// The site of `width` × `depth` m (x × y) whose object map of
-// `object_pixels` px sees stones up to `stone` m across (pixel = stone /
-// object_pixels, the extent rounded up to whole pixels, heights to three
-// stone sizes), for `drystack_env_config_set_site`. Lengths that are not
-// finite and positive, or a site too small for its object map, are
-// `DRYSTACK_ERR_INVALID_ARGUMENT`.
-//
-// Statuses: `DRYSTACK_OK`, `DRYSTACK_ERR_NULL_POINTER`, `DRYSTACK_ERR_INVALID_ARGUMENT`;
-// `DRYSTACK_ERR_INTERNAL` for a caught panic.
-//
-// # Safety
-// The five outputs must be writable.
-drystack_status drystack_site_for_stones(double width,
-                                         double depth,
-                                         double stone,
-                                         size_t object_pixels,
-                                         double *pixel,
-                                         size_t *rows,
-                                         size_t *cols,
-                                         double *max_z);
 
 // Creates an environment from `config` (NULL: the thesis's evaluation
 // setting; the configuration is copied). Call `drystack_env_reset` before

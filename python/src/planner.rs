@@ -1,7 +1,8 @@
 //! The look-ahead planner on a Python environment: `drystack.Planner`.
 
 use crate::evaluate::{plan_error, planner_config};
-use crate::{invalid, pose_dict, step_tuple, Env};
+use crate::scene::pose_dict;
+use crate::{invalid, step_tuple, Env};
 use drystack::plan::{Lookahead, Plan};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};

@@ -3,10 +3,11 @@
 //! its own model). Each setter checks its value and refuses a bad one with
 //! nothing changed (`docs/robust.md`).
 
-use super::config::{drystack_env_config, drystack_planner_config, invalid, set_env, set_planner};
+use super::config::{drystack_env_config, invalid, set_env};
 use super::drystack_status;
 use super::env::{drystack_env, env_mut};
 use super::guard::{guard, Failure};
+use super::planner_config::{drystack_planner_config, set_planner};
 use crate::bullet::PhysicsMode;
 use crate::env::PlacementNoise;
 

@@ -199,7 +199,7 @@ fn evaluate_one(
 ) -> Result<Evaluation, String> {
     let bar = ProgressBar::new((args.episodes * config.episode_length) as u64).with_style(
         ProgressStyle::with_template("{msg:>18} [{bar:30}] {pos}/{len} steps, {eta} left")
-            .map_err(|e| e.to_string())?
+            .map_err(crate::msg)?
             .progress_chars("=> "),
     );
     bar.set_message(kind.name());
@@ -387,10 +387,7 @@ pub fn run(args: &EvaluateArgs) -> Result<(), String> {
                 physics: physics_name(args),
                 placement_noise: args.placement_noise.filter(|n| !n.is_none()),
             };
-            println!(
-                "{}",
-                serde_json::to_string(&line).map_err(|e| e.to_string())?
-            );
+            println!("{}", serde_json::to_string(&line).map_err(crate::msg)?);
         }
     }
     Ok(())
@@ -410,7 +407,7 @@ fn write_outputs(
     episodes: usize,
 ) -> Result<(), String> {
     let path = dir.join("steps.csv");
-    drystack::rock::write_atomic(&path, csv.as_bytes()).map_err(|e| e.to_string())?;
+    drystack::rock::write_atomic(&path, csv.as_bytes()).map_err(crate::msg)?;
     let plot = |file: &str, title: &str, y: &str, pick: &dyn Fn(&Curves) -> &[f64]| {
         let cs: Vec<super::plots::Curve> = curves
             .iter()

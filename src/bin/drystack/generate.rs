@@ -73,7 +73,7 @@ pub fn run(a: GenerateArgs) -> Result<(), String> {
         return Err("--count must be at least 1".into());
     }
     let set = RockSet::generated(&levels, a.count, a.seed, a.subdivisions, a.radius)
-        .map_err(|e| e.to_string())?;
+        .map_err(crate::msg)?;
     std::fs::create_dir_all(&a.out)
         .map_err(|e| format!("cannot create {}: {e}", a.out.display()))?;
     // Probe writability before spending time on generation.
@@ -96,8 +96,8 @@ pub fn run(a: GenerateArgs) -> Result<(), String> {
     let rows: Result<Vec<String>, String> = (0..set.len())
         .into_par_iter()
         .map(|k| {
-            let rock = set.get(k).map_err(|e| e.to_string())?;
-            rock.write_files(&a.out).map_err(|e| e.to_string())?;
+            let rock = set.get(k).map_err(crate::msg)?;
+            rock.write_files(&a.out).map_err(crate::msg)?;
             let s = rock.stats();
             bar.inc(1);
             Ok(format!(
@@ -121,7 +121,7 @@ pub fn run(a: GenerateArgs) -> Result<(), String> {
         csv += &r;
         csv.push('\n');
     }
-    write_atomic(&a.out.join("rocks.csv"), csv.as_bytes()).map_err(|e| e.to_string())?;
+    write_atomic(&a.out.join("rocks.csv"), csv.as_bytes()).map_err(crate::msg)?;
     eprintln!(
         "wrote {} rocks ({} irregularities × {}) to {}",
         set.len(),

@@ -121,7 +121,7 @@ impl ImitateObserver for Progress {
 /// The learning curve against training wall time, with the teacher's and
 /// cross-correlation's levels (baselines.json), from every row of log.csv.
 fn curve(out: &std::path::Path) -> Result<(), String> {
-    let text = std::fs::read_to_string(out.join("log.csv")).map_err(|e| e.to_string())?;
+    let text = std::fs::read_to_string(out.join("log.csv")).map_err(crate::msg)?;
     let points: Vec<(f64, f64, f64)> = text
         .lines()
         .skip(1)
@@ -199,7 +199,7 @@ pub fn run(args: &ImitateArgs) -> Result<(), String> {
         ProgressStyle::with_template(
             "[{bar:30}] {pos}/{len} updates, {per_sec}, {eta} left  {msg}",
         )
-        .map_err(|e| e.to_string())?
+        .map_err(crate::msg)?
         .progress_chars("=> "),
     );
     let progress = Progress {

@@ -43,7 +43,7 @@ pub fn run(a: &InspectArgs) -> Result<(), String> {
     for f in &a.files {
         match inspect(f, &opts) {
             Ok(r) if a.json => {
-                println!("{}", serde_json::to_string(&r).map_err(|e| e.to_string())?)
+                println!("{}", serde_json::to_string(&r).map_err(crate::msg)?)
             }
             Ok(r) => print_report(&r, a.density),
             Err(e) => {

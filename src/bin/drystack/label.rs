@@ -164,7 +164,7 @@ pub fn run(args: &LabelArgs) -> Result<(), String> {
         ProgressStyle::with_template(
             "{msg:>14} [{bar:30}] {pos}/{len} states, {per_sec}, {eta} left",
         )
-        .map_err(|e| e.to_string())?
+        .map_err(crate::msg)?
         .progress_chars("=> "),
     );
     let summary = labels::label(

@@ -178,9 +178,9 @@ fn run_drop(a: DropArgs) -> Result<(), String> {
                 ..Default::default()
             },
         };
-        Rock::from_scan(mesh, &opts).map_err(|e| e.to_string())?
+        Rock::from_scan(mesh, &opts).map_err(crate::msg)?
     } else if let Some(urdf) = &a.urdf {
-        let r = read_urdf(urdf).map_err(|e| e.to_string())?;
+        let r = read_urdf(urdf).map_err(crate::msg)?;
         let friction = a.friction.unwrap_or(r.friction);
         Rock::with_mass("drop", r.mesh, r.mass, r.com, friction)
     } else {
@@ -188,7 +188,7 @@ fn run_drop(a: DropArgs) -> Result<(), String> {
             .obj
             .as_ref()
             .ok_or("give --mesh FILE, --obj FILE or --urdf FILE")?;
-        let mesh = read_obj(obj).map_err(|e| e.to_string())?;
+        let mesh = read_obj(obj).map_err(crate::msg)?;
         let rock = Rock::with_mass(
             "drop",
             mesh,
@@ -206,7 +206,7 @@ fn run_drop(a: DropArgs) -> Result<(), String> {
     }
     let physics = a.physics.settings_with_iterations(a.solver_iterations);
     let r = drop_on_ground(&rock, a.x, a.y, a.z, &physics, &PlaceSettings::default())
-        .map_err(|e| e.to_string())?;
+        .map_err(crate::msg)?;
     if a.json {
         let v = serde_json::json!({
             "placing_pose": pose_json(&r.placement.requested),

@@ -9,8 +9,8 @@ use drystack::plan::{LookaheadConfig, PlanError, Proposer};
 /// `0.008,0.052`), each σ finite and ≥ 0 and the angles at most 45°; the
 /// position's bound is the site's, checked where the environment is made.
 pub fn parse_noise(text: &str) -> Result<PlacementNoise, String> {
-    let n = PlacementNoise::parse(text).map_err(|e| e.to_string())?;
-    n.validate(f64::INFINITY).map_err(|e| e.to_string())?;
+    let n = PlacementNoise::parse(text).map_err(crate::msg)?;
+    n.validate(f64::INFINITY).map_err(crate::msg)?;
     Ok(n)
 }
 

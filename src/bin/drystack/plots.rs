@@ -40,8 +40,8 @@ fn write_png_atomically(
     let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("plot");
     let tmp = path.with_file_name(format!(".{name}.tmp-{}.png", std::process::id()));
     let result = draw(&tmp)
-        .map_err(|e| e.to_string())
-        .and_then(|()| std::fs::rename(&tmp, path).map_err(|e| e.to_string()));
+        .map_err(|e| drystack::report(e.as_ref()))
+        .and_then(|()| std::fs::rename(&tmp, path).map_err(crate::msg));
     if let Err(e) = result {
         let _ = std::fs::remove_file(&tmp);
         return Err(format!("cannot write {}: {e}", path.display()));

@@ -85,8 +85,8 @@ pub fn episode(args: &RenderArgs) -> Result<(f64, f64, usize), String> {
     let steps = args.steps.min(config.episode_length);
     std::fs::create_dir_all(&args.out)
         .map_err(|e| format!("cannot create {}: {e}", args.out.display()))?;
-    let mut env = StackEnv::new(config).map_err(|e| e.to_string())?;
-    let (mut obs, _) = env.reset(Some(args.seed)).map_err(|e| e.to_string())?;
+    let mut env = StackEnv::new(config).map_err(crate::msg)?;
+    let (mut obs, _) = env.reset(Some(args.seed)).map_err(crate::msg)?;
     let goal = env.goal();
     println!(
         "episode: seed {}, rocks {}, goal rows {}..{} × columns {}..{}, policy {}, {} physics",
@@ -108,14 +108,14 @@ pub fn episode(args: &RenderArgs) -> Result<(f64, f64, usize), String> {
     let mut last = (0.0, 0.0, 0);
     let write = |img: drystack::render::Image, name: String, written: &mut Vec<PathBuf>| {
         let path = args.out.join(name);
-        img.write_png(&path).map_err(|e| e.to_string())?;
+        img.write_png(&path).map_err(crate::msg)?;
         written.push(path);
         Ok::<(), String>(())
     };
     for t in 1..=steps {
         let rock = env
             .next_rock()
-            .map_err(|e| e.to_string())?
+            .map_err(crate::msg)?
             .map(|r| r.name.clone())
             .unwrap_or_default();
         let object: Vec<f64> = obs.object.iter().map(|&x| f64::from(x)).collect();
@@ -134,12 +134,12 @@ pub fn episode(args: &RenderArgs) -> Result<(f64, f64, usize), String> {
             Chooser::Policy(p) => p.act_with_yaw(&obs).map_err(super::msg)?,
             Chooser::Planner(l) => {
                 let plan = l.plan(&env).map_err(super::msg)?;
-                env.choose_next(plan.rock).map_err(|e| e.to_string())?;
+                env.choose_next(plan.rock).map_err(crate::msg)?;
                 (plan.action, plan.yaw)
             }
         };
         let (i, j) = action.pixel().unwrap_or((0, 0));
-        let step = env.step_with_yaw(action, yaw).map_err(|e| e.to_string())?;
+        let step = env.step_with_yaw(action, yaw).map_err(crate::msg)?;
         let info = &step.info;
         let rest = info
             .placed_pose
@@ -174,7 +174,7 @@ pub fn episode(args: &RenderArgs) -> Result<(f64, f64, usize), String> {
             format!("{t:02}_overhead.png"),
             &mut written,
         )?;
-        let scene = env.scene().map_err(|e| e.to_string())?;
+        let scene = env.scene().map_err(crate::msg)?;
         write(
             top_view(&scene, &goal, OVERHEAD_PIXELS * args.scale),
             format!("{t:02}_top.png"),

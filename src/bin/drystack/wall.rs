@@ -449,7 +449,7 @@ fn write_outputs(
         })
         .collect();
     let doc = serde_json::json!({ "summary": summary, "stones": stones });
-    let text = serde_json::to_string_pretty(&doc).map_err(|e| e.to_string())?;
+    let text = serde_json::to_string_pretty(&doc).map_err(crate::msg)?;
     drystack::rock::write_atomic(&dir.join("wall.json"), text.as_bytes())
         .map_err(|e| drystack::report(&e))?;
     let site = scene.site();

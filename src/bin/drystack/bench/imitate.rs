@@ -89,7 +89,7 @@ pub fn run(
                 let t0 = Instant::now();
                 let bt = batch(&picked, &config.net, &device).map_err(super::super::msg)?;
                 let (total, _) = loss(&model.net, &config, &bt).map_err(super::super::msg)?;
-                let grads = total.backward().map_err(|e| e.to_string())?;
+                let grads = total.backward().map_err(crate::msg)?;
                 std::hint::black_box(grads);
                 let obs = picked[0].state.observation();
                 let t1 = Instant::now();

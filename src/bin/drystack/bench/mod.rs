@@ -30,10 +30,7 @@ trait Table: serde::Serialize {
     fn print(&self, json: bool) -> Result<(), String> {
         print!("{}", self.table());
         if json {
-            println!(
-                "{}",
-                serde_json::to_string(self).map_err(|e| e.to_string())?
-            );
+            println!("{}", serde_json::to_string(self).map_err(crate::msg)?);
         }
         Ok(())
     }

@@ -181,7 +181,7 @@ fn write_steps(
             csv.push_str(&format!("{policy},{k},{},{i},{a}\n", t + 1));
         }
     }
-    drystack::rock::write_atomic(&dir.join("steps.csv"), csv.as_bytes()).map_err(|e| e.to_string())
+    drystack::rock::write_atomic(&dir.join("steps.csv"), csv.as_bytes()).map_err(crate::msg)
 }
 
 /// `b − a` paired, as "+0.0123 ± 0.0045 (t 2.7)".
@@ -252,8 +252,7 @@ fn write_report(o: &NoiseOptions, points: &[Point]) -> Result<(), String> {
             ));
         }
     }
-    drystack::rock::write_atomic(&o.out.join("noise.md"), md.as_bytes())
-        .map_err(|e| e.to_string())?;
+    drystack::rock::write_atomic(&o.out.join("noise.md"), md.as_bytes()).map_err(crate::msg)?;
     print!("{md}");
     let series: Vec<(String, Vec<crate::plots::BandPoint>)> = o
         .policies

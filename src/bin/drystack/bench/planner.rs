@@ -114,7 +114,7 @@ pub fn run(o: &PlannerOptions) -> Result<(), String> {
                 ProgressStyle::with_template(
                     "{msg:>14} [{bar:30}] {pos}/{len} decisions, {eta} left",
                 )
-                .map_err(|e| e.to_string())?
+                .map_err(crate::msg)?
                 .progress_chars("=> "),
             );
             bar.set_message(format!("k {k}, n {n}"));
@@ -211,8 +211,7 @@ fn write_report(o: &PlannerOptions, points: &[Point]) -> Result<(), String> {
             p.decision_p95_s
         ));
     }
-    drystack::rock::write_atomic(&o.out.join("planner.md"), md.as_bytes())
-        .map_err(|e| e.to_string())?;
+    drystack::rock::write_atomic(&o.out.join("planner.md"), md.as_bytes()).map_err(crate::msg)?;
     print!("{md}");
     let series: Vec<(String, Vec<crate::plots::TradeoffPoint>)> = o
         .yaws

@@ -65,11 +65,11 @@ fn plan_times(rock: &Rock, plans: usize) -> Result<(Vec<f64>, f64), String> {
     let mut scene = Scene::new(EnvConfig::default());
     scene
         .set_goal(0.125, 0.125, 0.375, 0.375)
-        .map_err(|e| e.to_string())?;
+        .map_err(crate::msg)?;
     let (lo, _) = rock.mesh.bounds();
     let standing = Pose::at([0.25, 0.25, rock.com[2] - lo[2] + 1e-4]);
-    scene.add_rock(rock, standing).map_err(|e| e.to_string())?;
-    let planner = Lookahead::new(LookaheadConfig::default(), 1).map_err(|e| e.to_string())?;
+    scene.add_rock(rock, standing).map_err(crate::msg)?;
+    let planner = Lookahead::new(LookaheadConfig::default(), 1).map_err(crate::msg)?;
     let mut times = Vec::with_capacity(plans);
     let mut z = f64::NAN;
     for _ in 0..plans {
@@ -108,7 +108,7 @@ pub fn run(files: &[PathBuf], plans: usize, json: bool) -> Result<(), String> {
                 ..ScanOptions::default()
             };
             let t0 = Instant::now();
-            let rock = Rock::from_scan(f, &opts).map_err(|e| e.to_string())?;
+            let rock = Rock::from_scan(f, &opts).map_err(crate::msg)?;
             let load_s = t0.elapsed().as_secs_f64();
             let (times, predicted_z) = plan_times(&rock, plans.max(1))?;
             rows.push(Row {

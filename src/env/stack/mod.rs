@@ -1,23 +1,27 @@
 //! `StackEnv`: the thesis's stacking environment with a Gymnasium-style API.
 
-use super::goal::Goal;
-use super::metrics::{
+mod placing;
+
+use crate::bullet::{PhysicsError, PhysicsSettings, Placement, PlacementTask, Pose, World};
+use crate::env::goal::Goal;
+use crate::env::metrics::{
     average_discount, discounted_iou, discounted_occupancy, iou, occupancy_ratio,
 };
-use super::observe::{OverheadRaster, PlacedMesh};
-use super::site::Site;
-use super::tinyrender::{reference_object_map, reference_placing_position};
-use crate::bullet::{PhysicsError, PhysicsSettings, Placement, PlacementTask, Pose, World};
+use crate::env::observe::{OverheadRaster, PlacedMesh};
+use crate::env::site::Site;
+use crate::env::tinyrender::{reference_object_map, reference_placing_position};
 use crate::rock::{Rock, RockError};
 use ndarray::Array2;
+use placing::Pending;
+pub(crate) use placing::PreparedStep;
 use rand::seq::SliceRandom;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-pub use super::config::{EnvConfig, RewardMetric, SPAWN_POSITION};
-pub use super::error::EnvError;
-pub(crate) use super::noise::{noise_stream, Execution};
-pub use super::step::{Action, Info, Observation, Step};
+pub use crate::env::config::{EnvConfig, RewardMetric, SPAWN_POSITION};
+pub use crate::env::error::EnvError;
+pub(crate) use crate::env::noise::{noise_stream, Execution};
+pub use crate::env::step::{Action, Info, Observation, Step};
 
 /// Everything an environment is besides its physics world: settings,
 /// random stream, goal, episode, counters and the placed rocks.
@@ -204,7 +208,7 @@ impl StackEnv {
             return Err(EnvError::Pending);
         }
         let mut state = self.state.clone();
-        state.config.placement_noise = super::noise::PlacementNoise::NONE;
+        state.config.placement_noise = crate::env::noise::PlacementNoise::NONE;
         state.noise_rng = noise_stream(0);
         Ok(Snapshot {
             state,
@@ -461,7 +465,7 @@ impl StackEnv {
     /// above the scanned ground (the map itself on flat ground).
     fn built<'o>(&self, overhead: &'o [f64]) -> std::borrow::Cow<'o, [f64]> {
         match &self.state.ground_base {
-            Some(base) => std::borrow::Cow::Owned(super::ground::above(overhead, base)),
+            Some(base) => std::borrow::Cow::Owned(crate::env::ground::above(overhead, base)),
             None => std::borrow::Cow::Borrowed(overhead),
         }
     }
@@ -542,354 +546,6 @@ impl StackEnv {
             site: *site,
         })
     }
-
-    /// Places the next rock at `action` and simulates until everything rests.
-    pub fn step(&mut self, action: Action) -> Result<Step, EnvError> {
-        self.step_with_pose(action, None)
-    }
-
-    /// [`StackEnv::step`] with the rock turned by `yaw` (rad, counter-
-    /// clockwise seen from above) about the vertical through its centre of
-    /// mass before it is placed: the placing formula works on the turned
-    /// rock's object map ([`StackEnv::object_map_at`]) and the rock goes
-    /// down at that orientation. Yaw 0 is [`StackEnv::step`] bit for bit.
-    pub fn step_with_yaw(&mut self, action: Action, yaw: f64) -> Result<Step, EnvError> {
-        let prepared = self.prepare_turned_step(action, None, yaw, Execution::Configured)?;
-        self.step_prepared(prepared)
-    }
-
-    /// [`StackEnv::step_with_yaw`] executed with the placement error `error`
-    /// instead of a draw of [`EnvConfig::placement_noise`] (whose stream is
-    /// left as it is): a planner's trial of how a placement ends when the
-    /// robot misses by that much, or a recorded error replayed. The rock
-    /// goes down at the commanded place moved by (dx, dy), turned by
-    /// yaw + dyaw and tilted, lowered until it touches; the step's
-    /// [`Info::placement_error`] is the error executed (the position's
-    /// clamped to the action grid's extent).
-    pub fn step_with_error(
-        &mut self,
-        action: Action,
-        yaw: f64,
-        error: super::noise::PlacementError,
-    ) -> Result<Step, EnvError> {
-        let prepared = self.prepare_turned_step(action, None, yaw, Execution::Given(error))?;
-        self.step_prepared(prepared)
-    }
-
-    /// The object map (m, 32 × 32, as in observations) of the next rock
-    /// turned by `yaw` (rad) about the vertical through its centre of mass;
-    /// yaw 0 is the observation's object map. `None` once the episode has
-    /// placed all its rocks.
-    pub fn object_map_at(&self, yaw: f64) -> Result<Option<Array2<f32>>, EnvError> {
-        self.queued_object_map(0, yaw)
-    }
-
-    /// The rock `offset` places down the episode's queue (0: the next one);
-    /// `None` past the episode's end.
-    pub fn queued_rock(&self, offset: usize) -> Result<Option<&Rock>, EnvError> {
-        match self.state.episode.get(self.state.t + offset) {
-            Some(&k) => Ok(Some(self.state.config.rocks.get(k)?)),
-            None => Ok(None),
-        }
-    }
-
-    /// [`StackEnv::object_map_at`] for the rock `offset` places down the
-    /// queue ([`StackEnv::queued_rock`]), as it would look placed next.
-    pub fn queued_object_map(
-        &self,
-        offset: usize,
-        yaw: f64,
-    ) -> Result<Option<Array2<f32>>, EnvError> {
-        if !yaw.is_finite() {
-            return Err(EnvError::Yaw(yaw));
-        }
-        let Some(rock) = self.queued_rock(offset)? else {
-            return Ok(None);
-        };
-        Ok(Some(self.object_array(rock, yaw)))
-    }
-
-    /// [`StackEnv::step`], optionally forcing the placing pose (e.g. a
-    /// recorded one) instead of the placing formula's.
-    pub fn step_with_pose(
-        &mut self,
-        action: Action,
-        forced: Option<Pose>,
-    ) -> Result<Step, EnvError> {
-        let prepared = self.prepare_step(action, forced)?;
-        self.step_prepared(prepared)
-    }
-
-    /// Runs a step that [`StackEnv::prepare_step`] accepted, to its end.
-    pub(crate) fn step_prepared(&mut self, prepared: PreparedStep) -> Result<Step, EnvError> {
-        self.begin_step(prepared)?;
-        loop {
-            if let Some(step) = self.advance_step(u64::MAX)? {
-                return Ok(step);
-            }
-        }
-    }
-
-    /// Checks `action` and computes its placing pose without changing
-    /// anything, so that a vectorised step can refuse a bad action in one
-    /// environment before any other moves.
-    pub(crate) fn prepare_step(
-        &self,
-        action: Action,
-        forced: Option<Pose>,
-    ) -> Result<PreparedStep, EnvError> {
-        let execution = match forced {
-            Some(_) => Execution::Exact,
-            None => Execution::Configured,
-        };
-        self.prepare_turned_step(action, forced, 0.0, execution)
-    }
-
-    /// [`StackEnv::prepare_step`] for the rock turned by `yaw` (rad),
-    /// executed as `execution` says (a forced pose is executed as given).
-    pub(crate) fn prepare_turned_step(
-        &self,
-        action: Action,
-        forced: Option<Pose>,
-        yaw: f64,
-        execution: Execution,
-    ) -> Result<PreparedStep, EnvError> {
-        if !yaw.is_finite() {
-            return Err(EnvError::Yaw(yaw));
-        }
-        let noise = self.state.config.placement_noise;
-        let (error, noise_rng) = match (forced, execution) {
-            (Some(_), _) | (None, Execution::Exact) => (None, None),
-            (None, Execution::Given(e)) if !e.is_finite() => {
-                return Err(EnvError::PlacementError(e))
-            }
-            (None, Execution::Given(e)) => (Some(e), None),
-            (None, Execution::Configured) if noise.is_none() => (None, None),
-            (None, Execution::Configured) => {
-                // Drawn on a copy, committed by begin_step: a refused step
-                // (here or in a vectorised step's other environment) draws nothing.
-                let mut rng = self.state.noise_rng.clone();
-                (Some(noise.draw(&mut rng)), Some(rng))
-            }
-        };
-        if self.state.over {
-            return Err(EnvError::EpisodeOver);
-        }
-        let site = &self.state.config.site;
-        let (i, j) = site.action_pixel(action).ok_or(EnvError::Action(action))?;
-        let rock = self.next_rock()?.ok_or(EnvError::EpisodeOver)?;
-        if let Some(e) = error {
-            let (pose, executed) = self.erroneous_pose(rock, action, (i, j), yaw, e)?;
-            return Ok(PreparedStep {
-                pose,
-                error: Some(executed),
-                noise_rng,
-            });
-        }
-        let mesh = turned(rock, yaw);
-        let at = |p: [f64; 3]| {
-            if yaw == 0.0 {
-                Pose::at(p)
-            } else {
-                let (s, c) = (yaw / 2.0).sin_cos();
-                Pose {
-                    position: p,
-                    orientation_xyzw: [0.0, 0.0, s, c],
-                }
-            }
-        };
-        let pose = match forced {
-            Some(p) => p,
-            None if self.state.config.reference_heights
-                && *site == Site::THESIS
-                && self.state.ground_base.is_none() =>
-            {
-                let scene = self.placed_meshes(&self.current_poses()?);
-                let n = reference_object_map(&mesh, rock.com);
-                let p =
-                    reference_placing_position(&scene, &n, i, j).ok_or(EnvError::Action(action))?;
-                at(p)
-            }
-            None => {
-                let computed;
-                // The scene has not moved since the last step rasterised it.
-                let o = match &self.state.overhead_cache {
-                    Some(o) => o,
-                    None => {
-                        computed = self.overhead(&self.current_poses()?);
-                        &computed
-                    }
-                };
-                let n = site.object_map(&mesh);
-                let p = site
-                    .placing_position(o, &n, i, j)
-                    .ok_or(EnvError::Action(action))?;
-                at(p)
-            }
-        };
-        Ok(PreparedStep {
-            pose,
-            error: None,
-            noise_rng: None,
-        })
-    }
-
-    /// The placing pose of `rock` commanded at action pixel (i, j) and `yaw`
-    /// but executed with `e`, on the scene as it is
-    /// ([`super::noise::executed_placement`]), and the error executed.
-    fn erroneous_pose(
-        &self,
-        rock: &Rock,
-        action: Action,
-        (i, j): (usize, usize),
-        yaw: f64,
-        e: super::noise::PlacementError,
-    ) -> Result<(Pose, super::noise::PlacementError), EnvError> {
-        let computed;
-        let o = match &self.state.overhead_cache {
-            Some(o) => o,
-            None => {
-                computed = self.overhead(&self.current_poses()?);
-                &computed
-            }
-        };
-        super::noise::executed_placement(&self.state.config.site, o, rock, (i, j), yaw, e)
-            .ok_or(EnvError::Action(action))
-    }
-
-    /// Adds the next rock and starts its placement; [`StackEnv::advance_step`] runs it.
-    pub(crate) fn begin_step(&mut self, prepared: PreparedStep) -> Result<(), EnvError> {
-        let rock = self.next_rock()?.ok_or(EnvError::EpisodeOver)?.clone();
-        let pose = prepared.pose;
-        if let Some(rng) = prepared.noise_rng {
-            self.state.noise_rng = rng;
-        }
-        let hull = rock.hull_body()?;
-        let spawn = self.state.config.site.spawn_position();
-        let body = self.world.add_hull(&hull, Pose::at(spawn))?;
-        let task = self.world.begin_place(body, pose, &self.state.config.place);
-        self.state.placed_rocks.push(rock);
-        self.bodies.push(body);
-        self.state.t += 1;
-        self.state.overhead_cache = None;
-        self.pending = Some(Pending {
-            pose,
-            error: prepared.error,
-            task,
-        });
-        Ok(())
-    }
-
-    /// The configured reward metric of the scene with `overhead` and
-    /// `current` poses, given its IoU_t and DIoU_t (computed already).
-    fn reward_metric_value(&self, overhead: &[f64], current: &[Pose], iou: f64, diou: f64) -> f64 {
-        let t_len = self.state.config.episode_length;
-        let site = &self.state.config.site;
-        match self.state.config.reward_metric {
-            RewardMetric::Iou => iou,
-            RewardMetric::Or => occupancy_ratio(&self.built(overhead), &self.state.goal, site),
-            RewardMetric::Diou => diou,
-            RewardMetric::Dor => discounted_occupancy(
-                &self.state.placed_poses,
-                current,
-                &self.state.goal,
-                t_len,
-                site,
-            ),
-        }
-    }
-
-    /// Runs the placement begun by [`StackEnv::begin_step`] for at most
-    /// `max_physics_steps` more physics steps; `Some` with the step once it
-    /// has finished.
-    pub(crate) fn advance_step(
-        &mut self,
-        max_physics_steps: u64,
-    ) -> Result<Option<Step>, EnvError> {
-        let Pending { pose, error, task } = self.pending.as_mut().ok_or(EnvError::EpisodeOver)?;
-        let (pose, error) = (*pose, *error);
-        let result = match task {
-            Ok(task) => match task.advance(&mut self.world, max_physics_steps) {
-                Ok(None) => return Ok(None),
-                Ok(Some(p)) => Ok(p),
-                Err(e) => Err(e),
-            },
-            Err(e) => Err(e.clone()),
-        };
-        self.pending = None;
-        let mut info = Info {
-            t: self.state.t,
-            placing_pose: Some(pose),
-            placement_error: error,
-            ..Info::default()
-        };
-        let placement: Placement = match result {
-            Ok(p) => p,
-            Err(e) => {
-                // The scene is unusable; end the episode and say why.
-                self.state.over = true;
-                self.state.placed_poses.push(pose);
-                info.truncation = Some(e.to_string());
-                let site = self.state.config.site;
-                let observation = self.observation().unwrap_or_else(|_| Observation {
-                    overhead: Array2::zeros((site.rows, site.cols)),
-                    goal: Array2::zeros((site.rows, site.cols)),
-                    object: Array2::zeros((site.object_pixels, site.object_pixels)),
-                    site,
-                });
-                return Ok(Some(Step {
-                    observation,
-                    reward: 0.0,
-                    terminated: false,
-                    truncated: true,
-                    info,
-                }));
-            }
-        };
-        self.state.placed_poses.push(placement.placed);
-        info.placed_pose = Some(placement.placed);
-        info.steps_controlled = placement.steps_controlled;
-        info.steps_free = placement.steps_free;
-
-        let current = self.current_poses()?;
-        let overhead = self.overhead(&current);
-        let t_len = self.state.config.episode_length;
-        let site = self.state.config.site;
-        info.iou = iou(&self.built(&overhead), &self.state.goal, &site);
-        info.ad = average_discount(&self.state.placed_poses, &current, &site);
-        info.diou = discounted_iou(
-            &self.state.placed_poses,
-            &current,
-            &self.state.goal,
-            t_len,
-            &site,
-        );
-        for p in &current {
-            let [x, y, _] = p.position;
-            if !site.contains(x, y) {
-                info.rocks_outside += 1;
-            } else {
-                let (u, v) = site.pixel_of(x, y);
-                if self.state.goal.contains(u, v) {
-                    info.rocks_in_goal += 1;
-                }
-            }
-        }
-        let metric = self.reward_metric_value(&overhead, &current, info.iou, info.diou);
-        let reward = (metric - self.state.metric) * self.state.config.reward_scale;
-        self.state.metric = metric;
-        let terminated = self.state.t >= self.state.episode.len();
-        self.state.over = terminated;
-        let observation = self.observation_with(&overhead)?;
-        self.state.overhead_cache = Some(overhead);
-        Ok(Some(Step {
-            observation,
-            reward,
-            terminated,
-            truncated: false,
-            info,
-        }))
-    }
 }
 
 /// The rock's mesh turned by `yaw` (rad) about the vertical through its
@@ -915,28 +571,4 @@ pub(crate) fn turned(rock: &Rock, yaw: f64) -> std::borrow::Cow<'_, crate::rock:
         vertices,
         triangles: shape.triangles.clone(),
     })
-}
-
-/// A checked action and its placing pose ([`StackEnv::prepare_step`]).
-pub(crate) struct PreparedStep {
-    pose: Pose,
-    /// The placement error executed, when placing is not exact.
-    error: Option<super::noise::PlacementError>,
-    /// The error stream after this step's draw, committed when it begins.
-    noise_rng: Option<ChaCha8Rng>,
-}
-
-/// A placement under way: its placing pose, the error it was executed
-/// with, and the physics task.
-struct Pending {
-    pose: Pose,
-    error: Option<super::noise::PlacementError>,
-    task: Result<PlacementTask, PhysicsError>,
-}
-
-impl PreparedStep {
-    /// The placing pose (the pose given to the pose reset).
-    pub(crate) fn pose(&self) -> Pose {
-        self.pose
-    }
 }
