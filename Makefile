@@ -3,7 +3,7 @@ SHELL := /bin/bash
 export PATH := $(HOME)/.cargo/bin:$(PATH)
 CARGO ?= cargo
 
-.PHONY: all deps demo test test-python test-ray ray-env bench-python python build fmt clippy header bench bench-noise eval train train-v2 v2-snapshot imitation-levers levers install clean
+.PHONY: all deps demo test test-python test-ray ray-env bench-python python build fmt clippy header bench bench-noise eval train train-v2 v2-snapshot imitation-levers levers install clean wheel test-wheel
 
 all: build
 
@@ -37,6 +37,24 @@ python: deps $(VENV)/.pinned
 	$(VENV)/bin/maturin build --release --strip --auditwheel skip -m python/Cargo.toml \
 		-i $(VENV)/bin/python --out target/wheels
 	$(VENV)/bin/pip install --quiet --force-reinstall --no-deps target/wheels/drystack-*-abi3-*.whl
+
+## make wheel: a manylinux wheel in dist/ that carries Bullet's double-precision
+## libraries (Debian's -float64 ones, copied in by maturin's auditwheel repair and
+## patched with patchelf from PyPI), tagged with the lowest manylinux policy its
+## symbols allow; pinned, so that a rise fails the build.
+WHEEL_POLICY ?= manylinux_2_34
+wheel: deps $(VENV)/.pinned
+	@# maturin's repair patches the library in place, and its copy is a hard link to
+	@# cargo's: remove both so that cargo links a fresh one.
+	rm -f target/maturin/lib_drystack.so target/release/lib_drystack.so target/release/deps/lib_drystack.so
+	PATH=$(abspath $(VENV))/bin:$$PATH $(VENV)/bin/maturin build --release --strip \
+		--auditwheel repair --compatibility $(WHEEL_POLICY) \
+		-m python/Cargo.toml -i $(VENV)/bin/python --out dist
+
+## make test-wheel: the wheel installed in a fresh venv with the system's Bullet
+## hidden (a private mount namespace), its episodes against the command line's.
+test-wheel: wheel build
+	./scripts/test-wheel.sh
 
 ## make test-python: the package built (dev profile) into $(VENV), clippy on its core, ruff
 ## (lint and format), mypy --strict on python/drystack, stubtest of the stubs against the
