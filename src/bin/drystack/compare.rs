@@ -41,37 +41,16 @@ fn column<'a>(
     keys.map(|k| pick(&e[k])).collect()
 }
 
+/// Each policy's episodes, and the file they were read from.
+type Runs = Vec<(String, PathBuf, Episodes)>;
+/// A policy's name and its IoU_T and AD_T summaries.
+type Summaries = Vec<(String, Summary, Summary)>;
+/// A policy's name and its IoU_T and AD_T paired against the baseline.
+type Pairs = Vec<(String, Paired, Paired)>;
+
 pub fn run(a: &CompareArgs) -> Result<(), String> {
-    let mut read: Vec<(String, PathBuf, Episodes)> = Vec::new();
-    for f in &a.files {
-        let path = if f.is_dir() {
-            f.join("steps.csv")
-        } else {
-            f.clone()
-        };
-        for (policy, episodes) in read_steps(&path)? {
-            read.push((policy, path.clone(), episodes));
-        }
-    }
-    // Names that repeat across files get their folder's name.
-    let names: Vec<String> = read
-        .iter()
-        .map(|(p, path, _)| {
-            if read.iter().filter(|(q, _, _)| q == p).count() > 1 {
-                format!("{p}@{}", folder_name(path))
-            } else {
-                p.clone()
-            }
-        })
-        .collect();
-    if let Some(dup) = names
-        .iter()
-        .find(|n| names.iter().filter(|m| m == n).count() > 1)
-    {
-        return Err(format!(
-            "policy {dup} appears twice; give each run its own folder"
-        ));
-    }
+    let read = read_runs(&a.files)?;
+    let names = names_of(&read)?;
     let base = match &a.baseline {
         None => 0,
         Some(b) => names.iter().position(|n| n == b).ok_or_else(|| {
@@ -117,28 +96,78 @@ pub fn run(a: &CompareArgs) -> Result<(), String> {
         pairs.push((name.clone(), pair(iou), pair(ad)));
     }
     if a.json {
-        let policies: Vec<_> = summaries
-            .iter()
-            .map(|(n, i, d)| serde_json::json!({ "policy": n, "iou": i, "ad": d }))
-            .collect();
-        let paired: Vec<_> = pairs
-            .iter()
-            .map(|(n, i, d)| serde_json::json!({ "policy": n, "iou": i, "ad": d }))
-            .collect();
-        let out = serde_json::json!({
-            "baseline": names[base],
-            "policies": policies,
-            "paired": paired,
-        });
-        println!("{out}");
-        return Ok(());
+        print_json(&names[base], &summaries, &pairs);
+    } else {
+        print_tables(&names, &names[base], &summaries, &pairs);
     }
+    Ok(())
+}
+
+/// The runs of `files` (a steps.csv, or a folder holding one), in order.
+fn read_runs(files: &[PathBuf]) -> Result<Runs, String> {
+    let mut read: Runs = Vec::new();
+    for f in files {
+        let path = if f.is_dir() {
+            f.join("steps.csv")
+        } else {
+            f.clone()
+        };
+        for (policy, episodes) in read_steps(&path)? {
+            read.push((policy, path.clone(), episodes));
+        }
+    }
+    Ok(read)
+}
+
+/// The policies' names: one that repeats across files gets its folder's name.
+fn names_of(read: &Runs) -> Result<Vec<String>, String> {
+    let names: Vec<String> = read
+        .iter()
+        .map(|(p, path, _)| {
+            if read.iter().filter(|(q, _, _)| q == p).count() > 1 {
+                format!("{p}@{}", folder_name(path))
+            } else {
+                p.clone()
+            }
+        })
+        .collect();
+    if let Some(dup) = names
+        .iter()
+        .find(|n| names.iter().filter(|m| m == n).count() > 1)
+    {
+        return Err(format!(
+            "policy {dup} appears twice; give each run its own folder"
+        ));
+    }
+    Ok(names)
+}
+
+/// The comparison as one JSON object.
+fn print_json(baseline: &str, summaries: &Summaries, pairs: &Pairs) {
+    let policies: Vec<_> = summaries
+        .iter()
+        .map(|(n, i, d)| serde_json::json!({ "policy": n, "iou": i, "ad": d }))
+        .collect();
+    let paired: Vec<_> = pairs
+        .iter()
+        .map(|(n, i, d)| serde_json::json!({ "policy": n, "iou": i, "ad": d }))
+        .collect();
+    let out = serde_json::json!({
+        "baseline": baseline,
+        "policies": policies,
+        "paired": paired,
+    });
+    println!("{out}");
+}
+
+/// The summaries and the paired differences as tables.
+fn print_tables(names: &[String], baseline: &str, summaries: &Summaries, pairs: &Pairs) {
     let width = names.iter().map(|n| n.len()).max().unwrap_or(6).max(6) + 2;
     println!(
         "{:<width$}{:>9}{:>18}{:>18}",
         "policy", "episodes", "IoU_T", "AD_T"
     );
-    for (n, i, d) in &summaries {
+    for (n, i, d) in summaries {
         println!(
             "{n:<width$}{:>9}{:>18}{:>18}",
             i.n,
@@ -148,18 +177,18 @@ pub fn run(a: &CompareArgs) -> Result<(), String> {
     }
     println!("mean ± standard error of the mean over each policy's episodes; T is each episode's last step");
     if pairs.is_empty() {
-        return Ok(());
+        return;
     }
     println!();
     println!(
         "paired against {} (the policy minus it, on the episodes both ran):",
-        names[base]
+        baseline
     );
     println!(
         "{:<width$}{:>9}{:>20}{:>7}{:>10}{:>20}{:>7}{:>10}",
         "policy", "episodes", "ΔIoU_T", "t", "+/−", "ΔAD_T", "t", "+/−"
     );
-    for (n, i, d) in &pairs {
+    for (n, i, d) in pairs {
         println!(
             "{n:<width$}{:>9}{:>20}{:>7.2}{:>10}{:>20}{:>7.2}{:>10}",
             i.n,
@@ -174,7 +203,6 @@ pub fn run(a: &CompareArgs) -> Result<(), String> {
     println!(
         "mean difference ± its standard error; t = mean / standard error; +/− episodes above/below"
     );
-    Ok(())
 }
 
 /// The folder a steps.csv lies in, to tell two runs of one policy apart.

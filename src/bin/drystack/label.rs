@@ -109,27 +109,7 @@ pub fn run(args: &LabelArgs) -> Result<(), String> {
         }
     };
     let planner = args.planner.config_from(preset).map_err(crate::msg)?;
-    let (rollout, share, make): (String, f64, Option<Box<MakeRollout>>) =
-        match args.rollout.as_str() {
-            "teacher" => ("teacher".into(), 1.0, None),
-            "learned" => {
-                let q = QPolicy::learned().map_err(crate::msg)?;
-                (
-                    "learned (shipped)".into(),
-                    args.teacher_share,
-                    Some(shared(q)),
-                )
-            }
-            path => {
-                let bytes = std::fs::read(path).map_err(|e| format!("{path}: cannot read: {e}"))?;
-                let q = QPolicy::load(std::path::Path::new(path)).map_err(crate::msg)?;
-                (
-                    format!("checkpoint {} (fnv1a {})", path, labels::checksum(&bytes)),
-                    args.teacher_share,
-                    Some(shared(q)),
-                )
-            }
-        };
+    let (rollout, share, make) = rollout_of(args)?;
     let (teacher_network, teacher) = match &args.planner.planner_network {
         Some(path) => {
             let bytes =
@@ -191,6 +171,34 @@ pub fn run(args: &LabelArgs) -> Result<(), String> {
         drystack::learn::log::peak_memory_mb()
     );
     Ok(())
+}
+
+/// What takes the steps (`--rollout`): its description for the settings,
+/// the share of steps the teacher takes, and the policy of each episode
+/// (None: the teacher takes them all).
+fn rollout_of(
+    args: &LabelArgs,
+) -> Result<(String, f64, Option<Box<MakeRollout<'static>>>), String> {
+    Ok(match args.rollout.as_str() {
+        "teacher" => ("teacher".into(), 1.0, None),
+        "learned" => {
+            let q = QPolicy::learned().map_err(crate::msg)?;
+            (
+                "learned (shipped)".into(),
+                args.teacher_share,
+                Some(shared(q)),
+            )
+        }
+        path => {
+            let bytes = std::fs::read(path).map_err(|e| format!("{path}: cannot read: {e}"))?;
+            let q = QPolicy::load(std::path::Path::new(path)).map_err(crate::msg)?;
+            (
+                format!("checkpoint {} (fnv1a {})", path, labels::checksum(&bytes)),
+                args.teacher_share,
+                Some(shared(q)),
+            )
+        }
+    })
 }
 
 /// Episode policies that share `q`'s weights.

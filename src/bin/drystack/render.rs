@@ -4,7 +4,7 @@
 use clap::Args;
 use drystack::bullet::PhysicsMode;
 use drystack::env::observe::{OBJECT_PIXELS, OVERHEAD_PIXELS};
-use drystack::env::{EnvConfig, StackEnv};
+use drystack::env::{Action, EnvConfig, StackEnv, Step};
 use drystack::plan::{Lookahead, LookaheadConfig};
 use drystack::policy::PolicyName;
 use drystack::render::{map_image, overhead_picture, top_view};
@@ -60,34 +60,48 @@ pub fn run(args: &RenderArgs) -> Result<(), String> {
     episode(args).map(|_| ())
 }
 
-/// [`run`], returning the last step's IoU_t and AD_t and the steps taken.
-pub fn episode(args: &RenderArgs) -> Result<(f64, f64, usize), String> {
-    if args.steps == 0 {
-        return Err("--steps must be at least 1".into());
-    }
-    if args.scale == 0 || args.scale > 16 {
-        return Err("--scale must be between 1 and 16".into());
-    }
-    // The planner needs the scene, not only the maps: it is not a Policy.
+/// The policy or planner `args` names, seeded. The planner needs the scene,
+/// not only the maps: it is not a Policy.
+fn chooser_of(args: &RenderArgs) -> Result<Chooser, String> {
     let name = PolicyName::parse(&args.policy).map_err(super::msg)?;
-    let mut chooser = match LookaheadConfig::preset(name) {
+    Ok(match LookaheadConfig::preset(name) {
         Some(preset) => Chooser::Planner(Box::new(
             Lookahead::new(preset, args.seed).map_err(super::msg)?,
         )),
         None => Chooser::Policy(name.make(args.seed).map_err(super::msg)?),
-    };
-    let config = EnvConfig {
-        rocks: rock_set(&args.rocks)?,
-        physics: args.physics.settings(),
-        placement_noise: args.placement_noise.unwrap_or_default(),
-        ..EnvConfig::default()
-    };
-    let steps = args.steps.min(config.episode_length);
-    std::fs::create_dir_all(&args.out)
-        .map_err(|e| format!("cannot create {}: {e}", args.out.display()))?;
-    let mut env = StackEnv::new(config).map_err(crate::msg)?;
-    let (mut obs, _) = env.reset(Some(args.seed)).map_err(crate::msg)?;
-    let goal = env.goal();
+    })
+}
+
+/// Step `t`'s row of the table: its action, the rock, where it rests, the
+/// metrics, the reward, the physics steps and the rocks in the goal.
+fn print_step(t: usize, action: Action, rock: &str, step: &Step) {
+    let (i, j) = action.pixel().unwrap_or((0, 0));
+    let info = &step.info;
+    let rest = info
+        .placed_pose
+        .or(info.placing_pose)
+        .map_or([f64::NAN; 3], |p| p.position);
+    println!(
+        "{:>3} {:>9} {:>16} {:>8.4} {:>8.4} {:>8.4} {:>7.4} {:>7.4} {:>8.4} {:>11} {:>8}",
+        t,
+        format!("({i},{j})"),
+        rock,
+        rest[0],
+        rest[1],
+        rest[2],
+        info.iou,
+        info.ad,
+        step.reward,
+        format!("{}+{}", info.steps_controlled, info.steps_free),
+        info.rocks_in_goal
+    );
+    if let Some(why) = &info.truncation {
+        println!("    episode truncated: {why}");
+    }
+}
+
+/// The episode's first line and the table's header.
+fn print_header(args: &RenderArgs, goal: &drystack::env::goal::Goal) {
     println!(
         "episode: seed {}, rocks {}, goal rows {}..{} × columns {}..{}, policy {}, {} physics",
         args.seed, args.rocks, goal.u0, goal.u1, goal.v0, goal.v1, args.policy, args.physics
@@ -104,6 +118,30 @@ pub fn episode(args: &RenderArgs) -> Result<(f64, f64, usize), String> {
         "steps c+f",
         "in goal"
     );
+}
+
+/// [`run`], returning the last step's IoU_t and AD_t and the steps taken.
+pub fn episode(args: &RenderArgs) -> Result<(f64, f64, usize), String> {
+    if args.steps == 0 {
+        return Err("--steps must be at least 1".into());
+    }
+    if args.scale == 0 || args.scale > 16 {
+        return Err("--scale must be between 1 and 16".into());
+    }
+    let mut chooser = chooser_of(args)?;
+    let config = EnvConfig {
+        rocks: rock_set(&args.rocks)?,
+        physics: args.physics.settings(),
+        placement_noise: args.placement_noise.unwrap_or_default(),
+        ..EnvConfig::default()
+    };
+    let steps = args.steps.min(config.episode_length);
+    std::fs::create_dir_all(&args.out)
+        .map_err(|e| format!("cannot create {}: {e}", args.out.display()))?;
+    let mut env = StackEnv::new(config).map_err(crate::msg)?;
+    let (mut obs, _) = env.reset(Some(args.seed)).map_err(crate::msg)?;
+    let goal = env.goal();
+    print_header(args, &goal);
     let mut written = Vec::new();
     let mut last = (0.0, 0.0, 0);
     let write = |img: drystack::render::Image, name: String, written: &mut Vec<PathBuf>| {
@@ -138,31 +176,9 @@ pub fn episode(args: &RenderArgs) -> Result<(f64, f64, usize), String> {
                 (plan.action, plan.yaw)
             }
         };
-        let (i, j) = action.pixel().unwrap_or((0, 0));
         let step = env.step_with_yaw(action, yaw).map_err(crate::msg)?;
-        let info = &step.info;
-        let rest = info
-            .placed_pose
-            .or(info.placing_pose)
-            .map_or([f64::NAN; 3], |p| p.position);
-        println!(
-            "{:>3} {:>9} {:>16} {:>8.4} {:>8.4} {:>8.4} {:>7.4} {:>7.4} {:>8.4} {:>11} {:>8}",
-            t,
-            format!("({i},{j})"),
-            rock,
-            rest[0],
-            rest[1],
-            rest[2],
-            info.iou,
-            info.ad,
-            step.reward,
-            format!("{}+{}", info.steps_controlled, info.steps_free),
-            info.rocks_in_goal
-        );
-        last = (info.iou, info.ad, t);
-        if let Some(why) = &info.truncation {
-            println!("    episode truncated: {why}");
-        }
+        print_step(t, action, &rock, &step);
+        last = (step.info.iou, step.info.ad, t);
         let overhead: Vec<f64> = step
             .observation
             .overhead

@@ -289,72 +289,8 @@ pub fn run(cmd: BenchCommand) -> Result<(), String> {
             seed,
             json,
         } => fork::run(episodes, rocks, seed, json),
-        BenchCommand::Imitate {
-            labels,
-            yaws,
-            batches,
-            updates,
-            json,
-        } => {
-            let list = |s: &str| -> Result<Vec<usize>, String> {
-                s.split(',')
-                    .map(|x| {
-                        x.trim()
-                            .parse()
-                            .map_err(|_| format!("{x:?} is not a count"))
-                    })
-                    .collect()
-            };
-            imitate::run(
-                &labels,
-                &list(&yaws)?,
-                &list(&batches)?,
-                updates.max(1),
-                json,
-            )
-        }
-        BenchCommand::Planner {
-            candidates,
-            yaws,
-            depth,
-            visible_rocks,
-            iou_weight,
-            diou_weight,
-            ad_weight,
-            planner_physics,
-            placement_noise,
-            robust,
-            episodes,
-            seed,
-            out,
-        } => {
-            let list = |s: &str, what: &str| -> Result<Vec<usize>, String> {
-                s.split(',')
-                    .map(|x| {
-                        x.trim()
-                            .parse::<usize>()
-                            .map_err(|_| format!("--{what}: not a list of counts: {s}"))
-                    })
-                    .collect()
-            };
-            planner::run(&planner::PlannerOptions {
-                candidates: list(&candidates, "candidates")?,
-                yaws: list(&yaws, "yaws")?,
-                base: robust.over(LookaheadConfig {
-                    depth,
-                    visible_rocks,
-                    iou_weight,
-                    diou_weight,
-                    ad_weight,
-                    physics: planner_physics,
-                    ..LookaheadConfig::default()
-                }),
-                episodes,
-                seed,
-                placement_noise: placement_noise.unwrap_or_default(),
-                out,
-            })
-        }
+        c @ BenchCommand::Imitate { .. } => run_imitate(c),
+        c @ BenchCommand::Planner { .. } => run_planner(c),
         BenchCommand::Noise {
             policies,
             levels,
@@ -395,6 +331,84 @@ pub fn run(cmd: BenchCommand) -> Result<(), String> {
             json,
         } => physics::run(steps, mode, solver_iterations, rocks.as_deref(), json),
     }
+}
+
+/// `bench imitate`: its arguments parsed, then the bench.
+fn run_imitate(cmd: BenchCommand) -> Result<(), String> {
+    let BenchCommand::Imitate {
+        labels,
+        yaws,
+        batches,
+        updates,
+        json,
+    } = cmd
+    else {
+        unreachable!("run_imitate is called with BenchCommand::Imitate")
+    };
+    let list = |s: &str| -> Result<Vec<usize>, String> {
+        s.split(',')
+            .map(|x| {
+                x.trim()
+                    .parse()
+                    .map_err(|_| format!("{x:?} is not a count"))
+            })
+            .collect()
+    };
+    imitate::run(
+        &labels,
+        &list(&yaws)?,
+        &list(&batches)?,
+        updates.max(1),
+        json,
+    )
+}
+
+/// `bench planner`: its arguments parsed, then the bench.
+fn run_planner(cmd: BenchCommand) -> Result<(), String> {
+    let BenchCommand::Planner {
+        candidates,
+        yaws,
+        depth,
+        visible_rocks,
+        iou_weight,
+        diou_weight,
+        ad_weight,
+        planner_physics,
+        placement_noise,
+        robust,
+        episodes,
+        seed,
+        out,
+    } = cmd
+    else {
+        unreachable!("run_planner is called with BenchCommand::Planner")
+    };
+    let list = |s: &str, what: &str| -> Result<Vec<usize>, String> {
+        s.split(',')
+            .map(|x| {
+                x.trim()
+                    .parse::<usize>()
+                    .map_err(|_| format!("--{what}: not a list of counts: {s}"))
+            })
+            .collect()
+    };
+    planner::run(&planner::PlannerOptions {
+        candidates: list(&candidates, "candidates")?,
+        yaws: list(&yaws, "yaws")?,
+        base: robust.over(LookaheadConfig {
+            depth,
+            visible_rocks,
+            iou_weight,
+            diou_weight,
+            ad_weight,
+            physics: planner_physics,
+            ..LookaheadConfig::default()
+        }),
+        episodes,
+        seed,
+        placement_noise: placement_noise.unwrap_or_default(),
+        out,
+    })
 }
 
 /// A rayon pool of `threads` threads, for timing at a chosen thread count.

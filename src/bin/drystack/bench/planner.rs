@@ -6,7 +6,8 @@
 
 use drystack::env::{EnvConfig, StackEnv};
 use drystack::plan::{
-    evaluate, EpisodeSummary, EvalObserver, EvalOptions, LookaheadConfig, PolicySource, Summary,
+    evaluate, EpisodeSummary, EvalObserver, EvalOptions, Evaluation, LookaheadConfig, PolicySource,
+    Summary,
 };
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::PathBuf;
@@ -130,30 +131,7 @@ pub fn run(o: &PlannerOptions) -> Result<(), String> {
             let evaluation = evaluate(&config, &source, opts, &Decisions(&bar))
                 .map_err(|e| drystack::report(&e))?;
             bar.finish_and_clear();
-            let (iou, ad) = (
-                Summary::of(&evaluation.final_iou()),
-                Summary::of(&evaluation.final_ad()),
-            );
-            let decisions = Summary::of(&evaluation.decisions());
-            let proposals: Vec<f64> = evaluation
-                .episodes
-                .iter()
-                .flat_map(|r| r.proposals.iter().map(|&p| p as f64))
-                .collect();
-            let p = Point {
-                planner,
-                episodes: o.episodes,
-                seed: o.seed,
-                iou: iou.mean,
-                iou_se: iou.sem,
-                ad: ad.mean,
-                ad_se: ad.sem,
-                decision_median_s: decisions.median,
-                decision_p95_s: decisions.p95,
-                proposals_mean: proposals.iter().sum::<f64>() / proposals.len().max(1) as f64,
-                wall_s: evaluation.wall_s,
-                placement_noise: o.placement_noise,
-            };
+            let p = point_of(planner, o, &evaluation);
             println!(
                 "k = {k:>3}, n = {n}: IoU_30 {:.3} ± {:.3}, AD_30 {:.3} ± {:.3}, decision median {:.3} s, p95 {:.3} s, {:.1} proposals",
                 p.iou, p.iou_se, p.ad, p.ad_se, p.decision_median_s, p.decision_p95_s, p.proposals_mean
@@ -163,6 +141,34 @@ pub fn run(o: &PlannerOptions) -> Result<(), String> {
         }
     }
     write_report(o, &points)
+}
+
+/// The grid point of `planner`'s evaluation.
+fn point_of(planner: LookaheadConfig, o: &PlannerOptions, evaluation: &Evaluation) -> Point {
+    let (iou, ad) = (
+        Summary::of(&evaluation.final_iou()),
+        Summary::of(&evaluation.final_ad()),
+    );
+    let decisions = Summary::of(&evaluation.decisions());
+    let proposals: Vec<f64> = evaluation
+        .episodes
+        .iter()
+        .flat_map(|r| r.proposals.iter().map(|&p| p as f64))
+        .collect();
+    Point {
+        planner,
+        episodes: o.episodes,
+        seed: o.seed,
+        iou: iou.mean,
+        iou_se: iou.sem,
+        ad: ad.mean,
+        ad_se: ad.sem,
+        decision_median_s: decisions.median,
+        decision_p95_s: decisions.p95,
+        proposals_mean: proposals.iter().sum::<f64>() / proposals.len().max(1) as f64,
+        wall_s: evaluation.wall_s,
+        placement_noise: o.placement_noise,
+    }
 }
 
 /// planner.md and planner.png of the settings `o` asks for.
