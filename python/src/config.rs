@@ -158,20 +158,7 @@ pub(crate) fn make_config(options: Option<&Bound<'_, PyDict>>) -> PyResult<EnvCo
                 }
                 config.goal_ratio = r;
             }
-            "reward" => {
-                let name: String = get(&key, &v, "a str")?;
-                config.reward_metric = match name.as_str() {
-                    "iou" => RewardMetric::Iou,
-                    "or" => RewardMetric::Or,
-                    "diou" => RewardMetric::Diou,
-                    "dor" => RewardMetric::Dor,
-                    other => {
-                        return Err(invalid(format!(
-                            "reward must be iou, or, diou or dor, got {other:?}"
-                        )))
-                    }
-                };
-            }
+            "reward" => config.reward_metric = reward_of(&key, &v)?,
             "reward_scale" => {
                 let s: f64 = get(&key, &v, "a float")?;
                 if !s.is_finite() {
@@ -220,21 +207,46 @@ pub(crate) fn make_config(options: Option<&Bound<'_, PyDict>>) -> PyResult<EnvCo
             }
         }
     }
+    config.ground = ground_of(ground, ground_points, ground_cell)?;
+    Ok(config)
+}
+
+/// The `reward` option: the metric named iou, or, diou or dor.
+fn reward_of(key: &str, v: &Bound<'_, PyAny>) -> PyResult<RewardMetric> {
+    let name: String = get(key, v, "a str")?;
+    Ok(match name.as_str() {
+        "iou" => RewardMetric::Iou,
+        "or" => RewardMetric::Or,
+        "diou" => RewardMetric::Diou,
+        "dor" => RewardMetric::Dor,
+        other => {
+            return Err(invalid(format!(
+                "reward must be iou, or, diou or dor, got {other:?}"
+            )))
+        }
+    })
+}
+
+/// The scanned ground of the `ground` (a mesh) or `ground_points` (a
+/// cloud, made a height field of `cell` m cells) option; not both.
+fn ground_of(
+    ground: Option<TriMesh>,
+    ground_points: Option<Vec<[f64; 3]>>,
+    cell: f64,
+) -> PyResult<Option<Ground>> {
     let mesh = match (ground, ground_points) {
         (Some(_), Some(_)) => return Err(invalid("give ground or ground_points, not both".into())),
         (Some(mesh), None) => Some(mesh),
         (None, Some(points)) => Some(
-            height_field(&points, ground_cell)
+            height_field(&points, cell)
                 .map_err(|e| invalid(format!("ground_points: {}", drystack::report(&e))))?,
         ),
         (None, None) => None,
     };
-    if let Some(mesh) = mesh {
-        config.ground = Some(
-            Ground::new(mesh).map_err(|e| invalid(format!("ground: {}", drystack::report(&e))))?,
-        );
-    }
-    Ok(config)
+    mesh.map(|mesh| {
+        Ground::new(mesh).map_err(|e| invalid(format!("ground: {}", drystack::report(&e))))
+    })
+    .transpose()
 }
 
 /// A placement-error model from `(position, yaw)` or `(position, yaw,

@@ -133,10 +133,39 @@ struct Trainer<'o> {
     resuming: bool,
 }
 
+/// The run's settings: the checkpoint's when resuming (`resumed`), else
+/// `config`, with the options' overrides, checked, reported and written to
+/// `config.json`.
+fn settings(
+    mut config: TrainConfig,
+    opts: &TrainOptions,
+    resumed: Option<&TrainConfig>,
+) -> Result<TrainConfig, TrainError> {
+    if let Some(c) = resumed {
+        config = c.clone();
+    }
+    if let Some(u) = opts.updates {
+        config.updates = u;
+    }
+    if let Some(p) = opts.physics {
+        config.physics = p;
+    }
+    config.validate()?;
+    say(
+        opts,
+        &format!(
+            "{} collectors on {} physics; evaluations on exact physics",
+            config.collectors, config.physics
+        ),
+    );
+    super::write_json(&opts.dir.join("config.json"), &config)?;
+    Ok(config)
+}
+
 impl<'o> Trainer<'o> {
     /// The learner (fresh or from the latest checkpoint), the collectors,
     /// the memories, the log files and the baselines.
-    fn start(mut config: TrainConfig, opts: &'o TrainOptions) -> Result<Trainer<'o>, TrainError> {
+    fn start(config: TrainConfig, opts: &'o TrainOptions) -> Result<Trainer<'o>, TrainError> {
         let dir = &opts.dir;
         let ckpt_dir = dir.join("checkpoints");
         std::fs::create_dir_all(&ckpt_dir).map_err(|source| TrainError::CreateDir {
@@ -145,24 +174,7 @@ impl<'o> Trainer<'o> {
         })?;
         let device = crate::policy::qnet::device(&opts.device)?;
         let resumed = resume_point(opts, &ckpt_dir, &device)?;
-        if let Some(c) = &resumed {
-            config = c.config.clone();
-        }
-        if let Some(u) = opts.updates {
-            config.updates = u;
-        }
-        if let Some(p) = opts.physics {
-            config.physics = p;
-        }
-        config.validate()?;
-        say(
-            opts,
-            &format!(
-                "{} collectors on {} physics; evaluations on exact physics",
-                config.collectors, config.physics
-            ),
-        );
-        super::write_json(&dir.join("config.json"), &config)?;
+        let config = settings(config, opts, resumed.as_ref().map(|c| &c.config))?;
         let model = match (&opts.init, &resumed) {
             (Some(path), None) => {
                 say(

@@ -211,13 +211,54 @@ impl Lookahead {
     }
 
     fn plan_among(&self, env: &StackEnv, turned: &[(usize, usize)]) -> Result<Plan, PlanError> {
-        let c = &self.config;
         let t = env.placed();
+        let proposals = self.proposals_of(env, turned)?;
+        let outcomes = self.outcomes_of(env, &proposals, t)?;
+        let mut best: Option<usize> = None;
+        let mut candidates = Vec::with_capacity(proposals.len());
+        for (k, (o, p)) in outcomes.iter().zip(&proposals).enumerate() {
+            if o.eligible && best.is_none_or(|b| o.score > outcomes[b].score) {
+                best = Some(k);
+            }
+            candidates.push(Candidate {
+                rock: p.rock,
+                face: p.face_index,
+                action: p.action,
+                yaw: p.yaw,
+                yaw_index: p.yaw_index,
+                score: o.score,
+                prediction: o.prediction,
+                spread: o.spread,
+            });
+        }
+        let k = best.ok_or(PlanError::NothingToPlace)?;
+        Ok(Plan {
+            rock: proposals[k].rock,
+            face: proposals[k].face_index,
+            face_rock: proposals[k].face,
+            action: proposals[k].action,
+            yaw: proposals[k].yaw,
+            score: outcomes[k].score,
+            proposals: proposals.len(),
+            prediction: outcomes[k].prediction,
+            spread: outcomes[k].spread,
+            candidates,
+        })
+    }
+
+    /// Every proposal: each form (a queued rock, or a turned copy of `turned`)
+    /// at each yaw, placed where the proposer puts it.
+    fn proposals_of(
+        &self,
+        env: &StackEnv,
+        turned: &[(usize, usize)],
+    ) -> Result<Vec<Proposal>, PlanError> {
+        let c = &self.config;
         let yaws: Vec<f64> = (0..c.yaws)
             .map(|k| std::f64::consts::TAU * k as f64 / c.yaws as f64)
             .collect();
         let base = env.observation()?;
-        let left = env.episode_rocks().len().saturating_sub(t);
+        let left = env.episode_rocks().len().saturating_sub(env.placed());
         let choices = if c.choose_rock {
             c.visible_rocks.min(left).max(1)
         } else {
@@ -274,6 +315,18 @@ impl Lookahead {
                 }
             }
         }
+        Ok(proposals)
+    }
+
+    /// Each proposal's outcome: simulated once (with its jitter copies), or
+    /// over the placement errors sampled for step `t`.
+    fn outcomes_of(
+        &self,
+        env: &StackEnv,
+        proposals: &[Proposal],
+        t: usize,
+    ) -> Result<Vec<Outcome<Prediction>>, PlanError> {
+        let c = &self.config;
         // The stand-ins: the same for every proposal, so that proposals
         // compete on the same future; a stream per episode step.
         let stand_ins = self.stand_ins(env, t);
@@ -283,7 +336,7 @@ impl Lookahead {
         if let Some(mode) = c.physics {
             snapshot.set_physics(mode.settings());
         }
-        let outcomes: Vec<Outcome<Prediction>> = match c.noise_in(env) {
+        Ok(match c.noise_in(env) {
             Some(model) => {
                 let side = env.site().width().min(env.site().depth());
                 model.validate(side).map_err(crate::env::EnvError::from)?;
@@ -305,36 +358,6 @@ impl Lookahead {
                     })
                 })
                 .collect::<Result<_, PlanError>>()?,
-        };
-        let mut best: Option<usize> = None;
-        let mut candidates = Vec::with_capacity(proposals.len());
-        for (k, (o, p)) in outcomes.iter().zip(&proposals).enumerate() {
-            if o.eligible && best.is_none_or(|b| o.score > outcomes[b].score) {
-                best = Some(k);
-            }
-            candidates.push(Candidate {
-                rock: p.rock,
-                face: p.face_index,
-                action: p.action,
-                yaw: p.yaw,
-                yaw_index: p.yaw_index,
-                score: o.score,
-                prediction: o.prediction,
-                spread: o.spread,
-            });
-        }
-        let k = best.ok_or(PlanError::NothingToPlace)?;
-        Ok(Plan {
-            rock: proposals[k].rock,
-            face: proposals[k].face_index,
-            face_rock: proposals[k].face,
-            action: proposals[k].action,
-            yaw: proposals[k].yaw,
-            score: outcomes[k].score,
-            proposals: proposals.len(),
-            prediction: outcomes[k].prediction,
-            spread: outcomes[k].spread,
-            candidates,
         })
     }
 
