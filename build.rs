@@ -19,6 +19,15 @@ fn main() {
     println!("cargo:rerun-if-changed={SHIM_DIR}/drystack_shim.cpp");
     println!("cargo:rerun-if-env-changed=PKG_CONFIG_PATH");
 
+    let (bullet, defines) = probe_bullet();
+    compile_shim(&bullet, &defines);
+    link_soname();
+    generate_bindings(&bullet, &defines);
+}
+
+/// Debian's double-precision Bullet through pkg-config, and its defines
+/// (sorted), which must include BT_USE_DOUBLE_PRECISION.
+fn probe_bullet() -> (pkg_config::Library, Vec<(String, Option<String>)>) {
     let bullet = match pkg_config::Config::new()
         .atleast_version("3.0")
         .cargo_metadata(true)
@@ -46,6 +55,11 @@ fn main() {
         );
     }
 
+    (bullet, defines)
+}
+
+/// The C++ shim, compiled against `bullet` with `defines`.
+fn compile_shim(bullet: &pkg_config::Library, defines: &[(String, Option<String>)]) {
     // The shim: always optimised, never contracted into FMA, so that Bullet's
     // inline header code computes exactly what the PyBullet build computes.
     let mut build = cc::Build::new();
@@ -65,7 +79,7 @@ fn main() {
     for path in &bullet.include_paths {
         build.include(path);
     }
-    for (k, v) in &defines {
+    for (k, v) in defines {
         build.define(k, v.as_deref());
     }
     if let Err(e) = build.try_compile("drystack_bullet_shim") {
@@ -77,6 +91,10 @@ fn main() {
     }
     // The shim is C++; it needs the C++ runtime after Bullet's libraries.
     println!("cargo:rustc-link-lib=stdc++");
+}
+
+/// The shared library's soname, and its links next to cargo's file.
+fn link_soname() {
     // The shared library's soname is libdrystack.so.N with N the C ABI
     // version, the one number src/capi/guard.rs states (`make install` adds
     // the versioned file and the links): a program linked against one ABI
@@ -105,7 +123,10 @@ fn main() {
             }
         }
     }
+}
 
+/// The shim's Rust bindings, written to OUT_DIR.
+fn generate_bindings(bullet: &pkg_config::Library, defines: &[(String, Option<String>)]) {
     let mut bindings = bindgen::Builder::default()
         .header(format!("{SHIM_DIR}/drystack_shim.h"))
         .allowlist_function("dsb_.*")
@@ -119,7 +140,7 @@ fn main() {
     for path in &bullet.include_paths {
         bindings = bindings.clang_arg(format!("-I{}", path.display()));
     }
-    for (k, v) in &defines {
+    for (k, v) in defines {
         bindings = bindings.clang_arg(match v {
             Some(v) => format!("-D{k}={v}"),
             None => format!("-D{k}"),

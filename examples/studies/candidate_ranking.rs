@@ -121,6 +121,189 @@ fn turned_maps(obs: &Observation, yaws: usize) -> Vec<Vec<f32>> {
         .collect()
 }
 
+/// The candidates with a finite score: (yaw index, action, score).
+fn valid(st: &LabeledState) -> Vec<(usize, usize, f32)> {
+    st.candidates
+        .iter()
+        .filter(|c| c.score.is_finite())
+        .map(|c| (c.yaw_index as usize, c.action as usize, c.score))
+        .collect()
+}
+
+/// A batch of `sts`: each candidate's crops, its centred score, the mask of
+/// real candidates and the teacher's softmax over them.
+fn batch_of(
+    sts: &[&LabeledState],
+    yaws: usize,
+    tau: f32,
+    dev: &Device,
+) -> candle_core::Result<(Tensor, Tensor, Tensor, Tensor)> {
+    let mut x = Vec::new();
+    let cmax = 48;
+    let (mut tgt, mut mask, mut probs) = (
+        vec![0f32; sts.len() * cmax],
+        vec![0f32; sts.len() * cmax],
+        vec![0f32; sts.len() * cmax],
+    );
+    for (r, st) in sts.iter().enumerate() {
+        let obs = st.observation();
+        let t = turned_maps(&obs, yaws);
+        let cs = valid(st);
+        let best = cs.iter().map(|c| c.2).fold(f32::NEG_INFINITY, f32::max);
+        let mean = cs.iter().map(|c| c.2).sum::<f32>() / cs.len() as f32;
+        let w: Vec<f32> = cs.iter().map(|c| ((c.2 - best) / tau).exp()).collect();
+        let tot: f32 = w.iter().sum();
+        for q in 0..cmax {
+            if let Some(c) = cs.get(q) {
+                inputs(&obs, &t, c.0, c.1, &mut x);
+                tgt[r * cmax + q] = c.2 - mean;
+                mask[r * cmax + q] = 1.0;
+                probs[r * cmax + q] = w[q] / tot;
+            } else {
+                x.extend(std::iter::repeat_n(0.0, 3 * C * C));
+            }
+        }
+    }
+    let b = sts.len();
+    Ok((
+        Tensor::from_vec(x, (b * cmax, 3, C, C), dev)?,
+        Tensor::from_vec(tgt, (b, cmax), dev)?,
+        Tensor::from_vec(mask, (b, cmax), dev)?,
+        Tensor::from_vec(probs, (b, cmax), dev)?,
+    ))
+}
+
+/// The critic's loss on a batch, its scores, and the rank and MSE parts.
+fn loss_of(
+    critic: &Critic,
+    tau: f32,
+    x: &Tensor,
+    tgt: &Tensor,
+    mask: &Tensor,
+    probs: &Tensor,
+) -> candle_core::Result<(Tensor, Tensor, f32, f32)> {
+    let b = tgt.dim(0)?;
+    let s = critic.forward(x)?.reshape((b, 48))?;
+    let masked = (s.affine(1.0 / tau as f64, 0.0)? + (mask - 1.0)?.affine(1e9, 0.0)?)?;
+    let lp = candle_nn::ops::log_softmax(&masked, D::Minus1)?;
+    let rank = (lp * probs)?.sum_all()?.affine(-1.0 / b as f64, 0.0)?;
+    let cnt = mask.sum_all()?.to_scalar::<f32>()?;
+    let smean = ((&s * mask)?.sum_keepdim(1)? / mask.sum_keepdim(1)?)?;
+    let centred = s.broadcast_sub(&smean)?;
+    let mse = ((centred - tgt)?.sqr()? * mask)?
+        .sum_all()?
+        .affine(1.0 / cnt as f64, 0.0)?;
+    let total = (rank.clone() + mse.affine(2500.0, 0.0)?)?;
+    let r = rank.to_scalar::<f32>()?;
+    let m = mse.to_scalar::<f32>()?;
+    Ok((total, s, r, m))
+}
+
+/// The first candidate of each yaw.
+fn yaw_firsts(cs: &[(usize, usize, f32)]) -> Vec<usize> {
+    (0..cs.len())
+        .filter(|&q| cs[..q].iter().all(|c| c.0 != cs[q].0))
+        .collect()
+}
+
+/// Among the first proposal of each yaw only (choosing the yaw): the
+/// regret against the best of those, of a chooser, of a random yaw, and
+/// of yaw 0; and what keeping only those costs the teacher.
+fn yaw_regrets(cs: &[(usize, usize, f32)], scores: &[f32]) -> [f64; 4] {
+    let f = yaw_firsts(cs);
+    let best = f.iter().map(|&q| cs[q].2).fold(f32::NEG_INFINITY, f32::max) as f64;
+    let all = cs.iter().map(|c| c.2).fold(f32::NEG_INFINITY, f32::max) as f64;
+    let pick = *f
+        .iter()
+        .max_by(|&&a, &&b| scores[a].total_cmp(&scores[b]))
+        .unwrap_or(&0);
+    let mean = f.iter().map(|&q| cs[q].2 as f64).sum::<f64>() / f.len().max(1) as f64;
+    [
+        best - cs[pick].2 as f64,
+        best - mean,
+        best - cs[0].2 as f64,
+        all - best,
+    ]
+}
+
+/// The critic's validation losses and regrets after `upd` updates.
+fn evaluate(
+    critic: &Critic,
+    val: &[LabeledState],
+    yaws: usize,
+    tau: f32,
+    dev: &Device,
+    upd: usize,
+) -> candle_core::Result<()> {
+    let (mut reg, mut reg_cc, mut reg_rand, mut n) = (0f64, 0f64, 0f64, 0usize);
+    let (mut rk, mut ms) = (0f64, 0f64);
+    let mut yr = [0f64; 4];
+    for chunk in val.chunks(16) {
+        let refs: Vec<&LabeledState> = chunk.iter().collect();
+        let (x, tgt, mask, probs) = batch_of(&refs, yaws, tau, dev)?;
+        let (_, s, r, m) = loss_of(critic, tau, &x, &tgt, &mask, &probs)?;
+        rk += r as f64 * chunk.len() as f64;
+        ms += m as f64 * chunk.len() as f64;
+        let s: Vec<Vec<f32>> = s.to_vec2()?;
+        for (st, s) in chunk.iter().zip(&s) {
+            let cs = valid(st);
+            let best = cs.iter().map(|c| c.2).fold(f32::NEG_INFINITY, f32::max) as f64;
+            let pick = (0..cs.len())
+                .max_by(|&a, &b| s[a].total_cmp(&s[b]))
+                .unwrap();
+            reg += best - cs[pick].2 as f64;
+            reg_cc += best - st.candidates[0].score.max(-1.0) as f64;
+            reg_rand += best - cs.iter().map(|c| c.2 as f64).sum::<f64>() / cs.len() as f64;
+            for (t, r) in yr.iter_mut().zip(yaw_regrets(&cs, s)) {
+                *t += r;
+            }
+            n += 1;
+        }
+    }
+    let n = n as f64;
+    println!(
+        "update {upd:>6}: val rank KL-ish {:.4} mse {:.6} | regret critic {:.5} cc-first {:.5} mean-candidate {:.5}",
+        rk / n, ms / n, reg / n, reg_cc / n, reg_rand / n
+    );
+    println!(
+        "              choosing the yaw: regret critic {:.5} random yaw {:.5} yaw 0 {:.5} (the teacher loses {:.5} keeping one proposal per yaw)",
+        yr[0] / n, yr[1] / n, yr[2] / n, yr[3] / n
+    );
+    Ok(())
+}
+
+/// A U-Net's regret on the validation states: its Q at each candidate.
+fn unet_regrets(
+    path: &str,
+    val: &[LabeledState],
+    yaws: usize,
+) -> Result<(), Box<dyn std::error::Error>> {
+    let q = drystack::policy::qnet::QPolicy::load(std::path::Path::new(path))?;
+    let (mut reg, mut yreg, mut n) = (0f64, 0f64, 0usize);
+    for st in val {
+        let maps = q.value_maps(&st.observation())?;
+        let cs = valid(st);
+        let best = cs.iter().map(|c| c.2).fold(f32::NEG_INFINITY, f32::max) as f64;
+        let v: Vec<f32> = cs
+            .iter()
+            .map(|c| maps[c.0 * maps.len() / yaws][[c.1 / 97, c.1 % 97]])
+            .collect();
+        let pick = (0..cs.len())
+            .max_by(|&a, &b| v[a].total_cmp(&v[b]))
+            .unwrap();
+        reg += best - cs[pick].2 as f64;
+        yreg += yaw_regrets(&cs, &v)[0];
+        n += 1;
+    }
+    println!(
+        "U-Net {}: val regret {:.5}, choosing the yaw {:.5}",
+        path,
+        reg / n as f64,
+        yreg / n as f64
+    );
+    Ok(())
+}
+
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().collect();
     let Some(dir) = args.get(1).map(std::path::PathBuf::from) else {
@@ -154,166 +337,19 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     )?;
     let tau = 0.02f32;
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
-    let valid = |st: &LabeledState| -> Vec<(usize, usize, f32)> {
-        st.candidates
-            .iter()
-            .filter(|c| c.score.is_finite())
-            .map(|c| (c.yaw_index as usize, c.action as usize, c.score))
-            .collect()
-    };
-    let batch_of =
-        |sts: &[&LabeledState]| -> candle_core::Result<(Tensor, Tensor, Tensor, Tensor)> {
-            let mut x = Vec::new();
-            let cmax = 48;
-            let (mut tgt, mut mask, mut probs) = (
-                vec![0f32; sts.len() * cmax],
-                vec![0f32; sts.len() * cmax],
-                vec![0f32; sts.len() * cmax],
-            );
-            for (r, st) in sts.iter().enumerate() {
-                let obs = st.observation();
-                let t = turned_maps(&obs, yaws);
-                let cs = valid(st);
-                let best = cs.iter().map(|c| c.2).fold(f32::NEG_INFINITY, f32::max);
-                let mean = cs.iter().map(|c| c.2).sum::<f32>() / cs.len() as f32;
-                let w: Vec<f32> = cs.iter().map(|c| ((c.2 - best) / tau).exp()).collect();
-                let tot: f32 = w.iter().sum();
-                for q in 0..cmax {
-                    if let Some(c) = cs.get(q) {
-                        inputs(&obs, &t, c.0, c.1, &mut x);
-                        tgt[r * cmax + q] = c.2 - mean;
-                        mask[r * cmax + q] = 1.0;
-                        probs[r * cmax + q] = w[q] / tot;
-                    } else {
-                        x.extend(std::iter::repeat_n(0.0, 3 * C * C));
-                    }
-                }
-            }
-            let b = sts.len();
-            Ok((
-                Tensor::from_vec(x, (b * cmax, 3, C, C), &dev)?,
-                Tensor::from_vec(tgt, (b, cmax), &dev)?,
-                Tensor::from_vec(mask, (b, cmax), &dev)?,
-                Tensor::from_vec(probs, (b, cmax), &dev)?,
-            ))
-        };
-    let loss_of = |x: &Tensor,
-                   tgt: &Tensor,
-                   mask: &Tensor,
-                   probs: &Tensor|
-     -> candle_core::Result<(Tensor, Tensor, f32, f32)> {
-        let b = tgt.dim(0)?;
-        let s = critic.forward(x)?.reshape((b, 48))?;
-        let masked = (s.affine(1.0 / tau as f64, 0.0)? + (mask - 1.0)?.affine(1e9, 0.0)?)?;
-        let lp = candle_nn::ops::log_softmax(&masked, D::Minus1)?;
-        let rank = (lp * probs)?.sum_all()?.affine(-1.0 / b as f64, 0.0)?;
-        let cnt = mask.sum_all()?.to_scalar::<f32>()?;
-        let smean = ((&s * mask)?.sum_keepdim(1)? / mask.sum_keepdim(1)?)?;
-        let centred = s.broadcast_sub(&smean)?;
-        let mse = ((centred - tgt)?.sqr()? * mask)?
-            .sum_all()?
-            .affine(1.0 / cnt as f64, 0.0)?;
-        let total = (rank.clone() + mse.affine(2500.0, 0.0)?)?;
-        let r = rank.to_scalar::<f32>()?;
-        let m = mse.to_scalar::<f32>()?;
-        Ok((total, s, r, m))
-    };
     // Validation: regret of the critic's argmax; of cc's own first (yaw 0 rank 0); of the best-of-yaw-0.
-    let yaw_firsts = |cs: &[(usize, usize, f32)]| -> Vec<usize> {
-        (0..cs.len())
-            .filter(|&q| cs[..q].iter().all(|c| c.0 != cs[q].0))
-            .collect()
-    };
-    // Among the first proposal of each yaw only (choosing the yaw): the
-    // regret against the best of those, of a chooser, of a random yaw, and
-    // of yaw 0; and what keeping only those costs the teacher.
-    let yaw_regrets = |cs: &[(usize, usize, f32)], scores: &[f32]| -> [f64; 4] {
-        let f = yaw_firsts(cs);
-        let best = f.iter().map(|&q| cs[q].2).fold(f32::NEG_INFINITY, f32::max) as f64;
-        let all = cs.iter().map(|c| c.2).fold(f32::NEG_INFINITY, f32::max) as f64;
-        let pick = *f
-            .iter()
-            .max_by(|&&a, &&b| scores[a].total_cmp(&scores[b]))
-            .unwrap_or(&0);
-        let mean = f.iter().map(|&q| cs[q].2 as f64).sum::<f64>() / f.len().max(1) as f64;
-        [
-            best - cs[pick].2 as f64,
-            best - mean,
-            best - cs[0].2 as f64,
-            all - best,
-        ]
-    };
-    let evaluate = |upd: usize| -> candle_core::Result<()> {
-        let (mut reg, mut reg_cc, mut reg_rand, mut n) = (0f64, 0f64, 0f64, 0usize);
-        let (mut rk, mut ms) = (0f64, 0f64);
-        let mut yr = [0f64; 4];
-        for chunk in val.chunks(16) {
-            let refs: Vec<&LabeledState> = chunk.iter().collect();
-            let (x, tgt, mask, probs) = batch_of(&refs)?;
-            let (_, s, r, m) = loss_of(&x, &tgt, &mask, &probs)?;
-            rk += r as f64 * chunk.len() as f64;
-            ms += m as f64 * chunk.len() as f64;
-            let s: Vec<Vec<f32>> = s.to_vec2()?;
-            for (st, s) in chunk.iter().zip(&s) {
-                let cs = valid(st);
-                let best = cs.iter().map(|c| c.2).fold(f32::NEG_INFINITY, f32::max) as f64;
-                let pick = (0..cs.len())
-                    .max_by(|&a, &b| s[a].total_cmp(&s[b]))
-                    .unwrap();
-                reg += best - cs[pick].2 as f64;
-                reg_cc += best - st.candidates[0].score.max(-1.0) as f64;
-                reg_rand += best - cs.iter().map(|c| c.2 as f64).sum::<f64>() / cs.len() as f64;
-                for (t, r) in yr.iter_mut().zip(yaw_regrets(&cs, s)) {
-                    *t += r;
-                }
-                n += 1;
-            }
-        }
-        let n = n as f64;
-        println!(
-            "update {upd:>6}: val rank KL-ish {:.4} mse {:.6} | regret critic {:.5} cc-first {:.5} mean-candidate {:.5}",
-            rk / n, ms / n, reg / n, reg_cc / n, reg_rand / n
-        );
-        println!(
-            "              choosing the yaw: regret critic {:.5} random yaw {:.5} yaw 0 {:.5} (the teacher loses {:.5} keeping one proposal per yaw)",
-            yr[0] / n, yr[1] / n, yr[2] / n, yr[3] / n
-        );
-        Ok(())
-    };
     if let Some(q) = args.get(4) {
-        let q = drystack::policy::qnet::QPolicy::load(std::path::Path::new(q))?;
-        let (mut reg, mut yreg, mut n) = (0f64, 0f64, 0usize);
-        for st in &val {
-            let maps = q.value_maps(&st.observation())?;
-            let cs = valid(st);
-            let best = cs.iter().map(|c| c.2).fold(f32::NEG_INFINITY, f32::max) as f64;
-            let v: Vec<f32> = cs
-                .iter()
-                .map(|c| maps[c.0 * maps.len() / yaws][[c.1 / 97, c.1 % 97]])
-                .collect();
-            let pick = (0..cs.len())
-                .max_by(|&a, &b| v[a].total_cmp(&v[b]))
-                .unwrap();
-            reg += best - cs[pick].2 as f64;
-            yreg += yaw_regrets(&cs, &v)[0];
-            n += 1;
-        }
-        println!(
-            "U-Net {}: val regret {:.5}, choosing the yaw {:.5}",
-            args[4],
-            reg / n as f64,
-            yreg / n as f64
-        );
+        unet_regrets(q, &val, yaws)?;
     }
-    evaluate(0)?;
+    evaluate(&critic, &val, yaws, tau, &dev, 0)?;
     let t0 = std::time::Instant::now();
     let (mut sr, mut sm) = (0f32, 0f32);
     for u in 1..=updates {
         let picked: Vec<&LabeledState> = (0..16)
             .map(|_| &train[rng.random_range(0..train.len())])
             .collect();
-        let (x, tgt, mask, probs) = batch_of(&picked)?;
-        let (total, _, r, m) = loss_of(&x, &tgt, &mask, &probs)?;
+        let (x, tgt, mask, probs) = batch_of(&picked, yaws, tau, &dev)?;
+        let (total, _, r, m) = loss_of(&critic, tau, &x, &tgt, &mask, &probs)?;
         opt.backward_step(&total)?;
         sr += r;
         sm += m;
@@ -326,7 +362,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             );
             sr = 0.0;
             sm = 0.0;
-            evaluate(u)?;
+            evaluate(&critic, &val, yaws, tau, &dev, u)?;
         }
     }
     Ok(())

@@ -52,17 +52,7 @@ pub fn run_levers(o: &LeverOptions) -> Result<(), String> {
         return Err("--minutes must be positive and --episodes at least 1".into());
     }
     let variants = TrainConfig::cpu_levers();
-    if let Some(only) = &o.only {
-        for name in only {
-            if !variants.iter().any(|(n, _, _)| n == name) {
-                let names: Vec<&str> = variants.iter().map(|v| v.0).collect();
-                return Err(format!(
-                    "unknown variant {name:?} (one of {})",
-                    names.join(", ")
-                ));
-            }
-        }
-    }
+    check_only(o.only.as_deref(), &variants)?;
     std::fs::create_dir_all(&o.out).map_err(|e| format!("{}: {e}", o.out.display()))?;
     // The study runs each variant as a `drystack train` child: the release
     // binary beside this example, or the one DRYSTACK names.
@@ -155,6 +145,23 @@ pub fn run_levers(o: &LeverOptions) -> Result<(), String> {
         o.minutes, o.episodes, o.seed
     );
     report(&o.out, "levers", &title, &baselines, &results)
+}
+
+/// Each name of `only` is one of `variants`'.
+fn check_only(
+    only: Option<&[String]>,
+    variants: &[(&'static str, &'static str, TrainConfig)],
+) -> Result<(), String> {
+    for name in only.unwrap_or_default() {
+        if !variants.iter().any(|(n, _, _)| n == name) {
+            let names: Vec<&str> = variants.iter().map(|v| v.0).collect();
+            return Err(format!(
+                "unknown variant {name:?} (one of {})",
+                names.join(", ")
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// Random-goal and cross-correlation on the study's episodes, measured once.
