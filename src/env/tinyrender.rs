@@ -303,20 +303,33 @@ impl ReferenceCamera {
                 }
             }
         }
-        // PyBullet's conversion of the z-buffer to a [0, 1] depth image, and
-        // its row flip: image row r is screen row side − 1 − r.
-        let mut out = vec![0.0f32; w * h];
-        for (r, row) in rows.clone().enumerate() {
-            let py = side - 1 - row;
-            for c in 0..w {
-                let zc = -z[(py - py0) * w + c];
-                let num = far * (near + zc);
-                let den = 2.0 * far as f64 * near as f64 + (far * zc) as f64 - (near * zc) as f64;
-                out[r * w + c] = (num as f64 / den) as f32;
-            }
-        }
-        out
+        depth_image(&z, rows, side, py0, w, near, far)
     }
+}
+
+/// PyBullet's conversion of the z-buffer window `z` (rows from screen row
+/// `py0`, `w` wide) to a [0, 1] depth image over image rows `rows`, and its
+/// row flip: image row r is screen row side − 1 − r.
+fn depth_image(
+    z: &[f32],
+    rows: std::ops::Range<usize>,
+    side: usize,
+    py0: usize,
+    w: usize,
+    near: f32,
+    far: f32,
+) -> Vec<f32> {
+    let mut out = vec![0.0f32; w * rows.len()];
+    for (r, row) in rows.enumerate() {
+        let py = side - 1 - row;
+        for c in 0..w {
+            let zc = -z[(py - py0) * w + c];
+            let num = far * (near + zc);
+            let den = 2.0 * far as f64 * near as f64 + (far * zc) as f64 - (near * zc) as f64;
+            out[r * w + c] = (num as f64 / den) as f32;
+        }
+    }
+    out
 }
 
 /// TinyRenderer's back-face test, in double precision as in PyBullet.

@@ -62,43 +62,7 @@ pub fn convex_hull(points: &[[f64; 3]]) -> Result<TriMesh, HullError> {
     }
     let eps = HULL_TOLERANCE * scale;
 
-    // Initial tetrahedron from extreme points.
-    let i0 = (0..p.len())
-        .min_by(|&a, &b| p[a].x.total_cmp(&p[b].x))
-        .unwrap_or(0);
-    let i1 = (0..p.len())
-        .max_by(|&a, &b| (p[a] - p[i0]).norm().total_cmp(&(p[b] - p[i0]).norm()))
-        .unwrap_or(0);
-    let dir = (p[i1] - p[i0]).normalize();
-    let line_dist = |q: &Vector3<f64>| ((q - p[i0]) - dir * (q - p[i0]).dot(&dir)).norm();
-    let i2 = (0..p.len())
-        .max_by(|&a, &b| line_dist(&p[a]).total_cmp(&line_dist(&p[b])))
-        .unwrap_or(0);
-    if line_dist(&p[i2]) <= eps {
-        return Err(HullError::Degenerate("all points lie on a line"));
-    }
-    let n0 = (p[i1] - p[i0]).cross(&(p[i2] - p[i0])).normalize();
-    let i3 = (0..p.len())
-        .max_by(|&a, &b| {
-            (p[a] - p[i0])
-                .dot(&n0)
-                .abs()
-                .total_cmp(&(p[b] - p[i0]).dot(&n0).abs())
-        })
-        .unwrap_or(0);
-    if (p[i3] - p[i0]).dot(&n0).abs() <= eps {
-        return Err(HullError::Degenerate("all points lie in a plane"));
-    }
-    let inside = (p[i0] + p[i1] + p[i2] + p[i3]) / 4.0;
-    let mut faces: Vec<Face> = Vec::new();
-    for [a, b, c] in [[i0, i1, i2], [i0, i1, i3], [i0, i2, i3], [i1, i2, i3]] {
-        let f = face(&p, a, b, c);
-        faces.push(if f.n.dot(&inside) - f.d > 0.0 {
-            face(&p, a, c, b)
-        } else {
-            f
-        });
-    }
+    let ([i0, i1, i2, i3], mut faces) = initial_tetrahedron(&p, eps)?;
 
     let mut visible = Vec::new();
     let mut edges: HashSet<(usize, usize)> = HashSet::new();
@@ -135,14 +99,62 @@ pub fn convex_hull(points: &[[f64; 3]]) -> Result<TriMesh, HullError> {
         }
     }
 
-    // Compact: keep hull vertices in input order (as qhull-based tools do).
-    let mut used = vec![false; p.len()];
+    Ok(compact(points, &faces))
+}
+
+/// The initial tetrahedron: the extreme points (lowest x, farthest from
+/// it, farthest from that line, farthest from that plane), its faces turned
+/// outward; `eps` the tolerance below which the points are degenerate.
+fn initial_tetrahedron(p: &[Vector3<f64>], eps: f64) -> Result<([usize; 4], Vec<Face>), HullError> {
+    let i0 = (0..p.len())
+        .min_by(|&a, &b| p[a].x.total_cmp(&p[b].x))
+        .unwrap_or(0);
+    let i1 = (0..p.len())
+        .max_by(|&a, &b| (p[a] - p[i0]).norm().total_cmp(&(p[b] - p[i0]).norm()))
+        .unwrap_or(0);
+    let dir = (p[i1] - p[i0]).normalize();
+    let line_dist = |q: &Vector3<f64>| ((q - p[i0]) - dir * (q - p[i0]).dot(&dir)).norm();
+    let i2 = (0..p.len())
+        .max_by(|&a, &b| line_dist(&p[a]).total_cmp(&line_dist(&p[b])))
+        .unwrap_or(0);
+    if line_dist(&p[i2]) <= eps {
+        return Err(HullError::Degenerate("all points lie on a line"));
+    }
+    let n0 = (p[i1] - p[i0]).cross(&(p[i2] - p[i0])).normalize();
+    let i3 = (0..p.len())
+        .max_by(|&a, &b| {
+            (p[a] - p[i0])
+                .dot(&n0)
+                .abs()
+                .total_cmp(&(p[b] - p[i0]).dot(&n0).abs())
+        })
+        .unwrap_or(0);
+    if (p[i3] - p[i0]).dot(&n0).abs() <= eps {
+        return Err(HullError::Degenerate("all points lie in a plane"));
+    }
+    let inside = (p[i0] + p[i1] + p[i2] + p[i3]) / 4.0;
+    let mut faces: Vec<Face> = Vec::new();
+    for [a, b, c] in [[i0, i1, i2], [i0, i1, i3], [i0, i2, i3], [i1, i2, i3]] {
+        let f = face(p, a, b, c);
+        faces.push(if f.n.dot(&inside) - f.d > 0.0 {
+            face(p, a, c, b)
+        } else {
+            f
+        });
+    }
+    Ok(([i0, i1, i2, i3], faces))
+}
+
+/// The live faces as a mesh of the hull's vertices, kept in input order
+/// (as qhull-based tools do).
+fn compact(points: &[[f64; 3]], faces: &[Face]) -> TriMesh {
+    let mut used = vec![false; points.len()];
     for f in faces.iter().filter(|f| f.alive) {
         for &v in &f.v {
             used[v] = true;
         }
     }
-    let mut map = vec![u32::MAX; p.len()];
+    let mut map = vec![u32::MAX; points.len()];
     let mut mesh = TriMesh::default();
     for (i, _) in used.iter().enumerate().filter(|(_, u)| **u) {
         map[i] = mesh.vertices.len() as u32;
@@ -153,7 +165,7 @@ pub fn convex_hull(points: &[[f64; 3]]) -> Result<TriMesh, HullError> {
         .filter(|f| f.alive)
         .map(|f| f.v.map(|v| map[v]))
         .collect();
-    Ok(mesh)
+    mesh
 }
 
 #[cfg(test)]

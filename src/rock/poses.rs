@@ -72,39 +72,7 @@ pub fn stable_poses(mesh: &TriMesh, com: [f64; 3]) -> Vec<StablePose> {
     // Where each triangle sends the rock: itself when stable, else the
     // neighbour across the edge its centre-of-mass projection lies beyond.
     let next: Vec<usize> = (0..tri.len())
-        .map(|k| {
-            let [a, b, cc] = tri[k];
-            let n = normals[k];
-            let p = c - n * n.dot(&(c - a));
-            let inside = |x: Vector3<f64>, y: Vector3<f64>| n.dot(&(y - x).cross(&(p - x))) >= 0.0;
-            if inside(a, b) && inside(b, cc) && inside(cc, a) {
-                return k;
-            }
-            // The edge that the ray from the centroid through p leaves by:
-            // p lies between the rays g→x and g→y (counter-clockwise) and
-            // beyond x→y. Rounding on a wedge's boundary falls back to the
-            // edge p lies farthest beyond.
-            let g = (a + b + cc) / 3.0;
-            let t = hull.triangles[k];
-            let corners = [a, b, cc];
-            let left_of =
-                |from: Vector3<f64>, to: Vector3<f64>| n.dot(&(to - from).cross(&(p - from)));
-            let edge = (0..3)
-                .find(|&e| {
-                    let (x, y) = (corners[e], corners[(e + 1) % 3]);
-                    left_of(g, x) >= 0.0 && left_of(g, y) <= 0.0 && left_of(x, y) < 0.0
-                })
-                .unwrap_or_else(|| {
-                    (0..3)
-                        .min_by(|&e, &f| {
-                            let beyond = |e: usize| left_of(corners[e], corners[(e + 1) % 3]);
-                            beyond(e).total_cmp(&beyond(f))
-                        })
-                        .unwrap_or(0)
-                });
-            let twin = (t[(edge + 1) % 3], t[edge]);
-            by_edge.get(&twin).copied().unwrap_or(k)
-        })
+        .map(|k| topples_to(k, &tri, &normals, &hull.triangles, &by_edge, c))
         .collect();
     // Follow each triangle's chain to where it settles (a chain cannot loop
     // on a convex hull: every topple lowers the centre of mass; the cap
@@ -152,6 +120,49 @@ pub fn stable_poses(mesh: &TriMesh, com: [f64; 3]) -> Vec<StablePose> {
             }
         })
         .collect()
+}
+
+/// Where triangle `k` of the hull sends the rock resting on it: itself
+/// when the centre of mass `c` projects inside it, else its neighbour across
+/// the edge that projection lies beyond.
+fn topples_to(
+    k: usize,
+    tri: &[[Vector3<f64>; 3]],
+    normals: &[Vector3<f64>],
+    triangles: &[[u32; 3]],
+    by_edge: &HashMap<(u32, u32), usize>,
+    c: Vector3<f64>,
+) -> usize {
+    let [a, b, cc] = tri[k];
+    let n = normals[k];
+    let p = c - n * n.dot(&(c - a));
+    let inside = |x: Vector3<f64>, y: Vector3<f64>| n.dot(&(y - x).cross(&(p - x))) >= 0.0;
+    if inside(a, b) && inside(b, cc) && inside(cc, a) {
+        return k;
+    }
+    // The edge that the ray from the centroid through p leaves by:
+    // p lies between the rays g→x and g→y (counter-clockwise) and
+    // beyond x→y. Rounding on a wedge's boundary falls back to the
+    // edge p lies farthest beyond.
+    let g = (a + b + cc) / 3.0;
+    let t = triangles[k];
+    let corners = [a, b, cc];
+    let left_of = |from: Vector3<f64>, to: Vector3<f64>| n.dot(&(to - from).cross(&(p - from)));
+    let edge = (0..3)
+        .find(|&e| {
+            let (x, y) = (corners[e], corners[(e + 1) % 3]);
+            left_of(g, x) >= 0.0 && left_of(g, y) <= 0.0 && left_of(x, y) < 0.0
+        })
+        .unwrap_or_else(|| {
+            (0..3)
+                .min_by(|&e, &f| {
+                    let beyond = |e: usize| left_of(corners[e], corners[(e + 1) % 3]);
+                    beyond(e).total_cmp(&beyond(f))
+                })
+                .unwrap_or(0)
+        });
+    let twin = (t[(edge + 1) % 3], t[edge]);
+    by_edge.get(&twin).copied().unwrap_or(k)
 }
 
 /// The solid angle of triangle `t` seen from `c`, sr (Van Oosterom and

@@ -240,36 +240,55 @@ impl CustomOp2 for XCorr {
                 })
             })
         })?;
-        // dfk[c, i, j] = Σ over the sample's tasks of dK[i, (j, c)].
-        let mut dk = vec![0.0f32; b * c * h * w];
-        for (t, part) in dks {
-            let pv = part.as_slice().unwrap_or(&[]);
-            let dst = &mut dk[t * c * h * w..(t + 1) * c * h * w];
-            for ci in 0..c {
-                for i in 0..h {
-                    for j in 0..w {
-                        dst[(ci * h + i) * w + j] += pv[i * cw + j * c + ci];
-                    }
-                }
-            }
-        }
-        // dfm[c, r, x] = dT[r, x, c], one task per (sample, channel).
-        let mut dfm = vec![0.0f32; b * c * hh * ww];
-        dfm.par_chunks_mut(hh * ww)
-            .enumerate()
-            .for_each(|(tc, plane)| {
-                let (t, ci) = (tc / c, tc % c);
-                let src = &dt[t * hh * ww * c..(t + 1) * hh * ww * c];
-                for (p, v) in plane.iter_mut().enumerate() {
-                    *v = src[p * c + ci];
-                }
-            });
+        let dk = kernel_gradient(dks, b, c, h, w);
+        let dfm = channels_first(&dt, b, c, hh, ww);
         let dev = fm.device();
         Ok((
             Some(Tensor::from_vec(dfm, (b, c, hh, ww), dev)?),
             Some(Tensor::from_vec(dk, (b, c, h, w), dev)?),
         ))
     }
+}
+
+/// dfk[c, i, j] = Σ over the sample's tasks of dK[i, (j, c)]: the tasks'
+/// (sample, dK (h, w·c)) parts gathered into (B, C, h, w).
+fn kernel_gradient(
+    dks: Vec<(usize, Array2<f32>)>,
+    b: usize,
+    c: usize,
+    h: usize,
+    w: usize,
+) -> Vec<f32> {
+    let cw = w * c;
+    let mut dk = vec![0.0f32; b * c * h * w];
+    for (t, part) in dks {
+        let pv = part.as_slice().unwrap_or(&[]);
+        let dst = &mut dk[t * c * h * w..(t + 1) * c * h * w];
+        for ci in 0..c {
+            for i in 0..h {
+                for j in 0..w {
+                    dst[(ci * h + i) * w + j] += pv[i * cw + j * c + ci];
+                }
+            }
+        }
+    }
+    dk
+}
+
+/// dfm[c, r, x] = dT[r, x, c]: (B, H, W, C) to (B, C, H, W), one task per
+/// (sample, channel).
+fn channels_first(dt: &[f32], b: usize, c: usize, hh: usize, ww: usize) -> Vec<f32> {
+    let mut dfm = vec![0.0f32; b * c * hh * ww];
+    dfm.par_chunks_mut(hh * ww)
+        .enumerate()
+        .for_each(|(tc, plane)| {
+            let (t, ci) = (tc / c, tc % c);
+            let src = &dt[t * hh * ww * c..(t + 1) * hh * ww * c];
+            for (p, v) in plane.iter_mut().enumerate() {
+                *v = src[p * c + ci];
+            }
+        });
+    dfm
 }
 
 /// Per-sample cross-correlation of `fm` (B, C, H, W) with `fk` (B, C, h, w),
