@@ -16,13 +16,13 @@ mod alloc;
 #[doc(hidden)]
 pub mod bench;
 mod config;
+mod config_planner;
 mod env;
 mod ground;
 mod guard;
 mod handles;
 mod noise;
 mod physics;
-mod planner_config;
 mod policy;
 mod rock;
 mod scene;
@@ -33,12 +33,12 @@ mod sensors;
 // cannot drift from it: a function is exported where it is defined.
 pub use alloc::*;
 pub use config::*;
+pub use config_planner::*;
 pub use env::*;
 pub use ground::*;
 pub use guard::*;
 pub use noise::*;
 pub use physics::*;
-pub use planner_config::*;
 pub use policy::*;
 pub use rock::*;
 pub use scene::*;

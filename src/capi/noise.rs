@@ -4,10 +4,10 @@
 //! nothing changed (`docs/robust.md`).
 
 use super::config::{drystack_env_config, invalid, set_env};
+use super::config_planner::{drystack_planner_config, set_planner};
 use super::drystack_status;
 use super::env::{drystack_env, env_mut};
 use super::guard::{guard, Failure};
-use super::planner_config::{drystack_planner_config, set_planner};
 use crate::bullet::PhysicsMode;
 use crate::env::PlacementNoise;
 

@@ -6,11 +6,11 @@
 //! does in an episode.
 
 use super::config::{drystack_env_config, env_config_or_default};
+use super::config_planner::{drystack_planner_config, planner_config_or_default};
 use super::drystack_status;
 use super::guard::{guard, guard_free, Failure};
 use super::handles::{check, hand_out, take_back, Kind};
 use super::physics::drystack_pose;
-use super::planner_config::{drystack_planner_config, planner_config_or_default};
 use crate::bullet::Pose;
 use crate::plan::{Lookahead, PlanError, Scene, SceneError, ScenePlacement};
 

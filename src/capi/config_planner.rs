@@ -2,6 +2,9 @@
 //! the defaults or a named preset, changed by checked setters, copied by the
 //! calls that plan. The robust-planning setters are in `noise.rs`.
 
+// cbindgen writes the modules in the order of their `mod` lines, which rustfmt sorts:
+// config_planner.rs follows config.rs so that ABI 2's declarations keep their order.
+
 use super::config::invalid;
 use super::drystack_status;
 use super::guard::{guard, guard_free, str_arg, Failure};
