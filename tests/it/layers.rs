@@ -246,7 +246,7 @@ fn no_module_imports_itself_through_others() {
 #[test]
 fn the_checker_sees_imports() {
     let g = graph();
-    let env = src().join("env/stack.rs");
+    let env = src().join("env/stack/mod.rs");
     assert!(
         g[&env].contains(&src().join("bullet/mod.rs")),
         "{:?}",
