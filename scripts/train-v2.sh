@@ -196,7 +196,7 @@ fi
 if ! done_stage value; then
     # The value learns from the network stage 5 chose, whether or not
     # models/ holds it on this checkout.
-    [ -f "$RUN/cpu-v2.safetensors" ] || cp "$MODELS/cpu-v2.safetensors" "$RUN/"
+    [ -f "$RUN/cpu-v2.safetensors" ] || cp "$SAVED/cpu-v2.safetensors" "$RUN/"
     begin value-labels "6/7 value labels: $VALUE_EPISODES episodes of lookahead-learned's proposers, fast physics"
     "$D" label --out "$RUN/value-labels" --episodes "$VALUE_EPISODES" --physics fast \
         --proposer both --candidates 1 --ad-weight 1 --planner-network "$RUN/cpu-v2.safetensors"

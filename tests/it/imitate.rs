@@ -380,6 +380,61 @@ fn value_targets_are_the_final_score_or_what_the_next_k_steps_add() {
     assert!(cfg.validate().is_err());
 }
 
+/// `scripts/train-v2.sh ARGS` at the smallest sizes, with its run, snapshot
+/// and models folders; its output (it must succeed).
+fn train_v2(args: &[&str], run: &Path, saved: &Path, models: &Path) -> String {
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("scripts/train-v2.sh");
+    let out = std::process::Command::new("bash")
+        .arg(&script)
+        .args(args)
+        .env("DRYSTACK", env!("CARGO_BIN_EXE_drystack"))
+        .env("V2_DIR", run)
+        .env("V2_SAVED", saved)
+        .env("V2_MODELS", models)
+        .envs(
+            [
+                ("V2_LABEL_EPISODES", "1"),
+                ("V2_UPDATES0", "2"),
+                ("V2_DAGGER_EPISODES", "1"),
+                ("V2_UPDATES1", "2"),
+                ("V2_VALUE_EPISODES", "1"),
+                ("V2_VALUE_UPDATES", "2"),
+                ("V2_EVAL_EPISODES", "1"),
+            ]
+            .iter()
+            .copied(),
+        )
+        .output()
+        .unwrap();
+    let text =
+        String::from_utf8_lossy(&out.stdout).into_owned() + &String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{text}");
+    text
+}
+
+/// The (stage, outcome) rows of a stages.csv, each of five fields with its seconds a count.
+fn stages(path: &Path) -> Vec<(String, String)> {
+    std::fs::read_to_string(path)
+        .unwrap()
+        .lines()
+        .skip(1)
+        .map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            assert_eq!(f.len(), 5, "{l}");
+            assert!(f[1].parse::<u64>().is_ok(), "{l}");
+            (f[0].to_string(), f[2].to_string())
+        })
+        .collect()
+}
+
+/// The stages of `rows`, each of which must be done.
+fn names(rows: &[(String, String)]) -> Vec<String> {
+    rows.iter()
+        .inspect(|(_, outcome)| assert_eq!(outcome, "done"))
+        .map(|(s, _)| s.clone())
+        .collect()
+}
+
 /// `make train-v2` at the smallest sizes, end to end: every stage recorded
 /// done, then, on a "fresh machine" (run folder gone) that has only the
 /// committed snapshot of rounds 0 and its labels' manifest, round 0 is not
@@ -392,54 +447,7 @@ fn train_v2_records_its_stages_and_goes_on_from_a_snapshot() {
     let root = dir("train-v2");
     let (run, saved, models) = (root.join("run"), root.join("saved"), root.join("models"));
     std::fs::create_dir_all(&models).unwrap();
-    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("scripts/train-v2.sh");
-    let pipeline = |args: &[&str]| {
-        let out = std::process::Command::new("bash")
-            .arg(&script)
-            .args(args)
-            .env("DRYSTACK", env!("CARGO_BIN_EXE_drystack"))
-            .env("V2_DIR", &run)
-            .env("V2_SAVED", &saved)
-            .env("V2_MODELS", &models)
-            .envs(
-                [
-                    ("V2_LABEL_EPISODES", "1"),
-                    ("V2_UPDATES0", "2"),
-                    ("V2_DAGGER_EPISODES", "1"),
-                    ("V2_UPDATES1", "2"),
-                    ("V2_VALUE_EPISODES", "1"),
-                    ("V2_VALUE_UPDATES", "2"),
-                    ("V2_EVAL_EPISODES", "1"),
-                ]
-                .iter()
-                .copied(),
-            )
-            .output()
-            .unwrap();
-        let text = String::from_utf8_lossy(&out.stdout).into_owned()
-            + &String::from_utf8_lossy(&out.stderr);
-        assert!(out.status.success(), "{text}");
-        text
-    };
-    let stages = |path: &Path| -> Vec<(String, String)> {
-        std::fs::read_to_string(path)
-            .unwrap()
-            .lines()
-            .skip(1)
-            .map(|l| {
-                let f: Vec<&str> = l.split(',').collect();
-                assert_eq!(f.len(), 5, "{l}");
-                assert!(f[1].parse::<u64>().is_ok(), "{l}");
-                (f[0].to_string(), f[2].to_string())
-            })
-            .collect()
-    };
-    let names = |rows: &[(String, String)]| -> Vec<String> {
-        rows.iter()
-            .inspect(|(_, outcome)| assert_eq!(outcome, "done"))
-            .map(|(s, _)| s.clone())
-            .collect()
-    };
+    let pipeline = |args: &[&str]| train_v2(args, &run, &saved, &models);
     let all = [
         "labels",
         "round0",

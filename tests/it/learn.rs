@@ -354,6 +354,43 @@ fn ckpt(dir: &Path, updates: u64) -> Checkpoint {
     .unwrap()
 }
 
+/// A learner restored from checkpoint `c6` (update 6) holds exactly what was saved.
+fn restoring_gives_back_what_was_saved(c6: &Checkpoint) {
+    let mut l = DqnLearner::new(
+        QModel::new(&c6.config.net, 0, &Device::Cpu).unwrap(),
+        c6.config.dqn.clone(),
+        &Device::Cpu,
+    )
+    .unwrap();
+    l.restore(
+        &c6.online,
+        &c6.target,
+        &c6.optimizer,
+        c6.state.updates,
+        &Device::Cpu,
+    )
+    .unwrap();
+    assert!(tensors_equal(&l.online_weights().unwrap(), &c6.online));
+    assert!(tensors_equal(l.target_weights(), &c6.target));
+    let st = l.optimizer_state().unwrap();
+    assert_eq!(st.step, c6.optimizer.step);
+    let split = |s: &drystack::learn::dqn::AdamState, second: bool| -> BTreeMap<String, Tensor> {
+        s.moments
+            .iter()
+            .map(|(k, (m, v))| (k.clone(), if second { v.clone() } else { m.clone() }))
+            .collect()
+    };
+    assert!(tensors_equal(
+        &split(&st, false),
+        &split(&c6.optimizer, false)
+    ));
+    assert!(tensors_equal(
+        &split(&st, true),
+        &split(&c6.optimizer, true)
+    ));
+    assert_eq!(l.updates(), 6);
+}
+
 #[test]
 fn training_runs_are_reproducible_move_the_target_at_its_period_and_resume_exactly() {
     let a = tempdir("a");
@@ -396,40 +433,7 @@ fn training_runs_are_reproducible_move_the_target_at_its_period_and_resume_exact
         (c4.state.target_synced_at, c6.state.target_synced_at),
         (4, 4)
     );
-    // Restoring gives back exactly what was saved.
-    let mut l = DqnLearner::new(
-        QModel::new(&c6.config.net, 0, &Device::Cpu).unwrap(),
-        c6.config.dqn.clone(),
-        &Device::Cpu,
-    )
-    .unwrap();
-    l.restore(
-        &c6.online,
-        &c6.target,
-        &c6.optimizer,
-        c6.state.updates,
-        &Device::Cpu,
-    )
-    .unwrap();
-    assert!(tensors_equal(&l.online_weights().unwrap(), &c6.online));
-    assert!(tensors_equal(l.target_weights(), &c6.target));
-    let st = l.optimizer_state().unwrap();
-    assert_eq!(st.step, c6.optimizer.step);
-    let split = |s: &drystack::learn::dqn::AdamState, second: bool| -> BTreeMap<String, Tensor> {
-        s.moments
-            .iter()
-            .map(|(k, (m, v))| (k.clone(), if second { v.clone() } else { m.clone() }))
-            .collect()
-    };
-    assert!(tensors_equal(
-        &split(&st, false),
-        &split(&c6.optimizer, false)
-    ));
-    assert!(tensors_equal(
-        &split(&st, true),
-        &split(&c6.optimizer, true)
-    ));
-    assert_eq!(l.updates(), 6);
+    restoring_gives_back_what_was_saved(&c6);
     // --resume continues the counters from the latest checkpoint and keeps the log.
     run(tiny_run(), &a, true, Some(10));
     let c10 = ckpt(&a, 10);

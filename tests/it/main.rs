@@ -4,9 +4,12 @@
 
 mod common;
 
+mod abi2;
 mod cli;
+mod cli_bench;
 mod cli_generate;
 mod cli_noise;
+mod cli_scans;
 mod concave;
 mod dqn;
 mod env;

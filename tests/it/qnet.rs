@@ -233,6 +233,85 @@ fn pooling_gradient_routes_to_the_maximum() {
     assert_eq!(g.iter().filter(|v| **v != 0.0).count(), base.len() / 4);
 }
 
+/// Every parameter tensor of the f64 network `weights` (of `cfg`), one
+/// entry each: autograd against central differences of step `eps`.
+fn parameter_gradients_match_finite_differences(
+    cfg: &drystack::policy::qnet::QNetConfig,
+    weights: &std::collections::HashMap<String, Tensor>,
+    m: &Tensor,
+    n: &Tensor,
+    eps: f64,
+) {
+    use candle_core::DType;
+    use drystack::policy::qnet::QNet;
+    let loss = |net: &QNet, x: &Tensor| net.forward(x, n).unwrap().sum_all().unwrap();
+    let vars: std::collections::HashMap<String, Var> = weights
+        .iter()
+        .map(|(k, t)| (k.clone(), Var::from_tensor(t).unwrap()))
+        .collect();
+    let tensors = |over: Option<(&str, usize, f64)>| {
+        vars.iter()
+            .map(|(k, v)| {
+                let mut t = v.as_tensor().clone();
+                if let Some((name, idx, d)) = over {
+                    if name == k {
+                        let mut flat: Vec<f64> = t.flatten_all().unwrap().to_vec1().unwrap();
+                        flat[idx] += d;
+                        t = Tensor::from_vec(flat, t.dims(), &Device::Cpu).unwrap();
+                    }
+                }
+                (k.clone(), t)
+            })
+            .collect::<std::collections::HashMap<_, _>>()
+    };
+    let build = |map| {
+        QNet::new(
+            cfg,
+            candle_nn::VarBuilder::from_tensors(map, DType::F64, &Device::Cpu),
+        )
+        .unwrap()
+    };
+    // Autograd through Vars: build over the Vars' tensors.
+    let var_net = build(
+        vars.iter()
+            .map(|(k, v)| (k.clone(), v.as_tensor().clone()))
+            .collect(),
+    );
+    let grads = loss(&var_net, m).backward().unwrap();
+    let mut names: Vec<&String> = vars.keys().collect();
+    names.sort();
+    let mut checked = 0;
+    let mut worst = 0.0f64;
+    for name in names {
+        if name == "post.out.bias" {
+            continue; // A − mean(A) cancels it: its true gradient is 0
+        }
+        let v = &vars[name];
+        let g: Vec<f64> = grads
+            .get(v)
+            .unwrap()
+            .flatten_all()
+            .unwrap()
+            .to_vec1()
+            .unwrap();
+        let idx = (g.len() / 2 + 1) % g.len();
+        let at = |d: f64| {
+            loss(&build(tensors(Some((name, idx, d)))), m)
+                .to_scalar::<f64>()
+                .unwrap()
+        };
+        let fd = (at(eps) - at(-eps)) / (2.0 * eps);
+        let rel = (fd - g[idx]).abs() / fd.abs().max(g[idx].abs()).max(1e-3);
+        assert!(rel < 1e-4, "{name}[{idx}]: autograd {} vs fd {fd}", g[idx]);
+        worst = worst.max(rel);
+        checked += 1;
+    }
+    eprintln!(
+        "{checked} parameter gradients vs central differences: worst relative error {worst:.1e}"
+    );
+    assert!(checked > 30, "{checked} parameter tensors checked");
+}
+
 #[test]
 fn network_gradients_match_finite_differences_in_double_precision() {
     // The same network in f64 (weights converted), so that a small step
@@ -285,72 +364,7 @@ fn network_gradients_match_finite_differences_in_double_precision() {
         "worst relative error of an input gradient: {worst}"
     );
 
-    // Every parameter tensor: one entry each, by central differences.
-    let vars: std::collections::HashMap<String, Var> = weights
-        .iter()
-        .map(|(k, t)| (k.clone(), Var::from_tensor(t).unwrap()))
-        .collect();
-    let tensors = |over: Option<(&str, usize, f64)>| {
-        vars.iter()
-            .map(|(k, v)| {
-                let mut t = v.as_tensor().clone();
-                if let Some((name, idx, d)) = over {
-                    if name == k {
-                        let mut flat: Vec<f64> = t.flatten_all().unwrap().to_vec1().unwrap();
-                        flat[idx] += d;
-                        t = Tensor::from_vec(flat, t.dims(), &Device::Cpu).unwrap();
-                    }
-                }
-                (k.clone(), t)
-            })
-            .collect::<std::collections::HashMap<_, _>>()
-    };
-    let build = |map| {
-        QNet::new(
-            &cfg,
-            candle_nn::VarBuilder::from_tensors(map, DType::F64, &Device::Cpu),
-        )
-        .unwrap()
-    };
-    // Autograd through Vars: build over the Vars' tensors.
-    let var_net = build(
-        vars.iter()
-            .map(|(k, v)| (k.clone(), v.as_tensor().clone()))
-            .collect(),
-    );
-    let grads = loss(&var_net, &m).backward().unwrap();
-    let mut names: Vec<&String> = vars.keys().collect();
-    names.sort();
-    let mut checked = 0;
-    let mut worst = 0.0f64;
-    for name in names {
-        if name == "post.out.bias" {
-            continue; // A − mean(A) cancels it: its true gradient is 0
-        }
-        let v = &vars[name];
-        let g: Vec<f64> = grads
-            .get(v)
-            .unwrap()
-            .flatten_all()
-            .unwrap()
-            .to_vec1()
-            .unwrap();
-        let idx = (g.len() / 2 + 1) % g.len();
-        let at = |d: f64| {
-            loss(&build(tensors(Some((name, idx, d)))), &m)
-                .to_scalar::<f64>()
-                .unwrap()
-        };
-        let fd = (at(eps) - at(-eps)) / (2.0 * eps);
-        let rel = (fd - g[idx]).abs() / fd.abs().max(g[idx].abs()).max(1e-3);
-        assert!(rel < 1e-4, "{name}[{idx}]: autograd {} vs fd {fd}", g[idx]);
-        worst = worst.max(rel);
-        checked += 1;
-    }
-    eprintln!(
-        "{checked} parameter gradients vs central differences: worst relative error {worst:.1e}"
-    );
-    assert!(checked > 30, "{checked} parameter tensors checked");
+    parameter_gradients_match_finite_differences(&cfg, &weights, &m, &n, eps);
 }
 
 #[test]
