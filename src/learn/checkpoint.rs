@@ -3,8 +3,8 @@
 //! counter and the random streams. Written to a temporary file and renamed,
 //! so that a kill leaves the previous checkpoint whole.
 
-use super::dqn::AdamState;
 use super::error::RngStateError;
+use super::optim::AdamState;
 use super::store::StoreError;
 use super::TrainConfig;
 use candle_core::{Device, Tensor};
@@ -331,6 +331,15 @@ pub fn list(dir: &Path) -> Vec<(u64, PathBuf)> {
         .collect();
     out.sort();
     out
+}
+
+/// Removes all but the newest `keep` (at least one) checkpoints of `dir`:
+/// what DQN and imitation runs keep after each save.
+pub fn prune(dir: &Path, keep: usize) {
+    let all = list(dir);
+    for (_, old) in all.iter().take(all.len().saturating_sub(keep.max(1))) {
+        let _ = std::fs::remove_file(old);
+    }
 }
 
 /// The file name of the checkpoint after `updates` updates.

@@ -12,9 +12,11 @@
 //! graph, and the backward pass covers only the online pass on s.
 
 use crate::policy::qnet::{QModel, QNet, QNetConfig, QNetError};
-use candle_core::{DType, Device, Tensor, Var, D};
+use candle_core::{DType, Device, Tensor, D};
 use candle_nn::VarBuilder;
 use std::collections::BTreeMap;
+
+pub use super::optim::{Adam, AdamConfig, AdamState};
 
 /// Learning settings; the defaults are the thesis's.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -49,6 +51,18 @@ pub struct DqnConfig {
 
 fn default_margin() -> f64 {
     0.8
+}
+
+impl DqnConfig {
+    /// The optimiser's settings.
+    pub fn adam(&self) -> AdamConfig {
+        AdamConfig {
+            learning_rate: self.learning_rate,
+            beta1: self.beta1,
+            beta2: self.beta2,
+            epsilon: self.adam_epsilon,
+        }
+    }
 }
 
 impl Default for DqnConfig {
@@ -120,114 +134,6 @@ pub fn margins(demonstrated: &[u32], actions: usize, margin: f32, radius: usize)
     ell
 }
 
-/// Adam (with bias correction) over named variables, its moments kept so
-/// that a checkpoint can hold them. candle's `AdamW` keeps its state private.
-pub struct Adam {
-    vars: Vec<(String, Var, Var, Var)>,
-    step: u64,
-    /// Learning rate (may be lowered by the breakdown guard).
-    pub learning_rate: f64,
-    beta1: f64,
-    beta2: f64,
-    eps: f64,
-}
-
-/// Adam's state: the step count and each variable's first and second
-/// moments, by name.
-#[derive(Clone, Debug)]
-pub struct AdamState {
-    /// Steps taken.
-    pub step: u64,
-    /// (first moment, second moment) per variable name.
-    pub moments: BTreeMap<String, (Tensor, Tensor)>,
-}
-
-impl Adam {
-    pub(crate) fn new(model: &QModel, config: &DqnConfig) -> Result<Adam, QNetError> {
-        let data = model
-            .varmap
-            .data()
-            .lock()
-            .unwrap_or_else(|p| p.into_inner());
-        let mut vars = Vec::new();
-        let mut names: Vec<&String> = data.keys().collect();
-        names.sort();
-        for name in names {
-            let v = &data[name];
-            let m = Var::zeros(v.shape(), v.dtype(), v.device())?;
-            let s = Var::zeros(v.shape(), v.dtype(), v.device())?;
-            vars.push((name.clone(), v.clone(), m, s));
-        }
-        Ok(Adam {
-            vars,
-            step: 0,
-            learning_rate: config.learning_rate,
-            beta1: config.beta1,
-            beta2: config.beta2,
-            eps: config.adam_epsilon,
-        })
-    }
-
-    pub(crate) fn backward_step(&mut self, loss: &Tensor) -> Result<(), QNetError> {
-        let grads = loss.backward()?;
-        self.step += 1;
-        let t = self.step.min(i32::MAX as u64) as i32;
-        let scale_m = 1.0 / (1.0 - self.beta1.powi(t));
-        let scale_v = 1.0 / (1.0 - self.beta2.powi(t));
-        for (_, theta, m, v) in &self.vars {
-            if let Some(g) = grads.get(theta) {
-                let next_m = ((m.as_tensor() * self.beta1)? + (g * (1.0 - self.beta1))?)?;
-                let next_v = ((v.as_tensor() * self.beta2)? + (g.sqr()? * (1.0 - self.beta2))?)?;
-                let step = ((&next_m * scale_m)? / ((&next_v * scale_v)?.sqrt()? + self.eps)?)?;
-                let next_theta = (theta.as_tensor() - (step * self.learning_rate)?)?;
-                m.set(&next_m)?;
-                v.set(&next_v)?;
-                theta.set(&next_theta)?;
-            }
-        }
-        Ok(())
-    }
-
-    /// A copy of the state.
-    pub fn state(&self) -> Result<AdamState, QNetError> {
-        let mut moments = BTreeMap::new();
-        for (name, _, m, v) in &self.vars {
-            moments.insert(name.clone(), (m.as_tensor().copy()?, v.as_tensor().copy()?));
-        }
-        Ok(AdamState {
-            step: self.step,
-            moments,
-        })
-    }
-
-    /// Restores a state taken from an optimiser of the same network.
-    pub fn set_state(&mut self, state: &AdamState) -> Result<(), QNetError> {
-        for (name, _, m, v) in &self.vars {
-            let (sm, sv) = state.moments.get(name).ok_or_else(|| {
-                QNetError::Config(format!("optimiser state has no moments for {name}"))
-            })?;
-            if sm.dims() != m.dims() || sv.dims() != v.dims() {
-                return Err(QNetError::Config(format!(
-                    "optimiser moments of {name} have shape {:?}, the network needs {:?}",
-                    sm.dims(),
-                    m.dims()
-                )));
-            }
-            m.set(sm)?;
-            v.set(sv)?;
-        }
-        if state.moments.len() != self.vars.len() {
-            return Err(QNetError::Config(format!(
-                "optimiser state has {} moments, the network {} variables",
-                state.moments.len(),
-                self.vars.len()
-            )));
-        }
-        self.step = state.step;
-        Ok(())
-    }
-}
-
 /// The online network, its optimiser and the target network.
 pub struct DqnLearner {
     config: DqnConfig,
@@ -282,7 +188,7 @@ impl DqnLearner {
     ) -> Result<DqnLearner, QNetError> {
         let target_weights = weights(&online, true)?;
         let target = net_over(online.net.config(), &target_weights, device)?;
-        let optimizer = Adam::new(&online, &config)?;
+        let optimizer = Adam::new(&online, &config.adam())?;
         Ok(DqnLearner {
             config,
             online,

@@ -9,6 +9,7 @@ pub mod error;
 pub mod imitate;
 pub mod labels;
 pub mod log;
+pub mod optim;
 pub mod replay;
 mod round;
 mod setup;

@@ -4,8 +4,9 @@
 
 use super::checkpoint::TrainState;
 use super::collect::Gathered;
-use super::dqn::{AdamState, DqnLearner};
+use super::dqn::DqnLearner;
 use super::error::TrainError;
+use super::optim::AdamState;
 use super::replay::{BatchParts, ReplayMemory, Sample, StateId};
 use super::TrainConfig;
 use candle_core::{Device, Tensor};

@@ -613,13 +613,8 @@ impl<'o> Trainer<'o> {
         }
         let ckpt_dir = dir.join("checkpoints");
         ck.save(&ckpt_dir.join(checkpoint::file_name(state.updates)))?;
-        let all = checkpoint::list(&ckpt_dir);
-        for (_, old) in all
-            .iter()
-            .take(all.len().saturating_sub(self.config.keep_checkpoints))
-        {
-            let _ = std::fs::remove_file(old);
-        }
+        // keep_checkpoints ≥ 1 (validated): the one just written stays.
+        checkpoint::prune(&ckpt_dir, self.config.keep_checkpoints);
         Ok(())
     }
 }

@@ -40,8 +40,9 @@ pub use config::*;
 pub use store::*;
 
 use super::checkpoint::RngState;
-use super::dqn::{weights_of, Adam, AdamState, DqnConfig};
+use super::dqn::weights_of;
 use super::error::TrainError;
+use super::optim::{Adam, AdamConfig, AdamState};
 use crate::env::EnvConfig;
 use crate::plan::{EvalOptions, PolicySource};
 use crate::policy::qnet::{QModel, QPolicy};
@@ -114,9 +115,9 @@ pub fn imitate(
     )?;
     let mut adam = Adam::new(
         &model,
-        &DqnConfig {
+        &AdamConfig {
             learning_rate: config.learning_rate,
-            ..DqnConfig::default()
+            ..AdamConfig::default()
         },
     )?;
     if let Some(s) = &adam_state {
@@ -294,7 +295,7 @@ fn keep(
         &adam.state()?,
         state,
     )?;
-    prune(&out.join("checkpoints"), config.keep_checkpoints);
+    super::checkpoint::prune(&out.join("checkpoints"), config.keep_checkpoints);
     Ok(())
 }
 

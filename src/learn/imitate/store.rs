@@ -4,8 +4,9 @@
 use super::batch::Losses;
 use super::config::{ImitateConfig, CONFIG_KEY, FORMAT, STATE_KEY};
 use crate::learn::checkpoint::{read_groups, write_groups, RngState};
-use crate::learn::dqn::{weights_of, AdamState};
+use crate::learn::dqn::weights_of;
 use crate::learn::error::TrainError;
+use crate::learn::optim::AdamState;
 use crate::learn::StoreError;
 use crate::policy::qnet::QModel;
 use candle_core::{Device, Tensor};
@@ -148,14 +149,6 @@ pub fn load_checkpoint(
         }
     }
     Ok((config, model, AdamState::join(path, step, m, v)?, state))
-}
-
-/// Removes all but the newest `keep` checkpoints of `dir`.
-pub(super) fn prune(dir: &Path, keep: usize) {
-    let list = crate::learn::checkpoint::list(dir);
-    for (_, p) in list.iter().take(list.len().saturating_sub(keep.max(1))) {
-        let _ = std::fs::remove_file(p);
-    }
 }
 
 /// Drops the rows of `log` after update `updates` (a resumed run logs them again).
