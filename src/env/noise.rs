@@ -5,7 +5,8 @@
 //! (x + dx, y + dy) turned by ψ + dψ and tilted by θ about a horizontal axis,
 //! then lowers it until it touches. The environment draws that error from
 //! its own stream ([`crate::env::StackEnv`]), separate from the rocks' and
-//! the goal's, and a planner samples its own ([`crate::plan::LookaheadConfig::noise`]).
+//! the goal's, and a planner samples its own (the `plan` layer's
+//! `LookaheadConfig::noise`).
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;

@@ -173,18 +173,10 @@ impl StackEnv {
                 at(p)
             }
             None => {
-                let computed;
-                // The scene has not moved since the last step rasterised it.
-                let o = match &self.state.overhead_cache {
-                    Some(o) => o,
-                    None => {
-                        computed = self.overhead(&self.current_poses()?);
-                        &computed
-                    }
-                };
+                let o = self.current_overhead()?;
                 let n = site.object_map(&mesh);
                 let p = site
-                    .placing_position(o, &n, i, j)
+                    .placing_position(&o, &n, i, j)
                     .ok_or(EnvError::Action(action))?;
                 at(p)
             }
@@ -193,6 +185,15 @@ impl StackEnv {
             pose,
             error: None,
             noise_rng: None,
+        })
+    }
+
+    /// The overhead map of the scene as it is: the last step's, borrowed,
+    /// when the scene has not moved since it was rasterised.
+    fn current_overhead(&self) -> Result<std::borrow::Cow<'_, [f64]>, EnvError> {
+        Ok(match &self.state.overhead_cache {
+            Some(o) => std::borrow::Cow::Borrowed(o.as_slice()),
+            None => std::borrow::Cow::Owned(self.overhead(&self.current_poses()?)),
         })
     }
 
@@ -207,15 +208,8 @@ impl StackEnv {
         yaw: f64,
         e: crate::env::noise::PlacementError,
     ) -> Result<(Pose, crate::env::noise::PlacementError), EnvError> {
-        let computed;
-        let o = match &self.state.overhead_cache {
-            Some(o) => o,
-            None => {
-                computed = self.overhead(&self.current_poses()?);
-                &computed
-            }
-        };
-        crate::env::noise::executed_placement(&self.state.config.site, o, rock, (i, j), yaw, e)
+        let o = self.current_overhead()?;
+        crate::env::noise::executed_placement(&self.state.config.site, &o, rock, (i, j), yaw, e)
             .ok_or(EnvError::Action(action))
     }
 
